@@ -1,0 +1,68 @@
+# One-command setup, build and test for a fresh Debian machine (run as root).
+#   make experiments   set up what is missing, build, run the paper's experiments
+#   make test          set up what is missing, run every Rust and Python test
+# Every target is idempotent: stamps under build/ make a second run fast.
+
+SHELL := /bin/bash
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILD := build
+DEB_PACKAGES := liblcm-dev liblcm-bin libmujoco-dev pkg-config
+LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
+LCM_PYTHON := $(BUILD)/lcm_python
+CARGO_FLAGS := --release --locked
+
+.PHONY: all setup deps venv lcm-python build test test-rust test-python experiments bench fuzz clean
+
+all: build
+
+setup: deps venv lcm-python
+
+# Debian packages: installed only when one is missing.
+deps: $(BUILD)/.deps-stamp
+$(BUILD)/.deps-stamp: Makefile
+	@mkdir -p $(BUILD)
+	@missing=$$(for p in $(DEB_PACKAGES); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q '^install ok installed' || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing Debian packages: $$missing"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
+	fi
+	@touch $@
+
+# Project-local Python environment from the one pinned requirements file.
+venv: $(VENV)/.requirements-stamp
+$(VENV)/.requirements-stamp: requirements.txt
+	@test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements.txt
+	@touch $@
+
+# Python bindings of the LCM messages, from the standard lcm-gen (never written by hand).
+lcm-python: $(LCM_PYTHON)/.stamp
+$(LCM_PYTHON)/.stamp: $(LCM_FILES) $(BUILD)/.deps-stamp
+	@rm -rf $(LCM_PYTHON) && mkdir -p $(LCM_PYTHON)
+	lcm-gen -p --ppath $(LCM_PYTHON) $(LCM_FILES)
+	@touch $@
+
+build: setup
+	cargo build $(CARGO_FLAGS) --workspace --all-targets
+
+test: setup
+	cargo test $(CARGO_FLAGS) --workspace
+	$(MAKE) --no-print-directory test-python
+
+test-python: setup
+	@if ls tests/python orchestration/tests 2>/dev/null | grep -q '^test_.*\.py$$'; then \
+	  PYTHONPATH=$(LCM_PYTHON):. $(PY) -m pytest -q tests/python orchestration/tests 2>/dev/null || exit $$?; \
+	else echo "test-python: no Python tests yet"; fi
+
+experiments: setup
+	@echo "make experiments: the paper's push experiments are not built yet (issue: fmpy orchestration)." >&2
+	@exit 1
+
+bench: setup
+	cargo bench --workspace
+
+clean:
+	cargo clean
+	rm -rf $(BUILD)
