@@ -51,9 +51,11 @@ test: setup
 	cargo test $(CARGO_FLAGS) --workspace
 	$(MAKE) --no-print-directory test-python
 
+# Python tests: tests/python (cross-implementation checks) and orchestration/tests.
+PY_TEST_DIRS := $(wildcard tests/python orchestration/tests)
 test-python: setup
-	@if ls tests/python orchestration/tests 2>/dev/null | grep -q '^test_.*\.py$$'; then \
-	  PYTHONPATH=$(LCM_PYTHON):. $(PY) -m pytest -q tests/python orchestration/tests 2>/dev/null || exit $$?; \
+	@if [ -n "$$(find $(PY_TEST_DIRS) -name 'test_*.py' 2>/dev/null)" ]; then \
+	  PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m pytest -q $(PY_TEST_DIRS); \
 	else echo "test-python: no Python tests yet"; fi
 
 experiments: setup

@@ -55,4 +55,24 @@ pub trait LcmMessage: Sized {
     /// Decodes fingerprint and payload from `buf`. Never panics; never allocates
     /// more than `buf.len()` can justify.
     fn decode(buf: &[u8]) -> Result<Self, DecodeError>;
+
+    /// Decodes into `self`, reusing its allocations (`Vec`/`String` capacity), so a control
+    /// loop that decodes same-shaped messages every tick does not allocate. Trailing bytes
+    /// are ignored, as by `decode` and liblcm. On error `self` holds a partially
+    /// overwritten but valid value. Same guarantees as [`decode`](Self::decode).
+    fn decode_into(&mut self, buf: &[u8]) -> Result<(), DecodeError> {
+        *self = Self::decode(buf)?;
+        Ok(())
+    }
+
+    /// Like [`decode`](Self::decode) but rejects bytes after the message
+    /// ([`DecodeError::TrailingBytes`]).
+    fn decode_strict(buf: &[u8]) -> Result<Self, DecodeError> {
+        let m = Self::decode(buf)?;
+        let used = m.encoded_size();
+        if used != buf.len() {
+            return Err(DecodeError::TrailingBytes { type_name: Self::TYPE_NAME, remaining: buf.len().saturating_sub(used) });
+        }
+        Ok(m)
+    }
 }

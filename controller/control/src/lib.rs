@@ -1,1 +1,24 @@
-//! Placeholder: filled by its issue.
+//! Control layers of the DCM walking controller (simplified-model and whole-body layers):
+//!
+//! * [`DcmController`]: desired ZMP from the DCM reference and the measured DCM;
+//! * [`ZmpComController`]: desired horizontal CoM acceleration from the desired and measured ZMP
+//!   and the CoM error (integral ZMP feedback, derived for torque control);
+//! * [`WholeBodyQp`]: whole-body torque QP (clarabel) with rigid contacts, contact-wrench cones,
+//!   torque limits, weighted tasks, smooth contact switching and a safe fallback.
+//!
+//! All components take plain `nalgebra` data computed by the caller (rigid-body model, planner),
+//! so this crate depends on neither. Component style: `initialise(parameters)` / set inputs /
+//! `advance()` / outputs; each module documents its parameter table (name, unit, default).
+
+pub mod dcm;
+pub mod error;
+pub mod wbc;
+pub mod zmp_com;
+
+pub use dcm::{DcmController, DcmControllerInputs, DcmControllerParameters};
+pub use error::ControlError;
+pub use wbc::{
+    ComInputs, FootInputs, OrientationInputs, WbcFault, WbcInputs, WbcOutputs, WbcParameters, WbcStatus,
+    WholeBodyQp, LEFT, NUM_FEET, RIGHT,
+};
+pub use zmp_com::{ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters};

@@ -1,0 +1,304 @@
+//! ZMP–CoM controller: desired horizontal CoM acceleration for a torque-controlled robot.
+//!
+//! The anchor implementation (position-controlled) commands a CoM *velocity*
+//! `ẋ* = ẋ_d − k_zmp (r_d − r) + k_com (x_d − x)`. A torque-controlled whole-body QP needs a CoM
+//! *acceleration*; on the LIP, commanding ẍ is the same as commanding the ZMP
+//! r_cmd = x − b² ẍ. The law used here (2-D, world frame, horizontal plane):
+//!
+//! ```text
+//! r_nom = r_d + k_com (x − x_d)                 nominal ZMP: DCM-controller ZMP + CoM-error term
+//! r_cmd = r_nom + u                              u: ZMP offset learnt from the measured ZMP
+//! ẍ_cmd = (x − r_cmd) / b²                       LIP (paper eq. 1): ẍ = (x − r_zmp)/b²
+//! u̇     = k_zmp (r_nom − r_meas),  |u_i| ≤ u_max  integral ZMP feedback with clamp (anti-windup)
+//! ```
+//!
+//! Why integral ZMP feedback: the measured ZMP reflects the previous command plus the model error d
+//! (r_meas = r_cmd + d). A proportional term r_cmd = r_nom − k (r_meas − r_nom) with a one-tick
+//! measurement delay has the discrete pole −k and is unstable for k ≥ 1 (the anchor's k_zmp is 3.5);
+//! the integral form gives u → −d with pole 1 − k_zmp·dt, i.e. the realised ZMP converges to r_nom.
+//! Like the anchor's velocity law, k_zmp multiplies the ZMP error and integrates it (unit 1/s).
+//!
+//! Closed loop on the LIP (ZMP realised, errors e_ξ = ξ − ξ_d, e_x = x − x_d, reference consistent
+//! with the LIP, r_d from [`crate::DcmController`] with gain k_dcm):
+//! `b ė_ξ = −(k_dcm − 1) e_ξ − k_com e_x`, `b ė_x = e_ξ − e_x`, characteristic polynomial
+//! `(b s)² + k_dcm (b s) + (k_dcm − 1 + k_com)`: stable iff k_dcm > 1 and k_com > 1 − k_dcm;
+//! critically damped for k_com = k_dcm²/4 − k_dcm + 1 (0.2025 for k_dcm = 1.1, the default).
+//!
+//! | parameter           | unit | default | meaning                                             |
+//! |---------------------|------|---------|-----------------------------------------------------|
+//! | `com_height`        | m    | 0.53    | constant CoM height z0                              |
+//! | `gravity`           | m/s² | 9.81    | gravity g                                           |
+//! | `k_zmp`             | 1/s  | 3.5     | integral gain on the ZMP error (anchor walking 3.5) |
+//! | `k_com`             | –    | 0.2025  | CoM-error-to-ZMP gain (> −(k_dcm − 1))              |
+//! | `zmp_offset_limit`  | m    | 0.03    | clamp of the learnt ZMP offset u, per axis          |
+//! | `dt`                | s    | 0.001   | control period (integration step of u)              |
+
+use nalgebra::Vector2;
+
+use crate::error::{non_negative, positive, ControlError};
+
+/// Parameters of [`ZmpComController`] (see the module table).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZmpComControllerParameters {
+    /// Constant CoM height z0 [m].
+    pub com_height: f64,
+    /// Gravity g [m/s²].
+    pub gravity: f64,
+    /// Integral gain on the ZMP error [1/s], ≥ 0.
+    pub k_zmp: f64,
+    /// CoM-error-to-ZMP gain [–], finite.
+    pub k_com: f64,
+    /// Clamp of the learnt ZMP offset per axis [m], ≥ 0.
+    pub zmp_offset_limit: f64,
+    /// Control period [s], > 0.
+    pub dt: f64,
+}
+
+impl Default for ZmpComControllerParameters {
+    fn default() -> Self {
+        Self { com_height: 0.53, gravity: 9.81, k_zmp: 3.5, k_com: 0.2025, zmp_offset_limit: 0.03, dt: 0.001 }
+    }
+}
+
+impl ZmpComControllerParameters {
+    /// Validates the parameters; the error names the offending one.
+    pub fn validate(&self) -> Result<(), ControlError> {
+        positive("com_height", self.com_height)?;
+        positive("gravity", self.gravity)?;
+        non_negative("k_zmp", self.k_zmp)?;
+        if !self.k_com.is_finite() {
+            return Err(ControlError::InvalidParameter { name: "k_com", value: self.k_com, reason: "must be finite" });
+        }
+        non_negative("zmp_offset_limit", self.zmp_offset_limit)?;
+        positive("dt", self.dt)?;
+        if self.k_zmp * self.dt >= 1.0 {
+            return Err(ControlError::InvalidParameter {
+                name: "k_zmp",
+                value: self.k_zmp,
+                reason: "k_zmp * dt must be < 1 (discrete integrator stability)",
+            });
+        }
+        Ok(())
+    }
+
+    /// LIP time constant b = sqrt(z0/g) [s].
+    pub fn time_constant(&self) -> f64 {
+        (self.com_height / self.gravity).sqrt()
+    }
+}
+
+/// Inputs of [`ZmpComController`]; 2-D, world frame, horizontal components.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ZmpComControllerInputs {
+    /// Desired ZMP r_d from the DCM controller [m].
+    pub desired_zmp: Vector2<f64>,
+    /// Measured ZMP r_meas (from the contact wrenches) [m].
+    pub measured_zmp: Vector2<f64>,
+    /// `false` freezes the ZMP integrator (e.g. no valid contact-force measurement).
+    pub measured_zmp_valid: bool,
+    /// Measured CoM position x [m].
+    pub com_position: Vector2<f64>,
+    /// Reference CoM position x_d [m].
+    pub com_position_desired: Vector2<f64>,
+}
+
+/// ZMP–CoM controller component: `initialise` / `set_inputs` / `advance` / outputs.
+#[derive(Debug, Clone)]
+pub struct ZmpComController {
+    params: ZmpComControllerParameters,
+    b: f64,
+    inputs: Option<ZmpComControllerInputs>,
+    zmp_offset: Vector2<f64>,
+    commanded_zmp: Vector2<f64>,
+    com_acceleration: Vector2<f64>,
+}
+
+impl ZmpComController {
+    /// Creates the controller from validated parameters; the ZMP offset starts at zero.
+    pub fn initialise(params: ZmpComControllerParameters) -> Result<Self, ControlError> {
+        params.validate()?;
+        let b = params.time_constant();
+        Ok(Self {
+            params,
+            b,
+            inputs: None,
+            zmp_offset: Vector2::zeros(),
+            commanded_zmp: Vector2::zeros(),
+            com_acceleration: Vector2::zeros(),
+        })
+    }
+
+    /// Parameters in use.
+    pub fn parameters(&self) -> &ZmpComControllerParameters {
+        &self.params
+    }
+
+    /// Changes the gains online (e.g. walking vs standing), validated like the parameters.
+    pub fn set_gains(&mut self, k_zmp: f64, k_com: f64) -> Result<(), ControlError> {
+        let p = ZmpComControllerParameters { k_zmp, k_com, ..self.params.clone() };
+        p.validate()?;
+        self.params = p;
+        Ok(())
+    }
+
+    /// Clears the learnt ZMP offset u.
+    pub fn reset(&mut self) {
+        self.zmp_offset = Vector2::zeros();
+    }
+
+    /// Sets the inputs of the next `advance`; rejects non-finite values.
+    pub fn set_inputs(&mut self, inputs: &ZmpComControllerInputs) -> Result<(), ControlError> {
+        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
+        if !finite(&inputs.desired_zmp) {
+            return Err(ControlError::NonFiniteInput("desired_zmp"));
+        }
+        if inputs.measured_zmp_valid && !finite(&inputs.measured_zmp) {
+            return Err(ControlError::NonFiniteInput("measured_zmp"));
+        }
+        if !finite(&inputs.com_position) {
+            return Err(ControlError::NonFiniteInput("com_position"));
+        }
+        if !finite(&inputs.com_position_desired) {
+            return Err(ControlError::NonFiniteInput("com_position_desired"));
+        }
+        self.inputs = Some(*inputs);
+        Ok(())
+    }
+
+    /// Computes the commanded ZMP and CoM acceleration, then integrates the ZMP offset.
+    pub fn advance(&mut self) -> Result<(), ControlError> {
+        let i = self.inputs.as_ref().ok_or(ControlError::InputNotSet("ZmpComControllerInputs"))?;
+        let p = &self.params;
+        let r_nom = i.desired_zmp + p.k_com * (i.com_position - i.com_position_desired);
+        self.commanded_zmp = r_nom + self.zmp_offset;
+        self.com_acceleration = (i.com_position - self.commanded_zmp) / (self.b * self.b);
+        if i.measured_zmp_valid {
+            let lim = p.zmp_offset_limit;
+            self.zmp_offset += p.dt * p.k_zmp * (r_nom - i.measured_zmp);
+            self.zmp_offset.apply(|u| *u = u.clamp(-lim, lim));
+        }
+        Ok(())
+    }
+
+    /// Desired horizontal CoM acceleration ẍ_cmd [m/s²], world frame.
+    pub fn com_acceleration(&self) -> Vector2<f64> {
+        self.com_acceleration
+    }
+
+    /// Commanded ZMP r_cmd = x − b² ẍ_cmd [m], world frame.
+    pub fn commanded_zmp(&self) -> Vector2<f64> {
+        self.commanded_zmp
+    }
+
+    /// Learnt ZMP offset u [m] (compensated model error), world frame.
+    pub fn zmp_offset(&self) -> Vector2<f64> {
+        self.zmp_offset
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dcm::{DcmController, DcmControllerInputs, DcmControllerParameters};
+
+    /// LIP reference with a sinusoidal ZMP r(t) = A sin(w t): bounded solution x = r/(1 + b²w²).
+    struct Reference {
+        a: Vector2<f64>,
+        w: f64,
+        b: f64,
+    }
+
+    impl Reference {
+        /// (x_d, ẋ_d, ξ_d, ξ̇_d)
+        fn at(&self, t: f64) -> (Vector2<f64>, Vector2<f64>, Vector2<f64>, Vector2<f64>) {
+            let g = 1.0 / (1.0 + self.b * self.b * self.w * self.w);
+            let (s, c) = (self.w * t).sin_cos();
+            let x = self.a * (g * s);
+            let v = self.a * (g * self.w * c);
+            let acc = -self.a * (g * self.w * self.w * s);
+            (x, v, x + self.b * v, v + self.b * acc)
+        }
+    }
+
+    /// Closed loop DCM controller + ZMP–CoM controller + exact LIP, where the realised ZMP is the
+    /// commanded one plus a constant model error `bias`; returns the final |ξ − ξ_d|, |x − x_d|
+    /// and the peak DCM error after `t_settle`.
+    fn simulate(k_zmp: f64, bias: Vector2<f64>, dx0: Vector2<f64>, dv0: Vector2<f64>, t_end: f64) -> (f64, f64, f64) {
+        let dcm_p = DcmControllerParameters::default();
+        let zc_p = ZmpComControllerParameters { k_zmp, ..Default::default() };
+        let b = dcm_p.time_constant();
+        let dt = zc_p.dt;
+        let mut dcm = DcmController::initialise(dcm_p).unwrap();
+        let mut zc = ZmpComController::initialise(zc_p).unwrap();
+        let reference = Reference { a: Vector2::new(0.02, 0.05), w: 2.0 * std::f64::consts::PI / 2.6, b };
+        let (x0, v0, _, _) = reference.at(0.0);
+        let (mut x, mut v) = (x0 + dx0, v0 + dv0);
+        let mut r_meas = x; // first measurement: no valid history; set equal to CoM
+        let mut peak_late = 0.0_f64;
+        let steps = (t_end / dt).round() as usize;
+        for k in 0..steps {
+            let t = k as f64 * dt;
+            let (xd, _vd, xid, xidd) = reference.at(t);
+            dcm.set_inputs(&DcmControllerInputs { dcm: x + b * v, dcm_desired: xid, dcm_velocity_desired: xidd })
+                .unwrap();
+            dcm.advance().unwrap();
+            zc.set_inputs(&ZmpComControllerInputs {
+                desired_zmp: dcm.desired_zmp(),
+                measured_zmp: r_meas,
+                measured_zmp_valid: k > 0,
+                com_position: x,
+                com_position_desired: xd,
+            })
+            .unwrap();
+            zc.advance().unwrap();
+            // Plant: realised ZMP = commanded + model error; exact LIP step with r held.
+            let r = x - b * b * zc.com_acceleration() + bias;
+            let (ch, sh) = ((dt / b).cosh(), (dt / b).sinh());
+            let (x_new, v_new) = (r + (x - r) * ch + v * (b * sh), (x - r) * (sh / b) + v * ch);
+            x = x_new;
+            v = v_new;
+            r_meas = r;
+            if t > 0.75 * t_end {
+                let (_, _, xid, _) = reference.at(t + dt);
+                peak_late = peak_late.max((x + b * v - xid).norm());
+            }
+        }
+        let (xd, _, xid, _) = reference.at(steps as f64 * dt);
+        ((x + b * v - xid).norm(), (x - xd).norm(), peak_late)
+    }
+
+    #[test]
+    fn closed_loop_stable_on_lip_after_push() {
+        // Push: +0.3 m/s lateral CoM velocity (≈ 10 N·s on 33 kg), no model error.
+        let (e_xi, e_x, peak) = simulate(3.5, Vector2::zeros(), Vector2::zeros(), Vector2::new(0.1, 0.3), 8.0);
+        assert!(e_xi < 1e-3 && e_x < 1e-3 && peak < 2e-3, "e_xi {e_xi} e_x {e_x} peak {peak}");
+    }
+
+    #[test]
+    fn integral_zmp_feedback_removes_model_error() {
+        let bias = Vector2::new(0.01, -0.008);
+        let (e_xi, e_x, _) = simulate(3.5, bias, Vector2::new(0.01, 0.0), Vector2::zeros(), 10.0);
+        assert!(e_xi < 1e-3 && e_x < 1e-3, "with k_zmp: e_xi {e_xi} e_x {e_x}");
+        // Without it the steady error is |d|/(k_dcm − 1 + k_com) (derived in the module doc).
+        let (e_xi0, _, _) = simulate(0.0, bias, Vector2::new(0.01, 0.0), Vector2::zeros(), 10.0);
+        let k = DcmControllerParameters::default().k_dcm;
+        let expected = bias.norm() / (k - 1.0 + ZmpComControllerParameters::default().k_com);
+        assert!((e_xi0 - expected).abs() < 0.15 * expected, "without k_zmp: {e_xi0} vs {expected}");
+    }
+
+    #[test]
+    fn offset_is_clamped_and_parameters_validated() {
+        let mut zc = ZmpComController::initialise(Default::default()).unwrap();
+        let inputs = ZmpComControllerInputs { measured_zmp: Vector2::new(1.0, -1.0), measured_zmp_valid: true, ..Default::default() };
+        for _ in 0..100_000 {
+            zc.set_inputs(&inputs).unwrap();
+            zc.advance().unwrap();
+        }
+        let lim = zc.parameters().zmp_offset_limit;
+        assert!((zc.zmp_offset() - Vector2::new(-lim, lim)).norm() < 1e-12);
+        let e = ZmpComController::initialise(ZmpComControllerParameters { k_zmp: -1.0, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().contains("k_zmp"));
+        let e = ZmpComController::initialise(ZmpComControllerParameters { dt: 0.0, ..Default::default() }).unwrap_err();
+        assert!(e.to_string().contains("dt"));
+    }
+}

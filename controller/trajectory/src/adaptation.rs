@@ -1,0 +1,313 @@
+//! Step position + timing adaptation QP (eq. 9–11), solved with clarabel.
+//!
+//! At time `t` in single support, with measured DCM `ξ0`, planned ZMP `r1 = r(t)`, stance toe
+//! ZMP `r2`, `m = (r1 + r2)/2` and the remaining time `T_rem` (σ = e^{T_rem/b}), the exact
+//! solution of (4) gives (9) as `ξ(T) = m + σ (ξ0 − m)` (crate doc). Unknowns, expressed in the
+//! **stance foot's yaw frame** `S` relative to `m` (the cost is isotropic and (9) is
+//! rotation-invariant, so this is the same QP, and the step region becomes a box):
+//!
+//! `x = [u (2), σ (1), g (2)]`, `u = S_R_W (r_T − m)`, `g = S_R_W γ_T`, `e = S_R_W (ξ0 − m)`.
+//!
+//! - equality (9): `u + g − σ e = 0` (2 rows, clarabel ZeroCone);
+//! - cost (10): `α1 |u − u_nom|² + α2 |g − g_nom|² + α3 (σ − σ_nom)²`;
+//! - bounds (11) (6 rows, NonnegativeCone): `u` in the box `(front, back, left, right)` around
+//!   `u_nom` (offsets of the landing foot), the inner lateral side further limited so the landing
+//!   foot stays at least `min_step_width` beside the stance foot (no leg crossing);
+//!   `σ_min = e^{max(T_nom − tol, T_min)/b} <= σ <= σ_max = e^{max(T_nom + tol, ·)/b}`, where
+//!   `T_nom` is the nominal remaining time, so both bounds shrink as the step progresses and the
+//!   step cannot end before `T_min` from now. With `tol = 0` σ is pinned to a ±1e-6 band.
+//!
+//! `r_T` is the ZMP at the start of the next step, i.e. the heel ZMP point of the landing foot;
+//! the footstep is `p = r_T − W_R_next · heel_offset` ([`crate::dcm::ZmpOffsets::footstep_from_heel`]).
+//!
+//! The solver is set up once (presolve and zero dropping off); each solve updates `q`, two
+//! entries of `A` (the `σ` column of (9)) and `b` in place. After the solve, `u` and `σ` are
+//! clamped to their bounds and `γ_T` is recomputed from (9), so the returned triple satisfies
+//! `ξ(T) = r_T + γ_T` to rounding error and the bounds exactly.
+//!
+//! Weights: with the anchor values (α1 = 1 /m², α2 = 100 /m², α3 = 0.035) and `σ ≈ 20` early in a
+//! step, `∂σ/∂T = σ/b` makes a 0.1 s timing change cost ≈ 3 while a 5 cm step change costs 0.0025:
+//! the step position adapts first, timing mostly late in the step or when the position bound is
+//! active. From the KKT conditions, unconstrained: `Δσ = −(α1/α3) e·Δu` and `Δg = (α1/α2) Δu`.
+//!
+//! | parameter | unit | default |
+//! |---|---|---|
+//! | `weight_footstep` (α1) | 1/m² | 1.0 |
+//! | `weight_dcm_offset` (α2) | 1/m² | 100.0 |
+//! | `weight_sigma` (α3) | – | 0.035 |
+//! | `region_left_landing` (front, back, left, right) | m | (0.08, 0.05, 0.07, 0.01) |
+//! | `region_right_landing` (front, back, left, right) | m | (0.08, 0.05, 0.01, 0.07) |
+//! | `min_step_width` | m | 0.13 |
+//! | `timing_tolerance` | s | 0.3 |
+//! | `min_remaining_time` | s | 0.05 |
+//! | `max_iterations` | – | 50 |
+
+use std::iter::zip;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::{Rotation2, Vector2};
+
+use crate::footsteps::{Foot, Footstep};
+use crate::{check_range, TrajectoryError};
+
+/// Parameters of the adaptation QP (table in the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepAdaptationParameters {
+    pub weight_footstep: f64,
+    pub weight_dcm_offset: f64,
+    pub weight_sigma: f64,
+    /// Region offsets (front, back, left, right) (m) for a left-foot landing, stance yaw frame.
+    pub region_left_landing: [f64; 4],
+    /// Region offsets (front, back, left, right) (m) for a right-foot landing.
+    pub region_right_landing: [f64; 4],
+    pub min_step_width: f64,
+    pub timing_tolerance: f64,
+    pub min_remaining_time: f64,
+    pub max_iterations: u32,
+}
+
+impl Default for StepAdaptationParameters {
+    fn default() -> Self {
+        Self {
+            weight_footstep: 1.0,
+            weight_dcm_offset: 100.0,
+            weight_sigma: 0.035,
+            region_left_landing: [0.08, 0.05, 0.07, 0.01],
+            region_right_landing: [0.08, 0.05, 0.01, 0.07],
+            min_step_width: 0.13,
+            timing_tolerance: 0.3,
+            min_remaining_time: 0.05,
+            max_iterations: 50,
+        }
+    }
+}
+
+impl StepAdaptationParameters {
+    pub fn validate(&self) -> Result<(), TrajectoryError> {
+        check_range("weight_footstep", self.weight_footstep, 1e-9, 1e9)?;
+        check_range("weight_dcm_offset", self.weight_dcm_offset, 1e-9, 1e9)?;
+        check_range("weight_sigma", self.weight_sigma, 1e-9, 1e9)?;
+        for v in self.region_left_landing {
+            check_range("region_left_landing", v, 0.0, 1.0)?;
+        }
+        for v in self.region_right_landing {
+            check_range("region_right_landing", v, 0.0, 1.0)?;
+        }
+        check_range("min_step_width", self.min_step_width, 0.0, 1.0)?;
+        check_range("timing_tolerance", self.timing_tolerance, 0.0, 2.0)?;
+        check_range("min_remaining_time", self.min_remaining_time, 1e-3, 1.0)?;
+        if self.max_iterations == 0 {
+            return Err(TrajectoryError::InvalidParameter { name: "max_iterations", value: 0.0, reason: "must be >= 1" });
+        }
+        Ok(())
+    }
+}
+
+/// One adaptation problem (world frame, m, s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptationProblem {
+    /// Measured DCM `ξ0`.
+    pub xi0_W: Vector2<f64>,
+    /// Planned ZMP now (`r1` of the remaining single support).
+    pub r_zmp_now_W: Vector2<f64>,
+    /// Stance toe ZMP `r2`.
+    pub r_toe_W: Vector2<f64>,
+    /// Stance footstep (its yaw defines the region frame).
+    pub stance: Footstep,
+    /// Nominal next footstep (landing foot, position, yaw).
+    pub next_nominal: Footstep,
+    /// Nominal next heel ZMP `r_T,nom`.
+    pub r_next_nominal_W: Vector2<f64>,
+    /// Nominal DCM offset `γ_nom = ξ_nom(T) − r_T,nom`.
+    pub gamma_nominal_W: Vector2<f64>,
+    /// Nominal remaining single-support time (s).
+    pub t_remaining_nominal: f64,
+    /// Heel ZMP offset of the landing foot (m, expressed in world), `r_T − p_next`.
+    pub heel_offset_next_W: Vector2<f64>,
+}
+
+/// Solver outcome.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AdaptationStatus {
+    /// Not solved yet (or outside single support).
+    Idle,
+    Solved,
+    /// Solver did not converge (clarabel status given); the nominal values are returned.
+    SolverFailed(SolverStatus),
+    /// An input was not finite; the nominal values are returned.
+    InvalidInput,
+}
+
+/// QP result (world frame). On failure, the nominal values and `status` say so.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptationResult {
+    pub status: AdaptationStatus,
+    /// Adapted next heel ZMP `r_T` (m).
+    pub r_T_W: Vector2<f64>,
+    /// `σ = e^{T_rem/b}`.
+    pub sigma: f64,
+    /// Adapted remaining single-support time (s).
+    pub t_remaining: f64,
+    /// Adapted DCM offset `γ_T` (m).
+    pub gamma_W: Vector2<f64>,
+    /// Bounds in force: `[σ_min, σ_max]`.
+    pub sigma_bounds: [f64; 2],
+    /// Interior-point iterations.
+    pub iterations: u32,
+}
+
+impl AdaptationResult {
+    pub fn solved(&self) -> bool {
+        self.status == AdaptationStatus::Solved
+    }
+}
+
+const NX: usize = 5;
+const NCON: usize = 8;
+/// nzval indices of the σ column entries in the two equality rows.
+const A_SIGMA_IDX: [usize; 2] = [6, 7];
+
+/// The QP, set up once; [`solve`](Self::solve) only updates its data (no allocation by this code).
+pub struct StepAdaptation {
+    params: StepAdaptationParameters,
+    b: f64,
+    solver: DefaultSolver<f64>,
+    q: [f64; NX],
+    bvec: [f64; NCON],
+    q_idx: [usize; NX],
+    b_idx: [usize; NCON],
+}
+
+impl StepAdaptation {
+    /// Sets the QP up. `b = sqrt(z0/g)` (s).
+    pub fn new(params: StepAdaptationParameters, b: f64) -> Result<Self, TrajectoryError> {
+        params.validate()?;
+        check_range("b", b, 1e-3, 10.0)?;
+        let (a1, a2, a3) = (params.weight_footstep, params.weight_dcm_offset, params.weight_sigma);
+        let p = CscMatrix::new(NX, NX, vec![0, 1, 2, 3, 4, 5], vec![0, 1, 2, 3, 4], vec![2.0 * a1, 2.0 * a1, 2.0 * a3, 2.0 * a2, 2.0 * a2]);
+        // Columns u_x, u_y, σ, g_x, g_y; rows 0-1 eq. (9), 2: u_x<=, 3: u_y<=, 4: -u_x<=, 5: -u_y<=, 6: σ<=, 7: -σ<=.
+        let a = CscMatrix::new(
+            NCON,
+            NX,
+            vec![0, 3, 6, 10, 11, 12],
+            vec![0, 2, 4, 1, 3, 5, 0, 1, 6, 7, 0, 1],
+            vec![1.0, 1.0, -1.0, 1.0, 1.0, -1.0, -0.05, -0.05, 1.0, -1.0, 1.0, 1.0],
+        );
+        let q = [0.0; NX];
+        let bvec = [0.0, 0.0, 0.1, 0.1, 0.1, 0.1, 30.0, -1.0];
+        let cones = [SupportedConeT::ZeroConeT(2), SupportedConeT::NonnegativeConeT(6)];
+        let settings = DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            max_iter: params.max_iterations,
+            ..DefaultSettings::default()
+        };
+        let solver = DefaultSolver::new(&p, &q, &a, &bvec, &cones, settings).map_err(|e| TrajectoryError::SolverSetup(format!("{e:?}")))?;
+        if !solver.is_data_update_allowed() {
+            return Err(TrajectoryError::SolverSetup("clarabel does not allow data updates".into()));
+        }
+        Ok(Self { params, b, solver, q, bvec, q_idx: [0, 1, 2, 3, 4], b_idx: [0, 1, 2, 3, 4, 5, 6, 7] })
+    }
+
+    pub fn parameters(&self) -> &StepAdaptationParameters {
+        &self.params
+    }
+
+    /// `[σ_min, σ_max]` for a nominal remaining time (see module doc).
+    pub fn sigma_bounds(&self, t_remaining_nominal: f64) -> [f64; 2] {
+        let tol = self.params.timing_tolerance;
+        let t_lo = (t_remaining_nominal - tol).max(self.params.min_remaining_time);
+        let t_hi = (t_remaining_nominal + tol).max(t_lo);
+        let (mut lo, mut hi) = ((t_lo / self.b).exp(), (t_hi / self.b).exp());
+        if hi - lo < 1e-6 * lo {
+            let c = 0.5 * (lo + hi);
+            lo = c * (1.0 - 1e-6);
+            hi = c * (1.0 + 1e-6);
+        }
+        [lo, hi]
+    }
+
+    /// Box for `u` (stance frame, relative to `m`): `[[x_lo, x_hi], [y_lo, y_hi]]`.
+    fn u_box(&self, pb: &AdaptationProblem, s_R_w: &Rotation2<f64>, m: Vector2<f64>, u_nom: Vector2<f64>) -> [[f64; 2]; 2] {
+        let reg = match pb.next_nominal.foot {
+            Foot::Left => self.params.region_left_landing,
+            Foot::Right => self.params.region_right_landing,
+        };
+        let mut bx = [[u_nom.x - reg[1], u_nom.x + reg[0]], [u_nom.y - reg[3], u_nom.y + reg[2]]];
+        // No leg crossing: side * lateral(p_land − p_stance) >= min_step_width, p_land = r_T − heel.
+        let side = pb.next_nominal.foot.side();
+        let limit = (s_R_w * (pb.stance.p_W + pb.heel_offset_next_W - m)).y + side * self.params.min_step_width;
+        if side > 0.0 {
+            bx[1][0] = bx[1][0].max(limit.min(u_nom.y));
+        } else {
+            bx[1][1] = bx[1][1].min(limit.max(u_nom.y));
+        }
+        bx
+    }
+
+    /// The nominal values as a result (used on failure, and as the no-disturbance solution).
+    fn nominal(&self, pb: &AdaptationProblem, status: AdaptationStatus) -> AdaptationResult {
+        let t = pb.t_remaining_nominal.max(0.0);
+        AdaptationResult {
+            status,
+            r_T_W: pb.r_next_nominal_W,
+            sigma: (t / self.b).exp(),
+            t_remaining: t,
+            gamma_W: pb.gamma_nominal_W,
+            sigma_bounds: self.sigma_bounds(t),
+            iterations: 0,
+        }
+    }
+
+    /// Solves the QP for one control cycle. Never returns NaN: on bad input or solver failure
+    /// the nominal values are returned with the status saying so.
+    pub fn solve(&mut self, pb: &AdaptationProblem) -> AdaptationResult {
+        let finite2 = |v: &Vector2<f64>| v.x.is_finite() && v.y.is_finite();
+        let ok = [pb.xi0_W, pb.r_zmp_now_W, pb.r_toe_W, pb.stance.p_W, pb.next_nominal.p_W, pb.r_next_nominal_W, pb.gamma_nominal_W, pb.heel_offset_next_W]
+            .iter()
+            .all(finite2)
+            && pb.stance.yaw.is_finite()
+            && pb.t_remaining_nominal.is_finite();
+        if !ok {
+            return self.nominal(pb, AdaptationStatus::InvalidInput);
+        }
+        let (a1, a2, a3) = (self.params.weight_footstep, self.params.weight_dcm_offset, self.params.weight_sigma);
+        let s_R_w = Rotation2::new(pb.stance.yaw).inverse();
+        let m = 0.5 * (pb.r_zmp_now_W + pb.r_toe_W);
+        let e = s_R_w * (pb.xi0_W - m);
+        let u_nom = s_R_w * (pb.r_next_nominal_W - m);
+        let g_nom = s_R_w * pb.gamma_nominal_W;
+        let sigma_nom = (pb.t_remaining_nominal.max(0.0) / self.b).exp();
+        let sb = self.sigma_bounds(pb.t_remaining_nominal);
+        let ub = self.u_box(pb, &s_R_w, m, u_nom);
+
+        self.q = [-2.0 * a1 * u_nom.x, -2.0 * a1 * u_nom.y, -2.0 * a3 * sigma_nom, -2.0 * a2 * g_nom.x, -2.0 * a2 * g_nom.y];
+        self.bvec = [0.0, 0.0, ub[0][1], ub[1][1], -ub[0][0], -ub[1][0], sb[1], -sb[0]];
+        let a_vals = [-e.x, -e.y];
+        let upd = self
+            .solver
+            .update_q(&zip(self.q_idx.iter(), self.q.iter()))
+            .and_then(|_| self.solver.update_b(&zip(self.b_idx.iter(), self.bvec.iter())))
+            .and_then(|_| self.solver.update_A(&zip(A_SIGMA_IDX.iter(), a_vals.iter())));
+        if upd.is_err() {
+            return self.nominal(pb, AdaptationStatus::SolverFailed(SolverStatus::Unsolved));
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        let status = sol.status;
+        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) || !sol.x.iter().all(|v| v.is_finite()) {
+            let mut r = self.nominal(pb, AdaptationStatus::SolverFailed(status));
+            r.iterations = sol.iterations;
+            return r;
+        }
+        let u = Vector2::new(sol.x[0].clamp(ub[0][0], ub[0][1]), sol.x[1].clamp(ub[1][0], ub[1][1]));
+        let sigma = sol.x[2].clamp(sb[0], sb[1]);
+        let w_R_s = s_R_w.inverse();
+        let r_t = m + w_R_s * u;
+        // Exact (9): γ_T = m + σ (ξ0 − m) − r_T.
+        let gamma = m + sigma * (pb.xi0_W - m) - r_t;
+        AdaptationResult { status: AdaptationStatus::Solved, r_T_W: r_t, sigma, t_remaining: self.b * sigma.ln(), gamma_W: gamma, sigma_bounds: sb, iterations: sol.iterations }
+    }
+}

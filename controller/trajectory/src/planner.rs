@@ -1,0 +1,612 @@
+//! `WalkingPlanner`: the trajectory-optimisation component called every control period.
+//!
+//! Usage (BipedalLocomotion style):
+//! ```text
+//! let mut planner = WalkingPlanner::initialise(WalkingPlannerParameters::default())?;
+//! planner.start_walking(t0, &initial_state, &PathShape::Straight)?;   // or planner.stand(t0, &initial_state)?
+//! loop {
+//!     planner.set_input(t, p_W_dcm_measured);   // time (s), measured DCM (m, world x-y)
+//!     planner.advance()?;                       // no allocation
+//!     let out: &PlannerOutput = planner.output();
+//! }
+//! ```
+//!
+//! Timeline (K steps, see [`crate::dcm`]): initial double support (ZMP from the CoM projection to
+//! the first stance heel) → for each step k: single support on `C_k` (swing `C_{k−1} → C_{k+1}`),
+//! double support → final transfer to the midpoint of the final feet → rest.
+//!
+//! Step adaptation, every control cycle of single support (if enabled and more than
+//! `min_remaining_time` of single support remains): the QP of [`crate::adaptation`] is solved with
+//! the measured DCM. Its nominal values are those of the plan at the start of the current single
+//! support (step-nominal), so the problem is the same every cycle of the step.
+//! **Push detection rule**: if `|ξ_meas − ξ_d|` exceeds `push_threshold` in x or in y (world)
+//! continuously for at least `push_detection_time`, the adaptation becomes active and stays
+//! active until touch-down. While active, every solved QP is applied: the next footstep becomes
+//! the adapted one, every later footstep is shifted by the same displacement, every later time by
+//! the landing-time change; the current single support restarts now from the current planned ZMP
+//! over the adapted remaining time; the ZMP/DCM plan is recomputed backwards from rest and the
+//! CoM forwards from the current CoM reference (CoM continuous; the desired DCM moves to the one
+//! consistent with the adapted plan, i.e. next to the measured one); the swing foot is re-planned
+//! from its current position, velocity and acceleration. The double support after the step uses
+//! the adapted footstep and timing. At touch-down the adapted plan becomes the nominal.
+//! A solver failure or non-finite input keeps the plan in force (nominal, or the last adapted
+//! one) and raises `solver_fault`; no NaN is ever written to the plan.
+//!
+//! | parameter | unit | default |
+//! |---|---|---|
+//! | `com_height` (z0) | m | 0.53 |
+//! | `gravity` | m/s² | 9.81 |
+//! | `step_duration` (single + double support) | s | 1.3 |
+//! | `double_support_ratio` (T_ds / T_ss, "switch-over/swing ratio") | – | 0.8 |
+//! | `initial_transfer_duration` | s | 1.0 |
+//! | `final_transfer_duration` | s | 1.0 |
+//! | `zmp.heel_x` (r1, sole frame) | m | −0.02 |
+//! | `zmp.toe_x` (r2, sole frame) | m | 0.05 |
+//! | `zmp.inward_y` | m | 0.0 |
+//! | `adaptation_enabled` | – | true |
+//! | `push_threshold` | m | 0.02 |
+//! | `push_detection_time` | s | 0.01 |
+//! | `footsteps.*` | | see [`crate::footsteps`] |
+//! | `swing.*` | | see [`crate::swing`] |
+//! | `adaptation.*` | | see [`crate::adaptation`] |
+
+use nalgebra::{Isometry3, Vector2, Vector3};
+
+use crate::adaptation::{AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters};
+use crate::dcm::{DcmPlan, DcmState, Schedule, SegmentKind, ZmpOffsets};
+use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
+use crate::swing::{FootState, SwingParameters, SwingTrajectory};
+use crate::{check_range, TrajectoryError};
+
+/// Planner parameters (table in the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkingPlannerParameters {
+    pub com_height: f64,
+    pub gravity: f64,
+    pub step_duration: f64,
+    pub double_support_ratio: f64,
+    pub initial_transfer_duration: f64,
+    pub final_transfer_duration: f64,
+    pub zmp: ZmpOffsets,
+    pub adaptation_enabled: bool,
+    pub push_threshold: f64,
+    pub push_detection_time: f64,
+    pub footsteps: FootstepPlannerParameters,
+    pub swing: SwingParameters,
+    pub adaptation: StepAdaptationParameters,
+}
+
+impl Default for WalkingPlannerParameters {
+    fn default() -> Self {
+        Self {
+            com_height: 0.53,
+            gravity: 9.81,
+            step_duration: 1.3,
+            double_support_ratio: 0.8,
+            initial_transfer_duration: 1.0,
+            final_transfer_duration: 1.0,
+            zmp: ZmpOffsets { heel_x: -0.02, toe_x: 0.05, inward_y: 0.0 },
+            adaptation_enabled: true,
+            push_threshold: 0.02,
+            push_detection_time: 0.01,
+            footsteps: FootstepPlannerParameters::default(),
+            swing: SwingParameters::default(),
+            adaptation: StepAdaptationParameters::default(),
+        }
+    }
+}
+
+impl WalkingPlannerParameters {
+    /// Checks every parameter; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), TrajectoryError> {
+        check_range("com_height", self.com_height, 0.05, 5.0)?;
+        check_range("gravity", self.gravity, 0.1, 100.0)?;
+        check_range("step_duration", self.step_duration, 0.2, 10.0)?;
+        check_range("double_support_ratio", self.double_support_ratio, 0.05, 5.0)?;
+        check_range("initial_transfer_duration", self.initial_transfer_duration, 0.2, 10.0)?;
+        check_range("final_transfer_duration", self.final_transfer_duration, 0.1, 10.0)?;
+        check_range("zmp.heel_x", self.zmp.heel_x, -0.5, 0.5)?;
+        check_range("zmp.toe_x", self.zmp.toe_x, self.zmp.heel_x + 1e-4, 0.5)?;
+        check_range("zmp.inward_y", self.zmp.inward_y, -0.2, 0.2)?;
+        check_range("push_threshold", self.push_threshold, 0.0, 1.0)?;
+        check_range("push_detection_time", self.push_detection_time, 0.0, 1.0)?;
+        self.footsteps.validate()?;
+        self.swing.validate()?;
+        self.adaptation.validate()?;
+        if self.single_support_duration() <= self.adaptation.min_remaining_time {
+            return Err(TrajectoryError::InvalidParameter {
+                name: "step_duration",
+                value: self.step_duration,
+                reason: "single support must be longer than adaptation.min_remaining_time",
+            });
+        }
+        Ok(())
+    }
+    /// `b = sqrt(z0/g)` (s).
+    pub fn b(&self) -> f64 {
+        (self.com_height / self.gravity).sqrt()
+    }
+    /// `T_ss = step_duration / (1 + ratio)` (s).
+    pub fn single_support_duration(&self) -> f64 {
+        self.step_duration / (1.0 + self.double_support_ratio)
+    }
+    /// `T_ds = ratio · T_ss` (s).
+    pub fn double_support_duration(&self) -> f64 {
+        self.double_support_ratio * self.single_support_duration()
+    }
+}
+
+/// Standing pose the walk (or stand) starts from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InitialState {
+    pub world_T_left_sole: Isometry3<f64>,
+    pub world_T_right_sole: Isometry3<f64>,
+    /// Initial CoM (m, world); only x-y are used (the height is `com_height` above the ground).
+    pub p_W_com: Vector3<f64>,
+}
+
+/// Gait phase at the current tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GaitPhase {
+    /// Not started.
+    Idle,
+    /// Stand mode: no steps.
+    Standing,
+    InitialDoubleSupport,
+    /// Single support of step `step` on `stance`.
+    SingleSupport { step: usize, stance: Foot },
+    /// Double support after step `step`.
+    DoubleSupport { step: usize },
+    FinalDoubleSupport,
+    /// Walk finished, at rest.
+    Finished,
+}
+
+/// Reference of one foot (sole frame), world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootReference {
+    pub in_contact: bool,
+    /// Smooth share of the vertical load in [0, 1] (sums to 1 over both feet).
+    pub contact_weight: f64,
+    pub world_T_sole: Isometry3<f64>,
+    /// Linear velocity (m/s) and angular velocity (rad/s), world frame.
+    pub v_W: Vector3<f64>,
+    pub omega_W: Vector3<f64>,
+    /// Linear (m/s²) and angular (rad/s²) acceleration, world frame.
+    pub a_W: Vector3<f64>,
+    pub alpha_W: Vector3<f64>,
+}
+
+impl FootReference {
+    fn from_state(s: &FootState, in_contact: bool, contact_weight: f64) -> Self {
+        Self {
+            in_contact,
+            contact_weight,
+            world_T_sole: s.world_T_sole(),
+            v_W: s.v_W,
+            omega_W: Vector3::new(0.0, 0.0, s.yaw_rate),
+            a_W: s.a_W,
+            alpha_W: Vector3::new(0.0, 0.0, s.yaw_acc),
+        }
+    }
+}
+
+/// Everything the controller needs for one tick (world frame, SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerOutput {
+    pub time: f64,
+    pub phase: GaitPhase,
+    /// Desired DCM ξ_d and ξ̇_d (m, m/s, x-y).
+    pub p_W_dcm: Vector2<f64>,
+    pub v_W_dcm: Vector2<f64>,
+    /// Desired ZMP and its rate (m, m/s, x-y).
+    pub p_W_zmp: Vector2<f64>,
+    pub v_W_zmp: Vector2<f64>,
+    /// CoM reference at constant height `ground + com_height` (m, m/s, m/s²).
+    pub p_W_com: Vector3<f64>,
+    pub v_W_com: Vector3<f64>,
+    pub a_W_com: Vector3<f64>,
+    pub left: FootReference,
+    pub right: FootReference,
+    /// Stance footstep (single support), or the trailing foot (double support).
+    pub stance_footstep: Footstep,
+    /// Next footstep: nominal (start of this step) and the plan in force (adapted when active).
+    pub next_footstep_nominal: Option<Footstep>,
+    pub next_footstep_adapted: Option<Footstep>,
+    /// Single-support duration of the current step: nominal and in force (s).
+    pub step_duration_nominal: f64,
+    pub step_duration_adapted: f64,
+    /// Touch-down time of the current step: nominal and in force (s).
+    pub landing_time_nominal: f64,
+    pub landing_time_adapted: f64,
+    /// DCM offset γ_T = ξ(T) − r_T: nominal and of the last QP solution (m).
+    pub dcm_offset_nominal: Vector2<f64>,
+    pub dcm_offset_adapted: Vector2<f64>,
+    /// The adapted plan replaced the nominal in this step.
+    pub adaptation_active: bool,
+    /// Latest QP outcome (solved every single-support cycle while enabled).
+    pub solver_status: AdaptationStatus,
+    /// Latest QP result (nominal values when not solved).
+    pub qp: Option<AdaptationResult>,
+    /// The last QP failed or had non-finite input (the plan in force was kept).
+    pub solver_fault: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Idle,
+    Standing,
+    Walking,
+}
+
+/// The trajectory-optimisation component (see module doc).
+pub struct WalkingPlanner {
+    params: WalkingPlannerParameters,
+    b: f64,
+    mode: Mode,
+    schedule: Schedule,
+    nominal: Schedule,
+    plan: DcmPlan,
+    swing: Option<SwingTrajectory>,
+    qp: StepAdaptation,
+    current_step: usize,
+    gamma_nominal: Vector2<f64>,
+    push_timer: f64,
+    adaptation_enabled: bool,
+    adaptation_active: bool,
+    last_qp: Option<AdaptationResult>,
+    ground_z: f64,
+    initial_feet: [Footstep; 2],
+    input_t: f64,
+    input_xi: Vector2<f64>,
+    last_t: Option<f64>,
+    output: PlannerOutput,
+}
+
+fn footstep_of(foot: Foot, iso: &Isometry3<f64>) -> Footstep {
+    Footstep { foot, p_W: iso.translation.vector.xy(), yaw: iso.rotation.euler_angles().2 }
+}
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+}
+
+impl WalkingPlanner {
+    /// Validates the parameters and sets the QP up.
+    pub fn initialise(params: WalkingPlannerParameters) -> Result<Self, TrajectoryError> {
+        params.validate()?;
+        let b = params.b();
+        let qp = StepAdaptation::new(params.adaptation, b)?;
+        let idle_foot = Footstep { foot: Foot::Left, p_W: Vector2::zeros(), yaw: 0.0 };
+        let schedule = Schedule::nominal(Vec::new(), &params.zmp, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let plan = DcmPlan::standing(b, params.zmp, 0.0, Vector2::zeros());
+        let foot0 = FootReference::from_state(&FootState::at_rest(&idle_foot, 0.0), false, 0.0);
+        let output = PlannerOutput {
+            time: 0.0,
+            phase: GaitPhase::Idle,
+            p_W_dcm: Vector2::zeros(),
+            v_W_dcm: Vector2::zeros(),
+            p_W_zmp: Vector2::zeros(),
+            v_W_zmp: Vector2::zeros(),
+            p_W_com: Vector3::zeros(),
+            v_W_com: Vector3::zeros(),
+            a_W_com: Vector3::zeros(),
+            left: foot0,
+            right: foot0,
+            stance_footstep: idle_foot,
+            next_footstep_nominal: None,
+            next_footstep_adapted: None,
+            step_duration_nominal: 0.0,
+            step_duration_adapted: 0.0,
+            landing_time_nominal: 0.0,
+            landing_time_adapted: 0.0,
+            dcm_offset_nominal: Vector2::zeros(),
+            dcm_offset_adapted: Vector2::zeros(),
+            adaptation_active: false,
+            solver_status: AdaptationStatus::Idle,
+            qp: None,
+            solver_fault: false,
+        };
+        Ok(Self {
+            params,
+            b,
+            mode: Mode::Idle,
+            nominal: schedule.clone(),
+            schedule,
+            plan,
+            swing: None,
+            qp,
+            current_step: 0,
+            gamma_nominal: Vector2::zeros(),
+            push_timer: 0.0,
+            adaptation_enabled: params.adaptation_enabled,
+            adaptation_active: false,
+            last_qp: None,
+            ground_z: 0.0,
+            initial_feet: [idle_foot, idle_foot],
+            input_t: 0.0,
+            input_xi: Vector2::zeros(),
+            last_t: None,
+            output,
+        })
+    }
+
+    pub fn parameters(&self) -> &WalkingPlannerParameters {
+        &self.params
+    }
+
+    fn reset_state(&mut self, initial: &InitialState) -> Result<Vector2<f64>, TrajectoryError> {
+        let finite = initial.world_T_left_sole.translation.vector.iter().chain(initial.world_T_right_sole.translation.vector.iter()).chain(initial.p_W_com.iter()).all(|v| v.is_finite())
+            && initial.world_T_left_sole.rotation.coords.iter().chain(initial.world_T_right_sole.rotation.coords.iter()).all(|v| v.is_finite());
+        if !finite {
+            return Err(TrajectoryError::InvalidInput { name: "initial_state", reason: "not finite" });
+        }
+        self.ground_z = 0.5 * (initial.world_T_left_sole.translation.z + initial.world_T_right_sole.translation.z);
+        self.initial_feet = [footstep_of(Foot::Left, &initial.world_T_left_sole), footstep_of(Foot::Right, &initial.world_T_right_sole)];
+        self.current_step = 0;
+        self.swing = None;
+        self.push_timer = 0.0;
+        self.adaptation_active = false;
+        self.last_qp = None;
+        self.last_t = None;
+        Ok(initial.p_W_com.xy())
+    }
+
+    /// Stand mode: no steps; ZMP = DCM = CoM ground projection of `initial`. Allocates.
+    pub fn stand(&mut self, t0: f64, initial: &InitialState) -> Result<(), TrajectoryError> {
+        let x0 = self.reset_state(initial)?;
+        self.plan = DcmPlan::standing(self.b, self.params.zmp, t0, x0);
+        self.mode = Mode::Standing;
+        self.input_t = t0;
+        self.input_xi = x0;
+        self.advance()
+    }
+
+    /// Plans a walk from `initial` along `path` starting at `t_start` (s). Allocates.
+    pub fn start_walking(&mut self, t_start: f64, initial: &InitialState, path: &PathShape) -> Result<(), TrajectoryError> {
+        if !t_start.is_finite() {
+            return Err(TrajectoryError::InvalidInput { name: "t_start", reason: "not finite" });
+        }
+        let x0 = self.reset_state(initial)?;
+        let [l, r] = self.initial_feet;
+        let contacts = plan_footsteps(&self.params.footsteps, path, &l, &r)?;
+        let p = &self.params;
+        let schedule = Schedule::nominal(contacts, &p.zmp, t_start, p.initial_transfer_duration, p.single_support_duration(), p.double_support_duration(), p.final_transfer_duration);
+        self.plan = DcmPlan::new(self.b, p.zmp, &schedule, x0)?;
+        self.nominal = schedule.clone();
+        self.schedule = schedule;
+        self.mode = Mode::Walking;
+        self.input_t = t_start;
+        self.input_xi = x0;
+        self.advance()
+    }
+
+    /// Switches the step adaptation on or off (takes effect at the next tick).
+    pub fn set_adaptation_enabled(&mut self, enabled: bool) {
+        self.adaptation_enabled = enabled;
+        if !enabled {
+            self.adaptation_active = false;
+        }
+    }
+
+    /// Inputs of this tick: time `t` (s) and measured DCM `p_W_dcm` (m, world x-y).
+    pub fn set_input(&mut self, t: f64, p_W_dcm_measured: Vector2<f64>) {
+        self.input_t = t;
+        self.input_xi = p_W_dcm_measured;
+    }
+
+    /// Outputs of the last [`advance`](Self::advance).
+    pub fn output(&self) -> &PlannerOutput {
+        &self.output
+    }
+
+    /// The contacts in force `C_0..C_{K+1}` (adapted ones included).
+    pub fn contacts(&self) -> &[Footstep] {
+        &self.schedule.contacts
+    }
+
+    /// The ZMP/DCM/CoM plan in force.
+    pub fn dcm_plan(&self) -> &DcmPlan {
+        &self.plan
+    }
+
+    /// Landing (end of single support) time of step `k` in the plan in force.
+    pub fn landing_time(&self, k: usize) -> Option<f64> {
+        (k >= 1 && k < self.schedule.ss_t0.len()).then(|| self.schedule.ss_end(k))
+    }
+
+    /// One control period: updates the plan (step adaptation) and the outputs. No allocation.
+    pub fn advance(&mut self) -> Result<(), TrajectoryError> {
+        let t = self.input_t;
+        if !t.is_finite() {
+            return Err(TrajectoryError::InvalidInput { name: "t", reason: "not finite" });
+        }
+        let dt = self.last_t.map_or(0.0, |tl| (t - tl).max(0.0));
+        self.last_t = Some(t);
+        match self.mode {
+            Mode::Idle => Err(TrajectoryError::NotReady("advance called before stand() or start_walking()")),
+            Mode::Standing => {
+                self.write_output(t, GaitPhase::Standing);
+                Ok(())
+            }
+            Mode::Walking => {
+                let j = self.plan.segment_at(t);
+                let kind = self.plan.segments[j].kind;
+                if let SegmentKind::SingleSupport { step } = kind {
+                    if step != self.current_step {
+                        self.start_step(step);
+                    }
+                    self.adapt(step, t, dt);
+                }
+                let phase = match kind {
+                    SegmentKind::InitialTransfer => GaitPhase::InitialDoubleSupport,
+                    SegmentKind::SingleSupport { step } => GaitPhase::SingleSupport { step, stance: self.schedule.contacts[step].foot },
+                    SegmentKind::DoubleSupport { step } => GaitPhase::DoubleSupport { step },
+                    SegmentKind::FinalTransfer => GaitPhase::FinalDoubleSupport,
+                    SegmentKind::Hold => GaitPhase::Finished,
+                };
+                self.write_output(t, phase);
+                Ok(())
+            }
+        }
+    }
+
+    /// Start of the single support of step `k`: the plan in force becomes the step-nominal.
+    fn start_step(&mut self, k: usize) {
+        self.current_step = k;
+        self.nominal.clone_from(&self.schedule);
+        let ss = &self.plan.segments[DcmPlan::ss_index(k)];
+        let xi_end = ss.dcm(ss.duration).0;
+        self.gamma_nominal = xi_end - self.params.zmp.heel_W(&self.schedule.contacts[k + 1]);
+        self.push_timer = 0.0;
+        self.adaptation_active = false;
+        self.last_qp = None;
+        let c = &self.schedule.contacts;
+        self.swing = Some(SwingTrajectory::new(self.params.swing, &c[k - 1], &c[k + 1], self.schedule.ss_t0[k], self.schedule.ss_end(k), self.ground_z));
+    }
+
+    fn adapt(&mut self, k: usize, t: f64, dt: f64) {
+        if !self.adaptation_enabled {
+            self.last_qp = None;
+            return;
+        }
+        if self.schedule.ss_end(k) - t < self.params.adaptation.min_remaining_time {
+            return; // frozen: too close to touch-down; the last solution stays in force
+        }
+        let now = self.plan.evaluate(t);
+        let z = self.params.zmp;
+        let next_nom = self.nominal.contacts[k + 1];
+        let r_next_nom = z.heel_W(&next_nom);
+        let pb = AdaptationProblem {
+            xi0_W: self.input_xi,
+            r_zmp_now_W: now.p_zmp,
+            r_toe_W: z.toe_W(&self.schedule.contacts[k]),
+            stance: self.schedule.contacts[k],
+            next_nominal: next_nom,
+            r_next_nominal_W: r_next_nom,
+            gamma_nominal_W: self.gamma_nominal,
+            t_remaining_nominal: self.nominal.ss_end(k) - t,
+            heel_offset_next_W: r_next_nom - next_nom.p_W,
+        };
+        let res = self.qp.solve(&pb);
+        self.last_qp = Some(res);
+        // Push detection (module doc).
+        let err = self.input_xi - now.p_dcm;
+        let thr = self.params.push_threshold;
+        let finite = self.input_xi.x.is_finite() && self.input_xi.y.is_finite();
+        if finite && (err.x.abs() > thr || err.y.abs() > thr) {
+            self.push_timer += dt;
+            if self.push_timer >= self.params.push_detection_time {
+                self.adaptation_active = true;
+            }
+        } else {
+            self.push_timer = 0.0;
+        }
+        if self.adaptation_active && res.solved() {
+            self.apply(k, t, &now, &res);
+        }
+    }
+
+    /// Re-plans from an adapted (r_T, T_rem, γ_T) at time `t` (module doc). No allocation.
+    fn apply(&mut self, k: usize, t: f64, now: &DcmState, res: &AdaptationResult) {
+        let z = self.params.zmp;
+        let next_nom = self.nominal.contacts[k + 1];
+        let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
+        let delta = next.p_W - next_nom.p_W;
+        let t_land = t + res.t_remaining;
+        let dt_land = t_land - self.nominal.ss_end(k);
+        let kk = self.schedule.steps();
+        for j in (k + 1)..self.schedule.contacts.len() {
+            self.schedule.contacts[j].p_W = self.nominal.contacts[j].p_W + delta;
+        }
+        for j in (k + 1)..=kk {
+            self.schedule.ss_t0[j] = self.nominal.ss_t0[j] + dt_land;
+            self.schedule.ss_zmp_start[j] = z.heel_W(&self.schedule.contacts[j]);
+        }
+        self.schedule.ss_t0[k] = t;
+        self.schedule.ss_duration[k] = res.t_remaining;
+        self.schedule.ss_zmp_start[k] = now.p_zmp;
+        self.plan.rebuild_from(&self.schedule, k);
+        self.plan.propagate_com(DcmPlan::ss_index(k), now.p_com);
+        if let Some(sw) = self.swing.as_mut() {
+            sw.replan(t, &self.schedule.contacts[k + 1], t_land);
+        }
+    }
+
+    fn write_output(&mut self, t: f64, phase: GaitPhase) {
+        let s = self.plan.evaluate(t);
+        let o = &mut self.output;
+        o.time = t;
+        o.phase = phase;
+        o.p_W_dcm = s.p_dcm;
+        o.v_W_dcm = s.v_dcm;
+        o.p_W_zmp = s.p_zmp;
+        o.v_W_zmp = s.v_zmp;
+        let zc = self.ground_z + self.params.com_height;
+        o.p_W_com = Vector3::new(s.p_com.x, s.p_com.y, zc);
+        o.v_W_com = Vector3::new(s.v_com.x, s.v_com.y, 0.0);
+        o.a_W_com = Vector3::new(s.a_com.x, s.a_com.y, 0.0);
+        o.adaptation_active = self.adaptation_active;
+        o.qp = self.last_qp;
+        o.solver_status = self.last_qp.map_or(AdaptationStatus::Idle, |r| r.status);
+        o.solver_fault = matches!(o.solver_status, AdaptationStatus::SolverFailed(_) | AdaptationStatus::InvalidInput);
+        let gz = self.ground_z;
+        let seg = &self.plan.segments[s.segment];
+        let x = ((t - seg.t0) / seg.duration).clamp(0.0, 1.0);
+        if self.mode == Mode::Standing {
+            let [l, r] = self.initial_feet;
+            o.left = FootReference::from_state(&FootState::at_rest(&l, gz), true, 0.5);
+            o.right = FootReference::from_state(&FootState::at_rest(&r, gz), true, 0.5);
+            o.stance_footstep = l;
+            o.next_footstep_nominal = None;
+            o.next_footstep_adapted = None;
+            return;
+        }
+        let c = &self.schedule.contacts;
+        let kk = self.schedule.steps();
+        // (trailing contact, leading contact, weight of the leading one, swing?)
+        let (a, bidx, w_lead, swinging) = match seg.kind {
+            SegmentKind::InitialTransfer => (0, 1, 0.5 + 0.5 * smoothstep(x), false),
+            SegmentKind::SingleSupport { step } => (step - 1, step, 1.0, true),
+            SegmentKind::DoubleSupport { step } => (step, step + 1, smoothstep(x), false),
+            SegmentKind::FinalTransfer => (kk, kk + 1, 0.5 * smoothstep(x), false),
+            SegmentKind::Hold => (kk, kk + 1, 0.5, false),
+        };
+        let (fa, fb) = (c[a], c[bidx]);
+        let sa = match (swinging, self.swing.as_ref()) {
+            (true, Some(sw)) => sw.evaluate(t),
+            _ => FootState::at_rest(&fa, gz),
+        };
+        let ra = FootReference::from_state(&sa, !swinging, 1.0 - w_lead);
+        let rb = FootReference::from_state(&FootState::at_rest(&fb, gz), true, w_lead);
+        if fa.foot == Foot::Left {
+            o.left = ra;
+            o.right = rb;
+        } else {
+            o.left = rb;
+            o.right = ra;
+        }
+        let k = self.current_step;
+        match seg.kind {
+            SegmentKind::SingleSupport { step } => {
+                o.stance_footstep = c[step];
+                o.next_footstep_nominal = Some(self.nominal.contacts[step + 1]);
+                o.next_footstep_adapted = Some(c[step + 1]);
+            }
+            _ => {
+                o.stance_footstep = fa;
+                o.next_footstep_nominal = None;
+                o.next_footstep_adapted = None;
+            }
+        }
+        if k >= 1 {
+            o.step_duration_nominal = self.nominal.ss_duration[k];
+            o.landing_time_nominal = self.nominal.ss_end(k);
+            o.landing_time_adapted = self.schedule.ss_end(k);
+            o.step_duration_adapted = o.landing_time_adapted - self.nominal.ss_t0[k];
+            o.dcm_offset_nominal = self.gamma_nominal;
+            o.dcm_offset_adapted = self.last_qp.filter(|r| r.solved()).map_or(self.gamma_nominal, |r| r.gamma_W);
+        }
+    }
+}

@@ -1,0 +1,567 @@
+//! MJCF generation from the iCub URDF (through urdf-rs), with exact URDF inertias.
+//!
+//! Structure of the generated model:
+//! - one `<body>` per URDF link that has mass or children, named as the link; a `<freejoint>`
+//!   on the root link (`root_link`); massless leaf links (sensor frames, `l_sole`, `r_sole`, ...)
+//!   become `<site>`s of their parent body, named as the link;
+//! - the actuated joints (default: the 23 of [`icub_model::WALKING_JOINTS`]) become hinge
+//!   (or slide) joints with the URDF axis and limits, each driven by a `<motor>` whose
+//!   ctrlrange is the URDF effort limit; every other joint is welded (the child body is
+//!   attached without a joint, rotated by its configured position, default 0);
+//! - `<inertial pos quat mass diaginertia>` exactly from the URDF: the URDF inertia tensor,
+//!   given in the frame `origin.rpy`, is rotated into the link frame (I_L = R I R^T) and
+//!   diagonalised here in double precision (I_L = V diag(d) V^T, V -> quat); MuJoCo's own
+//!   iterative eigensolver (used for `fullinertia`) is only ~1e-7 accurate. `inertiafromgeom="false"`,
+//!   no mass/inertia bounds, no balancing: MuJoCo never alters the URDF values (a test checks
+//!   the compiled tensors against the URDF to 1e-12 relative).
+//!
+//! Collision (the "contact model"):
+//! - The soles: ONLY the URDF's box collision of each sole link (`l_foot`, `r_foot`:
+//!   0.16 x 0.072 x 0.001 m). In the `l_sole` frame its centre is at (0.0265, 0.005, -0.010) m, so
+//!   **the contact plane (the box's lower face) lies at z = -0.0105 m in the sole frame**: a
+//!   standing foot has its sole frame 10.5 mm above the ground, and the support rectangle in
+//!   the sole frame spans x in [-0.0535, 0.1065], y in [-0.031, 0.041] (l_sole; r_sole mirrored
+//!   in y). Sole geoms: contype 1, conaffinity 1.
+//! - Fall detection: a sphere (radius `fall_sphere_radius`, default 0.03 m) at the CoM of every
+//!   other massive body except the ankle/foot bodies. contype 2, conaffinity 0: it collides with
+//!   the ground only (ground conaffinity 3), never with the robot itself; any such contact means
+//!   "fallen".
+//! - Ground: an infinite plane at z = 0.
+//!
+//! Solver and contact settings (defaults of [`ModelConfig`]) and why:
+//! - timestep 1 ms, semi-implicit Euler (joint damping integrated implicitly by MuJoCo);
+//! - solver Newton (converges in a few iterations on this small system; exact to `tolerance`
+//!   = 1e-10, which makes the contact forces reproducible and smooth), 100 iterations max;
+//! - cone elliptic (the true Coulomb cone, not a pyramid approximation), impratio 1 (the
+//!   default; larger values make friction stiffer but the Newton solver already keeps slip
+//!   below 1 mm over 5 s);
+//! - condim 3 (point contacts with sliding friction): the sole box touches the plane at its 4
+//!   corners, so the foot's yaw and tilt moments come from the spread of the corner forces;
+//!   condim 6 would add torsional/rolling friction that the controller's contact model
+//!   (a wrench cone on a rectangle) does not have;
+//! - friction 1.0: a rubber sole on a floor; the controller's wrench cone uses a smaller
+//!   coefficient (0.3), so friction is never the binding limit in simulation;
+//! - solref (0.004, 1): a contact time constant of 4 ms (critically damped), the stiffest that
+//!   stays well above 2 timesteps; with solimp (0.95, 0.99, 0.001) the standing robot sinks
+//!   about 0.2 mm (the default 20 ms time constant would sink several mm);
+//! - armature 0.01 kg m^2 on the actuated joints: the order of the reflected rotor inertia of
+//!   iCub's harmonic-drive motors (~1e-6 kg m^2 x 100^2); it keeps the light arm joints well
+//!   conditioned at 1 ms; the controller's rigid-body model does not include it (a small, known
+//!   modelling error, like on the real robot);
+//! - damping 0.1 N m s/rad on the actuated joints (URDF values range 0.1 to 1, they are not
+//!   identified): small viscous friction that the torque controller has to overcome.
+
+use std::collections::{BTreeMap, HashMap};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Why an MJCF could not be generated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MjcfError {
+    #[error("{0}. The iCub URDF is installed by `make venv` (pip package icub-models into the project's .venv); or pass --urdf PATH / set $ICUB_URDF")]
+    Locate(#[from] icub_model::LocateError),
+    #[error("cannot parse URDF '{path}': {message}")]
+    Urdf { path: PathBuf, message: String },
+    #[error("URDF has no root link (every link is a child) or several: {0:?}")]
+    Root(Vec<String>),
+    #[error("actuated joint '{0}' is not in the URDF")]
+    UnknownJoint(String),
+    #[error("actuated joint '{0}' is fixed or floating in the URDF; only revolute, continuous or prismatic joints can be driven")]
+    NotMovable(String),
+    #[error("welded joint position given for '{0}', which is not a movable URDF joint")]
+    UnknownWelded(String),
+    #[error("sole link '{0}' has no box collision in the URDF")]
+    NoSoleBox(String),
+    #[error("sole frame '{0}' is not a link of the URDF")]
+    UnknownSoleFrame(String),
+    #[error("invalid parameter {name} = {value}: {reason}")]
+    Parameter { name: &'static str, value: f64, reason: &'static str },
+}
+
+/// Parameters of the generated MuJoCo model.
+///
+/// | name | unit | default |
+/// |---|---|---|
+/// | `urdf` | path | `icub_model::locate_icub_urdf(None)` |
+/// | `actuated_joints` | - | `icub_model::WALKING_JOINTS` |
+/// | `welded_positions` | rad (m for prismatic) | {} (all welded joints at 0) |
+/// | `timestep` | s | 0.001 |
+/// | `gravity` | m/s^2, world | (0, 0, -9.81) |
+/// | `friction` | - | 1.0 |
+/// | `solref` | (s, -) | (0.004, 1.0) |
+/// | `solimp` | - | (0.95, 0.99, 0.001) |
+/// | `armature` | kg m^2 | 0.01 |
+/// | `damping` | N m s/rad | 0.1 |
+/// | `solver_iterations` | - | 100 |
+/// | `solver_tolerance` | - | 1e-10 |
+/// | `fall_sphere_radius` | m | 0.03 |
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelConfig {
+    pub urdf: Option<PathBuf>,
+    pub actuated_joints: Vec<String>,
+    pub welded_positions: BTreeMap<String, f64>,
+    pub timestep: f64,
+    pub gravity: [f64; 3],
+    pub friction: f64,
+    pub solref: [f64; 2],
+    pub solimp: [f64; 3],
+    pub armature: f64,
+    pub damping: f64,
+    pub solver_iterations: u32,
+    pub solver_tolerance: f64,
+    pub fall_sphere_radius: f64,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            urdf: None,
+            actuated_joints: icub_model::WALKING_JOINTS.iter().map(|s| s.to_string()).collect(),
+            welded_positions: BTreeMap::new(),
+            timestep: 0.001,
+            gravity: [0.0, 0.0, -9.81],
+            friction: 1.0,
+            solref: [0.004, 1.0],
+            solimp: [0.95, 0.99, 0.001],
+            armature: 0.01,
+            damping: 0.1,
+            solver_iterations: 100,
+            solver_tolerance: 1e-10,
+            fall_sphere_radius: 0.03,
+        }
+    }
+}
+
+/// Links carrying the sole collision boxes, and the sole frames (sites).
+pub const SOLE_LINKS: [&str; 2] = ["l_foot", "r_foot"];
+pub const SOLE_FRAMES: [&str; 2] = ["l_sole", "r_sole"];
+/// Names of the generated sole geoms (left, right), the ground geom and the IMU site/sensor.
+pub const SOLE_GEOMS: [&str; 2] = ["l_sole_box", "r_sole_box"];
+pub const GROUND_GEOM: &str = "ground";
+pub const IMU_SITE: &str = "imu";
+pub const IMU_ACCELEROMETER: &str = "imu_acc";
+/// Prefix of the fall-detection sphere geoms ("fall_<link>").
+pub const FALL_GEOM_PREFIX: &str = "fall_";
+/// Links that get no fall sphere (they are near the ground while standing).
+const NO_FALL_SPHERE: [&str; 6] = ["l_ankle_1", "l_ankle_2", "l_foot", "r_ankle_1", "r_ankle_2", "r_foot"];
+
+/// Where a URDF link lives in the MuJoCo model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkFrame {
+    /// The link is a body of that name.
+    Body(String),
+    /// The link is a site of that name (on its parent body).
+    Site(String),
+}
+
+/// The generated MJCF and what the simulator needs to know about it.
+#[derive(Debug, Clone)]
+pub struct GeneratedModel {
+    pub xml: String,
+    pub urdf_path: PathBuf,
+    /// Actuated joints in actuator order; each motor is named as its joint.
+    pub actuated_joints: Vec<String>,
+    /// [N m] (or N) effort limit of each actuated joint, same order.
+    pub effort_limits: Vec<f64>,
+    /// [rad] (lower, upper) of each actuated joint, same order.
+    pub position_limits: Vec<(f64, f64)>,
+    /// Every URDF link and where it is in the MuJoCo model.
+    pub links: HashMap<String, LinkFrame>,
+    /// [kg] total mass of the URDF.
+    pub total_mass: f64,
+}
+
+fn fmt3(v: &Vector3<f64>) -> String {
+    format!("{:?} {:?} {:?}", v.x, v.y, v.z)
+}
+fn fmtq(q: &UnitQuaternion<f64>) -> String {
+    format!("{:?} {:?} {:?} {:?}", q.w, q.i, q.j, q.k)
+}
+fn pose_of(p: &urdf_rs::Pose) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    (
+        Vector3::new(p.xyz.0[0], p.xyz.0[1], p.xyz.0[2]),
+        UnitQuaternion::from_euler_angles(p.rpy.0[0], p.rpy.0[1], p.rpy.0[2]),
+    )
+}
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+fn check_positive(name: &'static str, value: f64) -> Result<(), MjcfError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(MjcfError::Parameter { name, value, reason: "must be finite and > 0" })
+    }
+}
+fn check_nonneg(name: &'static str, value: f64) -> Result<(), MjcfError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(MjcfError::Parameter { name, value, reason: "must be finite and >= 0" })
+    }
+}
+
+/// Generates the MJCF of the iCub described by `config`.
+pub fn generate(config: &ModelConfig) -> Result<GeneratedModel, MjcfError> {
+    check_positive("timestep", config.timestep)?;
+    check_positive("solref[0]", config.solref[0])?;
+    check_positive("solref[1]", config.solref[1])?;
+    check_nonneg("friction", config.friction)?;
+    check_nonneg("armature", config.armature)?;
+    check_nonneg("damping", config.damping)?;
+    check_positive("fall_sphere_radius", config.fall_sphere_radius)?;
+    check_positive("solver_tolerance", config.solver_tolerance)?;
+    for g in config.gravity {
+        if !g.is_finite() {
+            return Err(MjcfError::Parameter { name: "gravity", value: g, reason: "must be finite" });
+        }
+    }
+    let path = icub_model::locate_icub_urdf(config.urdf.as_deref())?;
+    let robot = urdf_rs::read_file(&path)
+        .map_err(|e| MjcfError::Urdf { path: path.clone(), message: e.to_string() })?;
+    generate_from_robot(&robot, path, config)
+}
+
+fn is_movable(j: &urdf_rs::JointType) -> bool {
+    matches!(j, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic)
+}
+
+struct Gen<'a> {
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    actuated: Vec<String>,
+    config: &'a ModelConfig,
+    frames: HashMap<String, LinkFrame>,
+}
+
+impl<'a> Gen<'a> {
+    fn is_site(&self, link: &str) -> bool {
+        let l = self.links.get(link);
+        let massless = l.map(|l| l.inertial.mass.value == 0.0 && l.collision.is_empty()).unwrap_or(true);
+        massless && self.children.get(link).map(|c| c.is_empty()).unwrap_or(true)
+    }
+
+    fn body(&mut self, out: &mut String, link_name: &str, depth: usize) -> Result<(), MjcfError> {
+        let ind = "  ".repeat(depth + 1);
+        let link = self.links[link_name];
+        let m = link.inertial.mass.value;
+        if m > 0.0 {
+            let (p, q) = pose_of(&link.inertial.origin);
+            let i = &link.inertial.inertia;
+            let inertia = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+            let r = q.to_rotation_matrix();
+            let il = r.matrix() * inertia * r.matrix().transpose();
+            // Principal axes computed here in double precision (nalgebra's symmetric
+            // eigensolver), so MuJoCo uses them as given instead of its own iterative mju_eig3
+            // (which is accurate only to ~1e-7 relative): I_L = V diag(d) V^T exactly to round-off.
+            let eig = nalgebra::SymmetricEigen::new(il);
+            let mut v = eig.eigenvectors;
+            if v.determinant() < 0.0 {
+                v.column_mut(2).neg_mut();
+            }
+            let qi = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(v));
+            let d = eig.eigenvalues;
+            let _ = writeln!(
+                out,
+                "{ind}<inertial pos=\"{}\" quat=\"{}\" mass=\"{:?}\" diaginertia=\"{:?} {:?} {:?}\"/>",
+                fmt3(&p),
+                fmtq(&qi),
+                m,
+                d[0],
+                d[1],
+                d[2]
+            );
+            if !NO_FALL_SPHERE.contains(&link_name) {
+                let _ = writeln!(
+                    out,
+                    "{ind}<geom name=\"{}{}\" type=\"sphere\" size=\"{:?}\" pos=\"{}\" contype=\"2\" conaffinity=\"0\" group=\"3\"/>",
+                    FALL_GEOM_PREFIX,
+                    xml_escape(link_name),
+                    self.config.fall_sphere_radius,
+                    fmt3(&p)
+                );
+            }
+        }
+        if let Some(k) = SOLE_LINKS.iter().position(|s| *s == link_name) {
+            let boxed = link.collision.iter().find_map(|c| match &c.geometry {
+                urdf_rs::Geometry::Box { size } => Some((c, size.0)),
+                _ => None,
+            });
+            let (c, size) = boxed.ok_or_else(|| MjcfError::NoSoleBox(link_name.to_string()))?;
+            let (p, q) = pose_of(&c.origin);
+            let _ = writeln!(
+                out,
+                "{ind}<geom name=\"{}\" type=\"box\" size=\"{:?} {:?} {:?}\" pos=\"{}\" quat=\"{}\" contype=\"1\" conaffinity=\"1\"/>",
+                SOLE_GEOMS[k],
+                size[0] / 2.0,
+                size[1] / 2.0,
+                size[2] / 2.0,
+                fmt3(&p),
+                fmtq(&q)
+            );
+        }
+        let children = self.children.get(link_name).cloned().unwrap_or_default();
+        for joint in children {
+            let child = joint.child.link.as_str();
+            let (p, mut q) = pose_of(&joint.origin);
+            let axis = Vector3::new(joint.axis.xyz.0[0], joint.axis.xyz.0[1], joint.axis.xyz.0[2]);
+            let actuated = self.actuated.iter().any(|a| a == &joint.name);
+            let mut p = p;
+            if !actuated && is_movable(&joint.joint_type) {
+                let pos = self.config.welded_positions.get(&joint.name).copied().unwrap_or(0.0);
+                if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
+                    p += q * (axis * pos);
+                } else if let Some(unit) = nalgebra::Unit::try_new(axis, 1e-12) {
+                    q *= UnitQuaternion::from_axis_angle(&unit, pos);
+                }
+            }
+            if !actuated && self.is_site(child) {
+                let _ = writeln!(
+                    out,
+                    "{ind}<site name=\"{}\" pos=\"{}\" quat=\"{}\"/>",
+                    xml_escape(child),
+                    fmt3(&p),
+                    fmtq(&q)
+                );
+                self.frames.insert(child.to_string(), LinkFrame::Site(child.to_string()));
+                continue;
+            }
+            let _ = writeln!(out, "{ind}<body name=\"{}\" pos=\"{}\" quat=\"{}\">", xml_escape(child), fmt3(&p), fmtq(&q));
+            self.frames.insert(child.to_string(), LinkFrame::Body(child.to_string()));
+            if actuated {
+                let kind = if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) { "slide" } else { "hinge" };
+                let limited = !matches!(joint.joint_type, urdf_rs::JointType::Continuous);
+                let range = if limited {
+                    format!(" limited=\"true\" range=\"{:?} {:?}\"", joint.limit.lower, joint.limit.upper)
+                } else {
+                    " limited=\"false\"".to_string()
+                };
+                let _ = writeln!(
+                    out,
+                    "{ind}  <joint name=\"{}\" type=\"{kind}\" axis=\"{}\"{range} armature=\"{:?}\" damping=\"{:?}\"/>",
+                    xml_escape(&joint.name),
+                    fmt3(&axis),
+                    self.config.armature,
+                    self.config.damping
+                );
+            }
+            self.body(out, child, depth + 1)?;
+            let _ = writeln!(out, "{ind}</body>");
+        }
+        Ok(())
+    }
+}
+
+/// Generates the MJCF from an already parsed URDF (`urdf_path` only labels the result).
+pub fn generate_from_robot(
+    robot: &urdf_rs::Robot,
+    urdf_path: PathBuf,
+    config: &ModelConfig,
+) -> Result<GeneratedModel, MjcfError> {
+    let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let joints: HashMap<&str, &urdf_rs::Joint> = robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    let child_set: std::collections::HashSet<&str> = robot.joints.iter().map(|j| j.child.link.as_str()).collect();
+    let roots: Vec<String> =
+        robot.links.iter().filter(|l| !child_set.contains(l.name.as_str())).map(|l| l.name.clone()).collect();
+    if roots.len() != 1 {
+        return Err(MjcfError::Root(roots));
+    }
+    let root = roots[0].clone();
+    let mut effort_limits = Vec::new();
+    let mut position_limits = Vec::new();
+    for name in &config.actuated_joints {
+        let j = joints.get(name.as_str()).ok_or_else(|| MjcfError::UnknownJoint(name.clone()))?;
+        if !is_movable(&j.joint_type) {
+            return Err(MjcfError::NotMovable(name.clone()));
+        }
+        effort_limits.push(j.limit.effort);
+        position_limits.push((j.limit.lower, j.limit.upper));
+    }
+    for name in config.welded_positions.keys() {
+        match joints.get(name.as_str()) {
+            Some(j) if is_movable(&j.joint_type) => {}
+            _ => return Err(MjcfError::UnknownWelded(name.clone())),
+        }
+    }
+    for s in SOLE_FRAMES {
+        if !links.contains_key(s) {
+            return Err(MjcfError::UnknownSoleFrame(s.to_string()));
+        }
+    }
+    let c = config;
+    let mut out = String::with_capacity(64 * 1024);
+    let _ = writeln!(out, "<mujoco model=\"{}\">", xml_escape(&robot.name));
+    let _ = writeln!(
+        out,
+        "  <compiler angle=\"radian\" inertiafromgeom=\"false\" boundmass=\"0\" boundinertia=\"0\" balanceinertia=\"false\" settotalmass=\"-1\" discardvisual=\"true\"/>"
+    );
+    let _ = writeln!(
+        out,
+        "  <option timestep=\"{:?}\" gravity=\"{:?} {:?} {:?}\" integrator=\"Euler\" solver=\"Newton\" cone=\"elliptic\" impratio=\"1\" iterations=\"{}\" tolerance=\"{:?}\"/>",
+        c.timestep, c.gravity[0], c.gravity[1], c.gravity[2], c.solver_iterations, c.solver_tolerance
+    );
+    let _ = writeln!(out, "  <size njmax=\"600\" nconmax=\"150\"/>");
+    let _ = writeln!(
+        out,
+        "  <default><geom condim=\"3\" friction=\"{:?} 0.005 0.0001\" solref=\"{:?} {:?}\" solimp=\"{:?} {:?} {:?}\"/></default>",
+        c.friction, c.solref[0], c.solref[1], c.solimp[0], c.solimp[1], c.solimp[2]
+    );
+    let _ = writeln!(out, "  <worldbody>");
+    let _ = writeln!(
+        out,
+        "    <geom name=\"{GROUND_GEOM}\" type=\"plane\" size=\"0 0 1\" contype=\"1\" conaffinity=\"3\"/>"
+    );
+    let _ = writeln!(out, "    <body name=\"{}\" pos=\"0 0 1\">", xml_escape(&root));
+    let _ = writeln!(out, "      <freejoint name=\"base\"/>");
+    let _ = writeln!(out, "      <site name=\"{IMU_SITE}\" pos=\"0 0 0\"/>");
+    let mut gen = Gen { links, children, actuated: c.actuated_joints.clone(), config: c, frames: HashMap::new() };
+    gen.frames.insert(root.clone(), LinkFrame::Body(root.clone()));
+    gen.body(&mut out, &root, 2)?;
+    let _ = writeln!(out, "    </body>");
+    let _ = writeln!(out, "  </worldbody>");
+    let _ = writeln!(out, "  <actuator>");
+    for (name, e) in c.actuated_joints.iter().zip(&effort_limits) {
+        let _ = writeln!(
+            out,
+            "    <motor name=\"{0}\" joint=\"{0}\" gear=\"1\" ctrllimited=\"true\" ctrlrange=\"{1:?} {2:?}\"/>",
+            xml_escape(name),
+            -e,
+            e
+        );
+    }
+    let _ = writeln!(out, "  </actuator>");
+    let _ = writeln!(out, "  <sensor><accelerometer name=\"{IMU_ACCELEROMETER}\" site=\"{IMU_SITE}\"/></sensor>");
+    let _ = writeln!(out, "</mujoco>");
+    let total_mass = robot.links.iter().map(|l| l.inertial.mass.value).sum();
+    Ok(GeneratedModel {
+        xml: out,
+        urdf_path,
+        actuated_joints: c.actuated_joints.clone(),
+        effort_limits,
+        position_limits,
+        links: gen.frames,
+        total_mass,
+    })
+}
+
+#[cfg(test)]
+#[allow(clippy::field_reassign_with_default)]
+mod tests {
+    use super::*;
+    use crate::ffi::{Mujoco, ObjKind};
+
+    #[test]
+    fn compiled_inertias_are_exactly_the_urdf() {
+        let config = ModelConfig::default();
+        let g = generate(&config).unwrap();
+        let robot = urdf_rs::read_file(&g.urdf_path).unwrap();
+        let mj = Mujoco::from_xml(&g.xml).unwrap();
+        let mut checked = 0;
+        let mut worst: f64 = 0.0;
+        for link in &robot.links {
+            let Some(LinkFrame::Body(name)) = g.links.get(&link.name) else { continue };
+            let b = mj.id(ObjKind::Body, name).unwrap();
+            let m = link.inertial.mass.value;
+            assert_eq!(mj.body_mass()[b], m, "{name}");
+            if m == 0.0 {
+                continue;
+            }
+            let (p, q) = pose_of(&link.inertial.origin);
+            let i = &link.inertial.inertia;
+            let r = q.to_rotation_matrix();
+            let urdf = r.matrix()
+                * Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
+                * r.matrix().transpose();
+            let iq = &mj.body_iquat()[4 * b..4 * b + 4];
+            let rq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(iq[0], iq[1], iq[2], iq[3]));
+            let d = &mj.body_inertia()[3 * b..3 * b + 3];
+            let mujoco = rq.to_rotation_matrix().matrix()
+                * Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2]))
+                * rq.to_rotation_matrix().matrix().transpose();
+            // MuJoCo stores principal moments and axes; the tensor it integrates equals the
+            // URDF's to double-precision round-off.
+            let err = (mujoco - urdf).norm() / urdf.norm();
+            worst = worst.max(err);
+            assert!(err <= 1e-12, "{name}: inertia differs by {err} (relative)");
+            let ip = &mj.body_ipos()[3 * b..3 * b + 3];
+            assert!((Vector3::new(ip[0], ip[1], ip[2]) - p).norm() < 1e-14, "{name}: com");
+            checked += 1;
+        }
+        assert!(checked > 30, "only {checked} bodies checked");
+        eprintln!("{checked} bodies; worst relative inertia difference {worst:e}");
+        let total: f64 = mj.body_mass().iter().sum();
+        assert!((total - 33.06).abs() < 0.01, "{total}");
+    }
+
+    #[test]
+    fn sole_boxes_sit_where_documented_in_the_sole_frames() {
+        let g = generate(&ModelConfig::default()).unwrap();
+        let mut mj = Mujoco::from_xml(&g.xml).unwrap();
+        mj.kinematics().unwrap();
+        for (k, y) in [(0usize, 0.005), (1, -0.005)] {
+            let s = mj.id(ObjKind::Site, SOLE_FRAMES[k]).unwrap();
+            let gid = mj.id(ObjKind::Geom, SOLE_GEOMS[k]).unwrap();
+            let ps = Vector3::from_column_slice(&mj.site_xpos()[3 * s..3 * s + 3]);
+            let rs = Matrix3::from_row_slice(&mj.site_xmat()[9 * s..9 * s + 9]);
+            let pg = Vector3::from_column_slice(&mj.geom_xpos()[3 * gid..3 * gid + 3]);
+            let rg = Matrix3::from_row_slice(&mj.geom_xmat()[9 * gid..9 * gid + 9]);
+            let c = rs.transpose() * (pg - ps);
+            assert!((c - Vector3::new(0.0265, y, -0.010)).norm() < 1e-9, "{}: box centre {c:?}", SOLE_FRAMES[k]);
+            // box axes parallel to the sole frame's (up to sign: the box is symmetric),
+            // half-thickness 0.5 mm
+            let rel = (rs.transpose() * rg).abs();
+            assert!((rel - Matrix3::identity()).norm() < 1e-9, "{rel:?}");
+            let size = &mj.geom_size()[3 * gid..3 * gid + 3];
+            assert_eq!(size, &[0.08, 0.036, 0.0005]);
+        }
+    }
+
+    #[test]
+    fn actuators_follow_the_walking_joints_with_urdf_effort_limits() {
+        let g = generate(&ModelConfig::default()).unwrap();
+        let mj = Mujoco::from_xml(&g.xml).unwrap();
+        assert_eq!(g.actuated_joints.len(), 23);
+        for (i, name) in icub_model::WALKING_JOINTS.iter().enumerate() {
+            assert_eq!(mj.id(ObjKind::Actuator, name).unwrap(), i);
+            let r = &mj.actuator_ctrlrange()[2 * i..2 * i + 2];
+            assert_eq!(r, &[-g.effort_limits[i], g.effort_limits[i]]);
+        }
+        assert_eq!(g.effort_limits[14], 37.0); // l_knee
+    }
+
+    #[test]
+    fn bad_configuration_is_named() {
+        let mut c = ModelConfig::default();
+        c.actuated_joints.push("no_joint".into());
+        assert!(generate(&c).unwrap_err().to_string().contains("no_joint"));
+        let mut c = ModelConfig::default();
+        c.timestep = -1.0;
+        assert!(generate(&c).unwrap_err().to_string().contains("timestep"));
+        let mut c = ModelConfig::default();
+        c.welded_positions.insert("l_sole_fixed_joint".into(), 0.1);
+        assert!(generate(&c).unwrap_err().to_string().contains("l_sole_fixed_joint"));
+        let mut c = ModelConfig::default();
+        c.urdf = Some("/nonexistent/icub.urdf".into());
+        let e = generate(&c).unwrap_err().to_string();
+        assert!(e.contains("/nonexistent/icub.urdf") && e.contains("make venv"), "{e}");
+    }
+
+    #[test]
+    fn welded_joint_positions_move_the_child_frame() {
+        let mut c = ModelConfig::default();
+        let base = generate(&c).unwrap();
+        c.welded_positions.insert("neck_pitch".into(), 0.3);
+        let moved = generate(&c).unwrap();
+        assert_ne!(base.xml, moved.xml);
+        Mujoco::from_xml(&moved.xml).unwrap();
+    }
+}

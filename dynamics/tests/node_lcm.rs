@@ -1,0 +1,243 @@
+//! Node-level tests over udpm loopback (ports 7650-7699 belong to this crate).
+#![allow(clippy::field_reassign_with_default)]
+
+use std::time::{Duration, Instant};
+
+use icub_dynamics::node::{Exit, Mode, Node, NodeConfig};
+use lcm_transport::{udpm_url, Lcm, MessageQueue};
+use lcm_types::channels::{self, channel};
+use lcm_types::walking::{Disturbance, JointTorqueCommand, RobotState, SimControl, SimStatus};
+use lcm_types::LcmMessage;
+
+fn start_node(port: u16, prefix: &str, mode: Mode) -> std::thread::JoinHandle<Exit> {
+    let mut cfg = NodeConfig::default();
+    cfg.url = udpm_url(port);
+    cfg.prefix = prefix.to_string();
+    cfg.mode = mode;
+    cfg.republish_interval = 0.05;
+    std::thread::spawn(move || Node::new(cfg).unwrap().run().unwrap())
+}
+
+struct Client {
+    lcm: Lcm,
+    states: MessageQueue<RobotState>,
+    statuses: MessageQueue<SimStatus>,
+    prefix: String,
+}
+
+impl Client {
+    fn new(port: u16, prefix: &str) -> Self {
+        let lcm = Lcm::new(&udpm_url(port)).unwrap();
+        let states = lcm.subscribe_queue(&channel(prefix, channels::ROBOT_STATE), 256).unwrap();
+        let statuses = lcm.subscribe_queue(&channel(prefix, channels::SIM_STATUS), 256).unwrap();
+        Client { lcm, states, statuses, prefix: prefix.to_string() }
+    }
+    /// Next state with tick >= `tick` (5 s timeout).
+    fn wait_state(&self, tick: i64) -> RobotState {
+        let t0 = Instant::now();
+        loop {
+            while let Some(s) = self.states.pop() {
+                let s = s.unwrap();
+                if s.tick >= tick {
+                    return s;
+                }
+            }
+            assert!(t0.elapsed() < Duration::from_secs(5), "no state for tick {tick}");
+            self.lcm.handle_timeout(Duration::from_millis(10)).unwrap();
+        }
+    }
+    fn latest_status(&self) -> SimStatus {
+        let t0 = Instant::now();
+        let mut last = None;
+        while t0.elapsed() < Duration::from_millis(100) || last.is_none() {
+            self.lcm.handle_timeout(Duration::from_millis(5)).unwrap();
+            while let Some(s) = self.statuses.pop() {
+                last = Some(s.unwrap());
+            }
+            assert!(t0.elapsed() < Duration::from_secs(5), "no status");
+        }
+        last.unwrap()
+    }
+    fn send(&self, tick: i64, torques: &[f64]) {
+        let cmd = JointTorqueCommand { utime: 0, tick, num_joints: torques.len() as i32, torques: torques.to_vec() };
+        self.lcm.publish(&channel(&self.prefix, channels::TORQUE_COMMAND), &cmd).unwrap();
+    }
+    fn control(&self, command: i8, mode: i8) {
+        let c = SimControl { command, mode, num_joints: 0, initial_joint_positions: vec![] };
+        self.lcm.publish(&channel(&self.prefix, channels::SIM_CONTROL), &c).unwrap();
+    }
+}
+
+fn pd(s: &RobotState, q0: &[f64]) -> Vec<f64> {
+    (0..q0.len()).map(|i| 200.0 * (q0[i] - s.joint_positions[i]) - 2.0 * s.joint_velocities[i]).collect()
+}
+
+/// Drives `n` lockstep ticks with a PD controller; returns the encoded state stream.
+fn drive(port: u16, prefix: &str, n: i64) -> Vec<Vec<u8>> {
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let s0 = c.wait_state(0);
+    let q0 = s0.joint_positions.clone();
+    let mut stream = vec![s0.encode().unwrap()];
+    let mut s = s0;
+    for k in 0..n {
+        let mut tau = pd(&s, &q0);
+        tau[0] += (k as f64 * 0.05).sin();
+        c.send(k, &tau);
+        s = c.wait_state(k + 1);
+        assert_eq!(s.tick, k + 1);
+        stream.push(s.encode().unwrap());
+    }
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+    stream
+}
+
+#[test]
+fn lockstep_is_deterministic_over_lcm() {
+    let a = drive(7651, "detA/", 300);
+    let b = drive(7651, "detB/", 300);
+    assert_eq!(a.len(), 301);
+    assert!(a == b, "state streams differ");
+}
+
+#[test]
+fn bad_commands_are_rejected_or_counted() {
+    let (port, prefix) = (7652, "bad/");
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let s0 = c.wait_state(0);
+    let q0 = s0.joint_positions.clone();
+    // wrong tick: ignored, counted, no step
+    c.send(5, &pd(&s0, &q0));
+    // NaN: rejected; the previous (zero) command holds and the node steps
+    let mut tau = pd(&s0, &q0);
+    tau[14] = f64::NAN;
+    c.send(0, &tau);
+    let s1 = c.wait_state(1);
+    assert_eq!(s1.tick, 1);
+    let st = c.latest_status();
+    assert_eq!(st.rejected_commands, 1, "{st:?}");
+    assert_eq!(st.wrong_tick_commands, 1, "{st:?}");
+    assert!(st.fault.contains("l_knee"), "{}", st.fault);
+    assert_eq!(st.joint_names.len(), 23);
+    assert!(!st.fallen);
+    // unknown link: a clear fault, the node keeps running
+    let d = Disturbance { link: "no_such_link".into(), force: [1.0, 0.0, 0.0], torque: [0.0; 3], start_time: 0.0, duration: 0.1 };
+    c.lcm.publish(&channel(prefix, channels::DISTURBANCE), &d).unwrap();
+    std::thread::sleep(Duration::from_millis(100));
+    c.send(1, &pd(&s1, &q0));
+    c.wait_state(2);
+    let st = c.latest_status();
+    assert!(st.fault.contains("no_such_link"), "{}", st.fault);
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+#[test]
+fn lcm_push_topples_pd_robot_and_status_says_fallen() {
+    let (port, prefix) = (7653, "push/");
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let mut s = c.wait_state(0);
+    let q0 = s.joint_positions.clone();
+    let d = Disturbance { link: "root_link".into(), force: [0.0, 400.0, 0.0], torque: [0.0; 3], start_time: 0.05, duration: 0.1 };
+    c.lcm.publish(&channel(prefix, channels::DISTURBANCE), &d).unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    let mut fallen = false;
+    for k in 0..2000 {
+        c.send(k, &pd(&s, &q0));
+        s = c.wait_state(k + 1);
+        while let Some(st) = c.statuses.pop() {
+            let st = st.unwrap();
+            if st.fallen {
+                assert!(!st.fall_reason.is_empty());
+                fallen = true;
+            }
+        }
+        if fallen {
+            break;
+        }
+    }
+    assert!(fallen, "never reported fallen");
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+#[test]
+fn realtime_without_commands_falls_back_to_damping() {
+    let (port, prefix) = (7654, "rt/");
+    let node = start_node(port, prefix, Mode::Realtime);
+    let c = Client::new(port, prefix);
+    let s = c.wait_state(0);
+    let t0 = Instant::now();
+    let s2 = c.wait_state(s.tick + 200);
+    let wall = t0.elapsed().as_secs_f64();
+    let sim = s2.sim_time - s.sim_time;
+    assert!(wall > 0.5 * sim, "real-time mode ran too fast: {sim} s simulated in {wall} s");
+    let st = c.latest_status();
+    assert!(st.damping_fallback, "{st:?}");
+    assert_eq!(st.mode, SimControl::MODE_REALTIME);
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+#[test]
+fn realtime_holds_commands_that_keep_coming() {
+    let (port, prefix) = (7655, "rthold/");
+    let node = start_node(port, prefix, Mode::Realtime);
+    let c = Client::new(port, prefix);
+    let mut s = c.wait_state(0);
+    let q0 = s.joint_positions.clone();
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(300) {
+        c.send(s.tick, &pd(&s, &q0));
+        s = c.wait_state(s.tick + 1);
+    }
+    let mut last = None;
+    while let Some(st) = c.statuses.pop() {
+        last = Some(st.unwrap());
+    }
+    let st = last.unwrap();
+    assert!(!st.damping_fallback, "{st:?}");
+    assert!(!st.fallen);
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+#[test]
+fn reset_over_sim_control_restarts_at_tick_zero() {
+    let (port, prefix) = (7656, "reset/");
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let mut s = c.wait_state(0);
+    let q0 = s.joint_positions.clone();
+    for k in 0..20 {
+        c.send(k, &pd(&s, &q0));
+        s = c.wait_state(k + 1);
+    }
+    let mut posture = q0.clone();
+    posture[14] = -0.3; // l_knee
+    posture[20] = -0.3; // r_knee
+    let ctl = SimControl { command: SimControl::RESET, mode: 0, num_joints: 23, initial_joint_positions: posture };
+    c.lcm.publish(&channel(prefix, channels::SIM_CONTROL), &ctl).unwrap();
+    let t0 = Instant::now();
+    let s0 = loop {
+        c.lcm.handle_timeout(Duration::from_millis(10)).unwrap();
+        let mut found = None;
+        while let Some(m) = c.states.pop() {
+            let m = m.unwrap();
+            if m.tick == 0 {
+                found = Some(m);
+            }
+        }
+        if let Some(m) = found {
+            break m;
+        }
+        assert!(t0.elapsed() < Duration::from_secs(5));
+    };
+    assert!((s0.joint_positions[14] + 0.3).abs() < 1e-12);
+    assert_eq!(s0.sim_time, 0.0);
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}

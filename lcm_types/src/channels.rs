@@ -1,0 +1,43 @@
+//! LCM channel names of the walking system.
+//!
+//! Every node prefixes them with a per-run prefix (empty by default), so several
+//! simulations can share one LCM URL: `channel("run7/", ROBOT_STATE)` = `"run7/ROBOT_STATE"`.
+
+/// `walking.robot_state_t`, dynamics node -> controller, every tick.
+pub const ROBOT_STATE: &str = "ROBOT_STATE";
+/// `walking.joint_torque_command_t`, controller -> dynamics node, every tick.
+pub const TORQUE_COMMAND: &str = "TORQUE_COMMAND";
+/// `walking.controller_telemetry_t`, controller -> loggers, every tick.
+pub const TELEMETRY: &str = "TELEMETRY";
+/// `walking.disturbance_t`, orchestration -> dynamics node.
+pub const DISTURBANCE: &str = "DISTURBANCE";
+/// `walking.sim_control_t`, orchestration -> dynamics node.
+pub const SIM_CONTROL: &str = "SIM_CONTROL";
+/// `walking.sim_status_t`, dynamics node -> everyone.
+pub const SIM_STATUS: &str = "SIM_STATUS";
+
+/// Every channel name above.
+pub const ALL: [&str; 6] = [ROBOT_STATE, TORQUE_COMMAND, TELEMETRY, DISTURBANCE, SIM_CONTROL, SIM_STATUS];
+
+/// The channel `name` under `prefix`: `prefix + name`.
+pub fn channel(prefix: &str, name: &str) -> String {
+    let mut s = String::with_capacity(prefix.len() + name.len());
+    s.push_str(prefix);
+    s.push_str(name);
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn prefixing() {
+        assert_eq!(channel("", ROBOT_STATE), "ROBOT_STATE");
+        assert_eq!(channel("run7/", TORQUE_COMMAND), "run7/TORQUE_COMMAND");
+        let mut all = ALL.to_vec();
+        all.sort_unstable();
+        all.dedup();
+        assert_eq!(all.len(), 6);
+    }
+}
