@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup deps venv lcm-python build test test-rust test-python experiments bench fuzz clean
+.PHONY: all setup deps venv lcm-python build test test-python experiments bench fuzz clean
 
 all: build
 
@@ -64,6 +64,10 @@ experiments: setup
 
 bench: setup
 	cargo bench --workspace
+
+# Long decode fuzzing (13 million inputs); `make test` runs a short variant.
+fuzz: setup
+	cargo test $(CARGO_FLAGS) -p lcm_types --test fuzz -- --ignored --nocapture
 
 clean:
 	cargo clean

@@ -45,6 +45,7 @@ fn bench(c: &mut Criterion) {
 fn percentiles() {
     let mut samples = Vec::with_capacity(SAMPLES);
     let mut iters = Vec::with_capacity(SAMPLES);
+    let mut solver = Vec::with_capacity(SAMPLES);
     for seed in 0..10u8 {
         let mut qp = setup(seed, [true, true]);
         for _ in 0..SAMPLES / 10 {
@@ -52,15 +53,18 @@ fn percentiles() {
             qp.advance().unwrap();
             samples.push(t.elapsed().as_secs_f64() * 1e6);
             iters.push(qp.outputs().solver_iterations);
+            solver.push(qp.outputs().solver_time * 1e6);
             assert_eq!(qp.outputs().status, WbcStatus::Solved);
         }
     }
     samples.sort_by(f64::total_cmp);
+    solver.sort_by(f64::total_cmp);
+    let solver_median = solver[solver.len() / 2];
     let q = |p: f64| samples[((samples.len() - 1) as f64 * p).round() as usize];
     let (nx, m) = setup(0, [true, true]).problem_size();
     println!(
         "wbc tick (nx = {nx}, m = {m}, {} samples, 10 problems): median {:.1} us, p99 {:.1} us, max {:.1} us, \
-         iterations {}..{}",
+         iterations {}..{}, clarabel solve median {solver_median:.1} us",
         samples.len(),
         q(0.5),
         q(0.99),
@@ -73,7 +77,10 @@ fn percentiles() {
 criterion_group!(benches, bench);
 
 fn main() {
-    benches();
+    // WBC_BENCH_PERCENTILES_ONLY=1 skips the criterion runs (quick look at median/p99).
+    if std::env::var_os("WBC_BENCH_PERCENTILES_ONLY").is_none() {
+        benches();
+    }
     percentiles();
     Criterion::default().configure_from_args().final_summary();
 }

@@ -522,6 +522,8 @@ pub struct WbcOutputs {
     pub consecutive_faults: u32,
     /// Interior-point iterations of the last solve (0 if not solved).
     pub solver_iterations: u32,
+    /// Solve time reported by clarabel for the last tick [s] (0 if not solved).
+    pub solver_time: f64,
 }
 
 /// Whole-body torque QP component: `initialise` / `inputs_mut` / `advance` / `outputs`.
@@ -631,7 +633,7 @@ impl WholeBodyQp {
             tol_feas: tol,
             tol_gap_abs: tol,
             tol_gap_rel: tol,
-            direct_solve_method: "qdldl".to_string(),
+            direct_solve_method: "faer".to_string(),
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b0, &cones, settings)
@@ -657,6 +659,7 @@ impl WholeBodyQp {
                 fault: None,
                 consecutive_faults: 0,
                 solver_iterations: 0,
+                solver_time: 0.0,
             },
             solver,
             cone_rows,
@@ -984,6 +987,7 @@ impl WholeBodyQp {
         out.fault = None;
         out.consecutive_faults = 0;
         out.solver_iterations = self.solver.solution.iterations;
+        out.solver_time = self.solver.solution.solve_time;
         self.fallback_time = 0.0;
     }
 
@@ -1011,6 +1015,7 @@ impl WholeBodyQp {
         out.fault = Some(fault);
         out.consecutive_faults = out.consecutive_faults.saturating_add(1);
         out.solver_iterations = 0;
+        out.solver_time = 0.0;
     }
 }
 

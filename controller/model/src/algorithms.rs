@@ -151,11 +151,11 @@ fn axis_rotation(a: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 /// velocity-product ("drift") accelerations of every body, for `q` (size nq) and `ν` (size nv).
 ///
 /// Errors (never panics): wrong sizes, NaN/∞ entries, base quaternion norm off 1 by more than
-/// 1e-3 (it is normalised otherwise), `data` from another model.
+/// 1e-3 (it is normalised otherwise), `data` from another model. After an error `data` holds
+/// no kinematic state: every function reading it returns `KinematicsNotComputed`.
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Result<(), ModelError> {
-    check_vector("v", v, model.nv)?;
     fk(model, data, q, Some(v))
 }
 
@@ -166,9 +166,12 @@ pub fn forward_kinematics_position(model: &Model, data: &mut Data, q: &DVector<f
 
 fn fk(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>) -> Result<(), ModelError> {
     check_data(model, data)?;
-    check_vector("q", q, model.nq)?;
     data.kinematics_valid = false;
     data.composite_valid = false;
+    check_vector("q", q, model.nq)?;
+    if let Some(v) = v {
+        check_vector("v", v, model.nv)?;
+    }
     let quat = Quaternion::new(q[6], q[3], q[4], q[5]);
     let norm = quat.norm();
     if (norm - 1.0).abs() > 1e-3 {
@@ -415,6 +418,44 @@ pub fn centroidal_momentum_matrix<'a>(model: &Model, data: &'a mut Data) -> Resu
         data.ag.set_column(model.v_index[b], &x);
     }
     Ok(&data.ag)
+}
+
+/// Centroidal momentum `h_G = A_G ν = [l; k_G]` (linear momentum [kg m/s]; angular momentum
+/// about the CoM [kg m²/s]; world axes).
+///
+/// `ν` convention: base velocities in the BASE frame (see [`Model`]).
+pub fn centroidal_momentum(model: &Model, data: &mut Data) -> Result<Vector6<f64>, ModelError> {
+    check_ready(model, data, "centroidal_momentum")?;
+    ensure_composites(model, data);
+    let mut h = Force::ZERO;
+    for b in 0..model.n_bodies() {
+        h.add_assign(&data.inertia_w[b].mul_motion(&data.v[b]));
+    }
+    let c = data.composite[0].h / model.total_mass;
+    let k = h.ang - c.cross(&h.lin);
+    Ok(Vector6::new(h.lin.x, h.lin.y, h.lin.z, k.x, k.y, k.z))
+}
+
+/// `Ȧ_G ν`: rate of the centroidal momentum when `ν̇ = 0` (`ḣ_G = A_G ν̇ + Ȧ_G ν`), `[l̇; k̇_G]`
+/// [N, N m], world axes, about the CoM. Gravity is not included (`ḣ_G` = external wrench only
+/// when gravity is added as `[m g; 0]`).
+///
+/// `ν` convention: base velocities in the BASE frame (see [`Model`]).
+pub fn centroidal_momentum_bias(model: &Model, data: &mut Data) -> Result<Vector6<f64>, ModelError> {
+    check_ready(model, data, "centroidal_momentum_bias")?;
+    ensure_composites(model, data);
+    // d/dt Σ I_i v_i = Σ (I_i a_i + v_i ×* I_i v_i) about the world origin; k̇_G = k̇_O − c × l̇
+    // because ċ × l = 0.
+    let mut dh = Force::ZERO;
+    for b in 0..model.n_bodies() {
+        let inertia = &data.inertia_w[b];
+        let v = &data.v[b];
+        dh.add_assign(&inertia.mul_motion(&data.a_bias[b]));
+        dh.add_assign(&v.cross_force(&inertia.mul_motion(v)));
+    }
+    let c = data.composite[0].h / model.total_mass;
+    let k = dh.ang - c.cross(&dh.lin);
+    Ok(Vector6::new(dh.lin.x, dh.lin.y, dh.lin.z, k.x, k.y, k.z))
 }
 
 /// Joint-space mass matrix `M(q)` (nv × nv, symmetric positive definite) by the composite

@@ -46,6 +46,8 @@ fn compare(model: &Model, urdf: &std::path::Path, locked: &[(String, f64)], n_co
         check("com", c, com(model, &mut data).unwrap().as_slice(), r.get("com"), &mut worst);
         check("vcom", c, com_velocity(model, &mut data).unwrap().as_slice(), r.get("vcom"), &mut worst);
         check("Ag", c, &row_major(centroidal_momentum_matrix(model, &mut data).unwrap()), r.get("Ag"), &mut worst);
+        check("hg", c, centroidal_momentum(model, &mut data).unwrap().as_slice(), r.get("hg"), &mut worst);
+        check("dhg", c, centroidal_momentum_bias(model, &mut data).unwrap().as_slice(), r.get("dhg"), &mut worst);
         for name in FRAMES {
             let id = model.frame_id(name).unwrap();
             let pose = frame_pose(model, &data, id).unwrap();

@@ -159,6 +159,17 @@ proptest! {
         let ag = centroidal_momentum_matrix(m, &mut data).unwrap().clone();
         let h = &ag * &v;
         prop_assert!((h.fixed_rows::<3>(0) - vcom * m.total_mass()).norm() < 1e-10);
+        prop_assert!((&h - centroidal_momentum(m, &mut data).unwrap()).abs().max() < 1e-10);
+        // Ȧ_G ν from finite differences of A_G along ν (ν̇ = 0).
+        let bias = centroidal_momentum_bias(m, &mut data).unwrap();
+        let dt = 1e-6;
+        forward_kinematics(m, &mut data, &step(&q, &v, dt), &v).unwrap();
+        let hp = centroidal_momentum(m, &mut data).unwrap();
+        forward_kinematics(m, &mut data, &step(&q, &v, -dt), &v).unwrap();
+        let hm = centroidal_momentum(m, &mut data).unwrap();
+        let fd = (hp - hm) / (2.0 * dt);
+        prop_assert!((fd - bias).abs().max() < 1e-5 * bias.abs().max().max(1.0), "{fd} vs {bias}");
+        forward_kinematics(m, &mut data, &q, &v).unwrap();
         // Kinetic energy from M equals ½ νᵀ M ν ≥ ½ m |ṗ_com|² (König).
         let mm = crba(m, &mut data).unwrap();
         prop_assert!(0.5 * v.dot(&(mm * &v)) >= 0.5 * m.total_mass() * vcom.norm_squared() - 1e-9);
@@ -213,6 +224,7 @@ fn bad_input_gives_errors_not_panics() {
     assert!(matches!(frame_jacobian(m, &data, id, ReferenceFrame::Local, &mut j), Err(ModelError::KinematicsNotComputed(_))));
     for i in [0, 4, 10, m.nq() - 1] {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            forward_kinematics(m, &mut data, &q, &v).unwrap();
             let mut qb = q.clone();
             qb[i] = bad;
             let err = forward_kinematics(m, &mut data, &qb, &v).unwrap_err();
@@ -224,7 +236,9 @@ fn bad_input_gives_errors_not_panics() {
     for i in [0, 5, m.nv() - 1] {
         let mut vb = v.clone();
         vb[i] = f64::NAN;
+        forward_kinematics(m, &mut data, &q, &v).unwrap();
         assert!(matches!(forward_kinematics(m, &mut data, &q, &vb), Err(ModelError::NonFinite { what: "v", .. })));
+        assert!(matches!(nonlinear_effects(m, &mut data), Err(ModelError::KinematicsNotComputed(_))));
     }
     let short = DVector::zeros(m.nq() - 1);
     assert!(matches!(forward_kinematics(m, &mut data, &short, &v), Err(ModelError::WrongSize { what: "q", .. })));

@@ -208,7 +208,10 @@ impl StepAdaptation {
         if !solver.is_data_update_allowed() {
             return Err(TrajectoryError::SolverSetup("clarabel does not allow data updates".into()));
         }
-        Ok(Self { params, b, solver, q, bvec, q_idx: [0, 1, 2, 3, 4], b_idx: [0, 1, 2, 3, 4, 5, 6, 7] })
+        let mut me = Self { params, b, solver, q, bvec, q_idx: [0, 1, 2, 3, 4], b_idx: [0, 1, 2, 3, 4, 5, 6, 7] };
+        // Warm-up solve: clarabel populates its internal timer maps on the first solve.
+        me.solver.solve();
+        Ok(me)
     }
 
     pub fn parameters(&self) -> &StepAdaptationParameters {

@@ -274,6 +274,22 @@ impl Schedule {
         }
         Self { contacts, ss_t0, ss_duration: ss_dur, ss_zmp_start: zs, t_start, initial_duration, ds_duration, final_duration }
     }
+    /// Copies `other` into `self` without allocating when both have the same number of steps
+    /// (derived `clone_from` would allocate).
+    pub fn copy_from(&mut self, other: &Schedule) {
+        if self.contacts.len() != other.contacts.len() || self.ss_t0.len() != other.ss_t0.len() {
+            *self = other.clone();
+            return;
+        }
+        self.contacts.copy_from_slice(&other.contacts);
+        self.ss_t0.copy_from_slice(&other.ss_t0);
+        self.ss_duration.copy_from_slice(&other.ss_duration);
+        self.ss_zmp_start.copy_from_slice(&other.ss_zmp_start);
+        self.t_start = other.t_start;
+        self.initial_duration = other.initial_duration;
+        self.ds_duration = other.ds_duration;
+        self.final_duration = other.final_duration;
+    }
     /// Landing time of step `k` (end of its single support).
     pub fn ss_end(&self, k: usize) -> f64 {
         self.ss_t0[k] + self.ss_duration[k]

@@ -455,7 +455,7 @@ impl WalkingPlanner {
     /// Start of the single support of step `k`: the plan in force becomes the step-nominal.
     fn start_step(&mut self, k: usize) {
         self.current_step = k;
-        self.nominal.clone_from(&self.schedule);
+        self.nominal.copy_from(&self.schedule);
         let ss = &self.plan.segments[DcmPlan::ss_index(k)];
         let xi_end = ss.dcm(ss.duration).0;
         self.gamma_nominal = xi_end - self.params.zmp.heel_W(&self.schedule.contacts[k + 1]);

@@ -6,7 +6,7 @@ static ON: AtomicBool = AtomicBool::new(false);
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if ON.load(Ordering::Relaxed) { COUNT.fetch_add(1, Ordering::Relaxed);
-            if COUNT.load(Ordering::Relaxed) < 4 { ON.store(false, Ordering::Relaxed); eprintln!("{}", std::backtrace::Backtrace::force_capture()); ON.store(true, Ordering::Relaxed);} }
+            if COUNT.load(Ordering::Relaxed) < 6 { ON.store(false, Ordering::Relaxed); eprintln!("{}", std::backtrace::Backtrace::force_capture()); ON.store(true, Ordering::Relaxed);} }
         System.alloc(l)
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) { System.dealloc(p, l) }
@@ -15,15 +15,19 @@ unsafe impl GlobalAlloc for Counting {
 static A: Counting = Counting;
 use nalgebra::Vector2;
 use walking_trajectory::*;
+mod common;
 #[test]
 fn dbg() {
-    let mut qp = StepAdaptation::new(StepAdaptationParameters::default(), 0.2324).unwrap();
-    let st = Footstep { foot: Foot::Left, p_W: Vector2::new(0.0, 0.075), yaw: 0.0 };
-    let nx = Footstep { foot: Foot::Right, p_W: Vector2::new(0.1, -0.075), yaw: 0.0 };
-    let pb = AdaptationProblem { xi0_W: Vector2::new(0.04, 0.05), r_zmp_now_W: Vector2::new(0.03, 0.075), r_toe_W: Vector2::new(0.05, 0.075), stance: st, next_nominal: nx, r_next_nominal_W: Vector2::new(0.08, -0.075), gamma_nominal_W: Vector2::new(0.0, 0.1), t_remaining_nominal: 0.4, heel_offset_next_W: Vector2::new(-0.02, 0.0) };
-    qp.solve(&pb);
-    ON.store(true, Ordering::SeqCst);
-    let r = qp.solve(&pb);
+    let mut p = WalkingPlanner::initialise(WalkingPlannerParameters::default()).unwrap();
+    p.start_walking(0.0, &common::initial_state(), &PathShape::Straight).unwrap();
+    let mut t = 0.0;
+    while t < 1.0005 {
+        let xi = p.dcm_plan().evaluate(t).p_dcm;
+        p.set_input(t, xi);
+        if t > 0.9995 { ON.store(true, Ordering::SeqCst); }
+        p.advance().unwrap();
+        t += 1e-3;
+    }
     ON.store(false, Ordering::SeqCst);
-    println!("{r:?} allocs {}", COUNT.load(Ordering::SeqCst));
+    println!("allocs {}", COUNT.load(Ordering::SeqCst));
 }

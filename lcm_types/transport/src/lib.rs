@@ -54,8 +54,9 @@
 //! Use `memq://` in-process, or [`udpm_url`] (`ttl=0`: packets never leave this machine).
 //! This crate's tests and benches own UDP ports 7600-7649, one per test: 7600-7601
 //! `tests/memq.rs`, 7602 `tests/cross_process_rust.rs`, 7603-7604 `tests/cross_python.rs`,
-//! 7640 `benches/round_trip.rs`. On a machine without any route to the multicast group run
-//! `setup-loopback-multicast.sh` (root) first.
+//! 7605 `tests/python/test_lcm_cross_process.py` (workspace root), 7640 `benches/round_trip.rs`.
+//! Channels of udpm tests carry the process id, so concurrent runs do not mix. On a machine
+//! without any route to the multicast group, run `setup-loopback-multicast.sh` (root) first.
 //!
 //! Note: `memq://` in liblcm 1.3.1 queues only messages that have a subscriber at publish time.
 
