@@ -12,11 +12,15 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup deps venv lcm-python build test test-python experiments bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build test test-python experiments bench fuzz clean
 
 all: build
 
-setup: deps venv lcm-python
+setup: deps venv lcm-python multicast
+
+# udpm with ttl=0 needs a route for the LCM multicast group; added on lo only when none exists.
+multicast:
+	@bash lcm_types/transport/setup-loopback-multicast.sh
 
 # Debian packages: installed only when one is missing.
 deps: $(BUILD)/.deps-stamp

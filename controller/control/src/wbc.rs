@@ -633,7 +633,8 @@ impl WholeBodyQp {
             tol_feas: tol,
             tol_gap_abs: tol,
             tol_gap_rel: tol,
-            direct_solve_method: "faer".to_string(),
+            direct_solve_method: "qdldl".to_string(),
+            iterative_refinement_enable: std::env::var_os("NOREF").is_none(),
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b0, &cones, settings)

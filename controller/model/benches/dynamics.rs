@@ -29,12 +29,18 @@ static SAMPLES: Mutex<Samples> = Mutex::new(Vec::new());
 
 fn states(model: &Model) -> Vec<(DVector<f64>, DVector<f64>)> {
     let mut rng = Rng::new(42);
-    (0..N_STATES).map(|_| (random_q(model, &mut rng), random_v(model, &mut rng))).collect()
+    (0..N_STATES)
+        .map(|_| (random_q(model, &mut rng), random_v(model, &mut rng)))
+        .collect()
 }
 
 /// Benchmarks `f` over the states with criterion, recording each sample's time per call [ns].
-fn bench<F>(c: &mut Criterion, name: &'static str, states: &[(DVector<f64>, DVector<f64>)], mut f: F)
-where
+fn bench<F>(
+    c: &mut Criterion,
+    name: &'static str,
+    states: &[(DVector<f64>, DVector<f64>)],
+    mut f: F,
+) where
     F: FnMut(&DVector<f64>, &DVector<f64>),
 {
     let mut recorded: Vec<f64> = Vec::new();
@@ -76,7 +82,9 @@ fn algorithms(c: &mut Criterion) {
     let mut jl = DMatrix::zeros(6, model.nv());
     let mut jr = DMatrix::zeros(6, model.nv());
 
-    bench(c, "forward_kinematics", &st, |q, v| forward_kinematics(&model, &mut data, q, v).unwrap());
+    bench(c, "forward_kinematics", &st, |q, v| {
+        forward_kinematics(&model, &mut data, q, v).unwrap()
+    });
     bench(c, "crba", &st, |q, _| {
         forward_kinematics_position(&model, &mut data, q).unwrap();
         std::hint::black_box(crba(&model, &mut data).unwrap());
@@ -145,13 +153,20 @@ fn pinocchio(model: &Model, st: &[(DVector<f64>, DVector<f64>)]) -> Option<PinTi
         match f.as_slice() {
             ["overhead", x] => overhead = x.parse().ok()?,
             ["version", x] => version = x.to_string(),
-            ["algo", name, calls, med, p99] => {
-                rows.push((name.to_string(), calls.parse().ok()?, med.parse().ok()?, p99.parse().ok()?))
-            }
+            ["algo", name, calls, med, p99] => rows.push((
+                name.to_string(),
+                calls.parse().ok()?,
+                med.parse().ok()?,
+                p99.parse().ok()?,
+            )),
             _ => {}
         }
     }
-    Some(PinTimings { version, overhead, rows })
+    Some(PinTimings {
+        version,
+        overhead,
+        rows,
+    })
 }
 
 criterion_group! {
@@ -166,27 +181,45 @@ fn main() {
     let model = Model::icub_walking(None).expect("iCub URDF (make venv)");
     let pin = pinocchio(&model, &states(&model));
     let samples = SAMPLES.lock().map(|s| s.clone()).unwrap_or_default();
-    let version = pin.as_ref().map(|p| p.version.as_str()).unwrap_or("(not run)");
-    println!("\nicub_model vs pinocchio {version} on {N_STATES} random states (nv = {}), per call:", model.nv());
+    let version = pin
+        .as_ref()
+        .map(|p| p.version.as_str())
+        .unwrap_or("(not run)");
+    println!(
+        "\nicub_model vs pinocchio {version} on {N_STATES} random states (nv = {}), per call:",
+        model.nv()
+    );
     if let Some(p) = &pin {
         println!("pinocchio Python call overhead (pin.isNormalized): {:.0} ns per call, subtracted below", p.overhead);
     }
     println!(
         "{:<28} {:>12} {:>10} {:>17} {:>13} {:>15} {:>7}",
-        "algorithm", "median [us]", "p99 [us]", "pin raw med [us]", "pin p99 [us]", "pin-ovh [us]", "ratio"
+        "algorithm",
+        "median [us]",
+        "p99 [us]",
+        "pin raw med [us]",
+        "pin p99 [us]",
+        "pin-ovh [us]",
+        "ratio"
     );
     for (name, mut s) in samples {
         s.sort_by(|a, b| a.total_cmp(b));
         let med = percentile(&s, 50.0) / 1e3;
         let p99 = percentile(&s, 99.0) / 1e3;
         let reference = pin.as_ref().and_then(|p| {
-            p.rows.iter().find(|r| r.0 == name).map(|r| (r.2 / 1e3, r.3 / 1e3, (r.2 - r.1 as f64 * p.overhead) / 1e3))
+            p.rows
+                .iter()
+                .find(|r| r.0 == name)
+                .map(|r| (r.2 / 1e3, r.3 / 1e3, (r.2 - r.1 as f64 * p.overhead) / 1e3))
         });
         match reference {
             Some((raw, raw99, net)) => {
                 println!("{name:<28} {med:>12.3} {p99:>10.3} {raw:>17.3} {raw99:>13.3} {net:>15.3} {:>7.2}", med / net)
             }
-            None => println!("{name:<28} {med:>12.3} {p99:>10.3} {:>17} {:>13} {:>15} {:>7}", "-", "-", "-", "-"),
+            None => println!(
+                "{name:<28} {med:>12.3} {p99:>10.3} {:>17} {:>13} {:>15} {:>7}",
+                "-", "-", "-", "-"
+            ),
         }
     }
 }

@@ -4,7 +4,10 @@ use icub_model::*;
 use nalgebra::{DMatrix, DVector};
 
 fn main() -> Result<(), ModelError> {
-    let ticks: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    let ticks: usize = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10_000);
     let model = Model::icub_walking(None)?;
     let mut data = Data::new(&model);
     let mut q = model.neutral_configuration();
@@ -26,6 +29,9 @@ fn main() -> Result<(), ModelError> {
         acc += frame_jdot_v(&model, &data, l, lwa)?[0] + frame_jdot_v(&model, &data, r, lwa)?[0];
         acc += data.mass_matrix()[(0, 0)];
     }
-    println!("{ticks} ticks, {:.3} us per tick ({acc:e})", start.elapsed().as_secs_f64() * 1e6 / ticks as f64);
+    println!(
+        "{ticks} ticks, {:.3} us per tick ({acc:e})",
+        start.elapsed().as_secs_f64() * 1e6 / ticks as f64
+    );
     Ok(())
 }

@@ -9,7 +9,10 @@
 //! with the base velocities in the BASE frame; 6-vectors and Jacobian rows are `[linear; angular]`.
 //! Internally all spatial quantities are world coordinates referred to the world origin.
 
-use nalgebra::{DMatrix, DVector, IsometryMatrix3, Matrix3, Quaternion, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{
+    DMatrix, DVector, IsometryMatrix3, Matrix3, Quaternion, Rotation3, Translation3,
+    UnitQuaternion, Vector3, Vector6,
+};
 
 use crate::model::{FrameId, JointKind, Model, ModelError};
 use crate::spatial::{Force, Inertia, Motion};
@@ -40,8 +43,12 @@ pub struct Data {
     f: Vec<Force>,
     f_s: Vec<Force>,
     f_base: [Force; 6],
+    com_w: Vec<Vector3<f64>>,
+    sub_m: Vec<f64>,
+    sub_h: Vec<Vector3<f64>>,
     kinematics_valid: bool,
     composite_valid: bool,
+    mass_valid: bool,
     mass_matrix: DMatrix<f64>,
     nle: DVector<f64>,
     gravity: DVector<f64>,
@@ -66,8 +73,12 @@ impl Data {
             f: vec![Force::ZERO; nb],
             f_s: vec![Force::ZERO; nb],
             f_base: [Force::ZERO; 6],
+            com_w: vec![Vector3::zeros(); nb],
+            sub_m: vec![0.0; nb],
+            sub_h: vec![Vector3::zeros(); nb],
             kinematics_valid: false,
             composite_valid: false,
+            mass_valid: false,
             mass_matrix: DMatrix::zeros(nv, nv),
             nle: DVector::zeros(nv),
             gravity: DVector::zeros(nv),
@@ -112,14 +123,21 @@ impl Data {
 
 fn check_data(model: &Model, data: &Data) -> Result<(), ModelError> {
     if data.world_T_body.len() != model.n_bodies() || data.mass_matrix.nrows() != model.nv {
-        return Err(ModelError::DataMismatch { data_bodies: data.world_T_body.len(), model_bodies: model.n_bodies() });
+        return Err(ModelError::DataMismatch {
+            data_bodies: data.world_T_body.len(),
+            model_bodies: model.n_bodies(),
+        });
     }
     Ok(())
 }
 
 fn check_vector(what: &'static str, x: &DVector<f64>, expected: usize) -> Result<(), ModelError> {
     if x.len() != expected {
-        return Err(ModelError::WrongSize { what, expected, got: x.len() });
+        return Err(ModelError::WrongSize {
+            what,
+            expected,
+            got: x.len(),
+        });
     }
     if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(ModelError::NonFinite { what, index, value });
@@ -136,6 +154,7 @@ fn check_ready(model: &Model, data: &Data, what: &'static str) -> Result<(), Mod
 }
 
 /// Rodrigues: rotation by `angle` about unit `a`.
+#[rustfmt::skip]
 #[inline(always)]
 fn axis_rotation(a: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
     let (s, c) = angle.sin_cos();
@@ -155,19 +174,34 @@ fn axis_rotation(a: &Vector3<f64>, angle: f64) -> Matrix3<f64> {
 /// no kinematic state: every function reading it returns `KinematicsNotComputed`.
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Result<(), ModelError> {
+pub fn forward_kinematics(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Result<(), ModelError> {
     fk(model, data, q, Some(v))
 }
 
 /// [`forward_kinematics`] with `ν = 0` (velocities and drift accelerations set to zero).
-pub fn forward_kinematics_position(model: &Model, data: &mut Data, q: &DVector<f64>) -> Result<(), ModelError> {
+pub fn forward_kinematics_position(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+) -> Result<(), ModelError> {
     fk(model, data, q, None)
 }
 
-fn fk(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>) -> Result<(), ModelError> {
+fn fk(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: Option<&DVector<f64>>,
+) -> Result<(), ModelError> {
     check_data(model, data)?;
     data.kinematics_valid = false;
     data.composite_valid = false;
+    data.mass_valid = false;
     check_vector("q", q, model.nq)?;
     if let Some(v) = v {
         check_vector("v", v, model.nv)?;
@@ -183,8 +217,14 @@ fn fk(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>
     let rm = r0.matrix();
     for k in 0..3 {
         let col: Vector3<f64> = rm.column(k).into_owned();
-        data.s_base[k] = Motion { ang: Vector3::zeros(), lin: col };
-        data.s_base[3 + k] = Motion { ang: col, lin: p0.cross(&col) };
+        data.s_base[k] = Motion {
+            ang: Vector3::zeros(),
+            lin: col,
+        };
+        data.s_base[3 + k] = Motion {
+            ang: col,
+            lin: p0.cross(&col),
+        };
     }
     let mut v0 = Motion::ZERO;
     if let Some(v) = v {
@@ -206,8 +246,14 @@ fn fk(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>
                 let p = world_T_joint.translation.vector;
                 let w = r_joint * axis;
                 (
-                    IsometryMatrix3::from_parts(Translation3::from(p), Rotation3::from_matrix_unchecked(r)),
-                    Motion { ang: w, lin: p.cross(&w) },
+                    IsometryMatrix3::from_parts(
+                        Translation3::from(p),
+                        Rotation3::from_matrix_unchecked(r),
+                    ),
+                    Motion {
+                        ang: w,
+                        lin: p.cross(&w),
+                    },
                 )
             }
             JointKind::Prismatic => {
@@ -215,7 +261,10 @@ fn fk(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>
                 let p = world_T_joint.translation.vector + d * qb;
                 (
                     IsometryMatrix3::from_parts(Translation3::from(p), world_T_joint.rotation),
-                    Motion { ang: Vector3::zeros(), lin: d },
+                    Motion {
+                        ang: Vector3::zeros(),
+                        lin: d,
+                    },
                 )
             }
         };
@@ -236,6 +285,35 @@ fn fk(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>
     }
     data.kinematics_valid = true;
     Ok(())
+}
+
+/// Body CoMs `p_W_com_i` and subtree masses and first moments (what CoM quantities and
+/// gravity need), once per forward_kinematics.
+fn ensure_mass_composites(model: &Model, data: &mut Data) {
+    if data.mass_valid {
+        return;
+    }
+    let nb = model.n_bodies();
+    for b in 0..nb {
+        let t = &data.world_T_body[b];
+        let c = t.rotation * model.com[b] + t.translation.vector;
+        data.com_w[b] = c;
+        data.sub_m[b] = model.mass[b];
+        data.sub_h[b] = c * model.mass[b];
+    }
+    for b in (1..nb).rev() {
+        let p = model.parent[b];
+        let (m, h) = (data.sub_m[b], data.sub_h[b]);
+        data.sub_m[p] += m;
+        data.sub_h[p] += h;
+    }
+    data.mass_valid = true;
+}
+
+/// Linear momentum `m v_O + ω × h` of a subtree (mass `m`, first moment `h`) moving with `s`.
+#[inline(always)]
+fn subtree_linear_momentum(m: f64, h: &Vector3<f64>, s: &Motion) -> Vector3<f64> {
+    s.lin * m + s.ang.cross(h)
 }
 
 /// World inertias and subtree (composite) inertias, once per forward_kinematics.
@@ -269,7 +347,10 @@ fn ensure_composites(model: &Model, data: &mut Data) {
 /// Updates and returns every frame's pose `world_T_frame` (stored in `data`, see
 /// [`Data::frame_pose`]). Costs one isometry product per URDF link: prefer [`frame_pose`] for
 /// the few frames a controller needs.
-pub fn update_frame_placements<'a>(model: &Model, data: &'a mut Data) -> Result<&'a [IsometryMatrix3<f64>], ModelError> {
+pub fn update_frame_placements<'a>(
+    model: &Model,
+    data: &'a mut Data,
+) -> Result<&'a [IsometryMatrix3<f64>], ModelError> {
     check_ready(model, data, "update_frame_placements")?;
     for (pose, frame) in data.frame_poses.iter_mut().zip(model.frames.iter()) {
         *pose = data.world_T_body[frame.body] * frame.body_T_frame;
@@ -278,11 +359,18 @@ pub fn update_frame_placements<'a>(model: &Model, data: &'a mut Data) -> Result<
 }
 
 fn frame_of(model: &Model, id: FrameId) -> Result<&crate::model::Frame, ModelError> {
-    model.frames.get(id.0).ok_or(ModelError::InvalidFrameId { id: id.0, count: model.frames.len() })
+    model.frames.get(id.0).ok_or(ModelError::InvalidFrameId {
+        id: id.0,
+        count: model.frames.len(),
+    })
 }
 
 /// Pose `world_T_frame` of frame `id`: rotation world_R_frame, translation p_W_frame [m].
-pub fn frame_pose(model: &Model, data: &Data, id: FrameId) -> Result<IsometryMatrix3<f64>, ModelError> {
+pub fn frame_pose(
+    model: &Model,
+    data: &Data,
+    id: FrameId,
+) -> Result<IsometryMatrix3<f64>, ModelError> {
     check_ready(model, data, "frame_pose")?;
     let frame = frame_of(model, id)?;
     Ok(data.world_T_body[frame.body] * frame.body_T_frame)
@@ -309,7 +397,12 @@ fn express(m: &Motion, pose: &IsometryMatrix3<f64>, rf: ReferenceFrame) -> Vecto
 /// `LocalWorldAligned`: `[ṗ_W_frame; ω_W]`; `Local`: the same rotated into the frame.
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn frame_velocity(model: &Model, data: &Data, id: FrameId, rf: ReferenceFrame) -> Result<Vector6<f64>, ModelError> {
+pub fn frame_velocity(
+    model: &Model,
+    data: &Data,
+    id: FrameId,
+    rf: ReferenceFrame,
+) -> Result<Vector6<f64>, ModelError> {
     let pose = frame_pose(model, data, id)?;
     let frame = frame_of(model, id)?;
     Ok(express(&data.v[frame.body], &pose, rf))
@@ -319,11 +412,21 @@ pub fn frame_velocity(model: &Model, data: &Data, id: FrameId, rf: ReferenceFram
 /// `J ν` = [`frame_velocity`]`(rf)`. `j` must be 6 × nv; it is overwritten.
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn frame_jacobian(model: &Model, data: &Data, id: FrameId, rf: ReferenceFrame, j: &mut DMatrix<f64>) -> Result<(), ModelError> {
+pub fn frame_jacobian(
+    model: &Model,
+    data: &Data,
+    id: FrameId,
+    rf: ReferenceFrame,
+    j: &mut DMatrix<f64>,
+) -> Result<(), ModelError> {
     let pose = frame_pose(model, data, id)?;
     let frame = frame_of(model, id)?;
     if j.shape() != (6, model.nv) {
-        return Err(ModelError::WrongShape { what: "frame Jacobian", expected: (6, model.nv), got: j.shape() });
+        return Err(ModelError::WrongShape {
+            what: "frame Jacobian",
+            expected: (6, model.nv),
+            got: j.shape(),
+        });
     }
     j.as_mut_slice().fill(0.0);
     let mut b = frame.body;
@@ -344,7 +447,12 @@ pub fn frame_jacobian(model: &Model, data: &Data, id: FrameId, rf: ReferenceFram
 /// acceleration in the frame (pinocchio's `getFrameAcceleration(LOCAL)`).
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn frame_jdot_v(model: &Model, data: &Data, id: FrameId, rf: ReferenceFrame) -> Result<Vector6<f64>, ModelError> {
+pub fn frame_jdot_v(
+    model: &Model,
+    data: &Data,
+    id: FrameId,
+    rf: ReferenceFrame,
+) -> Result<Vector6<f64>, ModelError> {
     let pose = frame_pose(model, data, id)?;
     let frame = frame_of(model, id)?;
     let a = &data.a_bias[frame.body];
@@ -354,7 +462,9 @@ pub fn frame_jdot_v(model: &Model, data: &Data, id: FrameId, rf: ReferenceFrame)
             let p = &pose.translation.vector;
             let pdot = v.lin + v.ang.cross(p);
             let pddot = a.lin + a.ang.cross(p) + v.ang.cross(&pdot);
-            Ok(Vector6::new(pddot.x, pddot.y, pddot.z, a.ang.x, a.ang.y, a.ang.z))
+            Ok(Vector6::new(
+                pddot.x, pddot.y, pddot.z, a.ang.x, a.ang.y, a.ang.z,
+            ))
         }
         _ => Ok(express(a, &pose, rf)),
     }
@@ -363,8 +473,8 @@ pub fn frame_jdot_v(model: &Model, data: &Data, id: FrameId, rf: ReferenceFrame)
 /// Centre of mass `p_W_com` [m], world frame.
 pub fn com(model: &Model, data: &mut Data) -> Result<Vector3<f64>, ModelError> {
     check_ready(model, data, "com")?;
-    ensure_composites(model, data);
-    Ok(data.composite[0].h / model.total_mass)
+    ensure_mass_composites(model, data);
+    Ok(data.sub_h[0] / model.total_mass)
 }
 
 /// CoM velocity `ṗ_W_com` [m/s], world frame.
@@ -372,10 +482,11 @@ pub fn com(model: &Model, data: &mut Data) -> Result<Vector3<f64>, ModelError> {
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
 pub fn com_velocity(model: &Model, data: &mut Data) -> Result<Vector3<f64>, ModelError> {
     check_ready(model, data, "com_velocity")?;
-    ensure_composites(model, data);
+    ensure_mass_composites(model, data);
     let mut l = Vector3::zeros();
     for b in 0..model.n_bodies() {
-        l += data.inertia_w[b].mul_motion(&data.v[b]).lin;
+        let v = &data.v[b];
+        l += (v.lin + v.ang.cross(&data.com_w[b])) * model.mass[b];
     }
     Ok(l / model.total_mass)
 }
@@ -385,13 +496,16 @@ pub fn com_velocity(model: &Model, data: &mut Data) -> Result<Vector3<f64>, Mode
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
 pub fn com_jacobian<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DMatrix<f64>, ModelError> {
     check_ready(model, data, "com_jacobian")?;
-    ensure_composites(model, data);
+    ensure_mass_composites(model, data);
     let inv_m = 1.0 / model.total_mass;
+    let (m0, h0) = (data.sub_m[0], data.sub_h[0]);
     for k in 0..6 {
-        data.com_jacobian.set_column(k, &(data.f_base[k].lin * inv_m));
+        let col = subtree_linear_momentum(m0, &h0, &data.s_base[k]) * inv_m;
+        data.com_jacobian.set_column(k, &col);
     }
     for b in 1..model.n_bodies() {
-        data.com_jacobian.set_column(model.v_index[b], &(data.f_s[b].lin * inv_m));
+        let col = subtree_linear_momentum(data.sub_m[b], &data.sub_h[b], &data.s[b]) * inv_m;
+        data.com_jacobian.set_column(model.v_index[b], &col);
     }
     Ok(&data.com_jacobian)
 }
@@ -401,7 +515,10 @@ pub fn com_jacobian<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DMatrix
 /// `ccrba` `Ag`).
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn centroidal_momentum_matrix<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DMatrix<f64>, ModelError> {
+pub fn centroidal_momentum_matrix<'a>(
+    model: &Model,
+    data: &'a mut Data,
+) -> Result<&'a DMatrix<f64>, ModelError> {
     check_ready(model, data, "centroidal_momentum_matrix")?;
     ensure_composites(model, data);
     let c = data.composite[0].h / model.total_mass;
@@ -441,7 +558,10 @@ pub fn centroidal_momentum(model: &Model, data: &mut Data) -> Result<Vector6<f64
 /// when gravity is added as `[m g; 0]`).
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn centroidal_momentum_bias(model: &Model, data: &mut Data) -> Result<Vector6<f64>, ModelError> {
+pub fn centroidal_momentum_bias(
+    model: &Model,
+    data: &mut Data,
+) -> Result<Vector6<f64>, ModelError> {
     check_ready(model, data, "centroidal_momentum_bias")?;
     ensure_composites(model, data);
     // d/dt Σ I_i v_i = Σ (I_i a_i + v_i ×* I_i v_i) about the world origin; k̇_G = k̇_O − c × l̇
@@ -500,10 +620,16 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DMatrix<f64>, M
 /// wrench `[force; torque about the base origin]` in the BASE frame [N, N m].
 ///
 /// `ν` convention: base velocities in the BASE frame (see [`Model`]).
-pub fn nonlinear_effects<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DVector<f64>, ModelError> {
+pub fn nonlinear_effects<'a>(
+    model: &Model,
+    data: &'a mut Data,
+) -> Result<&'a DVector<f64>, ModelError> {
     check_ready(model, data, "nonlinear_effects")?;
     ensure_composites(model, data);
-    let a_g = Motion { ang: Vector3::zeros(), lin: -model.gravity };
+    let a_g = Motion {
+        ang: Vector3::zeros(),
+        lin: -model.gravity,
+    };
     let nb = model.n_bodies();
     for b in 0..nb {
         let inertia = &data.inertia_w[b];
@@ -528,13 +654,16 @@ pub fn nonlinear_effects<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DV
 /// wrench in the BASE frame [N, N m].
 pub fn gravity<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DVector<f64>, ModelError> {
     check_ready(model, data, "gravity")?;
-    ensure_composites(model, data);
+    ensure_mass_composites(model, data);
     let a = -model.gravity;
-    let wrench = |c: &Inertia| Force { ang: c.h.cross(&a), lin: a * c.m };
+    let wrench = |m: f64, h: &Vector3<f64>| Force {
+        ang: h.cross(&a),
+        lin: a * m,
+    };
     for b in 1..model.n_bodies() {
-        data.gravity[model.v_index[b]] = data.s[b].dot(&wrench(&data.composite[b]));
+        data.gravity[model.v_index[b]] = data.s[b].dot(&wrench(data.sub_m[b], &data.sub_h[b]));
     }
-    let f0 = wrench(&data.composite[0]);
+    let f0 = wrench(data.sub_m[0], &data.sub_h[0]);
     for k in 0..6 {
         data.gravity[k] = data.s_base[k].dot(&f0);
     }
@@ -545,7 +674,12 @@ pub fn gravity<'a>(model: &Model, data: &'a mut Data) -> Result<&'a DVector<f64>
 /// forward kinematics, [`crba`], [`nonlinear_effects`], [`gravity`], [`com_jacobian`],
 /// [`centroidal_momentum_matrix`]. Read the results from `data`'s accessors; frame quantities
 /// with [`frame_pose`], [`frame_jacobian`], [`frame_jdot_v`].
-pub fn compute_all_terms(model: &Model, data: &mut Data, q: &DVector<f64>, v: &DVector<f64>) -> Result<(), ModelError> {
+pub fn compute_all_terms(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> Result<(), ModelError> {
     forward_kinematics(model, data, q, v)?;
     crba(model, data)?;
     nonlinear_effects(model, data)?;

@@ -38,9 +38,10 @@ mod spatial;
 pub mod state;
 
 pub use algorithms::{
-    centroidal_momentum, centroidal_momentum_bias, centroidal_momentum_matrix, com, com_jacobian, com_velocity, compute_all_terms, crba, forward_kinematics,
-    forward_kinematics_position, frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, gravity,
-    nonlinear_effects, update_frame_placements, Data, ReferenceFrame,
+    centroidal_momentum, centroidal_momentum_bias, centroidal_momentum_matrix, com, com_jacobian,
+    com_velocity, compute_all_terms, crba, forward_kinematics, forward_kinematics_position,
+    frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, gravity, nonlinear_effects,
+    update_frame_placements, Data, ReferenceFrame,
 };
 pub use locate::{locate_icub_urdf, LocateError, URDF_ENV_VAR, URDF_IN_PREFIX};
 pub use model::{Frame, FrameId, JointKind, JointLimits, Model, ModelError, ReducedModelOptions};
@@ -60,6 +61,7 @@ pub mod frames {
 /// The 23 joints the iCub walking controllers actuate, in the order used by every
 /// joint vector of the system (LCM messages, the model's generalised coordinates after
 /// the floating base, torque commands).
+#[rustfmt::skip]
 pub const WALKING_JOINTS: [&str; 23] = [
     "torso_pitch", "torso_roll", "torso_yaw",
     "l_shoulder_pitch", "l_shoulder_roll", "l_shoulder_yaw", "l_elbow",

@@ -40,7 +40,10 @@ pub fn locate_icub_urdf(explicit: Option<&Path>) -> Result<PathBuf, LocateError>
         return if path.is_file() {
             Ok(path)
         } else {
-            Err(LocateError::EnvMissing { var: URDF_ENV_VAR, path })
+            Err(LocateError::EnvMissing {
+                var: URDF_ENV_VAR,
+                path,
+            })
         };
     }
     let mut roots: Vec<PathBuf> = Vec::new();
@@ -57,7 +60,10 @@ pub fn locate_icub_urdf(explicit: Option<&Path>) -> Result<PathBuf, LocateError>
         }
         searched.push(candidate.display().to_string());
     }
-    Err(LocateError::NotFound { searched: searched.join(", "), var: URDF_ENV_VAR })
+    Err(LocateError::NotFound {
+        searched: searched.join(", "),
+        var: URDF_ENV_VAR,
+    })
 }
 
 #[cfg(test)]

@@ -38,17 +38,34 @@ pub enum ModelError {
     #[error("locked position of joint '{joint}' is not finite: {value}")]
     NonFiniteLockedPosition { joint: String, value: f64 },
     #[error("{what} has {got} entries, expected {expected}")]
-    WrongSize { what: &'static str, expected: usize, got: usize },
+    WrongSize {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     #[error("{what} has shape {got:?}, expected {expected:?}")]
-    WrongShape { what: &'static str, expected: (usize, usize), got: (usize, usize) },
+    WrongShape {
+        what: &'static str,
+        expected: (usize, usize),
+        got: (usize, usize),
+    },
     #[error("{what}[{index}] is not finite ({value})")]
-    NonFinite { what: &'static str, index: usize, value: f64 },
+    NonFinite {
+        what: &'static str,
+        index: usize,
+        value: f64,
+    },
     #[error("base quaternion q[3..7] has norm {norm}, expected 1 (within 1e-3)")]
     BadQuaternion { norm: f64 },
     #[error("frame id {id} is out of range: the model has {count} frames")]
     InvalidFrameId { id: usize, count: usize },
-    #[error("Data was created for a different model ({data_bodies} bodies, model has {model_bodies})")]
-    DataMismatch { data_bodies: usize, model_bodies: usize },
+    #[error(
+        "Data was created for a different model ({data_bodies} bodies, model has {model_bodies})"
+    )]
+    DataMismatch {
+        data_bodies: usize,
+        model_bodies: usize,
+    },
     #[error("forward_kinematics must be called before {0}")]
     KinematicsNotComputed(&'static str),
 }
@@ -172,7 +189,10 @@ fn pose_of(p: &urdf_rs::Pose) -> IsometryMatrix3<f64> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, ya] = p.rpy.0;
     // URDF: R = Rz(yaw) Ry(pitch) Rx(roll), which is nalgebra's from_euler_angles(roll, pitch, yaw).
-    IsometryMatrix3::from_parts(Translation3::new(x, y, z), Rotation3::from_euler_angles(r, pi, ya))
+    IsometryMatrix3::from_parts(
+        Translation3::new(x, y, z),
+        Rotation3::from_euler_angles(r, pi, ya),
+    )
 }
 
 /// Motion of a 1-DoF joint about/along the unit `axis` at position `q`.
@@ -198,15 +218,19 @@ struct Accum {
 impl Model {
     /// Loads the URDF at `path` and builds the reduced model described by `options`.
     pub fn from_urdf_file(path: &Path, options: &ReducedModelOptions) -> Result<Model, ModelError> {
-        let robot = urdf_rs::read_file(path)
-            .map_err(|e| ModelError::Urdf { path: path.to_path_buf(), message: e.to_string() })?;
+        let robot = urdf_rs::read_file(path).map_err(|e| ModelError::Urdf {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
         Self::from_robot(&robot, options)
     }
 
     /// Builds the reduced model from URDF text.
     pub fn from_urdf_str(urdf: &str, options: &ReducedModelOptions) -> Result<Model, ModelError> {
-        let robot = urdf_rs::read_from_string(urdf)
-            .map_err(|e| ModelError::Urdf { path: PathBuf::from("<string>"), message: e.to_string() })?;
+        let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Urdf {
+            path: PathBuf::from("<string>"),
+            message: e.to_string(),
+        })?;
         Self::from_robot(&robot, options)
     }
 
@@ -218,16 +242,31 @@ impl Model {
     }
 
     /// Builds the reduced model from a parsed URDF.
-    pub fn from_robot(robot: &urdf_rs::Robot, options: &ReducedModelOptions) -> Result<Model, ModelError> {
+    pub fn from_robot(
+        robot: &urdf_rs::Robot,
+        options: &ReducedModelOptions,
+    ) -> Result<Model, ModelError> {
         for (i, g) in options.gravity.iter().enumerate() {
             if !g.is_finite() {
-                return Err(ModelError::NonFinite { what: "gravity", index: i, value: *g });
+                return Err(ModelError::NonFinite {
+                    what: "gravity",
+                    index: i,
+                    value: *g,
+                });
             }
         }
-        let link_index: HashMap<&str, usize> =
-            robot.links.iter().enumerate().map(|(i, l)| (l.name.as_str(), i)).collect();
-        let joint_index: HashMap<&str, usize> =
-            robot.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
+        let link_index: HashMap<&str, usize> = robot
+            .links
+            .iter()
+            .enumerate()
+            .map(|(i, l)| (l.name.as_str(), i))
+            .collect();
+        let joint_index: HashMap<&str, usize> = robot
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (j.name.as_str(), i))
+            .collect();
         let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
         for (ji, j) in robot.joints.iter().enumerate() {
@@ -241,28 +280,44 @@ impl Model {
                     })
                 }
             }
-            let p = *link_index
-                .get(j.parent.link.as_str())
-                .ok_or_else(|| ModelError::UnknownLink { joint: j.name.clone(), link: j.parent.link.clone() })?;
-            let c = *link_index
-                .get(j.child.link.as_str())
-                .ok_or_else(|| ModelError::UnknownLink { joint: j.name.clone(), link: j.child.link.clone() })?;
+            let p =
+                *link_index
+                    .get(j.parent.link.as_str())
+                    .ok_or_else(|| ModelError::UnknownLink {
+                        joint: j.name.clone(),
+                        link: j.parent.link.clone(),
+                    })?;
+            let c =
+                *link_index
+                    .get(j.child.link.as_str())
+                    .ok_or_else(|| ModelError::UnknownLink {
+                        joint: j.name.clone(),
+                        link: j.child.link.clone(),
+                    })?;
             if parent_joint[c].is_some() {
-                return Err(ModelError::LinkWithTwoParents { link: j.child.link.clone() });
+                return Err(ModelError::LinkWithTwoParents {
+                    link: j.child.link.clone(),
+                });
             }
             parent_joint[c] = Some(ji);
             children[p].push(ji);
         }
-        let roots: Vec<usize> = (0..robot.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+        let roots: Vec<usize> = (0..robot.links.len())
+            .filter(|&l| parent_joint[l].is_none())
+            .collect();
         if roots.len() != 1 {
-            return Err(ModelError::RootLink { found: roots.iter().map(|&l| robot.links[l].name.clone()).collect() });
+            return Err(ModelError::RootLink {
+                found: roots.iter().map(|&l| robot.links[l].name.clone()).collect(),
+            });
         }
         let movable = |j: &urdf_rs::Joint| j.joint_type != urdf_rs::JointType::Fixed;
 
         // Actuated joints.
         let mut active_pos: HashMap<usize, usize> = HashMap::new();
         for (k, name) in options.joints.iter().enumerate() {
-            let &ji = joint_index.get(name.as_str()).ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
+            let &ji = joint_index
+                .get(name.as_str())
+                .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
             if !movable(&robot.joints[ji]) {
                 return Err(ModelError::NotMovable(name.clone()));
             }
@@ -273,7 +328,9 @@ impl Model {
         // Locked positions.
         let mut locked_at: HashMap<usize, f64> = HashMap::new();
         for (name, value) in &options.locked_positions {
-            let &ji = joint_index.get(name.as_str()).ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
+            let &ji = joint_index
+                .get(name.as_str())
+                .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
             if !movable(&robot.joints[ji]) {
                 return Err(ModelError::NotMovable(name.clone()));
             }
@@ -281,7 +338,10 @@ impl Model {
                 return Err(ModelError::LockedJointIsActive(name.clone()));
             }
             if !value.is_finite() {
-                return Err(ModelError::NonFiniteLockedPosition { joint: name.clone(), value: *value });
+                return Err(ModelError::NonFiniteLockedPosition {
+                    joint: name.clone(),
+                    value: *value,
+                });
             }
             if locked_at.insert(ji, *value).is_some() {
                 return Err(ModelError::DuplicateJoint(name.clone()));
@@ -299,7 +359,10 @@ impl Model {
             if norm.is_finite() && norm > 1e-12 {
                 Ok(a / norm)
             } else {
-                Err(ModelError::BadAxis { joint: j.name.clone(), axis: j.axis.xyz.0 })
+                Err(ModelError::BadAxis {
+                    joint: j.name.clone(),
+                    axis: j.axis.xyz.0,
+                })
             }
         };
 
@@ -312,7 +375,15 @@ impl Model {
         let mut accum = vec![Accum::default()];
         let mut frames: Vec<Frame> = Vec::with_capacity(robot.links.len());
         let mut joint_body = vec![usize::MAX; n];
-        let mut joint_limits = vec![JointLimits { lower: 0.0, upper: 0.0, velocity: 0.0, effort: 0.0 }; n];
+        let mut joint_limits = vec![
+            JointLimits {
+                lower: 0.0,
+                upper: 0.0,
+                velocity: 0.0,
+                effort: 0.0
+            };
+            n
+        ];
         let mut locked = Vec::new();
 
         // Depth-first traversal: (link, body, body_T_link).
@@ -322,13 +393,19 @@ impl Model {
         while let Some((link, body, body_T_link)) = stack.pop() {
             visited += 1;
             let l = &robot.links[link];
-            frames.push(Frame { name: l.name.clone(), body, body_T_frame: body_T_link });
+            frames.push(Frame {
+                name: l.name.clone(),
+                body,
+                body_T_frame: body_T_link,
+            });
             // Fold the link's inertia into its body (body coordinates, about the body origin).
             let m = l.inertial.mass.value;
             if m != 0.0 {
                 let body_T_inertial = body_T_link * pose_of(&l.inertial.origin);
                 let it = &l.inertial.inertia;
-                let i_local = Matrix3::new(it.ixx, it.ixy, it.ixz, it.ixy, it.iyy, it.iyz, it.ixz, it.iyz, it.izz);
+                let i_local = Matrix3::new(
+                    it.ixx, it.ixy, it.ixz, it.ixy, it.iyy, it.iyz, it.ixz, it.iyz, it.izz,
+                );
                 let r = body_T_inertial.rotation.matrix();
                 let c = body_T_inertial.translation.vector;
                 let a = &mut accum[body];
@@ -355,7 +432,12 @@ impl Model {
                     } else {
                         (j.limit.lower, j.limit.upper)
                     };
-                    joint_limits[k] = JointLimits { lower, upper, velocity: j.limit.velocity, effort: j.limit.effort };
+                    joint_limits[k] = JointLimits {
+                        lower,
+                        upper,
+                        velocity: j.limit.velocity,
+                        effort: j.limit.effort,
+                    };
                     stack.push((child, b, IsometryMatrix3::identity()));
                 } else if movable(j) {
                     let qv = locked_at.get(&ji).copied().unwrap_or(0.0);
@@ -368,9 +450,15 @@ impl Model {
             }
         }
         if visited != robot.links.len() {
-            let seen: std::collections::HashSet<&str> = frames.iter().map(|f| f.name.as_str()).collect();
+            let seen: std::collections::HashSet<&str> =
+                frames.iter().map(|f| f.name.as_str()).collect();
             return Err(ModelError::Disconnected {
-                links: robot.links.iter().map(|l| l.name.clone()).filter(|l| !seen.contains(l.as_str())).collect(),
+                links: robot
+                    .links
+                    .iter()
+                    .map(|l| l.name.clone())
+                    .filter(|l| !seen.contains(l.as_str()))
+                    .collect(),
             });
         }
 
@@ -379,13 +467,21 @@ impl Model {
         let mut com = Vec::with_capacity(nb);
         let mut inertia_c = Vec::with_capacity(nb);
         for a in &accum {
-            let c = if a.m > 0.0 { a.h / a.m } else { Vector3::zeros() };
+            let c = if a.m > 0.0 {
+                a.h / a.m
+            } else {
+                Vector3::zeros()
+            };
             mass.push(a.m);
             com.push(c);
             inertia_c.push(a.i_o - crate::spatial::shift(a.m, &c));
         }
         let total_mass = mass.iter().sum();
-        let frame_by_name = frames.iter().enumerate().map(|(i, f)| (f.name.clone(), i)).collect();
+        let frame_by_name = frames
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (f.name.clone(), i))
+            .collect();
         Ok(Model {
             nq: 7 + n,
             nv: 6 + n,

@@ -25,28 +25,43 @@ pub(crate) struct Force {
 }
 
 impl Motion {
-    pub const ZERO: Motion = Motion { ang: Vector3::new(0.0, 0.0, 0.0), lin: Vector3::new(0.0, 0.0, 0.0) };
+    pub const ZERO: Motion = Motion {
+        ang: Vector3::new(0.0, 0.0, 0.0),
+        lin: Vector3::new(0.0, 0.0, 0.0),
+    };
 
     #[inline(always)]
     pub fn scale(&self, s: f64) -> Motion {
-        Motion { ang: self.ang * s, lin: self.lin * s }
+        Motion {
+            ang: self.ang * s,
+            lin: self.lin * s,
+        }
     }
 
     #[inline(always)]
     pub fn add(&self, o: &Motion) -> Motion {
-        Motion { ang: self.ang + o.ang, lin: self.lin + o.lin }
+        Motion {
+            ang: self.ang + o.ang,
+            lin: self.lin + o.lin,
+        }
     }
 
     /// Motion cross product `self ×ₘ m`.
     #[inline(always)]
     pub fn cross_motion(&self, m: &Motion) -> Motion {
-        Motion { ang: self.ang.cross(&m.ang), lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang) }
+        Motion {
+            ang: self.ang.cross(&m.ang),
+            lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang),
+        }
     }
 
     /// Force cross product `self ×* f`.
     #[inline(always)]
     pub fn cross_force(&self, f: &Force) -> Force {
-        Force { ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin), lin: self.ang.cross(&f.lin) }
+        Force {
+            ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin),
+            lin: self.ang.cross(&f.lin),
+        }
     }
 
     /// Power pairing `self · f`.
@@ -65,12 +80,17 @@ impl Motion {
     /// `[linear; angular]` at the world origin.
     #[inline(always)]
     pub fn to_lin_ang(self) -> Vector6<f64> {
-        Vector6::new(self.lin.x, self.lin.y, self.lin.z, self.ang.x, self.ang.y, self.ang.z)
+        Vector6::new(
+            self.lin.x, self.lin.y, self.lin.z, self.ang.x, self.ang.y, self.ang.z,
+        )
     }
 }
 
 impl Force {
-    pub const ZERO: Force = Force { ang: Vector3::new(0.0, 0.0, 0.0), lin: Vector3::new(0.0, 0.0, 0.0) };
+    pub const ZERO: Force = Force {
+        ang: Vector3::new(0.0, 0.0, 0.0),
+        lin: Vector3::new(0.0, 0.0, 0.0),
+    };
 
     #[inline(always)]
     pub fn add_assign(&mut self, o: &Force) {
@@ -90,7 +110,11 @@ pub(crate) struct Inertia {
 
 impl Default for Inertia {
     fn default() -> Self {
-        Inertia { m: 0.0, h: Vector3::zeros(), i_o: Matrix3::zeros() }
+        Inertia {
+            m: 0.0,
+            h: Vector3::zeros(),
+            i_o: Matrix3::zeros(),
+        }
     }
 }
 
@@ -99,7 +123,11 @@ impl Inertia {
     /// all in the same coordinates: `I_O = I_c + m (|c|² E − c cᵀ)`.
     #[inline(always)]
     pub fn from_com(m: f64, c: &Vector3<f64>, i_c: &Matrix3<f64>) -> Inertia {
-        Inertia { m, h: c * m, i_o: i_c + shift(m, c) }
+        Inertia {
+            m,
+            h: c * m,
+            i_o: i_c + shift(m, c),
+        }
     }
 
     #[inline(always)]
@@ -112,11 +140,15 @@ impl Inertia {
     /// Momentum `I v`: `n_O = I_O ω + h × v_O`, `f = m v_O − h × ω`.
     #[inline(always)]
     pub fn mul_motion(&self, v: &Motion) -> Force {
-        Force { ang: self.i_o * v.ang + self.h.cross(&v.lin), lin: v.lin * self.m - self.h.cross(&v.ang) }
+        Force {
+            ang: self.i_o * v.ang + self.h.cross(&v.lin),
+            lin: v.lin * self.m - self.h.cross(&v.ang),
+        }
     }
 }
 
 /// Parallel-axis term `m (|c|² E − c cᵀ)`.
+#[rustfmt::skip]
 #[inline(always)]
 pub(crate) fn shift(m: f64, c: &Vector3<f64>) -> Matrix3<f64> {
     let c2 = c.norm_squared();
@@ -136,7 +168,10 @@ mod tests {
         let m = 2.0;
         let c = Vector3::new(0.3, -0.2, 0.5);
         let inertia = Inertia::from_com(m, &c, &Matrix3::zeros());
-        let v = Motion { ang: Vector3::new(0.1, 0.7, -0.4), lin: Vector3::new(1.0, 2.0, -0.5) };
+        let v = Motion {
+            ang: Vector3::new(0.1, 0.7, -0.4),
+            lin: Vector3::new(1.0, 2.0, -0.5),
+        };
         let pdot = v.lin + v.ang.cross(&c);
         let f = inertia.mul_motion(&v);
         assert!((f.lin - pdot * m).norm() < 1e-14);

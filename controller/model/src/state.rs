@@ -14,7 +14,11 @@ use crate::model::{Model, ModelError};
 
 fn check_slice(what: &'static str, x: &[f64], expected: usize) -> Result<(), ModelError> {
     if x.len() != expected {
-        return Err(ModelError::WrongSize { what, expected, got: x.len() });
+        return Err(ModelError::WrongSize {
+            what,
+            expected,
+            got: x.len(),
+        });
     }
     if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
         return Err(ModelError::NonFinite { what, index, value });
@@ -46,12 +50,17 @@ pub fn q_from_lcm(
     let r = unit_quaternion_wxyz(base_orientation_wxyz)?;
     check_slice("joint_positions", joint_positions, model.n_joints())?;
     if q.len() != model.nq() {
-        return Err(ModelError::WrongSize { what: "q", expected: model.nq(), got: q.len() });
+        return Err(ModelError::WrongSize {
+            what: "q",
+            expected: model.nq(),
+            got: q.len(),
+        });
     }
     q.fixed_rows_mut::<3>(0).copy_from_slice(base_position);
     let c = r.coords; // (x, y, z, w)
     q.fixed_rows_mut::<4>(3).copy_from(&c);
-    q.rows_mut(7, model.n_joints()).copy_from_slice(joint_positions);
+    q.rows_mut(7, model.n_joints())
+        .copy_from_slice(joint_positions);
     Ok(())
 }
 
@@ -72,13 +81,18 @@ pub fn nu_from_lcm(
     check_slice("base_angular_velocity", base_angular_velocity, 3)?;
     check_slice("joint_velocities", joint_velocities, model.n_joints())?;
     if nu.len() != model.nv() {
-        return Err(ModelError::WrongSize { what: "nu", expected: model.nv(), got: nu.len() });
+        return Err(ModelError::WrongSize {
+            what: "nu",
+            expected: model.nv(),
+            got: nu.len(),
+        });
     }
     let v_b = r.inverse_transform_vector(&Vector3::from_column_slice(base_linear_velocity));
     let w_b = r.inverse_transform_vector(&Vector3::from_column_slice(base_angular_velocity));
     nu.fixed_rows_mut::<3>(0).copy_from(&v_b);
     nu.fixed_rows_mut::<3>(3).copy_from(&w_b);
-    nu.rows_mut(6, model.n_joints()).copy_from_slice(joint_velocities);
+    nu.rows_mut(6, model.n_joints())
+        .copy_from_slice(joint_velocities);
     Ok(())
 }
 
@@ -86,33 +100,58 @@ pub fn nu_from_lcm(
 pub fn base_pose(model: &Model, q: &DVector<f64>) -> Result<IsometryMatrix3<f64>, ModelError> {
     check_slice("q", q.as_slice(), model.nq())?;
     let r = unit_quaternion_wxyz(&[q[6], q[3], q[4], q[5]])?;
-    Ok(IsometryMatrix3::from_parts(Translation3::new(q[0], q[1], q[2]), r.to_rotation_matrix()))
+    Ok(IsometryMatrix3::from_parts(
+        Translation3::new(q[0], q[1], q[2]),
+        r.to_rotation_matrix(),
+    ))
 }
 
 /// Base velocity in the WORLD frame from `q` and `ν`: `(ṗ_W_base [m/s], ω_W [rad/s])`.
-pub fn base_world_velocity(model: &Model, q: &DVector<f64>, nu: &DVector<f64>) -> Result<(Vector3<f64>, Vector3<f64>), ModelError> {
+pub fn base_world_velocity(
+    model: &Model,
+    q: &DVector<f64>,
+    nu: &DVector<f64>,
+) -> Result<(Vector3<f64>, Vector3<f64>), ModelError> {
     let pose = base_pose(model, q)?;
     check_slice("nu", nu.as_slice(), model.nv())?;
     let r = pose.rotation;
-    Ok((r * nu.fixed_rows::<3>(0).into_owned(), r * nu.fixed_rows::<3>(3).into_owned()))
+    Ok((
+        r * nu.fixed_rows::<3>(0).into_owned(),
+        r * nu.fixed_rows::<3>(3).into_owned(),
+    ))
 }
 
 /// First-order integration `q_out = q ⊕ ν dt`: `p += world_R_base v_base dt`,
 /// `world_R_base ← world_R_base Exp(ω_base dt)`, joints `+= q̇ dt`. The base position and
 /// orientation are integrated separately (not the SE(3) exponential), exact to first order in dt.
-pub fn integrate(model: &Model, q: &DVector<f64>, nu: &DVector<f64>, dt: f64, q_out: &mut DVector<f64>) -> Result<(), ModelError> {
+pub fn integrate(
+    model: &Model,
+    q: &DVector<f64>,
+    nu: &DVector<f64>,
+    dt: f64,
+    q_out: &mut DVector<f64>,
+) -> Result<(), ModelError> {
     let pose = base_pose(model, q)?;
     check_slice("nu", nu.as_slice(), model.nv())?;
     if !dt.is_finite() {
-        return Err(ModelError::NonFinite { what: "dt", index: 0, value: dt });
+        return Err(ModelError::NonFinite {
+            what: "dt",
+            index: 0,
+            value: dt,
+        });
     }
     if q_out.len() != model.nq() {
-        return Err(ModelError::WrongSize { what: "q_out", expected: model.nq(), got: q_out.len() });
+        return Err(ModelError::WrongSize {
+            what: "q_out",
+            expected: model.nq(),
+            got: q_out.len(),
+        });
     }
     let v = nu.fixed_rows::<3>(0).into_owned();
     let w = nu.fixed_rows::<3>(3).into_owned();
     let p = pose.translation.vector + pose.rotation * v * dt;
-    let r = UnitQuaternion::from_rotation_matrix(&pose.rotation) * UnitQuaternion::from_scaled_axis(w * dt);
+    let r = UnitQuaternion::from_rotation_matrix(&pose.rotation)
+        * UnitQuaternion::from_scaled_axis(w * dt);
     q_out.fixed_rows_mut::<3>(0).copy_from(&p);
     q_out.fixed_rows_mut::<4>(3).copy_from(&r.coords);
     for k in 0..model.n_joints() {

@@ -51,8 +51,23 @@ fn one_controller_tick_does_not_allocate() {
 
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     for _ in 0..10 {
-        q_from_lcm(&model, &[q0[0], q0[1], q0[2]], &wxyz, &q0.as_slice()[7..], &mut q).unwrap();
-        nu_from_lcm(&model, &wxyz, p_dot.as_slice(), omega.as_slice(), &v0.as_slice()[6..], &mut v).unwrap();
+        q_from_lcm(
+            &model,
+            &[q0[0], q0[1], q0[2]],
+            &wxyz,
+            &q0.as_slice()[7..],
+            &mut q,
+        )
+        .unwrap();
+        nu_from_lcm(
+            &model,
+            &wxyz,
+            p_dot.as_slice(),
+            omega.as_slice(),
+            &v0.as_slice()[6..],
+            &mut v,
+        )
+        .unwrap();
         compute_all_terms(&model, &mut data, &q, &v).unwrap();
         com(&model, &mut data).unwrap();
         com_velocity(&model, &mut data).unwrap();

@@ -21,49 +21,155 @@ fn check(what: &str, cfg: usize, ours: &[f64], reference: Option<&Vec<f64>>, wor
     for (i, (a, b)) in ours.iter().zip(reference).enumerate() {
         let err = (a - b).abs() / b.abs().max(1.0);
         *worst = worst.max(err);
-        assert!(err <= TOL, "config {cfg}: {what}[{i}] = {a}, pinocchio {b} (scaled error {err:e})");
+        assert!(
+            err <= TOL,
+            "config {cfg}: {what}[{i}] = {a}, pinocchio {b} (scaled error {err:e})"
+        );
     }
 }
 
-fn compare(model: &Model, urdf: &std::path::Path, locked: &[(String, f64)], n_configs: usize, seed: u64) {
+fn compare(
+    model: &Model,
+    urdf: &std::path::Path,
+    locked: &[(String, f64)],
+    n_configs: usize,
+    seed: u64,
+) {
     let mut rng = Rng::new(seed);
-    let configs: Vec<(DVector<f64>, DVector<f64>)> =
-        (0..n_configs).map(|_| (random_q(model, &mut rng), random_v(model, &mut rng))).collect();
+    let configs: Vec<(DVector<f64>, DVector<f64>)> = (0..n_configs)
+        .map(|_| (random_q(model, &mut rng), random_v(model, &mut rng)))
+        .collect();
     let req = request(urdf, model.joint_names(), locked, &FRAMES, &configs);
     let (header, blocks) = parse_blocks(&run_script("pinocchio_reference.py", &req));
     assert_eq!(blocks.len(), n_configs);
     let mut worst = 0.0f64;
-    check("total_mass", 0, &[model.total_mass()], header.get("total_mass"), &mut worst);
+    check(
+        "total_mass",
+        0,
+        &[model.total_mass()],
+        header.get("total_mass"),
+        &mut worst,
+    );
 
     let mut data = Data::new(model);
     let mut j = DMatrix::zeros(6, model.nv());
     for (c, ((q, v), r)) in configs.iter().zip(&blocks).enumerate() {
         forward_kinematics(model, &mut data, q, v).unwrap();
-        check("M", c, &row_major(crba(model, &mut data).unwrap()), r.get("M"), &mut worst);
-        check("nle", c, nonlinear_effects(model, &mut data).unwrap().as_slice(), r.get("nle"), &mut worst);
-        check("g", c, gravity(model, &mut data).unwrap().as_slice(), r.get("g"), &mut worst);
-        check("Jcom", c, &row_major(com_jacobian(model, &mut data).unwrap()), r.get("Jcom"), &mut worst);
-        check("com", c, com(model, &mut data).unwrap().as_slice(), r.get("com"), &mut worst);
-        check("vcom", c, com_velocity(model, &mut data).unwrap().as_slice(), r.get("vcom"), &mut worst);
-        check("Ag", c, &row_major(centroidal_momentum_matrix(model, &mut data).unwrap()), r.get("Ag"), &mut worst);
-        check("hg", c, centroidal_momentum(model, &mut data).unwrap().as_slice(), r.get("hg"), &mut worst);
-        check("dhg", c, centroidal_momentum_bias(model, &mut data).unwrap().as_slice(), r.get("dhg"), &mut worst);
+        check(
+            "M",
+            c,
+            &row_major(crba(model, &mut data).unwrap()),
+            r.get("M"),
+            &mut worst,
+        );
+        check(
+            "nle",
+            c,
+            nonlinear_effects(model, &mut data).unwrap().as_slice(),
+            r.get("nle"),
+            &mut worst,
+        );
+        check(
+            "g",
+            c,
+            gravity(model, &mut data).unwrap().as_slice(),
+            r.get("g"),
+            &mut worst,
+        );
+        check(
+            "Jcom",
+            c,
+            &row_major(com_jacobian(model, &mut data).unwrap()),
+            r.get("Jcom"),
+            &mut worst,
+        );
+        check(
+            "com",
+            c,
+            com(model, &mut data).unwrap().as_slice(),
+            r.get("com"),
+            &mut worst,
+        );
+        check(
+            "vcom",
+            c,
+            com_velocity(model, &mut data).unwrap().as_slice(),
+            r.get("vcom"),
+            &mut worst,
+        );
+        check(
+            "Ag",
+            c,
+            &row_major(centroidal_momentum_matrix(model, &mut data).unwrap()),
+            r.get("Ag"),
+            &mut worst,
+        );
+        check(
+            "hg",
+            c,
+            centroidal_momentum(model, &mut data).unwrap().as_slice(),
+            r.get("hg"),
+            &mut worst,
+        );
+        check(
+            "dhg",
+            c,
+            centroidal_momentum_bias(model, &mut data)
+                .unwrap()
+                .as_slice(),
+            r.get("dhg"),
+            &mut worst,
+        );
         for name in FRAMES {
             let id = model.frame_id(name).unwrap();
             let pose = frame_pose(model, &data, id).unwrap();
-            check(&format!("pos_{name}"), c, pose.translation.vector.as_slice(), r.get(&format!("pos_{name}")), &mut worst);
-            check(&format!("rot_{name}"), c, &row_major(&DMatrix::from_column_slice(3, 3, pose.rotation.matrix().as_slice())), r.get(&format!("rot_{name}")), &mut worst);
+            check(
+                &format!("pos_{name}"),
+                c,
+                pose.translation.vector.as_slice(),
+                r.get(&format!("pos_{name}")),
+                &mut worst,
+            );
+            check(
+                &format!("rot_{name}"),
+                c,
+                &row_major(&DMatrix::from_column_slice(
+                    3,
+                    3,
+                    pose.rotation.matrix().as_slice(),
+                )),
+                r.get(&format!("rot_{name}")),
+                &mut worst,
+            );
             for (key, rf) in [
                 ("lwa", ReferenceFrame::LocalWorldAligned),
                 ("local", ReferenceFrame::Local),
                 ("world", ReferenceFrame::World),
             ] {
                 frame_jacobian(model, &data, id, rf, &mut j).unwrap();
-                check(&format!("J_{key}_{name}"), c, &row_major(&j), r.get(&format!("J_{key}_{name}")), &mut worst);
+                check(
+                    &format!("J_{key}_{name}"),
+                    c,
+                    &row_major(&j),
+                    r.get(&format!("J_{key}_{name}")),
+                    &mut worst,
+                );
                 let vel = frame_velocity(model, &data, id, rf).unwrap();
-                check(&format!("vel_{key}_{name}"), c, vel.as_slice(), r.get(&format!("vel_{key}_{name}")), &mut worst);
+                check(
+                    &format!("vel_{key}_{name}"),
+                    c,
+                    vel.as_slice(),
+                    r.get(&format!("vel_{key}_{name}")),
+                    &mut worst,
+                );
                 let jdv = frame_jdot_v(model, &data, id, rf).unwrap();
-                check(&format!("jdotv_{key}_{name}"), c, jdv.as_slice(), r.get(&format!("jdotv_{key}_{name}")), &mut worst);
+                check(
+                    &format!("jdotv_{key}_{name}"),
+                    c,
+                    jdv.as_slice(),
+                    r.get(&format!("jdotv_{key}_{name}")),
+                    &mut worst,
+                );
             }
         }
     }
@@ -81,12 +187,27 @@ fn walking_model_matches_pinocchio_at_120_random_states() {
 fn custom_joint_list_and_locked_positions_match_pinocchio() {
     let urdf = locate_icub_urdf(None).unwrap();
     // Different order, fewer joints (arms locked), non-zero locked positions.
-    let joints: Vec<String> = ["r_ankle_roll", "r_ankle_pitch", "r_knee", "r_hip_yaw", "r_hip_roll", "r_hip_pitch",
-        "l_hip_pitch", "l_hip_roll", "l_hip_yaw", "l_knee", "l_ankle_pitch", "l_ankle_roll", "torso_yaw",
-        "torso_roll", "torso_pitch", "neck_pitch"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let joints: Vec<String> = [
+        "r_ankle_roll",
+        "r_ankle_pitch",
+        "r_knee",
+        "r_hip_yaw",
+        "r_hip_roll",
+        "r_hip_pitch",
+        "l_hip_pitch",
+        "l_hip_roll",
+        "l_hip_yaw",
+        "l_knee",
+        "l_ankle_pitch",
+        "l_ankle_roll",
+        "torso_yaw",
+        "torso_roll",
+        "torso_pitch",
+        "neck_pitch",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     let locked = vec![
         ("l_elbow".to_string(), 0.8),
         ("r_shoulder_roll".to_string(), 0.4),
@@ -94,7 +215,11 @@ fn custom_joint_list_and_locked_positions_match_pinocchio() {
         ("neck_yaw".to_string(), 0.3),
         ("r_wrist_prosup".to_string(), -0.5),
     ];
-    let options = ReducedModelOptions { joints, locked_positions: locked.clone(), ..ReducedModelOptions::walking() };
+    let options = ReducedModelOptions {
+        joints,
+        locked_positions: locked.clone(),
+        ..ReducedModelOptions::walking()
+    };
     let model = Model::from_urdf_file(&urdf, &options).unwrap();
     assert_eq!(model.nv(), 6 + 16);
     compare(&model, &urdf, &locked, 30, 2);
@@ -139,35 +264,85 @@ pub const MIXED_URDF: &str = r#"<?xml version="1.0"?>
 fn urdf_with_every_supported_joint_type_matches_pinocchio() {
     let path = std::env::temp_dir().join(format!("icub_model_mixed_{}.urdf", std::process::id()));
     std::fs::write(&path, MIXED_URDF).unwrap();
-    let joints: Vec<String> = ["j_cont", "j_rev", "j_pri"].iter().map(|s| s.to_string()).collect();
+    let joints: Vec<String> = ["j_cont", "j_rev", "j_pri"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
     let locked = vec![("j_locked".to_string(), 0.4)];
-    let options = ReducedModelOptions { joints, locked_positions: locked.clone(), ..ReducedModelOptions::walking() };
+    let options = ReducedModelOptions {
+        joints,
+        locked_positions: locked.clone(),
+        ..ReducedModelOptions::walking()
+    };
     let model = Model::from_urdf_file(&path, &options).unwrap();
     assert_eq!((model.nq(), model.nv(), model.n_bodies()), (10, 9, 4));
     // compare() looks these frames up: map them onto this model's links.
     let mut rng = Rng::new(3);
-    let configs: Vec<(DVector<f64>, DVector<f64>)> =
-        (0..50).map(|_| (random_q(&model, &mut rng), random_v(&model, &mut rng))).collect();
+    let configs: Vec<(DVector<f64>, DVector<f64>)> = (0..50)
+        .map(|_| (random_q(&model, &mut rng), random_v(&model, &mut rng)))
+        .collect();
     let frames = ["tool", "sensor", "base", "b"];
     let req = request(&path, model.joint_names(), &locked, &frames, &configs);
     let (header, blocks) = parse_blocks(&run_script("pinocchio_reference.py", &req));
     let _ = std::fs::remove_file(&path);
     let mut worst = 0.0;
-    check("total_mass", 0, &[model.total_mass()], header.get("total_mass"), &mut worst);
+    check(
+        "total_mass",
+        0,
+        &[model.total_mass()],
+        header.get("total_mass"),
+        &mut worst,
+    );
     let mut data = Data::new(&model);
     let mut j = DMatrix::zeros(6, model.nv());
     for (c, ((q, v), r)) in configs.iter().zip(&blocks).enumerate() {
         forward_kinematics(&model, &mut data, q, v).unwrap();
-        check("M", c, &row_major(crba(&model, &mut data).unwrap()), r.get("M"), &mut worst);
-        check("nle", c, nonlinear_effects(&model, &mut data).unwrap().as_slice(), r.get("nle"), &mut worst);
-        check("Jcom", c, &row_major(com_jacobian(&model, &mut data).unwrap()), r.get("Jcom"), &mut worst);
-        check("Ag", c, &row_major(centroidal_momentum_matrix(&model, &mut data).unwrap()), r.get("Ag"), &mut worst);
+        check(
+            "M",
+            c,
+            &row_major(crba(&model, &mut data).unwrap()),
+            r.get("M"),
+            &mut worst,
+        );
+        check(
+            "nle",
+            c,
+            nonlinear_effects(&model, &mut data).unwrap().as_slice(),
+            r.get("nle"),
+            &mut worst,
+        );
+        check(
+            "Jcom",
+            c,
+            &row_major(com_jacobian(&model, &mut data).unwrap()),
+            r.get("Jcom"),
+            &mut worst,
+        );
+        check(
+            "Ag",
+            c,
+            &row_major(centroidal_momentum_matrix(&model, &mut data).unwrap()),
+            r.get("Ag"),
+            &mut worst,
+        );
         for name in frames {
             let id = model.frame_id(name).unwrap();
             frame_jacobian(&model, &data, id, ReferenceFrame::LocalWorldAligned, &mut j).unwrap();
-            check(&format!("J_lwa_{name}"), c, &row_major(&j), r.get(&format!("J_lwa_{name}")), &mut worst);
+            check(
+                &format!("J_lwa_{name}"),
+                c,
+                &row_major(&j),
+                r.get(&format!("J_lwa_{name}")),
+                &mut worst,
+            );
             let jdv = frame_jdot_v(&model, &data, id, ReferenceFrame::LocalWorldAligned).unwrap();
-            check(&format!("jdotv_lwa_{name}"), c, jdv.as_slice(), r.get(&format!("jdotv_lwa_{name}")), &mut worst);
+            check(
+                &format!("jdotv_lwa_{name}"),
+                c,
+                jdv.as_slice(),
+                r.get(&format!("jdotv_lwa_{name}")),
+                &mut worst,
+            );
         }
     }
     eprintln!("mixed URDF: worst scaled error {worst:e}");

@@ -32,7 +32,11 @@ fn step(q: &DVector<f64>, dir: &DVector<f64>, h: f64) -> DVector<f64> {
 /// Log of a rotation close to identity: `vee(R − Rᵀ)/2 = sin θ · axis` (acos-based logs lose
 /// half the digits at small angles).
 fn small_rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5
+    Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5
 }
 
 const FRAMES: [&str; 4] = ["l_sole", "r_sole", "chest", "root_link"];
@@ -207,8 +211,13 @@ fn walking_model_has_the_expected_structure() {
     let r = frame_pose(m, &data, m.frame_id("r_sole").unwrap()).unwrap();
     assert!(l.translation.z < -0.4 && r.translation.z < -0.4);
     assert!(l.translation.y > 0.03 && r.translation.y < -0.03);
-    assert!((l.rotation.matrix() - Matrix3::identity()).abs().max() < 1e-9, "{}", l.rotation.matrix());
-    let stored = update_frame_placements(m, &mut data).unwrap()[m.frame_id("l_sole").unwrap().index()];
+    assert!(
+        (l.rotation.matrix() - Matrix3::identity()).abs().max() < 1e-9,
+        "{}",
+        l.rotation.matrix()
+    );
+    let stored =
+        update_frame_placements(m, &mut data).unwrap()[m.frame_id("l_sole").unwrap().index()];
     assert_eq!(stored, l);
 }
 
@@ -220,15 +229,24 @@ fn bad_input_gives_errors_not_panics() {
     let id = m.frame_id("l_sole").unwrap();
     let mut j = DMatrix::zeros(6, m.nv());
     // Before any forward kinematics.
-    assert!(matches!(crba(m, &mut data), Err(ModelError::KinematicsNotComputed(_))));
-    assert!(matches!(frame_jacobian(m, &data, id, ReferenceFrame::Local, &mut j), Err(ModelError::KinematicsNotComputed(_))));
+    assert!(matches!(
+        crba(m, &mut data),
+        Err(ModelError::KinematicsNotComputed(_))
+    ));
+    assert!(matches!(
+        frame_jacobian(m, &data, id, ReferenceFrame::Local, &mut j),
+        Err(ModelError::KinematicsNotComputed(_))
+    ));
     for i in [0, 4, 10, m.nq() - 1] {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             forward_kinematics(m, &mut data, &q, &v).unwrap();
             let mut qb = q.clone();
             qb[i] = bad;
             let err = forward_kinematics(m, &mut data, &qb, &v).unwrap_err();
-            assert!(matches!(err, ModelError::NonFinite { what: "q", index, .. } if index == i), "{err}");
+            assert!(
+                matches!(err, ModelError::NonFinite { what: "q", index, .. } if index == i),
+                "{err}"
+            );
             // A failed call invalidates the previous state.
             assert!(com(m, &mut data).is_err());
         }
@@ -237,34 +255,71 @@ fn bad_input_gives_errors_not_panics() {
         let mut vb = v.clone();
         vb[i] = f64::NAN;
         forward_kinematics(m, &mut data, &q, &v).unwrap();
-        assert!(matches!(forward_kinematics(m, &mut data, &q, &vb), Err(ModelError::NonFinite { what: "v", .. })));
-        assert!(matches!(nonlinear_effects(m, &mut data), Err(ModelError::KinematicsNotComputed(_))));
+        assert!(matches!(
+            forward_kinematics(m, &mut data, &q, &vb),
+            Err(ModelError::NonFinite { what: "v", .. })
+        ));
+        assert!(matches!(
+            nonlinear_effects(m, &mut data),
+            Err(ModelError::KinematicsNotComputed(_))
+        ));
     }
     let short = DVector::zeros(m.nq() - 1);
-    assert!(matches!(forward_kinematics(m, &mut data, &short, &v), Err(ModelError::WrongSize { what: "q", .. })));
-    assert!(matches!(forward_kinematics(m, &mut data, &q, &DVector::zeros(3)), Err(ModelError::WrongSize { what: "v", .. })));
+    assert!(matches!(
+        forward_kinematics(m, &mut data, &short, &v),
+        Err(ModelError::WrongSize { what: "q", .. })
+    ));
+    assert!(matches!(
+        forward_kinematics(m, &mut data, &q, &DVector::zeros(3)),
+        Err(ModelError::WrongSize { what: "v", .. })
+    ));
     let mut qz = q.clone();
     qz.fixed_rows_mut::<4>(3).fill(0.0);
-    assert!(matches!(forward_kinematics(m, &mut data, &qz, &v), Err(ModelError::BadQuaternion { .. })));
+    assert!(matches!(
+        forward_kinematics(m, &mut data, &qz, &v),
+        Err(ModelError::BadQuaternion { .. })
+    ));
     // Valid again; then wrong output shape, foreign frame id, foreign Data.
     forward_kinematics(m, &mut data, &q, &v).unwrap();
     let mut wrong = DMatrix::zeros(6, m.nv() + 1);
-    assert!(matches!(frame_jacobian(m, &data, id, ReferenceFrame::Local, &mut wrong), Err(ModelError::WrongShape { .. })));
+    assert!(matches!(
+        frame_jacobian(m, &data, id, ReferenceFrame::Local, &mut wrong),
+        Err(ModelError::WrongShape { .. })
+    ));
     let small = Model::from_urdf_str(
         &std::fs::read_to_string(locate_icub_urdf(None).unwrap()).unwrap(),
-        &ReducedModelOptions { joints: vec!["l_knee".into()], ..ReducedModelOptions::walking() },
+        &ReducedModelOptions {
+            joints: vec!["l_knee".into()],
+            ..ReducedModelOptions::walking()
+        },
     )
     .unwrap();
     let mut small_data = Data::new(&small);
-    assert!(matches!(crba(&small, &mut data), Err(ModelError::DataMismatch { .. })));
+    assert!(matches!(
+        crba(&small, &mut data),
+        Err(ModelError::DataMismatch { .. })
+    ));
     let _ = &mut small_data;
     let tiny_urdf = r#"<robot name="t"><link name="a"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
       <link name="b"/><joint name="j" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"#;
-    let tiny = Model::from_urdf_str(tiny_urdf, &ReducedModelOptions { joints: vec!["j".into()], ..ReducedModelOptions::walking() }).unwrap();
+    let tiny = Model::from_urdf_str(
+        tiny_urdf,
+        &ReducedModelOptions {
+            joints: vec!["j".into()],
+            ..ReducedModelOptions::walking()
+        },
+    )
+    .unwrap();
     let mut tiny_data = Data::new(&tiny);
     forward_kinematics_position(&tiny, &mut tiny_data, &tiny.neutral_configuration()).unwrap();
-    assert!(matches!(frame_pose(&tiny, &tiny_data, id), Err(ModelError::InvalidFrameId { .. })));
-    assert!(matches!(frame_jdot_v(&tiny, &tiny_data, id, ReferenceFrame::World), Err(ModelError::InvalidFrameId { .. })));
+    assert!(matches!(
+        frame_pose(&tiny, &tiny_data, id),
+        Err(ModelError::InvalidFrameId { .. })
+    ));
+    assert!(matches!(
+        frame_jdot_v(&tiny, &tiny_data, id, ReferenceFrame::World),
+        Err(ModelError::InvalidFrameId { .. })
+    ));
 }
 
 #[test]
@@ -277,28 +332,61 @@ fn lcm_state_conversions_round_trip() {
     let mut q2 = DVector::zeros(m.nq());
     let mut v2 = DVector::zeros(m.nv());
     q_from_lcm(m, &[q[0], q[1], q[2]], &wxyz, &q.as_slice()[7..], &mut q2).unwrap();
-    nu_from_lcm(m, &wxyz, p_dot.as_slice(), omega.as_slice(), &v.as_slice()[6..], &mut v2).unwrap();
+    nu_from_lcm(
+        m,
+        &wxyz,
+        p_dot.as_slice(),
+        omega.as_slice(),
+        &v.as_slice()[6..],
+        &mut v2,
+    )
+    .unwrap();
     assert!((&q2 - &q).norm() < 1e-12);
     assert!((&v2 - &v).norm() < 1e-12);
     // The world velocities are those of the root_link frame in LOCAL_WORLD_ALIGNED.
     let mut data = Data::new(m);
     forward_kinematics(m, &mut data, &q, &v).unwrap();
-    let vel = frame_velocity(m, &data, m.frame_id("root_link").unwrap(), ReferenceFrame::LocalWorldAligned).unwrap();
+    let vel = frame_velocity(
+        m,
+        &data,
+        m.frame_id("root_link").unwrap(),
+        ReferenceFrame::LocalWorldAligned,
+    )
+    .unwrap();
     assert!((vel.fixed_rows::<3>(0) - p_dot).norm() < 1e-12);
     assert!((vel.fixed_rows::<3>(3) - omega).norm() < 1e-12);
     // Bad input.
-    assert!(nu_from_lcm(m, &wxyz, &[f64::NAN, 0.0, 0.0], omega.as_slice(), &v.as_slice()[6..], &mut v2).is_err());
+    assert!(nu_from_lcm(
+        m,
+        &wxyz,
+        &[f64::NAN, 0.0, 0.0],
+        omega.as_slice(),
+        &v.as_slice()[6..],
+        &mut v2
+    )
+    .is_err());
     assert!(q_from_lcm(m, &[0.0; 3], &[1.0, 0.0, 0.0, 0.0], &[0.0; 5], &mut q2).is_err());
 }
 
 #[test]
 fn urdf_errors_name_the_offender() {
     let text = std::fs::read_to_string(locate_icub_urdf(None).unwrap()).unwrap();
-    let floating = text.replacen(r#"<joint name="l_hip_pitch" type="revolute">"#, r#"<joint name="l_hip_pitch" type="floating">"#, 1);
+    let floating = text.replacen(
+        r#"<joint name="l_hip_pitch" type="revolute">"#,
+        r#"<joint name="l_hip_pitch" type="floating">"#,
+        1,
+    );
     let err = Model::from_urdf_str(&floating, &ReducedModelOptions::walking()).unwrap_err();
-    assert!(matches!(&err, ModelError::UnsupportedJointType { joint, .. } if joint == "l_hip_pitch"), "{err}");
+    assert!(
+        matches!(&err, ModelError::UnsupportedJointType { joint, .. } if joint == "l_hip_pitch"),
+        "{err}"
+    );
     assert!(err.to_string().contains("l_hip_pitch"));
-    let planar = text.replacen(r#"<joint name="neck_yaw" type="revolute">"#, r#"<joint name="neck_yaw" type="planar">"#, 1);
+    let planar = text.replacen(
+        r#"<joint name="neck_yaw" type="revolute">"#,
+        r#"<joint name="neck_yaw" type="planar">"#,
+        1,
+    );
     let err = Model::from_urdf_str(&planar, &ReducedModelOptions::walking()).unwrap_err();
     assert!(err.to_string().contains("neck_yaw"), "{err}");
     let opts = |joints: &[&str], locked: &[(&str, f64)]| ReducedModelOptions {
@@ -316,7 +404,11 @@ fn urdf_errors_name_the_offender() {
     assert_eq!(e, ModelError::LockedJointIsActive("l_knee".into()));
     let e = Model::from_urdf_str(&text, &opts(&["l_knee"], &[("neck_yaw", f64::NAN)])).unwrap_err();
     assert!(matches!(e, ModelError::NonFiniteLockedPosition { .. }));
-    let e = Model::from_urdf_file(std::path::Path::new("/nonexistent.urdf"), &ReducedModelOptions::walking()).unwrap_err();
+    let e = Model::from_urdf_file(
+        std::path::Path::new("/nonexistent.urdf"),
+        &ReducedModelOptions::walking(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("/nonexistent.urdf"));
     let e = Model::icub_walking(Some(std::path::Path::new("/nonexistent/model.urdf"))).unwrap_err();
     assert!(matches!(e, ModelError::Locate(_)));

@@ -202,6 +202,8 @@ impl StepAdaptation {
             presolve_enable: false,
             input_sparse_dropzeros: false,
             max_iter: params.max_iterations,
+            equilibrate_enable: std::env::var("QP_EQ").is_ok(),
+            iterative_refinement_enable: std::env::var("QP_IR").is_ok(),
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&p, &q, &a, &bvec, &cones, settings).map_err(|e| TrajectoryError::SolverSetup(format!("{e:?}")))?;

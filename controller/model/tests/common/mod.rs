@@ -37,12 +37,24 @@ pub fn random_q(model: &Model, rng: &mut Rng) -> DVector<f64> {
     for i in 0..3 {
         q[i] = rng.uniform(-1.0, 1.0);
     }
-    let axis = Vector3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0));
+    let axis = Vector3::new(
+        rng.uniform(-1.0, 1.0),
+        rng.uniform(-1.0, 1.0),
+        rng.uniform(-1.0, 1.0),
+    );
     let r = UnitQuaternion::from_scaled_axis(axis * 3.0);
     q.fixed_rows_mut::<4>(3).copy_from(&r.coords);
     for (k, lim) in model.joint_limits().iter().enumerate() {
-        let lo = if lim.lower.is_finite() { lim.lower } else { -std::f64::consts::PI };
-        let hi = if lim.upper.is_finite() { lim.upper } else { std::f64::consts::PI };
+        let lo = if lim.lower.is_finite() {
+            lim.lower
+        } else {
+            -std::f64::consts::PI
+        };
+        let hi = if lim.upper.is_finite() {
+            lim.upper
+        } else {
+            std::f64::consts::PI
+        };
         q[7 + k] = rng.uniform(lo, hi);
     }
     q
@@ -68,7 +80,9 @@ pub fn workspace_root() -> PathBuf {
 
 /// The project's Python (`$PYTHON`, else `<workspace>/.venv/bin/python`).
 pub fn python() -> PathBuf {
-    std::env::var_os("PYTHON").map(PathBuf::from).unwrap_or_else(|| workspace_root().join(".venv/bin/python"))
+    std::env::var_os("PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace_root().join(".venv/bin/python"))
 }
 
 fn json_list(x: impl IntoIterator<Item = f64>) -> String {
@@ -89,10 +103,19 @@ pub fn request(
     frames: &[&str],
     configs: &[(DVector<f64>, DVector<f64>)],
 ) -> String {
-    let locked: Vec<String> = locked.iter().map(|(n, v)| format!("[\"{n}\",{v:?}]")).collect();
+    let locked: Vec<String> = locked
+        .iter()
+        .map(|(n, v)| format!("[\"{n}\",{v:?}]"))
+        .collect();
     let cfgs: Vec<String> = configs
         .iter()
-        .map(|(q, v)| format!("{{\"q\":{},\"v\":{}}}", json_list(q.iter().copied()), json_list(v.iter().copied())))
+        .map(|(q, v)| {
+            format!(
+                "{{\"q\":{},\"v\":{}}}",
+                json_list(q.iter().copied()),
+                json_list(v.iter().copied())
+            )
+        })
         .collect();
     format!(
         "{{\"urdf\":\"{}\",\"joints\":{},\"locked\":[{}],\"frames\":{},\"configs\":[{}]}}",
@@ -106,17 +129,35 @@ pub fn request(
 
 /// Runs a script of scripts/ with `request` on stdin; returns its stdout.
 pub fn run_script(script: &str, request: &str) -> String {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scripts").join(script);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scripts")
+        .join(script);
     let mut child = Command::new(python())
         .arg(&path)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap_or_else(|e| panic!("cannot run {} {}: {e} (run `make venv`)", python().display(), path.display()));
-    child.stdin.take().unwrap().write_all(request.as_bytes()).unwrap();
+        .unwrap_or_else(|e| {
+            panic!(
+                "cannot run {} {}: {e} (run `make venv`)",
+                python().display(),
+                path.display()
+            )
+        });
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(request.as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{} failed: {}", path.display(), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{} failed: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 

@@ -1,0 +1,629 @@
+//! [`WalkingController`]: the full stack for one tick, state in → torques out (no LCM).
+//!
+//! Per tick ([`WalkingController::tick`]):
+//! 1. validate the `walking.robot_state_t` (sizes, finiteness, strictly increasing tick);
+//! 2. model update on the controller's own model: `q`, `ν` (`icub_model::state`), M, h, CoM,
+//!    mixed Jacobians and J̇ν of the two *contact frames* (sole frame translated by
+//!    (0, 0, −0.0105) m in the sole frame: the sole surface) and of the pelvis;
+//! 3. measured DCM ξ = x + b ẋ (b = sqrt(z_lip / g), z_lip = CoM height above the ground of the
+//!    initial posture) and measured ZMP from the two sole wrenches (taken about the sole origins);
+//! 4. planner ([`walking_trajectory::WalkingPlanner`]): DCM/ZMP/CoM references, footsteps, swing
+//!    trajectories; push detection and step adaptation every single-support cycle from the
+//!    measured DCM (paper section IV);
+//! 5. DCM controller (desired ZMP), ZMP–CoM controller (desired horizontal CoM acceleration);
+//! 6. whole-body QP → joint torques (fallback on failure: always finite).
+//!
+//! Walking on/off: [`WalkingController::set_walk`]. While `walk` is true and the robot stands,
+//! the configured walk starts; at its end the robot stands again (and starts the path again if
+//! `walk` is still true). `set_walk(false)` during a walk lets it finish its planned steps and
+//! stop at rest (the planner has no early-stop).
+//!
+//! Allocation: none per tick, except a fault message (on a rejected state) and the re-planning
+//! at the start/end of a walk (planner `start_walking`/`stand`, documented as allocating).
+
+use std::time::Instant;
+
+use icub_model::{
+    centroidal_momentum_bias, compute_all_terms, frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, frames,
+    state, Data, FrameId, Model, ReferenceFrame,
+};
+use lcm_types::walking::{ControllerTelemetry, Footstep as FootstepMsg, RobotState};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6};
+use walking_control::{
+    DcmController, DcmControllerInputs, DcmControllerParameters, WbcParameters, WbcStatus, WholeBodyQp,
+    ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT,
+};
+use walking_trajectory::{
+    dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase, InitialState, PathShape,
+    StepAdaptationParameters, SwingParameters, TurnDirection, WalkingPlanner, WalkingPlannerParameters,
+};
+
+use crate::config::{ControllerConfig, PathConfig};
+use crate::error::ControllerError;
+use crate::posture::{solve_crouched_posture, SOLE_TO_CONTACT};
+
+const GRAVITY: f64 = 9.81;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// No state received yet (or after [`WalkingController::reset`]).
+    Uninitialised,
+    Standing,
+    Walking,
+}
+
+/// Outcome of the last tick, for reports and tests.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickInfo {
+    /// Tick of the last accepted state.
+    pub tick: i64,
+    /// Whole-body QP status of the last accepted state.
+    pub wbc_status: WbcStatus,
+    /// Gait phase.
+    pub phase: GaitPhase,
+    /// Wall-clock time of the whole tick [s].
+    pub tick_time: f64,
+}
+
+/// The walking controller stack (see the module documentation).
+pub struct WalkingController {
+    config: ControllerConfig,
+    model: Model,
+    data: Data,
+    id_sole: [FrameId; 2],
+    id_base: FrameId,
+    n: usize,
+    q: DVector<f64>,
+    nu: DVector<f64>,
+    j6: DMatrix<f64>,
+    planner: WalkingPlanner,
+    dcm: DcmController,
+    zmp: ZmpComController,
+    wbc: WholeBodyQp,
+    posture: Vec<f64>,
+    /// world_R_base of the initial posture with the feet along world x.
+    world_R_base0: Rotation3<f64>,
+    /// CoM height above the ground of the initial posture [m] (LIP height).
+    z_lip: f64,
+    b: f64,
+    torques: Vec<f64>,
+    telemetry: ControllerTelemetry,
+    last_tick: Option<i64>,
+    walk: bool,
+    adaptation_enabled: bool,
+    mode: Mode,
+    path: PathShape,
+    fault_count: i32,
+    info: TickInfo,
+    /// Measured values of the last accepted tick.
+    p_W_com: Vector3<f64>,
+    p_W_dcm: Vector2<f64>,
+    p_W_zmp: Vector2<f64>,
+    world_T_contact: [Isometry3<f64>; 2],
+}
+
+fn rot_of(iso: &nalgebra::IsometryMatrix3<f64>) -> Rotation3<f64> {
+    iso.rotation
+}
+
+fn footstep_msg(f: &Footstep, impact_time: f64) -> FootstepMsg {
+    FootstepMsg {
+        foot: match f.foot {
+            Foot::Left => FootstepMsg::LEFT,
+            Foot::Right => FootstepMsg::RIGHT,
+        },
+        position: [f.p_W.x, f.p_W.y],
+        yaw: f.yaw,
+        impact_time,
+    }
+}
+
+/// Planner parameters from the configuration.
+fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParameters {
+    let g = &c.gait;
+    let a = &c.adaptation;
+    let share = g.double_support_share;
+    let defaults = WalkingPlannerParameters::default();
+    WalkingPlannerParameters {
+        com_height: z_lip,
+        gravity: GRAVITY,
+        step_duration: g.step_duration,
+        double_support_ratio: share / (1.0 - share),
+        initial_transfer_duration: g.initial_transfer_duration,
+        final_transfer_duration: g.final_transfer_duration,
+        zmp: ZmpOffsets { heel_x: g.zmp_heel_x, toe_x: g.zmp_toe_x, inward_y: 0.0 },
+        adaptation_enabled: a.enabled,
+        push_threshold: a.push_threshold,
+        // the planner's timer adds one period per cycle above the threshold
+        push_detection_time: (a.push_detection_cycles as f64 - 0.5).max(0.0) * c.control_period,
+        footsteps: FootstepPlannerParameters {
+            step_length: g.step_length,
+            step_width: g.step_width,
+            number_of_steps: g.num_steps,
+            ..FootstepPlannerParameters::default()
+        },
+        swing: SwingParameters { step_height: g.step_height, ..SwingParameters::default() },
+        adaptation: StepAdaptationParameters {
+            weight_footstep: a.weight_footstep,
+            weight_dcm_offset: a.weight_dcm_offset,
+            weight_sigma: a.weight_sigma,
+            timing_tolerance: a.timing_tolerance,
+            min_remaining_time: a.min_remaining_time,
+            ..defaults.adaptation
+        },
+    }
+}
+
+fn wbc_parameters(c: &ControllerConfig, torque_limits: Vec<f64>) -> WbcParameters {
+    let w = &c.wbc;
+    let k = &c.gains;
+    let m = w.cop_margin;
+    // Support rectangle of the sole box in the sole frame (dynamics/README.md); y: the part
+    // common to both feet, so one rectangle serves both.
+    WbcParameters {
+        dt: c.control_period,
+        friction_coefficient: w.mu,
+        cop_x_min: -0.0535 + m,
+        cop_x_max: 0.1065 - m,
+        cop_y_min: -0.031 + m,
+        cop_y_max: 0.031 - m,
+        torsional_friction: w.torsional_friction,
+        max_normal_force: w.max_normal_force,
+        contact_velocity_gain: w.contact_velocity_gain,
+        com_weight: w.com_weight,
+        com_kp: Vector3::new(k.com_kp_xy, k.com_kp_xy, k.com_kp_z),
+        com_kd: Vector3::new(k.com_kd_xy, k.com_kd_xy, k.com_kd_z),
+        swing_weight_linear: w.swing_weight,
+        swing_weight_angular: w.swing_weight,
+        swing_kp: k.swing_kp,
+        swing_kd: k.swing_kd,
+        torso_weight: w.torso_weight,
+        torso_kp: k.torso_kp,
+        torso_kd: k.torso_kd,
+        posture_weight: w.posture_weight,
+        posture_kp: k.posture_kp,
+        posture_kd: k.posture_kd,
+        torque_weight: w.torque_weight,
+        wrench_weight: w.wrench_weight,
+        fallback_damping: w.fallback_damping,
+        fallback_blend_time: w.fallback_blend_time,
+        solver_max_iterations: w.solver_max_iterations,
+        ..WbcParameters::with_torque_limits(torque_limits)
+    }
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+fn check_finite(tick: i64, field: &'static str, x: &[f64]) -> Result<(), ControllerError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(ControllerError::NonFiniteState { tick, field, index, value: x[index] }),
+        None => Ok(()),
+    }
+}
+
+impl WalkingController {
+    /// Loads the model, solves the initial posture, sets every component up.
+    pub fn new(config: &ControllerConfig) -> Result<Self, ControllerError> {
+        config.validate()?;
+        let model = Model::icub_walking(config.urdf.as_deref())?;
+        let n = model.n_joints();
+        let frame = |name: &str| {
+            model.frame_id(name).ok_or_else(|| ControllerError::Posture(format!("frame '{name}' missing in the model")))
+        };
+        let id_sole = [frame(frames::L_SOLE)?, frame(frames::R_SOLE)?];
+        let id_base = frame(frames::ROOT_LINK)?;
+        let posture = solve_crouched_posture(&model, &config.posture)?;
+        // Orientation of the base when the left sole is flat along world x (as the simulator resets).
+        let mut data = Data::new(&model);
+        let mut q = model.neutral_configuration();
+        q.rows_mut(7, n).copy_from_slice(&posture);
+        icub_model::forward_kinematics_position(&model, &mut data, &q)?;
+        let world_R_base0 = frame_pose(&model, &data, id_sole[LEFT])?.rotation.inverse();
+        let z_lip = config.posture.com_height;
+        let b = (z_lip / GRAVITY).sqrt();
+        let planner = WalkingPlanner::initialise(planner_parameters(config, z_lip))?;
+        let g = &config.gains;
+        let dcm = DcmController::initialise(DcmControllerParameters { com_height: z_lip, gravity: GRAVITY, k_dcm: g.k_dcm })?;
+        let zmp = ZmpComController::initialise(ZmpComControllerParameters {
+            com_height: z_lip,
+            gravity: GRAVITY,
+            k_zmp: g.k_zmp,
+            k_com: g.k_com,
+            zmp_offset_limit: g.zmp_offset_limit,
+            dt: config.control_period,
+        })?;
+        let limits: Vec<f64> = model.joint_limits().iter().map(|l| l.effort).collect();
+        let wbc = WholeBodyQp::initialise(wbc_parameters(config, limits))?;
+        let path = match config.gait.path {
+            PathConfig::Straight => PathShape::Straight,
+            PathConfig::Circle { radius, turn_left } => PathShape::Circular {
+                radius,
+                direction: if turn_left { TurnDirection::Left } else { TurnDirection::Right },
+            },
+        };
+        let nv = model.nv();
+        Ok(Self {
+            config: config.clone(),
+            data: Data::new(&model),
+            q: model.neutral_configuration(),
+            nu: DVector::zeros(nv),
+            j6: DMatrix::zeros(6, nv),
+            id_sole,
+            id_base,
+            n,
+            model,
+            planner,
+            dcm,
+            zmp,
+            wbc,
+            posture,
+            world_R_base0,
+            z_lip,
+            b,
+            torques: vec![0.0; n],
+            telemetry: ControllerTelemetry::default(),
+            last_tick: None,
+            walk: false,
+            adaptation_enabled: config.adaptation.enabled,
+            mode: Mode::Uninitialised,
+            path,
+            fault_count: 0,
+            info: TickInfo { tick: -1, wbc_status: WbcStatus::NotRun, phase: GaitPhase::Idle, tick_time: 0.0 },
+            p_W_com: Vector3::zeros(),
+            p_W_dcm: Vector2::zeros(),
+            p_W_zmp: Vector2::zeros(),
+            world_T_contact: [Isometry3::identity(); 2],
+        })
+    }
+
+    /// Forgets the state sequence and the plan (use after a simulator reset): the next state
+    /// (any tick) starts standing again. Torques are zeroed.
+    pub fn reset(&mut self) {
+        self.last_tick = None;
+        self.mode = Mode::Uninitialised;
+        self.torques.iter_mut().for_each(|t| *t = 0.0);
+        self.zmp.reset();
+    }
+
+    /// Input: start walking the configured path (true) / stop at the end of the walk (false).
+    pub fn set_walk(&mut self, walk: bool) {
+        self.walk = walk;
+    }
+
+    /// Input: step adaptation on/off (takes effect at the next tick).
+    pub fn set_adaptation_enabled(&mut self, on: bool) {
+        self.adaptation_enabled = on;
+        self.planner.set_adaptation_enabled(on);
+    }
+
+    /// Joint torques [N·m], 23, `icub_model::WALKING_JOINTS` order; always finite.
+    pub fn torques(&self) -> &[f64] {
+        &self.torques
+    }
+
+    /// Telemetry of the last tick (also filled for rejected states: tick, fault).
+    pub fn telemetry(&self) -> &ControllerTelemetry {
+        &self.telemetry
+    }
+
+    /// Joint posture [rad] the simulator should be reset to (23, WALKING_JOINTS order).
+    pub fn initial_posture(&self) -> &[f64] {
+        &self.posture
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// Summary of the last tick.
+    pub fn info(&self) -> &TickInfo {
+        &self.info
+    }
+
+    /// The planner (contacts, plan in force, last output).
+    pub fn planner(&self) -> &WalkingPlanner {
+        &self.planner
+    }
+
+    /// Whole-body QP (outputs: wrenches, status).
+    pub fn wbc(&self) -> &WholeBodyQp {
+        &self.wbc
+    }
+
+    /// True while a walk is in progress.
+    pub fn is_walking(&self) -> bool {
+        self.mode == Mode::Walking
+    }
+
+    /// Measured CoM p_W_com [m] of the last accepted state.
+    pub fn com_measured(&self) -> Vector3<f64> {
+        self.p_W_com
+    }
+
+    /// Measured contact-frame poses (sole surface) of the last accepted state, [LEFT, RIGHT].
+    pub fn contact_poses(&self) -> &[Isometry3<f64>; 2] {
+        &self.world_T_contact
+    }
+
+    /// CoM height above the ground of the initial posture [m] (the LIP height).
+    pub fn lip_height(&self) -> f64 {
+        self.z_lip
+    }
+
+    fn validate_state(&self, s: &RobotState) -> Result<(), ControllerError> {
+        let t = s.tick;
+        if s.joint_positions.len() != self.n || s.joint_velocities.len() != self.n || s.num_joints as usize != self.n {
+            return Err(ControllerError::WrongJointCount { tick: t, got: s.joint_positions.len(), expected: self.n });
+        }
+        check_finite(t, "sim_time", &[s.sim_time])?;
+        check_finite(t, "base_position", &s.base_position)?;
+        check_finite(t, "base_orientation", &s.base_orientation)?;
+        check_finite(t, "base_linear_velocity", &s.base_linear_velocity)?;
+        check_finite(t, "base_angular_velocity", &s.base_angular_velocity)?;
+        check_finite(t, "joint_positions", &s.joint_positions)?;
+        check_finite(t, "joint_velocities", &s.joint_velocities)?;
+        check_finite(t, "left_sole.force", &s.left_sole.force)?;
+        check_finite(t, "left_sole.torque", &s.left_sole.torque)?;
+        check_finite(t, "right_sole.force", &s.right_sole.force)?;
+        check_finite(t, "right_sole.torque", &s.right_sole.torque)?;
+        if let Some(last) = self.last_tick {
+            if t <= last {
+                return Err(ControllerError::OutOfSequence { tick: t, last });
+            }
+        }
+        Ok(())
+    }
+
+    /// One control tick from the measured state. A rejected state (NaN, wrong size, out of
+    /// sequence, bad quaternion) leaves the torques unchanged, counts a fault in the telemetry
+    /// and returns the error.
+    pub fn tick(&mut self, state: &RobotState) -> Result<(), ControllerError> {
+        let start = Instant::now();
+        let r = self.validate_state(state).and_then(|()| self.run(state));
+        if let Err(e) = &r {
+            self.fault_count += 1;
+            self.telemetry.fault_count = self.fault_count;
+            self.telemetry.tick = state.tick;
+            self.telemetry.fault = e.to_string();
+        }
+        self.info.tick_time = start.elapsed().as_secs_f64();
+        r
+    }
+
+    fn initial_state(&self) -> InitialState {
+        let iso = |k: usize| {
+            let c = &self.world_T_contact[k];
+            // sole frame = contact frame raised by SOLE_TO_CONTACT along its z
+            let p = c.translation.vector + c.rotation * Vector3::new(0.0, 0.0, SOLE_TO_CONTACT);
+            // keep the yaw only (flat ground)
+            let yaw = c.rotation.euler_angles().2;
+            Isometry3::from_parts(p.into(), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw))
+        };
+        let out = self.planner.output();
+        let p_W_com = if self.mode == Mode::Uninitialised { self.p_W_com } else { out.p_W_com };
+        InitialState { world_T_left_sole: iso(LEFT), world_T_right_sole: iso(RIGHT), p_W_com }
+    }
+
+    fn run(&mut self, s: &RobotState) -> Result<(), ControllerError> {
+        let model = &self.model;
+        state::q_from_lcm(model, &s.base_position, &s.base_orientation, &s.joint_positions, &mut self.q)?;
+        state::nu_from_lcm(
+            model,
+            &s.base_orientation,
+            &s.base_linear_velocity,
+            &s.base_angular_velocity,
+            &s.joint_velocities,
+            &mut self.nu,
+        )?;
+        compute_all_terms(model, &mut self.data, &self.q, &self.nu)?;
+        let t = s.sim_time;
+        let mass = model.total_mass();
+        let p_com = icub_model::com(model, &mut self.data)?;
+        let jcom = icub_model::com_jacobian(model, &mut self.data)?;
+        let v_com = jcom * &self.nu;
+        let com_bias = centroidal_momentum_bias(model, &mut self.data)?.fixed_rows::<3>(0) / mass;
+        let p_dcm = p_com.xy() + self.b * v_com.xy();
+        self.p_W_com = p_com;
+        self.p_W_dcm = p_dcm;
+
+        // Contact frames (sole surface) and measured ZMP on the ground plane z = 0 (world).
+        let mut tau_o = Vector3::zeros();
+        let mut f_tot = Vector3::zeros();
+        let wrenches = [&s.left_sole, &s.right_sole];
+        for k in [LEFT, RIGHT] {
+            let pose = frame_pose(model, &self.data, self.id_sole[k])?;
+            let r = rot_of(&pose);
+            let r_off = r * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
+            let p_c = pose.translation.vector + r_off;
+            self.world_T_contact[k] =
+                Isometry3::from_parts(p_c.into(), UnitQuaternion::from_rotation_matrix(&r));
+            let f_w = r * Vector3::from(wrenches[k].force);
+            let t_w = r * Vector3::from(wrenches[k].torque);
+            tau_o += pose.translation.vector.cross(&f_w) + t_w;
+            f_tot += f_w;
+        }
+        let zmp_valid = f_tot.z > self.config.fault.min_normal_force;
+        if zmp_valid {
+            self.p_W_zmp = Vector2::new(-tau_o.y / f_tot.z, tau_o.x / f_tot.z);
+        }
+
+        // Walk state machine.
+        match self.mode {
+            Mode::Uninitialised => {
+                let init = self.initial_state();
+                self.planner.stand(t, &init)?;
+                self.planner.set_adaptation_enabled(self.adaptation_enabled);
+                self.mode = Mode::Standing;
+            }
+            Mode::Standing if self.walk => {
+                let init = self.initial_state();
+                self.planner.start_walking(t, &init, &self.path)?;
+                self.planner.set_adaptation_enabled(self.adaptation_enabled);
+                self.mode = Mode::Walking;
+            }
+            Mode::Walking if self.planner.output().phase == GaitPhase::Finished => {
+                let init = self.initial_state();
+                self.planner.stand(t, &init)?;
+                self.mode = Mode::Standing;
+            }
+            _ => {}
+        }
+        self.planner.set_input(t, p_dcm);
+        self.planner.advance()?;
+        let out = *self.planner.output();
+
+        // Simplified-model layer.
+        self.dcm.set_inputs(&DcmControllerInputs { dcm: p_dcm, dcm_desired: out.p_W_dcm, dcm_velocity_desired: out.v_W_dcm })?;
+        self.dcm.advance()?;
+        let zmp_d = self.dcm.desired_zmp();
+        self.zmp.set_inputs(&ZmpComControllerInputs {
+            desired_zmp: zmp_d,
+            measured_zmp: self.p_W_zmp,
+            measured_zmp_valid: zmp_valid,
+            com_position: p_com.xy(),
+            com_position_desired: out.p_W_com.xy(),
+        })?;
+        self.zmp.advance()?;
+        let a_xy = self.zmp.com_acceleration();
+
+        // Whole-body QP inputs.
+        let com_z_ref = self.z_lip; // ground plane z = 0
+        let inputs = self.wbc.inputs_mut();
+        inputs.mass_matrix.copy_from(self.data.mass_matrix());
+        inputs.bias_forces.copy_from(self.data.nonlinear_effects());
+        inputs.generalized_velocity.copy_from(&self.nu);
+        inputs.joint_positions.copy_from(&self.q.rows(7, self.n));
+        inputs.joint_positions_desired.copy_from_slice(&self.posture);
+        for (k, reference) in [(LEFT, &out.left), (RIGHT, &out.right)] {
+            fill_foot(model, &self.data, self.id_sole[k], &mut self.j6, &mut inputs.feet[k], reference)?;
+        }
+        let c = &mut inputs.com;
+        c.jacobian.copy_from(self.data.com_jacobian());
+        c.bias_acceleration = com_bias.into_owned();
+        c.position = p_com;
+        c.position_desired = Vector3::new(out.p_W_com.x, out.p_W_com.y, com_z_ref);
+        c.velocity_desired = Vector3::new(out.v_W_com.x, out.v_W_com.y, 0.0);
+        c.acceleration_desired = Vector3::new(a_xy.x, a_xy.y, 0.0);
+        frame_jacobian(model, &self.data, self.id_base, ReferenceFrame::LocalWorldAligned, &mut self.j6)?;
+        let o = &mut inputs.torso;
+        o.jacobian.copy_from(&self.j6.rows(3, 3));
+        o.bias_acceleration = frame_jdot_v(model, &self.data, self.id_base, ReferenceFrame::LocalWorldAligned)?.fixed_rows::<3>(3).into_owned();
+        o.rotation = frame_pose(model, &self.data, self.id_base)?.rotation;
+        let yaw = mean_yaw(&out.left, &out.right);
+        o.rotation_desired = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * self.world_R_base0;
+        o.angular_velocity_desired = Vector3::new(0.0, 0.0, 0.5 * (out.left.omega_W.z + out.right.omega_W.z));
+        o.angular_acceleration_desired = Vector3::new(0.0, 0.0, 0.5 * (out.left.alpha_W.z + out.right.alpha_W.z));
+        let qp_start = Instant::now();
+        self.wbc.advance()?;
+        let qp_time = qp_start.elapsed().as_secs_f64();
+        let w = self.wbc.outputs();
+        for (dst, &src) in self.torques.iter_mut().zip(w.joint_torques.iter()) {
+            // the QP guarantees finite torques; this keeps the guarantee local
+            *dst = if src.is_finite() { src } else { 0.0 };
+        }
+        let wbc_status = w.status;
+        let wbc_fault = w.fault;
+        self.last_tick = Some(s.tick);
+        self.info.tick = s.tick;
+        self.info.wbc_status = wbc_status;
+        self.info.phase = out.phase;
+
+        // Telemetry.
+        let tm = &mut self.telemetry;
+        tm.utime = s.utime;
+        tm.tick = s.tick;
+        tm.dcm_measured = [p_dcm.x, p_dcm.y];
+        tm.dcm_desired = [out.p_W_dcm.x, out.p_W_dcm.y];
+        tm.zmp_desired = [zmp_d.x, zmp_d.y];
+        tm.zmp_measured = [self.p_W_zmp.x, self.p_W_zmp.y];
+        tm.com_measured = [p_com.x, p_com.y, p_com.z];
+        tm.com_desired = [out.p_W_com.x, out.p_W_com.y, com_z_ref];
+        tm.current_footstep = footstep_msg(&out.stance_footstep, 0.0);
+        if let (Some(nom), Some(ad)) = (out.next_footstep_nominal, out.next_footstep_adapted) {
+            tm.next_footstep_nominal = footstep_msg(&nom, out.landing_time_nominal);
+            tm.next_footstep_adapted = footstep_msg(&ad, out.landing_time_adapted);
+        } else {
+            tm.next_footstep_nominal = tm.current_footstep;
+            tm.next_footstep_adapted = tm.current_footstep;
+        }
+        tm.step_duration_nominal = out.step_duration_nominal;
+        tm.step_duration_adapted = out.step_duration_adapted;
+        tm.dcm_offset_adapted = [out.dcm_offset_adapted.x, out.dcm_offset_adapted.y];
+        tm.adaptation_active = out.adaptation_active;
+        tm.walking = self.mode == Mode::Walking;
+        tm.qp_solve_time = qp_time;
+        if wbc_status == WbcStatus::Fallback {
+            self.fault_count += 1;
+            tm.fault.clear();
+            use std::fmt::Write;
+            let _ = write!(tm.fault, "whole-body QP fallback at tick {}: {:?}", s.tick, wbc_fault);
+        } else if out.solver_fault {
+            self.fault_count += 1;
+            tm.fault.clear();
+            tm.fault.push_str("step adaptation QP failed; plan in force kept");
+        } else if !tm.fault.is_empty() {
+            tm.fault.clear();
+        }
+        tm.fault_count = self.fault_count;
+        Ok(())
+    }
+}
+
+/// Circular mean of the two feet reference yaws [rad].
+fn mean_yaw(l: &FootReference, r: &FootReference) -> f64 {
+    let yl = l.world_T_sole.rotation.euler_angles().2;
+    let yr = r.world_T_sole.rotation.euler_angles().2;
+    (yl.sin() + yr.sin()).atan2(yl.cos() + yr.cos())
+}
+
+/// Fills one foot of the QP: mixed Jacobian and J̇ν of the contact frame (sole origin moved by
+/// r = W_R_sole (0, 0, −0.0105)): `v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`;
+/// the references likewise from the planner's sole references.
+fn fill_foot(
+    model: &Model,
+    data: &Data,
+    id: FrameId,
+    j6: &mut DMatrix<f64>,
+    foot: &mut walking_control::FootInputs,
+    reference: &FootReference,
+) -> Result<(), ControllerError> {
+    let pose = frame_pose(model, data, id)?;
+    let rr = pose.rotation;
+    let r = rr * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
+    frame_jacobian(model, data, id, ReferenceFrame::LocalWorldAligned, j6)?;
+    let jdv = frame_jdot_v(model, data, id, ReferenceFrame::LocalWorldAligned)?;
+    let vel = frame_velocity(model, data, id, ReferenceFrame::LocalWorldAligned)?;
+    let w = vel.fixed_rows::<3>(3).into_owned();
+    let sk = skew(&r);
+    foot.jacobian.copy_from(j6);
+    // J_lin -= skew(r) J_ang (ω × r = −r × ω)
+    let ang = j6.rows(3, 3).into_owned_dont_alloc_hint();
+    let _ = ang;
+    for col in 0..j6.ncols() {
+        let ja = Vector3::new(j6[(3, col)], j6[(4, col)], j6[(5, col)]);
+        let d = sk * ja;
+        foot.jacobian[(0, col)] -= d.x;
+        foot.jacobian[(1, col)] -= d.y;
+        foot.jacobian[(2, col)] -= d.z;
+    }
+    let alpha = jdv.fixed_rows::<3>(3).into_owned();
+    let a_lin = jdv.fixed_rows::<3>(0) + alpha.cross(&r) + w.cross(&w.cross(&r));
+    foot.bias_acceleration = Vector6::new(a_lin.x, a_lin.y, a_lin.z, alpha.x, alpha.y, alpha.z);
+    foot.position = pose.translation.vector + r;
+    foot.rotation = rr;
+    foot.contact_weight = if reference.in_contact { reference.contact_weight.clamp(0.0, 1.0) } else { 0.0 };
+    let rd = reference.world_T_sole.rotation.to_rotation_matrix();
+    let r_d = rd * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
+    foot.position_desired = reference.world_T_sole.translation.vector + r_d;
+    foot.rotation_desired = rd;
+    let wd = reference.omega_W;
+    let v_d = reference.v_W + wd.cross(&r_d);
+    let a_d = reference.a_W + reference.alpha_W.cross(&r_d) + wd.cross(&wd.cross(&r_d));
+    foot.velocity_desired = Vector6::new(v_d.x, v_d.y, v_d.z, wd.x, wd.y, wd.z);
+    foot.acceleration_desired =
+        Vector6::new(a_d.x, a_d.y, a_d.z, reference.alpha_W.x, reference.alpha_W.y, reference.alpha_W.z);
+    Ok(())
+}

@@ -1,0 +1,367 @@
+//! The one declaration of the FMU's variables.
+//!
+//! [`VARIABLES`] is read by the FMI layer (value references, types, causality, what may be set
+//! when, range checks at initialisation, where each output comes from) and by
+//! [`crate::model_description`] that writes `modelDescription.xml` from it: the XML is never
+//! edited by hand. The value reference of a variable is its index in [`VARIABLES`].
+
+use crate::backend::Outputs;
+
+/// FMI value reference (`fmi2ValueReference`).
+pub type ValueReference = u32;
+
+/// FMI 2.0 causality.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    Input,
+    Output,
+}
+
+/// FMI 2.0 variability.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Discrete,
+}
+
+/// Validity rule of a parameter, checked at `fmi2ExitInitializationMode` (NaN fails every
+/// rule on reals). Written to the XML as min/max where FMI can express it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Check {
+    /// Anything.
+    Any,
+    /// Real, finite and > 0 (XML: min = 0).
+    Positive,
+    /// Real, finite and >= 0 (XML: min = 0).
+    NonNegative,
+    /// Real in [0, 1) (XML: min = 0, max = 1).
+    Fraction,
+    /// Integer >= the bound (XML: min).
+    AtLeast(i32),
+    /// Non-empty string.
+    NonEmpty,
+}
+
+/// Type, start value and role of a variable.
+#[derive(Clone, Copy, Debug)]
+pub enum Kind {
+    /// Parameter (variability fixed), start value, rule, and its key in the controller's TOML
+    /// configuration (`None`: used by the FMI layer or composed by the backend).
+    RealParameter { start: f64, check: Check, config_key: Option<&'static str> },
+    IntegerParameter { start: i32, check: Check, config_key: Option<&'static str> },
+    BooleanParameter { start: bool, config_key: Option<&'static str> },
+    StringParameter { start: &'static str, check: Check, config_key: Option<&'static str> },
+    /// Enumeration parameter of the declared [`Enumeration`] type `ty`.
+    EnumParameter { ty: &'static Enumeration, start: i32 },
+    /// Boolean input (variability discrete) and its start value.
+    BooleanInput { start: bool },
+    /// Outputs (variability discrete, initial calculated) and where their value comes from.
+    RealOutput(fn(&Outputs) -> f64),
+    IntegerOutput(fn(&Outputs) -> i32),
+    BooleanOutput(fn(&Outputs) -> bool),
+    EnumOutput { ty: &'static Enumeration, get: fn(&Outputs) -> i32 },
+    /// Integer output of constant variability.
+    IntegerConstant(i32),
+}
+
+/// FMI base type of a variable (what Get/Set function reaches it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    /// Integer and Enumeration variables (fmi2Get/SetInteger).
+    Integer,
+    Boolean,
+    String,
+}
+
+/// A declared enumeration type (FMI `TypeDefinitions/SimpleType/Enumeration`).
+#[derive(Debug)]
+pub struct Enumeration {
+    pub name: &'static str,
+    pub description: &'static str,
+    /// (item name, value, description).
+    pub items: &'static [(&'static str, i32, &'static str)],
+}
+
+impl Enumeration {
+    /// Whether `value` is one of the items.
+    pub fn contains(&self, value: i32) -> bool {
+        self.items.iter().any(|&(_, v, _)| v == value)
+    }
+}
+
+/// One model variable.
+#[derive(Clone, Copy, Debug)]
+pub struct Variable {
+    /// Structured FMI name (`gait.step_length`).
+    pub name: &'static str,
+    /// Unit (declared in `UnitDefinitions`); Real variables only, `""` for none.
+    pub unit: &'static str,
+    pub description: &'static str,
+    pub kind: Kind,
+}
+
+impl Variable {
+    pub fn causality(&self) -> Causality {
+        match self.kind {
+            Kind::RealParameter { .. }
+            | Kind::IntegerParameter { .. }
+            | Kind::BooleanParameter { .. }
+            | Kind::StringParameter { .. }
+            | Kind::EnumParameter { .. } => Causality::Parameter,
+            Kind::BooleanInput { .. } => Causality::Input,
+            Kind::RealOutput(_)
+            | Kind::IntegerOutput(_)
+            | Kind::BooleanOutput(_)
+            | Kind::EnumOutput { .. }
+            | Kind::IntegerConstant(_) => Causality::Output,
+        }
+    }
+
+    pub fn variability(&self) -> Variability {
+        match self.causality() {
+            Causality::Parameter => Variability::Fixed,
+            _ if matches!(self.kind, Kind::IntegerConstant(_)) => Variability::Constant,
+            _ => Variability::Discrete,
+        }
+    }
+
+    pub fn base_type(&self) -> BaseType {
+        match self.kind {
+            Kind::RealParameter { .. } | Kind::RealOutput(_) => BaseType::Real,
+            Kind::IntegerParameter { .. }
+            | Kind::EnumParameter { .. }
+            | Kind::IntegerOutput(_)
+            | Kind::EnumOutput { .. }
+            | Kind::IntegerConstant(_) => BaseType::Integer,
+            Kind::BooleanParameter { .. } | Kind::BooleanInput { .. } | Kind::BooleanOutput(_) => {
+                BaseType::Boolean
+            }
+            Kind::StringParameter { .. } => BaseType::String,
+        }
+    }
+}
+
+/// Item values of [`PATH_TYPE`].
+pub const PATH_STRAIGHT: i32 = 1;
+pub const PATH_CIRCLE: i32 = 2;
+
+/// `gait.path`.
+pub static PATH_TYPE: Enumeration = Enumeration {
+    name: "PathType",
+    description: "Walking path",
+    items: &[
+        ("straight", PATH_STRAIGHT, "Straight ahead along the initial heading"),
+        ("circle", PATH_CIRCLE, "Circle of radius gait.circle_radius"),
+    ],
+};
+
+/// Foot of a footstep (`walking.footstep_t.LEFT/RIGHT`).
+pub static FOOT: Enumeration = Enumeration {
+    name: "Foot",
+    description: "Foot of a footstep",
+    items: &[("left", 0, "Left foot"), ("right", 1, "Right foot")],
+};
+
+/// Every declared enumeration type.
+pub static ENUMERATIONS: [&Enumeration; 2] = [&PATH_TYPE, &FOOT];
+
+/// Names the FMI layer and the backend look variables up by.
+pub mod names {
+    pub const LCM_URL: &str = "lcm.url";
+    pub const LCM_PREFIX: &str = "lcm.prefix";
+    pub const SIMULATOR_TIMEOUT: &str = "simulator_timeout";
+    pub const CONTROL_PERIOD: &str = "control_period";
+    pub const PATH: &str = "gait.path";
+    pub const CIRCLE_RADIUS: &str = "gait.circle_radius";
+    pub const TURN_LEFT: &str = "gait.turn_left";
+    pub const WALK: &str = "walk";
+    pub const ADAPTATION_ENABLE: &str = "adaptation_enable";
+}
+
+const fn var(name: &'static str, unit: &'static str, description: &'static str, kind: Kind) -> Variable {
+    Variable { name, unit, description, kind }
+}
+
+const fn real_param(
+    name: &'static str,
+    unit: &'static str,
+    start: f64,
+    check: Check,
+    description: &'static str,
+) -> Variable {
+    var(name, unit, description, Kind::RealParameter { start, check, config_key: Some(name) })
+}
+
+const fn real_out(name: &'static str, unit: &'static str, description: &'static str, get: fn(&Outputs) -> f64) -> Variable {
+    var(name, unit, description, Kind::RealOutput(get))
+}
+
+/// The variables, in value-reference order. Start values of the gait, adaptation and gains follow
+/// /work/shared/reference/anchor-parameters.md (robotology walking-controllers, iCub).
+pub static VARIABLES: [Variable; 56] = [
+    // --- parameters: FMU / LCM ---
+    var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
+        Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
+    var(names::LCM_PREFIX, "", "LCM channel prefix of this run (same as the simulator node's --prefix)",
+        Kind::StringParameter { start: "", check: Check::Any, config_key: Some("lcm.prefix") }),
+    var(names::SIMULATOR_TIMEOUT, "s", "Longest wait for the simulator node's answer (per tick and for the reset); then the step ends with fmi2Discard and terminated",
+        Kind::RealParameter { start: 5.0, check: Check::Positive, config_key: None }),
+    real_param(names::CONTROL_PERIOD, "s", 0.001, Check::Positive, "Controller period: one lockstep tick per period"),
+    // --- parameters: nominal gait ---
+    real_param("gait.step_length", "m", 0.1, Check::NonNegative, "Nominal step length (forward displacement of one footstep)"),
+    real_param("gait.step_width", "m", 0.15, Check::Positive, "Nominal lateral distance between the feet"),
+    real_param("gait.step_duration", "s", 1.2, Check::Positive, "Nominal duration of one step (single + double support)"),
+    real_param("gait.double_support_share", "1", 0.2, Check::Fraction, "Share of the step duration spent in double support"),
+    var(names::PATH, "", "Walking path", Kind::EnumParameter { ty: &PATH_TYPE, start: PATH_STRAIGHT }),
+    var(names::CIRCLE_RADIUS, "m", "Radius of the circular path (gait.path = circle), sole midpoint",
+        Kind::RealParameter { start: 1.0, check: Check::Positive, config_key: None }),
+    var(names::TURN_LEFT, "", "Circular path turns left (true) or right (false)",
+        Kind::BooleanParameter { start: true, config_key: None }),
+    var("gait.num_steps", "", "Number of footsteps of the walk",
+        Kind::IntegerParameter { start: 10, check: Check::AtLeast(1), config_key: Some("gait.num_steps") }),
+    // --- parameters: step adaptation ---
+    var("adaptation.enabled", "", "Build the step adaptation (footstep position and timing QP); the input adaptation_enable switches it at run time",
+        Kind::BooleanParameter { start: true, config_key: Some("adaptation.enabled") }),
+    real_param("adaptation.weight_footstep", "1", 1.0, Check::NonNegative, "Adaptation QP weight on the footstep position deviation from nominal"),
+    real_param("adaptation.weight_dcm_offset", "1", 100.0, Check::NonNegative, "Adaptation QP weight on the DCM offset deviation from nominal"),
+    real_param("adaptation.weight_sigma", "1", 0.035, Check::NonNegative, "Adaptation QP weight on sigma = exp(omega T) deviation from nominal (step timing)"),
+    // --- parameters: gains ---
+    real_param("gains.k_dcm", "1", 1.1, Check::Positive, "DCM controller gain: ZMP_d = xi_d - xi_dot_d/omega - k_dcm (xi_d - xi)"),
+    real_param("gains.k_zmp", "1/s", 3.5, Check::NonNegative, "ZMP-CoM controller ZMP error gain"),
+    real_param("gains.k_com", "1/s", 10.0, Check::NonNegative, "ZMP-CoM controller CoM error gain"),
+    // --- inputs ---
+    var(names::WALK, "", "Walk (true) or stop and stand (false)", Kind::BooleanInput { start: true }),
+    var(names::ADAPTATION_ENABLE, "", "Step adaptation allowed at run time (needs adaptation.enabled)",
+        Kind::BooleanInput { start: true }),
+    // --- outputs ---
+    real_out("time", "s", "Simulation time of the last controller tick", |o| o.time),
+    var("tick", "", "Tick of the last controller tick", Kind::IntegerOutput(|o| o.tick.clamp(i32::MIN.into(), i32::MAX.into()) as i32)),
+    real_out("dcm.measured.x", "m", "Measured DCM x, world frame", |o| o.xi_W_measured[0]),
+    real_out("dcm.measured.y", "m", "Measured DCM y, world frame", |o| o.xi_W_measured[1]),
+    real_out("dcm.desired.x", "m", "Desired DCM x, world frame", |o| o.xi_W_desired[0]),
+    real_out("dcm.desired.y", "m", "Desired DCM y, world frame", |o| o.xi_W_desired[1]),
+    real_out("zmp.desired.x", "m", "Desired ZMP x (DCM controller output), world frame", |o| o.p_W_zmp_desired[0]),
+    real_out("zmp.desired.y", "m", "Desired ZMP y (DCM controller output), world frame", |o| o.p_W_zmp_desired[1]),
+    real_out("zmp.measured.x", "m", "ZMP x from the measured sole wrenches, world frame", |o| o.p_W_zmp_measured[0]),
+    real_out("zmp.measured.y", "m", "ZMP y from the measured sole wrenches, world frame", |o| o.p_W_zmp_measured[1]),
+    real_out("com.measured.x", "m", "Measured CoM x, world frame", |o| o.p_W_com_measured[0]),
+    real_out("com.measured.y", "m", "Measured CoM y, world frame", |o| o.p_W_com_measured[1]),
+    real_out("com.measured.z", "m", "Measured CoM z, world frame", |o| o.p_W_com_measured[2]),
+    real_out("com.desired.x", "m", "Desired CoM x, world frame", |o| o.p_W_com_desired[0]),
+    real_out("com.desired.y", "m", "Desired CoM y, world frame", |o| o.p_W_com_desired[1]),
+    real_out("com.desired.z", "m", "Desired CoM z, world frame", |o| o.p_W_com_desired[2]),
+    var("footstep.current.foot", "", "Stance foot (in double support: the last one landed)",
+        Kind::EnumOutput { ty: &FOOT, get: |o| o.current_footstep.foot }),
+    real_out("footstep.current.x", "m", "Current footstep sole origin x, world frame", |o| o.current_footstep.p_W_sole[0]),
+    real_out("footstep.current.y", "m", "Current footstep sole origin y, world frame", |o| o.current_footstep.p_W_sole[1]),
+    real_out("footstep.current.yaw", "rad", "Current footstep yaw about world z", |o| o.current_footstep.yaw),
+    real_out("footstep.next_nominal.x", "m", "Next footstep as planned before adaptation, x, world frame", |o| o.next_footstep_nominal.p_W_sole[0]),
+    real_out("footstep.next_nominal.y", "m", "Next footstep as planned before adaptation, y, world frame", |o| o.next_footstep_nominal.p_W_sole[1]),
+    real_out("footstep.next_nominal.yaw", "rad", "Next footstep as planned before adaptation, yaw", |o| o.next_footstep_nominal.yaw),
+    real_out("footstep.next_nominal.impact_time", "s", "Planned touch-down time of the next footstep, nominal", |o| o.next_footstep_nominal.impact_time),
+    real_out("footstep.next_adapted.x", "m", "Next footstep as adapted, x, world frame", |o| o.next_footstep_adapted.p_W_sole[0]),
+    real_out("footstep.next_adapted.y", "m", "Next footstep as adapted, y, world frame", |o| o.next_footstep_adapted.p_W_sole[1]),
+    real_out("footstep.next_adapted.yaw", "rad", "Next footstep as adapted, yaw", |o| o.next_footstep_adapted.yaw),
+    real_out("footstep.next_adapted.impact_time", "s", "Touch-down time of the next footstep, adapted", |o| o.next_footstep_adapted.impact_time),
+    real_out("step_duration.nominal", "s", "Single-support duration of the current step, nominal", |o| o.step_duration_nominal),
+    real_out("step_duration.adapted", "s", "Single-support duration of the current step, adapted (= nominal when adaptation is inactive)", |o| o.step_duration_adapted),
+    var("adaptation_active", "", "The adapted plan replaces the nominal one", Kind::BooleanOutput(|o| o.adaptation_active)),
+    var("walking", "", "The controller is walking (false while standing)", Kind::BooleanOutput(|o| o.walking)),
+    var("fallen", "", "The simulator node reports a fall (latched until reset)", Kind::BooleanOutput(|o| o.fallen)),
+    real_out("qp_solve_time", "s", "Wall-clock time of the last whole-body QP solve", |o| o.qp_solve_time),
+    var("fault_count", "", "Faults the controller has seen since the start", Kind::IntegerOutput(|o| o.fault_count)),
+    var("num_joints", "", "Actuated joints of the reduced iCub model (icub_model::WALKING_JOINTS)",
+        Kind::IntegerConstant(NUM_JOINTS)),
+];
+
+/// Number of actuated joints (`icub_model::WALKING_JOINTS.len()`).
+pub const NUM_JOINTS: i32 = icub_model::WALKING_JOINTS.len() as i32;
+
+/// Index (= value reference) of the variable called `name`.
+pub fn value_reference(name: &str) -> Option<ValueReference> {
+    VARIABLES.iter().position(|v| v.name == name).map(|i| i as ValueReference)
+}
+
+/// The variable of value reference `vr`.
+pub fn variable(vr: ValueReference) -> Option<&'static Variable> {
+    VARIABLES.get(vr as usize)
+}
+
+/// Unit definitions: (name, SI base-unit exponents as (attribute, exponent)).
+pub static UNITS: [(&str, &[(&str, i32)]); 5] = [
+    ("m", &[("m", 1)]),
+    ("s", &[("s", 1)]),
+    ("rad", &[("rad", 1)]),
+    ("1/s", &[("s", -1)]),
+    ("1", &[]),
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn names_are_unique_and_structured() {
+        let mut seen = HashSet::new();
+        for v in &VARIABLES {
+            assert!(seen.insert(v.name), "duplicate {}", v.name);
+            for part in v.name.split('.') {
+                assert!(!part.is_empty(), "{}", v.name);
+                assert!(part.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_'), "{}", v.name);
+                assert!(part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'), "{}", v.name);
+            }
+            assert!(!v.description.is_empty(), "{} has no description", v.name);
+        }
+    }
+
+    #[test]
+    fn reals_have_declared_units_and_others_none() {
+        let declared: HashSet<&str> = UNITS.iter().map(|u| u.0).collect();
+        for v in &VARIABLES {
+            if v.base_type() == BaseType::Real {
+                assert!(declared.contains(v.unit), "{}: unit `{}` not declared", v.name, v.unit);
+            } else {
+                assert_eq!(v.unit, "", "{}: only Real variables carry a unit", v.name);
+            }
+        }
+    }
+
+    #[test]
+    fn named_lookups_exist_with_the_right_types() {
+        for (name, ty) in [
+            (names::LCM_URL, BaseType::String),
+            (names::LCM_PREFIX, BaseType::String),
+            (names::SIMULATOR_TIMEOUT, BaseType::Real),
+            (names::CONTROL_PERIOD, BaseType::Real),
+            (names::PATH, BaseType::Integer),
+            (names::CIRCLE_RADIUS, BaseType::Real),
+            (names::TURN_LEFT, BaseType::Boolean),
+            (names::WALK, BaseType::Boolean),
+            (names::ADAPTATION_ENABLE, BaseType::Boolean),
+        ] {
+            let vr = value_reference(name).unwrap_or_else(|| panic!("{name} missing"));
+            assert_eq!(variable(vr).map(|v| v.base_type()), Some(ty), "{name}");
+        }
+        assert_eq!(value_reference("no.such"), None);
+    }
+
+    #[test]
+    fn start_values_pass_their_own_checks() {
+        for v in &VARIABLES {
+            match v.kind {
+                Kind::RealParameter { start, check, .. } => {
+                    assert!(crate::instance::check_real(start, check).is_ok(), "{}", v.name)
+                }
+                Kind::IntegerParameter { start, check, .. } => {
+                    assert!(crate::instance::check_integer(start, check).is_ok(), "{}", v.name)
+                }
+                Kind::EnumParameter { ty, start } => assert!(ty.contains(start), "{}", v.name),
+                _ => {}
+            }
+        }
+    }
+}
