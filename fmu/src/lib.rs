@@ -1,1 +1,41 @@
-//! Placeholder: filled by its issue.
+//! FMI 2.0 Co-Simulation FMU of the walking controller (`WalkingController.fmu`).
+//!
+//! Layers:
+//! - [`variables`]: the one declaration of the FMU's variables (value references, causality,
+//!   units, starts, rules); [`model_description`] writes `modelDescription.xml` from it
+//!   (`cargo run --release -p walking_controller_fmu --bin fmu-model-description -- OUT.xml`).
+//! - [`instance`]: the FMI state machine, values, time bookkeeping and logging (safe Rust).
+//! - [`fmi2`]: the exported C ABI (`WalkingController.so`), panics caught at every entry point.
+//! - [`backend`]: the [`backend::CoSimulation`] trait; the real backend is
+//!   `controller_backend::ControllerBackend` (feature `controller`): the walking controller in
+//!   lockstep with the `icub-dynamics` simulator node over LCM.
+//!
+//! `fmi2DoStep(t, h)` runs every control tick ending in (t, t + h] (ticks at
+//! startTime + k · `control_period`). When the simulator node does not answer within
+//! `simulator_timeout`, the step returns fmi2Discard with fmi2Terminated = true (fmpy stops and
+//! keeps the results up to fmi2LastSuccessfulTime) and logs which node to start on which URL.
+//!
+//! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML.
+
+pub mod backend;
+#[cfg(feature = "controller")]
+pub mod controller_backend;
+pub mod fmi2;
+pub mod instance;
+pub mod model_description;
+pub mod variables;
+
+/// The URDF's path inside the FMU's `resources/` folder.
+pub const URDF_RESOURCE: &str = "model.urdf";
+
+/// The backend of the exported `fmi2Instantiate`.
+pub fn default_backend() -> Box<dyn backend::CoSimulation> {
+    #[cfg(feature = "controller")]
+    {
+        Box::new(controller_backend::ControllerBackend::default())
+    }
+    #[cfg(not(feature = "controller"))]
+    {
+        Box::new(backend::UnavailableBackend::default())
+    }
+}

@@ -77,10 +77,12 @@
 //! | `fallback_blend_time` T_b         | s             | 0.2                |
 //! | `solver_max_iterations`           | –             | 50                 |
 //! | `solver_tolerance`                | –             | 1e-7               |
+//! | `formulation`                     | –             | `NullSpace`        |
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3, Vector6};
+use nalgebra::linalg::householder;
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Reflection, Rotation3, Unit, Vector3, Vector6};
 
 use crate::error::{each, non_negative, positive, ControlError};
 
@@ -161,6 +163,20 @@ pub struct WbcParameters {
     pub solver_max_iterations: u32,
     /// Solver feasibility and gap tolerance.
     pub solver_tolerance: f64,
+    /// How the QP is handed to clarabel (same optimum, different speed).
+    pub formulation: QpFormulation,
+}
+
+/// How the equality constraints reach clarabel. Both give the same optimum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QpFormulation {
+    /// Equalities eliminated before the solve: x = x_p + Z y with Z an orthonormal basis of the
+    /// null space of the 18 equality rows (Householder QR of Eᵀ) and x_p = Eᵀ(EEᵀ)⁻¹b; clarabel sees
+    /// nx − 18 variables and only the inequalities (23 × 70 at iCub size). Default (faster).
+    #[default]
+    NullSpace,
+    /// Variables x and all rows (equalities in a zero cone) passed to clarabel (41 × 88 at iCub size).
+    Full,
 }
 
 impl WbcParameters {
@@ -199,6 +215,7 @@ impl WbcParameters {
             fallback_blend_time: 0.2,
             solver_max_iterations: 50,
             solver_tolerance: 1e-7,
+            formulation: QpFormulation::NullSpace,
         }
     }
 
@@ -501,6 +518,8 @@ pub enum WbcFault {
     NonFiniteSolution,
     /// clarabel rejected the data update.
     DataUpdate,
+    /// The equality rows (dynamics, contacts) are rank deficient, e.g. both legs singular.
+    RankDeficientConstraints,
 }
 
 /// Outputs of one tick.
@@ -543,6 +562,8 @@ pub struct WholeBodyQp {
     // dense workspaces
     a_dense: DMatrix<f64>,
     b_vec: Vec<f64>,
+    /// b handed to clarabel in the null-space formulation.
+    b_solver: Vec<f64>,
     task: DMatrix<f64>,
     task_rhs: DVector<f64>,
     p_dense: DMatrix<f64>,
@@ -558,6 +579,21 @@ pub struct WholeBodyQp {
     p_index: Vec<(usize, usize)>,
     p_values: Vec<f64>,
     q_values: Vec<f64>,
+    // null-space elimination workspace (QpFormulation::NullSpace)
+    ny: usize,
+    e_t: DMatrix<f64>,
+    qr_diag: DVector<f64>,
+    eet: Option<DMatrix<f64>>,
+    eq_rhs: DVector<f64>,
+    x_p: DVector<f64>,
+    z: DMatrix<f64>,
+    pz: DMatrix<f64>,
+    p_y: DMatrix<f64>,
+    q_y: DVector<f64>,
+    tmp_x: DVector<f64>,
+    a_y: DMatrix<f64>,
+    b_y: DVector<f64>,
+    x: DVector<f64>,
     // fallback state
     fallback_start: DVector<f64>,
     fallback_time: f64,
@@ -611,18 +647,34 @@ impl WholeBodyQp {
                 pattern[(r, c)] = true;
             }
         }
-        let (a_colptr, a_rowval, a_index) = csc_pattern(nx, |r, c| r < m && pattern[(r, c)], m);
-        let (p_colptr, p_rowval, p_index) = csc_pattern(nx, |r, c| r <= c, nx);
+        let m_in = m - EQ_ROWS;
+        let ny = nx - EQ_ROWS;
+        // Solver-side sizes and patterns: (variables, rows, equality rows).
+        let (sv, sm, seq, a_colptr, a_rowval, a_index) = match params.formulation {
+            QpFormulation::Full => {
+                let (cp, rv, ix) = csc_pattern(nx, |r, c| pattern[(r, c)], m);
+                (nx, m, EQ_ROWS, cp, rv, ix)
+            }
+            QpFormulation::NullSpace => {
+                let (cp, rv, ix) = csc_pattern(ny, |_, _| true, m_in);
+                (ny, m_in, 0, cp, rv, ix)
+            }
+        };
+        let (p_colptr, p_rowval, p_index) = csc_pattern(sv, |r, c| r <= c, sv);
 
         // Setup data: P = I, A = 0 (values are overwritten every tick).
         let p_init: Vec<f64> = p_index.iter().map(|&(r, c)| if r == c { 1.0 } else { 0.0 }).collect();
         let a_init = vec![0.0; a_index.len()];
-        let p_csc = CscMatrix::new(nx, nx, p_colptr, p_rowval, p_init);
-        let a_csc = CscMatrix::new(m, nx, a_colptr, a_rowval, a_init);
-        let q0 = vec![0.0; nx];
-        let mut b0 = vec![0.0; m];
-        b0[EQ_ROWS..].iter_mut().for_each(|v| *v = 1.0);
-        let cones = [SupportedConeT::ZeroConeT(EQ_ROWS), SupportedConeT::NonnegativeConeT(m - EQ_ROWS)];
+        let p_csc = CscMatrix::new(sv, sv, p_colptr, p_rowval, p_init);
+        let a_csc = CscMatrix::new(sm, sv, a_colptr, a_rowval, a_init);
+        let q0 = vec![0.0; sv];
+        let mut b0 = vec![0.0; sm];
+        b0[seq..].iter_mut().for_each(|v| *v = 1.0);
+        let mut cones = Vec::with_capacity(2);
+        if seq > 0 {
+            cones.push(SupportedConeT::ZeroConeT(seq));
+        }
+        cones.push(SupportedConeT::NonnegativeConeT(sm - seq));
         let tol = params.solver_tolerance;
         let settings = DefaultSettings::<f64> {
             verbose: false,
@@ -634,7 +686,6 @@ impl WholeBodyQp {
             tol_gap_abs: tol,
             tol_gap_rel: tol,
             direct_solve_method: "qdldl".to_string(),
-            iterative_refinement_enable: std::env::var_os("NOREF").is_none(),
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b0, &cones, settings)
@@ -666,6 +717,7 @@ impl WholeBodyQp {
             cone_rows,
             a_dense: DMatrix::zeros(m, nx),
             b_vec: vec![0.0; m],
+            b_solver: vec![0.0; m - EQ_ROWS],
             task: DMatrix::zeros(task_rows, nx),
             task_rhs: DVector::zeros(task_rows),
             p_dense: DMatrix::zeros(nx, nx),
@@ -677,7 +729,21 @@ impl WholeBodyQp {
             a_values,
             p_index,
             p_values,
-            q_values: vec![0.0; nx],
+            q_values: vec![0.0; sv],
+            ny,
+            e_t: DMatrix::zeros(nx, EQ_ROWS),
+            qr_diag: DVector::zeros(EQ_ROWS),
+            eet: Some(DMatrix::zeros(EQ_ROWS, EQ_ROWS)),
+            eq_rhs: DVector::zeros(EQ_ROWS),
+            x_p: DVector::zeros(nx),
+            z: DMatrix::zeros(nx, ny),
+            pz: DMatrix::zeros(nx, ny),
+            p_y: DMatrix::zeros(ny, ny),
+            q_y: DVector::zeros(ny),
+            tmp_x: DVector::zeros(nx),
+            a_y: DMatrix::zeros(m_in, ny),
+            b_y: DVector::zeros(m_in),
+            x: DVector::zeros(nx),
             fallback_start: DVector::zeros(n),
             fallback_time: 0.0,
             params,
@@ -716,9 +782,17 @@ impl WholeBodyQp {
         self.n
     }
 
-    /// QP size: (variables, constraint rows).
+    /// QP size before elimination: (variables nx, constraint rows m).
     pub fn problem_size(&self) -> (usize, usize) {
         (self.nx, self.m)
+    }
+
+    /// Size of the problem clarabel solves: (variables, constraint rows).
+    pub fn solver_problem_size(&self) -> (usize, usize) {
+        match self.params.formulation {
+            QpFormulation::Full => (self.nx, self.m),
+            QpFormulation::NullSpace => (self.ny, self.m - EQ_ROWS),
+        }
     }
 
     /// Inputs of the next tick, to be written in place (dimensions fixed at `initialise`).
@@ -746,6 +820,10 @@ impl WholeBodyQp {
             return Ok(());
         }
         self.assemble();
+        if self.params.formulation == QpFormulation::NullSpace && !self.eliminate_equalities() {
+            self.fallback(WbcFault::RankDeficientConstraints);
+            return Ok(());
+        }
         if self.update_solver().is_err() {
             self.fallback(WbcFault::DataUpdate);
             return Ok(());
@@ -759,6 +837,16 @@ impl WholeBodyQp {
         if !self.solver.solution.x.iter().all(|v| v.is_finite()) {
             self.fallback(WbcFault::NonFiniteSolution);
             return Ok(());
+        }
+        match self.params.formulation {
+            QpFormulation::Full => self.x.as_mut_slice().copy_from_slice(&self.solver.solution.x),
+            QpFormulation::NullSpace => {
+                // x = x_p + Z y
+                self.x.copy_from(&self.x_p);
+                for (k, &yk) in self.solver.solution.x.iter().enumerate() {
+                    self.x.axpy(yk, &self.z.column(k), 1.0);
+                }
+            }
         }
         self.extract_solution();
         Ok(())
@@ -946,24 +1034,108 @@ impl WholeBodyQp {
         }
     }
 
+    /// Null-space elimination of the 18 equality rows E x = b_E (rows 0..18 of A):
+    /// x_p = Eᵀ(EEᵀ)⁻¹ b_E, Z = Q[:, 18..] from the Householder QR of Eᵀ, then
+    /// P_y = ZᵀPZ, q_y = Zᵀ(P x_p + q), A_y = A_in Z, b_y = b_in − A_in x_p.
+    /// Returns false if E is rank deficient.
+    fn eliminate_equalities(&mut self) -> bool {
+        let nx = self.nx;
+        for r in 0..EQ_ROWS {
+            for c in 0..nx {
+                self.e_t[(c, r)] = self.a_dense[(r, c)];
+            }
+            self.eq_rhs[r] = self.b_vec[r];
+        }
+        // Particular solution through the Cholesky factor of EEᵀ (in place, no allocation).
+        let Some(mut eet) = self.eet.take() else { return false };
+        eet.gemm_tr(1.0, &self.e_t, &self.e_t, 0.0);
+        match Cholesky::new(eet) {
+            Some(chol) => {
+                chol.solve_mut(&mut self.eq_rhs);
+                self.eet = Some(chol.unpack());
+            }
+            None => {
+                self.eet = Some(DMatrix::zeros(EQ_ROWS, EQ_ROWS));
+                return false;
+            }
+        }
+        self.x_p.gemv(1.0, &self.e_t, &self.eq_rhs, 0.0);
+        // Householder QR of Eᵀ in place (nalgebra's QR::new kernel, without its allocations).
+        let mut max_diag = 0.0_f64;
+        let mut min_diag = f64::INFINITY;
+        for i in 0..EQ_ROWS {
+            let d = householder::clear_column_unchecked(&mut self.e_t, i, 0, None);
+            self.qr_diag[i] = d;
+            max_diag = max_diag.max(d.abs());
+            min_diag = min_diag.min(d.abs());
+        }
+        if !(min_diag > 1e-10 * max_diag) {
+            return false;
+        }
+        // Z = Q [0; I]: reflections applied in reverse order (as nalgebra's QR::q).
+        self.z.fill(0.0);
+        for k in 0..self.ny {
+            self.z[(EQ_ROWS + k, k)] = 1.0;
+        }
+        for i in (0..EQ_ROWS).rev() {
+            let axis = self.e_t.view_range(i.., i);
+            let refl = Reflection::new(Unit::new_unchecked(axis), 0.0);
+            let mut rows = self.z.rows_range_mut(i..);
+            refl.reflect_with_sign(&mut rows, self.qr_diag[i].signum());
+        }
+        // Reduced cost and inequalities.
+        self.pz.gemm(1.0, &self.p_dense, &self.z, 0.0);
+        self.p_y.gemm_tr(1.0, &self.z, &self.pz, 0.0);
+        self.tmp_x.copy_from(&self.q_dense);
+        self.tmp_x.gemv(1.0, &self.p_dense, &self.x_p, 1.0);
+        self.q_y.gemv_tr(1.0, &self.z, &self.tmp_x, 0.0);
+        let m_in = self.m - EQ_ROWS;
+        let a_in = self.a_dense.rows(EQ_ROWS, m_in);
+        self.a_y.gemm(1.0, &a_in, &self.z, 0.0);
+        for r in 0..m_in {
+            self.b_y[r] = self.b_vec[EQ_ROWS + r];
+        }
+        self.b_y.gemv(-1.0, &a_in, &self.x_p, 1.0);
+        true
+    }
+
     fn update_solver(&mut self) -> Result<(), clarabel::solver::DataUpdateError> {
-        for (v, &(r, c)) in self.a_values.iter_mut().zip(&self.a_index) {
-            *v = self.a_dense[(r, c)];
+        match self.params.formulation {
+            QpFormulation::Full => {
+                for (v, &(r, c)) in self.a_values.iter_mut().zip(&self.a_index) {
+                    *v = self.a_dense[(r, c)];
+                }
+                for (v, &(r, c)) in self.p_values.iter_mut().zip(&self.p_index) {
+                    *v = self.p_dense[(r, c)];
+                }
+                self.q_values.copy_from_slice(self.q_dense.as_slice());
+                self.solver.update_b(&self.b_vec)?;
+            }
+            QpFormulation::NullSpace => {
+                for (v, &(r, c)) in self.a_values.iter_mut().zip(&self.a_index) {
+                    *v = self.a_y[(r, c)];
+                }
+                for (v, &(r, c)) in self.p_values.iter_mut().zip(&self.p_index) {
+                    *v = 0.5 * (self.p_y[(r, c)] + self.p_y[(c, r)]);
+                }
+                self.q_values.copy_from_slice(self.q_y.as_slice());
+                self.b_vec_solver_from_b_y();
+                self.solver.update_b(&self.b_solver)?;
+            }
         }
-        for (v, &(r, c)) in self.p_values.iter_mut().zip(&self.p_index) {
-            *v = self.p_dense[(r, c)];
-        }
-        self.q_values.copy_from_slice(self.q_dense.as_slice());
         self.solver.update_P(&self.p_values)?;
         self.solver.update_q(&self.q_values)?;
         self.solver.update_A(&self.a_values)?;
-        self.solver.update_b(&self.b_vec)?;
         Ok(())
+    }
+
+    fn b_vec_solver_from_b_y(&mut self) {
+        self.b_solver.copy_from_slice(self.b_y.as_slice());
     }
 
     fn extract_solution(&mut self) {
         let (n, nv) = (self.n, self.nv);
-        let x = &self.solver.solution.x;
+        let x = &self.x;
         let out = &mut self.outputs;
         for c in 0..nv {
             out.generalized_acceleration[c] = x[c];

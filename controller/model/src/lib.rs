@@ -1,4 +1,5 @@
 #![allow(non_snake_case)] // frame notation: world_T_body, J_W_lsole
+#![allow(rustdoc::broken_intra_doc_links)] // units are written in brackets: [m], [rad/s]
 //! iCub model: URDF loading, the reduced walking model and floating-base rigid-body dynamics.
 //!
 //! - Model: iCubGazeboV2_5 (PyPI `icub-models`), found by [`locate_icub_urdf`]; reduced to a floating

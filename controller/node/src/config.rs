@@ -47,7 +47,7 @@
 //! | `wbc.fallback_damping` | N·m·s/rad | 2 | joint damping of the QP fallback |
 //! | `wbc.fallback_blend_time` | s | 0.2 | blend from the last torques to damping |
 //! | `wbc.solver_max_iterations` | – | 50 | clarabel iteration limit |
-//! | `posture.com_height` | m | 0.50 | CoM height above the ground of the initial posture (solved by IK) |
+//! | `posture.com_height` | m | 0.53 | CoM height above the ground of the initial posture (solved by IK) |
 //! | `posture.com_x_in_sole` | m | 0.0265 | CoM ahead of the sole frame (support centre) |
 //! | `posture.shoulder_pitch`, `shoulder_roll`, `elbow` | rad | 0.0, 0.25, 0.5 | arm posture (both arms) |
 //! | `fault.min_normal_force` | N | 20 | total normal force below which the measured ZMP is invalid |
@@ -256,7 +256,7 @@ pub struct PostureConfig {
 
 impl Default for PostureConfig {
     fn default() -> Self {
-        Self { com_height: 0.50, com_x_in_sole: 0.0265, shoulder_pitch: 0.0, shoulder_roll: 0.25, elbow: 0.5 }
+        Self { com_height: 0.53, com_x_in_sole: 0.0265, shoulder_pitch: 0.0, shoulder_roll: 0.25, elbow: 0.5 }
     }
 }
 

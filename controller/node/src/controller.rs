@@ -422,9 +422,8 @@ impl WalkingController {
         let t = s.sim_time;
         let mass = model.total_mass();
         let p_com = icub_model::com(model, &mut self.data)?;
-        let jcom = icub_model::com_jacobian(model, &mut self.data)?;
-        let v_com = jcom * &self.nu;
-        let com_bias = centroidal_momentum_bias(model, &mut self.data)?.fixed_rows::<3>(0) / mass;
+        let v_com = icub_model::com_velocity(model, &mut self.data)?;
+        let com_bias: Vector3<f64> = centroidal_momentum_bias(model, &mut self.data)?.fixed_rows::<3>(0).into_owned() / mass;
         let p_dcm = p_com.xy() + self.b * v_com.xy();
         self.p_W_com = p_com;
         self.p_W_dcm = p_dcm;
@@ -502,7 +501,7 @@ impl WalkingController {
         }
         let c = &mut inputs.com;
         c.jacobian.copy_from(self.data.com_jacobian());
-        c.bias_acceleration = com_bias.into_owned();
+        c.bias_acceleration = com_bias;
         c.position = p_com;
         c.position_desired = Vector3::new(out.p_W_com.x, out.p_W_com.y, com_z_ref);
         c.velocity_desired = Vector3::new(out.v_W_com.x, out.v_W_com.y, 0.0);
@@ -546,8 +545,8 @@ impl WalkingController {
             tm.next_footstep_nominal = footstep_msg(&nom, out.landing_time_nominal);
             tm.next_footstep_adapted = footstep_msg(&ad, out.landing_time_adapted);
         } else {
-            tm.next_footstep_nominal = tm.current_footstep;
-            tm.next_footstep_adapted = tm.current_footstep;
+            tm.next_footstep_nominal = tm.current_footstep.clone();
+            tm.next_footstep_adapted = tm.current_footstep.clone();
         }
         tm.step_duration_nominal = out.step_duration_nominal;
         tm.step_duration_adapted = out.step_duration_adapted;
@@ -600,8 +599,6 @@ fn fill_foot(
     let sk = skew(&r);
     foot.jacobian.copy_from(j6);
     // J_lin -= skew(r) J_ang (ω × r = −r × ω)
-    let ang = j6.rows(3, 3).into_owned_dont_alloc_hint();
-    let _ = ang;
     for col in 0..j6.ncols() {
         let ja = Vector3::new(j6[(3, col)], j6[(4, col)], j6[(5, col)]);
         let d = sk * ja;

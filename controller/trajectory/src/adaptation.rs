@@ -202,8 +202,9 @@ impl StepAdaptation {
             presolve_enable: false,
             input_sparse_dropzeros: false,
             max_iter: params.max_iterations,
-            equilibrate_enable: std::env::var("QP_EQ").is_ok(),
-            iterative_refinement_enable: std::env::var("QP_IR").is_ok(),
+            // 5 unknowns, well scaled: refinement costs ~25 % of the solve time and is not needed
+            // (γ_T is re-derived exactly from (9) after the solve).
+            iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
         let solver = DefaultSolver::new(&p, &q, &a, &bvec, &cones, settings).map_err(|e| TrajectoryError::SolverSetup(format!("{e:?}")))?;

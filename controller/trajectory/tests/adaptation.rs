@@ -307,22 +307,24 @@ fn closed_loop_lateral_push_is_recovered_by_stepping() {
         let mut p = planner_with(params, path);
         let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
         let nominal = p.contacts().to_vec();
-        closed_loop(&mut p, t_push + 0.2, DT, push);
+        let mut sim = lipm_for(&p);
+        let err = closed_loop(&mut p, &mut sim, t_push + 0.2, DT, push);
         let moved = p.contacts()[k + 1].p_W - nominal[k + 1].p_W;
         let lateral = (Rotation2::new(nominal[k].yaw).inverse() * moved).y;
         assert!(lateral < -0.01, "next step moved towards the push: {lateral}");
-        let err = closed_loop(&mut p, t_end, DT, |_| Vector2::zeros());
+        let err = err.max(closed_loop(&mut p, &mut sim, t_end, DT, |_| Vector2::zeros()));
         let out = p.output();
         assert_eq!(out.phase, GaitPhase::Finished);
-        assert!(err < 0.05, "DCM error after the push stays bounded: {err}");
-        let c = p.contacts();
-        let rf = 0.5 * (c[c.len() - 1].p_W + c[c.len() - 2].p_W);
-        assert!((out.p_W_dcm - rf).norm() < 1e-9);
+        assert!(err < 0.06, "DCM error after the push stays bounded: {err}");
+        assert!((sim.xi - rest_point(&p)).norm() < 1e-3, "comes to rest at the final feet: {:?}", sim.xi - rest_point(&p));
 
         // same push without adaptation: the DCM error is much larger
         let mut q = planner_with(params, path);
         q.set_adaptation_enabled(false);
-        let err_off = closed_loop(&mut q, t_end, DT, push);
+        let mut sim_off = lipm_for(&q);
+        let err_off = closed_loop(&mut q, &mut sim_off, t_end, DT, push);
+        eprintln!("{path:?}: max DCM error with adaptation {err:.4}, without {err_off:.4}");
+        assert!(err_off > 1.0, "without stepping the LIPM falls: {err_off}");
         assert!(err_off > 2.0 * 0.045, "without stepping the error grows: {err_off}");
     }
 }

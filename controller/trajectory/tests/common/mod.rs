@@ -58,11 +58,9 @@ impl Lipm {
     }
 }
 
-/// Runs the planner with a LIPM from its start until `t_end`; `push(t) -> Δξ` adds a DCM jump.
-/// Returns the maximum |ξ − ξ_d| seen and the planner.
-pub fn closed_loop(planner: &mut WalkingPlanner, t_end: f64, dt: f64, push: impl Fn(f64) -> Vector2<f64>) -> f64 {
-    let b = planner.parameters().b();
-    let mut sim = Lipm { xi: planner.output().p_W_dcm, b, k: 1.1 };
+/// Runs the planner with a LIPM from its current time until `t_end` (ticks at `t_now + dt`, ...);
+/// `push(t) -> Δξ` adds a DCM jump after the tick at `t`. Returns the maximum |ξ − ξ_d| seen.
+pub fn closed_loop(planner: &mut WalkingPlanner, sim: &mut Lipm, t_end: f64, dt: f64, push: impl Fn(f64) -> Vector2<f64>) -> f64 {
     let mut t = planner.output().time;
     let mut max_err: f64 = 0.0;
     while t < t_end {
@@ -75,6 +73,17 @@ pub fn closed_loop(planner: &mut WalkingPlanner, t_end: f64, dt: f64, push: impl
         t += dt;
     }
     max_err
+}
+
+/// LIPM starting at the planner's current desired DCM.
+pub fn lipm_for(planner: &WalkingPlanner) -> Lipm {
+    Lipm { xi: planner.output().p_W_dcm, b: planner.parameters().b(), k: 1.1 }
+}
+
+/// Final rest point: midpoint of the last two contacts.
+pub fn rest_point(planner: &WalkingPlanner) -> Vector2<f64> {
+    let c = planner.contacts();
+    0.5 * (c[c.len() - 1].p_W + c[c.len() - 2].p_W)
 }
 
 pub fn stance_of(out: &PlannerOutput) -> Option<(usize, Foot)> {

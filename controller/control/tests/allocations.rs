@@ -1,0 +1,48 @@
+//! Counts heap allocations made by one `WholeBodyQp::advance` (after the first tick).
+
+mod support;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use walking_control::{WbcStatus, WholeBodyQp};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+static ARMED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        if ARMED.swap(false, Ordering::Relaxed) {
+            eprintln!("ALLOC {} bytes at\n{}", l.size(), std::backtrace::Backtrace::force_capture());
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, s: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(p, l, s) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn advance_allocation_count() {
+    let pb = support::problem(1, 23, [true, true]);
+    let mut qp = WholeBodyQp::initialise(pb.params).unwrap();
+    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.advance().unwrap();
+    let before = ALLOCS.load(Ordering::Relaxed);
+    if std::env::var_os("TRACE_ALLOC").is_some() { ARMED.store(true, Ordering::Relaxed); }
+    for _ in 0..10 {
+        qp.advance().unwrap();
+    }
+    let n = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(qp.outputs().status, WbcStatus::Solved);
+    println!("allocations per advance: {}", n as f64 / 10.0);
+}

@@ -1,0 +1,94 @@
+//! In-process closed loop: the controller against `icub_dynamics::Simulator`, exchanging the
+//! same `walking.robot_state_t` message the LCM node would (the simulator's state is converted
+//! exactly as the dynamics node publishes it).
+#![allow(dead_code)]
+
+use icub_dynamics::{Disturbance, SimConfig, SimState, Simulator};
+use lcm_types::walking::{Imu, RobotState, SoleWrench};
+use walking_controller::{ControllerConfig, WalkingController};
+
+/// The dynamics node's state message for `s` (dynamics/src/node.rs `publish`).
+pub fn state_msg(s: &SimState, m: &mut RobotState) {
+    m.utime = (s.time * 1e6).round() as i64;
+    m.tick = s.tick;
+    m.sim_time = s.time;
+    m.base_position = s.base_position;
+    m.base_orientation = s.base_orientation;
+    m.base_linear_velocity = s.base_linear_velocity;
+    m.base_angular_velocity = s.base_angular_velocity;
+    m.num_joints = s.joint_positions.len() as i32;
+    m.joint_positions.clear();
+    m.joint_positions.extend_from_slice(&s.joint_positions);
+    m.joint_velocities.clear();
+    m.joint_velocities.extend_from_slice(&s.joint_velocities);
+    let w = |x: &icub_dynamics::SoleWrench| SoleWrench { force: x.force, torque: x.torque, in_contact: x.in_contact };
+    m.left_sole = w(&s.left_sole);
+    m.right_sole = w(&s.right_sole);
+    m.imu = Imu { orientation: s.imu.orientation, angular_velocity: s.imu.angular_velocity, linear_acceleration: s.imu.linear_acceleration };
+}
+
+/// Per-step record of the feet (for slip measurement).
+#[derive(Debug, Clone, Default)]
+pub struct Stats {
+    pub ticks: usize,
+    pub fallen: bool,
+    pub fall_reason: String,
+    pub fall_time: f64,
+    pub max_com_err: f64,
+    pub max_com_err_xy: f64,
+    pub fallbacks: usize,
+    /// Largest horizontal displacement of a foot while it is loaded (> 0.9 of its
+    /// contact weight ... ) between touch-down and lift-off, per contact phase [m].
+    pub max_slip: f64,
+    pub steps_taken: usize,
+    pub adapted: bool,
+    pub max_adapt_diff: f64,
+    pub walk_finished: bool,
+}
+
+pub struct ClosedLoop {
+    pub sim: Simulator,
+    pub ctrl: WalkingController,
+    pub msg: RobotState,
+}
+
+impl ClosedLoop {
+    pub fn new(cfg: &ControllerConfig) -> Self {
+        let ctrl = WalkingController::new(cfg).unwrap();
+        let mut sim = Simulator::new(&SimConfig::default()).unwrap();
+        assert_eq!(sim.joint_names(), icub_model::WALKING_JOINTS.map(String::from).as_slice());
+        sim.reset(Some(ctrl.initial_posture())).unwrap();
+        let mut msg = RobotState::default();
+        state_msg(sim.state(), &mut msg);
+        Self { sim, ctrl, msg }
+    }
+
+    pub fn push(&mut self, force: [f64; 3], start: f64, duration: f64) {
+        self.sim
+            .add_disturbance(&Disturbance { link: "root_link".into(), force, torque: [0.0; 3], start_time: start, duration })
+            .unwrap();
+    }
+
+    /// Runs `seconds` of simulation (or until a fall); `on_tick` sees the controller after each tick.
+    pub fn run(&mut self, seconds: f64, mut on_tick: impl FnMut(&WalkingController, &Simulator, &mut Stats), stats: &mut Stats) {
+        let n = (seconds / self.sim.timestep()).round() as usize;
+        for _ in 0..n {
+            state_msg(self.sim.state(), &mut self.msg);
+            self.ctrl.tick(&self.msg).unwrap();
+            assert!(self.ctrl.torques().iter().all(|t| t.is_finite()));
+            if self.ctrl.info().wbc_status == walking_control::WbcStatus::Fallback {
+                stats.fallbacks += 1;
+            }
+            on_tick(&self.ctrl, &self.sim, stats);
+            self.sim.step(self.ctrl.torques()).unwrap();
+            stats.ticks += 1;
+            let f = self.sim.fall_status();
+            if f.fallen {
+                stats.fallen = true;
+                stats.fall_reason = f.reason.clone();
+                stats.fall_time = self.sim.state().time;
+                return;
+            }
+        }
+    }
+}

@@ -1,0 +1,37 @@
+//! Writes the FMU's `modelDescription.xml` (generated from `walking_controller_fmu::variables`).
+//!
+//! Usage: `fmu-model-description OUT.xml` (or `-` for stdout); `--urdf` prints the path of the
+//! iCub URDF to ship in `resources/` (icub_model::locate_icub_urdf).
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.as_slice() {
+        [flag] if flag == "--urdf" => match icub_model::locate_icub_urdf(None) {
+            Ok(p) => {
+                println!("{}", p.display());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("fmu-model-description: cannot locate the iCub URDF: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        [out] if out == "-" => {
+            print!("{}", walking_controller_fmu::model_description::model_description_xml());
+            ExitCode::SUCCESS
+        }
+        [out] => match std::fs::write(out, walking_controller_fmu::model_description::model_description_xml()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("fmu-model-description: cannot write {out}: {e}");
+                ExitCode::FAILURE
+            }
+        },
+        _ => {
+            eprintln!("usage: fmu-model-description OUT.xml | - | --urdf");
+            ExitCode::FAILURE
+        }
+    }
+}

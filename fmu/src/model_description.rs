@@ -1,0 +1,271 @@
+//! `modelDescription.xml` (FMI 2.0 Co-Simulation), written from [`crate::variables::VARIABLES`].
+//!
+//! The GUID is the FNV-1a 128-bit hash of the XML written with an empty GUID, so any change of
+//! the table (names, types, starts, units, descriptions, order) changes it; `fmi2Instantiate`
+//! compares the importer's GUID with the same computation.
+
+use std::fmt::Write as _;
+use std::sync::OnceLock;
+
+use crate::variables::{BaseType, Causality, Check, Kind, Variability, Variable, ENUMERATIONS, UNITS, VARIABLES};
+
+/// FMI model identifier: the shared library is `binaries/linux64/WalkingController.so`.
+pub const MODEL_IDENTIFIER: &str = "WalkingController";
+
+/// Log categories the FMU declares: (name, description).
+pub const LOG_CATEGORIES: [(&str, &str); 4] = [
+    ("logStatusError", "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"),
+    ("logStatusDiscard", "Calls that return fmi2Discard, with the reason (always logged)"),
+    ("logStatusWarning", "Calls that return fmi2Warning"),
+    ("logEvents", "Lifecycle: instantiation, initialisation, simulator connection, termination"),
+];
+
+/// Default experiment: (start time, stop time, communication step size) [s].
+pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
+
+fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            _ => out.push(c),
+        }
+    }
+    out
+}
+
+fn causality(v: &Variable) -> &'static str {
+    match v.causality() {
+        Causality::Parameter => "parameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+    }
+}
+
+fn variability(v: &Variable) -> &'static str {
+    match v.variability() {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Discrete => "discrete",
+    }
+}
+
+/// `initial` attribute (None: absent, as FMI requires for inputs).
+fn initial(v: &Variable) -> Option<&'static str> {
+    match v.causality() {
+        Causality::Parameter => Some("exact"),
+        Causality::Input => None,
+        Causality::Output => match v.kind {
+            Kind::IntegerConstant(_) => Some("exact"),
+            _ => Some("calculated"),
+        },
+    }
+}
+
+fn range_attributes(check: Check) -> String {
+    match check {
+        Check::Positive | Check::NonNegative => " min=\"0\"".to_owned(),
+        Check::Fraction => " min=\"0\" max=\"1\"".to_owned(),
+        Check::AtLeast(m) => format!(" min=\"{m}\""),
+        Check::Any | Check::NonEmpty => String::new(),
+    }
+}
+
+/// The type element of a variable (`<Real unit="m" start="0.1" min="0"/>`).
+fn type_element(v: &Variable) -> String {
+    let unit = if v.unit.is_empty() { String::new() } else { format!(" unit=\"{}\"", escape(v.unit)) };
+    match v.kind {
+        Kind::RealParameter { start, check, .. } => format!("<Real{unit} start=\"{start}\"{}/>", range_attributes(check)),
+        Kind::IntegerParameter { start, check, .. } => format!("<Integer start=\"{start}\"{}/>", range_attributes(check)),
+        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => format!("<Boolean start=\"{start}\"/>"),
+        Kind::StringParameter { start, .. } => format!("<String start=\"{}\"/>", escape(start)),
+        Kind::EnumParameter { ty, start } => format!("<Enumeration declaredType=\"{}\" start=\"{start}\"/>", ty.name),
+        Kind::RealOutput(_) => format!("<Real{unit}/>"),
+        Kind::IntegerOutput(_) => "<Integer/>".to_owned(),
+        Kind::BooleanOutput(_) => "<Boolean/>".to_owned(),
+        Kind::EnumOutput { ty, .. } => format!("<Enumeration declaredType=\"{}\"/>", ty.name),
+        Kind::IntegerConstant(value) => format!("<Integer start=\"{value}\"/>"),
+    }
+}
+
+fn write_xml(guid: &str) -> String {
+    let mut x = String::with_capacity(32 * 1024);
+    let (t0, t1, h) = DEFAULT_EXPERIMENT;
+    // `write!` into a String cannot fail.
+    let _ = write!(
+        x,
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
+         <fmiModelDescription fmiVersion=\"2.0\" modelName=\"{MODEL_IDENTIFIER}\" guid=\"{guid}\"\n  \
+         description=\"Layered DCM walking controller of the iCub with step position and timing adaptation, \
+         in lockstep over LCM with the icub-dynamics simulator node\"\n  \
+         generationTool=\"walking_controller_fmu {}\" variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        x,
+        "  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" needsExecutionTool=\"false\" \
+         canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\" \
+         canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" \
+         canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" \
+         providesDirectionalDerivative=\"false\"/>"
+    );
+    x.push_str("  <UnitDefinitions>\n");
+    for (name, exponents) in &UNITS {
+        if exponents.is_empty() {
+            let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(name));
+        } else {
+            let attrs: String = exponents.iter().map(|(b, e)| format!(" {b}=\"{e}\"")).collect();
+            let _ = writeln!(x, "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>", escape(name));
+        }
+    }
+    x.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
+    for e in &ENUMERATIONS {
+        let _ = writeln!(x, "    <SimpleType name=\"{}\" description=\"{}\">\n      <Enumeration>", e.name, escape(e.description));
+        for (name, value, description) in e.items {
+            let _ = writeln!(x, "        <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>", escape(description));
+        }
+        x.push_str("      </Enumeration>\n    </SimpleType>\n");
+    }
+    x.push_str("  </TypeDefinitions>\n  <LogCategories>\n");
+    for (name, description) in &LOG_CATEGORIES {
+        let _ = writeln!(x, "    <Category name=\"{name}\" description=\"{}\"/>", escape(description));
+    }
+    let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
+    x.push_str("  <ModelVariables>\n");
+    for (vr, v) in VARIABLES.iter().enumerate() {
+        let initial = initial(v).map(|i| format!(" initial=\"{i}\"")).unwrap_or_default();
+        let _ = writeln!(
+            x,
+            "    <!-- {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}>\n      {}\n    </ScalarVariable>",
+            vr + 1,
+            escape(v.name),
+            escape(v.description),
+            causality(v),
+            variability(v),
+            type_element(v)
+        );
+    }
+    x.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
+    for i in output_indices() {
+        let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+    }
+    x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+    for i in initial_unknown_indices() {
+        let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+    }
+    x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
+    x
+}
+
+/// 1-based `ModelVariables` indices of the outputs (ModelStructure/Outputs).
+pub fn output_indices() -> Vec<usize> {
+    VARIABLES.iter().enumerate().filter(|(_, v)| v.causality() == Causality::Output).map(|(i, _)| i + 1).collect()
+}
+
+/// 1-based indices of the outputs computed at initialisation (ModelStructure/InitialUnknowns).
+pub fn initial_unknown_indices() -> Vec<usize> {
+    VARIABLES
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality() == Causality::Output && initial(v) == Some("calculated"))
+        .map(|(i, _)| i + 1)
+        .collect()
+}
+
+/// FNV-1a, 128 bit.
+fn fnv1a_128(bytes: &[u8]) -> u128 {
+    const OFFSET: u128 = 0x6c62272e07bb014262b821756295c58d;
+    const PRIME: u128 = 0x0000000001000000000000000000013B;
+    bytes.iter().fold(OFFSET, |h, &b| (h ^ u128::from(b)).wrapping_mul(PRIME))
+}
+
+fn format_guid(h: u128) -> String {
+    let s = format!("{h:032x}");
+    format!("{{{}-{}-{}-{}-{}}}", &s[0..8], &s[8..12], &s[12..16], &s[16..20], &s[20..32])
+}
+
+struct Generated {
+    guid: String,
+    xml: String,
+}
+
+fn generated() -> &'static Generated {
+    static GENERATED: OnceLock<Generated> = OnceLock::new();
+    GENERATED.get_or_init(|| {
+        let guid = format_guid(fnv1a_128(write_xml("").as_bytes()));
+        let xml = write_xml(&guid);
+        Generated { guid, xml }
+    })
+}
+
+/// The GUID of this build's model description.
+pub fn guid() -> &'static str {
+    &generated().guid
+}
+
+/// The complete `modelDescription.xml`.
+pub fn model_description_xml() -> &'static str {
+    &generated().xml
+}
+
+/// Base type name for messages.
+pub fn base_type_name(t: BaseType) -> &'static str {
+    match t {
+        BaseType::Real => "Real",
+        BaseType::Integer => "Integer",
+        BaseType::Boolean => "Boolean",
+        BaseType::String => "String",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn guid_is_a_braced_uuid_and_in_the_xml() {
+        let g = guid();
+        assert_eq!(g.len(), 38);
+        assert!(g.starts_with('{') && g.ends_with('}'));
+        assert!(model_description_xml().contains(&format!("guid=\"{g}\"")));
+    }
+
+    #[test]
+    fn guid_depends_on_content() {
+        assert_ne!(fnv1a_128(b"a"), fnv1a_128(b"b"));
+        // Published FNV-1a 128 test vector of the empty input is the offset basis.
+        assert_eq!(fnv1a_128(b""), 0x6c62272e07bb014262b821756295c58d);
+        // FNV-1a 128 of "a" (reference value of the FNV specification's test suite).
+        assert_eq!(fnv1a_128(b"a"), 0xd228cb696f1a8caf78912b704e4a8964);
+    }
+
+    #[test]
+    fn every_variable_appears_once_with_its_value_reference() {
+        let xml = model_description_xml();
+        for (vr, v) in VARIABLES.iter().enumerate() {
+            let needle = format!("name=\"{}\" valueReference=\"{vr}\"", v.name);
+            assert_eq!(xml.matches(&needle).count(), 1, "{}", v.name);
+        }
+    }
+
+    #[test]
+    fn outputs_index_the_output_variables() {
+        let outputs = output_indices();
+        assert_eq!(outputs.len(), VARIABLES.iter().filter(|v| v.causality() == Causality::Output).count());
+        for i in outputs {
+            assert_eq!(VARIABLES[i - 1].causality(), Causality::Output);
+        }
+        // The constant is an output but not an initial unknown.
+        let constant = VARIABLES.iter().position(|v| v.name == "num_joints").map(|i| i + 1);
+        assert!(constant.is_some_and(|c| !initial_unknown_indices().contains(&c)));
+    }
+
+    #[test]
+    fn escaping() {
+        assert_eq!(escape("a<b & \"c\""), "a&lt;b &amp; &quot;c&quot;");
+    }
+}
