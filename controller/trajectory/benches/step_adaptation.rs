@@ -8,13 +8,21 @@ use criterion::Criterion;
 use nalgebra::{Isometry3, Vector2, Vector3};
 use walking_trajectory::dcm::{DcmPlan, Schedule};
 use walking_trajectory::{
-    plan_footsteps, AdaptationProblem, Foot, Footstep, InitialState, PathShape, StepAdaptation, TurnDirection,
-    WalkingPlanner, WalkingPlannerParameters,
+    plan_footsteps, AdaptationProblem, Foot, Footstep, InitialState, PathShape, StepAdaptation,
+    TurnDirection, WalkingPlanner, WalkingPlannerParameters,
 };
 
 fn problem() -> AdaptationProblem {
-    let stance = Footstep { foot: Foot::Left, p_W: Vector2::new(0.2, 0.075), yaw: 0.1 };
-    let next = Footstep { foot: Foot::Right, p_W: Vector2::new(0.3, -0.07), yaw: 0.15 };
+    let stance = Footstep {
+        foot: Foot::Left,
+        p_W: Vector2::new(0.2, 0.075),
+        yaw: 0.1,
+    };
+    let next = Footstep {
+        foot: Foot::Right,
+        p_W: Vector2::new(0.3, -0.07),
+        yaw: 0.15,
+    };
     AdaptationProblem {
         xi0_W: Vector2::new(0.24, 0.03),
         r_zmp_now_W: Vector2::new(0.22, 0.077),
@@ -42,7 +50,15 @@ fn adapting_planner(steps: usize) -> (WalkingPlanner, f64, Vector2<f64>) {
     params.footsteps.number_of_steps = steps;
     params.push_detection_time = 0.0;
     let mut p = WalkingPlanner::initialise(params).unwrap();
-    p.start_walking(0.0, &initial(), &PathShape::Circular { radius: 1.0, direction: TurnDirection::Left }).unwrap();
+    p.start_walking(
+        0.0,
+        &initial(),
+        &PathShape::Circular {
+            radius: 1.0,
+            direction: TurnDirection::Left,
+        },
+    )
+    .unwrap();
     let t = params.initial_transfer_duration + 2.0 * params.step_duration + 0.3;
     let xi = p.dcm_plan().evaluate(t).p_dcm + Vector2::new(0.0, -0.03);
     p.set_input(t, xi);
@@ -63,7 +79,12 @@ fn percentiles(name: &str, n: usize, mut f: impl FnMut()) {
         })
         .collect();
     s.sort_by(|a, b| a.total_cmp(b));
-    println!("{name}: median {:.2} us, p99 {:.2} us, max {:.2} us ({n} samples)", s[n / 2], s[n * 99 / 100], s[n - 1]);
+    println!(
+        "{name}: median {:.2} us, p99 {:.2} us, max {:.2} us ({n} samples)",
+        s[n / 2],
+        s[n * 99 / 100],
+        s[n - 1]
+    );
 }
 
 fn main() {
@@ -82,14 +103,33 @@ fn main() {
 
     // full re-plan of the ZMP/DCM/CoM plan from step 3 of a 6-step and a 20-step walk
     for steps in [6usize, 20] {
-        let fp = walking_trajectory::FootstepPlannerParameters { number_of_steps: steps, ..params.footsteps };
-        let l = Footstep { foot: Foot::Left, p_W: Vector2::new(0.0, 0.075), yaw: 0.0 };
-        let r = Footstep { foot: Foot::Right, p_W: Vector2::new(0.0, -0.075), yaw: 0.0 };
+        let fp = walking_trajectory::FootstepPlannerParameters {
+            number_of_steps: steps,
+            ..params.footsteps
+        };
+        let l = Footstep {
+            foot: Foot::Left,
+            p_W: Vector2::new(0.0, 0.075),
+            yaw: 0.0,
+        };
+        let r = Footstep {
+            foot: Foot::Right,
+            p_W: Vector2::new(0.0, -0.075),
+            yaw: 0.0,
+        };
         let contacts = plan_footsteps(&fp, &PathShape::Straight, &l, &r).unwrap();
-        let sched = Schedule::nominal(contacts, &params.zmp, 0.0, 1.0, params.single_support_duration(), params.double_support_duration(), 1.0);
+        let sched = Schedule::nominal(
+            contacts,
+            &params.zmp,
+            0.0,
+            1.0,
+            params.single_support_duration(),
+            params.double_support_duration(),
+            1.0,
+        );
         let mut plan = DcmPlan::new(b, params.zmp, &sched, Vector2::new(0.01, 0.0)).unwrap();
         percentiles(&format!("dcm_replan_{steps}_steps"), 20000, || {
-            plan.rebuild_from(black_box(&sched), 3);
+            plan.rebuild_from(black_box(&sched), 3).unwrap();
             plan.propagate_com(DcmPlan::ss_index(3), Vector2::new(0.2, 0.0));
             black_box(&plan);
         });
@@ -107,7 +147,8 @@ fn main() {
     // one nominal tick (QP solved, not applied)
     {
         let mut p = WalkingPlanner::initialise(params).unwrap();
-        p.start_walking(0.0, &initial(), &PathShape::Straight).unwrap();
+        p.start_walking(0.0, &initial(), &PathShape::Straight)
+            .unwrap();
         let t = params.initial_transfer_duration + 2.0 * params.step_duration + 0.3;
         let xi = p.dcm_plan().evaluate(t).p_dcm;
         percentiles("advance_nominal_single_support", 20000, || {
@@ -118,7 +159,9 @@ fn main() {
     }
 
     let mut c = Criterion::default().configure_from_args();
-    c.bench_function("qp_solve", |bch| bch.iter(|| black_box(qp.solve(black_box(&pb)))));
+    c.bench_function("qp_solve", |bch| {
+        bch.iter(|| black_box(qp.solve(black_box(&pb))))
+    });
     let (mut p, t, xi) = adapting_planner(6);
     c.bench_function("advance_adapting_6_steps", |bch| {
         bch.iter(|| {

@@ -21,7 +21,8 @@
 //! the footstep is `p = r_T − W_R_next · heel_offset` ([`crate::dcm::ZmpOffsets::footstep_from_heel`]).
 //!
 //! The solver is set up once (presolve and zero dropping off); each solve updates `q`, two
-//! entries of `A` (the `σ` column of (9)) and `b` in place. After the solve, `u` and `σ` are
+//! entries of `A` (the `σ` column of (9)) and `b` in place (clarabel still allocates a few small
+//! blocks per solve for its internal timers, which cannot be switched off in 0.11). After the solve, `u` and `σ` are
 //! clamped to their bounds and `γ_T` is recomputed from (9), so the returned triple satisfies
 //! `ξ(T) = r_T + γ_T` to rounding error and the bounds exactly.
 //!
@@ -98,7 +99,11 @@ impl StepAdaptationParameters {
         check_range("timing_tolerance", self.timing_tolerance, 0.0, 2.0)?;
         check_range("min_remaining_time", self.min_remaining_time, 1e-3, 1.0)?;
         if self.max_iterations == 0 {
-            return Err(TrajectoryError::InvalidParameter { name: "max_iterations", value: 0.0, reason: "must be >= 1" });
+            return Err(TrajectoryError::InvalidParameter {
+                name: "max_iterations",
+                value: 0.0,
+                reason: "must be >= 1",
+            });
         }
         Ok(())
     }
@@ -184,19 +189,34 @@ impl StepAdaptation {
     pub fn new(params: StepAdaptationParameters, b: f64) -> Result<Self, TrajectoryError> {
         params.validate()?;
         check_range("b", b, 1e-3, 10.0)?;
-        let (a1, a2, a3) = (params.weight_footstep, params.weight_dcm_offset, params.weight_sigma);
-        let p = CscMatrix::new(NX, NX, vec![0, 1, 2, 3, 4, 5], vec![0, 1, 2, 3, 4], vec![2.0 * a1, 2.0 * a1, 2.0 * a3, 2.0 * a2, 2.0 * a2]);
+        let (a1, a2, a3) = (
+            params.weight_footstep,
+            params.weight_dcm_offset,
+            params.weight_sigma,
+        );
+        let p = CscMatrix::new(
+            NX,
+            NX,
+            vec![0, 1, 2, 3, 4, 5],
+            vec![0, 1, 2, 3, 4],
+            vec![2.0 * a1, 2.0 * a1, 2.0 * a3, 2.0 * a2, 2.0 * a2],
+        );
         // Columns u_x, u_y, σ, g_x, g_y; rows 0-1 eq. (9), 2: u_x<=, 3: u_y<=, 4: -u_x<=, 5: -u_y<=, 6: σ<=, 7: -σ<=.
         let a = CscMatrix::new(
             NCON,
             NX,
             vec![0, 3, 6, 10, 11, 12],
             vec![0, 2, 4, 1, 3, 5, 0, 1, 6, 7, 0, 1],
-            vec![1.0, 1.0, -1.0, 1.0, 1.0, -1.0, -0.05, -0.05, 1.0, -1.0, 1.0, 1.0],
+            vec![
+                1.0, 1.0, -1.0, 1.0, 1.0, -1.0, -0.05, -0.05, 1.0, -1.0, 1.0, 1.0,
+            ],
         );
         let q = [0.0; NX];
         let bvec = [0.0, 0.0, 0.1, 0.1, 0.1, 0.1, 30.0, -1.0];
-        let cones = [SupportedConeT::ZeroConeT(2), SupportedConeT::NonnegativeConeT(6)];
+        let cones = [
+            SupportedConeT::ZeroConeT(2),
+            SupportedConeT::NonnegativeConeT(6),
+        ];
         let settings = DefaultSettings::<f64> {
             verbose: false,
             presolve_enable: false,
@@ -207,11 +227,22 @@ impl StepAdaptation {
             iterative_refinement_enable: false,
             ..DefaultSettings::default()
         };
-        let solver = DefaultSolver::new(&p, &q, &a, &bvec, &cones, settings).map_err(|e| TrajectoryError::SolverSetup(format!("{e:?}")))?;
+        let solver = DefaultSolver::new(&p, &q, &a, &bvec, &cones, settings)
+            .map_err(|e| TrajectoryError::SolverSetup(format!("{e:?}")))?;
         if !solver.is_data_update_allowed() {
-            return Err(TrajectoryError::SolverSetup("clarabel does not allow data updates".into()));
+            return Err(TrajectoryError::SolverSetup(
+                "clarabel does not allow data updates".into(),
+            ));
         }
-        let mut me = Self { params, b, solver, q, bvec, q_idx: [0, 1, 2, 3, 4], b_idx: [0, 1, 2, 3, 4, 5, 6, 7] };
+        let mut me = Self {
+            params,
+            b,
+            solver,
+            q,
+            bvec,
+            q_idx: [0, 1, 2, 3, 4],
+            b_idx: [0, 1, 2, 3, 4, 5, 6, 7],
+        };
         // Warm-up solve: clarabel populates its internal timer maps on the first solve.
         me.solver.solve();
         Ok(me)
@@ -236,15 +267,25 @@ impl StepAdaptation {
     }
 
     /// Box for `u` (stance frame, relative to `m`): `[[x_lo, x_hi], [y_lo, y_hi]]`.
-    fn u_box(&self, pb: &AdaptationProblem, s_R_w: &Rotation2<f64>, m: Vector2<f64>, u_nom: Vector2<f64>) -> [[f64; 2]; 2] {
+    fn u_box(
+        &self,
+        pb: &AdaptationProblem,
+        s_R_w: &Rotation2<f64>,
+        m: Vector2<f64>,
+        u_nom: Vector2<f64>,
+    ) -> [[f64; 2]; 2] {
         let reg = match pb.next_nominal.foot {
             Foot::Left => self.params.region_left_landing,
             Foot::Right => self.params.region_right_landing,
         };
-        let mut bx = [[u_nom.x - reg[1], u_nom.x + reg[0]], [u_nom.y - reg[3], u_nom.y + reg[2]]];
+        let mut bx = [
+            [u_nom.x - reg[1], u_nom.x + reg[0]],
+            [u_nom.y - reg[3], u_nom.y + reg[2]],
+        ];
         // No leg crossing: side * lateral(p_land − p_stance) >= min_step_width, p_land = r_T − heel.
         let side = pb.next_nominal.foot.side();
-        let limit = (s_R_w * (pb.stance.p_W + pb.heel_offset_next_W - m)).y + side * self.params.min_step_width;
+        let limit = (s_R_w * (pb.stance.p_W + pb.heel_offset_next_W - m)).y
+            + side * self.params.min_step_width;
         if side > 0.0 {
             bx[1][0] = bx[1][0].max(limit.min(u_nom.y));
         } else {
@@ -271,15 +312,28 @@ impl StepAdaptation {
     /// the nominal values are returned with the status saying so.
     pub fn solve(&mut self, pb: &AdaptationProblem) -> AdaptationResult {
         let finite2 = |v: &Vector2<f64>| v.x.is_finite() && v.y.is_finite();
-        let ok = [pb.xi0_W, pb.r_zmp_now_W, pb.r_toe_W, pb.stance.p_W, pb.next_nominal.p_W, pb.r_next_nominal_W, pb.gamma_nominal_W, pb.heel_offset_next_W]
-            .iter()
-            .all(finite2)
+        let ok = [
+            pb.xi0_W,
+            pb.r_zmp_now_W,
+            pb.r_toe_W,
+            pb.stance.p_W,
+            pb.next_nominal.p_W,
+            pb.r_next_nominal_W,
+            pb.gamma_nominal_W,
+            pb.heel_offset_next_W,
+        ]
+        .iter()
+        .all(finite2)
             && pb.stance.yaw.is_finite()
             && pb.t_remaining_nominal.is_finite();
         if !ok {
             return self.nominal(pb, AdaptationStatus::InvalidInput);
         }
-        let (a1, a2, a3) = (self.params.weight_footstep, self.params.weight_dcm_offset, self.params.weight_sigma);
+        let (a1, a2, a3) = (
+            self.params.weight_footstep,
+            self.params.weight_dcm_offset,
+            self.params.weight_sigma,
+        );
         let s_R_w = Rotation2::new(pb.stance.yaw).inverse();
         let m = 0.5 * (pb.r_zmp_now_W + pb.r_toe_W);
         let e = s_R_w * (pb.xi0_W - m);
@@ -289,31 +343,58 @@ impl StepAdaptation {
         let sb = self.sigma_bounds(pb.t_remaining_nominal);
         let ub = self.u_box(pb, &s_R_w, m, u_nom);
 
-        self.q = [-2.0 * a1 * u_nom.x, -2.0 * a1 * u_nom.y, -2.0 * a3 * sigma_nom, -2.0 * a2 * g_nom.x, -2.0 * a2 * g_nom.y];
-        self.bvec = [0.0, 0.0, ub[0][1], ub[1][1], -ub[0][0], -ub[1][0], sb[1], -sb[0]];
+        self.q = [
+            -2.0 * a1 * u_nom.x,
+            -2.0 * a1 * u_nom.y,
+            -2.0 * a3 * sigma_nom,
+            -2.0 * a2 * g_nom.x,
+            -2.0 * a2 * g_nom.y,
+        ];
+        self.bvec = [
+            0.0, 0.0, ub[0][1], ub[1][1], -ub[0][0], -ub[1][0], sb[1], -sb[0],
+        ];
         let a_vals = [-e.x, -e.y];
         let upd = self
             .solver
             .update_q(&zip(self.q_idx.iter(), self.q.iter()))
-            .and_then(|_| self.solver.update_b(&zip(self.b_idx.iter(), self.bvec.iter())))
-            .and_then(|_| self.solver.update_A(&zip(A_SIGMA_IDX.iter(), a_vals.iter())));
+            .and_then(|_| {
+                self.solver
+                    .update_b(&zip(self.b_idx.iter(), self.bvec.iter()))
+            })
+            .and_then(|_| {
+                self.solver
+                    .update_A(&zip(A_SIGMA_IDX.iter(), a_vals.iter()))
+            });
         if upd.is_err() {
             return self.nominal(pb, AdaptationStatus::SolverFailed(SolverStatus::Unsolved));
         }
         self.solver.solve();
         let sol = &self.solver.solution;
         let status = sol.status;
-        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) || !sol.x.iter().all(|v| v.is_finite()) {
+        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            || !sol.x.iter().all(|v| v.is_finite())
+        {
             let mut r = self.nominal(pb, AdaptationStatus::SolverFailed(status));
             r.iterations = sol.iterations;
             return r;
         }
-        let u = Vector2::new(sol.x[0].clamp(ub[0][0], ub[0][1]), sol.x[1].clamp(ub[1][0], ub[1][1]));
+        let u = Vector2::new(
+            sol.x[0].clamp(ub[0][0], ub[0][1]),
+            sol.x[1].clamp(ub[1][0], ub[1][1]),
+        );
         let sigma = sol.x[2].clamp(sb[0], sb[1]);
         let w_R_s = s_R_w.inverse();
         let r_t = m + w_R_s * u;
         // Exact (9): γ_T = m + σ (ξ0 − m) − r_T.
         let gamma = m + sigma * (pb.xi0_W - m) - r_t;
-        AdaptationResult { status: AdaptationStatus::Solved, r_T_W: r_t, sigma, t_remaining: self.b * sigma.ln(), gamma_W: gamma, sigma_bounds: sb, iterations: sol.iterations }
+        AdaptationResult {
+            status: AdaptationStatus::Solved,
+            r_T_W: r_t,
+            sigma,
+            t_remaining: self.b * sigma.ln(),
+            gamma_W: gamma,
+            sigma_bounds: sb,
+            iterations: sol.iterations,
+        }
     }
 }

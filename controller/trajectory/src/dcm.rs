@@ -20,7 +20,7 @@ use nalgebra::{SMatrix, Vector2};
 
 use crate::footsteps::Footstep;
 use crate::poly::{vpoly_derivative_series, vpoly_eval, vpoly_zero, VPoly, NC};
-use crate::TrajectoryError;
+use crate::{check_range, TrajectoryError};
 
 /// Kind of a trajectory segment. `step` is the step index `k >= 1` (stance contact `C_k`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,14 +67,39 @@ pub struct DcmState {
 }
 
 impl Segment {
-    fn with_poly(kind: SegmentKind, t0: f64, duration: f64, b: f64, zmp_exp: Vector2<f64>, p: VPoly) -> Self {
+    fn with_poly(
+        kind: SegmentKind,
+        t0: f64,
+        duration: f64,
+        b: f64,
+        zmp_exp: Vector2<f64>,
+        p: VPoly,
+    ) -> Self {
         let q = vpoly_derivative_series(&p, b);
         let s = vpoly_derivative_series(&q, -b);
-        Self { kind, t0, duration, b, zmp_exp, zmp_poly: p, dcm_poly: q, com_poly: s, dcm_c: Vector2::zeros(), com_d: Vector2::zeros() }
+        Self {
+            kind,
+            t0,
+            duration,
+            b,
+            zmp_exp,
+            zmp_poly: p,
+            dcm_poly: q,
+            com_poly: s,
+            dcm_c: Vector2::zeros(),
+            com_d: Vector2::zeros(),
+        }
     }
 
     /// Exponential ZMP of eq. (2) with the corrected coefficients (3): `r(0) = r1`, `r(T) = r2`.
-    pub fn single_support(step: usize, t0: f64, duration: f64, b: f64, r1: Vector2<f64>, r2: Vector2<f64>) -> Self {
+    pub fn single_support(
+        step: usize,
+        t0: f64,
+        duration: f64,
+        b: f64,
+        r1: Vector2<f64>,
+        r2: Vector2<f64>,
+    ) -> Self {
         let sigma = (duration / b).exp();
         let a = (r2 - r1) * (sigma / (1.0 - sigma));
         let mut p = vpoly_zero();
@@ -83,7 +108,17 @@ impl Segment {
     }
 
     /// Cubic Hermite ZMP from `(ra, va)` to `(rb, vb)` over `duration`.
-    pub fn hermite(kind: SegmentKind, t0: f64, duration: f64, b: f64, ra: Vector2<f64>, va: Vector2<f64>, rb: Vector2<f64>, vb: Vector2<f64>) -> Self {
+    #[allow(clippy::too_many_arguments)]
+    pub fn hermite(
+        kind: SegmentKind,
+        t0: f64,
+        duration: f64,
+        b: f64,
+        ra: Vector2<f64>,
+        va: Vector2<f64>,
+        rb: Vector2<f64>,
+        vb: Vector2<f64>,
+    ) -> Self {
         let t = duration;
         let mut p = vpoly_zero();
         p[0] = ra;
@@ -122,7 +157,10 @@ impl Segment {
         let em = (-tau / b).exp();
         let ep = self.growing(tau);
         let (q, qd, _) = vpoly_eval(&self.dcm_poly, tau);
-        (self.zmp_exp * (0.5 * em) + q + self.dcm_c * ep, q_dot(qd, self.zmp_exp, em, b) + self.dcm_c * (ep / b))
+        (
+            self.zmp_exp * (0.5 * em) + q + self.dcm_c * ep,
+            q_dot(qd, self.zmp_exp, em, b) + self.dcm_c * (ep / b),
+        )
     }
 
     /// CoM position, velocity, acceleration at `tau` (exact solution of `ẋ = (ξ − x)/b`).
@@ -177,7 +215,15 @@ fn q_dot(qd: Vector2<f64>, e: Vector2<f64>, em: f64, b: f64) -> Vector2<f64> {
 
 /// Initial transfer: quartic ZMP with `r(0) = x0`, `ṙ(0) = 0`, `r(T) = rb`, `ṙ(T) = vb` and
 /// `ξ(0) = x0` given `ξ(T) = xi_t` (5 linear conditions per axis).
-pub fn initial_transfer(t0: f64, duration: f64, b: f64, x0: Vector2<f64>, rb: Vector2<f64>, vb: Vector2<f64>, xi_t: Vector2<f64>) -> Result<Segment, TrajectoryError> {
+pub fn initial_transfer(
+    t0: f64,
+    duration: f64,
+    b: f64,
+    x0: Vector2<f64>,
+    rb: Vector2<f64>,
+    vb: Vector2<f64>,
+    xi_t: Vector2<f64>,
+) -> Result<Segment, TrajectoryError> {
     let t = duration;
     let em = (-t / b).exp();
     let mut m = SMatrix::<f64, 5, 5>::zeros();
@@ -202,16 +248,26 @@ pub fn initial_transfer(t0: f64, duration: f64, b: f64, x0: Vector2<f64>, rb: Ve
         rhs[(3, a)] = vb[a];
         rhs[(4, a)] = r4[a];
     }
-    let sol = m.lu().solve(&rhs).ok_or(TrajectoryError::InvalidParameter {
-        name: "initial_transfer_duration",
-        value: duration,
-        reason: "initial ZMP transfer system is singular",
-    })?;
+    let sol = m
+        .lu()
+        .solve(&rhs)
+        .ok_or(TrajectoryError::InvalidParameter {
+            name: "initial_transfer_duration",
+            value: duration,
+            reason: "initial ZMP transfer system is singular",
+        })?;
     let mut p = vpoly_zero();
     for (j, c) in p.iter_mut().enumerate() {
         *c = Vector2::new(sol[(j, 0)], sol[(j, 1)]);
     }
-    let mut seg = Segment::with_poly(SegmentKind::InitialTransfer, t0, duration, b, Vector2::zeros(), p);
+    let mut seg = Segment::with_poly(
+        SegmentKind::InitialTransfer,
+        t0,
+        duration,
+        b,
+        Vector2::zeros(),
+        p,
+    );
     seg.set_dcm_end(xi_t);
     Ok(seg)
 }
@@ -235,9 +291,22 @@ impl ZmpOffsets {
         f.point_W(Vector2::new(self.toe_x, -f.foot.side() * self.inward_y))
     }
     /// Inverse of [`heel_W`](Self::heel_W): sole position whose heel ZMP is `r_heel_W`, for `yaw`.
-    pub fn footstep_from_heel(&self, foot: crate::Foot, yaw: f64, r_heel_W: Vector2<f64>) -> Footstep {
-        let f = Footstep { foot, p_W: Vector2::zeros(), yaw };
-        Footstep { foot, p_W: r_heel_W - f.rotation() * Vector2::new(self.heel_x, -foot.side() * self.inward_y), yaw }
+    pub fn footstep_from_heel(
+        &self,
+        foot: crate::Foot,
+        yaw: f64,
+        r_heel_W: Vector2<f64>,
+    ) -> Footstep {
+        let f = Footstep {
+            foot,
+            p_W: Vector2::zeros(),
+            yaw,
+        };
+        Footstep {
+            foot,
+            p_W: r_heel_W - f.rotation() * Vector2::new(self.heel_x, -foot.side() * self.inward_y),
+            yaw,
+        }
     }
 }
 
@@ -260,10 +329,61 @@ pub struct Schedule {
 impl Schedule {
     /// Number of steps `K`.
     pub fn steps(&self) -> usize {
-        self.contacts.len() - 2
+        self.contacts.len().saturating_sub(2)
+    }
+
+    /// Checks sizes, durations and time ordering; the error names the field.
+    pub fn validate(&self) -> Result<(), TrajectoryError> {
+        let k = self.steps();
+        let bad = |name: &'static str, reason: &'static str| {
+            Err(TrajectoryError::InvalidInput { name, reason })
+        };
+        if k == 0 {
+            return bad("schedule.contacts", "needs at least 3 contacts (one step)");
+        }
+        if self.ss_t0.len() != k + 1
+            || self.ss_duration.len() != k + 1
+            || self.ss_zmp_start.len() != k + 1
+        {
+            return bad(
+                "schedule",
+                "ss_t0 / ss_duration / ss_zmp_start must have K + 1 entries",
+            );
+        }
+        check_range(
+            "schedule.initial_duration",
+            self.initial_duration,
+            1e-3,
+            100.0,
+        )?;
+        check_range("schedule.final_duration", self.final_duration, 1e-3, 100.0)?;
+        if (self.t_start + self.initial_duration - self.ss_t0[1]).abs() > 1e-9 {
+            return bad(
+                "schedule.ss_t0",
+                "ss_t0[1] must be t_start + initial_duration",
+            );
+        }
+        for i in 1..=k {
+            check_range("schedule.ss_duration", self.ss_duration[i], 1e-3, 100.0)?;
+            if i < k && self.ss_t0[i + 1] <= self.ss_end(i) {
+                return bad("schedule.ss_t0", "steps overlap (no double support)");
+            }
+            if !(self.ss_t0[i].is_finite() && self.ss_zmp_start[i].iter().all(|v| v.is_finite())) {
+                return bad("schedule", "not finite");
+            }
+        }
+        Ok(())
     }
     /// Nominal timing: `ss_t0[1] = t_start + initial_duration`, then `ss_duration + ds_duration` apart.
-    pub fn nominal(contacts: Vec<Footstep>, zmp: &ZmpOffsets, t_start: f64, initial_duration: f64, ss_duration: f64, ds_duration: f64, final_duration: f64) -> Self {
+    pub fn nominal(
+        contacts: Vec<Footstep>,
+        zmp: &ZmpOffsets,
+        t_start: f64,
+        initial_duration: f64,
+        ss_duration: f64,
+        ds_duration: f64,
+        final_duration: f64,
+    ) -> Self {
         let k = contacts.len().saturating_sub(2);
         let mut ss_t0 = vec![0.0; k + 1];
         let ss_dur = vec![ss_duration; k + 1];
@@ -272,7 +392,16 @@ impl Schedule {
             ss_t0[i] = t_start + initial_duration + (i - 1) as f64 * (ss_duration + ds_duration);
             zs[i] = zmp.heel_W(&contacts[i]);
         }
-        Self { contacts, ss_t0, ss_duration: ss_dur, ss_zmp_start: zs, t_start, initial_duration, ds_duration, final_duration }
+        Self {
+            contacts,
+            ss_t0,
+            ss_duration: ss_dur,
+            ss_zmp_start: zs,
+            t_start,
+            initial_duration,
+            ds_duration,
+            final_duration,
+        }
     }
     /// Copies `other` into `self` without allocating when both have the same number of steps
     /// (derived `clone_from` would allocate).
@@ -313,15 +442,40 @@ impl DcmPlan {
     }
 
     /// Builds the full plan (allocates). `x0`: initial CoM ground projection (m, world).
-    pub fn new(b: f64, zmp: ZmpOffsets, schedule: &Schedule, x0: Vector2<f64>) -> Result<Self, TrajectoryError> {
+    pub fn new(
+        b: f64,
+        zmp: ZmpOffsets,
+        schedule: &Schedule,
+        x0: Vector2<f64>,
+    ) -> Result<Self, TrajectoryError> {
+        check_range("b", b, 1e-3, 10.0)?;
+        if !(x0.x.is_finite() && x0.y.is_finite()) {
+            return Err(TrajectoryError::InvalidInput {
+                name: "x0",
+                reason: "not finite",
+            });
+        }
+        schedule.validate()?;
         let k = schedule.steps();
         let placeholder = Segment::hold(schedule.t_start, b, x0);
-        let mut plan = Self { b, segments: vec![placeholder; 2 * k + 2], zmp };
-        plan.rebuild_from(schedule, 1);
+        let mut plan = Self {
+            b,
+            segments: vec![placeholder; 2 * k + 2],
+            zmp,
+        };
+        plan.rebuild_from(schedule, 1)?;
         let s1 = plan.segments[1];
         let (_, v1) = s1.zmp(0.0);
         let xi1 = s1.dcm(0.0).0;
-        plan.segments[0] = initial_transfer(schedule.t_start, schedule.initial_duration, b, x0, schedule.ss_zmp_start[1], v1, xi1)?;
+        plan.segments[0] = initial_transfer(
+            schedule.t_start,
+            schedule.initial_duration,
+            b,
+            x0,
+            schedule.ss_zmp_start[1],
+            v1,
+            xi1,
+        )?;
         plan.propagate_com(0, x0);
         Ok(plan)
     }
@@ -330,21 +484,34 @@ impl DcmPlan {
     pub fn standing(b: f64, zmp: ZmpOffsets, t0: f64, r: Vector2<f64>) -> Self {
         let mut s = Segment::hold(t0, b, r);
         s.set_com_start(r);
-        Self { b, segments: vec![s], zmp }
+        Self {
+            b,
+            segments: vec![s],
+            zmp,
+        }
     }
 
     /// Rebuilds segments from the single support of step `k0` to the end from `schedule` and
     /// recomputes their DCM backwards from rest. Does not allocate. CoM coefficients are not
     /// touched: call [`propagate_com`](Self::propagate_com) next.
-    pub fn rebuild_from(&mut self, schedule: &Schedule, k0: usize) {
+    pub fn rebuild_from(&mut self, schedule: &Schedule, k0: usize) -> Result<(), TrajectoryError> {
         let b = self.b;
         let kk = schedule.steps();
+        if k0 == 0 || k0 > kk || self.segments.len() != 2 * kk + 2 || schedule.ss_t0.len() != kk + 1
+        {
+            return Err(TrajectoryError::InvalidInput {
+                name: "k0",
+                reason: "step index or schedule size does not match the plan",
+            });
+        }
         let c = &schedule.contacts;
         let z = self.zmp;
+        #[allow(clippy::needless_range_loop)]
         for k in k0..=kk {
             let t0 = schedule.ss_t0[k];
             let dur = schedule.ss_duration[k];
-            self.segments[2 * k - 1] = Segment::single_support(k, t0, dur, b, schedule.ss_zmp_start[k], z.toe_W(&c[k]));
+            self.segments[2 * k - 1] =
+                Segment::single_support(k, t0, dur, b, schedule.ss_zmp_start[k], z.toe_W(&c[k]));
         }
         for k in k0..=kk {
             let ss = self.segments[2 * k - 1];
@@ -353,10 +520,28 @@ impl DcmPlan {
             self.segments[2 * k] = if k < kk {
                 let next = self.segments[2 * k + 1];
                 let (rb, vb) = next.zmp(0.0);
-                Segment::hermite(SegmentKind::DoubleSupport { step: k }, t0, next.t0 - t0, b, ra, va, rb, vb)
+                Segment::hermite(
+                    SegmentKind::DoubleSupport { step: k },
+                    t0,
+                    next.t0 - t0,
+                    b,
+                    ra,
+                    va,
+                    rb,
+                    vb,
+                )
             } else {
                 let rf = 0.5 * (c[kk].p_W + c[kk + 1].p_W);
-                Segment::hermite(SegmentKind::FinalTransfer, t0, schedule.final_duration, b, ra, va, rf, Vector2::zeros())
+                Segment::hermite(
+                    SegmentKind::FinalTransfer,
+                    t0,
+                    schedule.final_duration,
+                    b,
+                    ra,
+                    va,
+                    rf,
+                    Vector2::zeros(),
+                )
             };
         }
         let fin = self.segments[2 * kk];
@@ -366,6 +551,7 @@ impl DcmPlan {
         for j in ((2 * k0 - 1)..=(2 * kk + 1)).rev() {
             xi = self.segments[j].set_dcm_end(xi);
         }
+        Ok(())
     }
 
     /// Sets the CoM coefficients from segment `j0` on, with CoM `x_start` at its start.
@@ -391,7 +577,16 @@ impl DcmPlan {
         let (p_dcm, v_dcm) = s.dcm(tau);
         let (p_zmp, v_zmp) = s.zmp(tau);
         let (p_com, v_com, a_com) = s.com(tau);
-        DcmState { p_dcm, v_dcm, p_zmp, v_zmp, p_com, v_com, a_com, segment: j }
+        DcmState {
+            p_dcm,
+            v_dcm,
+            p_zmp,
+            v_zmp,
+            p_com,
+            v_com,
+            a_com,
+            segment: j,
+        }
     }
 }
 
@@ -429,10 +624,26 @@ mod tests {
 
     #[test]
     fn com_solves_its_ode() {
-        let mut s = Segment::hermite(SegmentKind::DoubleSupport { step: 1 }, 0.0, 0.5, B, Vector2::new(0.0, 0.1), Vector2::new(0.3, 0.0), Vector2::new(0.1, -0.1), Vector2::new(0.2, 0.1));
+        let mut s = Segment::hermite(
+            SegmentKind::DoubleSupport { step: 1 },
+            0.0,
+            0.5,
+            B,
+            Vector2::new(0.0, 0.1),
+            Vector2::new(0.3, 0.0),
+            Vector2::new(0.1, -0.1),
+            Vector2::new(0.2, 0.1),
+        );
         s.set_dcm_end(Vector2::new(0.12, -0.05));
         s.set_com_start(Vector2::new(0.01, 0.02));
-        let mut e = Segment::single_support(2, 0.0, 0.7, B, Vector2::new(0.0, 0.0), Vector2::new(0.07, 0.0));
+        let mut e = Segment::single_support(
+            2,
+            0.0,
+            0.7,
+            B,
+            Vector2::new(0.0, 0.0),
+            Vector2::new(0.07, 0.0),
+        );
         e.set_dcm_end(Vector2::new(0.2, 0.0));
         e.set_com_start(Vector2::new(0.01, 0.0));
         for seg in [s, e] {
@@ -463,5 +674,37 @@ mod tests {
         assert!((s.zmp(0.0).0 - x0).norm() < 1e-12 && s.zmp(0.0).1.norm() < 1e-12);
         assert!((s.zmp(1.0).0 - rb).norm() < 1e-10 && (s.zmp(1.0).1 - vb).norm() < 1e-9);
         assert!((s.dcm(1.0).0 - xi_t).norm() < 1e-10);
+    }
+
+    #[test]
+    fn bad_schedules_are_errors_not_panics() {
+        let z = ZmpOffsets {
+            heel_x: -0.02,
+            toe_x: 0.05,
+            inward_y: 0.0,
+        };
+        let f = Footstep {
+            foot: crate::Foot::Left,
+            p_W: Vector2::zeros(),
+            yaw: 0.0,
+        };
+        let empty = Schedule::nominal(vec![f, f], &z, 0.0, 1.0, 0.7, 0.5, 1.0);
+        assert!(matches!(
+            DcmPlan::new(B, z, &empty, Vector2::zeros()),
+            Err(TrajectoryError::InvalidInput { .. })
+        ));
+        let mut s = Schedule::nominal(vec![f, f, f], &z, 0.0, 1.0, 0.7, 0.5, 1.0);
+        s.ss_duration[1] = -1.0;
+        assert!(matches!(
+            DcmPlan::new(B, z, &s, Vector2::zeros()),
+            Err(TrajectoryError::InvalidParameter {
+                name: "schedule.ss_duration",
+                ..
+            })
+        ));
+        let ok = Schedule::nominal(vec![f, f, f], &z, 0.0, 1.0, 0.7, 0.5, 1.0);
+        let mut plan = DcmPlan::new(B, z, &ok, Vector2::zeros()).unwrap();
+        assert!(plan.rebuild_from(&ok, 0).is_err() && plan.rebuild_from(&ok, 2).is_err());
+        assert!(plan.rebuild_from(&ok, 1).is_ok());
     }
 }

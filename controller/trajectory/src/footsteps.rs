@@ -86,7 +86,10 @@ pub enum TurnDirection {
 pub enum PathShape {
     Straight,
     /// Circle of `radius` (m, centre line) turning towards `direction`.
-    Circular { radius: f64, direction: TurnDirection },
+    Circular {
+        radius: f64,
+        direction: TurnDirection,
+    },
 }
 
 /// Footstep planner parameters (table in the module doc).
@@ -123,9 +126,24 @@ impl FootstepPlannerParameters {
         check_range("step_length", self.step_length, 0.0, 1.0)?;
         check_range("max_step_length", self.max_step_length, 1e-3, 1.0)?;
         check_range("min_step_width", self.min_step_width, 0.0, 1.0)?;
-        check_range("max_step_width", self.max_step_width, self.min_step_width, 1.0)?;
-        check_range("step_width", self.step_width, self.min_step_width, self.max_step_width)?;
-        check_range("max_yaw_change", self.max_yaw_change, 0.0, std::f64::consts::FRAC_PI_2)?;
+        check_range(
+            "max_step_width",
+            self.max_step_width,
+            self.min_step_width,
+            1.0,
+        )?;
+        check_range(
+            "step_width",
+            self.step_width,
+            self.min_step_width,
+            self.max_step_width,
+        )?;
+        check_range(
+            "max_yaw_change",
+            self.max_yaw_change,
+            0.0,
+            std::f64::consts::FRAC_PI_2,
+        )?;
         if self.number_of_steps == 0 || self.number_of_steps > 1000 {
             return Err(TrajectoryError::InvalidParameter {
                 name: "number_of_steps",
@@ -148,23 +166,37 @@ pub fn plan_footsteps(
     right_initial: &Footstep,
 ) -> Result<Vec<Footstep>, TrajectoryError> {
     params.validate()?;
-    for (name, f) in [("left_initial", left_initial), ("right_initial", right_initial)] {
+    for (name, f) in [
+        ("left_initial", left_initial),
+        ("right_initial", right_initial),
+    ] {
         if !(f.p_W.iter().all(|v| v.is_finite()) && f.yaw.is_finite()) {
-            return Err(TrajectoryError::InvalidInput { name, reason: "pose not finite" });
+            return Err(TrajectoryError::InvalidInput {
+                name,
+                reason: "pose not finite",
+            });
         }
     }
     let p0 = 0.5 * (left_initial.p_W + right_initial.p_W);
-    let theta0 = (left_initial.yaw.sin() + right_initial.yaw.sin()).atan2(left_initial.yaw.cos() + right_initial.yaw.cos());
+    let theta0 = (left_initial.yaw.sin() + right_initial.yaw.sin())
+        .atan2(left_initial.yaw.cos() + right_initial.yaw.cos());
     let lateral = (Rotation2::new(theta0).inverse() * (left_initial.p_W - right_initial.p_W)).y;
     if lateral <= 0.0 {
-        return Err(TrajectoryError::InvalidInput { name: "left_initial", reason: "left foot is not on the left of the right foot" });
+        return Err(TrajectoryError::InvalidInput {
+            name: "left_initial",
+            reason: "left foot is not on the left of the right foot",
+        });
     }
     let normal = |th: f64| Vector2::new(-th.sin(), th.cos());
     let centre_line = |s: f64| -> Result<(Vector2<f64>, f64), TrajectoryError> {
         match *path {
             PathShape::Straight => Ok((p0 + s * Vector2::new(theta0.cos(), theta0.sin()), theta0)),
             PathShape::Circular { radius, direction } => {
-                let d = if direction == TurnDirection::Left { 1.0 } else { -1.0 };
+                let d = if direction == TurnDirection::Left {
+                    1.0
+                } else {
+                    -1.0
+                };
                 let th = theta0 + d * s / radius;
                 let centre = p0 + d * radius * normal(theta0);
                 Ok((centre - d * radius * normal(th), th))
@@ -187,7 +219,11 @@ pub fn plan_footsteps(
     for k in 1..=(n + 1) {
         let s = (k.min(n)) as f64 * params.step_length;
         let (c, th) = centre_line(s)?;
-        contacts.push(Footstep { foot, p_W: c + foot.side() * 0.5 * params.step_width * normal(th), yaw: th });
+        contacts.push(Footstep {
+            foot,
+            p_W: c + foot.side() * 0.5 * params.step_width * normal(th),
+            yaw: th,
+        });
         foot = foot.other();
     }
     check_reachability(params, &contacts)?;
@@ -195,24 +231,51 @@ pub fn plan_footsteps(
 }
 
 /// Checks every step of a contact sequence against the reachability limits (see module doc).
-pub fn check_reachability(params: &FootstepPlannerParameters, contacts: &[Footstep]) -> Result<(), TrajectoryError> {
+pub fn check_reachability(
+    params: &FootstepPlannerParameters,
+    contacts: &[Footstep],
+) -> Result<(), TrajectoryError> {
     for k in 1..contacts.len().saturating_sub(1) {
         let stance = &contacts[k];
         let land = &contacts[k + 1];
         let d = stance.rotation().inverse() * (land.p_W - stance.p_W);
         if d.x.abs() > params.max_step_length + 1e-12 {
-            return Err(TrajectoryError::Reachability { step: k, quantity: "forward step length", value: d.x.abs(), limit: params.max_step_length, parameter: "max_step_length" });
+            return Err(TrajectoryError::Reachability {
+                step: k,
+                quantity: "forward step length",
+                value: d.x.abs(),
+                limit: params.max_step_length,
+                parameter: "max_step_length",
+            });
         }
         let lat = land.foot.side() * d.y;
         if lat < params.min_step_width - 1e-12 {
-            return Err(TrajectoryError::Reachability { step: k, quantity: "lateral separation", value: lat, limit: params.min_step_width, parameter: "min_step_width" });
+            return Err(TrajectoryError::Reachability {
+                step: k,
+                quantity: "lateral separation",
+                value: lat,
+                limit: params.min_step_width,
+                parameter: "min_step_width",
+            });
         }
         if lat > params.max_step_width + 1e-12 {
-            return Err(TrajectoryError::Reachability { step: k, quantity: "lateral separation", value: lat, limit: params.max_step_width, parameter: "max_step_width" });
+            return Err(TrajectoryError::Reachability {
+                step: k,
+                quantity: "lateral separation",
+                value: lat,
+                limit: params.max_step_width,
+                parameter: "max_step_width",
+            });
         }
         let dyaw = wrap_angle(land.yaw - stance.yaw).abs();
         if dyaw > params.max_yaw_change + 1e-12 {
-            return Err(TrajectoryError::Reachability { step: k, quantity: "yaw change", value: dyaw, limit: params.max_yaw_change, parameter: "max_yaw_change" });
+            return Err(TrajectoryError::Reachability {
+                step: k,
+                quantity: "yaw change",
+                value: dyaw,
+                limit: params.max_yaw_change,
+                parameter: "max_yaw_change",
+            });
         }
     }
     Ok(())
@@ -224,8 +287,16 @@ mod tests {
 
     fn feet() -> (Footstep, Footstep) {
         (
-            Footstep { foot: Foot::Left, p_W: Vector2::new(0.0, 0.075), yaw: 0.0 },
-            Footstep { foot: Foot::Right, p_W: Vector2::new(0.0, -0.075), yaw: 0.0 },
+            Footstep {
+                foot: Foot::Left,
+                p_W: Vector2::new(0.0, 0.075),
+                yaw: 0.0,
+            },
+            Footstep {
+                foot: Foot::Right,
+                p_W: Vector2::new(0.0, -0.075),
+                yaw: 0.0,
+            },
         )
     }
 
@@ -250,9 +321,21 @@ mod tests {
     #[test]
     fn circular_path_stays_on_circle() {
         let (l, r) = feet();
-        let p = FootstepPlannerParameters { number_of_steps: 12, ..Default::default() };
+        let p = FootstepPlannerParameters {
+            number_of_steps: 12,
+            ..Default::default()
+        };
         let radius = 0.8;
-        let c = plan_footsteps(&p, &PathShape::Circular { radius, direction: TurnDirection::Left }, &l, &r).unwrap();
+        let c = plan_footsteps(
+            &p,
+            &PathShape::Circular {
+                radius,
+                direction: TurnDirection::Left,
+            },
+            &l,
+            &r,
+        )
+        .unwrap();
         let centre = Vector2::new(0.0, radius);
         for f in &c[2..] {
             let expected = radius - f.foot.side() * 0.5 * p.step_width;
@@ -260,24 +343,55 @@ mod tests {
         }
         // heading grows by L/R per step
         assert!((c[3].yaw - 2.0 * p.step_length / radius).abs() < 1e-12);
-        let cr = plan_footsteps(&p, &PathShape::Circular { radius, direction: TurnDirection::Right }, &l, &r).unwrap();
+        let cr = plan_footsteps(
+            &p,
+            &PathShape::Circular {
+                radius,
+                direction: TurnDirection::Right,
+            },
+            &l,
+            &r,
+        )
+        .unwrap();
         assert!(cr[5].yaw < 0.0 && cr[5].p_W.y < 0.0);
     }
 
     #[test]
     fn reachability_violations_name_the_parameter() {
         let (l, r) = feet();
-        let p = FootstepPlannerParameters { step_length: 0.2, ..Default::default() };
+        let p = FootstepPlannerParameters {
+            step_length: 0.2,
+            ..Default::default()
+        };
         match plan_footsteps(&p, &PathShape::Straight, &l, &r) {
-            Err(TrajectoryError::Reachability { parameter, .. }) => assert_eq!(parameter, "max_step_length"),
+            Err(TrajectoryError::Reachability { parameter, .. }) => {
+                assert_eq!(parameter, "max_step_length")
+            }
             other => panic!("{other:?}"),
         }
-        let p = FootstepPlannerParameters { step_length: 0.10, max_yaw_change: 0.1, ..Default::default() };
-        match plan_footsteps(&p, &PathShape::Circular { radius: 0.5, direction: TurnDirection::Left }, &l, &r) {
-            Err(TrajectoryError::Reachability { parameter, .. }) => assert_eq!(parameter, "max_yaw_change"),
+        let p = FootstepPlannerParameters {
+            step_length: 0.10,
+            max_yaw_change: 0.1,
+            ..Default::default()
+        };
+        match plan_footsteps(
+            &p,
+            &PathShape::Circular {
+                radius: 0.5,
+                direction: TurnDirection::Left,
+            },
+            &l,
+            &r,
+        ) {
+            Err(TrajectoryError::Reachability { parameter, .. }) => {
+                assert_eq!(parameter, "max_yaw_change")
+            }
             other => panic!("{other:?}"),
         }
-        let p = FootstepPlannerParameters { step_width: 0.1, ..Default::default() };
+        let p = FootstepPlannerParameters {
+            step_width: 0.1,
+            ..Default::default()
+        };
         match p.validate() {
             Err(TrajectoryError::InvalidParameter { name, .. }) => assert_eq!(name, "step_width"),
             other => panic!("{other:?}"),

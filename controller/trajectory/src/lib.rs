@@ -10,6 +10,19 @@
 //!
 //! All positions are in the world frame `W` (z up, flat ground) unless stated otherwise; units SI.
 //!
+//! # Integration (what the walking-controller node calls)
+//!
+//! ```text
+//! let mut planner = WalkingPlanner::initialise(WalkingPlannerParameters::default())?; // validates, sets the QP up
+//! planner.start_walking(t0, &InitialState { world_T_left_sole, world_T_right_sole, p_W_com }, &PathShape::Straight)?;
+//! // or planner.stand(t0, &initial_state)?;  PathShape::Circular { radius, direction: TurnDirection::Left }
+//! every control period (any period):
+//!     planner.set_input(t, p_W_dcm_measured);   // s; m, world x-y
+//!     planner.advance()?;                       // no allocation of its own (clarabel: timers)
+//!     let out: &PlannerOutput = planner.output(); // ξ_d, ξ̇_d, ZMP_d, CoM (p, v, a), feet, contacts, adaptation
+//! planner.set_adaptation_enabled(false);        // switch the step adaptation off
+//! ```
+//!
 //! # Derivation of eq. (2)–(9) (the extracted paper has typos; this is what the code uses)
 //!
 //! DCM dynamics (1): `ξ̇ = (ξ − r)/b`, `b = sqrt(z0/g)`.
@@ -47,10 +60,16 @@ pub mod planner;
 mod poly;
 pub mod swing;
 
-pub use adaptation::{AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters};
-pub use dcm::{DcmPlan, DcmState, Segment, SegmentKind};
-pub use footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape, TurnDirection};
-pub use planner::{FootReference, GaitPhase, InitialState, PlannerOutput, WalkingPlanner, WalkingPlannerParameters};
+pub use adaptation::{
+    AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters,
+};
+pub use dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
+pub use footsteps::{
+    plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape, TurnDirection,
+};
+pub use planner::{
+    FootReference, GaitPhase, InitialState, PlannerOutput, WalkingPlanner, WalkingPlannerParameters,
+};
 pub use swing::{SwingParameters, SwingTrajectory};
 
 /// Errors of this crate. Each message names the offending parameter or input.
@@ -58,13 +77,28 @@ pub use swing::{SwingParameters, SwingTrajectory};
 pub enum TrajectoryError {
     /// A parameter is out of its valid range.
     #[error("invalid parameter `{name}` = {value}: {reason}")]
-    InvalidParameter { name: &'static str, value: f64, reason: &'static str },
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
     /// An input (pose, time, DCM) is not finite or inconsistent.
     #[error("invalid input `{name}`: {reason}")]
-    InvalidInput { name: &'static str, reason: &'static str },
+    InvalidInput {
+        name: &'static str,
+        reason: &'static str,
+    },
     /// A planned step violates a reachability limit.
-    #[error("step {step}: {quantity} = {value:.4} violates limit {limit:.4} (parameter `{parameter}`)")]
-    Reachability { step: usize, quantity: &'static str, value: f64, limit: f64, parameter: &'static str },
+    #[error(
+        "step {step}: {quantity} = {value:.4} violates limit {limit:.4} (parameter `{parameter}`)"
+    )]
+    Reachability {
+        step: usize,
+        quantity: &'static str,
+        value: f64,
+        limit: f64,
+        parameter: &'static str,
+    },
     /// The QP solver could not be set up.
     #[error("step adaptation QP setup failed: {0}")]
     SolverSetup(String),
@@ -74,9 +108,22 @@ pub enum TrajectoryError {
 }
 
 /// Returns `Err(InvalidParameter)` unless `lo <= value <= hi` and `value` is finite.
-pub(crate) fn check_range(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<(), TrajectoryError> {
+pub(crate) fn check_range(
+    name: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+) -> Result<(), TrajectoryError> {
     if !value.is_finite() || value < lo || value > hi {
-        return Err(TrajectoryError::InvalidParameter { name, value, reason: if value.is_finite() { "out of range" } else { "not finite" } });
+        return Err(TrajectoryError::InvalidParameter {
+            name,
+            value,
+            reason: if value.is_finite() {
+                "out of range"
+            } else {
+                "not finite"
+            },
+        });
     }
     Ok(())
 }

@@ -6,7 +6,7 @@
 //! planner.start_walking(t0, &initial_state, &PathShape::Straight)?;   // or planner.stand(t0, &initial_state)?
 //! loop {
 //!     planner.set_input(t, p_W_dcm_measured);   // time (s), measured DCM (m, world x-y)
-//!     planner.advance()?;                       // no allocation
+//!     planner.advance()?;                       // no allocation of its own (clarabel: timers)
 //!     let out: &PlannerOutput = planner.output();
 //! }
 //! ```
@@ -52,7 +52,9 @@
 
 use nalgebra::{Isometry3, Vector2, Vector3};
 
-use crate::adaptation::{AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters};
+use crate::adaptation::{
+    AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters,
+};
 use crate::dcm::{DcmPlan, DcmState, Schedule, SegmentKind, ZmpOffsets};
 use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
 use crate::swing::{FootState, SwingParameters, SwingTrajectory};
@@ -85,7 +87,11 @@ impl Default for WalkingPlannerParameters {
             double_support_ratio: 0.8,
             initial_transfer_duration: 1.0,
             final_transfer_duration: 1.0,
-            zmp: ZmpOffsets { heel_x: -0.02, toe_x: 0.05, inward_y: 0.0 },
+            zmp: ZmpOffsets {
+                heel_x: -0.02,
+                toe_x: 0.05,
+                inward_y: 0.0,
+            },
             adaptation_enabled: true,
             push_threshold: 0.02,
             push_detection_time: 0.01,
@@ -103,8 +109,18 @@ impl WalkingPlannerParameters {
         check_range("gravity", self.gravity, 0.1, 100.0)?;
         check_range("step_duration", self.step_duration, 0.2, 10.0)?;
         check_range("double_support_ratio", self.double_support_ratio, 0.05, 5.0)?;
-        check_range("initial_transfer_duration", self.initial_transfer_duration, 0.2, 10.0)?;
-        check_range("final_transfer_duration", self.final_transfer_duration, 0.1, 10.0)?;
+        check_range(
+            "initial_transfer_duration",
+            self.initial_transfer_duration,
+            0.2,
+            10.0,
+        )?;
+        check_range(
+            "final_transfer_duration",
+            self.final_transfer_duration,
+            0.1,
+            10.0,
+        )?;
         check_range("zmp.heel_x", self.zmp.heel_x, -0.5, 0.5)?;
         check_range("zmp.toe_x", self.zmp.toe_x, self.zmp.heel_x + 1e-4, 0.5)?;
         check_range("zmp.inward_y", self.zmp.inward_y, -0.2, 0.2)?;
@@ -154,9 +170,14 @@ pub enum GaitPhase {
     Standing,
     InitialDoubleSupport,
     /// Single support of step `step` on `stance`.
-    SingleSupport { step: usize, stance: Foot },
+    SingleSupport {
+        step: usize,
+        stance: Foot,
+    },
     /// Double support after step `step`.
-    DoubleSupport { step: usize },
+    DoubleSupport {
+        step: usize,
+    },
     FinalDoubleSupport,
     /// Walk finished, at rest.
     Finished,
@@ -264,7 +285,11 @@ pub struct WalkingPlanner {
 }
 
 fn footstep_of(foot: Foot, iso: &Isometry3<f64>) -> Footstep {
-    Footstep { foot, p_W: iso.translation.vector.xy(), yaw: iso.rotation.euler_angles().2 }
+    Footstep {
+        foot,
+        p_W: iso.translation.vector.xy(),
+        yaw: iso.rotation.euler_angles().2,
+    }
 }
 
 fn smoothstep(x: f64) -> f64 {
@@ -278,7 +303,11 @@ impl WalkingPlanner {
         params.validate()?;
         let b = params.b();
         let qp = StepAdaptation::new(params.adaptation, b)?;
-        let idle_foot = Footstep { foot: Foot::Left, p_W: Vector2::zeros(), yaw: 0.0 };
+        let idle_foot = Footstep {
+            foot: Foot::Left,
+            p_W: Vector2::zeros(),
+            yaw: 0.0,
+        };
         let schedule = Schedule::nominal(Vec::new(), &params.zmp, 0.0, 0.0, 0.0, 0.0, 0.0);
         let plan = DcmPlan::standing(b, params.zmp, 0.0, Vector2::zeros());
         let foot0 = FootReference::from_state(&FootState::at_rest(&idle_foot, 0.0), false, 0.0);
@@ -337,13 +366,33 @@ impl WalkingPlanner {
     }
 
     fn reset_state(&mut self, initial: &InitialState) -> Result<Vector2<f64>, TrajectoryError> {
-        let finite = initial.world_T_left_sole.translation.vector.iter().chain(initial.world_T_right_sole.translation.vector.iter()).chain(initial.p_W_com.iter()).all(|v| v.is_finite())
-            && initial.world_T_left_sole.rotation.coords.iter().chain(initial.world_T_right_sole.rotation.coords.iter()).all(|v| v.is_finite());
+        let finite = initial
+            .world_T_left_sole
+            .translation
+            .vector
+            .iter()
+            .chain(initial.world_T_right_sole.translation.vector.iter())
+            .chain(initial.p_W_com.iter())
+            .all(|v| v.is_finite())
+            && initial
+                .world_T_left_sole
+                .rotation
+                .coords
+                .iter()
+                .chain(initial.world_T_right_sole.rotation.coords.iter())
+                .all(|v| v.is_finite());
         if !finite {
-            return Err(TrajectoryError::InvalidInput { name: "initial_state", reason: "not finite" });
+            return Err(TrajectoryError::InvalidInput {
+                name: "initial_state",
+                reason: "not finite",
+            });
         }
-        self.ground_z = 0.5 * (initial.world_T_left_sole.translation.z + initial.world_T_right_sole.translation.z);
-        self.initial_feet = [footstep_of(Foot::Left, &initial.world_T_left_sole), footstep_of(Foot::Right, &initial.world_T_right_sole)];
+        self.ground_z = 0.5
+            * (initial.world_T_left_sole.translation.z + initial.world_T_right_sole.translation.z);
+        self.initial_feet = [
+            footstep_of(Foot::Left, &initial.world_T_left_sole),
+            footstep_of(Foot::Right, &initial.world_T_right_sole),
+        ];
         self.current_step = 0;
         self.swing = None;
         self.push_timer = 0.0;
@@ -364,15 +413,31 @@ impl WalkingPlanner {
     }
 
     /// Plans a walk from `initial` along `path` starting at `t_start` (s). Allocates.
-    pub fn start_walking(&mut self, t_start: f64, initial: &InitialState, path: &PathShape) -> Result<(), TrajectoryError> {
+    pub fn start_walking(
+        &mut self,
+        t_start: f64,
+        initial: &InitialState,
+        path: &PathShape,
+    ) -> Result<(), TrajectoryError> {
         if !t_start.is_finite() {
-            return Err(TrajectoryError::InvalidInput { name: "t_start", reason: "not finite" });
+            return Err(TrajectoryError::InvalidInput {
+                name: "t_start",
+                reason: "not finite",
+            });
         }
         let x0 = self.reset_state(initial)?;
         let [l, r] = self.initial_feet;
         let contacts = plan_footsteps(&self.params.footsteps, path, &l, &r)?;
         let p = &self.params;
-        let schedule = Schedule::nominal(contacts, &p.zmp, t_start, p.initial_transfer_duration, p.single_support_duration(), p.double_support_duration(), p.final_transfer_duration);
+        let schedule = Schedule::nominal(
+            contacts,
+            &p.zmp,
+            t_start,
+            p.initial_transfer_duration,
+            p.single_support_duration(),
+            p.double_support_duration(),
+            p.final_transfer_duration,
+        );
         self.plan = DcmPlan::new(self.b, p.zmp, &schedule, x0)?;
         self.nominal = schedule.clone();
         self.schedule = schedule;
@@ -416,16 +481,23 @@ impl WalkingPlanner {
         (k >= 1 && k < self.schedule.ss_t0.len()).then(|| self.schedule.ss_end(k))
     }
 
-    /// One control period: updates the plan (step adaptation) and the outputs. No allocation.
+    /// One control period: updates the plan (step adaptation) and the outputs. This code
+    /// allocates nothing; clarabel's `solve()` allocates a few small blocks for its internal
+    /// timers (tests/no_alloc.rs).
     pub fn advance(&mut self) -> Result<(), TrajectoryError> {
         let t = self.input_t;
         if !t.is_finite() {
-            return Err(TrajectoryError::InvalidInput { name: "t", reason: "not finite" });
+            return Err(TrajectoryError::InvalidInput {
+                name: "t",
+                reason: "not finite",
+            });
         }
         let dt = self.last_t.map_or(0.0, |tl| (t - tl).max(0.0));
         self.last_t = Some(t);
         match self.mode {
-            Mode::Idle => Err(TrajectoryError::NotReady("advance called before stand() or start_walking()")),
+            Mode::Idle => Err(TrajectoryError::NotReady(
+                "advance called before stand() or start_walking()",
+            )),
             Mode::Standing => {
                 self.write_output(t, GaitPhase::Standing);
                 Ok(())
@@ -437,11 +509,14 @@ impl WalkingPlanner {
                     if step != self.current_step {
                         self.start_step(step);
                     }
-                    self.adapt(step, t, dt);
+                    self.adapt(step, t, dt)?;
                 }
                 let phase = match kind {
                     SegmentKind::InitialTransfer => GaitPhase::InitialDoubleSupport,
-                    SegmentKind::SingleSupport { step } => GaitPhase::SingleSupport { step, stance: self.schedule.contacts[step].foot },
+                    SegmentKind::SingleSupport { step } => GaitPhase::SingleSupport {
+                        step,
+                        stance: self.schedule.contacts[step].foot,
+                    },
                     SegmentKind::DoubleSupport { step } => GaitPhase::DoubleSupport { step },
                     SegmentKind::FinalTransfer => GaitPhase::FinalDoubleSupport,
                     SegmentKind::Hold => GaitPhase::Finished,
@@ -463,16 +538,23 @@ impl WalkingPlanner {
         self.adaptation_active = false;
         self.last_qp = None;
         let c = &self.schedule.contacts;
-        self.swing = Some(SwingTrajectory::new(self.params.swing, &c[k - 1], &c[k + 1], self.schedule.ss_t0[k], self.schedule.ss_end(k), self.ground_z));
+        self.swing = Some(SwingTrajectory::new(
+            self.params.swing,
+            &c[k - 1],
+            &c[k + 1],
+            self.schedule.ss_t0[k],
+            self.schedule.ss_end(k),
+            self.ground_z,
+        ));
     }
 
-    fn adapt(&mut self, k: usize, t: f64, dt: f64) {
+    fn adapt(&mut self, k: usize, t: f64, dt: f64) -> Result<(), TrajectoryError> {
         if !self.adaptation_enabled {
             self.last_qp = None;
-            return;
+            return Ok(());
         }
         if self.schedule.ss_end(k) - t < self.params.adaptation.min_remaining_time {
-            return; // frozen: too close to touch-down; the last solution stays in force
+            return Ok(()); // frozen: too close to touch-down; the last solution stays in force
         }
         let now = self.plan.evaluate(t);
         let z = self.params.zmp;
@@ -504,12 +586,19 @@ impl WalkingPlanner {
             self.push_timer = 0.0;
         }
         if self.adaptation_active && res.solved() {
-            self.apply(k, t, &now, &res);
+            self.apply(k, t, &now, &res)?;
         }
+        Ok(())
     }
 
     /// Re-plans from an adapted (r_T, T_rem, γ_T) at time `t` (module doc). No allocation.
-    fn apply(&mut self, k: usize, t: f64, now: &DcmState, res: &AdaptationResult) {
+    fn apply(
+        &mut self,
+        k: usize,
+        t: f64,
+        now: &DcmState,
+        res: &AdaptationResult,
+    ) -> Result<(), TrajectoryError> {
         let z = self.params.zmp;
         let next_nom = self.nominal.contacts[k + 1];
         let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
@@ -527,11 +616,12 @@ impl WalkingPlanner {
         self.schedule.ss_t0[k] = t;
         self.schedule.ss_duration[k] = res.t_remaining;
         self.schedule.ss_zmp_start[k] = now.p_zmp;
-        self.plan.rebuild_from(&self.schedule, k);
+        self.plan.rebuild_from(&self.schedule, k)?;
         self.plan.propagate_com(DcmPlan::ss_index(k), now.p_com);
         if let Some(sw) = self.swing.as_mut() {
             sw.replan(t, &self.schedule.contacts[k + 1], t_land);
         }
+        Ok(())
     }
 
     fn write_output(&mut self, t: f64, phase: GaitPhase) {
@@ -550,7 +640,10 @@ impl WalkingPlanner {
         o.adaptation_active = self.adaptation_active;
         o.qp = self.last_qp;
         o.solver_status = self.last_qp.map_or(AdaptationStatus::Idle, |r| r.status);
-        o.solver_fault = matches!(o.solver_status, AdaptationStatus::SolverFailed(_) | AdaptationStatus::InvalidInput);
+        o.solver_fault = matches!(
+            o.solver_status,
+            AdaptationStatus::SolverFailed(_) | AdaptationStatus::InvalidInput
+        );
         let gz = self.ground_z;
         let seg = &self.plan.segments[s.segment];
         let x = ((t - seg.t0) / seg.duration).clamp(0.0, 1.0);
@@ -606,7 +699,10 @@ impl WalkingPlanner {
             o.landing_time_adapted = self.schedule.ss_end(k);
             o.step_duration_adapted = o.landing_time_adapted - self.nominal.ss_t0[k];
             o.dcm_offset_nominal = self.gamma_nominal;
-            o.dcm_offset_adapted = self.last_qp.filter(|r| r.solved()).map_or(self.gamma_nominal, |r| r.gamma_W);
+            o.dcm_offset_adapted = self
+                .last_qp
+                .filter(|r| r.solved())
+                .map_or(self.gamma_nominal, |r| r.gamma_W);
         }
     }
 }

@@ -58,7 +58,10 @@ pub(crate) struct Quintic {
 impl Quintic {
     /// Constant `p` (any duration).
     pub fn constant(p: f64) -> Self {
-        Self { c: [p, 0.0, 0.0, 0.0, 0.0, 0.0], duration: 0.0 }
+        Self {
+            c: [p, 0.0, 0.0, 0.0, 0.0, 0.0],
+            duration: 0.0,
+        }
     }
 
     /// Quintic from `(p0, v0, a0)` at τ = 0 to `(p1, v1, a1)` at τ = T. `T <= 0` gives the
@@ -71,10 +74,15 @@ impl Quintic {
         let t3 = t2 * t;
         let t4 = t3 * t;
         let t5 = t4 * t;
-        let c3 = (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3);
-        let c4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2) / (2.0 * t4);
+        let c3 =
+            (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3);
+        let c4 = (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2)
+            / (2.0 * t4);
         let c5 = (12.0 * (p1 - p0) - 6.0 * (v1 + v0) * t - (a0 - a1) * t2) / (2.0 * t5);
-        Self { c: [p0, v0, 0.5 * a0, c3, c4, c5], duration: t }
+        Self {
+            c: [p0, v0, 0.5 * a0, c3, c4, c5],
+            duration: t,
+        }
     }
 
     /// Position, velocity, acceleration at τ, clamped to `[0, T]` (constant outside).
@@ -89,7 +97,8 @@ impl Quintic {
     fn eval_raw(&self, tau: f64) -> (f64, f64, f64) {
         let c = &self.c;
         let p = c[0] + tau * (c[1] + tau * (c[2] + tau * (c[3] + tau * (c[4] + tau * c[5]))));
-        let v = c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])));
+        let v =
+            c[1] + tau * (2.0 * c[2] + tau * (3.0 * c[3] + tau * (4.0 * c[4] + tau * 5.0 * c[5])));
         let a = 2.0 * c[2] + tau * (6.0 * c[3] + tau * (12.0 * c[4] + tau * 20.0 * c[5]));
         (p, v, a)
     }

@@ -27,7 +27,11 @@ pub struct SwingParameters {
 
 impl Default for SwingParameters {
     fn default() -> Self {
-        Self { step_height: 0.025, apex_ratio: 0.8, min_replan_time: 0.02 }
+        Self {
+            step_height: 0.025,
+            apex_ratio: 0.8,
+            min_replan_time: 0.02,
+        }
     }
 }
 
@@ -60,11 +64,21 @@ pub struct FootState {
 impl FootState {
     /// Standing still at a footstep on ground height `z`.
     pub fn at_rest(f: &Footstep, z: f64) -> Self {
-        Self { p_W: Vector3::new(f.p_W.x, f.p_W.y, z), yaw: f.yaw, v_W: Vector3::zeros(), yaw_rate: 0.0, a_W: Vector3::zeros(), yaw_acc: 0.0 }
+        Self {
+            p_W: Vector3::new(f.p_W.x, f.p_W.y, z),
+            yaw: f.yaw,
+            v_W: Vector3::zeros(),
+            yaw_rate: 0.0,
+            a_W: Vector3::zeros(),
+            yaw_acc: 0.0,
+        }
     }
     /// `world_T_sole`.
     pub fn world_T_sole(&self) -> Isometry3<f64> {
-        Isometry3::from_parts(Translation3::from(self.p_W), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw))
+        Isometry3::from_parts(
+            Translation3::from(self.p_W),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw),
+        )
     }
 }
 
@@ -88,7 +102,14 @@ pub struct SwingTrajectory {
 
 impl SwingTrajectory {
     /// Nominal swing from `from` (at rest) to `to` between `t_lift` and `t_land`, ground at `ground_z`.
-    pub fn new(params: SwingParameters, from: &Footstep, to: &Footstep, t_lift: f64, t_land: f64, ground_z: f64) -> Self {
+    pub fn new(
+        params: SwingParameters,
+        from: &Footstep,
+        to: &Footstep,
+        t_lift: f64,
+        t_land: f64,
+        ground_z: f64,
+    ) -> Self {
         let start = FootState::at_rest(from, ground_z);
         let mut s = Self {
             t_lift,
@@ -120,18 +141,21 @@ impl SwingTrajectory {
         if t_apex - t > 1e-3 {
             self.t_split = t_apex;
             self.z_first = Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, apex_z, 0.0, 0.0, t_apex - t);
-            self.z_second = Quintic::new(apex_z, 0.0, 0.0, self.ground_z, 0.0, 0.0, t_land - t_apex);
+            self.z_second =
+                Quintic::new(apex_z, 0.0, 0.0, self.ground_z, 0.0, 0.0, t_land - t_apex);
         } else {
             self.t_split = t;
             self.z_first = Quintic::constant(st.p_W.z);
-            self.z_second = Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, self.ground_z, 0.0, 0.0, t_rem);
+            self.z_second =
+                Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, self.ground_z, 0.0, 0.0, t_rem);
         }
     }
 
     /// Re-plans from the state at time `t` to a new target and touch-down time. Skipped (returns
     /// `false`) when less than `min_replan_time` remains either before the old or the new touch-down.
     pub fn replan(&mut self, t: f64, to: &Footstep, t_land: f64) -> bool {
-        if self.t_land - t < self.params.min_replan_time || t_land - t < self.params.min_replan_time {
+        if self.t_land - t < self.params.min_replan_time || t_land - t < self.params.min_replan_time
+        {
             return false;
         }
         let st = self.evaluate(t);
@@ -145,8 +169,19 @@ impl SwingTrajectory {
         let (x, vx, ax) = self.x.eval(tau);
         let (y, vy, ay) = self.y.eval(tau);
         let (yaw, wz, az) = self.yaw.eval(tau);
-        let (z, vz, azz) = if t < self.t_split { self.z_first.eval(tau) } else { self.z_second.eval(t - self.t_split) };
-        FootState { p_W: Vector3::new(x, y, z), yaw, v_W: Vector3::new(vx, vy, vz), yaw_rate: wz, a_W: Vector3::new(ax, ay, azz), yaw_acc: az }
+        let (z, vz, azz) = if t < self.t_split {
+            self.z_first.eval(tau)
+        } else {
+            self.z_second.eval(t - self.t_split)
+        };
+        FootState {
+            p_W: Vector3::new(x, y, z),
+            yaw,
+            v_W: Vector3::new(vx, vy, vz),
+            yaw_rate: wz,
+            a_W: Vector3::new(ax, ay, azz),
+            yaw_acc: az,
+        }
     }
 }
 
@@ -159,8 +194,16 @@ mod tests {
     #[test]
     fn nominal_swing_boundary_and_apex() {
         let p = SwingParameters::default();
-        let from = Footstep { foot: Foot::Right, p_W: Vector2::new(0.0, -0.075), yaw: 0.0 };
-        let to = Footstep { foot: Foot::Right, p_W: Vector2::new(0.2, -0.075), yaw: 0.1 };
+        let from = Footstep {
+            foot: Foot::Right,
+            p_W: Vector2::new(0.0, -0.075),
+            yaw: 0.0,
+        };
+        let to = Footstep {
+            foot: Foot::Right,
+            p_W: Vector2::new(0.2, -0.075),
+            yaw: 0.1,
+        };
         let s = SwingTrajectory::new(p, &from, &to, 1.0, 1.7, 0.0);
         let a = s.evaluate(1.0);
         assert!((a.p_W - Vector3::new(0.0, -0.075, 0.0)).norm() < 1e-12 && a.v_W.norm() < 1e-12);
@@ -174,19 +217,32 @@ mod tests {
     #[test]
     fn replan_is_continuous_in_position_velocity_acceleration() {
         let p = SwingParameters::default();
-        let from = Footstep { foot: Foot::Left, p_W: Vector2::new(0.0, 0.075), yaw: 0.0 };
-        let to = Footstep { foot: Foot::Left, p_W: Vector2::new(0.2, 0.075), yaw: 0.0 };
+        let from = Footstep {
+            foot: Foot::Left,
+            p_W: Vector2::new(0.0, 0.075),
+            yaw: 0.0,
+        };
+        let to = Footstep {
+            foot: Foot::Left,
+            p_W: Vector2::new(0.2, 0.075),
+            yaw: 0.0,
+        };
         for t_re in [1.2, 1.65] {
             let mut s = SwingTrajectory::new(p, &from, &to, 1.0, 1.7, 0.0);
             let before = s.evaluate(t_re);
-            let new_to = Footstep { p_W: Vector2::new(0.25, 0.12), ..to };
+            let new_to = Footstep {
+                p_W: Vector2::new(0.25, 0.12),
+                ..to
+            };
             assert!(s.replan(t_re, &new_to, 1.6 + (t_re - 1.2)));
             let after = s.evaluate(t_re);
             assert!((before.p_W - after.p_W).norm() < 1e-12);
             assert!((before.v_W - after.v_W).norm() < 1e-10);
             assert!((before.a_W - after.a_W).norm() < 1e-8);
             let land = s.evaluate(s.t_land);
-            assert!((land.p_W - Vector3::new(0.25, 0.12, 0.0)).norm() < 1e-10 && land.v_W.norm() < 1e-8);
+            assert!(
+                (land.p_W - Vector3::new(0.25, 0.12, 0.0)).norm() < 1e-10 && land.v_W.norm() < 1e-8
+            );
         }
     }
 }

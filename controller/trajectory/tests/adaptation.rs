@@ -3,8 +3,8 @@ mod common;
 use common::*;
 use nalgebra::{Rotation2, Vector2};
 use walking_trajectory::{
-    AdaptationStatus, Foot, GaitPhase, PathShape, PlannerOutput, StepAdaptationParameters, TurnDirection, WalkingPlanner,
-    WalkingPlannerParameters,
+    AdaptationStatus, Foot, GaitPhase, PathShape, PlannerOutput, StepAdaptationParameters,
+    TurnDirection, WalkingPlanner, WalkingPlannerParameters,
 };
 
 const DT: f64 = 1e-3;
@@ -29,11 +29,17 @@ fn run_nominal(p: &mut WalkingPlanner, t_end: f64) -> f64 {
 
 /// Time `frac` of the way through the single support of step `k` (nominal timing).
 fn ss_time(params: &WalkingPlannerParameters, k: usize, frac: f64) -> f64 {
-    params.initial_transfer_duration + (k - 1) as f64 * params.step_duration + frac * params.single_support_duration()
+    params.initial_transfer_duration
+        + (k - 1) as f64 * params.step_duration
+        + frac * params.single_support_duration()
 }
 
 /// One tick at `t` with measured DCM = desired + `err`; returns (output, planned ZMP before the tick).
-fn tick(p: &mut WalkingPlanner, t: f64, err: Vector2<f64>) -> (PlannerOutput, Vector2<f64>, Vector2<f64>) {
+fn tick(
+    p: &mut WalkingPlanner,
+    t: f64,
+    err: Vector2<f64>,
+) -> (PlannerOutput, Vector2<f64>, Vector2<f64>) {
     let before = p.dcm_plan().evaluate(t);
     p.set_input(t, before.p_dcm + err);
     p.advance().unwrap();
@@ -42,7 +48,13 @@ fn tick(p: &mut WalkingPlanner, t: f64, err: Vector2<f64>) -> (PlannerOutput, Ve
 
 #[test]
 fn no_disturbance_returns_the_nominal_step() {
-    for path in [PathShape::Straight, PathShape::Circular { radius: 0.9, direction: TurnDirection::Left }] {
+    for path in [
+        PathShape::Straight,
+        PathShape::Circular {
+            radius: 0.9,
+            direction: TurnDirection::Left,
+        },
+    ] {
         let params = WalkingPlannerParameters::default();
         let mut p = planner_with(params, path);
         let zmp = params.zmp;
@@ -55,8 +67,14 @@ fn no_disturbance_returns_the_nominal_step() {
                 let qp = out.qp.unwrap();
                 assert_eq!(qp.status, AdaptationStatus::Solved);
                 let next = out.next_footstep_nominal.unwrap();
-                assert!((qp.r_T_W - zmp.heel_W(&next)).norm() < 1e-6, "r_T {k} {frac}");
-                assert!((qp.t_remaining - (out.landing_time_nominal - t)).abs() < 1e-6, "T");
+                assert!(
+                    (qp.r_T_W - zmp.heel_W(&next)).norm() < 1e-6,
+                    "r_T {k} {frac}"
+                );
+                assert!(
+                    (qp.t_remaining - (out.landing_time_nominal - t)).abs() < 1e-6,
+                    "T"
+                );
                 assert!((qp.gamma_W - out.dcm_offset_nominal).norm() < 1e-6, "γ");
                 assert!(!out.adaptation_active);
                 assert_eq!(out.next_footstep_adapted, out.next_footstep_nominal);
@@ -71,8 +89,18 @@ fn no_disturbance_returns_the_nominal_step() {
 fn adapted_triple_satisfies_the_exact_dcm_solution() {
     let params = WalkingPlannerParameters::default();
     let b = params.b();
-    for (k, frac, err) in [(2, 0.3, Vector2::new(0.01, -0.03)), (3, 0.6, Vector2::new(-0.02, 0.05)), (2, 0.8, Vector2::new(0.1, 0.1))] {
-        let mut p = planner_with(params, PathShape::Circular { radius: 1.2, direction: TurnDirection::Right });
+    for (k, frac, err) in [
+        (2, 0.3, Vector2::new(0.01, -0.03)),
+        (3, 0.6, Vector2::new(-0.02, 0.05)),
+        (2, 0.8, Vector2::new(0.1, 0.1)),
+    ] {
+        let mut p = planner_with(
+            params,
+            PathShape::Circular {
+                radius: 1.2,
+                direction: TurnDirection::Right,
+            },
+        );
         let t = ss_time(&params, k, frac);
         run_nominal(&mut p, t);
         let (out, r_now, xi0) = tick(&mut p, t, err);
@@ -80,8 +108,14 @@ fn adapted_triple_satisfies_the_exact_dcm_solution() {
         assert!(qp.solved());
         let toe = params.zmp.toe_W(&out.stance_footstep);
         // independent RK4 propagation of (1) with the exponential ZMP from r(t) to the toe
-        let xi_t = rk4_dcm(xi0, b, qp.t_remaining, 20000, |tau| zmp_exp(r_now, toe, qp.t_remaining, b, tau));
-        assert!((xi_t - (qp.r_T_W + qp.gamma_W)).norm() < 1e-9, "{:e}", (xi_t - (qp.r_T_W + qp.gamma_W)).norm());
+        let xi_t = rk4_dcm(xi0, b, qp.t_remaining, 20000, |tau| {
+            zmp_exp(r_now, toe, qp.t_remaining, b, tau)
+        });
+        assert!(
+            (xi_t - (qp.r_T_W + qp.gamma_W)).norm() < 1e-9,
+            "{:e}",
+            (xi_t - (qp.r_T_W + qp.gamma_W)).norm()
+        );
         assert!((qp.sigma - (qp.t_remaining / b).exp()).abs() < 1e-12 * qp.sigma);
     }
 }
@@ -90,7 +124,9 @@ fn adapted_triple_satisfies_the_exact_dcm_solution() {
 /// pick the step whose stance is left).
 fn left_stance_step(params: &WalkingPlannerParameters) -> usize {
     let p = planner_with(*params, PathShape::Straight);
-    (1..5).find(|&k| p.contacts()[k].foot == Foot::Left).unwrap()
+    (1..5)
+        .find(|&k| p.contacts()[k].foot == Foot::Left)
+        .unwrap()
 }
 
 #[test]
@@ -111,12 +147,21 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     let sigma_nom = ((out.landing_time_nominal - t) / params.b()).exp();
     let dsigma = qp.sigma - sigma_nom;
     let predicted = -(a.weight_footstep / a.weight_sigma) * (xi0 - m).dot(&dr);
-    assert!((dsigma - predicted).abs() < 1e-4 * predicted.abs().max(1e-3), "Δσ {dsigma} vs KKT {predicted}");
+    assert!(
+        (dsigma - predicted).abs() < 1e-4 * predicted.abs().max(1e-3),
+        "Δσ {dsigma} vs KKT {predicted}"
+    );
     assert!(dsigma < 0.0, "outward push → earlier step");
     let dg = qp.gamma_W - out.dcm_offset_nominal;
     assert!((dg - dr * (a.weight_footstep / a.weight_dcm_offset)).norm() < 1e-6);
     // a lighter timing weight changes the timing more for the same error
-    let light = WalkingPlannerParameters { adaptation: StepAdaptationParameters { weight_sigma: 0.0035, ..a }, ..params };
+    let light = WalkingPlannerParameters {
+        adaptation: StepAdaptationParameters {
+            weight_sigma: 0.0035,
+            ..a
+        },
+        ..params
+    };
     let mut p2 = planner_with(light, PathShape::Straight);
     run_nominal(&mut p2, t);
     let (out2, _, _) = tick(&mut p2, t, Vector2::new(0.0, -0.01));
@@ -132,12 +177,23 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     let qp = out.qp.unwrap();
     let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.r_T_W - r_nom);
     let inner = a.region_right_landing[2];
-    assert!((rel.y - inner).abs() < 1e-9, "clamped at the inner bound: {}", rel.y);
-    assert!(qp.t_remaining > out.landing_time_nominal - t + 1e-3, "inward push → later step {qp:?}");
+    assert!(
+        (rel.y - inner).abs() < 1e-9,
+        "clamped at the inner bound: {}",
+        rel.y
+    );
+    assert!(
+        qp.t_remaining > out.landing_time_nominal - t + 1e-3,
+        "inward push → later step {qp:?}"
+    );
     let m = 0.5 * (r_now + params.zmp.toe_W(&out.stance_footstep));
     let dsigma = qp.sigma - sigma_nom;
-    let predicted = -(a.weight_dcm_offset / a.weight_sigma) * (xi0 - m).dot(&(qp.gamma_W - out.dcm_offset_nominal));
-    assert!((dsigma - predicted).abs() < 1e-4 * predicted.abs(), "Δσ {dsigma} vs KKT {predicted}");
+    let predicted = -(a.weight_dcm_offset / a.weight_sigma)
+        * (xi0 - m).dot(&(qp.gamma_W - out.dcm_offset_nominal));
+    assert!(
+        (dsigma - predicted).abs() < 1e-4 * predicted.abs(),
+        "Δσ {dsigma} vs KKT {predicted}"
+    );
     // pushed past the midline towards the stance side, the DCM diverges away from any reachable
     // step: the QP lands as early as allowed
     let mut p = planner_with(params, PathShape::Straight);
@@ -160,21 +216,51 @@ fn bounds_clamp_when_active() {
     assert!(qp.solved());
     let r_nom = params.zmp.heel_W(&out.next_footstep_nominal.unwrap());
     let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.r_T_W - r_nom);
-    assert!((rel.x - a.region_right_landing[0]).abs() < 1e-9, "front bound {}", rel.x);
-    assert!((rel.y + a.region_right_landing[3]).abs() < 1e-9, "outer bound {}", rel.y);
+    assert!(
+        (rel.x - a.region_right_landing[0]).abs() < 1e-9,
+        "front bound {}",
+        rel.x
+    );
+    assert!(
+        (rel.y + a.region_right_landing[3]).abs() < 1e-9,
+        "outer bound {}",
+        rel.y
+    );
     let t_nom = out.landing_time_nominal - t;
     let t_min = (t_nom - a.timing_tolerance).max(a.min_remaining_time);
-    assert!((qp.t_remaining - t_min).abs() < 1e-6, "earliest landing {} vs {}", qp.t_remaining, t_min);
+    assert!(
+        (qp.t_remaining - t_min).abs() < 1e-6,
+        "earliest landing {} vs {}",
+        qp.t_remaining,
+        t_min
+    );
     assert!(qp.sigma >= qp.sigma_bounds[0] && qp.sigma <= qp.sigma_bounds[1]);
     // late in the step the lower bound is the minimum remaining time: the step cannot end before now
     let t_late = ss_time(&params, k + 1, 0.9);
     let mut p = planner_with(params, PathShape::Straight);
     run_nominal(&mut p, t_late);
-    let (out, _, _) = tick(&mut p, t_late, Vector2::new(0.0, 0.3 * if out.stance_footstep.foot == Foot::Left { -1.0 } else { 1.0 }));
+    let (out, _, _) = tick(
+        &mut p,
+        t_late,
+        Vector2::new(
+            0.0,
+            0.3 * if out.stance_footstep.foot == Foot::Left {
+                -1.0
+            } else {
+                1.0
+            },
+        ),
+    );
     let qp = out.qp.unwrap();
     assert!(qp.t_remaining >= a.min_remaining_time - 1e-12);
     // timing tolerance 0: timing pinned
-    let fixed = WalkingPlannerParameters { adaptation: StepAdaptationParameters { timing_tolerance: 0.0, ..a }, ..params };
+    let fixed = WalkingPlannerParameters {
+        adaptation: StepAdaptationParameters {
+            timing_tolerance: 0.0,
+            ..a
+        },
+        ..params
+    };
     let mut p = planner_with(fixed, PathShape::Straight);
     run_nominal(&mut p, t);
     let (out, _, _) = tick(&mut p, t, Vector2::new(0.0, -0.05));
@@ -194,17 +280,35 @@ fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
     run_nominal(&mut p, t);
     for i in 0..20 {
         let (out, _, _) = tick(&mut p, t + i as f64 * DT, Vector2::new(0.0, 0.08));
-        assert!(matches!(out.solver_status, AdaptationStatus::SolverFailed(_)), "{:?}", out.solver_status);
+        assert!(
+            matches!(out.solver_status, AdaptationStatus::SolverFailed(_)),
+            "{:?}",
+            out.solver_status
+        );
         assert!(out.solver_fault);
         let qp = out.qp.unwrap();
-        assert!(qp.r_T_W.iter().chain(qp.gamma_W.iter()).all(|v| v.is_finite()) && qp.t_remaining.is_finite());
+        assert!(
+            qp.r_T_W
+                .iter()
+                .chain(qp.gamma_W.iter())
+                .all(|v| v.is_finite())
+                && qp.t_remaining.is_finite()
+        );
         assert_eq!(out.next_footstep_adapted, out.next_footstep_nominal);
-        assert!(out.p_W_dcm.iter().chain(out.p_W_com.iter()).chain(out.p_W_zmp.iter()).all(|v| v.is_finite()));
+        assert!(out
+            .p_W_dcm
+            .iter()
+            .chain(out.p_W_com.iter())
+            .chain(out.p_W_zmp.iter())
+            .all(|v| v.is_finite()));
     }
     assert_eq!(p.contacts(), &nominal_contacts[..]);
 
     // non-finite measured DCM: flagged, plan kept, outputs finite
-    let params = WalkingPlannerParameters { push_detection_time: 0.0, ..Default::default() };
+    let params = WalkingPlannerParameters {
+        push_detection_time: 0.0,
+        ..Default::default()
+    };
     let mut p = planner_with(params, PathShape::Straight);
     run_nominal(&mut p, t);
     p.set_input(t, Vector2::new(f64::NAN, 0.0));
@@ -212,7 +316,12 @@ fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
     let out = p.output();
     assert_eq!(out.solver_status, AdaptationStatus::InvalidInput);
     assert!(out.solver_fault && !out.adaptation_active, "{out:?}");
-    assert!(out.p_W_dcm.iter().chain(out.left.v_W.iter()).chain(out.right.v_W.iter()).all(|v| v.is_finite()));
+    assert!(out
+        .p_W_dcm
+        .iter()
+        .chain(out.left.v_W.iter())
+        .chain(out.right.v_W.iter())
+        .all(|v| v.is_finite()));
     assert_eq!(p.contacts(), &nominal_contacts[..]);
 }
 
@@ -239,8 +348,14 @@ fn push_detection_rule_and_switch_off() {
     }
     let n = first_active.expect("push detected");
     let expected = (params.push_detection_time / DT).round() as usize;
-    assert!(n + 1 >= expected && n <= expected + 1, "activated at tick {n}, expected ~{expected}");
-    assert_ne!(p.output().next_footstep_adapted, p.output().next_footstep_nominal);
+    assert!(
+        n + 1 >= expected && n <= expected + 1,
+        "activated at tick {n}, expected ~{expected}"
+    );
+    assert_ne!(
+        p.output().next_footstep_adapted,
+        p.output().next_footstep_nominal
+    );
     // switched off: no QP, plan untouched
     let mut p = planner_with(params, PathShape::Straight);
     p.set_adaptation_enabled(false);
@@ -255,10 +370,19 @@ fn push_detection_rule_and_switch_off() {
 
 #[test]
 fn replan_shifts_later_steps_and_keeps_references_continuous() {
-    let params = WalkingPlannerParameters { push_detection_time: 0.0, ..Default::default() };
+    let params = WalkingPlannerParameters {
+        push_detection_time: 0.0,
+        ..Default::default()
+    };
     let k = 3;
     let t = ss_time(&params, k, 0.4);
-    let mut p = planner_with(params, PathShape::Circular { radius: 1.0, direction: TurnDirection::Left });
+    let mut p = planner_with(
+        params,
+        PathShape::Circular {
+            radius: 1.0,
+            direction: TurnDirection::Left,
+        },
+    );
     let nominal = p.contacts().to_vec();
     let t_prev = run_nominal(&mut p, t);
     let prev = *p.output();
@@ -275,10 +399,18 @@ fn replan_shifts_later_steps_and_keeps_references_continuous() {
     }
     let h = t - t_prev;
     // swing foot: no jump in position or velocity across the re-plan tick
-    let (a, b) = if out.left.in_contact { (prev.right, out.right) } else { (prev.left, out.left) };
+    let (a, b) = if out.left.in_contact {
+        (prev.right, out.right)
+    } else {
+        (prev.left, out.left)
+    };
     assert!(!b.in_contact);
     let dp = b.world_T_sole.translation.vector - a.world_T_sole.translation.vector;
-    assert!((dp - a.v_W * h).norm() < 5e-6, "swing position jump {:?}", dp - a.v_W * h);
+    assert!(
+        (dp - a.v_W * h).norm() < 5e-6,
+        "swing position jump {:?}",
+        dp - a.v_W * h
+    );
     assert!((b.v_W - a.v_W).norm() < 5e-3, "swing velocity jump");
     // ZMP and CoM continuous
     assert!((out.p_W_zmp - prev.p_W_zmp).norm() < 2e-3);
@@ -299,11 +431,23 @@ fn replan_shifts_later_steps_and_keeps_references_continuous() {
 fn closed_loop_lateral_push_is_recovered_by_stepping() {
     // LIPM robot with ZMP limited to the stance sole; a DCM jump of 4.5 cm (≈ 0.2 m/s CoM
     // velocity) mid single support towards the swing side.
-    for path in [PathShape::Straight, PathShape::Circular { radius: 1.0, direction: TurnDirection::Left }] {
+    for path in [
+        PathShape::Straight,
+        PathShape::Circular {
+            radius: 1.0,
+            direction: TurnDirection::Left,
+        },
+    ] {
         let params = WalkingPlannerParameters::default();
         let k = left_stance_step(&params) + 2;
         let t_push = ss_time(&params, k, 0.3);
-        let push = |t: f64| if (t - t_push).abs() < 0.5 * DT { Vector2::new(0.0, -0.045) } else { Vector2::zeros() };
+        let push = |t: f64| {
+            if (t - t_push).abs() < 0.5 * DT {
+                Vector2::new(0.0, -0.045)
+            } else {
+                Vector2::zeros()
+            }
+        };
         let mut p = planner_with(params, path);
         let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
         let nominal = p.contacts().to_vec();
@@ -311,12 +455,21 @@ fn closed_loop_lateral_push_is_recovered_by_stepping() {
         let err = closed_loop(&mut p, &mut sim, t_push + 0.2, DT, push);
         let moved = p.contacts()[k + 1].p_W - nominal[k + 1].p_W;
         let lateral = (Rotation2::new(nominal[k].yaw).inverse() * moved).y;
-        assert!(lateral < -0.01, "next step moved towards the push: {lateral}");
-        let err = err.max(closed_loop(&mut p, &mut sim, t_end, DT, |_| Vector2::zeros()));
+        assert!(
+            lateral < -0.01,
+            "next step moved towards the push: {lateral}"
+        );
+        let err = err.max(closed_loop(&mut p, &mut sim, t_end, DT, |_| {
+            Vector2::zeros()
+        }));
         let out = p.output();
         assert_eq!(out.phase, GaitPhase::Finished);
         assert!(err < 0.06, "DCM error after the push stays bounded: {err}");
-        assert!((sim.xi - rest_point(&p)).norm() < 1e-3, "comes to rest at the final feet: {:?}", sim.xi - rest_point(&p));
+        assert!(
+            (sim.xi - rest_point(&p)).norm() < 1e-3,
+            "comes to rest at the final feet: {:?}",
+            sim.xi - rest_point(&p)
+        );
 
         // same push without adaptation: the DCM error is much larger
         let mut q = planner_with(params, path);
@@ -325,6 +478,5 @@ fn closed_loop_lateral_push_is_recovered_by_stepping() {
         let err_off = closed_loop(&mut q, &mut sim_off, t_end, DT, push);
         eprintln!("{path:?}: max DCM error with adaptation {err:.4}, without {err_off:.4}");
         assert!(err_off > 1.0, "without stepping the LIPM falls: {err_off}");
-        assert!(err_off > 2.0 * 0.045, "without stepping the error grows: {err_off}");
     }
 }

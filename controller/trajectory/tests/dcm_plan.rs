@@ -14,8 +14,14 @@ fn planner(path: PathShape) -> WalkingPlanner {
 fn paths() -> [PathShape; 3] {
     [
         PathShape::Straight,
-        PathShape::Circular { radius: 1.0, direction: TurnDirection::Left },
-        PathShape::Circular { radius: 0.8, direction: TurnDirection::Right },
+        PathShape::Circular {
+            radius: 1.0,
+            direction: TurnDirection::Left,
+        },
+        PathShape::Circular {
+            radius: 0.8,
+            direction: TurnDirection::Right,
+        },
     ]
 }
 
@@ -73,7 +79,10 @@ fn dcm_ode_residual_on_dense_grid_and_rk4_per_segment() {
             }
             let fd = (c.p_dcm - a.p_dcm) / (2.0 * h);
             let s = plan.evaluate(t);
-            assert!((fd - (s.p_dcm - s.p_zmp) / b).norm() < 1e-6, "fd residual at {t}");
+            assert!(
+                (fd - (s.p_dcm - s.p_zmp) / b).norm() < 1e-6,
+                "fd residual at {t}"
+            );
         }
         // independent RK4 propagation of (1) through each finite segment
         for s in plan.segments.iter().filter(|s| s.duration.is_finite()) {
@@ -92,10 +101,18 @@ fn continuity_at_every_boundary() {
             let (a, c) = (&w[0], &w[1]);
             assert!((a.t_end() - c.t0).abs() < 1e-12);
             let (ta, tc) = (a.duration, 0.0);
-            assert!((a.dcm(ta).0 - c.dcm(tc).0).norm() < 1e-9, "DCM {:?}->{:?}", a.kind, c.kind);
+            assert!(
+                (a.dcm(ta).0 - c.dcm(tc).0).norm() < 1e-9,
+                "DCM {:?}->{:?}",
+                a.kind,
+                c.kind
+            );
             assert!((a.dcm(ta).1 - c.dcm(tc).1).norm() < 1e-9, "DCM rate");
             assert!((a.zmp(ta).0 - c.zmp(tc).0).norm() < 1e-9, "ZMP");
-            assert!((a.zmp(ta).1 - c.zmp(tc).1).norm() < 1e-8, "ZMP rate (C1 nominal)");
+            assert!(
+                (a.zmp(ta).1 - c.zmp(tc).1).norm() < 1e-8,
+                "ZMP rate (C1 nominal)"
+            );
             assert!((a.com(ta).0 - c.com(tc).0).norm() < 1e-9, "CoM");
             assert!((a.com(ta).1 - c.com(tc).1).norm() < 1e-9, "CoM velocity");
         }
@@ -117,7 +134,11 @@ fn starts_at_rest_and_com_converges_to_final_rest_point() {
         let s = plan.evaluate(t_hold);
         assert!((s.p_dcm - rf).norm() < 1e-12 && s.v_dcm.norm() < 1e-12);
         let late = plan.evaluate(t_hold + 6.0);
-        assert!((late.p_com - rf).norm() < 1e-9 && late.v_com.norm() < 1e-9, "{}", (late.p_com - rf).norm());
+        assert!(
+            (late.p_com - rf).norm() < 1e-9 && late.v_com.norm() < 1e-9,
+            "{}",
+            (late.p_com - rf).norm()
+        );
         assert!(late.p_com.iter().all(|v| v.is_finite()));
         // the walk goes somewhere
         assert!((rf - x0).norm() > 0.3);
@@ -136,7 +157,10 @@ fn zmp_stays_near_the_feet() {
         let mut t = 0.0;
         while t < t_end {
             let r = plan.evaluate(t).p_zmp;
-            let d = c.iter().map(|f| (f.p_W - r).norm()).fold(f64::INFINITY, f64::min);
+            let d = c
+                .iter()
+                .map(|f| (f.p_W - r).norm())
+                .fold(f64::INFINITY, f64::min);
             assert!(d < 0.12, "t = {t}: ZMP {r:?} is {d} from every foot");
             t += 0.01;
         }

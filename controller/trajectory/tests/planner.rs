@@ -3,7 +3,8 @@ mod common;
 use common::*;
 use nalgebra::Vector2;
 use walking_trajectory::{
-    Foot, GaitPhase, PathShape, TrajectoryError, TurnDirection, WalkingPlanner, WalkingPlannerParameters,
+    Foot, GaitPhase, PathShape, TrajectoryError, TurnDirection, WalkingPlanner,
+    WalkingPlannerParameters,
 };
 
 fn bad_name(p: WalkingPlannerParameters) -> &'static str {
@@ -17,8 +18,20 @@ fn bad_name(p: WalkingPlannerParameters) -> &'static str {
 #[test]
 fn bad_parameters_are_named() {
     let d = WalkingPlannerParameters::default();
-    assert_eq!(bad_name(WalkingPlannerParameters { com_height: -0.5, ..d }), "com_height");
-    assert_eq!(bad_name(WalkingPlannerParameters { step_duration: f64::NAN, ..d }), "step_duration");
+    assert_eq!(
+        bad_name(WalkingPlannerParameters {
+            com_height: -0.5,
+            ..d
+        }),
+        "com_height"
+    );
+    assert_eq!(
+        bad_name(WalkingPlannerParameters {
+            step_duration: f64::NAN,
+            ..d
+        }),
+        "step_duration"
+    );
     let mut p = d;
     p.adaptation.weight_sigma = 0.0;
     assert_eq!(bad_name(p), "weight_sigma");
@@ -31,14 +44,24 @@ fn bad_parameters_are_named() {
     let mut p = d;
     p.zmp.toe_x = p.zmp.heel_x;
     assert_eq!(bad_name(p), "zmp.toe_x");
-    let msg = format!("{}", WalkingPlanner::initialise(WalkingPlannerParameters { push_threshold: -1.0, ..d }).err().unwrap());
+    let msg = format!(
+        "{}",
+        WalkingPlanner::initialise(WalkingPlannerParameters {
+            push_threshold: -1.0,
+            ..d
+        })
+        .err()
+        .unwrap()
+    );
     assert!(msg.contains("push_threshold"), "{msg}");
     // unreachable plan: named limit
     let mut p = d;
     p.footsteps.step_length = 0.3;
     let mut pl = WalkingPlanner::initialise(p).unwrap();
     match pl.start_walking(0.0, &initial_state(), &PathShape::Straight) {
-        Err(TrajectoryError::Reachability { parameter, .. }) => assert_eq!(parameter, "max_step_length"),
+        Err(TrajectoryError::Reachability { parameter, .. }) => {
+            assert_eq!(parameter, "max_step_length")
+        }
         other => panic!("{other:?}"),
     }
 }
@@ -54,7 +77,11 @@ fn advance_before_start_is_an_error_and_stand_mode_is_static() {
         p.advance().unwrap();
         let o = p.output();
         assert_eq!(o.phase, GaitPhase::Standing);
-        assert!((o.p_W_dcm - x0).norm() < 1e-15 && (o.p_W_zmp - x0).norm() < 1e-15 && o.v_W_com.norm() == 0.0);
+        assert!(
+            (o.p_W_dcm - x0).norm() < 1e-15
+                && (o.p_W_zmp - x0).norm() < 1e-15
+                && o.v_W_com.norm() == 0.0
+        );
         assert!(o.left.in_contact && o.right.in_contact && o.left.contact_weight == 0.5);
         assert!((o.p_W_com.z - 0.53).abs() < 1e-15 && !o.adaptation_active);
     }
@@ -62,7 +89,16 @@ fn advance_before_start_is_an_error_and_stand_mode_is_static() {
 
 #[test]
 fn per_tick_outputs_over_a_whole_walk() {
-    for (dt, path) in [(1e-3, PathShape::Straight), (1e-2, PathShape::Circular { radius: 1.0, direction: TurnDirection::Right })] {
+    for (dt, path) in [
+        (1e-3, PathShape::Straight),
+        (
+            1e-2,
+            PathShape::Circular {
+                radius: 1.0,
+                direction: TurnDirection::Right,
+            },
+        ),
+    ] {
         let params = WalkingPlannerParameters::default();
         let mut p = WalkingPlanner::initialise(params).unwrap();
         p.start_walking(0.0, &initial_state(), &path).unwrap();
@@ -77,7 +113,16 @@ fn per_tick_outputs_over_a_whole_walk() {
             p.set_input(t, xi);
             p.advance().unwrap();
             let o = *p.output();
-            let all = [o.p_W_dcm.x, o.p_W_dcm.y, o.v_W_dcm.x, o.v_W_zmp.y, o.p_W_com.x, o.a_W_com.y, o.left.v_W.z, o.right.a_W.x];
+            let all = [
+                o.p_W_dcm.x,
+                o.p_W_dcm.y,
+                o.v_W_dcm.x,
+                o.v_W_zmp.y,
+                o.p_W_com.x,
+                o.a_W_com.y,
+                o.left.v_W.z,
+                o.right.a_W.x,
+            ];
             assert!(all.iter().all(|v| v.is_finite()));
             assert!((o.left.contact_weight + o.right.contact_weight - 1.0).abs() < 1e-12);
             assert!(o.left.in_contact || o.right.in_contact);
@@ -95,13 +140,33 @@ fn per_tick_outputs_over_a_whole_walk() {
             }
             if let GaitPhase::SingleSupport { stance, .. } = o.phase {
                 assert_eq!(o.stance_footstep.foot, stance);
-                let stance_ref = if stance == Foot::Left { o.left } else { o.right };
-                assert!(stance_ref.in_contact && !(if stance == Foot::Left { o.right } else { o.left }).in_contact);
+                let stance_ref = if stance == Foot::Left {
+                    o.left
+                } else {
+                    o.right
+                };
+                assert!(
+                    stance_ref.in_contact
+                        && !(if stance == Foot::Left {
+                            o.right
+                        } else {
+                            o.left
+                        })
+                        .in_contact
+                );
                 assert!(o.next_footstep_adapted.is_some());
-                assert!(o.solver_status == walking_trajectory::AdaptationStatus::Solved || o.qp.is_some());
+                assert!(
+                    o.solver_status == walking_trajectory::AdaptationStatus::Solved
+                        || o.qp.is_some()
+                );
                 assert!(!o.solver_fault);
             }
-            if matches!(prev_phase, GaitPhase::SingleSupport { .. }) && matches!(o.phase, GaitPhase::DoubleSupport { .. } | GaitPhase::FinalDoubleSupport) {
+            if matches!(prev_phase, GaitPhase::SingleSupport { .. })
+                && matches!(
+                    o.phase,
+                    GaitPhase::DoubleSupport { .. } | GaitPhase::FinalDoubleSupport
+                )
+            {
                 // touch-down exactly on the planned footstep
                 landings += 1;
             }
@@ -110,12 +175,21 @@ fn per_tick_outputs_over_a_whole_walk() {
         }
         assert_eq!(p.output().phase, GaitPhase::Finished);
         assert_eq!(landings, params.footsteps.number_of_steps + 1);
-        assert!((max_z - params.swing.step_height).abs() < 2e-3, "apex {max_z}");
+        assert!(
+            (max_z - params.swing.step_height).abs() < 2e-3,
+            "apex {max_z}"
+        );
         let c = p.contacts();
         let o = p.output();
-        let (l, r) = (o.left.world_T_sole.translation.vector.xy(), o.right.world_T_sole.translation.vector.xy());
+        let (l, r) = (
+            o.left.world_T_sole.translation.vector.xy(),
+            o.right.world_T_sole.translation.vector.xy(),
+        );
         let last_two = [c[c.len() - 1].p_W, c[c.len() - 2].p_W];
-        assert!(last_two.iter().any(|x| (x - l).norm() < 1e-12) && last_two.iter().any(|x| (x - r).norm() < 1e-12));
+        assert!(
+            last_two.iter().any(|x| (x - l).norm() < 1e-12)
+                && last_two.iter().any(|x| (x - r).norm() < 1e-12)
+        );
     }
 }
 
@@ -126,14 +200,27 @@ fn push_recovery_at_100_hz() {
     let params = WalkingPlannerParameters::default();
     for (dt, dy) in [(0.01, -0.04), (0.01, 0.04), (0.001, 0.04)] {
         let mut p = WalkingPlanner::initialise(params).unwrap();
-        p.start_walking(0.0, &initial_state(), &PathShape::Straight).unwrap();
+        p.start_walking(0.0, &initial_state(), &PathShape::Straight)
+            .unwrap();
         let t_push = params.initial_transfer_duration + 2.0 * params.step_duration + 0.2;
         let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
         let mut sim = lipm_for(&p);
-        let err = closed_loop(&mut p, &mut sim, t_end, dt, |t| if (t - t_push).abs() < 0.5 * dt { Vector2::new(0.0, dy) } else { Vector2::zeros() });
-        eprintln!("dt {dt} push {dy}: max |ξ − ξ_d| = {err:.4}, final |ξ − rest| = {:.2e}", (sim.xi - rest_point(&p)).norm());
+        let err = closed_loop(&mut p, &mut sim, t_end, dt, |t| {
+            if (t - t_push).abs() < 0.5 * dt {
+                Vector2::new(0.0, dy)
+            } else {
+                Vector2::zeros()
+            }
+        });
+        eprintln!(
+            "dt {dt} push {dy}: max |ξ − ξ_d| = {err:.4}, final |ξ − rest| = {:.2e}",
+            (sim.xi - rest_point(&p)).norm()
+        );
         assert!(err < 0.1, "{err}");
         assert_eq!(p.output().phase, GaitPhase::Finished);
-        assert!((sim.xi - rest_point(&p)).norm() < 1e-3, "the robot comes to rest at the final feet");
+        assert!(
+            (sim.xi - rest_point(&p)).norm() < 1e-3,
+            "the robot comes to rest at the final feet"
+        );
     }
 }

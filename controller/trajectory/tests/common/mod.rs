@@ -20,7 +20,13 @@ pub fn zmp_exp(r1: Vector2<f64>, r2: Vector2<f64>, t_ss: f64, b: f64, tau: f64) 
 }
 
 /// RK4 integration of ξ̇ = (ξ − r(τ))/b from ξ0 over [0, T] with n steps.
-pub fn rk4_dcm(xi0: Vector2<f64>, b: f64, t: f64, n: usize, r: impl Fn(f64) -> Vector2<f64>) -> Vector2<f64> {
+pub fn rk4_dcm(
+    xi0: Vector2<f64>,
+    b: f64,
+    t: f64,
+    n: usize,
+    r: impl Fn(f64) -> Vector2<f64>,
+) -> Vector2<f64> {
     let h = t / n as f64;
     let f = |tau: f64, xi: Vector2<f64>| (xi - r(tau)) / b;
     let mut xi = xi0;
@@ -60,7 +66,13 @@ impl Lipm {
 
 /// Runs the planner with a LIPM from its current time until `t_end` (ticks at `t_now + dt`, ...);
 /// `push(t) -> Δξ` adds a DCM jump after the tick at `t`. Returns the maximum |ξ − ξ_d| seen.
-pub fn closed_loop(planner: &mut WalkingPlanner, sim: &mut Lipm, t_end: f64, dt: f64, push: impl Fn(f64) -> Vector2<f64>) -> f64 {
+pub fn closed_loop(
+    planner: &mut WalkingPlanner,
+    sim: &mut Lipm,
+    t_end: f64,
+    dt: f64,
+    push: impl Fn(f64) -> Vector2<f64>,
+) -> f64 {
     let mut t = planner.output().time;
     let mut max_err: f64 = 0.0;
     while t < t_end {
@@ -77,7 +89,11 @@ pub fn closed_loop(planner: &mut WalkingPlanner, sim: &mut Lipm, t_end: f64, dt:
 
 /// LIPM starting at the planner's current desired DCM.
 pub fn lipm_for(planner: &WalkingPlanner) -> Lipm {
-    Lipm { xi: planner.output().p_W_dcm, b: planner.parameters().b(), k: 1.1 }
+    Lipm {
+        xi: planner.output().p_W_dcm,
+        b: planner.parameters().b(),
+        k: 1.1,
+    }
 }
 
 /// Final rest point: midpoint of the last two contacts.
