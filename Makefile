@@ -76,3 +76,23 @@ fuzz: setup
 clean:
 	cargo clean
 	rm -rf $(BUILD)
+
+# FMI 2.0 Co-Simulation FMU of the walking controller: target/fmu/WalkingController.fmu
+# (modelDescription.xml generated from fmu/src/variables.rs, binaries/linux64, resources/model.urdf),
+# and the same binary as FMI 3.0 Co-Simulation: target/fmu/WalkingController3.fmu.
+FMU_DIR := target/fmu
+FMU := $(FMU_DIR)/WalkingController.fmu
+.PHONY: fmu
+fmu: setup
+	cargo build $(CARGO_FLAGS) -p walking_controller_fmu --lib --bin fmu-model-description
+	@mkdir -p $(FMU_DIR)
+	target/release/fmu-model-description $(FMU_DIR)/modelDescription.xml
+	$(PY) fmu/package_fmu.py --model-description $(FMU_DIR)/modelDescription.xml \
+	  --binary target/release/libwalking_controller_fmu.so \
+	  --urdf "$$(target/release/fmu-model-description --urdf)" --out $(FMU)
+	$(VENV)/bin/fmpy validate $(FMU)
+	target/release/fmu-model-description --fmi3 $(FMU_DIR)/modelDescription3.xml
+	$(PY) fmu/package_fmu.py --fmi3 --model-description $(FMU_DIR)/modelDescription3.xml \
+	  --binary target/release/libwalking_controller_fmu.so \
+	  --urdf "$$(target/release/fmu-model-description --urdf)" --out $(FMU_DIR)/WalkingController3.fmu
+	$(VENV)/bin/fmpy validate $(FMU_DIR)/WalkingController3.fmu

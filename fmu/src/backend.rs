@@ -10,6 +10,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 /// A footprint on the ground, world frame (`walking.footstep_t`).
+#[allow(non_snake_case)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Footstep {
     /// 0 = left, 1 = right (`footstep_t.LEFT` / `RIGHT`).
@@ -129,8 +130,8 @@ pub enum BackendError {
     /// fmi2Discard + terminated (fmpy stops cleanly).
     #[error(
         "no answer from the simulator node on LCM URL {url} (channel `{channel}`) within {waited:?}: \
-         start it with `target/release/icub-dynamics --url '{url}' --prefix '{prefix}'` \
-         (lockstep mode) before initialising the FMU"
+         is it running? Start it (lockstep mode) with \
+         `target/release/icub-dynamics --url '{url}' --prefix '{prefix}'`"
     )]
     SimulatorTimeout { url: String, channel: String, prefix: String, waited: Duration },
     /// Any other failure of the controller or the node (message from its error type).
@@ -158,7 +159,7 @@ pub trait CoSimulation: Send {
 }
 
 /// Creates a backend for each new (or reset) instance.
-pub type BackendFactory = fn() -> Box<dyn CoSimulation>;
+pub type BackendFactory = std::sync::Arc<dyn Fn() -> Box<dyn CoSimulation> + Send + Sync>;
 
 /// The backend of builds without the controller: every initialisation fails with the reason.
 #[derive(Default)]

@@ -4,7 +4,7 @@
 //! forwards to [`Instance`]. Functions of capabilities the FMU does not declare (FMU state,
 //! directional derivatives, input/output derivatives, asynchronous steps) return fmi2Error with a
 //! logged reason.
-#![allow(non_camel_case_types, non_snake_case, clippy::missing_safety_doc)]
+#![allow(non_camel_case_types, non_snake_case, non_upper_case_globals, clippy::missing_safety_doc)]
 
 use std::any::Any;
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
@@ -60,6 +60,7 @@ struct Component {
     instance: Instance,
 }
 
+#[cfg(test)]
 const OK: fmi2Status = Status::Ok as fmi2Status;
 const ERROR: fmi2Status = Status::Error as fmi2Status;
 
@@ -82,6 +83,24 @@ struct CLogger {
 // the importer calls the FMU on (FMI: one instance is used by one thread at a time).
 unsafe impl Send for CLogger {}
 
+impl CLogger {
+    fn call(&self, status: Status, category: &str, message: &str) {
+        let category = to_cstring(category);
+        let message = to_cstring(message);
+        // SAFETY: the importer's logger, with NUL-terminated strings valid for the call.
+        unsafe {
+            (self.logger)(
+                self.env,
+                self.instance_name.as_ptr(),
+                status as fmi2Status,
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                message.as_ptr(),
+            )
+        }
+    }
+}
+
 fn to_cstring(text: &str) -> CString {
     CString::new(text.replace('\0', "\u{FFFD}")).unwrap_or_default()
 }
@@ -90,21 +109,7 @@ fn log_sink(functions: Option<&fmi2CallbackFunctions>, instance_name: &str) -> L
     match functions.and_then(|f| f.logger.map(|l| (l, f.componentEnvironment))) {
         Some((logger, env)) => {
             let sink = CLogger { logger, env, instance_name: to_cstring(instance_name) };
-            Box::new(move |status: Status, category: &str, message: &str| {
-                let category = to_cstring(category);
-                let message = to_cstring(message);
-                // SAFETY: the importer's logger, with NUL-terminated strings valid for the call.
-                unsafe {
-                    (sink.logger)(
-                        sink.env,
-                        sink.instance_name.as_ptr(),
-                        status as fmi2Status,
-                        category.as_ptr(),
-                        c"%s".as_ptr(),
-                        message.as_ptr(),
-                    )
-                }
-            })
+            Box::new(move |status: Status, category: &str, message: &str| sink.call(status, category, message))
         }
         None => Box::new(|_: Status, _: &str, _: &str| {}),
     }
@@ -137,7 +142,7 @@ pub unsafe fn instantiate_with(
         let functions = functions.as_ref().copied();
         let name = str_arg(instanceName).unwrap_or("");
         let mut log = log_sink(functions.as_ref(), name);
-        let mut fail = |log: &mut LogSink, msg: &str| {
+        let fail = |log: &mut LogSink, msg: &str| {
             log(Status::Error, "logStatusError", msg);
             std::ptr::null_mut()
         };
@@ -249,7 +254,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
-    instantiate_with(crate::default_backend, instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, loggingOn)
+    instantiate_with(std::sync::Arc::new(crate::default_backend), instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, loggingOn)
 }
 
 /// Stops the backend (its LCM threads are joined) before returning.

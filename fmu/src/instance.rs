@@ -185,26 +185,39 @@ impl Instance {
         log: LogSink,
         factory: BackendFactory,
     ) -> Result<Self, (LogSink, String)> {
-        if name.is_empty() {
-            return Err((log, "fmi2Instantiate: instanceName is empty".to_owned()));
-        }
-        if fmu_guid != guid() {
-            return Err((
-                log,
-                format!("fmi2Instantiate: GUID `{fmu_guid}` does not match this binary's modelDescription GUID `{}`", guid()),
-            ));
-        }
-        let mut warning = None;
         let resources = match resource_location {
-            None | Some("") => {
-                warning = Some("no fmuResourceLocation given: the controller locates the URDF itself ($ICUB_URDF or the venv)".to_owned());
-                None
-            }
+            None | Some("") => None,
             Some(uri) => match resource_path(uri) {
                 Ok(p) => Some(p),
                 Err(e) => return Err((log, format!("fmi2Instantiate: {e}"))),
             },
         };
+        Self::create(name, fmu_guid, guid(), resources, logging_on, log, factory)
+    }
+
+    /// Instantiation common to FMI 2 and 3: checks the importer's `token` against `expected`
+    /// (GUID / instantiationToken of the matching model description).
+    pub fn create(
+        name: &str,
+        token: &str,
+        expected: &str,
+        resources: Option<PathBuf>,
+        logging_on: bool,
+        log: LogSink,
+        factory: BackendFactory,
+    ) -> Result<Self, (LogSink, String)> {
+        if name.is_empty() {
+            return Err((log, "fmi2Instantiate: instanceName is empty".to_owned()));
+        }
+        if token != expected {
+            return Err((
+                log,
+                format!("fmi2Instantiate: GUID `{token}` does not match this binary's modelDescription GUID `{expected}`"),
+            ));
+        }
+        let warning = resources
+            .is_none()
+            .then(|| "no resource location given: the controller locates the URDF itself ($ICUB_URDF or the venv)".to_owned());
         let mut inst = Self {
             name: name.to_owned(),
             state: State::Instantiated,
@@ -379,42 +392,50 @@ impl Instance {
     }
 
     /// Checks every parameter against its rule and builds the backend's parameters.
-    /// Err names the first bad parameter.
+    /// Err names every bad parameter.
     pub fn parameters(&self) -> Result<Parameters, String> {
         let mut config = Vec::new();
+        let mut errors = Vec::new();
         for (v, value) in VARIABLES.iter().zip(&self.values) {
-            let bad = |reason: String| format!("invalid parameter `{}`: {reason}", v.name);
+            let mut bad = |reason: String| errors.push(format!("invalid parameter `{}`: {reason}", v.name));
             match (v.kind, value) {
-                (Kind::RealParameter { check, config_key, .. }, Value::Real(x)) => {
-                    check_real(*x, check).map_err(bad)?;
-                    if let Some(key) = config_key {
-                        config.push((key, ConfigValue::Real(*x)));
+                (Kind::RealParameter { check, config_key, .. }, Value::Real(x)) => match check_real(*x, check) {
+                    Err(e) => bad(e),
+                    Ok(()) => {
+                        if let Some(key) = config_key {
+                            config.push((key, ConfigValue::Real(*x)));
+                        }
                     }
-                }
-                (Kind::IntegerParameter { check, config_key, .. }, Value::Integer(x)) => {
-                    check_integer(*x, check).map_err(bad)?;
-                    if let Some(key) = config_key {
-                        config.push((key, ConfigValue::Integer(*x)));
+                },
+                (Kind::IntegerParameter { check, config_key, .. }, Value::Integer(x)) => match check_integer(*x, check) {
+                    Err(e) => bad(e),
+                    Ok(()) => {
+                        if let Some(key) = config_key {
+                            config.push((key, ConfigValue::Integer(*x)));
+                        }
                     }
-                }
+                },
                 (Kind::BooleanParameter { config_key: Some(key), .. }, Value::Boolean(b)) => {
                     config.push((key, ConfigValue::Boolean(*b)));
                 }
-                (Kind::StringParameter { check, config_key, .. }, Value::String(s)) => {
-                    let s = s.to_str().map_err(|_| bad("not UTF-8".to_owned()))?;
-                    if check == Check::NonEmpty && s.trim().is_empty() {
-                        return Err(bad("is empty".to_owned()));
+                (Kind::StringParameter { check, config_key, .. }, Value::String(s)) => match s.to_str() {
+                    Err(_) => bad("is not UTF-8".to_owned()),
+                    Ok(s) if check == Check::NonEmpty && s.trim().is_empty() => bad("is empty".to_owned()),
+                    Ok(s) => {
+                        if let Some(key) = config_key {
+                            config.push((key, ConfigValue::String(s.to_owned())));
+                        }
                     }
-                    if let Some(key) = config_key {
-                        config.push((key, ConfigValue::String(s.to_owned())));
-                    }
-                }
+                },
                 (Kind::EnumParameter { ty, .. }, Value::Integer(x)) if !ty.contains(*x) => {
                     let items: Vec<String> = ty.items.iter().map(|(n, v, _)| format!("{v} = {n}")).collect();
-                    return Err(bad(format!("{x} is not an item of {} ({})", ty.name, items.join(", "))));
+                    bad(format!("{x} is not an item of {} ({})", ty.name, items.join(", ")));
                 }
                 _ => {}
             }
+        }
+        if !errors.is_empty() {
+            return Err(errors.join("; "));
         }
         let path = if self.integer_named(names::PATH) == PATH_CIRCLE {
             PathParameter::Circle {

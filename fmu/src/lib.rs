@@ -21,6 +21,7 @@ pub mod backend;
 #[cfg(feature = "controller")]
 pub mod controller_backend;
 pub mod fmi2;
+pub mod fmi3;
 pub mod instance;
 pub mod model_description;
 pub mod variables;

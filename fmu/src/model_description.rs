@@ -161,6 +161,97 @@ fn write_xml(guid: &str) -> String {
     x
 }
 
+/// FMI 3.0 value reference of the independent variable `time` (only in the FMI 3 description).
+pub const FMI3_TIME_VR: u32 = VARIABLES.len() as u32;
+
+/// The FMI 3.0 element of a variable (`<Float64 name=... />`).
+fn fmi3_element(vr: usize, v: &Variable) -> String {
+    let head = |tag: &str| {
+        let initial = initial(v).map(|i| format!(" initial=\"{i}\"")).unwrap_or_default();
+        format!(
+            "<{tag} name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}",
+            escape(v.name),
+            escape(v.description),
+            causality(v),
+            variability(v)
+        )
+    };
+    let unit = if v.unit.is_empty() { String::new() } else { format!(" unit=\"{}\"", escape(v.unit)) };
+    match v.kind {
+        Kind::RealParameter { start, check, .. } => format!("{}{unit} start=\"{start}\"{}/>", head("Float64"), range_attributes(check)),
+        Kind::IntegerParameter { start, check, .. } => format!("{} start=\"{start}\"{}/>", head("Int32"), range_attributes(check)),
+        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => format!("{} start=\"{start}\"/>", head("Boolean")),
+        Kind::StringParameter { start, .. } => format!("{}>\n      <Start value=\"{}\"/>\n    </String>", head("String"), escape(start)),
+        Kind::EnumParameter { ty, start } => format!("{} declaredType=\"{}\" start=\"{start}\"/>", head("Enumeration"), ty.name),
+        Kind::RealOutput(_) => format!("{}{unit}/>", head("Float64")),
+        Kind::IntegerOutput(_) => format!("{}/>", head("Int32")),
+        Kind::BooleanOutput(_) => format!("{}/>", head("Boolean")),
+        Kind::EnumOutput { ty, .. } => format!("{} declaredType=\"{}\"/>", head("Enumeration"), ty.name),
+        Kind::IntegerConstant(value) => format!("{} start=\"{value}\"/>", head("Int32")),
+    }
+}
+
+fn write_xml3(token: &str) -> String {
+    let mut x = String::with_capacity(32 * 1024);
+    let (t0, t1, h) = DEFAULT_EXPERIMENT;
+    let _ = write!(
+        x,
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
+         <fmiModelDescription fmiVersion=\"3.0\" modelName=\"{MODEL_IDENTIFIER}\" instantiationToken=\"{token}\"\n  \
+         description=\"Layered DCM walking controller of the iCub with step position and timing adaptation, \
+         in lockstep over LCM with the icub-dynamics simulator node\"\n  \
+         generationTool=\"walking_controller_fmu {}\" variableNamingConvention=\"structured\">\n",
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        x,
+        "  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" needsExecutionTool=\"false\" \
+         canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\" \
+         providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\" \
+         canHandleVariableCommunicationStepSize=\"true\" maxOutputDerivativeOrder=\"0\" providesIntermediateUpdate=\"false\" \
+         mightReturnEarlyFromDoStep=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"/>"
+    );
+    x.push_str("  <UnitDefinitions>\n");
+    for (name, exponents) in &UNITS {
+        if exponents.is_empty() {
+            let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(name));
+        } else {
+            let attrs: String = exponents.iter().map(|(b, e)| format!(" {b}=\"{e}\"")).collect();
+            let _ = writeln!(x, "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>", escape(name));
+        }
+    }
+    x.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
+    for e in &ENUMERATIONS {
+        let _ = writeln!(x, "    <EnumerationType name=\"{}\" description=\"{}\">", e.name, escape(e.description));
+        for (name, value, description) in e.items {
+            let _ = writeln!(x, "      <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>", escape(description));
+        }
+        x.push_str("    </EnumerationType>\n");
+    }
+    x.push_str("  </TypeDefinitions>\n  <LogCategories>\n");
+    for (name, description) in &LOG_CATEGORIES {
+        let _ = writeln!(x, "    <Category name=\"{name}\" description=\"{}\"/>", escape(description));
+    }
+    let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
+    x.push_str("  <ModelVariables>\n");
+    let _ = writeln!(
+        x,
+        "    <Float64 name=\"time\" valueReference=\"{FMI3_TIME_VR}\" description=\"Simulation time (FMU communication time)\" causality=\"independent\" variability=\"continuous\" unit=\"s\"/>"
+    );
+    for (vr, v) in VARIABLES.iter().enumerate() {
+        let _ = writeln!(x, "    {}", fmi3_element(vr, v));
+    }
+    x.push_str("  </ModelVariables>\n  <ModelStructure>\n");
+    for i in output_indices() {
+        let _ = writeln!(x, "    <Output valueReference=\"{}\"/>", i - 1);
+    }
+    for i in initial_unknown_indices() {
+        let _ = writeln!(x, "    <InitialUnknown valueReference=\"{}\"/>", i - 1);
+    }
+    x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
+    x
+}
+
 /// 1-based `ModelVariables` indices of the outputs (ModelStructure/Outputs).
 pub fn output_indices() -> Vec<usize> {
     VARIABLES.iter().enumerate().filter(|(_, v)| v.causality() == Causality::Output).map(|(i, _)| i + 1).collect()
@@ -191,6 +282,8 @@ fn format_guid(h: u128) -> String {
 struct Generated {
     guid: String,
     xml: String,
+    token3: String,
+    xml3: String,
 }
 
 fn generated() -> &'static Generated {
@@ -198,8 +291,20 @@ fn generated() -> &'static Generated {
     GENERATED.get_or_init(|| {
         let guid = format_guid(fnv1a_128(write_xml("").as_bytes()));
         let xml = write_xml(&guid);
-        Generated { guid, xml }
+        let token3 = format_guid(fnv1a_128(write_xml3("").as_bytes()));
+        let xml3 = write_xml3(&token3);
+        Generated { guid, xml, token3, xml3 }
     })
+}
+
+/// The instantiationToken of the FMI 3.0 model description.
+pub fn instantiation_token() -> &'static str {
+    &generated().token3
+}
+
+/// The complete FMI 3.0 `modelDescription.xml` (same variables, value references and rules).
+pub fn model_description_xml_fmi3() -> &'static str {
+    &generated().xml3
 }
 
 /// The GUID of this build's model description.

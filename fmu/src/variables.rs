@@ -199,9 +199,9 @@ const fn real_out(name: &'static str, unit: &'static str, description: &'static 
     var(name, unit, description, Kind::RealOutput(get))
 }
 
-/// The variables, in value-reference order. Start values of the gait, adaptation and gains follow
-/// /work/shared/reference/anchor-parameters.md (robotology walking-controllers, iCub).
-pub static VARIABLES: [Variable; 56] = [
+/// The variables, in value-reference order. Start values of parameters with a config key are
+/// `walking_controller::ControllerConfig::default()` (checked by a test of the controller backend).
+pub static VARIABLES: [Variable; 57] = [
     // --- parameters: FMU / LCM ---
     var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
         Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
@@ -211,34 +211,34 @@ pub static VARIABLES: [Variable; 56] = [
         Kind::RealParameter { start: 5.0, check: Check::Positive, config_key: None }),
     real_param(names::CONTROL_PERIOD, "s", 0.001, Check::Positive, "Controller period: one lockstep tick per period"),
     // --- parameters: nominal gait ---
-    real_param("gait.step_length", "m", 0.1, Check::NonNegative, "Nominal step length (forward displacement of one footstep)"),
+    real_param("gait.step_length", "m", 0.12, Check::NonNegative, "Nominal step length: centre-line advance per step (stride = 2x), at most 0.16 m"),
     real_param("gait.step_width", "m", 0.15, Check::Positive, "Nominal lateral distance between the feet"),
-    real_param("gait.step_duration", "s", 1.2, Check::Positive, "Nominal duration of one step (single + double support)"),
-    real_param("gait.double_support_share", "1", 0.2, Check::Fraction, "Share of the step duration spent in double support"),
+    real_param("gait.step_duration", "s", 0.8, Check::Positive, "Nominal duration of one step (single + double support)"),
+    real_param("gait.double_support_share", "1", 0.3, Check::Fraction, "Share of the step duration spent in double support"),
     var(names::PATH, "", "Walking path", Kind::EnumParameter { ty: &PATH_TYPE, start: PATH_STRAIGHT }),
     var(names::CIRCLE_RADIUS, "m", "Radius of the circular path (gait.path = circle), sole midpoint",
         Kind::RealParameter { start: 1.0, check: Check::Positive, config_key: None }),
     var(names::TURN_LEFT, "", "Circular path turns left (true) or right (false)",
         Kind::BooleanParameter { start: true, config_key: None }),
-    var("gait.num_steps", "", "Number of footsteps of the walk",
-        Kind::IntegerParameter { start: 10, check: Check::AtLeast(1), config_key: Some("gait.num_steps") }),
+    var("gait.num_steps", "", "Number of steps of the path (the planner adds a closing step)",
+        Kind::IntegerParameter { start: 12, check: Check::AtLeast(1), config_key: Some("gait.num_steps") }),
     // --- parameters: step adaptation ---
     var("adaptation.enabled", "", "Build the step adaptation (footstep position and timing QP); the input adaptation_enable switches it at run time",
         Kind::BooleanParameter { start: true, config_key: Some("adaptation.enabled") }),
-    real_param("adaptation.weight_footstep", "1", 1.0, Check::NonNegative, "Adaptation QP weight on the footstep position deviation from nominal"),
-    real_param("adaptation.weight_dcm_offset", "1", 100.0, Check::NonNegative, "Adaptation QP weight on the DCM offset deviation from nominal"),
-    real_param("adaptation.weight_sigma", "1", 0.035, Check::NonNegative, "Adaptation QP weight on sigma = exp(omega T) deviation from nominal (step timing)"),
+    real_param("adaptation.weight_footstep", "1/m2", 1.0, Check::NonNegative, "Adaptation QP weight alpha1 on the footstep position deviation from nominal (paper eq. 10)"),
+    real_param("adaptation.weight_dcm_offset", "1/m2", 100.0, Check::NonNegative, "Adaptation QP weight alpha2 on the DCM offset deviation from nominal"),
+    real_param("adaptation.weight_sigma", "1", 0.035, Check::NonNegative, "Adaptation QP weight alpha3 on sigma = exp(omega T) deviation from nominal (step timing)"),
     // --- parameters: gains ---
-    real_param("gains.k_dcm", "1", 1.1, Check::Positive, "DCM controller gain: ZMP_d = xi_d - xi_dot_d/omega - k_dcm (xi_d - xi)"),
-    real_param("gains.k_zmp", "1/s", 3.5, Check::NonNegative, "ZMP-CoM controller ZMP error gain"),
-    real_param("gains.k_com", "1/s", 10.0, Check::NonNegative, "ZMP-CoM controller CoM error gain"),
+    real_param("gains.k_dcm", "1", 1.6, Check::Positive, "DCM feedback gain (> 1)"),
+    real_param("gains.k_zmp", "1/s", 3.0, Check::NonNegative, "ZMP-CoM controller: integral ZMP feedback gain"),
+    real_param("gains.k_com", "1", 0.3, Check::NonNegative, "ZMP-CoM controller: CoM error to ZMP gain"),
     // --- inputs ---
     var(names::WALK, "", "Walk (true) or stop and stand (false)", Kind::BooleanInput { start: true }),
     var(names::ADAPTATION_ENABLE, "", "Step adaptation allowed at run time (needs adaptation.enabled)",
         Kind::BooleanInput { start: true }),
     // --- outputs ---
-    real_out("time", "s", "Simulation time of the last controller tick", |o| o.time),
-    var("tick", "", "Tick of the last controller tick", Kind::IntegerOutput(|o| o.tick.clamp(i32::MIN.into(), i32::MAX.into()) as i32)),
+    real_out("sim_time", "s", "Simulation time of the robot state answered by the last tick (the FMU time minus one control period)", |o| o.time),
+    var("tick", "", "Simulator tick of the robot state answered by the last tick", Kind::IntegerOutput(|o| o.tick.clamp(i32::MIN.into(), i32::MAX.into()) as i32)),
     real_out("dcm.measured.x", "m", "Measured DCM x, world frame", |o| o.xi_W_measured[0]),
     real_out("dcm.measured.y", "m", "Measured DCM y, world frame", |o| o.xi_W_measured[1]),
     real_out("dcm.desired.x", "m", "Desired DCM x, world frame", |o| o.xi_W_desired[0]),
@@ -291,11 +291,12 @@ pub fn variable(vr: ValueReference) -> Option<&'static Variable> {
 }
 
 /// Unit definitions: (name, SI base-unit exponents as (attribute, exponent)).
-pub static UNITS: [(&str, &[(&str, i32)]); 5] = [
+pub static UNITS: [(&str, &[(&str, i32)]); 6] = [
     ("m", &[("m", 1)]),
     ("s", &[("s", 1)]),
     ("rad", &[("rad", 1)]),
     ("1/s", &[("s", -1)]),
+    ("1/m2", &[("m", -2)]),
     ("1", &[]),
 ];
 

@@ -1,6 +1,6 @@
 //! One whole-body QP tick (assemble + clarabel data update + solve) at iCub size:
 //! nv = 29, n = 23, both feet in contact, random but consistent data (tests/support).
-//! Criterion reports the mean/median; the median and p99 over `SAMPLES` single ticks are printed
+//! Criterion reports the mean/median; the median and p99 over `WBC_BENCH_SAMPLES` (default 5000) single ticks are printed
 //! by `percentiles` (criterion does not report p99).
 
 #[path = "../tests/support/mod.rs"]
@@ -10,14 +10,18 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, Criterion};
-use walking_control::{WbcStatus, WholeBodyQp};
+use walking_control::{QpFormulation, WbcStatus, WholeBodyQp};
 
 const N: usize = 23;
-const SAMPLES: usize = 5000;
+fn sample_count() -> usize {
+    std::env::var("WBC_BENCH_SAMPLES").ok().and_then(|s| s.parse().ok()).unwrap_or(5000)
+}
 
-fn setup(seed: u8, contact: [bool; 2]) -> WholeBodyQp {
+fn setup(seed: u8, contact: [bool; 2], formulation: QpFormulation) -> WholeBodyQp {
     let pb = support::problem(seed, N, contact);
-    let mut qp = WholeBodyQp::initialise(pb.params).unwrap();
+    let mut params = pb.params;
+    params.formulation = formulation;
+    let mut qp = WholeBodyQp::initialise(params).unwrap();
     qp.inputs_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
@@ -25,15 +29,22 @@ fn setup(seed: u8, contact: [bool; 2]) -> WholeBodyQp {
 }
 
 fn bench(c: &mut Criterion) {
-    let mut qp = setup(1, [true, true]);
+    let mut qp = setup(1, [true, true], QpFormulation::NullSpace);
     c.bench_function("wbc_tick_icub_double_support", |b| {
         b.iter(|| {
             qp.advance().unwrap();
             black_box(qp.outputs().joint_torques[0])
         })
     });
-    let mut qp = setup(2, [true, false]);
+    let mut qp = setup(2, [true, false], QpFormulation::NullSpace);
     c.bench_function("wbc_tick_icub_single_support", |b| {
+        b.iter(|| {
+            qp.advance().unwrap();
+            black_box(qp.outputs().joint_torques[0])
+        })
+    });
+    let mut qp = setup(1, [true, true], QpFormulation::Full);
+    c.bench_function("wbc_tick_icub_double_support_full_formulation", |b| {
         b.iter(|| {
             qp.advance().unwrap();
             black_box(qp.outputs().joint_torques[0])
@@ -42,18 +53,20 @@ fn bench(c: &mut Criterion) {
 }
 
 /// Median and p99 of single ticks over several random problems (double support).
-fn percentiles() {
-    let mut samples = Vec::with_capacity(SAMPLES);
-    let mut iters = Vec::with_capacity(SAMPLES);
-    let mut solver = Vec::with_capacity(SAMPLES);
+fn percentiles(formulation: QpFormulation) {
+    let mut samples = Vec::with_capacity(sample_count());
+    let mut iters = Vec::with_capacity(sample_count());
+    let mut solver = Vec::with_capacity(sample_count());
+    let mut second_stage = 0usize;
     for seed in 0..10u8 {
-        let mut qp = setup(seed, [true, true]);
-        for _ in 0..SAMPLES / 10 {
+        let mut qp = setup(seed, [true, true], formulation);
+        for _ in 0..sample_count() / 10 {
             let t = Instant::now();
             qp.advance().unwrap();
             samples.push(t.elapsed().as_secs_f64() * 1e6);
             iters.push(qp.outputs().solver_iterations);
             solver.push(qp.outputs().solver_time * 1e6);
+            second_stage += usize::from(qp.outputs().torque_rows_used);
             assert_eq!(qp.outputs().status, WbcStatus::Solved);
         }
     }
@@ -61,10 +74,11 @@ fn percentiles() {
     solver.sort_by(f64::total_cmp);
     let solver_median = solver[solver.len() / 2];
     let q = |p: f64| samples[((samples.len() - 1) as f64 * p).round() as usize];
-    let (nx, m) = setup(0, [true, true]).problem_size();
+    let (nx, m) = setup(0, [true, true], formulation).solver_problem_size();
     println!(
-        "wbc tick (nx = {nx}, m = {m}, {} samples, 10 problems): median {:.1} us, p99 {:.1} us, max {:.1} us, \
-         iterations {}..{}, clarabel solve median {solver_median:.1} us",
+        "wbc tick {formulation:?} (clarabel sees {nx} variables, {m} rows; {} samples, 10 problems): median {:.1} us, p99 {:.1} us, max {:.1} us, \
+         iterations {}..{}, clarabel solve median {solver_median:.1} us, \
+         torque-limit rows solved in {second_stage} ticks",
         samples.len(),
         q(0.5),
         q(0.99),
@@ -81,6 +95,13 @@ fn main() {
     if std::env::var_os("WBC_BENCH_PERCENTILES_ONLY").is_none() {
         benches();
     }
-    percentiles();
+    // WBC_BENCH_FORMULATION=full|null-space restricts the percentile run to one formulation.
+    let only = std::env::var("WBC_BENCH_FORMULATION").ok();
+    if only.as_deref() != Some("full") {
+        percentiles(QpFormulation::NullSpace);
+    }
+    if only.as_deref() != Some("null-space") {
+        percentiles(QpFormulation::Full);
+    }
     Criterion::default().configure_from_args().final_summary();
 }

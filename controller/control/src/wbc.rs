@@ -10,15 +10,23 @@
 //! are expressed in it); the wrench variables are expressed in the contact frame:
 //! `w_W = X w_C`, X = blkdiag(W_R_C, W_R_C), so the wrench-cone rows are constant.
 //!
-//! # QP (τ eliminated, documented choice)
+//! # QP (τ eliminated, then the equalities; documented choice, measured)
 //! Variables `x = [ν̇ (nv); ŵ_L (6); ŵ_R (6)]`, `w = force_scale · ŵ` (contact frame), nx = nv + 12.
 //! τ is eliminated with the actuated rows of the dynamics: `τ = M_a ν̇ + h_a − Σ J_{C,i,a}ᵀ w_i`
 //! (subscript a: rows 6..nv; J_C = Xᵀ J). Compared with x = [ν̇, τ, w] this removes n variables and
 //! n equality rows (41 instead of 64 variables at iCub size); torque limits become dense rows.
+//! With [`QpFormulation::NullSpace`] (default) the 18 equality rows E x = b_E are then eliminated
+//! too: x = x_p + Z y, Z an orthonormal null-space basis of E (Householder QR of Eᵀ), x_p the
+//! least-norm solution; clarabel solves for y (nx − 18 = 23 variables at iCub size, always, since
+//! a swing foot's contact rows become ŵ = 0). With `lazy_torque_limits` the QP is first solved
+//! without the 2n torque rows; if its torques are within the limits they are the optimum of the
+//! full QP (a relaxation whose optimum is feasible is optimal), otherwise the QP with the torque
+//! rows is solved. Instructions per tick at iCub size (callgrind, benches/wbc_solve.rs):
+//! full 18.4 M, null space 9.8 M, null space + lazy torque rows 5.9 M.
 //!
-//! Constraints (clarabel `A x + s = b`, s ∈ K):
-//! * zero cone, 6 rows: unactuated dynamics `M_u ν̇ − Σ J_{C,i,u}ᵀ w_i = −h_u` (scaled by 1/force_scale);
-//! * zero cone, 6 rows per foot, always present (fixed sparsity):
+//! Constraints (clarabel `A x + s = b`, s ∈ K; equalities as a zero cone in `Full`):
+//! * equality, 6 rows: unactuated dynamics `M_u ν̇ − Σ J_{C,i,u}ᵀ w_i = −h_u` (scaled by 1/force_scale);
+//! * equality, 6 rows per foot, always present (fixed sparsity):
 //!   in contact (weight > `contact_on_threshold`): rigid contact `J_i ν̇ = −J̇ν_i − k_b J_i ν`
 //!   (Baumgarte term k_b = `contact_velocity_gain`); out of contact: `ŵ_i = 0`;
 //! * non-negative cone, 12 rows per foot (contact frame, μ' = μ/√2 inscribed pyramid):
@@ -43,8 +51,8 @@
 //! rigid contact ask for nearly the same foot acceleration, and the force grows with c.
 //!
 //! # Fallback
-//! A tick whose inputs are not finite, whose solver status is not `Solved`/`AlmostSolved`, or
-//! whose solution is not finite, outputs `τ = α τ_0 + (1 − α)(−D ṡ)`, α = max(0, 1 − t/T_b), with
+//! A tick whose inputs are not finite, whose equality rows are rank deficient, whose solver status
+//! is not `Solved`/`AlmostSolved`, or whose solution is not finite, outputs `τ = α τ_0 + (1 − α)(−D ṡ)`, α = max(0, 1 − t/T_b), with
 //! τ_0 the torques output before the first failing tick, t the time spent in fallback, D =
 //! `fallback_damping`, T_b = `fallback_blend_time`; [`WbcOutputs::fault`] says why. Output torques
 //! are always finite and clamped to ±τ_max. The next solved tick outputs the QP torques again.
@@ -78,6 +86,7 @@
 //! | `solver_max_iterations`           | –             | 50                 |
 //! | `solver_tolerance`                | –             | 1e-7               |
 //! | `formulation`                     | –             | `NullSpace`        |
+//! | `lazy_torque_limits`              | –             | true               |
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -165,6 +174,9 @@ pub struct WbcParameters {
     pub solver_tolerance: f64,
     /// How the QP is handed to clarabel (same optimum, different speed).
     pub formulation: QpFormulation,
+    /// `NullSpace` only: first solve without the 2n torque-limit rows; if the resulting torques
+    /// are within the limits they are the optimum of the full QP, otherwise solve again with them.
+    pub lazy_torque_limits: bool,
 }
 
 /// How the equality constraints reach clarabel. Both give the same optimum.
@@ -216,6 +228,7 @@ impl WbcParameters {
             solver_max_iterations: 50,
             solver_tolerance: 1e-7,
             formulation: QpFormulation::NullSpace,
+            lazy_torque_limits: true,
         }
     }
 
@@ -543,11 +556,15 @@ pub struct WbcOutputs {
     pub solver_iterations: u32,
     /// Solve time reported by clarabel for the last tick [s] (0 if not solved).
     pub solver_time: f64,
+    /// `true` if the QP with the torque-limit rows was solved this tick (always with
+    /// `lazy_torque_limits = false`; otherwise only when the relaxed solution broke a limit).
+    pub torque_rows_used: bool,
 }
 
 /// Whole-body torque QP component: `initialise` / `inputs_mut` / `advance` / `outputs`.
-/// All buffers are allocated in `initialise`; the clarabel problem is set up once and only its
-/// data (P, q, A, b values, fixed sparsity) is updated each tick.
+/// All buffers are allocated in `initialise`; the clarabel problems are set up once and only their
+/// data (P, q, A, b values, fixed sparsity) is updated each tick. `advance` itself allocates
+/// nothing; clarabel 0.11 allocates once per solve (it rebuilds its timer map).
 pub struct WholeBodyQp {
     params: WbcParameters,
     n: usize,
@@ -591,12 +608,35 @@ pub struct WholeBodyQp {
     p_y: DMatrix<f64>,
     q_y: DVector<f64>,
     tmp_x: DVector<f64>,
+    a_in_t: DMatrix<f64>,
     a_y: DMatrix<f64>,
     b_y: DVector<f64>,
     x: DVector<f64>,
+    /// Stage without torque-limit rows (`lazy_torque_limits`).
+    relaxed: Option<RelaxedStage>,
     // fallback state
     fallback_start: DVector<f64>,
     fallback_time: f64,
+}
+
+/// clarabel problem with only the wrench-cone rows (null-space variables), same P and q.
+struct RelaxedStage {
+    solver: DefaultSolver<f64>,
+    a_values: Vec<f64>,
+    b_values: Vec<f64>,
+}
+
+/// Solves and checks the status and finiteness of the solution.
+fn run_solver(solver: &mut DefaultSolver<f64>) -> Result<(), WbcFault> {
+    solver.solve();
+    let status = solver.solution.status;
+    if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Err(WbcFault::Solver(status));
+    }
+    if !solver.solution.x.iter().all(|v| v.is_finite()) {
+        return Err(WbcFault::NonFiniteSolution);
+    }
+    Ok(())
 }
 
 impl std::fmt::Debug for WholeBodyQp {
@@ -688,6 +728,20 @@ impl WholeBodyQp {
             direct_solve_method: "qdldl".to_string(),
             ..DefaultSettings::default()
         };
+        let relaxed = if params.formulation == QpFormulation::NullSpace && params.lazy_torque_limits {
+            let rows = WRENCH_ROWS * NUM_FEET;
+            let (cp, rv, ix) = csc_pattern(ny, |_, _| true, rows);
+            let a_rel = CscMatrix::new(rows, ny, cp, rv, vec![0.0; ix.len()]);
+            let b_rel = vec![1.0; rows];
+            let solver = DefaultSolver::new(&p_csc, &q0, &a_rel, &b_rel, &[SupportedConeT::NonnegativeConeT(rows)], settings.clone())
+                .map_err(|e| ControlError::SolverSetup(e.to_string()))?;
+            if !solver.is_data_update_allowed() {
+                return Err(ControlError::SolverSetup("clarabel does not allow data updates with these settings".into()));
+            }
+            Some(RelaxedStage { solver, a_values: vec![0.0; ix.len()], b_values: b_rel })
+        } else {
+            None
+        };
         let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b0, &cones, settings)
             .map_err(|e| ControlError::SolverSetup(e.to_string()))?;
         if !solver.is_data_update_allowed() {
@@ -712,6 +766,7 @@ impl WholeBodyQp {
                 consecutive_faults: 0,
                 solver_iterations: 0,
                 solver_time: 0.0,
+                torque_rows_used: false,
             },
             solver,
             cone_rows,
@@ -741,9 +796,11 @@ impl WholeBodyQp {
             p_y: DMatrix::zeros(ny, ny),
             q_y: DVector::zeros(ny),
             tmp_x: DVector::zeros(nx),
+            a_in_t: DMatrix::zeros(nx, m_in),
             a_y: DMatrix::zeros(m_in, ny),
             b_y: DVector::zeros(m_in),
             x: DVector::zeros(nx),
+            relaxed,
             fallback_start: DVector::zeros(n),
             fallback_time: 0.0,
             params,
@@ -824,18 +881,48 @@ impl WholeBodyQp {
             self.fallback(WbcFault::RankDeficientConstraints);
             return Ok(());
         }
+        self.fill_solver_values();
+        if let Some(rel) = self.relaxed.as_mut() {
+            let rows = WRENCH_ROWS * NUM_FEET;
+            // a_y is column-major (rows × ny); the relaxed pattern is the first `rows` rows, by column.
+            let mut k = 0;
+            for c in 0..self.ny {
+                for r in 0..rows {
+                    rel.a_values[k] = self.a_y[(r, c)];
+                    k += 1;
+                }
+            }
+            rel.b_values.copy_from_slice(&self.b_solver[..rows]);
+            let updated = rel.solver.update_P(&self.p_values).is_ok()
+                && rel.solver.update_q(&self.q_values).is_ok()
+                && rel.solver.update_A(&rel.a_values).is_ok()
+                && rel.solver.update_b(&rel.b_values).is_ok();
+            if !updated {
+                self.fallback(WbcFault::DataUpdate);
+                return Ok(());
+            }
+            if let Err(fault) = run_solver(&mut rel.solver) {
+                // Infeasible without the torque rows ⇒ infeasible with them.
+                self.fallback(fault);
+                return Ok(());
+            }
+            let (iterations, time) = (rel.solver.solution.iterations, rel.solver.solution.solve_time);
+            self.x.copy_from(&self.x_p);
+            for (k, &yk) in rel.solver.solution.x.iter().enumerate() {
+                self.x.axpy(yk, &self.z.column(k), 1.0);
+            }
+            if self.torques_within_limits() {
+                self.extract_solution(iterations, time);
+                self.outputs.torque_rows_used = false;
+                return Ok(());
+            }
+        }
         if self.update_solver().is_err() {
             self.fallback(WbcFault::DataUpdate);
             return Ok(());
         }
-        self.solver.solve();
-        let status = self.solver.solution.status;
-        if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            self.fallback(WbcFault::Solver(status));
-            return Ok(());
-        }
-        if !self.solver.solution.x.iter().all(|v| v.is_finite()) {
-            self.fallback(WbcFault::NonFiniteSolution);
+        if let Err(fault) = run_solver(&mut self.solver) {
+            self.fallback(fault);
             return Ok(());
         }
         match self.params.formulation {
@@ -848,8 +935,21 @@ impl WholeBodyQp {
                 }
             }
         }
-        self.extract_solution();
+        let (iterations, time) = (self.solver.solution.iterations, self.solver.solution.solve_time);
+        self.extract_solution(iterations, time);
+        self.outputs.torque_rows_used = true;
         Ok(())
+    }
+
+    /// τ(x) = G x + h_a within ±τ_max (relative slack 1e-9 for the solver tolerance).
+    fn torques_within_limits(&self) -> bool {
+        (0..self.n).all(|j| {
+            let mut tau = self.inputs.bias_forces[6 + j];
+            for c in 0..self.nx {
+                tau += self.g_tau[(j, c)] * self.x[c];
+            }
+            tau.abs() <= self.params.torque_limits[j] * (1.0 + 1e-9)
+        })
     }
 
     /// Fills A, b, P, q (dense) from the inputs.
@@ -1084,22 +1184,27 @@ impl WholeBodyQp {
             refl.reflect_with_sign(&mut rows, self.qr_diag[i].signum());
         }
         // Reduced cost and inequalities.
-        self.pz.gemm(1.0, &self.p_dense, &self.z, 0.0);
+        // gemm_tr (dot products) instead of gemm: matrixmultiply allocates packing buffers.
+        // P is symmetric, so PZ = PᵀZ.
+        self.pz.gemm_tr(1.0, &self.p_dense, &self.z, 0.0);
         self.p_y.gemm_tr(1.0, &self.z, &self.pz, 0.0);
         self.tmp_x.copy_from(&self.q_dense);
         self.tmp_x.gemv(1.0, &self.p_dense, &self.x_p, 1.0);
         self.q_y.gemv_tr(1.0, &self.z, &self.tmp_x, 0.0);
         let m_in = self.m - EQ_ROWS;
-        let a_in = self.a_dense.rows(EQ_ROWS, m_in);
-        self.a_y.gemm(1.0, &a_in, &self.z, 0.0);
         for r in 0..m_in {
+            for c in 0..nx {
+                self.a_in_t[(c, r)] = self.a_dense[(EQ_ROWS + r, c)];
+            }
             self.b_y[r] = self.b_vec[EQ_ROWS + r];
         }
-        self.b_y.gemv(-1.0, &a_in, &self.x_p, 1.0);
+        self.a_y.gemm_tr(1.0, &self.a_in_t, &self.z, 0.0);
+        self.b_y.gemv_tr(-1.0, &self.a_in_t, &self.x_p, 1.0);
         true
     }
 
-    fn update_solver(&mut self) -> Result<(), clarabel::solver::DataUpdateError> {
+    /// Copies the dense P, q, A, b of the chosen formulation into clarabel's value order.
+    fn fill_solver_values(&mut self) {
         match self.params.formulation {
             QpFormulation::Full => {
                 for (v, &(r, c)) in self.a_values.iter_mut().zip(&self.a_index) {
@@ -1109,7 +1214,6 @@ impl WholeBodyQp {
                     *v = self.p_dense[(r, c)];
                 }
                 self.q_values.copy_from_slice(self.q_dense.as_slice());
-                self.solver.update_b(&self.b_vec)?;
             }
             QpFormulation::NullSpace => {
                 for (v, &(r, c)) in self.a_values.iter_mut().zip(&self.a_index) {
@@ -1120,8 +1224,14 @@ impl WholeBodyQp {
                 }
                 self.q_values.copy_from_slice(self.q_y.as_slice());
                 self.b_vec_solver_from_b_y();
-                self.solver.update_b(&self.b_solver)?;
             }
+        }
+    }
+
+    fn update_solver(&mut self) -> Result<(), clarabel::solver::DataUpdateError> {
+        match self.params.formulation {
+            QpFormulation::Full => self.solver.update_b(&self.b_vec)?,
+            QpFormulation::NullSpace => self.solver.update_b(&self.b_solver)?,
         }
         self.solver.update_P(&self.p_values)?;
         self.solver.update_q(&self.q_values)?;
@@ -1133,7 +1243,7 @@ impl WholeBodyQp {
         self.b_solver.copy_from_slice(self.b_y.as_slice());
     }
 
-    fn extract_solution(&mut self) {
+    fn extract_solution(&mut self, iterations: u32, solve_time: f64) {
         let (n, nv) = (self.n, self.nv);
         let x = &self.x;
         let out = &mut self.outputs;
@@ -1159,8 +1269,8 @@ impl WholeBodyQp {
         out.status = WbcStatus::Solved;
         out.fault = None;
         out.consecutive_faults = 0;
-        out.solver_iterations = self.solver.solution.iterations;
-        out.solver_time = self.solver.solution.solve_time;
+        out.solver_iterations = iterations;
+        out.solver_time = solve_time;
         self.fallback_time = 0.0;
     }
 
@@ -1189,6 +1299,7 @@ impl WholeBodyQp {
         out.consecutive_faults = out.consecutive_faults.saturating_add(1);
         out.solver_iterations = 0;
         out.solver_time = 0.0;
+        out.torque_rows_used = false;
     }
 }
 

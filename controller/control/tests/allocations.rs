@@ -45,4 +45,6 @@ fn advance_allocation_count() {
     let n = ALLOCS.load(Ordering::Relaxed) - before;
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
     println!("allocations per advance: {}", n as f64 / 10.0);
+    // clarabel 0.11 re-creates its timer map in every solve (one allocation); nothing else allocates.
+    assert!(n <= 10, "{n} allocations in 10 ticks");
 }

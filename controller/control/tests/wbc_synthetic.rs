@@ -85,12 +85,15 @@ fn torque_limits_are_enforced_when_active() {
     let j = (12..N).max_by(|&a, &b| tau[a].abs().total_cmp(&tau[b].abs())).unwrap();
     let limit = 0.5 * tau[j].abs();
     assert!(limit > 1.0);
-    let mut params = pb.params.clone();
-    params.torque_limits[j] = limit;
-    let qp2 = solve(&pb.inputs, params);
-    check_physics(&qp2, 1e-6);
-    let t2 = qp2.outputs().joint_torques[j];
-    assert!((t2.abs() - limit).abs() < 1e-4 * limit, "joint {j}: |τ| {} vs limit {limit}", t2.abs());
+    for lazy in [true, false] {
+        let mut params = pb.params.clone();
+        params.torque_limits[j] = limit;
+        params.lazy_torque_limits = lazy;
+        let qp2 = solve(&pb.inputs, params);
+        check_physics(&qp2, 1e-6);
+        let t2 = qp2.outputs().joint_torques[j];
+        assert!((t2.abs() - limit).abs() < 1e-4 * limit, "lazy {lazy}, joint {j}: |τ| {} vs limit {limit}", t2.abs());
+    }
 }
 
 #[test]
@@ -193,9 +196,11 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
     qp.advance().unwrap();
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
     let tau_good = qp.outputs().joint_torques.clone();
-    // Infeasible: both feet must carry the robot but their normal forces are bounded by ~0.
+    // Infeasible: the rigid contacts ask for ~1e5 m/s² foot accelerations, which the torque
+    // limits (60 N·m) and bounded contact forces cannot produce: ‖M ν̇‖ ≤ ‖Sᵀτ + Jᵀw − h‖.
+    let bias = [pb.inputs.feet[LEFT].bias_acceleration, pb.inputs.feet[RIGHT].bias_acceleration];
     for i in 0..NUM_FEET {
-        qp.inputs_mut().feet[i].contact_weight = 2e-4;
+        qp.inputs_mut().feet[i].bias_acceleration = Vector6::repeat(1e5);
     }
     qp.advance().unwrap();
     let out = qp.outputs();
@@ -215,7 +220,7 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
     }
     // Recovers on the next feasible tick.
     for i in 0..NUM_FEET {
-        qp.inputs_mut().feet[i].contact_weight = 1.0;
+        qp.inputs_mut().feet[i].bias_acceleration = bias[i];
     }
     qp.advance().unwrap();
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
@@ -266,4 +271,29 @@ fn parameters_and_dimensions_are_validated() {
     }
     assert_eq!(qp.outputs().status, WbcStatus::NotRun);
     let _ = LEG;
+}
+
+#[test]
+fn null_space_and_full_formulations_agree() {
+    use walking_control::QpFormulation;
+    for (seed, contact) in [(30u8, [true, true]), (31, [true, false]), (32, [false, false])] {
+        let pb = problem(seed, N, contact);
+        let mut params = pb.params.clone();
+        params.solver_tolerance = 1e-10;
+        let reduced = solve(&pb.inputs, params.clone());
+        params.lazy_torque_limits = false;
+        let reduced_all_rows = solve(&pb.inputs, params.clone());
+        params.formulation = QpFormulation::Full;
+        let full = solve(&pb.inputs, params);
+        check_physics(&reduced_all_rows, 1e-6);
+        let d = (&reduced_all_rows.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
+        assert!(d < 1e-4, "seed {seed}: lazy vs all torque rows {d}");
+        check_physics(&full, 1e-6);
+        check_physics(&reduced, 1e-6);
+        let dt = (&full.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
+        let da = (&full.outputs().generalized_acceleration - &reduced.outputs().generalized_acceleration).amax();
+        assert!(dt < 1e-4 && da < 1e-4, "seed {seed}: torque diff {dt}, acceleration diff {da}");
+        assert_eq!(reduced.solver_problem_size(), (23, 70));
+        assert_eq!(full.solver_problem_size(), (41, 88));
+    }
 }

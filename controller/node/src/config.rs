@@ -449,6 +449,12 @@ mod tests {
     }
 
     #[test]
+    fn shipped_config_file_is_the_default() {
+        let c = ControllerConfig::from_toml_str(include_str!("../config/default.toml")).unwrap();
+        assert_eq!(c, ControllerConfig::default());
+    }
+
+    #[test]
     fn circle_path_parses() {
         let c = ControllerConfig::from_toml_str("[gait]\npath = { type = \"circle\", radius = 1.0, turn_left = true }\n").unwrap();
         assert_eq!(c.gait.path, PathConfig::Circle { radius: 1.0, turn_left: true });

@@ -1,6 +1,7 @@
 //! Writes the FMU's `modelDescription.xml` (generated from `walking_controller_fmu::variables`).
 //!
-//! Usage: `fmu-model-description OUT.xml` (or `-` for stdout); `--urdf` prints the path of the
+//! Usage: `fmu-model-description OUT.xml` (or `-` for stdout), `--fmi3 OUT.xml` for the FMI 3.0
+//! description; `--urdf` prints the path of the
 //! iCub URDF to ship in `resources/` (icub_model::locate_icub_urdf).
 
 use std::process::ExitCode;
@@ -18,6 +19,13 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
+        [flag, out] if flag == "--fmi3" => match std::fs::write(out, walking_controller_fmu::model_description::model_description_xml_fmi3()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("fmu-model-description: cannot write {out}: {e}");
+                ExitCode::FAILURE
+            }
+        },
         [out] if out == "-" => {
             print!("{}", walking_controller_fmu::model_description::model_description_xml());
             ExitCode::SUCCESS
@@ -30,7 +38,7 @@ fn main() -> ExitCode {
             }
         },
         _ => {
-            eprintln!("usage: fmu-model-description OUT.xml | - | --urdf");
+            eprintln!("usage: fmu-model-description OUT.xml | - | --fmi3 OUT.xml | --urdf");
             ExitCode::FAILURE
         }
     }

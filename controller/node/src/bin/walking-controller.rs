@@ -1,1 +1,164 @@
-fn main() {}
+//! `walking-controller`: the networked walking controller node. See `--help`.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use walking_controller::lockstep::Disturbance;
+use walking_controller::{ControllerConfig, LockstepSession, NodeError, WalkingController};
+
+const HELP: &str = "\
+walking-controller: DCM walking controller with step adaptation (iCub, torque control) over LCM
+
+Runs against the simulator node `icub-dynamics` (same URL and prefix), in its lockstep or
+real-time mode: resets the simulator to the controller's crouched posture, then answers every
+ROBOT_STATE with a TORQUE_COMMAND and publishes TELEMETRY every tick.
+
+USAGE: walking-controller [OPTIONS]
+
+OPTIONS (command-line values override the config file):
+  --config FILE        controller TOML config (every key documented in walking_controller::config)
+  --url URL            LCM URL (default udpm://239.255.76.67:7667?ttl=0)
+  --prefix P           channel prefix (default \"\")
+  --walk               walk the configured path once, then stand
+  --no-adaptation      switch step adaptation off
+  --duration S         stop after S seconds of simulation time (default 20)
+  --timeout S          wait at most S seconds (wall) for each simulator state (default 5)
+  --no-reset           do not reset the simulator (answer its current states)
+  --push FX,FY,FZ:START:DURATION
+                       world-frame force [N] on the pelvis (root_link) from START for DURATION [s]
+                       of simulation time; repeatable
+  --shutdown-sim       send SHUTDOWN to the simulator at the end
+  --print-config       print the effective config as TOML and exit
+  -h, --help           this text
+
+Exit status: 0 done, 2 the robot fell, 1 error (e.g. no simulator on the URL).
+";
+
+fn parse_push(s: &str) -> Result<Disturbance> {
+    let parts: Vec<&str> = s.split(':').collect();
+    if parts.len() != 3 {
+        bail!("--push '{s}': expected FX,FY,FZ:START:DURATION");
+    }
+    let f: Vec<f64> = parts[0]
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().with_context(|| format!("--push force: '{x}' is not a number")))
+        .collect::<Result<_>>()?;
+    if f.len() != 3 {
+        bail!("--push '{s}': the force needs 3 components");
+    }
+    let start: f64 = parts[1].parse().with_context(|| format!("--push start '{}' is not a number", parts[1]))?;
+    let duration: f64 = parts[2].parse().with_context(|| format!("--push duration '{}' is not a number", parts[2]))?;
+    Ok(Disturbance { link: "root_link".to_string(), force: [f[0], f[1], f[2]], torque: [0.0; 3], start_time: start, duration })
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut config = ControllerConfig::default();
+    if let Some(i) = args.iter().position(|a| a == "--config") {
+        let path = args.get(i + 1).context("--config needs a file")?;
+        config = ControllerConfig::from_toml_file(Path::new(path))?;
+    }
+    let (mut walk, mut reset, mut print_config, mut shutdown) = (false, true, false, false);
+    let mut duration = 20.0;
+    let mut timeout = 5.0;
+    let mut pushes = Vec::new();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut value = || it.next().with_context(|| format!("{a} needs a value"));
+        match a.as_str() {
+            "-h" | "--help" => {
+                print!("{HELP}");
+                return Ok(());
+            }
+            "--config" => {
+                value()?;
+            }
+            "--url" => config.lcm.url = value()?.clone(),
+            "--prefix" => config.lcm.prefix = value()?.clone(),
+            "--walk" => walk = true,
+            "--no-adaptation" => config.adaptation.enabled = false,
+            "--duration" => duration = value()?.parse().context("--duration needs seconds")?,
+            "--timeout" => timeout = value()?.parse().context("--timeout needs seconds")?,
+            "--no-reset" => reset = false,
+            "--push" => pushes.push(parse_push(value()?)?),
+            "--shutdown-sim" => shutdown = true,
+            "--print-config" => print_config = true,
+            other => bail!("unknown option '{other}' (see --help)"),
+        }
+    }
+    config.validate()?;
+    if print_config {
+        print!("{}", config.to_toml_string()?);
+        return Ok(());
+    }
+    if !(duration > 0.0 && timeout > 0.0) {
+        bail!("--duration and --timeout must be > 0");
+    }
+    let timeout = Duration::from_secs_f64(timeout);
+    let mut controller = WalkingController::new(&config)?;
+    let mut session = LockstepSession::connect(&config.lcm)?;
+    eprintln!("walking-controller: LCM {} prefix '{}'", session.url(), config.lcm.prefix);
+    if reset {
+        session.reset_simulator(controller.initial_posture(), timeout.max(Duration::from_secs(2)))?;
+    }
+    for p in &pushes {
+        session.send_disturbance(p)?;
+    }
+    controller.set_walk(walk);
+    let wall = Instant::now();
+    let (mut ticks, mut faults, mut started) = (0u64, 0u64, false);
+    let mut t0 = None;
+    let mut sim_time;
+    let mut fallen = false;
+    loop {
+        let report = match session.step(&mut controller, timeout) {
+            Ok(r) => r,
+            Err(e @ NodeError::SimulatorTimeout { .. }) => {
+                eprintln!("walking-controller: {e}");
+                std::process::exit(1);
+            }
+            Err(e) => return Err(e.into()),
+        };
+        ticks += 1;
+        sim_time = report.sim_time;
+        let t_start = *t0.get_or_insert(report.sim_time);
+        if let Some(f) = &report.fault {
+            faults += 1;
+            if faults <= 10 || faults % 1000 == 0 {
+                eprintln!("walking-controller: fault #{faults}: {f}");
+            }
+        }
+        if controller.is_walking() {
+            started = true;
+            controller.set_walk(false); // one walk, then stand
+        }
+        if report.fallen {
+            fallen = true;
+            let reason = session.last_status().map(|s| s.fall_reason.clone()).unwrap_or_default();
+            eprintln!("walking-controller: the robot fell at t = {:.3} s: {reason}", report.sim_time);
+            break;
+        }
+        if report.sim_time - t_start >= duration {
+            break;
+        }
+    }
+    let w = wall.elapsed().as_secs_f64();
+    let com = controller.com_measured();
+    eprintln!(
+        "walking-controller: {ticks} ticks, sim time {sim_time:.3} s in {w:.2} s wall (real-time factor {:.2}), \
+         walked: {started}, faults {faults}, telemetry fault count {}, CoM [{:.3}, {:.3}, {:.3}] m",
+        sim_time / w.max(1e-9),
+        controller.telemetry().fault_count,
+        com.x,
+        com.y,
+        com.z
+    );
+    if shutdown {
+        session.shutdown_simulator()?;
+    }
+    if fallen {
+        std::process::exit(2);
+    }
+    Ok(())
+}

@@ -70,7 +70,7 @@ impl ClosedLoop {
     }
 
     /// Runs `seconds` of simulation (or until a fall); `on_tick` sees the controller after each tick.
-    pub fn run(&mut self, seconds: f64, mut on_tick: impl FnMut(&WalkingController, &Simulator, &mut Stats), stats: &mut Stats) {
+    pub fn run(&mut self, seconds: f64, mut on_tick: impl FnMut(&mut WalkingController, &Simulator, &mut Stats), stats: &mut Stats) {
         let n = (seconds / self.sim.timestep()).round() as usize;
         for _ in 0..n {
             state_msg(self.sim.state(), &mut self.msg);
@@ -79,7 +79,7 @@ impl ClosedLoop {
             if self.ctrl.info().wbc_status == walking_control::WbcStatus::Fallback {
                 stats.fallbacks += 1;
             }
-            on_tick(&self.ctrl, &self.sim, stats);
+            on_tick(&mut self.ctrl, &self.sim, stats);
             self.sim.step(self.ctrl.torques()).unwrap();
             stats.ticks += 1;
             let f = self.sim.fall_status();
@@ -88,6 +88,38 @@ impl ClosedLoop {
                 stats.fall_reason = f.reason.clone();
                 stats.fall_time = self.sim.state().time;
                 return;
+            }
+        }
+    }
+}
+
+/// Tracks foot slip: horizontal displacement of each sole (ground truth from the simulator)
+/// while it is loaded (fz > 50 N), per contact phase.
+#[derive(Debug, Clone, Default)]
+pub struct SlipMeter {
+    anchor: [Option<[f64; 2]>; 2],
+    pub max_slip: f64,
+    pub contact_phases: [usize; 2],
+}
+
+impl SlipMeter {
+    pub fn update(&mut self, sim: &Simulator) {
+        let s = sim.state();
+        for (k, w) in [&s.left_sole, &s.right_sole].into_iter().enumerate() {
+            let (p, _) = sim.sole_pose(k);
+            if w.in_contact && w.force[2] > 50.0 {
+                match self.anchor[k] {
+                    None => {
+                        self.anchor[k] = Some([p[0], p[1]]);
+                        self.contact_phases[k] += 1;
+                    }
+                    Some(a) => {
+                        let d = ((p[0] - a[0]).powi(2) + (p[1] - a[1]).powi(2)).sqrt();
+                        self.max_slip = self.max_slip.max(d);
+                    }
+                }
+            } else if !w.in_contact {
+                self.anchor[k] = None;
             }
         }
     }

@@ -1,0 +1,366 @@
+"""Command line: ``python -m orchestration {experiments,run,sweep,check,replot} ...``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from . import components, ports, processes
+from .components import MissingComponent
+from .scenario import Gait, Push, Scenario
+
+EPILOG = """\
+Push directions are angles in the horizontal plane [deg]: 0 forward, 90 left, -90 right, 180 backward;
+relative to the walking direction (yaw of the stance foot) with --push-frame heading (default), or to the
+world x axis with --push-frame world. The push starts either at a simulation time (--push-start T) or
+at a gait phase: --push-step K --push-phase PHI starts it at t_touchdown(K) + PHI * gait.step_duration,
+where t_touchdown(K) is the K-th planned touch-down (FMU output footstep.next_nominal.impact_time);
+PHI = 0 at touch-down, PHI = gait.double_support_share at lift-off of the swing foot.
+LCM: every run uses udpm://239.255.76.67:PORT?ttl=0 with its own port and channel prefix
+(experiments 7800-7849, tests 7850-7899, sweeps 7900+).
+Exit codes: 0 ok, 2 bad arguments, 3 missing component (the message says what to build), 4 run failed.
+"""
+
+
+def _float(kind: str):
+    def parse(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got '{s}'") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"expected a finite number, got '{s}'")
+        if kind == "positive" and not v > 0:
+            raise argparse.ArgumentTypeError(f"must be > 0, got {s}")
+        if kind == "nonneg" and not v >= 0:
+            raise argparse.ArgumentTypeError(f"must be >= 0, got {s}")
+        if kind == "fraction" and not 0 <= v < 1:
+            raise argparse.ArgumentTypeError(f"must be in [0, 1), got {s}")
+        return v
+    parse.__name__ = f"{kind} number"
+    return parse
+
+
+def _int_at_least(lo: int):
+    def parse(s: str) -> int:
+        try:
+            v = int(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got '{s}'") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"must be >= {lo}, got {v}")
+        return v
+    parse.__name__ = f"integer >= {lo}"
+    return parse
+
+
+def _port(s: str) -> int:
+    v = _int_at_least(1024)(s)
+    if v > 65535:
+        raise argparse.ArgumentTypeError(f"must be <= 65535, got {v}")
+    return v
+
+
+def _list_of(parse):
+    def parse_list(s: str) -> list:
+        items = [x.strip() for x in s.split(",") if x.strip()]
+        if not items:
+            raise argparse.ArgumentTypeError("expected a comma-separated list, got nothing")
+        return [parse(x) for x in items]
+    parse_list.__name__ = "comma-separated list"
+    return parse_list
+
+
+def _on_off(s: str) -> bool:
+    low = s.lower()
+    if low in ("on", "true", "yes", "1"):
+        return True
+    if low in ("off", "false", "no", "0"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected on or off, got '{s}'")
+
+
+def _link(s: str) -> str:
+    if not s or not all(c.isalnum() or c == "_" for c in s):
+        raise argparse.ArgumentTypeError(f"expected a URDF link name ([A-Za-z0-9_]), got '{s}'")
+    return s
+
+
+def _param(s: str) -> tuple[str, Any]:
+    if "=" not in s:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE (an FMU parameter), got '{s}'")
+    name, value = s.split("=", 1)
+    if not name:
+        raise argparse.ArgumentTypeError(f"empty parameter name in '{s}'")
+    low = value.lower()
+    v: Any
+    if low in ("true", "false"):
+        v = low == "true"
+    else:
+        try:
+            v = int(value)
+        except ValueError:
+            try:
+                v = float(value)
+            except ValueError:
+                v = value
+    return name, v
+
+
+def _name(s: str) -> str:
+    if not s or not all(c.isalnum() or c in "_-" for c in s):
+        raise argparse.ArgumentTypeError(f"run name must be [A-Za-z0-9_-]+, got '{s}'")
+    return s
+
+
+def add_gait(p: argparse.ArgumentParser, path_default: str | None = "straight") -> None:
+    g = p.add_argument_group("gait (FMU parameters; unset = the FMU's default)")
+    if path_default is not None:
+        g.add_argument("--path", choices=["straight", "circle"], default=path_default, help="walking path (gait.path)")
+    g.add_argument("--radius", type=_float("positive"), default=1.0, help="circle radius [m] (gait.circle_radius)")
+    g.add_argument("--turn", choices=["left", "right"], default="left", help="circle direction (gait.turn_left)")
+    g.add_argument("--step-length", type=_float("nonneg"), help="step length [m] (gait.step_length)")
+    g.add_argument("--step-width", type=_float("positive"), help="step width [m] (gait.step_width)")
+    g.add_argument("--step-duration", type=_float("positive"), help="step duration [s] (gait.step_duration)")
+    g.add_argument("--double-support-share", type=_float("fraction"), help="double-support share of a step (gait.double_support_share)")
+    g.add_argument("--num-steps", type=_int_at_least(1), help="number of footsteps (gait.num_steps)")
+    g.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="any other FMU parameter, e.g. adaptation.weight_sigma=0.05, gains.k_dcm=1.5 (repeatable; "
+                        "checked against the FMU's modelDescription)")
+    f = p.add_argument_group("co-simulation")
+    f.add_argument("--stop-time", type=_float("positive"), help="end of the run [s] (default: 1 s + steps x step duration + 2 s)")
+    f.add_argument("--output-interval", type=_float("positive"), default=0.01, help="simulate_fmu output interval = communication step [s] (default 0.01)")
+    f.add_argument("--walk-stop", type=_float("nonneg"), help="input walk goes false at this time [s] (default: walk throughout)")
+    f.add_argument("--run-after-fall", type=_float("nonneg"), default=0.5, help="stop this long after a fall [s] (default 0.5)")
+    f.add_argument("--wall-timeout", type=_float("positive"), help="wall-clock limit of one run [s]")
+    f.add_argument("--no-lcm-log", dest="lcm_log", action="store_false", help="do not record lcm.log")
+
+
+def add_push(p: argparse.ArgumentParser, sweep: bool = False) -> None:
+    g = p.add_argument_group("push")
+    if not sweep:
+        g.add_argument("--push-force", type=_float("nonneg"), default=50.0, help="magnitude [N] (default 50; 0 = no push)")
+        g.add_argument("--push-direction", type=_float("any"), default=90.0, help="direction [deg] (default 90 = left)")
+        t = g.add_mutually_exclusive_group()
+        t.add_argument("--push-start", type=_float("nonneg"), help="start at this simulation time [s]")
+        t.add_argument("--push-phase", type=_float("fraction"), help="start at this gait phase of step --push-step (default 0.5)")
+    g.add_argument("--push-step", type=_int_at_least(1), default=4, help="footstep whose cycle the phase refers to (default 4)")
+    g.add_argument("--push-duration", type=_float("positive"), default=0.1, help="duration [s] (default 0.1)")
+    g.add_argument("--push-link", type=_link, default="root_link", help="URDF link pushed (default root_link = pelvis)")
+    g.add_argument("--push-frame", choices=["heading", "world"], default="heading", help="frame of the direction (default heading)")
+
+
+def gait_from(a: argparse.Namespace, path: str | None = None) -> Gait:
+    return Gait(path=path or a.path, circle_radius=a.radius, turn_left=a.turn == "left", step_length=a.step_length,
+                step_width=a.step_width, step_duration=a.step_duration, double_support_share=a.double_support_share,
+                num_steps=a.num_steps)
+
+
+def push_from(a: argparse.Namespace) -> Push | None:
+    if a.push_force == 0.0:
+        return None
+    timed = a.push_start is not None
+    return Push(force=a.push_force, direction_deg=a.push_direction, frame=a.push_frame, link=a.push_link,
+                duration=a.push_duration, start_time=a.push_start if timed else None,
+                step=None if timed else a.push_step,
+                phase=None if timed else (a.push_phase if a.push_phase is not None else 0.5))
+
+
+def scenario_kw(a: argparse.Namespace) -> dict[str, Any]:
+    return dict(stop_time=a.stop_time, walk_stop_time=a.walk_stop, output_interval=a.output_interval,
+                parameters=dict(a.param), stop_after_fall=a.run_after_fall)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m orchestration", description=(
+        "Push-recovery experiments with the walking-controller FMU (fmpy) and the icub-dynamics simulator over LCM."),
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    e = sub.add_parser("experiments", help="the paper's four runs and a text report",
+                       description="Straight walk with a lateral pelvis push and circular walk with a pelvis push "
+                                   "(50 N, 0.1 s by default), each with and without step adaptation. One folder per "
+                                   "run under --out: trace.csv, lcm.log, topview.png, dcm_zmp.png, step_timing.png, "
+                                   "summary.json; then summary.csv and report.txt.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    e.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
+    e.add_argument("--base-port", type=_port, default=ports.EXPERIMENTS_BASE, help="first LCM port (default 7800)")
+    e.add_argument("--no-build", dest="build", action="store_false", help="do not build a missing simulator/FMU")
+    e.add_argument("--video", action="store_true", help="also render video.gif per run (MuJoCo, slow; needs the mujoco package)")
+    e.add_argument("--circle-push-direction", type=_float("any"), help="push direction of the circular walk [deg] (default: --push-direction)")
+    add_push(e)
+    add_gait(e, path_default=None)
+
+    r = sub.add_parser("run", help="one scenario with any push and gait", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("name", type=_name, help="run name (folder and LCM channel prefix)")
+    r.add_argument("--out", type=Path, default=Path("results"), help="parent folder (default results/); the run goes to OUT/NAME")
+    r.add_argument("--port", type=_port, default=ports.EXPERIMENTS_BASE + 40, help="LCM port (default 7840)")
+    r.add_argument("--adaptation", type=_on_off, default=True, help="input adaptation_enable: on (default) or off")
+    r.add_argument("--build", action="store_true", help="build a missing simulator/FMU first")
+    r.add_argument("--no-plots", dest="plots", action="store_false", help="skip the PNG figures")
+    add_push(r)
+    add_gait(r)
+
+    s = sub.add_parser("sweep", help="push magnitude x direction x gait phase, in parallel (Dask)", epilog=EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--out", type=Path, default=Path("results/sweep"), help="output folder (default results/sweep)")
+    s.add_argument("--forces", type=_list_of(_float("positive")), default=[20.0, 40.0, 60.0, 80.0],
+                   help="magnitudes [N] (grid), or its maximum as the bisection bound (default 20,40,60,80)")
+    s.add_argument("--directions", type=_list_of(_float("any")), default=[0.0, 90.0, 180.0, -90.0],
+                   help="directions [deg] (default 0,90,180,-90)")
+    s.add_argument("--phases", type=_list_of(_float("fraction")), default=[0.1, 0.4, 0.7],
+                   help="gait phases of step --push-step (default 0.1,0.4,0.7)")
+    s.add_argument("--adaptation", choices=["both", "on", "off"], default="both", help="(default both)")
+    s.add_argument("--mode", choices=["grid", "bisect"], default="grid", help="grid of --forces, or bisection per cell")
+    s.add_argument("--iterations", type=_int_at_least(1), default=4, help="bisection rounds (default 4)")
+    s.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster here)")
+    s.add_argument("--workers", type=_int_at_least(1), default=2, help="LocalCluster workers (default 2)")
+    s.add_argument("--base-port", type=_port, default=ports.SWEEP_BASE, help="first LCM port (default 7900)")
+    s.add_argument("--keep-runs", action="store_true", help="keep every run folder (with plots) under OUT/runs")
+    s.add_argument("--path", choices=["straight", "circle"], default="straight", help="walking path (gait.path)")
+    add_push(s, sweep=True)
+    add_gait(s, path_default=None)
+    s.set_defaults(lcm_log=False)
+
+    v = sub.add_parser("video", help="GIF of run folders, rendered offscreen with MuJoCo from lcm.log (needs the mujoco package)")
+    v.add_argument("run_dirs", type=Path, nargs="+", help="run folders (with lcm.log, scenario.json, summary.json)")
+    v.add_argument("--fps", type=_int_at_least(1), default=15, help="frames per second of simulated time (default 15)")
+
+    c = sub.add_parser("check", help="report which components are present; probe the simulator over LCM")
+    c.add_argument("--port", type=_port, default=ports.EXPERIMENTS_BASE + 49, help="LCM port of the probe (default 7849)")
+
+    p = sub.add_parser("replot", help="redraw a run folder's figures from trace.csv and summary.json")
+    p.add_argument("run_dir", type=Path)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    processes.install_signal_handlers()
+    try:
+        return _dispatch(ap, a)
+    except MissingComponent as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 3
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: child processes stopped", file=sys.stderr)
+        return 130
+    finally:
+        processes.stop_all()
+
+
+def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
+    from .run import RunError
+    if a.command == "check":
+        return _check(a)
+    if a.command == "replot":
+        from . import analysis, plots
+        trace = analysis.read_trace(a.run_dir / "trace.csv")
+        summary = json.loads((a.run_dir / "summary.json").read_text())
+        for path in plots.run_figures(trace, summary, a.run_dir, title=summary.get("scenario", a.run_dir.name)):
+            print(path)
+        return 0
+    if a.command == "video":
+        from .video import render_video
+        for d in a.run_dirs:
+            print(render_video(d, fps=a.fps))
+        return 0
+    if a.command == "run":
+        sc = Scenario(name=a.name, gait=gait_from(a), push=push_from(a), adaptation=a.adaptation, **scenario_kw(a))
+        try:
+            sc.validate()
+        except ValueError as e:
+            ap.error(str(e))
+        try:
+            from .run import run_scenario
+            s = run_scenario(sc, a.out / a.name, a.port, build=a.build, lcm_log=a.lcm_log, plots=a.plots,
+                             wall_timeout=a.wall_timeout)
+        except RunError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 4
+        print(json.dumps({k: s.get(k) for k in ("scenario", "adaptation", "push_force_N", "push_duration_s", "fell",
+                                                "fall_time_s", "adapted_steps", "max_dcm_error_m")}, indent=2))
+        print(f"results in {a.out / a.name}")
+        return 0
+    if a.command == "experiments":
+        from .experiments import paper_scenarios, run_experiments
+        push = push_from(a)
+        gait_kw = {k: getattr(a, k) for k in ("step_length", "step_width", "step_duration", "double_support_share",
+                                               "num_steps") if getattr(a, k) is not None}
+        if push is None:
+            ap.error("the experiments need a push (--push-force > 0)")
+        scs = paper_scenarios(push, circle_radius=a.radius, circle_direction_deg=a.circle_push_direction,
+                              gait_overrides=gait_kw, **scenario_kw(a))
+        for sc in scs:
+            try:
+                sc.validate()
+            except ValueError as e:
+                ap.error(str(e))
+        components.check_all(build=a.build, lcm_log=a.lcm_log)  # fail fast, before any run
+        rows = run_experiments(scs, a.out, base_port=a.base_port, build=False, lcm_log=a.lcm_log,
+                               wall_timeout=a.wall_timeout)
+        if a.video:
+            from .video import render_video
+            for sc in scs:
+                try:
+                    print(render_video(a.out / sc.name))
+                except (MissingComponent, ValueError, OSError) as e:
+                    print(f"video of {sc.name} not rendered: {e}", file=sys.stderr)
+        return 0 if all(r.get("fell") is not None and not r.get("error") for r in rows) else 4
+    if a.command == "sweep":
+        from .sweep import SweepSpec, make_client, run_sweep
+        base_push = Push(force=1.0, direction_deg=0.0, frame=a.push_frame, link=a.push_link, duration=a.push_duration,
+                         step=a.push_step, phase=0.0)
+        base = Scenario(name="sweep", gait=gait_from(a), push=base_push, **scenario_kw(a))
+        try:
+            base.validate()
+        except ValueError as e:
+            ap.error(str(e))
+        adapt = {"both": (True, False), "on": (True,), "off": (False,)}[a.adaptation]
+        spec = SweepSpec(base=base, forces=a.forces, directions=a.directions, phases=a.phases, adaptation=adapt,
+                         mode=a.mode, iterations=a.iterations, base_port=a.base_port, keep_runs=a.keep_runs,
+                         lcm_log=a.keep_runs and a.lcm_log, wall_timeout=a.wall_timeout)
+        n_tasks = len(a.directions) * len(a.phases) * len(adapt) * (len(a.forces) if a.mode == "grid" else a.iterations + 1)
+        if a.base_port + n_tasks - 1 > 65535:
+            ap.error(f"{n_tasks} runs from --base-port {a.base_port} exceed port 65535")
+        components.check_all(build=False, lcm_log=spec.lcm_log)
+        client, cluster = make_client(a.scheduler, a.workers)
+        try:
+            info = run_sweep(spec, a.out, client)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        print(json.dumps(info, indent=2))
+        return 0 if info["failed_runs"] == 0 else 4
+    ap.error(f"unknown command {a.command}")
+    return 2
+
+
+def _check(a: argparse.Namespace) -> int:
+    ok = True
+    for name, check in (("simulator", components.check_simulator), ("FMU", components.check_fmu),
+                        ("URDF", components.check_urdf), ("lcm-logger", components.check_lcm_logger)):
+        try:
+            print(f"{name:11s} ok: {check()}")
+        except MissingComponent as e:
+            ok = False
+            print(f"{name:11s} MISSING: {e}")
+    try:
+        from .probe import run_probe
+        traj = run_probe(a.port, 20)
+        print(f"simulator lockstep probe ok on {ports.lcm_url(a.port)}: 20 ticks, sim time {traj[-1, 0]:.3f} s, "
+              f"base height {traj[-1, 3]:.3f} m")
+    except (MissingComponent, TimeoutError, OSError) as e:
+        ok = False
+        print(f"simulator lockstep probe FAILED: {e}")
+    return 0 if ok else 3

@@ -1,0 +1,194 @@
+"""PNG figures (matplotlib, Agg): a run's top view, DCM/ZMP against time, step timing; the sweep's
+capability map."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import FancyArrow, Polygon  # noqa: E402
+
+from . import analysis  # noqa: E402
+
+# Sole support rectangle in the l_sole / r_sole frame [m] (dynamics/README.md, "Contact plane").
+SOLE_X = (-0.0535, 0.1065)
+SOLE_Y = {0: (-0.031, 0.041), 1: (-0.041, 0.031)}  # 0 left, 1 right
+FOOT_COLOURS = {0: "tab:blue", 1: "tab:red"}
+FOOT_NAMES = {0: "left", 1: "right"}
+
+
+def foot_corners(foot: int, x: float, y: float, yaw: float) -> np.ndarray:
+    """4 x 2 corners [m], world frame, of the sole rectangle of a footstep (sole origin x, y, yaw)."""
+    y0, y1 = SOLE_Y.get(foot, SOLE_Y[0])
+    local = np.array([[SOLE_X[0], y0], [SOLE_X[1], y0], [SOLE_X[1], y1], [SOLE_X[0], y1]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
+def _push_window(ax, summary: dict[str, Any], label: bool = True) -> None:
+    p = summary.get("push")
+    if p:
+        t0 = p["start_s"] + summary.get("time_offset_s", 0.0)
+        ax.axvspan(t0, t0 + p["duration_s"], color="tab:orange", alpha=0.25,
+                   label=f"push {summary['push_force_N']:.0f} N, {p['duration_s']:.2f} s" if label else None)
+    if summary.get("fall_time_s") is not None:
+        ax.axvline(summary["fall_time_s"], color="k", ls=":", label="fall" if label else None)
+
+
+def topview(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, title: str) -> None:
+    fig, ax = plt.subplots(figsize=(11, 6.5))
+    t_fall = summary.get("fall_time_s")
+    landed = analysis.landed_footsteps(trace, until=t_fall)
+    labelled: set[str] = set()
+
+    def lab(key: str, text: str) -> str | None:
+        if key in labelled:
+            return None
+        labelled.add(key)
+        return text
+
+    for foot, x, y, yaw in landed:
+        ax.add_patch(Polygon(foot_corners(foot, x, y, yaw), closed=True, facecolor=FOOT_COLOURS.get(foot, "grey"),
+                             alpha=0.25, edgecolor=FOOT_COLOURS.get(foot, "grey"),
+                             label=lab(f"landed{foot}", f"{FOOT_NAMES.get(foot, foot)} foot (stance)")))
+    for s in analysis.steps(trace, until=t_fall):
+        nx, ny, nyaw, _ = s.nominal
+        ax.add_patch(Polygon(foot_corners(s.foot, nx, ny, nyaw), closed=True, fill=False, ls="--", lw=1.2,
+                             edgecolor="0.35", label=lab("nominal", "next footstep, nominal")))
+        if s.adapted_beyond_tolerance:
+            ax_, ay, ayaw, _ = s.adapted
+            ax.add_patch(Polygon(foot_corners(s.foot, ax_, ay, ayaw), closed=True, fill=False, lw=2.0,
+                                 edgecolor="tab:green", label=lab("adapted", "next footstep, adapted")))
+            ax.annotate("", xy=(ax_, ay), xytext=(nx, ny), arrowprops=dict(arrowstyle="->", color="tab:green"))
+    keep = trace["time"] <= (t_fall if t_fall is not None else np.inf)
+    for name, style, text in (("com.measured", dict(color="k", lw=1.2), "CoM measured"),
+                              ("dcm.measured", dict(color="tab:purple", lw=1.0), "DCM measured"),
+                              ("dcm.desired", dict(color="tab:purple", lw=1.0, ls="--"), "DCM desired")):
+        if f"{name}.x" in trace:
+            ax.plot(trace[f"{name}.x"][keep], trace[f"{name}.y"][keep], label=text, **style)
+    p = summary.get("push")
+    if p and "com.measured.x" in trace:
+        t0 = p["start_s"] + summary.get("time_offset_s", 0.0)
+        i = int(np.searchsorted(trace["time"], t0))
+        i = min(i, len(trace["time"]) - 1)
+        cx, cy = trace["com.measured.x"][i], trace["com.measured.y"][i]
+        fx, fy = p["force_world_N"][0], p["force_world_N"][1]
+        f = math.hypot(fx, fy)
+        if f > 0:
+            L = 0.15  # drawn length [m]
+            ax.add_patch(FancyArrow(cx - L * fx / f, cy - L * fy / f, L * fx / f, L * fy / f, width=0.003,
+                                    head_width=0.015, head_length=0.02, length_includes_head=True, color="tab:orange",
+                                    label=f"push {f:.0f} N for {p['duration_s']:.2f} s at t = {t0:.2f} s"))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.set_xlabel("x [m] (world)")
+    ax.set_ylabel("y [m] (world)")
+    fell = "fell" if summary.get("fell") else "did not fall"
+    ax.set_title(f"{title}: top view — adaptation {'on' if summary.get('adaptation') else 'off'}, {fell}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def dcm_zmp(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, title: str) -> None:
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    t = trace["time"]
+    for ax, axis in zip(axes, ("x", "y")):
+        for name, style, text in (("dcm.measured", dict(color="tab:purple"), "DCM measured"),
+                                  ("dcm.desired", dict(color="tab:purple", ls="--"), "DCM desired"),
+                                  ("zmp.measured", dict(color="tab:green", lw=0.8), "ZMP measured"),
+                                  ("zmp.desired", dict(color="tab:green", ls="--", lw=0.8), "ZMP desired")):
+            col = f"{name}.{axis}"
+            if col in trace:
+                ax.plot(t, trace[col], label=text, **style)
+        _push_window(ax, summary, label=axis == "x")
+        ax.set_ylabel(f"{axis} [m] (world)")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8, ncol=3)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title(f"{title}: DCM and ZMP — adaptation {'on' if summary.get('adaptation') else 'off'}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def step_timing(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, title: str) -> None:
+    fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(10, 6.5))
+    t = trace["time"]
+    for col, style, text in (("step_duration.nominal", dict(color="0.3", ls="--"), "nominal"),
+                             ("step_duration.adapted", dict(color="tab:green"), "adapted")):
+        if col in trace:
+            ax0.plot(t, trace[col], label=text, **style)
+    _push_window(ax0, summary)
+    ax0.set_xlabel("time [s]")
+    ax0.set_ylabel("single-support duration [s]")
+    ax0.set_title(f"{title}: step timing — adaptation {'on' if summary.get('adaptation') else 'off'}")
+    ax0.grid(True, alpha=0.3)
+    ax0.legend(loc="best", fontsize=8)
+    st = analysis.steps(trace, until=summary.get("fall_time_s"))
+    if st:
+        k = np.arange(1, len(st) + 1)
+        dt = [s.adapted[3] - s.nominal[3] for s in st]
+        dp = [math.hypot(s.adapted[0] - s.nominal[0], s.adapted[1] - s.nominal[1]) for s in st]
+        ax1.bar(k - 0.2, dt, width=0.4, color="tab:green", label="touch-down time, adapted − nominal [s]")
+        ax1.bar(k + 0.2, dp, width=0.4, color="tab:blue", label="footstep position change [m]")
+        ax1.set_xticks(k)
+        ax1.legend(loc="best", fontsize=8)
+    else:
+        ax1.text(0.5, 0.5, "no planned footsteps in the trace", ha="center", va="center", transform=ax1.transAxes)
+    ax1.axhline(0.0, color="k", lw=0.5)
+    ax1.set_xlabel("planned footstep")
+    ax1.set_ylabel("change at touch-down [s] / [m]")
+    ax1.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run_figures(trace: dict[str, np.ndarray], summary: dict[str, Any], out_dir: Path, title: str) -> list[Path]:
+    out_dir = Path(out_dir)
+    paths = [out_dir / "topview.png", out_dir / "dcm_zmp.png", out_dir / "step_timing.png"]
+    topview(trace, summary, paths[0], title)
+    dcm_zmp(trace, summary, paths[1], title)
+    step_timing(trace, summary, paths[2], title)
+    return paths
+
+
+def capability_map(cells: Sequence[dict[str, Any]], path: Path, title: str, max_force: float | None = None) -> None:
+    """cells: dicts with direction_deg, phase, adaptation (bool), max_survived_N (float or None = none survived).
+
+    Two heat maps (adaptation on, off): rows direction, columns phase, cell = largest push survived [N]."""
+    dirs = sorted({c["direction_deg"] for c in cells})
+    phases = sorted({c["phase"] for c in cells})
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.6 * len(dirs) + 3), sharey=True)
+    vmax = max_force or max([c["max_survived_N"] or 0.0 for c in cells] + [1.0])
+    im = None
+    for ax, on in zip(axes, (True, False)):
+        grid = np.full((len(dirs), len(phases)), np.nan)
+        for c in cells:
+            if bool(c["adaptation"]) == on:
+                v = c["max_survived_N"]
+                grid[dirs.index(c["direction_deg"]), phases.index(c["phase"])] = 0.0 if v is None else v
+        im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=0.0, vmax=vmax)
+        for i in range(len(dirs)):
+            for j in range(len(phases)):
+                v = grid[i, j]
+                ax.text(j, i, "—" if np.isnan(v) else f"{v:.0f}", ha="center", va="center",
+                        color="w" if (np.isnan(v) or v < 0.6 * vmax) else "k", fontsize=9)
+        ax.set_xticks(range(len(phases)), [f"{p:.2f}" for p in phases])
+        ax.set_yticks(range(len(dirs)), [f"{d:g}°" for d in dirs])
+        ax.set_xlabel("gait phase of the push [step cycle fraction]")
+        ax.set_title(f"adaptation {'on' if on else 'off'}")
+    axes[0].set_ylabel("push direction [deg] (0 forward, 90 left)")
+    fig.suptitle(title)
+    fig.colorbar(im, ax=list(axes), label="largest push survived [N]")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)

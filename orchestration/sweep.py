@@ -1,0 +1,247 @@
+"""Push sweeps in parallel with Dask: magnitude x direction x gait phase (x adaptation on/off).
+
+Each task is one run (:func:`orchestration.run.run_scenario`) in its own folder on its own LCM
+port (``SWEEP_BASE + index``) and channel prefix. Results go to ``sweep.csv``; the capability map
+(``capability_map.png``, ``capability.csv``) shows, per (direction, phase), the largest push
+survived, adaptation on against off. Modes:
+
+* grid: every magnitude of the list; "largest survived" = the largest magnitude below the
+  smallest one that fell (so one lucky survival above a fall does not count);
+* bisect: per (direction, phase, adaptation), bisection of the magnitude in [0, max] for
+  ``iterations`` rounds (all cells of a round run in parallel); the result is the last survived.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from . import ports
+from .components import ROOT
+from .scenario import Push, Scenario
+
+SWEEP_FIELDS = ["index", "force_N", "direction_deg", "phase", "step", "adaptation", "fell", "fall_time_s",
+                "adapted_steps", "max_dcm_error_m", "completed", "error", "port", "run_dir", "wall_time_s"]
+
+
+def make_client(scheduler: str | None, n_workers: int = 2):
+    """Client of an existing scheduler (`scheduler` address) or of a LocalCluster on this machine."""
+    from dask.distributed import Client, LocalCluster
+    paths = [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(paths))  # workers import orchestration
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster), cluster
+
+
+class TextProgress:
+    """A plain text progress bar on stderr."""
+
+    def __init__(self, total: int, label: str = "runs", width: int = 30, stream=None):
+        self.total, self.label, self.width, self.done = total, label, width, 0
+        self.stream = stream or sys.stderr
+        self.t0 = time.monotonic()
+        self._draw()
+
+    def advance(self, note: str = "") -> None:
+        self.done += 1
+        self._draw(note)
+
+    def _draw(self, note: str = "") -> None:
+        filled = int(self.width * self.done / max(self.total, 1))
+        bar = "#" * filled + "-" * (self.width - filled)
+        el = time.monotonic() - self.t0
+        end = "\n" if self.done >= self.total else ""
+        self.stream.write(f"\r[{bar}] {self.done}/{self.total} {self.label} {el:6.1f} s {note[:40]:<40}{end}")
+        self.stream.flush()
+
+
+def execute(fn: Callable[[dict], dict], tasks: Sequence[dict], client=None, progress: bool = True,
+            label: str = "runs") -> list[dict]:
+    """Runs fn(task) for every task on the Dask client (in order of `tasks`); a local loop when client is None."""
+    bar = TextProgress(len(tasks), label) if progress else None
+    results: list[dict | None] = [None] * len(tasks)
+    if client is None:
+        for i, t in enumerate(tasks):
+            results[i] = fn(t)
+            if bar:
+                bar.advance()
+        return results  # type: ignore[return-value]
+    from dask.distributed import as_completed
+    futures = [client.submit(fn, t, key=f"{fn.__name__}-{t.get('index', i)}-{time.time_ns()}", pure=False)
+               for i, t in enumerate(tasks)]
+    pos = {f.key: i for i, f in enumerate(futures)}
+    try:
+        for fut in as_completed(futures):
+            results[pos[fut.key]] = fut.result()
+            if bar:
+                bar.advance()
+    except BaseException:
+        client.cancel(futures)
+        raise
+    return results  # type: ignore[return-value]
+
+
+def sweep_task(task: dict) -> dict:
+    """One sweep run (executed on a Dask worker). Never raises: errors go to the row."""
+    from .run import run_scenario
+    from .scenario import scenario_from_json
+    sc = scenario_from_json(task["scenario"])
+    keep_dir = task.get("run_dir")
+    run_dir = Path(keep_dir) if keep_dir else Path(tempfile.mkdtemp(prefix=f"sweep-{task['index']}-"))
+    row = {k: task.get(k) for k in ("index", "force_N", "direction_deg", "phase", "step", "adaptation", "port")}
+    row["run_dir"] = str(run_dir) if keep_dir else ""
+    try:
+        s = run_scenario(sc, run_dir, task["port"], lcm_log=task.get("lcm_log", False), plots=task.get("plots", False),
+                         wall_timeout=task.get("wall_timeout"), log=lambda m: None)
+        row.update({k: s.get(k) for k in ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m", "completed",
+                                          "wall_time_s")})
+        row["error"] = s.get("error") or ""
+        if s.get("push") is None:
+            row["error"] = (row["error"] + "; " if row["error"] else "") + "push never applied"
+    except Exception as e:  # noqa: BLE001 - one failed run must not stop the sweep
+        row.update(fell=None, error=f"{type(e).__name__}: {e}")
+    finally:
+        if not keep_dir:
+            shutil.rmtree(run_dir, ignore_errors=True)
+    return row
+
+
+@dataclasses.dataclass
+class SweepSpec:
+    base: Scenario                 # gait, adaptation ignored (both are run), push timing step, duration, link, frame
+    forces: Sequence[float]        # [N] grid mode; bisect mode uses max(forces) as the upper bound
+    directions: Sequence[float]    # [deg]
+    phases: Sequence[float]        # [0, 1)
+    adaptation: Sequence[bool] = (True, False)
+    mode: str = "grid"             # or "bisect"
+    iterations: int = 5            # bisect rounds
+    base_port: int = ports.SWEEP_BASE
+    keep_runs: bool = False
+    lcm_log: bool = False
+    wall_timeout: float | None = None
+
+
+def _task(spec: SweepSpec, index: int, force: float, direction: float, phase: float, adaptation: bool,
+          out_dir: Path) -> dict:
+    base_push = spec.base.push or Push(step=3, phase=0.0)
+    push = dataclasses.replace(base_push, force=force, direction_deg=direction, phase=phase,
+                               step=base_push.step or 3, start_time=None)
+    name = f"s{index:04d}_f{force:g}_d{direction:g}_p{phase:g}_{'on' if adaptation else 'off'}"
+    sc = dataclasses.replace(spec.base, name=name, push=push, adaptation=adaptation)
+    sc.validate()
+    port = spec.base_port + index
+    ports.lcm_url(port)  # range check
+    return {"index": index, "force_N": force, "direction_deg": direction, "phase": phase, "step": push.step,
+            "adaptation": adaptation, "port": port, "scenario": sc.to_json(), "lcm_log": spec.lcm_log,
+            "plots": spec.keep_runs, "wall_timeout": spec.wall_timeout,
+            "run_dir": str(out_dir / "runs" / name) if spec.keep_runs else None}
+
+
+def run_sweep(spec: SweepSpec, out_dir: Path, client, progress: bool = True) -> dict[str, Any]:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    cells = [(d, p, a) for d in spec.directions for p in spec.phases for a in spec.adaptation]
+    rows: list[dict] = []
+    index = 0
+    if spec.mode == "grid":
+        tasks = []
+        for d, p, a in cells:
+            for f in spec.forces:
+                tasks.append(_task(spec, index, f, d, p, a, out_dir))
+                index += 1
+        rows = execute(sweep_task, tasks, client, progress)
+    elif spec.mode == "bisect":
+        hi_bound = max(spec.forces)
+        state = {c: [0.0, hi_bound, None] for c in cells}  # lo (assumed survived), hi, last survived
+        # round 0: the upper bound itself (survived -> capability >= max)
+        for rnd in range(spec.iterations + 1):
+            tasks = []
+            for c, (lo, hi, _) in state.items():
+                if rnd > 0 and hi - lo <= 1e-9:
+                    continue
+                f = hi_bound if rnd == 0 else 0.5 * (lo + hi)
+                tasks.append(_task(spec, index, f, c[0], c[1], c[2], out_dir))
+                index += 1
+            if not tasks:
+                break
+            res = execute(sweep_task, tasks, client, progress, label=f"runs (bisection round {rnd})")
+            rows += res
+            for r in res:
+                c = (r["direction_deg"], r["phase"], r["adaptation"])
+                st = state[c]
+                if r.get("fell") is False:
+                    st[0] = r["force_N"]
+                    st[2] = r["force_N"]
+                    if rnd == 0:
+                        st[1] = st[0]  # survived the bound: done
+                elif r.get("fell") is True:
+                    st[1] = r["force_N"]
+                else:  # failed run: stop bisecting this cell
+                    st[0] = st[1]
+    else:
+        raise ValueError(f"sweep mode must be 'grid' or 'bisect', got {spec.mode!r}")
+    write_rows(out_dir / "sweep.csv", rows)
+    cap = capability(rows)
+    write_capability(out_dir / "capability.csv", cap)
+    from .plots import capability_map
+    capability_map(cap, out_dir / "capability_map.png",
+                   title=f"Largest push survived ({spec.base.gait.path} walk, {spec.mode}, "
+                         f"push {spec.base.push.duration if spec.base.push else 0.1:.2f} s on "
+                         f"{spec.base.push.link if spec.base.push else 'root_link'}, step {(spec.base.push.step if spec.base.push else None) or 3})",
+                   max_force=max(spec.forces))
+    failed = [r for r in rows if r.get("fell") is None]
+    info = {"runs": len(rows), "failed_runs": len(failed), "sweep_csv": str(out_dir / "sweep.csv"),
+            "capability_map": str(out_dir / "capability_map.png")}
+    (out_dir / "sweep.json").write_text(json.dumps({**info, "spec": dataclasses.asdict(spec)}, indent=2, default=str))
+    return info
+
+
+def capability(rows: Sequence[dict]) -> list[dict]:
+    """Per (direction, phase, adaptation): largest magnitude survived below the smallest that fell."""
+    by: dict[tuple, list[dict]] = {}
+    for r in rows:
+        by.setdefault((r["direction_deg"], r["phase"], bool(r["adaptation"])), []).append(r)
+    out = []
+    for (d, p, a), rs in sorted(by.items()):
+        fell = [r["force_N"] for r in rs if r.get("fell") is True]
+        limit = min(fell) if fell else float("inf")
+        ok = [r["force_N"] for r in rs if r.get("fell") is False and r["force_N"] < limit]
+        out.append({"direction_deg": d, "phase": p, "adaptation": a, "max_survived_N": max(ok) if ok else None,
+                    "smallest_fall_N": min(fell) if fell else None,
+                    "failed_runs": sum(1 for r in rs if r.get("fell") is None)})
+    return out
+
+
+def write_rows(path: Path, rows: Sequence[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=SWEEP_FIELDS, extrasaction="ignore")
+        w.writeheader()
+        for r in sorted(rows, key=lambda r: r["index"]):
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in SWEEP_FIELDS})
+
+
+def write_capability(path: Path, cap: Sequence[dict]) -> None:
+    fields = ["direction_deg", "phase", "adaptation", "max_survived_N", "smallest_fall_N", "failed_runs"]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for c in cap:
+            w.writerow({k: ("" if c.get(k) is None else c.get(k)) for k in fields})
+
+
+def probe_task(task: dict) -> dict:
+    """Simulator-only probe run as a Dask task (see orchestration.probe): {index, port, trajectory}."""
+    from .probe import run_probe
+    traj = run_probe(task["port"], task["ticks"], task.get("push_force_y", 0.0))
+    return {"index": task["index"], "port": task["port"], "trajectory": traj}
