@@ -23,6 +23,8 @@ from . import components
 from .components import MissingComponent
 from .lcm_msgs import walking
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen; must be set before mujoco is first imported
+
 
 def _rpy_to_quat(r: float, p: float, y: float) -> tuple[float, float, float, float]:
     """URDF rpy (R = Rz(y) Ry(p) Rx(r)) -> unit quaternion (w, x, y, z)."""
@@ -106,7 +108,6 @@ def _states(log_path: Path, prefix: str):
 
 def render_video(run_dir: Path, out: Path | None = None, fps: int = 20, width: int = 480, height: int = 360) -> Path:
     """Writes run_dir/video.gif (or `out`) and returns its path."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     try:
         import mujoco
     except ImportError as e:

@@ -317,8 +317,10 @@ fn parameters_reach_the_backend_with_their_config_keys() {
     assert_eq!(p.urdf, None, "no resource location given");
 }
 
+type Messages = Arc<Mutex<Vec<(Status, String)>>>;
+
 /// Instance-level harness capturing log messages.
-fn instance_with_log(h: &Harness) -> (Instance, Arc<Mutex<Vec<(Status, String)>>>) {
+fn instance_with_log(h: &Harness) -> (Instance, Messages) {
     let log = Arc::new(Mutex::new(Vec::new()));
     let l = log.clone();
     let sink = Box::new(move |s: Status, _c: &str, m: &str| l.lock().unwrap().push((s, m.to_owned())));

@@ -71,3 +71,27 @@ def test_fmpy_stops_cleanly_when_the_simulator_stops(fmu):
         sim.wait()
     # fmi2Discard + fmi2Terminated: fmpy keeps the results up to fmi2LastSuccessfulTime.
     assert 0.14 <= r["time"][-1] <= 0.16, r["time"][-3:]
+
+
+FMU3 = ROOT / "target/fmu/WalkingController3.fmu"
+
+
+def test_fmi3_fmu_validates_and_gives_the_fmi2_outputs():
+    assert FMU3.is_file(), f"{FMU3} is missing: run `make fmu`"
+    assert validate_fmu(str(FMU3)) == []
+    out = ["tick", "dcm.measured.y", "com.measured.z", "footstep.current.foot", "walking"]
+    results = []
+    for port, path in ((7782, FMU), (7783, FMU3)):
+        sim = subprocess.Popen([str(SIM), "--url", url(port), "--prefix", "v/"], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+        try:
+            assert "joints" in sim.stderr.readline()
+            results.append(simulate_fmu(str(path), stop_time=0.3, step_size=0.01, output=out,
+                                        start_values={"lcm.url": url(port), "lcm.prefix": "v/"}))
+        finally:
+            sim.kill()
+            sim.wait()
+    r2, r3 = results
+    assert len(r2) == len(r3) == 31
+    for name in out:
+        assert list(r2[name]) == list(r3[name]), name

@@ -242,6 +242,7 @@ def test_sweep_cli_writes_csv_and_capability_map_test_double(use_double, tmp_pat
 
 
 def test_video_of_a_run_test_double(use_double, tmp_path):
+    import orchestration.video  # noqa: F401 - sets MUJOCO_GL=egl before mujoco is imported
     pytest.importorskip("mujoco", reason="stretch video: the mujoco Python package is not installed "
                                          "(not in requirements.txt)")
     from PIL import Image

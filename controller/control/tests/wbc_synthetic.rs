@@ -3,7 +3,7 @@
 mod support;
 
 use nalgebra::{DVector, Vector6};
-use support::{problem, problem_with_load, LEG};
+use support::{problem, problem_with_load};
 use walking_control::{ControlError, WbcFault, WbcInputs, WbcParameters, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT};
 
 const N: usize = 23;
@@ -132,6 +132,13 @@ fn feasible_tasks_are_achieved() {
 /// through the wrench regularisation. Returns the largest tick-to-tick torque change while the
 /// right foot is constrained, the largest at/after its release, and its initial normal force.
 fn lift_off(ramp_ticks: usize) -> (f64, f64, f64) {
+    contact_ramp(ramp_ticks, false)
+}
+
+/// Lift-off (`touch_down = false`: c from 1 to 0, then swing) or touch-down (20 swing ticks,
+/// then c from 0 to 1). Returns (largest torque step between two constrained ticks, largest
+/// step involving a swing tick, right normal force at the first tick).
+fn contact_ramp(ramp_ticks: usize, touch_down: bool) -> (f64, f64, f64) {
     let pb = problem_with_load(21, N, [true, true], [true, false]);
     let mut params = pb.params.clone();
     params.wrench_weight = 1e-4;
@@ -148,8 +155,14 @@ fn lift_off(ramp_ticks: usize) -> (f64, f64, f64) {
     }
     let mut prev: Option<DVector<f64>> = None;
     let (mut before, mut after, mut fz0) = (0.0_f64, 0.0_f64, 0.0);
+    let mut prev_constrained = false;
     for k in 0..=ramp_ticks + 20 {
-        let w = 1.0 - (k as f64 / ramp_ticks as f64).min(1.0);
+        let w = if touch_down {
+            (k as f64 - 20.0).max(0.0) / ramp_ticks as f64
+        } else {
+            1.0 - (k as f64 / ramp_ticks as f64).min(1.0)
+        }
+        .min(1.0);
         qp.inputs_mut().feet[RIGHT].contact_weight = w;
         qp.advance().unwrap();
         check_physics(&qp, 1e-6);
@@ -159,15 +172,17 @@ fn lift_off(ramp_ticks: usize) -> (f64, f64, f64) {
             fz0 = fz;
         }
         let tau = qp.outputs().joint_torques.clone();
+        let constrained = w > params.contact_on_threshold;
         if let Some(p) = &prev {
             let d = (&tau - p).amax();
-            if w > params.contact_on_threshold {
+            if constrained && prev_constrained {
                 before = before.max(d);
             } else {
                 after = after.max(d);
             }
         }
         prev = Some(tau);
+        prev_constrained = constrained;
     }
     (before, after, fz0)
 }
@@ -183,6 +198,18 @@ fn contact_weight_ramp_gives_continuous_torques() {
     // … the release itself is no larger than a ramp step …
     assert!(a200 <= 1.5 * b200 && a1000 <= 1.5 * b1000, "release {a200}, {a1000} vs ramp {b200}, {b1000}");
     // … and an abrupt release jumps by far more (the checks above can fail).
+    assert!(b1.max(a1) > 3.0 * b200, "abrupt {} vs ramp {b200}", b1.max(a1));
+}
+
+#[test]
+fn touch_down_ramp_gives_continuous_torques() {
+    let (b200, a200, fz0) = contact_ramp(200, true);
+    let (b1000, a1000, _) = contact_ramp(1000, true);
+    let (b1, a1, _) = contact_ramp(1, true);
+    assert!(fz0.abs() < 1e-9, "swing foot carries {fz0} N");
+    assert!(b1000 < 0.3 * b200, "1 s ramp {b1000} vs 0.2 s ramp {b200}");
+    // The activation tick (rigid contact on, first force increment) is no larger than a ramp step.
+    assert!(a200 <= 1.5 * b200 && a1000 <= 1.5 * b1000, "activation {a200}, {a1000} vs ramp {b200}, {b1000}");
     assert!(b1.max(a1) > 3.0 * b200, "abrupt {} vs ramp {b200}", b1.max(a1));
 }
 
@@ -270,7 +297,6 @@ fn parameters_and_dimensions_are_validated() {
         other => panic!("{other:?}"),
     }
     assert_eq!(qp.outputs().status, WbcStatus::NotRun);
-    let _ = LEG;
 }
 
 #[test]

@@ -64,7 +64,8 @@ impl Loop {
 }
 
 /// On-CPU time of this thread [s] (Linux /proc/thread-self/schedstat, first field in ns): unlike
-/// wall time it excludes preemption by other processes on a loaded machine.
+/// wall time it excludes preemption by other processes on a loaded machine (coarse: updated at
+/// scheduler events, so used for the whole run only).
 struct CpuClock(std::fs::File, [u8; 128]);
 
 impl CpuClock {
@@ -83,7 +84,6 @@ fn percentiles() {
     let mut l = Loop::new();
     let n = 10_000;
     let mut samples = Vec::with_capacity(n);
-    let mut cpu_samples = Vec::with_capacity(n);
     let mut clock = CpuClock::new();
     let wall = Instant::now();
     let cpu0 = clock.as_mut().map_or(0.0, |c| c.now());
@@ -92,28 +92,22 @@ fn percentiles() {
             l.restart();
         }
         state_msg(l.sim.state(), &mut l.msg);
-        let c0 = clock.as_mut().map_or(0.0, |c| c.now());
         let t = Instant::now();
         l.ctrl.tick(&l.msg).unwrap();
         samples.push(t.elapsed().as_secs_f64());
-        cpu_samples.push(clock.as_mut().map_or(0.0, |c| c.now()) - c0);
         l.sim.step(l.ctrl.torques()).unwrap();
     }
     let w = wall.elapsed().as_secs_f64();
     let cpu = clock.as_mut().map_or(0.0, |c| c.now()) - cpu0;
     let fallen = l.sim.fall_status().fallen;
-    for v in [&mut samples, &mut cpu_samples] {
-        v.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    }
+    samples.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let pick = |v: &[f64], p: f64| v[((v.len() - 1) as f64 * p).round() as usize] * 1e6;
     println!(
-        "controller tick over a 10 s closed-loop walk ({n} ticks, fallen {fallen}): wall median {:.0} us, p99 {:.0} us, max {:.0} us; \
-         on-CPU median {:.0} us, p99 {:.0} us",
+        "controller tick over a 10 s closed-loop walk ({n} ticks, fallen {fallen}): wall median {:.0} us, p99 {:.0} us, max {:.0} us \
+         (wall time: includes preemption on a loaded machine)",
         pick(&samples, 0.5),
         pick(&samples, 0.99),
         pick(&samples, 1.0),
-        pick(&cpu_samples, 0.5),
-        pick(&cpu_samples, 0.99),
     );
     println!(
         "closed loop (controller + MuJoCo) 10 s simulated: {w:.2} s wall (real-time factor {:.2}), {cpu:.2} s on-CPU \

@@ -24,6 +24,7 @@
 //! | `adaptation.min_remaining_time` | s | 0.1 | no adaptation closer to touch-down |
 //! | `adaptation.push_threshold` | m | 0.02 | DCM error (x or y) that counts as a push |
 //! | `adaptation.push_detection_cycles` | – | 5 | consecutive cycles above the threshold |
+//! | `adaptation.region_front`, `_back`, `_outward`, `_inward` | m | 0.08, 0.05, 0.07, 0.01 | step region around the nominal landing foot (stance yaw frame) |
 //! | `gains.k_dcm` | – | 1.6 | DCM feedback gain (> 1) |
 //! | `gains.k_zmp` | 1/s | 3.0 | integral ZMP feedback |
 //! | `gains.k_com` | – | 0.3 | CoM error to ZMP |
@@ -144,6 +145,12 @@ pub struct AdaptationConfig {
     pub min_remaining_time: f64,
     pub push_threshold: f64,
     pub push_detection_cycles: u32,
+    /// Step region around the nominal landing foot, stance yaw frame [m]: forward, backward,
+    /// outward (away from the stance foot), inward.
+    pub region_front: f64,
+    pub region_back: f64,
+    pub region_outward: f64,
+    pub region_inward: f64,
 }
 
 impl Default for AdaptationConfig {
@@ -157,6 +164,10 @@ impl Default for AdaptationConfig {
             min_remaining_time: 0.1,
             push_threshold: 0.02,
             push_detection_cycles: 5,
+            region_front: 0.08,
+            region_back: 0.05,
+            region_outward: 0.07,
+            region_inward: 0.01,
         }
     }
 }
@@ -375,6 +386,14 @@ impl ControllerConfig {
             "in [0.001 s, single-support duration)",
         )?;
         check("adaptation.push_threshold", a.push_threshold, a.push_threshold >= 0.0 && a.push_threshold < 1.0, "in [0, 1) m")?;
+        for (n, v) in [
+            ("adaptation.region_front", a.region_front),
+            ("adaptation.region_back", a.region_back),
+            ("adaptation.region_outward", a.region_outward),
+            ("adaptation.region_inward", a.region_inward),
+        ] {
+            check(n, v, (0.0..=0.2).contains(&v), "in [0, 0.2] m")?;
+        }
         let k = &self.gains;
         check("gains.k_dcm", k.k_dcm, k.k_dcm > 1.0, "> 1")?;
         check("gains.k_zmp", k.k_zmp, k.k_zmp >= 0.0 && k.k_zmp * self.control_period < 1.0, ">= 0 with k_zmp * control_period < 1")?;

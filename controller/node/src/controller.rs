@@ -149,6 +149,9 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
             weight_sigma: a.weight_sigma,
             timing_tolerance: a.timing_tolerance,
             min_remaining_time: a.min_remaining_time,
+            // (front, back, left, right)
+            region_left_landing: [a.region_front, a.region_back, a.region_outward, a.region_inward],
+            region_right_landing: [a.region_front, a.region_back, a.region_inward, a.region_outward],
             ..defaults.adaptation
         },
     }

@@ -24,6 +24,13 @@ pub struct Trial {
 
 fn config(path: Path) -> ControllerConfig {
     let mut cfg = ControllerConfig::default();
+    // experiments only: WC_TIMING_TOLERANCE overrides adaptation.timing_tolerance
+    if let Some(v) = std::env::var("WC_TIMING_TOLERANCE").ok().and_then(|v| v.parse().ok()) {
+        cfg.adaptation.timing_tolerance = v;
+    }
+    if let Some(v) = std::env::var("WC_REGION_OUTWARD").ok().and_then(|v| v.parse().ok()) {
+        cfg.adaptation.region_outward = v;
+    }
     cfg.gait.num_steps = 8;
     if path == Path::Circle {
         cfg.gait.path = PathConfig::Circle { radius: 1.0, turn_left: true };
@@ -146,7 +153,8 @@ fn push_bisection() {
 #[test]
 #[ignore]
 fn probe_zero_push() {
-    for f in [0.0, 50.0, -50.0] {
+    let forces: Vec<f64> = std::env::var("WC_PROBE_FORCES").ok().map_or(vec![0.0, 50.0, -50.0], |s| s.split(',').map(|x| x.parse().unwrap()).collect());
+    for f in forces {
         let t = trial(Path::Straight, true, f);
         eprintln!("PROBE {f}: {t:?}");
     }

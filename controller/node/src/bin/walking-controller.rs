@@ -111,6 +111,7 @@ fn main() -> Result<()> {
     let mut t0 = None;
     let mut sim_time;
     let mut fallen = false;
+    let mut last_logged = 0;
     loop {
         let report = match session.step(&mut controller, timeout) {
             Ok(r) => r,
@@ -127,6 +128,13 @@ fn main() -> Result<()> {
             faults += 1;
             if faults <= 10 || faults % 1000 == 0 {
                 eprintln!("walking-controller: fault #{faults}: {f}");
+            }
+        }
+        let tm = controller.telemetry();
+        if report.fault.is_none() && !tm.fault.is_empty() && tm.fault_count != last_logged {
+            last_logged = tm.fault_count;
+            if tm.fault_count <= 10 || tm.fault_count % 1000 == 0 {
+                eprintln!("walking-controller: fault #{}: {}", tm.fault_count, tm.fault);
             }
         }
         if controller.is_walking() {
