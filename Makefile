@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build test test-python experiments bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments bench fuzz clean
 
 all: build
 
@@ -51,12 +51,12 @@ $(LCM_PYTHON)/.stamp: $(LCM_FILES) $(BUILD)/.deps-stamp
 build: setup
 	cargo build $(CARGO_FLAGS) --workspace --all-targets
 
-test: setup
+test: setup fmu
 	cargo test $(CARGO_FLAGS) --workspace
 	$(MAKE) --no-print-directory test-python
 
-# Python tests: tests/python (cross-implementation checks) and orchestration/tests.
-PY_TEST_DIRS := $(wildcard tests/python orchestration/tests)
+# Python tests: tests/python (cross-implementation checks), fmu/tests (fmpy) and orchestration/tests.
+PY_TEST_DIRS := $(wildcard tests/python fmu/tests orchestration/tests)
 test-python: setup
 	@if [ -n "$$(find $(PY_TEST_DIRS) -name 'test_*.py' 2>/dev/null)" ]; then \
 	  PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m pytest -q $(PY_TEST_DIRS); \

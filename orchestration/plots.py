@@ -173,22 +173,32 @@ def capability_map(cells: Sequence[dict[str, Any]], path: Path, title: str, max_
     im = None
     for ax, on in zip(axes, (True, False)):
         grid = np.full((len(dirs), len(phases)), np.nan)
+        text = [["—"] * len(phases) for _ in dirs]  # no run in this cell
         for c in cells:
-            if bool(c["adaptation"]) == on:
-                v = c["max_survived_N"]
-                grid[dirs.index(c["direction_deg"]), phases.index(c["phase"])] = 0.0 if v is None else v
+            if bool(c["adaptation"]) != on:
+                continue
+            i, j = dirs.index(c["direction_deg"]), phases.index(c["phase"])
+            v = c["max_survived_N"]
+            grid[i, j] = 0.0 if v is None else v
+            if v is None:
+                text[i][j] = f"<{c['smallest_fall_N']:.0f}" if c.get("smallest_fall_N") is not None else "none"
+            else:
+                text[i][j] = f"≥{v:.0f}" if c.get("smallest_fall_N") is None else f"{v:.0f}"
+            if c.get("failed_runs"):
+                text[i][j] += f"\n({c['failed_runs']} failed)"
         im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=0.0, vmax=vmax)
         for i in range(len(dirs)):
             for j in range(len(phases)):
                 v = grid[i, j]
-                ax.text(j, i, "—" if np.isnan(v) else f"{v:.0f}", ha="center", va="center",
+                ax.text(j, i, text[i][j], ha="center", va="center",
                         color="w" if (np.isnan(v) or v < 0.6 * vmax) else "k", fontsize=9)
         ax.set_xticks(range(len(phases)), [f"{p:.2f}" for p in phases])
         ax.set_yticks(range(len(dirs)), [f"{d:g}°" for d in dirs])
         ax.set_xlabel("gait phase of the push [step cycle fraction]")
         ax.set_title(f"adaptation {'on' if on else 'off'}")
     axes[0].set_ylabel("push direction [deg] (0 forward, 90 left)")
-    fig.suptitle(title)
+    fig.suptitle(title + "\n(≥: no fall up to the largest push tried; a value: the largest survived below the smallest fall)",
+                 y=1.04, fontsize=10)
     fig.colorbar(im, ax=list(axes), label="largest push survived [N]")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

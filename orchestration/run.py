@@ -301,8 +301,9 @@ def _fmu_logger(f):
     def logger(env, instance, status, category, message):  # noqa: ANN001
         def dec(b):
             return b.decode(errors="replace") if isinstance(b, bytes) else str(b)
-        f.write(f"[{_STATUS.get(status, status)}] {dec(category)}: {dec(message)}\n")
-        f.flush()
+        if not f.closed:  # fmpy may free an instance (and log) after the run's file is closed
+            f.write(f"[{_STATUS.get(status, status)}] {dec(category)}: {dec(message)}\n")
+            f.flush()
     return logger
 
 

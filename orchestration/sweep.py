@@ -111,6 +111,12 @@ def sweep_task(task: dict) -> dict:
             row["error"] = (row["error"] + "; " if row["error"] else "") + "push never applied"
     except Exception as e:  # noqa: BLE001 - one failed run must not stop the sweep
         row.update(fell=None, error=f"{type(e).__name__}: {e}")
+        partial = run_dir / "summary.json"
+        if partial.exists():  # a failure after a fall (e.g. the simulator diverged on the ground) is a fall
+            s = json.loads(partial.read_text())
+            if s.get("fell") is True and s.get("push") is not None:
+                row.update({k: s.get(k) for k in ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m",
+                                                  "wall_time_s")}, completed=False)
     finally:
         if not keep_dir:
             shutil.rmtree(run_dir, ignore_errors=True)

@@ -95,6 +95,24 @@ pub fn controller_config(parameters: &Parameters) -> Result<ControllerConfig, Ba
     })
 }
 
+/// The value of `key` (dotted path) in `ControllerConfig::default()`'s TOML.
+pub fn default_value(key: &str) -> Option<ConfigValue> {
+    static DEFAULTS: std::sync::OnceLock<Option<toml::Table>> = std::sync::OnceLock::new();
+    let table = DEFAULTS.get_or_init(|| ControllerConfig::default().to_toml_string().ok()?.parse().ok()).as_ref()?;
+    let mut parts = key.split('.');
+    let mut v = table.get(parts.next()?)?;
+    for p in parts {
+        v = v.as_table()?.get(p)?;
+    }
+    match v {
+        toml::Value::Float(x) => Some(ConfigValue::Real(*x)),
+        toml::Value::Integer(i) => i32::try_from(*i).ok().map(ConfigValue::Integer),
+        toml::Value::Boolean(b) => Some(ConfigValue::Boolean(*b)),
+        toml::Value::String(s) => Some(ConfigValue::String(s.clone())),
+        _ => None,
+    }
+}
+
 fn node_error(e: NodeError, prefix: &str) -> BackendError {
     match e {
         NodeError::SimulatorTimeout { url, channel, waited } => {
@@ -211,7 +229,7 @@ mod tests {
     use super::*;
     use crate::instance::Instance;
     use crate::model_description::guid;
-    use crate::variables::{Kind, VARIABLES};
+    use crate::variables::Kind;
     use std::sync::Arc;
 
     fn default_parameters() -> Parameters {
@@ -230,11 +248,12 @@ mod tests {
         Some(v)
     }
 
-    /// One source of truth: the FMU's start values are the controller's defaults.
+    /// Every config key of the table exists in the controller's configuration, with the
+    /// parameter's type, and the FMU's start value is the controller's default.
     #[test]
-    fn start_values_equal_the_controller_defaults() {
+    fn config_keys_exist_and_starts_are_the_controller_defaults() {
         let defaults: toml::Table = ControllerConfig::default().to_toml_string().unwrap().parse().unwrap();
-        for v in &VARIABLES {
+        for v in crate::variables::variables() {
             let (key, start) = match v.kind {
                 Kind::RealParameter { start, config_key: Some(k), .. } => (k, toml::Value::Float(start)),
                 Kind::IntegerParameter { start, config_key: Some(k), .. } => (k, toml::Value::Integer(start.into())),

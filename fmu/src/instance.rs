@@ -221,7 +221,7 @@ impl Instance {
         let mut inst = Self {
             name: name.to_owned(),
             state: State::Instantiated,
-            values: VARIABLES.iter().map(start_value).collect(),
+            values: variables::variables().iter().map(start_value).collect(),
             backend: factory(),
             factory,
             resources,
@@ -396,7 +396,7 @@ impl Instance {
     pub fn parameters(&self) -> Result<Parameters, String> {
         let mut config = Vec::new();
         let mut errors = Vec::new();
-        for (v, value) in VARIABLES.iter().zip(&self.values) {
+        for (v, value) in variables::variables().iter().zip(&self.values) {
             let mut bad = |reason: String| errors.push(format!("invalid parameter `{}`: {reason}", v.name));
             match (v.kind, value) {
                 (Kind::RealParameter { check, config_key, .. }, Value::Real(x)) => match check_real(*x, check) {
@@ -567,7 +567,7 @@ impl Instance {
     pub fn reset(&mut self) -> Status {
         self.backend.shutdown();
         self.backend = (self.factory)();
-        self.values = VARIABLES.iter().map(start_value).collect();
+        self.values = variables::variables().iter().map(start_value).collect();
         self.start_time = 0.0;
         self.stop_time = None;
         self.time = 0.0;

@@ -15,7 +15,8 @@
 //! `simulator_timeout`, the step returns fmi2Discard with fmi2Terminated = true (fmpy stops and
 //! keeps the results up to fmi2LastSuccessfulTime) and logs which node to start on which URL.
 //!
-//! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML.
+//! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML
+//! (defaults: `walking_controller::ControllerConfig::default()`).
 
 pub mod backend;
 #[cfg(feature = "controller")]
@@ -28,6 +29,20 @@ pub mod variables;
 
 /// The URDF's path inside the FMU's `resources/` folder.
 pub const URDF_RESOURCE: &str = "model.urdf";
+
+/// The controller's default value of configuration key `key` (dotted TOML path), the start
+/// value of the FMU parameter with that key; None without the feature `controller`.
+pub fn controller_default(key: &str) -> Option<backend::ConfigValue> {
+    #[cfg(feature = "controller")]
+    {
+        controller_backend::default_value(key)
+    }
+    #[cfg(not(feature = "controller"))]
+    {
+        let _ = key;
+        None
+    }
+}
 
 /// The backend of the exported `fmi2Instantiate`.
 pub fn default_backend() -> Box<dyn backend::CoSimulation> {

@@ -1,4 +1,4 @@
-//! `modelDescription.xml` (FMI 2.0 Co-Simulation), written from [`crate::variables::VARIABLES`].
+//! `modelDescription.xml` (FMI 2.0 Co-Simulation), written from [`crate::variables::variables`].
 //!
 //! The GUID is the FNV-1a 128-bit hash of the XML written with an empty GUID, so any change of
 //! the table (names, types, starts, units, descriptions, order) changes it; `fmi2Instantiate`
@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 use std::sync::OnceLock;
 
-use crate::variables::{BaseType, Causality, Check, Kind, Variability, Variable, ENUMERATIONS, UNITS, VARIABLES};
+use crate::variables::{variables, BaseType, Causality, Check, Kind, Variability, Variable, ENUMERATIONS, UNITS, VARIABLES};
 
 /// FMI model identifier: the shared library is `binaries/linux64/WalkingController.so`.
 pub const MODEL_IDENTIFIER: &str = "WalkingController";
@@ -136,7 +136,7 @@ fn write_xml(guid: &str) -> String {
     }
     let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
     x.push_str("  <ModelVariables>\n");
-    for (vr, v) in VARIABLES.iter().enumerate() {
+    for (vr, v) in variables().iter().enumerate() {
         let initial = initial(v).map(|i| format!(" initial=\"{i}\"")).unwrap_or_default();
         let _ = writeln!(
             x,
@@ -238,7 +238,7 @@ fn write_xml3(token: &str) -> String {
         x,
         "    <Float64 name=\"time\" valueReference=\"{FMI3_TIME_VR}\" description=\"Simulation time (FMU communication time)\" causality=\"independent\" variability=\"continuous\" unit=\"s\"/>"
     );
-    for (vr, v) in VARIABLES.iter().enumerate() {
+    for (vr, v) in variables().iter().enumerate() {
         let _ = writeln!(x, "    {}", fmi3_element(vr, v));
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n");

@@ -5,7 +5,9 @@
 //! [`crate::model_description`] that writes `modelDescription.xml` from it: the XML is never
 //! edited by hand. The value reference of a variable is its index in [`VARIABLES`].
 
-use crate::backend::Outputs;
+use std::sync::OnceLock;
+
+use crate::backend::{ConfigValue, Outputs};
 
 /// FMI value reference (`fmi2ValueReference`).
 pub type ValueReference = u32;
@@ -199,8 +201,11 @@ const fn real_out(name: &'static str, unit: &'static str, description: &'static 
     var(name, unit, description, Kind::RealOutput(get))
 }
 
-/// The variables, in value-reference order. Start values of parameters with a config key are
-/// `walking_controller::ControllerConfig::default()` (checked by a test of the controller backend).
+/// The declared variables, in value-reference order. The FMU uses [`variables`]: the same table
+/// with the start value of every parameter that has a config key replaced by
+/// `walking_controller::ControllerConfig::default()`'s (feature `controller`), so the FMU's start
+/// values are the controller's defaults by construction; the starts written here are the
+/// fallback of builds without the controller.
 pub static VARIABLES: [Variable; 57] = [
     // --- parameters: FMU / LCM ---
     var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
@@ -280,6 +285,44 @@ pub static VARIABLES: [Variable; 57] = [
 /// Number of actuated joints (`icub_model::WALKING_JOINTS.len()`).
 pub const NUM_JOINTS: i32 = icub_model::WALKING_JOINTS.len() as i32;
 
+/// `v` with its start value taken from `lookup(config_key)` when that gives one of its type.
+fn with_start_from(v: &Variable, lookup: &dyn Fn(&str) -> Option<ConfigValue>) -> Variable {
+    let mut v = *v;
+    match &mut v.kind {
+        Kind::RealParameter { start, config_key: Some(k), .. } => match lookup(k) {
+            Some(ConfigValue::Real(x)) => *start = x,
+            Some(ConfigValue::Integer(i)) => *start = f64::from(i),
+            _ => {}
+        },
+        Kind::IntegerParameter { start, config_key: Some(k), .. } => {
+            if let Some(ConfigValue::Integer(i)) = lookup(k) {
+                *start = i;
+            }
+        }
+        Kind::BooleanParameter { start, config_key: Some(k) } => {
+            if let Some(ConfigValue::Boolean(b)) = lookup(k) {
+                *start = b;
+            }
+        }
+        Kind::StringParameter { start, config_key: Some(k), .. } => {
+            if let Some(ConfigValue::String(text)) = lookup(k) {
+                if text != *start && !text.contains('\0') {
+                    // Built once per process (OnceLock below): a bounded, one-time allocation.
+                    *start = Box::leak(text.into_boxed_str());
+                }
+            }
+        }
+        _ => {}
+    }
+    v
+}
+
+/// The FMU's variables (see [`VARIABLES`]), in value-reference order.
+pub fn variables() -> &'static [Variable] {
+    static EFFECTIVE: OnceLock<Vec<Variable>> = OnceLock::new();
+    EFFECTIVE.get_or_init(|| VARIABLES.iter().map(|v| with_start_from(v, &crate::controller_default)).collect())
+}
+
 /// Index (= value reference) of the variable called `name`.
 pub fn value_reference(name: &str) -> Option<ValueReference> {
     VARIABLES.iter().position(|v| v.name == name).map(|i| i as ValueReference)
@@ -287,7 +330,7 @@ pub fn value_reference(name: &str) -> Option<ValueReference> {
 
 /// The variable of value reference `vr`.
 pub fn variable(vr: ValueReference) -> Option<&'static Variable> {
-    VARIABLES.get(vr as usize)
+    variables().get(vr as usize)
 }
 
 /// Unit definitions: (name, SI base-unit exponents as (attribute, exponent)).
@@ -332,6 +375,32 @@ mod tests {
     }
 
     #[test]
+    fn start_values_come_from_the_lookup_by_config_key() {
+        let lookup = |k: &str| match k {
+            "gait.step_length" => Some(ConfigValue::Real(0.07)),
+            "gait.num_steps" => Some(ConfigValue::Integer(4)),
+            "lcm.prefix" => Some(ConfigValue::String("q/".into())),
+            "adaptation.enabled" => Some(ConfigValue::Real(1.0)), // wrong type: ignored
+            _ => None,
+        };
+        let start = |name: &str| {
+            let v = VARIABLES.iter().find(|v| v.name == name).map(|v| with_start_from(v, &lookup));
+            v.map(|v| match v.kind {
+                Kind::RealParameter { start, .. } => format!("{start}"),
+                Kind::IntegerParameter { start, .. } => format!("{start}"),
+                Kind::BooleanParameter { start, .. } => format!("{start}"),
+                Kind::StringParameter { start, .. } => start.to_owned(),
+                _ => String::new(),
+            })
+        };
+        assert_eq!(start("gait.step_length").as_deref(), Some("0.07"));
+        assert_eq!(start("gait.num_steps").as_deref(), Some("4"));
+        assert_eq!(start("lcm.prefix").as_deref(), Some("q/"));
+        assert_eq!(start("adaptation.enabled").as_deref(), Some("true"));
+        assert_eq!(start("gait.circle_radius").as_deref(), Some("1"), "no config key: table start");
+    }
+
+    #[test]
     fn named_lookups_exist_with_the_right_types() {
         for (name, ty) in [
             (names::LCM_URL, BaseType::String),
@@ -352,7 +421,7 @@ mod tests {
 
     #[test]
     fn start_values_pass_their_own_checks() {
-        for v in &VARIABLES {
+        for v in variables().iter().chain(&VARIABLES) {
             match v.kind {
                 Kind::RealParameter { start, check, .. } => {
                     assert!(crate::instance::check_real(start, check).is_ok(), "{}", v.name)

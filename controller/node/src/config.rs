@@ -20,11 +20,11 @@
 //! | `adaptation.weight_footstep` | 1/m² | 1.0 | α1 (eq. 10) |
 //! | `adaptation.weight_dcm_offset` | 1/m² | 100 | α2 |
 //! | `adaptation.weight_sigma` | – | 0.035 | α3 |
-//! | `adaptation.timing_tolerance` | s | 0.1 | allowed change of the landing time |
+//! | `adaptation.timing_tolerance` | s | 0.3 | allowed change of the landing time |
 //! | `adaptation.min_remaining_time` | s | 0.1 | no adaptation closer to touch-down |
 //! | `adaptation.push_threshold` | m | 0.02 | DCM error (x or y) that counts as a push |
 //! | `adaptation.push_detection_cycles` | – | 5 | consecutive cycles above the threshold |
-//! | `adaptation.region_front`, `_back`, `_outward`, `_inward` | m | 0.08, 0.05, 0.07, 0.01 | step region around the nominal landing foot (stance yaw frame) |
+//! | `adaptation.region_front`, `_back`, `_outward`, `_inward` | m | 0.08, 0.05, 0.10, 0.01 | step region around the nominal landing foot (stance yaw frame) |
 //! | `gains.k_dcm` | – | 1.6 | DCM feedback gain (> 1) |
 //! | `gains.k_zmp` | 1/s | 3.0 | integral ZMP feedback |
 //! | `gains.k_com` | – | 0.3 | CoM error to ZMP |
@@ -160,13 +160,13 @@ impl Default for AdaptationConfig {
             weight_footstep: 1.0,
             weight_dcm_offset: 100.0,
             weight_sigma: 0.035,
-            timing_tolerance: 0.1,
+            timing_tolerance: 0.3,
             min_remaining_time: 0.1,
             push_threshold: 0.02,
             push_detection_cycles: 5,
             region_front: 0.08,
             region_back: 0.05,
-            region_outward: 0.07,
+            region_outward: 0.10,
             region_inward: 0.01,
         }
     }

@@ -150,9 +150,11 @@ fn push_bisection() {
     }
 }
 
+/// Experiment tool: trials at the forces in WC_PROBE_FORCES (default 0, ±50 N), with the
+/// WC_TIMING_TOLERANCE / WC_REGION_OUTWARD overrides of `config`.
 #[test]
 #[ignore]
-fn probe_zero_push() {
+fn push_probe() {
     let forces: Vec<f64> = std::env::var("WC_PROBE_FORCES").ok().map_or(vec![0.0, 50.0, -50.0], |s| s.split(',').map(|x| x.parse().unwrap()).collect());
     for f in forces {
         let t = trial(Path::Straight, true, f);

@@ -28,8 +28,8 @@ fn rust_fmi_reads_the_model_description_and_instantiates() {
     assert_eq!(inst.get_version(), "2.0");
     inst.setup_experiment(None, 0.0, Some(1.0)).expect("fmi2SetupExperiment");
     inst.enter_initialization_mode().expect("fmi2EnterInitializationMode");
-    let vr = ours.model.variable("gait.step_length").unwrap().value_reference;
-    let mut x = [0.0];
-    inst.get_real(&[vr], &mut x).expect("fmi2GetReal");
-    assert_eq!(x[0], 0.12);
+    let v = ours.model.variable("gait.step_length").unwrap();
+    let mut x = [f64::NAN];
+    inst.get_real(&[v.value_reference], &mut x).expect("fmi2GetReal");
+    assert_eq!(Some(x[0]), v.start.as_deref().and_then(|s| s.parse().ok()), "start value of the model description");
 }
