@@ -2,7 +2,7 @@
 with the `icub-dynamics` simulator node over LCM.
 
 Entry point: ``python -m orchestration --help`` (subcommands ``experiments``, ``run``, ``sweep``,
-``check``, ``replot``). Modules:
+``check``, ``replot``, ``video``). Modules:
 
 * :mod:`orchestration.components` — where the simulator, the FMU, the URDF and lcm-logger are,
   and what to run when one is missing;
@@ -14,5 +14,6 @@ Entry point: ``python -m orchestration --help`` (subcommands ``experiments``, ``
 * :mod:`orchestration.plots` — PNG figures;
 * :mod:`orchestration.sweep` — Dask sweeps and the capability map;
 * :mod:`orchestration.experiments` — the paper's four runs and the text report;
-* :mod:`orchestration.probe` — simulator-only lockstep probe (no controller) for process/port tests.
+* :mod:`orchestration.probe` — simulator-only lockstep probe (no controller) for process/port tests;
+* :mod:`orchestration.video` — GIF of a run rendered offscreen with MuJoCo from its lcm.log (stretch).
 """

@@ -42,6 +42,27 @@ def simulator_argv(comps: components.Components, url: str, prefix: str, push: Ap
     return argv
 
 
+def start_lcm_logger(exe: Path, url: str, prefix: str, log_file: Path, output: Path | None, note: str = "",
+                     timeout: float = 10.0) -> processes.Child:
+    """lcm-logger on `url` (channels `prefix*`) writing `log_file`; returns once it records.
+
+    Readiness: a marker message on `prefix + "ORCHESTRATION"` is re-sent every 50 ms until the log
+    file holds data (lcm-logger flushes every 20 ms here), so the run's first messages are logged."""
+    child = processes.Child("lcm-logger", [str(exe), "-q", "-f", "--flush-interval=20", f"--lcm-url={url}",
+                                           f"--channel={prefix}.*", str(log_file)], output, stop_signal=2)
+    lc = _lcm_instance(url)
+    t0 = wallclock.monotonic()
+    while not (log_file.exists() and log_file.stat().st_size > 0):
+        if not child.alive():
+            raise RunError(f"lcm-logger exited ({child.output_tail()})")
+        if wallclock.monotonic() - t0 > timeout:
+            child.stop()
+            raise RunError(f"lcm-logger on {url} recorded nothing within {timeout} s")
+        lc.publish(prefix + "ORCHESTRATION", note.encode())
+        wallclock.sleep(0.05)
+    return child
+
+
 class _StepMonitor:
     """simulate_fmu's step_finished callback: online push timing, fall stop, partial results."""
 
@@ -154,8 +175,12 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    parameters = {n: v.start for n, v in variables.items() if v.causality == "parameter"}
+    parameters.update(start_values)  # every parameter value of the run: the FMU's defaults and ours
     meta = {"scenario": sc.to_json(), "lcm_url": url, "lcm_prefix": prefix, "stop_time_s": stop_time,
-            "fmu": str(comps.fmu), "simulator": str(comps.simulator), "start_values": start_values}
+            "fmu": str(comps.fmu), "fmu_sha256": _sha256(comps.fmu),
+            "fmu_mtime": _mtime(comps.fmu), "simulator": str(comps.simulator),
+            "simulator_sha256": _sha256(comps.simulator), "start_values": start_values, "parameters": parameters}
     (out_dir / "scenario.json").write_text(json.dumps(meta, indent=2, default=str))
 
     # world-frame time-scheduled pushes go to the simulator's command line (exactly reproducible)
@@ -174,10 +199,8 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     t_wall = wallclock.monotonic()
     try:
         if lcm_log:
-            children.append(processes.Child(
-                "lcm-logger", [str(comps.lcm_logger), "-q", "-f", f"--lcm-url={url}", f"--channel={prefix}.*",
-                               str(out_dir / "lcm.log")], out_dir / "lcm-logger.log", stop_signal=2))
-            wallclock.sleep(0.2)  # let it subscribe before the first message
+            children.append(start_lcm_logger(comps.lcm_logger, url, prefix, out_dir / "lcm.log",
+                                             out_dir / "lcm-logger.log", note=json.dumps({"run": sc.name})))
         sim = processes.Child("icub-dynamics", simulator_argv(comps, url, prefix, cli_push, max_ticks),
                               out_dir / "simulator.log")
         children.append(sim)
@@ -228,7 +251,7 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     trace.update(analysis.push_columns(trace["time"], applied, monitor.time_offset if monitor else 0.0))
     analysis.write_trace(out_dir / "trace.csv", trace)
 
-    extra: dict[str, Any] = {"wall_time_s": wall, "time_offset_s": monitor.time_offset if monitor else 0.0, "stop_time_s": stop_time, "lcm_url": url, "lcm_prefix": prefix,
+    extra: dict[str, Any] = {"fmu_sha256": meta["fmu_sha256"], "wall_time_s": wall, "time_offset_s": monitor.time_offset if monitor else 0.0, "stop_time_s": stop_time, "lcm_url": url, "lcm_prefix": prefix,
                              "completed": bool(error is None and trace["time"][-1] >= stop_time - 1e-6),
                              "error": str(error) if error else None,
                              "push_requested": None if sc.push is None else sc.to_json()["push"]}
@@ -312,3 +335,17 @@ def _tail(path: Path, n: int = 10) -> str:
         return "\n".join(path.read_text(errors="replace").splitlines()[-n:])
     except OSError:
         return ""
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _mtime(path: Path) -> str:
+    import datetime
+    return datetime.datetime.fromtimestamp(Path(path).stat().st_mtime, datetime.timezone.utc).isoformat()

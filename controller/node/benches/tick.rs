@@ -117,8 +117,41 @@ fn percentiles() {
     );
 }
 
+/// Replays the recorded states of a 10 s closed-loop walk through `runs` fresh controllers (the
+/// computation is deterministic, so each tick does the same work every run) and keeps, per tick,
+/// the smallest wall time: this removes most preemption by other processes from the p99.
+fn replay_percentiles(runs: usize) {
+    let mut l = Loop::new();
+    let mut states = Vec::with_capacity(10_000);
+    for _ in 0..10_000 {
+        state_msg(l.sim.state(), &mut l.msg);
+        states.push(l.msg.clone());
+        l.ctrl.tick(&l.msg).unwrap();
+        l.sim.step(l.ctrl.torques()).unwrap();
+    }
+    let mut best = vec![f64::INFINITY; states.len()];
+    for _ in 0..runs {
+        let mut c = WalkingController::new(&ControllerConfig::default()).unwrap();
+        c.set_walk(true);
+        for (k, s) in states.iter().enumerate() {
+            let t = Instant::now();
+            c.tick(s).unwrap();
+            best[k] = best[k].min(t.elapsed().as_secs_f64());
+        }
+    }
+    best.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let pick = |p: f64| best[((best.len() - 1) as f64 * p).round() as usize] * 1e6;
+    println!(
+        "controller tick, best of {runs} replays of the same 10 s walk: median {:.0} us, p99 {:.0} us, max {:.0} us",
+        pick(0.5),
+        pick(0.99),
+        pick(1.0)
+    );
+}
+
 fn bench(c: &mut Criterion) {
     percentiles();
+    replay_percentiles(3);
     if std::env::var_os("WC_BENCH_PERCENTILES_ONLY").is_some() {
         return;
     }

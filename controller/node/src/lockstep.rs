@@ -10,6 +10,7 @@
 //! * a state the controller rejects (NaN, out of sequence) gets no torques computed from it: a
 //!   newer-tick state is answered with the last valid torques (so the lockstep simulator goes
 //!   on), an older-tick one is not answered; both are reported ([`TickReport::fault`], telemetry).
+//!
 //! It also works against the real-time mode of the simulator (answers the newest state).
 
 use std::time::{Duration, Instant};

@@ -1,6 +1,6 @@
 //! The LCM node path: LockstepSession and the `walking-controller` binary against the dynamics
 //! node (run in a thread of this test) over udpm loopback. Ports 7700-7749 belong to this crate:
-//! 7700 session, 7701 binary, 7702 binary timeout.
+//! 7700 session, 7701 binary, 7702 binary timeout, 7703 session timeout (7704: tests/node_realtime.rs).
 use std::process::Command;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -88,33 +88,4 @@ fn session_timeout_names_url_and_channel() {
     assert!(matches!(e, NodeError::SimulatorTimeout { .. }));
     let m = e.to_string();
     assert!(m.contains("nobody/ROBOT_STATE") && m.contains(&lcm.url), "{m}");
-}
-
-#[test]
-fn session_follows_a_realtime_simulator() {
-    let port = 7704;
-    let h = std::thread::spawn(move || {
-        let cfg = NodeConfig { url: udpm_url(port), mode: icub_dynamics::node::Mode::Realtime, ..NodeConfig::default() };
-        let mut node = Node::new(cfg).unwrap();
-        node.run().unwrap();
-    });
-    std::thread::sleep(Duration::from_millis(300));
-    let lcm = LcmConfig { url: udpm_url(port), prefix: String::new() };
-    let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
-    let mut session = LockstepSession::connect(&lcm).unwrap();
-    session.reset_simulator(ctrl.initial_posture(), Duration::from_secs(5)).unwrap();
-    let mut answered = 0;
-    let mut last = -1;
-    let t0 = Instant::now();
-    while t0.elapsed() < Duration::from_millis(700) {
-        let r = session.step(&mut ctrl, Duration::from_secs(1)).unwrap();
-        assert!(r.tick > last, "newest states only: {} after {last}", r.tick);
-        last = r.tick;
-        answered += r.answered as usize;
-        assert!(!r.fallen);
-    }
-    eprintln!("real time: answered {answered} states, last tick {last}");
-    assert!(answered > 100 && last > 300, "answered {answered}, last tick {last}");
-    session.shutdown_simulator().unwrap();
-    h.join().unwrap();
 }

@@ -1,0 +1,77 @@
+//! The control loop allocates nothing per tick beyond clarabel's per-solve timer map (steady state,
+//! standing and walking), counted
+//! with a counting global allocator around `WalkingController::tick` only.
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use common::{state_msg, ClosedLoop};
+use walking_controller::ControllerConfig;
+
+struct Counting;
+static COUNT: AtomicUsize = AtomicUsize::new(0);
+static ON: AtomicBool = AtomicBool::new(false);
+/// Print the backtrace of every counted allocation (diagnosis, see ALLOC_TRACE).
+static TRACE: AtomicBool = AtomicBool::new(false);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        if ON.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+            if TRACE.load(Ordering::Relaxed) {
+                ON.store(false, Ordering::Relaxed);
+                eprintln!("ALLOC {} bytes at {}", l.size(), std::backtrace::Backtrace::force_capture());
+                ON.store(true, Ordering::Relaxed);
+            }
+        }
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        if ON.load(Ordering::Relaxed) {
+            COUNT.fetch_add(1, Ordering::Relaxed);
+        }
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn tick_does_not_allocate() {
+    // ALLOC_TRACE=k: print the backtraces of the allocations of tick k
+    let trace_tick: Option<usize> = std::env::var("ALLOC_TRACE").ok().and_then(|v| v.parse().ok());
+    let mut cl = ClosedLoop::new(&ControllerConfig::default());
+    cl.ctrl.set_walk(true);
+    let mut per_phase = Vec::new();
+    // 0.5 s standing + 4.5 s of walking (initial transfer, single and double supports)
+    for k in 0..5000 {
+        state_msg(cl.sim.state(), &mut cl.msg);
+        let count = k > 2; // the first ticks start the stand and the walk (documented to allocate)
+        COUNT.store(0, Ordering::Relaxed);
+        TRACE.store(trace_tick == Some(k), Ordering::Relaxed);
+        ON.store(count, Ordering::Relaxed);
+        cl.ctrl.tick(&cl.msg).unwrap();
+        ON.store(false, Ordering::Relaxed);
+        TRACE.store(false, Ordering::Relaxed);
+        let n = COUNT.load(Ordering::Relaxed);
+        if n > 0 {
+            per_phase.push((k, n, cl.ctrl.info().phase));
+        }
+        cl.sim.step(cl.ctrl.torques()).unwrap();
+    }
+    let max = per_phase.iter().map(|p| p.1).max().unwrap_or(0);
+    if let Some(p) = per_phase.iter().find(|p| p.1 == max) {
+        eprintln!("first tick with {max} allocations: {p:?}");
+    }
+    eprintln!("{} of 4997 ticks allocated, at most {max} allocations in one tick", per_phase.len());
+    // Known and not ours: clarabel 0.11 allocates its timer map (clarabel::timers, a HashMap
+    // entry, 404 bytes) once per solve: WholeBodyQp::advance (one solve, two with lazy torque
+    // limits) and the step adaptation QP in single support. Checked with ALLOC_TRACE on the worst
+    // tick: every allocation is in clarabel's start_subtimer. Nothing else in the tick allocates.
+    assert!(max <= 3, "ticks that allocated (tick, allocations, phase): {:?}", &per_phase[..per_phase.len().min(20)]);
+}
