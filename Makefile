@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep bench fuzz clean
 
 all: build
 
@@ -57,14 +57,22 @@ test: setup fmu
 
 # Python tests: tests/python (cross-implementation checks), fmu/tests (fmpy) and orchestration/tests.
 PY_TEST_DIRS := $(wildcard tests/python fmu/tests orchestration/tests)
-test-python: setup
+test-python: setup fmu
 	@if [ -n "$$(find $(PY_TEST_DIRS) -name 'test_*.py' 2>/dev/null)" ]; then \
 	  PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m pytest -q $(PY_TEST_DIRS); \
 	else echo "test-python: no Python tests yet"; fi
 
-experiments: setup
-	@echo "make experiments: the paper's push experiments are not built yet (issue: fmpy orchestration)." >&2
-	@exit 1
+# The paper's experiments (orchestration/README.md): four runs into results/, report.txt at the end.
+# ARGS passes options to `python -m orchestration experiments` (e.g. ARGS="--video").
+ORCH := PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m orchestration
+experiments: setup fmu
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
+	$(ORCH) experiments --no-build $(ARGS)
+
+# Push sweep on Dask (SCHEDULER=ADDRESS uses an existing cluster); long, not part of `make test`.
+sweep: setup fmu
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
+	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
 
 bench: setup
 	cargo bench --workspace

@@ -20,7 +20,6 @@ mod tests {
     #[test]
     fn generated_model_compiles() {
         let g = generate(&ModelConfig::default()).unwrap();
-        std::fs::write("/tmp/icub_dyn_model.xml", &g.xml).unwrap();
         let mj = ffi::Mujoco::from_xml(&g.xml).unwrap();
         let s = mj.sizes();
         assert_eq!(s.nq, 7 + 23);
