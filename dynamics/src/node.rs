@@ -42,7 +42,7 @@ use lcm_types::walking::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::sim::{Disturbance, SimConfig, SimError, Simulator, SoleWrench};
+use crate::sim::{Disturbance, SimConfig, SimError, SimState, Simulator, SoleWrench};
 
 /// Simulation mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -156,6 +156,30 @@ fn sole_msg(w: &SoleWrench) -> SoleWrenchMsg {
     SoleWrenchMsg { force: w.force, torque: w.torque, in_contact: w.in_contact }
 }
 
+/// Writes the state message the node publishes for `s` into `m` (no allocation once `m`'s joint
+/// vectors have the capacity). Also used by in-process closed loops that skip LCM.
+pub fn fill_state_message(s: &SimState, m: &mut RobotState) {
+    m.utime = (s.time * 1e6).round() as i64;
+    m.tick = s.tick;
+    m.sim_time = s.time;
+    m.base_position = s.base_position;
+    m.base_orientation = s.base_orientation;
+    m.base_linear_velocity = s.base_linear_velocity;
+    m.base_angular_velocity = s.base_angular_velocity;
+    m.num_joints = s.joint_positions.len() as i32;
+    m.joint_positions.clear();
+    m.joint_positions.extend_from_slice(&s.joint_positions);
+    m.joint_velocities.clear();
+    m.joint_velocities.extend_from_slice(&s.joint_velocities);
+    m.left_sole = sole_msg(&s.left_sole);
+    m.right_sole = sole_msg(&s.right_sole);
+    m.imu = ImuMsg {
+        orientation: s.imu.orientation,
+        angular_velocity: s.imu.angular_velocity,
+        linear_acceleration: s.imu.linear_acceleration,
+    };
+}
+
 impl Node {
     /// Builds the simulator and subscribes.
     pub fn new(config: NodeConfig) -> Result<Self, NodeError> {
@@ -227,23 +251,7 @@ impl Node {
 
     fn publish(&mut self) -> Result<(), NodeError> {
         let s = self.sim.state();
-        let m = &mut self.state_msg;
-        m.utime = (s.time * 1e6).round() as i64;
-        m.tick = s.tick;
-        m.sim_time = s.time;
-        m.base_position = s.base_position;
-        m.base_orientation = s.base_orientation;
-        m.base_linear_velocity = s.base_linear_velocity;
-        m.base_angular_velocity = s.base_angular_velocity;
-        m.joint_positions.copy_from_slice(&s.joint_positions);
-        m.joint_velocities.copy_from_slice(&s.joint_velocities);
-        m.left_sole = sole_msg(&s.left_sole);
-        m.right_sole = sole_msg(&s.right_sole);
-        m.imu = ImuMsg {
-            orientation: s.imu.orientation,
-            angular_velocity: s.imu.angular_velocity,
-            linear_acceleration: s.imu.linear_acceleration,
-        };
+        fill_state_message(s, &mut self.state_msg);
         self.lcm.publish(&self.ch_state, &self.state_msg)?;
         let st = &mut self.status_msg;
         st.utime = self.state_msg.utime;

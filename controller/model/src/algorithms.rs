@@ -132,17 +132,7 @@ fn check_data(model: &Model, data: &Data) -> Result<(), ModelError> {
 }
 
 fn check_vector(what: &'static str, x: &DVector<f64>, expected: usize) -> Result<(), ModelError> {
-    if x.len() != expected {
-        return Err(ModelError::WrongSize {
-            what,
-            expected,
-            got: x.len(),
-        });
-    }
-    if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(ModelError::NonFinite { what, index, value });
-    }
-    Ok(())
+    crate::state::check_slice(what, x.as_slice(), expected)
 }
 
 fn check_ready(model: &Model, data: &Data, what: &'static str) -> Result<(), ModelError> {

@@ -7,27 +7,11 @@
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use icub_dynamics::{SimConfig, SimState, Simulator};
-use lcm_types::walking::{RobotState, SoleWrench};
+use icub_dynamics::{SimConfig, Simulator};
+use lcm_types::walking::RobotState;
 use walking_controller::{ControllerConfig, WalkingController};
 
-fn state_msg(s: &SimState, m: &mut RobotState) {
-    m.utime = (s.time * 1e6).round() as i64;
-    m.tick = s.tick;
-    m.sim_time = s.time;
-    m.base_position = s.base_position;
-    m.base_orientation = s.base_orientation;
-    m.base_linear_velocity = s.base_linear_velocity;
-    m.base_angular_velocity = s.base_angular_velocity;
-    m.num_joints = s.joint_positions.len() as i32;
-    m.joint_positions.clear();
-    m.joint_positions.extend_from_slice(&s.joint_positions);
-    m.joint_velocities.clear();
-    m.joint_velocities.extend_from_slice(&s.joint_velocities);
-    let w = |x: &icub_dynamics::SoleWrench| SoleWrench { force: x.force, torque: x.torque, in_contact: x.in_contact };
-    m.left_sole = w(&s.left_sole);
-    m.right_sole = w(&s.right_sole);
-}
+use icub_dynamics::node::fill_state_message as state_msg;
 
 struct Loop {
     sim: Simulator,

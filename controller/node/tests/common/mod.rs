@@ -3,29 +3,12 @@
 //! exactly as the dynamics node publishes it).
 #![allow(dead_code)]
 
-use icub_dynamics::{Disturbance, SimConfig, SimState, Simulator};
-use lcm_types::walking::{Imu, RobotState, SoleWrench};
+use icub_dynamics::{Disturbance, SimConfig, Simulator};
+use lcm_types::walking::RobotState;
 use walking_controller::{ControllerConfig, WalkingController};
 
-/// The dynamics node's state message for `s` (dynamics/src/node.rs `publish`).
-pub fn state_msg(s: &SimState, m: &mut RobotState) {
-    m.utime = (s.time * 1e6).round() as i64;
-    m.tick = s.tick;
-    m.sim_time = s.time;
-    m.base_position = s.base_position;
-    m.base_orientation = s.base_orientation;
-    m.base_linear_velocity = s.base_linear_velocity;
-    m.base_angular_velocity = s.base_angular_velocity;
-    m.num_joints = s.joint_positions.len() as i32;
-    m.joint_positions.clear();
-    m.joint_positions.extend_from_slice(&s.joint_positions);
-    m.joint_velocities.clear();
-    m.joint_velocities.extend_from_slice(&s.joint_velocities);
-    let w = |x: &icub_dynamics::SoleWrench| SoleWrench { force: x.force, torque: x.torque, in_contact: x.in_contact };
-    m.left_sole = w(&s.left_sole);
-    m.right_sole = w(&s.right_sole);
-    m.imu = Imu { orientation: s.imu.orientation, angular_velocity: s.imu.angular_velocity, linear_acceleration: s.imu.linear_acceleration };
-}
+/// The dynamics node's state message for `s`: the very conversion the node publishes.
+pub use icub_dynamics::node::fill_state_message as state_msg;
 
 /// Per-step record of the feet (for slip measurement).
 #[derive(Debug, Clone, Default)]
