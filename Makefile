@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer bench fuzz clean
 
 all: build
 
@@ -73,6 +73,13 @@ experiments: setup fmu
 sweep: setup fmu
 	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
 	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
+
+# The independent FMU importer (rust-fmi, crate `fmi`): reads modelDescription.xml and instantiates
+# the FMU. Separate from `make test` because its first build (bindgen, zip) takes ~8 min here.
+test-importer: setup fmu
+	@dpkg-query -W -f='$${Status}\n' libclang-dev 2>/dev/null | grep -q '^install ok installed' || \
+	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libclang-dev)
+	cargo test $(CARGO_FLAGS) -p fmu_master --features independent-importer --test independent_importer
 
 bench: setup
 	cargo bench --workspace
