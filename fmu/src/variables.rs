@@ -206,7 +206,7 @@ const fn real_out(name: &'static str, unit: &'static str, description: &'static 
 /// `walking_controller::ControllerConfig::default()`'s (feature `controller`), so the FMU's start
 /// values are the controller's defaults by construction; the starts written here are the
 /// fallback of builds without the controller.
-pub static VARIABLES: [Variable; 57] = [
+pub static VARIABLES: [Variable; 63] = [
     // --- parameters: FMU / LCM ---
     var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
         Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
@@ -233,6 +233,12 @@ pub static VARIABLES: [Variable; 57] = [
     real_param("adaptation.weight_footstep", "1/m2", 1.0, Check::NonNegative, "Adaptation QP weight alpha1 on the footstep position deviation from nominal (paper eq. 10)"),
     real_param("adaptation.weight_dcm_offset", "1/m2", 100.0, Check::NonNegative, "Adaptation QP weight alpha2 on the DCM offset deviation from nominal"),
     real_param("adaptation.weight_sigma", "1", 0.035, Check::NonNegative, "Adaptation QP weight alpha3 on sigma = exp(omega T) deviation from nominal (step timing)"),
+    real_param("adaptation.timing_tolerance", "s", 0.12, Check::NonNegative, "Largest change of the landing time the adaptation may make (earlier or later than nominal)"),
+    real_param("adaptation.min_remaining_time", "s", 0.1, Check::Positive, "The adapted step cannot end sooner than this from now; no adaptation closer than this to touch-down"),
+    real_param("adaptation.region_front", "m", 0.08, Check::NonNegative, "Step region: forward extent around the nominal landing foot, stance-foot yaw frame"),
+    real_param("adaptation.region_back", "m", 0.05, Check::NonNegative, "Step region: backward extent around the nominal landing foot, stance-foot yaw frame"),
+    real_param("adaptation.region_outward", "m", 0.10, Check::NonNegative, "Step region: lateral extent away from the stance foot, stance-foot yaw frame"),
+    real_param("adaptation.region_inward", "m", 0.01, Check::NonNegative, "Step region: lateral extent towards the stance foot (a 0.13 m minimum step width also holds)"),
     // --- parameters: gains ---
     real_param("gains.k_dcm", "1", 1.6, Check::Positive, "DCM feedback gain (> 1)"),
     real_param("gains.k_zmp", "1/s", 3.0, Check::NonNegative, "ZMP-CoM controller: integral ZMP feedback gain"),

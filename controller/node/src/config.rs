@@ -20,7 +20,7 @@
 //! | `adaptation.weight_footstep` | 1/m² | 1.0 | α1 (eq. 10) |
 //! | `adaptation.weight_dcm_offset` | 1/m² | 100 | α2 |
 //! | `adaptation.weight_sigma` | – | 0.035 | α3 |
-//! | `adaptation.timing_tolerance` | s | 0.3 | allowed change of the landing time |
+//! | `adaptation.timing_tolerance` | s | 0.12 | allowed change of the landing time |
 //! | `adaptation.min_remaining_time` | s | 0.1 | no adaptation closer to touch-down |
 //! | `adaptation.push_threshold` | m | 0.02 | DCM error (x or y) that counts as a push |
 //! | `adaptation.push_detection_cycles` | – | 5 | consecutive cycles above the threshold |
@@ -160,7 +160,7 @@ impl Default for AdaptationConfig {
             weight_footstep: 1.0,
             weight_dcm_offset: 100.0,
             weight_sigma: 0.035,
-            timing_tolerance: 0.3,
+            timing_tolerance: 0.12,
             min_remaining_time: 0.1,
             push_threshold: 0.02,
             push_detection_cycles: 5,
