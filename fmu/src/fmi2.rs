@@ -6,11 +6,11 @@
 //! logged reason.
 #![allow(non_camel_case_types, non_snake_case, non_upper_case_globals, clippy::missing_safety_doc)]
 
-use std::any::Any;
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crate::backend::BackendFactory;
+use crate::c_abi::{panic_text, slice, slice_mut};
 use crate::instance::{Instance, LogSink, Status, StatusKind};
 
 pub type fmi2Component = *mut c_void;
@@ -64,13 +64,6 @@ struct Component {
 const OK: fmi2Status = Status::Ok as fmi2Status;
 const ERROR: fmi2Status = Status::Error as fmi2Status;
 
-fn panic_text(payload: &(dyn Any + Send)) -> String {
-    payload
-        .downcast_ref::<&str>()
-        .map(|s| (*s).to_owned())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "non-string panic payload".to_owned())
-}
 
 /// The importer's logger as a [`LogSink`]: calls `logger(env, instanceName, status, category, "%s", message)`.
 struct CLogger {
@@ -189,26 +182,6 @@ unsafe fn with_instance(c: fmi2Component, function: &str, body: impl FnOnce(&mut
     }
 }
 
-/// A slice from an FMI (pointer, length) pair; None when the pointer is null and n > 0.
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts(p, n))
-    }
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts_mut(p, n))
-    }
-}
 
 // ------------------------------------------------------------------ common functions
 

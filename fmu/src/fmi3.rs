@@ -13,6 +13,7 @@ use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
+use crate::c_abi::{panic_text, slice, slice_mut};
 use crate::instance::{Instance, LogSink, State, Status};
 use crate::model_description::{instantiation_token, FMI3_TIME_VR};
 use crate::variables::{self, Kind};
@@ -110,36 +111,13 @@ unsafe fn with_instance(c: fmi3Instance, function: &str, body: impl FnOnce(&mut 
     match catch_unwind(AssertUnwindSafe(|| body(&mut comp.instance))) {
         Ok(status) => status as fmi3Status,
         Err(payload) => {
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| (*s).to_owned())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
+            let what = panic_text(payload.as_ref());
             let _ = catch_unwind(AssertUnwindSafe(|| component(c).map(|comp| comp.instance.on_panic(function, &what))));
             ERROR
         }
     }
 }
 
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts(p, n))
-    }
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts_mut(p, n))
-    }
-}
 
 #[no_mangle]
 pub extern "C" fn fmi3GetVersion() -> *const c_char {

@@ -19,6 +19,7 @@
 //! (defaults: `walking_controller::ControllerConfig::default()`).
 
 pub mod backend;
+mod c_abi;
 #[cfg(feature = "controller")]
 pub mod controller_backend;
 pub mod fmi2;
