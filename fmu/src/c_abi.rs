@@ -1,6 +1,23 @@
 //! Helpers shared by the FMI 2.0 and 3.0 C entry points.
 
 use std::any::Any;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use crate::instance::{Instance, Status};
+
+/// Runs `body` on `instance`, catching panics: a panic marks the instance broken (logged with
+/// `function`) and returns [`Status::Error`]. Shared by every FMI 2 and FMI 3 entry point.
+pub(crate) fn guarded(instance: &mut Instance, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> Status {
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *instance))) {
+        Ok(status) => status,
+        Err(payload) => {
+            let what = panic_text(payload.as_ref());
+            // The instance is in an unknown state: report it broken (that may panic again).
+            let _ = catch_unwind(AssertUnwindSafe(|| instance.on_panic(function, &what)));
+            Status::Error
+        }
+    }
+}
 
 /// The message of a caught panic.
 pub(crate) fn panic_text(payload: &(dyn Any + Send)) -> String {

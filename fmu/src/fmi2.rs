@@ -10,7 +10,7 @@ use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use crate::backend::BackendFactory;
-use crate::c_abi::{panic_text, slice, slice_mut};
+use crate::c_abi::{guarded, slice, slice_mut};
 use crate::instance::{Instance, LogSink, Status, StatusKind};
 
 pub type fmi2Component = *mut c_void;
@@ -63,7 +63,6 @@ struct Component {
 #[cfg(test)]
 const OK: fmi2Status = Status::Ok as fmi2Status;
 const ERROR: fmi2Status = Status::Error as fmi2Status;
-
 
 /// The importer's logger as a [`LogSink`]: calls `logger(env, instanceName, status, category, "%s", message)`.
 struct CLogger {
@@ -168,20 +167,11 @@ unsafe fn component<'a>(c: fmi2Component) -> Option<&'a mut Component> {
 
 /// Runs `body` on the instance behind `c`, catching panics.
 unsafe fn with_instance(c: fmi2Component, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
-    let Some(comp) = component(c) else {
-        return ERROR;
-    };
-    match catch_unwind(AssertUnwindSafe(|| body(&mut comp.instance))) {
-        Ok(status) => status as fmi2Status,
-        Err(payload) => {
-            let what = panic_text(payload.as_ref());
-            // The instance is in an unknown state: report it broken (it may panic again).
-            let _ = catch_unwind(AssertUnwindSafe(|| component(c).map(|comp| comp.instance.on_panic(function, &what))));
-            ERROR
-        }
+    match component(c) {
+        Some(comp) => guarded(&mut comp.instance, function, body) as fmi2Status,
+        None => ERROR,
     }
 }
-
 
 // ------------------------------------------------------------------ common functions
 

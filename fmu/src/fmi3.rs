@@ -13,7 +13,7 @@ use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
-use crate::c_abi::{panic_text, slice, slice_mut};
+use crate::c_abi::{guarded, slice, slice_mut};
 use crate::instance::{Instance, LogSink, State, Status};
 use crate::model_description::{instantiation_token, FMI3_TIME_VR};
 use crate::variables::{self, Kind};
@@ -105,19 +105,11 @@ unsafe fn component<'a>(c: fmi3Instance) -> Option<&'a mut Component> {
 }
 
 unsafe fn with_instance(c: fmi3Instance, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> fmi3Status {
-    let Some(comp) = component(c) else {
-        return ERROR;
-    };
-    match catch_unwind(AssertUnwindSafe(|| body(&mut comp.instance))) {
-        Ok(status) => status as fmi3Status,
-        Err(payload) => {
-            let what = panic_text(payload.as_ref());
-            let _ = catch_unwind(AssertUnwindSafe(|| component(c).map(|comp| comp.instance.on_panic(function, &what))));
-            ERROR
-        }
+    match component(c) {
+        Some(comp) => guarded(&mut comp.instance, function, body) as fmi3Status,
+        None => ERROR,
     }
 }
-
 
 #[no_mangle]
 pub extern "C" fn fmi3GetVersion() -> *const c_char {
