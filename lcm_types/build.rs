@@ -6,7 +6,10 @@ use std::path::{Path, PathBuf};
 fn lcm_files(dir: &Path) -> Vec<PathBuf> {
     println!("cargo:rerun-if-changed={}", dir.display());
     let mut files: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "lcm")).collect(),
+        Ok(rd) => rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "lcm"))
+            .collect(),
         Err(_) => Vec::new(),
     };
     files.sort();
@@ -41,5 +44,8 @@ fn main() {
         std::process::exit(1);
     }
     generate(&files, &out_dir.join("lcm_generated.rs"));
-    generate(&lcm_files(&manifest.join("tests/lcm")), &out_dir.join("lcm_synthetic.rs"));
+    generate(
+        &lcm_files(&manifest.join("tests/lcm")),
+        &out_dir.join("lcm_synthetic.rs"),
+    );
 }

@@ -58,10 +58,17 @@ fn bench_step(c: &mut Criterion) {
 fn bench_lockstep(c: &mut Criterion) {
     let port = 7690;
     let prefix = "bench/";
-    let cfg = NodeConfig { url: udpm_url(port), prefix: prefix.to_string(), republish_interval: 0.05, ..Default::default() };
+    let cfg = NodeConfig {
+        url: udpm_url(port),
+        prefix: prefix.to_string(),
+        republish_interval: 0.05,
+        ..Default::default()
+    };
     let node = std::thread::spawn(move || Node::new(cfg).unwrap().run().unwrap());
     let lcm = Lcm::new(&udpm_url(port)).unwrap();
-    let states = lcm.subscribe_queue::<RobotState>(&channel(prefix, channels::ROBOT_STATE), 16).unwrap();
+    let states = lcm
+        .subscribe_queue::<RobotState>(&channel(prefix, channels::ROBOT_STATE), 16)
+        .unwrap();
     let ch_cmd = channel(prefix, channels::TORQUE_COMMAND);
     let wait = |tick: i64| -> RobotState {
         loop {
@@ -76,9 +83,19 @@ fn bench_lockstep(c: &mut Criterion) {
     };
     let mut s = wait(0);
     let q0 = s.joint_positions.clone();
-    let mut cmd = JointTorqueCommand { utime: 0, tick: 0, num_joints: 23, torques: vec![0.0; 23] };
+    let mut cmd = JointTorqueCommand {
+        utime: 0,
+        tick: 0,
+        num_joints: 23,
+        torques: vec![0.0; 23],
+    };
     let tick = |s: &mut RobotState, cmd: &mut JointTorqueCommand| {
-        pd_into(&s.joint_positions, &s.joint_velocities, &q0, &mut cmd.torques);
+        pd_into(
+            &s.joint_positions,
+            &s.joint_velocities,
+            &q0,
+            &mut cmd.torques,
+        );
         cmd.tick = s.tick;
         cmd.utime = s.utime;
         lcm.publish(&ch_cmd, &*cmd).unwrap();
@@ -97,9 +114,17 @@ fn bench_lockstep(c: &mut Criterion) {
     println!(
         "lockstep round trip (PD client, udpm loopback): median {m:.1} us, p99 {p:.1} us, {rate:.0} ticks/s over {n} ticks"
     );
-    c.bench_function("lockstep_round_trip_udpm", |b| b.iter(|| tick(&mut s, &mut cmd)));
-    let ctl = SimControl { command: SimControl::SHUTDOWN, mode: 0, num_joints: 0, initial_joint_positions: vec![] };
-    lcm.publish(&channel(prefix, channels::SIM_CONTROL), &ctl).unwrap();
+    c.bench_function("lockstep_round_trip_udpm", |b| {
+        b.iter(|| tick(&mut s, &mut cmd))
+    });
+    let ctl = SimControl {
+        command: SimControl::SHUTDOWN,
+        mode: 0,
+        num_joints: 0,
+        initial_joint_positions: vec![],
+    };
+    lcm.publish(&channel(prefix, channels::SIM_CONTROL), &ctl)
+        .unwrap();
     node.join().unwrap();
 }
 

@@ -22,7 +22,11 @@ extern "C" {
     fn shim_last_warning() -> *const c_char;
     fn shim_warning_counter() -> c_int;
     fn shim_version() -> c_int;
-    fn shim_load_xml_string(xml: *const c_char, err: *mut c_char, err_size: c_int) -> *mut MjModelOpaque;
+    fn shim_load_xml_string(
+        xml: *const c_char,
+        err: *mut c_char,
+        err_size: c_int,
+    ) -> *mut MjModelOpaque;
     fn shim_make_data(m: *const MjModelOpaque, out: *mut *mut MjDataOpaque) -> c_int;
     fn shim_delete_data(d: *mut MjDataOpaque);
     fn shim_delete_model(m: *mut MjModelOpaque);
@@ -211,7 +215,8 @@ impl Mujoco {
         let c_xml = CString::new(xml).map_err(|e| MujocoError::NulInXml(e.nul_position()))?;
         let mut err = vec![0 as c_char; 2048];
         // SAFETY: c_xml is NUL-terminated; err has err.len() bytes.
-        let model = unsafe { shim_load_xml_string(c_xml.as_ptr(), err.as_mut_ptr(), err.len() as c_int) };
+        let model =
+            unsafe { shim_load_xml_string(c_xml.as_ptr(), err.as_mut_ptr(), err.len() as c_int) };
         if model.is_null() {
             return Err(MujocoError::Load(cstr_to_string(err.as_ptr())));
         }
@@ -221,7 +226,10 @@ impl Mujoco {
         if rc != 0 || data.is_null() {
             // SAFETY: model was created by mj_loadXML and is not used afterwards.
             unsafe { shim_delete_model(model) };
-            return Err(MujocoError::Engine { call: "mj_makeData", message: cstr_to_string(unsafe { shim_last_error() }) });
+            return Err(MujocoError::Engine {
+                call: "mj_makeData",
+                message: cstr_to_string(unsafe { shim_last_error() }),
+            });
         }
         // SAFETY: model is valid.
         let sizes = unsafe {
@@ -254,7 +262,10 @@ impl Mujoco {
             Ok(())
         } else {
             // SAFETY: returns the shim's thread-local buffer.
-            Err(MujocoError::Engine { call, message: cstr_to_string(unsafe { shim_last_error() }) })
+            Err(MujocoError::Engine {
+                call,
+                message: cstr_to_string(unsafe { shim_last_error() }),
+            })
         }
     }
 
@@ -291,7 +302,10 @@ impl Mujoco {
 
     /// Id of a named object.
     pub fn id(&self, kind: ObjKind, name: &str) -> Result<usize, MujocoError> {
-        let unknown = || MujocoError::UnknownName { kind: kind.label(), name: name.to_string() };
+        let unknown = || MujocoError::UnknownName {
+            kind: kind.label(),
+            name: name.to_string(),
+        };
         let c = CString::new(name).map_err(|_| unknown())?;
         // SAFETY: model valid, c NUL-terminated.
         let id = unsafe { shim_name2id(self.model, kind.code(), c.as_ptr()) };
@@ -389,11 +403,18 @@ model_slice!(geom_bodyid, shim_geom_bodyid, c_int, |s: &Sizes| s.ngeom);
 model_slice!(site_bodyid, shim_site_bodyid, c_int, |s: &Sizes| s.nsite);
 model_slice!(geom_size, shim_geom_size, f64, |s: &Sizes| 3 * s.ngeom);
 model_slice!(body_mass, shim_body_mass, f64, |s: &Sizes| s.nbody);
-model_slice!(body_subtreemass, shim_body_subtreemass, f64, |s: &Sizes| s.nbody);
+model_slice!(body_subtreemass, shim_body_subtreemass, f64, |s: &Sizes| s
+    .nbody);
 model_slice!(body_ipos, shim_body_ipos, f64, |s: &Sizes| 3 * s.nbody);
 model_slice!(body_iquat, shim_body_iquat, f64, |s: &Sizes| 4 * s.nbody);
-model_slice!(body_inertia, shim_body_inertia, f64, |s: &Sizes| 3 * s.nbody);
-model_slice!(actuator_ctrlrange, shim_actuator_ctrlrange, f64, |s: &Sizes| 2 * s.nu);
+model_slice!(body_inertia, shim_body_inertia, f64, |s: &Sizes| 3 * s
+    .nbody);
+model_slice!(
+    actuator_ctrlrange,
+    shim_actuator_ctrlrange,
+    f64,
+    |s: &Sizes| 2 * s.nu
+);
 
 data_slice_mut!(qpos_mut, shim_qpos, |s: &Sizes| s.nq);
 data_slice_mut!(qvel_mut, shim_qvel, |s: &Sizes| s.nv);
@@ -441,7 +462,10 @@ pub fn raise_test_error() -> Result<(), MujocoError> {
     if rc == 0 {
         Ok(())
     } else {
-        Err(MujocoError::Engine { call: "mju_error", message: cstr_to_string(unsafe { shim_last_error() }) })
+        Err(MujocoError::Engine {
+            call: "mju_error",
+            message: cstr_to_string(unsafe { shim_last_error() }),
+        })
     }
 }
 
@@ -469,11 +493,16 @@ mod tests {
 
     #[test]
     fn bad_xml_is_a_load_error_with_the_parser_message() {
-        let err = Mujoco::from_xml("<mujoco><worldbody><body><geom type=\"nonsense\"/></body></worldbody></mujoco>")
-            .err()
-            .unwrap();
+        let err = Mujoco::from_xml(
+            "<mujoco><worldbody><body><geom type=\"nonsense\"/></body></worldbody></mujoco>",
+        )
+        .err()
+        .unwrap();
         assert!(matches!(err, MujocoError::Load(_)), "{err}");
-        assert!(err.to_string().contains("nonsense") || err.to_string().to_lowercase().contains("type"), "{err}");
+        assert!(
+            err.to_string().contains("nonsense") || err.to_string().to_lowercase().contains("type"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -10,8 +10,8 @@ pub mod mjcf;
 pub mod node;
 pub mod sim;
 
-pub use sim::{Disturbance, FallStatus, Imu, SimConfig, SimError, SimState, Simulator, SoleWrench};
 pub use mjcf::{generate, GeneratedModel, LinkFrame, MjcfError, ModelConfig};
+pub use sim::{Disturbance, FallStatus, Imu, SimConfig, SimError, SimState, Simulator, SoleWrench};
 
 #[cfg(test)]
 mod tests {
@@ -26,6 +26,10 @@ mod tests {
         assert_eq!(s.nv, 6 + 23);
         assert_eq!(s.nu, 23);
         let total: f64 = mj.body_mass().iter().sum();
-        assert!((total - g.total_mass).abs() < 1e-9, "{total} vs {}", g.total_mass);
+        assert!(
+            (total - g.total_mass).abs() < 1e-9,
+            "{total} vs {}",
+            g.total_mass
+        );
     }
 }

@@ -78,7 +78,11 @@ pub enum MjcfError {
     #[error("sole frame '{0}' is not a link of the URDF")]
     UnknownSoleFrame(String),
     #[error("invalid parameter {name} = {value}: {reason}")]
-    Parameter { name: &'static str, value: f64, reason: &'static str },
+    Parameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
 }
 
 /// Parameters of the generated MuJoCo model.
@@ -120,7 +124,10 @@ impl Default for ModelConfig {
     fn default() -> Self {
         ModelConfig {
             urdf: None,
-            actuated_joints: icub_model::WALKING_JOINTS.iter().map(|s| s.to_string()).collect(),
+            actuated_joints: icub_model::WALKING_JOINTS
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             welded_positions: BTreeMap::new(),
             timestep: 0.001,
             gravity: [0.0, 0.0, -9.81],
@@ -147,7 +154,14 @@ pub const IMU_ACCELEROMETER: &str = "imu_acc";
 /// Prefix of the fall-detection sphere geoms ("fall_<link>").
 pub const FALL_GEOM_PREFIX: &str = "fall_";
 /// Links that get no fall sphere (they are near the ground while standing).
-const NO_FALL_SPHERE: [&str; 6] = ["l_ankle_1", "l_ankle_2", "l_foot", "r_ankle_1", "r_ankle_2", "r_foot"];
+const NO_FALL_SPHERE: [&str; 6] = [
+    "l_ankle_1",
+    "l_ankle_2",
+    "l_foot",
+    "r_ankle_1",
+    "r_ankle_2",
+    "r_foot",
+];
 
 /// Where a URDF link lives in the MuJoCo model.
 #[derive(Debug, Clone, PartialEq)]
@@ -188,21 +202,32 @@ fn pose_of(p: &urdf_rs::Pose) -> (Vector3<f64>, UnitQuaternion<f64>) {
     )
 }
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn check_positive(name: &'static str, value: f64) -> Result<(), MjcfError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(MjcfError::Parameter { name, value, reason: "must be finite and > 0" })
+        Err(MjcfError::Parameter {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        })
     }
 }
 fn check_nonneg(name: &'static str, value: f64) -> Result<(), MjcfError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(MjcfError::Parameter { name, value, reason: "must be finite and >= 0" })
+        Err(MjcfError::Parameter {
+            name,
+            value,
+            reason: "must be finite and >= 0",
+        })
     }
 }
 
@@ -218,17 +243,28 @@ pub fn generate(config: &ModelConfig) -> Result<GeneratedModel, MjcfError> {
     check_positive("solver_tolerance", config.solver_tolerance)?;
     for g in config.gravity {
         if !g.is_finite() {
-            return Err(MjcfError::Parameter { name: "gravity", value: g, reason: "must be finite" });
+            return Err(MjcfError::Parameter {
+                name: "gravity",
+                value: g,
+                reason: "must be finite",
+            });
         }
     }
     let path = icub_model::locate_icub_urdf(config.urdf.as_deref())?;
-    let robot = urdf_rs::read_file(&path)
-        .map_err(|e| MjcfError::Urdf { path: path.clone(), message: e.to_string() })?;
+    let robot = urdf_rs::read_file(&path).map_err(|e| MjcfError::Urdf {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
     generate_from_robot(&robot, path, config)
 }
 
 fn is_movable(j: &urdf_rs::JointType) -> bool {
-    matches!(j, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic)
+    matches!(
+        j,
+        urdf_rs::JointType::Revolute
+            | urdf_rs::JointType::Continuous
+            | urdf_rs::JointType::Prismatic
+    )
 }
 
 struct Gen<'a> {
@@ -242,8 +278,15 @@ struct Gen<'a> {
 impl<'a> Gen<'a> {
     fn is_site(&self, link: &str) -> bool {
         let l = self.links.get(link);
-        let massless = l.map(|l| l.inertial.mass.value == 0.0 && l.collision.is_empty()).unwrap_or(true);
-        massless && self.children.get(link).map(|c| c.is_empty()).unwrap_or(true)
+        let massless = l
+            .map(|l| l.inertial.mass.value == 0.0 && l.collision.is_empty())
+            .unwrap_or(true);
+        massless
+            && self
+                .children
+                .get(link)
+                .map(|c| c.is_empty())
+                .unwrap_or(true)
     }
 
     fn body(&mut self, out: &mut String, link_name: &str, depth: usize) -> Result<(), MjcfError> {
@@ -253,7 +296,9 @@ impl<'a> Gen<'a> {
         if m > 0.0 {
             let (p, q) = pose_of(&link.inertial.origin);
             let i = &link.inertial.inertia;
-            let inertia = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+            let inertia = Matrix3::new(
+                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+            );
             let r = q.to_rotation_matrix();
             let il = r.matrix() * inertia * r.matrix().transpose();
             // Principal axes computed here in double precision (nalgebra's symmetric
@@ -264,7 +309,9 @@ impl<'a> Gen<'a> {
             if v.determinant() < 0.0 {
                 v.column_mut(2).neg_mut();
             }
-            let qi = UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(v));
+            let qi = UnitQuaternion::from_rotation_matrix(
+                &nalgebra::Rotation3::from_matrix_unchecked(v),
+            );
             let d = eig.eigenvalues;
             let _ = writeln!(
                 out,
@@ -309,11 +356,20 @@ impl<'a> Gen<'a> {
         for joint in children {
             let child = joint.child.link.as_str();
             let (p, mut q) = pose_of(&joint.origin);
-            let axis = Vector3::new(joint.axis.xyz.0[0], joint.axis.xyz.0[1], joint.axis.xyz.0[2]);
+            let axis = Vector3::new(
+                joint.axis.xyz.0[0],
+                joint.axis.xyz.0[1],
+                joint.axis.xyz.0[2],
+            );
             let actuated = self.actuated.iter().any(|a| a == &joint.name);
             let mut p = p;
             if !actuated && is_movable(&joint.joint_type) {
-                let pos = self.config.welded_positions.get(&joint.name).copied().unwrap_or(0.0);
+                let pos = self
+                    .config
+                    .welded_positions
+                    .get(&joint.name)
+                    .copied()
+                    .unwrap_or(0.0);
                 if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
                     p += q * (axis * pos);
                 } else if let Some(unit) = nalgebra::Unit::try_new(axis, 1e-12) {
@@ -328,16 +384,31 @@ impl<'a> Gen<'a> {
                     fmt3(&p),
                     fmtq(&q)
                 );
-                self.frames.insert(child.to_string(), LinkFrame::Site(child.to_string()));
+                self.frames
+                    .insert(child.to_string(), LinkFrame::Site(child.to_string()));
                 continue;
             }
-            let _ = writeln!(out, "{ind}<body name=\"{}\" pos=\"{}\" quat=\"{}\">", xml_escape(child), fmt3(&p), fmtq(&q));
-            self.frames.insert(child.to_string(), LinkFrame::Body(child.to_string()));
+            let _ = writeln!(
+                out,
+                "{ind}<body name=\"{}\" pos=\"{}\" quat=\"{}\">",
+                xml_escape(child),
+                fmt3(&p),
+                fmtq(&q)
+            );
+            self.frames
+                .insert(child.to_string(), LinkFrame::Body(child.to_string()));
             if actuated {
-                let kind = if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) { "slide" } else { "hinge" };
+                let kind = if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
+                    "slide"
+                } else {
+                    "hinge"
+                };
                 let limited = !matches!(joint.joint_type, urdf_rs::JointType::Continuous);
                 let range = if limited {
-                    format!(" limited=\"true\" range=\"{:?} {:?}\"", joint.limit.lower, joint.limit.upper)
+                    format!(
+                        " limited=\"true\" range=\"{:?} {:?}\"",
+                        joint.limit.lower, joint.limit.upper
+                    )
                 } else {
                     " limited=\"false\"".to_string()
                 };
@@ -363,15 +434,22 @@ pub fn generate_from_robot(
     urdf_path: PathBuf,
     config: &ModelConfig,
 ) -> Result<GeneratedModel, MjcfError> {
-    let links: HashMap<&str, &urdf_rs::Link> = robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-    let joints: HashMap<&str, &urdf_rs::Joint> = robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let joints: HashMap<&str, &urdf_rs::Joint> =
+        robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
     let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
     for j in &robot.joints {
         children.entry(j.parent.link.as_str()).or_default().push(j);
     }
-    let child_set: std::collections::HashSet<&str> = robot.joints.iter().map(|j| j.child.link.as_str()).collect();
-    let roots: Vec<String> =
-        robot.links.iter().filter(|l| !child_set.contains(l.name.as_str())).map(|l| l.name.clone()).collect();
+    let child_set: std::collections::HashSet<&str> =
+        robot.joints.iter().map(|j| j.child.link.as_str()).collect();
+    let roots: Vec<String> = robot
+        .links
+        .iter()
+        .filter(|l| !child_set.contains(l.name.as_str()))
+        .map(|l| l.name.clone())
+        .collect();
     if roots.len() != 1 {
         return Err(MjcfError::Root(roots));
     }
@@ -379,7 +457,9 @@ pub fn generate_from_robot(
     let mut effort_limits = Vec::new();
     let mut position_limits = Vec::new();
     for name in &config.actuated_joints {
-        let j = joints.get(name.as_str()).ok_or_else(|| MjcfError::UnknownJoint(name.clone()))?;
+        let j = joints
+            .get(name.as_str())
+            .ok_or_else(|| MjcfError::UnknownJoint(name.clone()))?;
         if !is_movable(&j.joint_type) {
             return Err(MjcfError::NotMovable(name.clone()));
         }
@@ -420,11 +500,22 @@ pub fn generate_from_robot(
         out,
         "    <geom name=\"{GROUND_GEOM}\" type=\"plane\" size=\"0 0 1\" contype=\"1\" conaffinity=\"3\"/>"
     );
-    let _ = writeln!(out, "    <body name=\"{}\" pos=\"0 0 1\">", xml_escape(&root));
+    let _ = writeln!(
+        out,
+        "    <body name=\"{}\" pos=\"0 0 1\">",
+        xml_escape(&root)
+    );
     let _ = writeln!(out, "      <freejoint name=\"base\"/>");
     let _ = writeln!(out, "      <site name=\"{IMU_SITE}\" pos=\"0 0 0\"/>");
-    let mut gen = Gen { links, children, actuated: c.actuated_joints.clone(), config: c, frames: HashMap::new() };
-    gen.frames.insert(root.clone(), LinkFrame::Body(root.clone()));
+    let mut gen = Gen {
+        links,
+        children,
+        actuated: c.actuated_joints.clone(),
+        config: c,
+        frames: HashMap::new(),
+    };
+    gen.frames
+        .insert(root.clone(), LinkFrame::Body(root.clone()));
     gen.body(&mut out, &root, 2)?;
     let _ = writeln!(out, "    </body>");
     let _ = writeln!(out, "  </worldbody>");
@@ -439,7 +530,10 @@ pub fn generate_from_robot(
         );
     }
     let _ = writeln!(out, "  </actuator>");
-    let _ = writeln!(out, "  <sensor><accelerometer name=\"{IMU_ACCELEROMETER}\" site=\"{IMU_SITE}\"/></sensor>");
+    let _ = writeln!(
+        out,
+        "  <sensor><accelerometer name=\"{IMU_ACCELEROMETER}\" site=\"{IMU_SITE}\"/></sensor>"
+    );
     let _ = writeln!(out, "</mujoco>");
     let total_mass = robot.links.iter().map(|l| l.inertial.mass.value).sum();
     Ok(GeneratedModel {
@@ -468,7 +562,9 @@ mod tests {
         let mut checked = 0;
         let mut worst: f64 = 0.0;
         for link in &robot.links {
-            let Some(LinkFrame::Body(name)) = g.links.get(&link.name) else { continue };
+            let Some(LinkFrame::Body(name)) = g.links.get(&link.name) else {
+                continue;
+            };
             let b = mj.id(ObjKind::Body, name).unwrap();
             let m = link.inertial.mass.value;
             assert_eq!(mj.body_mass()[b], m, "{name}");
@@ -479,10 +575,14 @@ mod tests {
             let i = &link.inertial.inertia;
             let r = q.to_rotation_matrix();
             let urdf = r.matrix()
-                * Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
+                * Matrix3::new(
+                    i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+                )
                 * r.matrix().transpose();
             let iq = &mj.body_iquat()[4 * b..4 * b + 4];
-            let rq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(iq[0], iq[1], iq[2], iq[3]));
+            let rq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                iq[0], iq[1], iq[2], iq[3],
+            ));
             let d = &mj.body_inertia()[3 * b..3 * b + 3];
             let mujoco = rq.to_rotation_matrix().matrix()
                 * Matrix3::from_diagonal(&Vector3::new(d[0], d[1], d[2]))
@@ -493,7 +593,10 @@ mod tests {
             worst = worst.max(err);
             assert!(err <= 1e-12, "{name}: inertia differs by {err} (relative)");
             let ip = &mj.body_ipos()[3 * b..3 * b + 3];
-            assert!((Vector3::new(ip[0], ip[1], ip[2]) - p).norm() < 1e-14, "{name}: com");
+            assert!(
+                (Vector3::new(ip[0], ip[1], ip[2]) - p).norm() < 1e-14,
+                "{name}: com"
+            );
             checked += 1;
         }
         assert!(checked > 30, "only {checked} bodies checked");
@@ -515,7 +618,11 @@ mod tests {
             let pg = Vector3::from_column_slice(&mj.geom_xpos()[3 * gid..3 * gid + 3]);
             let rg = Matrix3::from_row_slice(&mj.geom_xmat()[9 * gid..9 * gid + 9]);
             let c = rs.transpose() * (pg - ps);
-            assert!((c - Vector3::new(0.0265, y, -0.010)).norm() < 1e-9, "{}: box centre {c:?}", SOLE_FRAMES[k]);
+            assert!(
+                (c - Vector3::new(0.0265, y, -0.010)).norm() < 1e-9,
+                "{}: box centre {c:?}",
+                SOLE_FRAMES[k]
+            );
             // box axes parallel to the sole frame's (up to sign: the box is symmetric),
             // half-thickness 0.5 mm
             let rel = (rs.transpose() * rg).abs();
@@ -548,11 +655,17 @@ mod tests {
         assert!(generate(&c).unwrap_err().to_string().contains("timestep"));
         let mut c = ModelConfig::default();
         c.welded_positions.insert("l_sole_fixed_joint".into(), 0.1);
-        assert!(generate(&c).unwrap_err().to_string().contains("l_sole_fixed_joint"));
+        assert!(generate(&c)
+            .unwrap_err()
+            .to_string()
+            .contains("l_sole_fixed_joint"));
         let mut c = ModelConfig::default();
         c.urdf = Some("/nonexistent/icub.urdf".into());
         let e = generate(&c).unwrap_err().to_string();
-        assert!(e.contains("/nonexistent/icub.urdf") && e.contains("make venv"), "{e}");
+        assert!(
+            e.contains("/nonexistent/icub.urdf") && e.contains("make venv"),
+            "{e}"
+        );
     }
 
     #[test]

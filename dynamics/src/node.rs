@@ -37,8 +37,8 @@ use std::time::{Duration, Instant};
 use lcm_transport::{Lcm, LcmError, MessageQueue};
 use lcm_types::channels;
 use lcm_types::walking::{
-    Disturbance as DisturbanceMsg, Imu as ImuMsg, JointTorqueCommand, RobotState, SimControl, SimStatus,
-    SoleWrench as SoleWrenchMsg,
+    Disturbance as DisturbanceMsg, Imu as ImuMsg, JointTorqueCommand, RobotState, SimControl,
+    SimStatus, SoleWrench as SoleWrenchMsg,
 };
 use serde::{Deserialize, Serialize};
 
@@ -103,13 +103,20 @@ pub enum NodeError {
     #[error("config file '{path}': {message}")]
     Config { path: String, message: String },
     #[error("invalid node parameter {name} = {value}: {reason}")]
-    Parameter { name: &'static str, value: f64, reason: &'static str },
+    Parameter {
+        name: &'static str,
+        value: f64,
+        reason: &'static str,
+    },
 }
 
 impl NodeConfig {
     /// Parses a TOML config (`path` only labels errors).
     pub fn from_toml(text: &str, path: &str) -> Result<Self, NodeError> {
-        toml::from_str(text).map_err(|e| NodeError::Config { path: path.to_string(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| NodeError::Config {
+            path: path.to_string(),
+            message: e.to_string(),
+        })
     }
 }
 
@@ -153,7 +160,11 @@ pub struct Node {
 }
 
 fn sole_msg(w: &SoleWrench) -> SoleWrenchMsg {
-    SoleWrenchMsg { force: w.force, torque: w.torque, in_contact: w.in_contact }
+    SoleWrenchMsg {
+        force: w.force,
+        torque: w.torque,
+        in_contact: w.in_contact,
+    }
 }
 
 /// Writes the state message the node publishes for `s` into `m` (no allocation once `m`'s joint
@@ -189,7 +200,11 @@ impl Node {
             ("republish_interval", config.republish_interval),
         ] {
             if !(value.is_finite() && value > 0.0) {
-                return Err(NodeError::Parameter { name, value, reason: "must be finite and > 0" });
+                return Err(NodeError::Parameter {
+                    name,
+                    value,
+                    reason: "must be finite and > 0",
+                });
             }
         }
         if !(config.fallback_damping.is_finite() && config.fallback_damping >= 0.0) {
@@ -310,7 +325,8 @@ impl Node {
             };
             match c.command {
                 SimControl::RESET => {
-                    let posture = (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
+                    let posture =
+                        (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
                     match self.sim.reset(posture) {
                         Ok(()) => {
                             self.counters = Counters::default();
@@ -328,7 +344,9 @@ impl Node {
                         // the held command counts as fresh when real time starts
                         self.last_rt_command = Some(Instant::now());
                     }
-                    other => self.set_fault(format!("sim_control SET_MODE with unknown mode {other}")),
+                    other => {
+                        self.set_fault(format!("sim_control SET_MODE with unknown mode {other}"))
+                    }
                 },
                 SimControl::SHUTDOWN => return true,
                 other => self.set_fault(format!("sim_control with unknown command {other}")),
@@ -481,7 +499,8 @@ impl Node {
             }
             let left = deadline - now;
             if left >= Duration::from_millis(1) {
-                self.lcm.handle_timeout(left - Duration::from_micros(left.as_micros() as u64 % 1000))?;
+                self.lcm
+                    .handle_timeout(left - Duration::from_micros(left.as_micros() as u64 % 1000))?;
             } else {
                 self.lcm.handle_pending()?;
                 std::thread::sleep(left);
@@ -538,9 +557,13 @@ mod tests {
 
     #[test]
     fn config_errors_name_the_key() {
-        let err = NodeConfig::from_toml("mode = \"fast\"", "x.toml").unwrap_err().to_string();
+        let err = NodeConfig::from_toml("mode = \"fast\"", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("x.toml") && err.contains("fast"), "{err}");
-        let err = NodeConfig::from_toml("[sim]\nfall_hieght = 0.3", "x.toml").unwrap_err().to_string();
+        let err = NodeConfig::from_toml("[sim]\nfall_hieght = 0.3", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("fall_hieght"), "{err}");
     }
 }

@@ -39,14 +39,21 @@ pub enum SimError {
     #[error("posture has {got} entries, expected {expected}")]
     PostureSize { got: usize, expected: usize },
     #[error("initial position of joint '{joint}' = {value} rad is outside its URDF limits [{lower}, {upper}] or not finite")]
-    PostureOutOfRange { joint: String, value: f64, lower: f64, upper: f64 },
+    PostureOutOfRange {
+        joint: String,
+        value: f64,
+        lower: f64,
+        upper: f64,
+    },
     #[error("initial posture names joint '{0}', which is not actuated")]
     UnknownPostureJoint(String),
     #[error("disturbance on unknown link '{link}'; known links include root_link, l_sole, r_sole, chest, l_hand (any URDF link)")]
     UnknownLink { link: String },
     #[error("disturbance on '{link}': {reason}")]
     BadDisturbance { link: String, reason: &'static str },
-    #[error("MuJoCo diverged at t = {time} s (bad {what}); the state was reset by MuJoCo; call reset()")]
+    #[error(
+        "MuJoCo diverged at t = {time} s (bad {what}); the state was reset by MuJoCo; call reset()"
+    )]
     Diverged { time: f64, what: &'static str },
 }
 
@@ -83,10 +90,15 @@ impl Default for SimConfig {
     fn default() -> Self {
         SimConfig {
             model: ModelConfig::default(),
-            initial_posture: [("l_shoulder_roll", 0.2), ("r_shoulder_roll", 0.2), ("l_elbow", 0.5), ("r_elbow", 0.5)]
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect(),
+            initial_posture: [
+                ("l_shoulder_roll", 0.2),
+                ("r_shoulder_roll", 0.2),
+                ("l_elbow", 0.5),
+                ("r_elbow", 0.5),
+            ]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect(),
             fall_height: 0.35,
             disturbances: Vec::new(),
         }
@@ -201,19 +213,32 @@ impl Simulator {
             qpos_adr.push(mj.jnt_qposadr()[j] as usize);
             dof_adr.push(mj.jnt_dofadr()[j] as usize);
         }
-        let sole_sites = [mj.id(ObjKind::Site, mjcf::SOLE_FRAMES[0])?, mj.id(ObjKind::Site, mjcf::SOLE_FRAMES[1])?];
-        let sole_geoms = [mj.id(ObjKind::Geom, mjcf::SOLE_GEOMS[0])?, mj.id(ObjKind::Geom, mjcf::SOLE_GEOMS[1])?];
+        let sole_sites = [
+            mj.id(ObjKind::Site, mjcf::SOLE_FRAMES[0])?,
+            mj.id(ObjKind::Site, mjcf::SOLE_FRAMES[1])?,
+        ];
+        let sole_geoms = [
+            mj.id(ObjKind::Geom, mjcf::SOLE_GEOMS[0])?,
+            mj.id(ObjKind::Geom, mjcf::SOLE_GEOMS[1])?,
+        ];
         let ground_geom = mj.id(ObjKind::Geom, mjcf::GROUND_GEOM)?;
         let mut fall_geoms = vec![None; mj.sizes().ngeom];
         for link in generated.links.keys() {
-            if let Ok(g) = mj.id(ObjKind::Geom, &format!("{}{}", mjcf::FALL_GEOM_PREFIX, link)) {
+            if let Ok(g) = mj.id(
+                ObjKind::Geom,
+                &format!("{}{}", mjcf::FALL_GEOM_PREFIX, link),
+            ) {
                 fall_geoms[g] = Some(link.clone());
             }
         }
         let acc = mj.id(ObjKind::Sensor, mjcf::IMU_ACCELEROMETER)?;
         let acc_adr = mj.sensor_adr(acc);
         // Joints not named in the table: 0 clamped into their URDF limits.
-        let mut posture: Vec<f64> = generated.position_limits.iter().map(|&(lo, hi)| 0.0f64.clamp(lo, hi.max(lo))).collect();
+        let mut posture: Vec<f64> = generated
+            .position_limits
+            .iter()
+            .map(|&(lo, hi)| 0.0f64.clamp(lo, hi.max(lo)))
+            .collect();
         for (name, value) in &config.initial_posture {
             let i = generated
                 .actuated_joints
@@ -301,7 +326,10 @@ impl Simulator {
             None => self.posture.clone(),
         };
         if posture.len() != n {
-            return Err(SimError::PostureSize { got: posture.len(), expected: n });
+            return Err(SimError::PostureSize {
+                got: posture.len(),
+                expected: n,
+            });
         }
         for (i, &q) in posture.iter().enumerate() {
             let (lo, hi) = self.generated.position_limits[i];
@@ -325,9 +353,11 @@ impl Simulator {
         }
         self.mj.kinematics()?;
         // world_R_lsole with the base at identity equals base_R_lsole.
-        let base_r_lsole = mat_of(&self.mj.site_xmat()[9 * self.sole_sites[0]..9 * self.sole_sites[0] + 9]);
-        let world_r_base =
-            UnitQuaternion::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(base_r_lsole.transpose()));
+        let base_r_lsole =
+            mat_of(&self.mj.site_xmat()[9 * self.sole_sites[0]..9 * self.sole_sites[0] + 9]);
+        let world_r_base = UnitQuaternion::from_rotation_matrix(
+            &nalgebra::Rotation3::from_matrix_unchecked(base_r_lsole.transpose()),
+        );
         {
             let qpos = self.mj.qpos_mut();
             qpos[3] = world_r_base.w;
@@ -373,7 +403,11 @@ impl Simulator {
 
     /// Moves the floating base by `offset` [m] (world) and sets its linear velocity [m/s]
     /// (world), keeping the joints; for tests (e.g. the robot in the air).
-    pub fn set_base_offset_and_velocity(&mut self, offset: [f64; 3], velocity: [f64; 3]) -> Result<(), SimError> {
+    pub fn set_base_offset_and_velocity(
+        &mut self,
+        offset: [f64; 3],
+        velocity: [f64; 3],
+    ) -> Result<(), SimError> {
         for (q, o) in self.mj.qpos_mut()[..3].iter_mut().zip(offset) {
             *q += o;
         }
@@ -385,8 +419,17 @@ impl Simulator {
 
     /// Schedules a disturbance; errors name an unknown link or a bad value.
     pub fn add_disturbance(&mut self, d: &Disturbance) -> Result<(), SimError> {
-        let frame = self.generated.links.get(&d.link).ok_or_else(|| SimError::UnknownLink { link: d.link.clone() })?;
-        let bad = |reason| SimError::BadDisturbance { link: d.link.clone(), reason };
+        let frame = self
+            .generated
+            .links
+            .get(&d.link)
+            .ok_or_else(|| SimError::UnknownLink {
+                link: d.link.clone(),
+            })?;
+        let bad = |reason| SimError::BadDisturbance {
+            link: d.link.clone(),
+            reason,
+        };
         if !(d.duration.is_finite() && d.duration > 0.0) {
             return Err(bad("duration must be finite and > 0"));
         }
@@ -418,10 +461,16 @@ impl Simulator {
     pub fn step(&mut self, torques: &[f64]) -> Result<(), SimError> {
         let n = self.qpos_adr.len();
         if torques.len() != n {
-            return Err(SimError::TorqueSize { got: torques.len(), expected: n });
+            return Err(SimError::TorqueSize {
+                got: torques.len(),
+                expected: n,
+            });
         }
         if let Some(i) = torques.iter().position(|t| !t.is_finite()) {
-            return Err(SimError::NonFiniteTorque { joint: self.generated.actuated_joints[i].clone(), value: torques[i] });
+            return Err(SimError::NonFiniteTorque {
+                joint: self.generated.actuated_joints[i].clone(),
+                value: torques[i],
+            });
         }
         self.mj.ctrl_mut().copy_from_slice(torques);
         self.apply_disturbances();
@@ -477,7 +526,10 @@ impl Simulator {
         for (idx, what) in [(4usize, "qpos"), (5, "qvel"), (6, "qacc")] {
             if w[idx] > self.warnings[idx] {
                 self.warnings.copy_from_slice(&w);
-                return Err(SimError::Diverged { time: self.mj.time(), what });
+                return Err(SimError::Diverged {
+                    time: self.mj.time(),
+                    what,
+                });
             }
         }
         self.warnings.copy_from_slice(&w);
@@ -525,17 +577,23 @@ impl Simulator {
         }
         st.imu.orientation = st.base_orientation;
         st.imu.angular_velocity = omega_b.into();
-        st.imu.linear_acceleration.copy_from_slice(&self.mj.sensordata()[self.acc_adr..self.acc_adr + 3]);
+        st.imu
+            .linear_acceleration
+            .copy_from_slice(&self.mj.sensordata()[self.acc_adr..self.acc_adr + 3]);
 
         // Sole wrenches and non-sole contacts with the ground.
         let mut f_w = [Vector3::zeros(); 2];
         let mut tau_w = [Vector3::zeros(); 2];
         let mut in_contact = [false; 2];
-        let p_sole: [Vector3<f64>; 2] =
-            [v3(&self.mj.site_xpos()[3 * self.sole_sites[0]..]), v3(&self.mj.site_xpos()[3 * self.sole_sites[1]..])];
+        let p_sole: [Vector3<f64>; 2] = [
+            v3(&self.mj.site_xpos()[3 * self.sole_sites[0]..]),
+            v3(&self.mj.site_xpos()[3 * self.sole_sites[1]..]),
+        ];
         let mut fall_contact: Option<usize> = None;
         for i in 0..self.mj.ncon() {
-            let Some(c) = self.mj.contact(i) else { continue };
+            let Some(c) = self.mj.contact(i) else {
+                continue;
+            };
             if c.exclude != 0 {
                 continue;
             }

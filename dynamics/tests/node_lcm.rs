@@ -28,9 +28,18 @@ struct Client {
 impl Client {
     fn new(port: u16, prefix: &str) -> Self {
         let lcm = Lcm::new(&udpm_url(port)).unwrap();
-        let states = lcm.subscribe_queue(&channel(prefix, channels::ROBOT_STATE), 256).unwrap();
-        let statuses = lcm.subscribe_queue(&channel(prefix, channels::SIM_STATUS), 256).unwrap();
-        Client { lcm, states, statuses, prefix: prefix.to_string() }
+        let states = lcm
+            .subscribe_queue(&channel(prefix, channels::ROBOT_STATE), 256)
+            .unwrap();
+        let statuses = lcm
+            .subscribe_queue(&channel(prefix, channels::SIM_STATUS), 256)
+            .unwrap();
+        Client {
+            lcm,
+            states,
+            statuses,
+            prefix: prefix.to_string(),
+        }
     }
     /// Next state with tick >= `tick` (5 s timeout).
     fn wait_state(&self, tick: i64) -> RobotState {
@@ -42,7 +51,10 @@ impl Client {
                     return s;
                 }
             }
-            assert!(t0.elapsed() < Duration::from_secs(5), "no state for tick {tick}");
+            assert!(
+                t0.elapsed() < Duration::from_secs(5),
+                "no state for tick {tick}"
+            );
             self.lcm.handle_timeout(Duration::from_millis(10)).unwrap();
         }
     }
@@ -59,17 +71,33 @@ impl Client {
         last.unwrap()
     }
     fn send(&self, tick: i64, torques: &[f64]) {
-        let cmd = JointTorqueCommand { utime: 0, tick, num_joints: torques.len() as i32, torques: torques.to_vec() };
-        self.lcm.publish(&channel(&self.prefix, channels::TORQUE_COMMAND), &cmd).unwrap();
+        let cmd = JointTorqueCommand {
+            utime: 0,
+            tick,
+            num_joints: torques.len() as i32,
+            torques: torques.to_vec(),
+        };
+        self.lcm
+            .publish(&channel(&self.prefix, channels::TORQUE_COMMAND), &cmd)
+            .unwrap();
     }
     fn control(&self, command: i8, mode: i8) {
-        let c = SimControl { command, mode, num_joints: 0, initial_joint_positions: vec![] };
-        self.lcm.publish(&channel(&self.prefix, channels::SIM_CONTROL), &c).unwrap();
+        let c = SimControl {
+            command,
+            mode,
+            num_joints: 0,
+            initial_joint_positions: vec![],
+        };
+        self.lcm
+            .publish(&channel(&self.prefix, channels::SIM_CONTROL), &c)
+            .unwrap();
     }
 }
 
 fn pd(s: &RobotState, q0: &[f64]) -> Vec<f64> {
-    (0..q0.len()).map(|i| 200.0 * (q0[i] - s.joint_positions[i]) - 2.0 * s.joint_velocities[i]).collect()
+    (0..q0.len())
+        .map(|i| 200.0 * (q0[i] - s.joint_positions[i]) - 2.0 * s.joint_velocities[i])
+        .collect()
 }
 
 /// Drives `n` lockstep ticks with a PD controller; returns the encoded state stream.
@@ -123,8 +151,16 @@ fn bad_commands_are_rejected_or_counted() {
     assert_eq!(st.joint_names.len(), 23);
     assert!(!st.fallen);
     // unknown link: a clear fault, the node keeps running
-    let d = Disturbance { link: "no_such_link".into(), force: [1.0, 0.0, 0.0], torque: [0.0; 3], start_time: 0.0, duration: 0.1 };
-    c.lcm.publish(&channel(prefix, channels::DISTURBANCE), &d).unwrap();
+    let d = Disturbance {
+        link: "no_such_link".into(),
+        force: [1.0, 0.0, 0.0],
+        torque: [0.0; 3],
+        start_time: 0.0,
+        duration: 0.1,
+    };
+    c.lcm
+        .publish(&channel(prefix, channels::DISTURBANCE), &d)
+        .unwrap();
     std::thread::sleep(Duration::from_millis(100));
     c.send(1, &pd(&s1, &q0));
     c.wait_state(2);
@@ -141,8 +177,16 @@ fn lcm_push_topples_pd_robot_and_status_says_fallen() {
     let c = Client::new(port, prefix);
     let mut s = c.wait_state(0);
     let q0 = s.joint_positions.clone();
-    let d = Disturbance { link: "root_link".into(), force: [0.0, 400.0, 0.0], torque: [0.0; 3], start_time: 0.05, duration: 0.1 };
-    c.lcm.publish(&channel(prefix, channels::DISTURBANCE), &d).unwrap();
+    let d = Disturbance {
+        link: "root_link".into(),
+        force: [0.0, 400.0, 0.0],
+        torque: [0.0; 3],
+        start_time: 0.05,
+        duration: 0.1,
+    };
+    c.lcm
+        .publish(&channel(prefix, channels::DISTURBANCE), &d)
+        .unwrap();
     std::thread::sleep(Duration::from_millis(50));
     let mut fallen = false;
     for k in 0..2000 {
@@ -174,7 +218,10 @@ fn realtime_without_commands_falls_back_to_damping() {
     let s2 = c.wait_state(s.tick + 200);
     let wall = t0.elapsed().as_secs_f64();
     let sim = s2.sim_time - s.sim_time;
-    assert!(wall > 0.5 * sim, "real-time mode ran too fast: {sim} s simulated in {wall} s");
+    assert!(
+        wall > 0.5 * sim,
+        "real-time mode ran too fast: {sim} s simulated in {wall} s"
+    );
     let st = c.latest_status();
     assert!(st.damping_fallback, "{st:?}");
     assert_eq!(st.mode, SimControl::MODE_REALTIME);
@@ -219,8 +266,15 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
     let mut posture = q0.clone();
     posture[14] = -0.3; // l_knee
     posture[20] = -0.3; // r_knee
-    let ctl = SimControl { command: SimControl::RESET, mode: 0, num_joints: 23, initial_joint_positions: posture };
-    c.lcm.publish(&channel(prefix, channels::SIM_CONTROL), &ctl).unwrap();
+    let ctl = SimControl {
+        command: SimControl::RESET,
+        mode: 0,
+        num_joints: 23,
+        initial_joint_positions: posture,
+    };
+    c.lcm
+        .publish(&channel(prefix, channels::SIM_CONTROL), &ctl)
+        .unwrap();
     let t0 = Instant::now();
     let s0 = loop {
         c.lcm.handle_timeout(Duration::from_millis(10)).unwrap();

@@ -17,7 +17,12 @@ fn lowest_sole_corner(sim: &Simulator) -> f64 {
     for side in 0..2 {
         let (p, r) = sim.sole_pose(side);
         let y0 = if side == 0 { 0.005 } else { -0.005 };
-        for (dx, dy) in [(-0.08, -0.036), (-0.08, 0.036), (0.08, -0.036), (0.08, 0.036)] {
+        for (dx, dy) in [
+            (-0.08, -0.036),
+            (-0.08, 0.036),
+            (0.08, -0.036),
+            (0.08, 0.036),
+        ] {
             let l = [0.0265 + dx, y0 + dy, -0.0105];
             z = z.min(p[2] + r[6] * l[0] + r[7] * l[1] + r[8] * l[2]);
         }
@@ -36,7 +41,11 @@ fn reset_puts_both_soles_flat_on_the_ground() {
         assert!((p[2] - 0.0105).abs() < 1e-9, "sole {side} height {}", p[2]);
     }
     assert!(lowest_sole_corner(&sim).abs() < 1e-9);
-    assert!((sim.total_mass() - 33.06).abs() < 0.01, "mass {}", sim.total_mass());
+    assert!(
+        (sim.total_mass() - 33.06).abs() < 0.01,
+        "mass {}",
+        sim.total_mass()
+    );
 }
 
 #[test]
@@ -58,13 +67,20 @@ fn stands_5s_on_pd_weight_on_soles_no_slip_no_sink() {
             max_slide = max_slide.max(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt());
         }
         max_sink = max_sink.max(-lowest_sole_corner(&sim));
-        assert!(!sim.fall_status().fallen, "fell: {}", sim.fall_status().reason);
+        assert!(
+            !sim.fall_status().fallen,
+            "fell: {}",
+            sim.fall_status().reason
+        );
     }
     let s = sim.state();
     let fz = s.left_sole.force[2] + s.right_sole.force[2];
     eprintln!("fz sum {fz} weight {weight} slide {max_slide} sink {max_sink}");
     assert!(s.left_sole.in_contact && s.right_sole.in_contact);
-    assert!((fz - weight).abs() < 0.01 * weight, "normal forces {fz} N vs weight {weight} N");
+    assert!(
+        (fz - weight).abs() < 0.01 * weight,
+        "normal forces {fz} N vs weight {weight} N"
+    );
     assert!(max_slide < 1e-3, "feet slid {max_slide} m");
     assert!(max_sink < 1e-3, "feet sank {max_sink} m");
     // Centres of pressure from the sole wrenches (contact plane z = -0.0105 m in the sole
@@ -75,16 +91,25 @@ fn stands_5s_on_pd_weight_on_soles_no_slip_no_sink() {
         let x = (h * w.force[0] - w.torque[1]) / w.force[2];
         let y = (w.torque[0] + h * w.force[1]) / w.force[2];
         let y0 = if side == 0 { 0.005 } else { -0.005 };
-        assert!(x > 0.0265 - 0.08 && x < 0.0265 + 0.08, "side {side}: cop x {x}");
+        assert!(
+            x > 0.0265 - 0.08 && x < 0.0265 + 0.08,
+            "side {side}: cop x {x}"
+        );
         assert!(y > y0 - 0.036 && y < y0 + 0.036, "side {side}: cop y {y}");
         let (p, r) = sim.sole_pose(side);
-        let cop_w = [p[0] + r[0] * x + r[1] * y + r[2] * h, p[1] + r[3] * x + r[4] * y + r[5] * h];
+        let cop_w = [
+            p[0] + r[0] * x + r[1] * y + r[2] * h,
+            p[1] + r[3] * x + r[4] * y + r[5] * h,
+        ];
         zmp[0] += cop_w[0] * w.force[2] / fz;
         zmp[1] += cop_w[1] * w.force[2] / fz;
     }
     let com = sim.com();
     eprintln!("zmp {zmp:?} com {com:?}");
-    assert!((zmp[0] - com[0]).abs() < 2e-3 && (zmp[1] - com[1]).abs() < 2e-3, "zmp {zmp:?} vs com {com:?}");
+    assert!(
+        (zmp[0] - com[0]).abs() < 2e-3 && (zmp[1] - com[1]).abs() < 2e-3,
+        "zmp {zmp:?} vs com {com:?}"
+    );
     // IMU at rest: proper acceleration ~ +g along the world vertical.
     let a = s.imu.linear_acceleration;
     let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
@@ -104,7 +129,8 @@ fn impulse_equals_momentum_change_without_gravity() {
     }];
     let mut sim = Simulator::new(&cfg).unwrap();
     // In the air: no contact.
-    sim.set_base_offset_and_velocity([0.0, 0.0, 1.0], [0.0; 3]).unwrap();
+    sim.set_base_offset_and_velocity([0.0, 0.0, 1.0], [0.0; 3])
+        .unwrap();
     let q0 = sim.initial_posture().to_vec();
     let mut tau = vec![0.0; q0.len()];
     let p0 = sim.linear_momentum().unwrap();
@@ -121,9 +147,16 @@ fn impulse_equals_momentum_change_without_gravity() {
     let p1 = sim.linear_momentum().unwrap();
     let expected = [5.0, -3.0, 2.0];
     for k in 0..3 {
-        assert!((impulse[k] - expected[k]).abs() < 1e-9, "scheduled impulse {impulse:?}");
+        assert!(
+            (impulse[k] - expected[k]).abs() < 1e-9,
+            "scheduled impulse {impulse:?}"
+        );
         let dp = p1[k] - p0[k];
-        assert!((dp - expected[k]).abs() <= 0.005 * expected[k].abs(), "axis {k}: dp {dp} vs impulse {}", expected[k]);
+        assert!(
+            (dp - expected[k]).abs() <= 0.005 * expected[k].abs(),
+            "axis {k}: dp {dp} vs impulse {}",
+            expected[k]
+        );
     }
 }
 
@@ -149,7 +182,10 @@ fn strong_push_makes_pd_robot_fall() {
             break;
         }
     }
-    assert!(fell_at.is_some(), "a 40 N s push did not topple the PD robot");
+    assert!(
+        fell_at.is_some(),
+        "a 40 N s push did not topple the PD robot"
+    );
     assert!(!sim.fall_status().reason.is_empty());
     eprintln!("fell at tick {fell_at:?}: {}", sim.fall_status().reason);
 }
@@ -183,7 +219,13 @@ fn bad_inputs_are_named() {
     assert!(err.contains("l_knee"), "{err}");
     assert_eq!(sim.state().tick, 0);
     let err = sim
-        .add_disturbance(&Disturbance { link: "pelvis_x".into(), force: [1.0; 3], torque: [0.0; 3], start_time: 0.0, duration: 0.1 })
+        .add_disturbance(&Disturbance {
+            link: "pelvis_x".into(),
+            force: [1.0; 3],
+            torque: [0.0; 3],
+            start_time: 0.0,
+            duration: 0.1,
+        })
         .unwrap_err()
         .to_string();
     assert!(err.contains("pelvis_x"), "{err}");

@@ -133,7 +133,12 @@ pub enum BackendError {
          is it running? Start it (lockstep mode) with \
          `target/release/icub-dynamics --url '{url}' --prefix '{prefix}'`"
     )]
-    SimulatorTimeout { url: String, channel: String, prefix: String, waited: Duration },
+    SimulatorTimeout {
+        url: String,
+        channel: String,
+        prefix: String,
+        waited: Duration,
+    },
     /// Any other failure of the controller or the node (message from its error type).
     #[error("{0}")]
     Failed(String),

@@ -7,7 +7,11 @@ use crate::instance::{Instance, Status};
 
 /// Runs `body` on `instance`, catching panics: a panic marks the instance broken (logged with
 /// `function`) and returns [`Status::Error`]. Shared by every FMI 2 and FMI 3 entry point.
-pub(crate) fn guarded(instance: &mut Instance, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> Status {
+pub(crate) fn guarded(
+    instance: &mut Instance,
+    function: &str,
+    body: impl FnOnce(&mut Instance) -> Status,
+) -> Status {
     match catch_unwind(AssertUnwindSafe(|| body(&mut *instance))) {
         Ok(status) => status,
         Err(payload) => {

@@ -10,7 +10,9 @@
 
 use std::time::Duration;
 
-use walking_controller::{ConfigError, ControllerConfig, LockstepSession, NodeError, WalkingController};
+use walking_controller::{
+    ConfigError, ControllerConfig, LockstepSession, NodeError, WalkingController,
+};
 
 use crate::backend::{
     BackendError, CoSimulation, ConfigValue, Footstep, Inputs, Outputs, Parameters, PathParameter,
@@ -41,7 +43,9 @@ fn insert(table: &mut toml::Table, key: &str, value: toml::Value) {
     let last = parts.pop().unwrap_or(key);
     let mut t = table;
     for p in parts {
-        let entry = t.entry(p.to_owned()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = t
+            .entry(p.to_owned())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         if !entry.is_table() {
             *entry = toml::Value::Table(toml::Table::new());
         }
@@ -78,7 +82,11 @@ pub fn config_toml(parameters: &Parameters) -> String {
     }
     insert(&mut table, "gait.path", toml::Value::Table(path));
     if let Some(urdf) = &parameters.urdf {
-        insert(&mut table, "urdf", toml::Value::String(urdf.display().to_string()));
+        insert(
+            &mut table,
+            "urdf",
+            toml::Value::String(urdf.display().to_string()),
+        );
     }
     table.to_string()
 }
@@ -98,7 +106,15 @@ pub fn controller_config(parameters: &Parameters) -> Result<ControllerConfig, Ba
 /// The value of `key` (dotted path) in `ControllerConfig::default()`'s TOML.
 pub fn default_value(key: &str) -> Option<ConfigValue> {
     static DEFAULTS: std::sync::OnceLock<Option<toml::Table>> = std::sync::OnceLock::new();
-    let table = DEFAULTS.get_or_init(|| ControllerConfig::default().to_toml_string().ok()?.parse().ok()).as_ref()?;
+    let table = DEFAULTS
+        .get_or_init(|| {
+            ControllerConfig::default()
+                .to_toml_string()
+                .ok()?
+                .parse()
+                .ok()
+        })
+        .as_ref()?;
     let mut parts = key.split('.');
     let mut v = table.get(parts.next()?)?;
     for p in parts {
@@ -115,15 +131,27 @@ pub fn default_value(key: &str) -> Option<ConfigValue> {
 
 fn node_error(e: NodeError, prefix: &str) -> BackendError {
     match e {
-        NodeError::SimulatorTimeout { url, channel, waited } => {
-            BackendError::SimulatorTimeout { url, channel, prefix: prefix.to_owned(), waited }
-        }
+        NodeError::SimulatorTimeout {
+            url,
+            channel,
+            waited,
+        } => BackendError::SimulatorTimeout {
+            url,
+            channel,
+            prefix: prefix.to_owned(),
+            waited,
+        },
         other => BackendError::Failed(other.to_string()),
     }
 }
 
 fn footstep(f: &lcm_types::walking::Footstep) -> Footstep {
-    Footstep { foot: i32::from(f.foot), p_W_sole: f.position, yaw: f.yaw, impact_time: f.impact_time }
+    Footstep {
+        foot: i32::from(f.foot),
+        p_W_sole: f.position,
+        yaw: f.yaw,
+        impact_time: f.impact_time,
+    }
 }
 
 impl ControllerBackend {
@@ -157,7 +185,8 @@ impl CoSimulation for ControllerBackend {
     fn initialise(&mut self, parameters: &Parameters) -> Result<(), BackendError> {
         self.shutdown();
         let config = controller_config(parameters)?;
-        let controller = WalkingController::new(&config).map_err(|e| BackendError::Failed(format!("walking controller: {e}")))?;
+        let controller = WalkingController::new(&config)
+            .map_err(|e| BackendError::Failed(format!("walking controller: {e}")))?;
         if controller.torques().len() != crate::variables::NUM_JOINTS as usize {
             return Err(BackendError::Failed(format!(
                 "the controller drives {} joints, the FMU declares num_joints = {}",
@@ -166,7 +195,8 @@ impl CoSimulation for ControllerBackend {
             )));
         }
         let prefix = parameters.lcm_prefix.clone();
-        let mut session = LockstepSession::connect(&config.lcm).map_err(|e| node_error(e, &prefix))?;
+        let mut session =
+            LockstepSession::connect(&config.lcm).map_err(|e| node_error(e, &prefix))?;
         session
             .reset_simulator(controller.initial_posture(), parameters.simulator_timeout)
             .map_err(|e| node_error(e, &prefix))?;
@@ -180,20 +210,34 @@ impl CoSimulation for ControllerBackend {
             first_sim_time: None,
             ticks: 0,
         });
-        self.outputs = Outputs { time: parameters.start_time, ..Outputs::default() };
+        self.outputs = Outputs {
+            time: parameters.start_time,
+            ..Outputs::default()
+        };
         Ok(())
     }
 
     fn set_inputs(&mut self, inputs: &Inputs) -> Result<(), BackendError> {
-        let r = self.running.as_mut().ok_or_else(|| BackendError::Failed("backend not initialised".to_owned()))?;
+        let r = self
+            .running
+            .as_mut()
+            .ok_or_else(|| BackendError::Failed("backend not initialised".to_owned()))?;
         r.controller.set_walk(inputs.walk);
-        r.controller.set_adaptation_enabled(inputs.adaptation_enable && r.controller.config().adaptation.enabled);
+        r.controller.set_adaptation_enabled(
+            inputs.adaptation_enable && r.controller.config().adaptation.enabled,
+        );
         Ok(())
     }
 
     fn tick(&mut self) -> Result<(), BackendError> {
-        let r = self.running.as_mut().ok_or_else(|| BackendError::Failed("backend not initialised".to_owned()))?;
-        let report = r.session.step(&mut r.controller, r.timeout).map_err(|e| node_error(e, &r.prefix))?;
+        let r = self
+            .running
+            .as_mut()
+            .ok_or_else(|| BackendError::Failed("backend not initialised".to_owned()))?;
+        let report = r
+            .session
+            .step(&mut r.controller, r.timeout)
+            .map_err(|e| node_error(e, &r.prefix))?;
         let first = *r.first_sim_time.get_or_insert(report.sim_time);
         // Lockstep: state k+1 is one simulator timestep after state k; the FMU counts time in
         // control periods, so both must agree.
@@ -233,9 +277,16 @@ mod tests {
     use std::sync::Arc;
 
     fn default_parameters() -> Parameters {
-        let inst = Instance::new("t", guid(), None, false, Box::new(|_, _, _| {}), Arc::new(crate::default_backend))
-            .map_err(|(_, e)| e)
-            .unwrap();
+        let inst = Instance::new(
+            "t",
+            guid(),
+            None,
+            false,
+            Box::new(|_, _, _| {}),
+            Arc::new(crate::default_backend),
+        )
+        .map_err(|(_, e)| e)
+        .unwrap();
         inst.parameters().unwrap()
     }
 
@@ -252,37 +303,79 @@ mod tests {
     /// parameter's type, and the FMU's start value is the controller's default.
     #[test]
     fn config_keys_exist_and_starts_are_the_controller_defaults() {
-        let defaults: toml::Table = ControllerConfig::default().to_toml_string().unwrap().parse().unwrap();
+        let defaults: toml::Table = ControllerConfig::default()
+            .to_toml_string()
+            .unwrap()
+            .parse()
+            .unwrap();
         for v in crate::variables::variables() {
             let (key, start) = match v.kind {
-                Kind::RealParameter { start, config_key: Some(k), .. } => (k, toml::Value::Float(start)),
-                Kind::IntegerParameter { start, config_key: Some(k), .. } => (k, toml::Value::Integer(start.into())),
-                Kind::BooleanParameter { start, config_key: Some(k) } => (k, toml::Value::Boolean(start)),
-                Kind::StringParameter { start, config_key: Some(k), .. } => (k, toml::Value::String(start.into())),
+                Kind::RealParameter {
+                    start,
+                    config_key: Some(k),
+                    ..
+                } => (k, toml::Value::Float(start)),
+                Kind::IntegerParameter {
+                    start,
+                    config_key: Some(k),
+                    ..
+                } => (k, toml::Value::Integer(start.into())),
+                Kind::BooleanParameter {
+                    start,
+                    config_key: Some(k),
+                } => (k, toml::Value::Boolean(start)),
+                Kind::StringParameter {
+                    start,
+                    config_key: Some(k),
+                    ..
+                } => (k, toml::Value::String(start.into())),
                 _ => continue,
             };
-            let d = lookup(&defaults, key).unwrap_or_else(|| panic!("`{key}` is not a ControllerConfig key"));
+            let d = lookup(&defaults, key)
+                .unwrap_or_else(|| panic!("`{key}` is not a ControllerConfig key"));
             let same = match (d, &start) {
                 (toml::Value::Float(a), toml::Value::Float(b)) => a == b,
                 (toml::Value::Integer(a), toml::Value::Float(b)) => *a as f64 == *b,
                 (a, b) => a == b,
             };
-            assert!(same, "{}: FMU start {start} != controller default {d}", v.name);
+            assert!(
+                same,
+                "{}: FMU start {start} != controller default {d}",
+                v.name
+            );
         }
-        let path = lookup(&defaults, "gait.path").and_then(|p| p.get("type")).and_then(|t| t.as_str());
+        let path = lookup(&defaults, "gait.path")
+            .and_then(|p| p.get("type"))
+            .and_then(|t| t.as_str());
         assert_eq!(path, Some("straight"));
     }
 
     #[test]
     fn parameters_make_a_valid_controller_config() {
         let mut p = default_parameters();
-        p.path = PathParameter::Circle { radius: 1.25, turn_left: false };
+        p.path = PathParameter::Circle {
+            radius: 1.25,
+            turn_left: false,
+        };
         p.urdf = Some("/tmp/x/model.urdf".into());
         let c = ControllerConfig::from_toml_str(&config_toml(&p)).unwrap();
-        assert_eq!(c.gait.path, walking_controller::PathConfig::Circle { radius: 1.25, turn_left: false });
+        assert_eq!(
+            c.gait.path,
+            walking_controller::PathConfig::Circle {
+                radius: 1.25,
+                turn_left: false
+            }
+        );
         assert_eq!(c.urdf, Some("/tmp/x/model.urdf".into()));
         assert_eq!(c.lcm.url, p.lcm_url);
-        assert_eq!(c, ControllerConfig { gait: c.gait.clone(), urdf: c.urdf.clone(), ..ControllerConfig::default() });
+        assert_eq!(
+            c,
+            ControllerConfig {
+                gait: c.gait.clone(),
+                urdf: c.urdf.clone(),
+                ..ControllerConfig::default()
+            }
+        );
     }
 
     #[test]

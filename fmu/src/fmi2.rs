@@ -4,7 +4,12 @@
 //! forwards to [`Instance`]. Functions of capabilities the FMU does not declare (FMU state,
 //! directional derivatives, input/output derivatives, asynchronous steps) return fmi2Error with a
 //! logged reason.
-#![allow(non_camel_case_types, non_snake_case, non_upper_case_globals, clippy::missing_safety_doc)]
+#![allow(
+    non_camel_case_types,
+    non_snake_case,
+    non_upper_case_globals,
+    clippy::missing_safety_doc
+)]
 
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -35,7 +40,14 @@ pub const fmi2False: fmi2Boolean = 0;
 pub const fmi2CoSimulation: fmi2Type = 1;
 
 pub type fmi2CallbackLogger = Option<
-    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
+    unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        ...
+    ),
 >;
 pub type fmi2CallbackAllocateMemory = Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>;
 pub type fmi2CallbackFreeMemory = Option<unsafe extern "C" fn(*mut c_void)>;
@@ -66,7 +78,14 @@ const ERROR: fmi2Status = Status::Error as fmi2Status;
 
 /// The importer's logger as a [`LogSink`]: calls `logger(env, instanceName, status, category, "%s", message)`.
 struct CLogger {
-    logger: unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
+    logger: unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        ...
+    ),
     env: fmi2ComponentEnvironment,
     instance_name: CString,
 }
@@ -100,8 +119,14 @@ fn to_cstring(text: &str) -> CString {
 fn log_sink(functions: Option<&fmi2CallbackFunctions>, instance_name: &str) -> LogSink {
     match functions.and_then(|f| f.logger.map(|l| (l, f.componentEnvironment))) {
         Some((logger, env)) => {
-            let sink = CLogger { logger, env, instance_name: to_cstring(instance_name) };
-            Box::new(move |status: Status, category: &str, message: &str| sink.call(status, category, message))
+            let sink = CLogger {
+                logger,
+                env,
+                instance_name: to_cstring(instance_name),
+            };
+            Box::new(move |status: Status, category: &str, message: &str| {
+                sink.call(status, category, message)
+            })
         }
         None => Box::new(|_: Status, _: &str, _: &str| {}),
     }
@@ -149,11 +174,19 @@ pub unsafe fn instantiate_with(
         } else {
             match str_arg(fmuResourceLocation) {
                 Some(r) => Some(r),
-                None => return fail(&mut log, "fmi2Instantiate: fmuResourceLocation is not UTF-8"),
+                None => {
+                    return fail(
+                        &mut log,
+                        "fmi2Instantiate: fmuResourceLocation is not UTF-8",
+                    )
+                }
             }
         };
         match Instance::new(name, guid, resources, loggingOn != fmi2False, log, factory) {
-            Ok(instance) => Box::into_raw(Box::new(Component { magic: MAGIC, instance })) as fmi2Component,
+            Ok(instance) => Box::into_raw(Box::new(Component {
+                magic: MAGIC,
+                instance,
+            })) as fmi2Component,
             Err((mut log, msg)) => fail(&mut log, &msg),
         }
     }));
@@ -166,7 +199,11 @@ unsafe fn component<'a>(c: fmi2Component) -> Option<&'a mut Component> {
 }
 
 /// Runs `body` on the instance behind `c`, catching panics.
-unsafe fn with_instance(c: fmi2Component, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> fmi2Status {
+unsafe fn with_instance(
+    c: fmi2Component,
+    function: &str,
+    body: impl FnOnce(&mut Instance) -> Status,
+) -> fmi2Status {
     match component(c) {
         Some(comp) => guarded(&mut comp.instance, function, body) as fmi2Status,
         None => ERROR,
@@ -194,13 +231,19 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 ) -> fmi2Status {
     with_instance(c, "fmi2SetDebugLogging", |inst| {
         let Some(raw) = slice(categories, nCategories) else {
-            return inst.bad_argument("fmi2SetDebugLogging", "categories is null with nCategories > 0");
+            return inst.bad_argument(
+                "fmi2SetDebugLogging",
+                "categories is null with nCategories > 0",
+            );
         };
         let mut names = Vec::with_capacity(raw.len());
         for &p in raw {
             match str_arg(p) {
                 Some(s) => names.push(s),
-                None => return inst.bad_argument("fmi2SetDebugLogging", "a category is null or not UTF-8"),
+                None => {
+                    return inst
+                        .bad_argument("fmi2SetDebugLogging", "a category is null or not UTF-8")
+                }
             }
         }
         inst.set_debug_logging(loggingOn != fmi2False, &names)
@@ -217,7 +260,15 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
-    instantiate_with(std::sync::Arc::new(crate::default_backend), instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, loggingOn)
+    instantiate_with(
+        std::sync::Arc::new(crate::default_backend),
+        instanceName,
+        fmuType,
+        fmuGUID,
+        fmuResourceLocation,
+        functions,
+        loggingOn,
+    )
 }
 
 /// Stops the backend (its LCM threads are joined) before returning.
@@ -243,18 +294,25 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stopTime: fmi2Real,
 ) -> fmi2Status {
     with_instance(c, "fmi2SetupExperiment", |inst| {
-        inst.setup_experiment(startTime, (stopTimeDefined != fmi2False).then_some(stopTime))
+        inst.setup_experiment(
+            startTime,
+            (stopTimeDefined != fmi2False).then_some(stopTime),
+        )
     })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2EnterInitializationMode", |inst| inst.enter_initialization_mode())
+    with_instance(c, "fmi2EnterInitializationMode", |inst| {
+        inst.enter_initialization_mode()
+    })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2ExitInitializationMode", |inst| inst.exit_initialization_mode())
+    with_instance(c, "fmi2ExitInitializationMode", |inst| {
+        inst.exit_initialization_mode()
+    })
 }
 
 #[no_mangle]
@@ -278,7 +336,8 @@ macro_rules! getter {
         ) -> fmi2Status {
             with_instance(c, stringify!($fn_name), |inst| {
                 let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-                    return inst.bad_argument(stringify!($fn_name), "vr or value is null with nvr > 0");
+                    return inst
+                        .bad_argument(stringify!($fn_name), "vr or value is null with nvr > 0");
                 };
                 let mut tmp: Vec<$rust_ty> = vec![Default::default(); nvr];
                 let status = inst.$method(vrs, &mut tmp);
@@ -295,7 +354,13 @@ macro_rules! getter {
 
 getter!(fmi2GetReal, fmi2Real, get_real, f64, |x| x);
 getter!(fmi2GetInteger, fmi2Integer, get_integer, i32, |x| x);
-getter!(fmi2GetBoolean, fmi2Boolean, get_boolean, bool, |b: bool| if b { fmi2True } else { fmi2False });
+getter!(
+    fmi2GetBoolean,
+    fmi2Boolean,
+    get_boolean,
+    bool,
+    |b: bool| if b { fmi2True } else { fmi2False }
+);
 
 /// The returned strings stay valid until the next fmi2GetString call on this instance.
 #[no_mangle]
@@ -328,9 +393,11 @@ pub unsafe extern "C" fn fmi2SetReal(
     nvr: usize,
     value: *const fmi2Real,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SetReal", |inst| match (slice(vr, nvr), slice(value, nvr)) {
-        (Some(vrs), Some(values)) => inst.set_real(vrs, values),
-        _ => inst.bad_argument("fmi2SetReal", "vr or value is null with nvr > 0"),
+    with_instance(c, "fmi2SetReal", |inst| {
+        match (slice(vr, nvr), slice(value, nvr)) {
+            (Some(vrs), Some(values)) => inst.set_real(vrs, values),
+            _ => inst.bad_argument("fmi2SetReal", "vr or value is null with nvr > 0"),
+        }
     })
 }
 
@@ -341,9 +408,11 @@ pub unsafe extern "C" fn fmi2SetInteger(
     nvr: usize,
     value: *const fmi2Integer,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SetInteger", |inst| match (slice(vr, nvr), slice(value, nvr)) {
-        (Some(vrs), Some(values)) => inst.set_integer(vrs, values),
-        _ => inst.bad_argument("fmi2SetInteger", "vr or value is null with nvr > 0"),
+    with_instance(c, "fmi2SetInteger", |inst| {
+        match (slice(vr, nvr), slice(value, nvr)) {
+            (Some(vrs), Some(values)) => inst.set_integer(vrs, values),
+            _ => inst.bad_argument("fmi2SetInteger", "vr or value is null with nvr > 0"),
+        }
     })
 }
 
@@ -354,12 +423,14 @@ pub unsafe extern "C" fn fmi2SetBoolean(
     nvr: usize,
     value: *const fmi2Boolean,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SetBoolean", |inst| match (slice(vr, nvr), slice(value, nvr)) {
-        (Some(vrs), Some(values)) => {
-            let values: Vec<bool> = values.iter().map(|&b| b != fmi2False).collect();
-            inst.set_boolean(vrs, &values)
+    with_instance(c, "fmi2SetBoolean", |inst| {
+        match (slice(vr, nvr), slice(value, nvr)) {
+            (Some(vrs), Some(values)) => {
+                let values: Vec<bool> = values.iter().map(|&b| b != fmi2False).collect();
+                inst.set_boolean(vrs, &values)
+            }
+            _ => inst.bad_argument("fmi2SetBoolean", "vr or value is null with nvr > 0"),
         }
-        _ => inst.bad_argument("fmi2SetBoolean", "vr or value is null with nvr > 0"),
     })
 }
 
@@ -387,28 +458,47 @@ pub unsafe extern "C" fn fmi2SetString(
 
 // ------------------------------------------------------------------ unsupported capabilities
 
-const NO_FMU_STATE: &str = "canGetAndSetFMUstate = false: the simulator node's state lives in another process";
+const NO_FMU_STATE: &str =
+    "canGetAndSetFMUstate = false: the simulator node's state lives in another process";
 const NO_SERIALIZE: &str = "canSerializeFMUstate = false";
 const NO_DERIVATIVES: &str = "providesDirectionalDerivative = false";
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, _FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    with_instance(c, "fmi2GetFMUstate", |inst| inst.unsupported("fmi2GetFMUstate", NO_FMU_STATE))
+pub unsafe extern "C" fn fmi2GetFMUstate(
+    c: fmi2Component,
+    _FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    with_instance(c, "fmi2GetFMUstate", |inst| {
+        inst.unsupported("fmi2GetFMUstate", NO_FMU_STATE)
+    })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _FMUstate: fmi2FMUstate) -> fmi2Status {
-    with_instance(c, "fmi2SetFMUstate", |inst| inst.unsupported("fmi2SetFMUstate", NO_FMU_STATE))
+    with_instance(c, "fmi2SetFMUstate", |inst| {
+        inst.unsupported("fmi2SetFMUstate", NO_FMU_STATE)
+    })
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _FMUstate: *mut fmi2FMUstate) -> fmi2Status {
-    with_instance(c, "fmi2FreeFMUstate", |inst| inst.unsupported("fmi2FreeFMUstate", NO_FMU_STATE))
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    _FMUstate: *mut fmi2FMUstate,
+) -> fmi2Status {
+    with_instance(c, "fmi2FreeFMUstate", |inst| {
+        inst.unsupported("fmi2FreeFMUstate", NO_FMU_STATE)
+    })
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, _FMUstate: fmi2FMUstate, _size: *mut usize) -> fmi2Status {
-    with_instance(c, "fmi2SerializedFMUstateSize", |inst| inst.unsupported("fmi2SerializedFMUstateSize", NO_SERIALIZE))
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    _FMUstate: fmi2FMUstate,
+    _size: *mut usize,
+) -> fmi2Status {
+    with_instance(c, "fmi2SerializedFMUstateSize", |inst| {
+        inst.unsupported("fmi2SerializedFMUstateSize", NO_SERIALIZE)
+    })
 }
 
 #[no_mangle]
@@ -418,7 +508,9 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     _serializedState: *mut fmi2Byte,
     _size: usize,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SerializeFMUstate", |inst| inst.unsupported("fmi2SerializeFMUstate", NO_SERIALIZE))
+    with_instance(c, "fmi2SerializeFMUstate", |inst| {
+        inst.unsupported("fmi2SerializeFMUstate", NO_SERIALIZE)
+    })
 }
 
 #[no_mangle]
@@ -428,7 +520,9 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     _size: usize,
     _FMUstate: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    with_instance(c, "fmi2DeSerializeFMUstate", |inst| inst.unsupported("fmi2DeSerializeFMUstate", NO_SERIALIZE))
+    with_instance(c, "fmi2DeSerializeFMUstate", |inst| {
+        inst.unsupported("fmi2DeSerializeFMUstate", NO_SERIALIZE)
+    })
 }
 
 #[no_mangle]
@@ -441,7 +535,9 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     _dvKnown: *const fmi2Real,
     _dvUnknown: *mut fmi2Real,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetDirectionalDerivative", |inst| inst.unsupported("fmi2GetDirectionalDerivative", NO_DERIVATIVES))
+    with_instance(c, "fmi2GetDirectionalDerivative", |inst| {
+        inst.unsupported("fmi2GetDirectionalDerivative", NO_DERIVATIVES)
+    })
 }
 
 #[no_mangle]
@@ -453,7 +549,10 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     _value: *const fmi2Real,
 ) -> fmi2Status {
     with_instance(c, "fmi2SetRealInputDerivatives", |inst| {
-        inst.unsupported("fmi2SetRealInputDerivatives", "canInterpolateInputs = false (and the FMU has no Real inputs)")
+        inst.unsupported(
+            "fmi2SetRealInputDerivatives",
+            "canInterpolateInputs = false (and the FMU has no Real inputs)",
+        )
     })
 }
 
@@ -466,7 +565,10 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     _value: *mut fmi2Real,
 ) -> fmi2Status {
     with_instance(c, "fmi2GetRealOutputDerivatives", |inst| {
-        inst.unsupported("fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder = 0")
+        inst.unsupported(
+            "fmi2GetRealOutputDerivatives",
+            "maxOutputDerivativeOrder = 0",
+        )
     })
 }
 
@@ -479,22 +581,36 @@ pub unsafe extern "C" fn fmi2DoStep(
     communicationStepSize: fmi2Real,
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
-    with_instance(c, "fmi2DoStep", |inst| inst.do_step(currentCommunicationPoint, communicationStepSize))
+    with_instance(c, "fmi2DoStep", |inst| {
+        inst.do_step(currentCommunicationPoint, communicationStepSize)
+    })
 }
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     with_instance(c, "fmi2CancelStep", |inst| {
-        inst.unsupported("fmi2CancelStep", "canRunAsynchronuously = false: fmi2DoStep never returns fmi2Pending")
+        inst.unsupported(
+            "fmi2CancelStep",
+            "canRunAsynchronuously = false: fmi2DoStep never returns fmi2Pending",
+        )
     })
 }
 
-fn status_kind(inst: &mut Instance, function: &str, s: fmi2StatusKind) -> Result<StatusKind, Status> {
-    StatusKind::from_raw(s).ok_or_else(|| inst.bad_argument(function, &format!("unknown fmi2StatusKind {s}")))
+fn status_kind(
+    inst: &mut Instance,
+    function: &str,
+    s: fmi2StatusKind,
+) -> Result<StatusKind, Status> {
+    StatusKind::from_raw(s)
+        .ok_or_else(|| inst.bad_argument(function, &format!("unknown fmi2StatusKind {s}")))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
     with_instance(c, "fmi2GetStatus", |inst| {
         let kind = match status_kind(inst, "fmi2GetStatus", s) {
             Ok(k) => k,
@@ -512,7 +628,11 @@ pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, s: fmi2StatusKind, valu
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Real) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
     with_instance(c, "fmi2GetRealStatus", |inst| {
         let kind = match status_kind(inst, "fmi2GetRealStatus", s) {
             Ok(k) => k,
@@ -530,7 +650,11 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, s: fmi2StatusKind, 
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Integer) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
     with_instance(c, "fmi2GetIntegerStatus", |inst| {
         let kind = match status_kind(inst, "fmi2GetIntegerStatus", s) {
             Ok(k) => k,
@@ -548,7 +672,11 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, s: fmi2StatusKin
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     with_instance(c, "fmi2GetBooleanStatus", |inst| {
         let kind = match status_kind(inst, "fmi2GetBooleanStatus", s) {
             Ok(k) => k,
@@ -566,7 +694,11 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, s: fmi2StatusKin
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, s: fmi2StatusKind, value: *mut fmi2String) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
     with_instance(c, "fmi2GetStringStatus", |inst| {
         let kind = match status_kind(inst, "fmi2GetStringStatus", s) {
             Ok(k) => k,

@@ -7,7 +7,12 @@
 //! `fmi3DoStep` with `terminateSimulation = true` and `lastSuccessfulTime` (status fmi3OK, the
 //! reason logged at Discard level), so importers stop cleanly. Every other function of the
 //! standard is exported; those of undeclared capabilities return fmi3Error with a logged reason.
-#![allow(non_camel_case_types, non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
+#![allow(
+    non_camel_case_types,
+    non_snake_case,
+    clippy::missing_safety_doc,
+    clippy::too_many_arguments
+)]
 
 use std::ffi::{c_char, c_int, c_void, CStr, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -44,9 +49,19 @@ pub type fmi3Status = c_int;
 pub type fmi3DependencyKind = c_int;
 pub type fmi3IntervalQualifier = c_int;
 
-pub type fmi3LogMessageCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String)>;
+pub type fmi3LogMessageCallback =
+    Option<unsafe extern "C" fn(fmi3InstanceEnvironment, fmi3Status, fmi3String, fmi3String)>;
 pub type fmi3IntermediateUpdateCallback = Option<
-    unsafe extern "C" fn(fmi3InstanceEnvironment, f64, fmi3Boolean, fmi3Boolean, fmi3Boolean, fmi3Boolean, *mut fmi3Boolean, *mut f64),
+    unsafe extern "C" fn(
+        fmi3InstanceEnvironment,
+        f64,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3Boolean,
+        fmi3Boolean,
+        *mut fmi3Boolean,
+        *mut f64,
+    ),
 >;
 pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvironment)>;
 pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
@@ -104,7 +119,11 @@ unsafe fn component<'a>(c: fmi3Instance) -> Option<&'a mut Component> {
     (comp.magic == MAGIC).then_some(comp)
 }
 
-unsafe fn with_instance(c: fmi3Instance, function: &str, body: impl FnOnce(&mut Instance) -> Status) -> fmi3Status {
+unsafe fn with_instance(
+    c: fmi3Instance,
+    function: &str,
+    body: impl FnOnce(&mut Instance) -> Status,
+) -> fmi3Status {
     match component(c) {
         Some(comp) => guarded(&mut comp.instance, function, body) as fmi3Status,
         None => ERROR,
@@ -125,13 +144,19 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
 ) -> fmi3Status {
     with_instance(instance, "fmi3SetDebugLogging", |inst| {
         let Some(raw) = slice(categories, nCategories) else {
-            return inst.bad_argument("fmi3SetDebugLogging", "categories is null with nCategories > 0");
+            return inst.bad_argument(
+                "fmi3SetDebugLogging",
+                "categories is null with nCategories > 0",
+            );
         };
         let mut names = Vec::with_capacity(raw.len());
         for &p in raw {
             match str_arg(p) {
                 Some(s) => names.push(s),
-                None => return inst.bad_argument("fmi3SetDebugLogging", "a category is null or not UTF-8"),
+                None => {
+                    return inst
+                        .bad_argument("fmi3SetDebugLogging", "a category is null or not UTF-8")
+                }
             }
         }
         inst.set_debug_logging(loggingOn != 0, &names)
@@ -206,10 +231,18 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     )
 }
 
-fn refuse_instantiation(env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback, what: &str) -> fmi3Instance {
+fn refuse_instantiation(
+    env: fmi3InstanceEnvironment,
+    log: fmi3LogMessageCallback,
+    what: &str,
+) -> fmi3Instance {
     if let Some(l) = log {
         let _ = catch_unwind(AssertUnwindSafe(|| {
-            CLogger { log: l, env }.call(Status::Error, "logStatusError", &format!("{what}: this FMU supports Co-Simulation only"))
+            CLogger { log: l, env }.call(
+                Status::Error,
+                "logStatusError",
+                &format!("{what}: this FMU supports Co-Simulation only"),
+            )
         }));
     }
     std::ptr::null_mut()
@@ -225,7 +258,11 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
-    refuse_instantiation(instanceEnvironment, logMessage, "fmi3InstantiateModelExchange")
+    refuse_instantiation(
+        instanceEnvironment,
+        logMessage,
+        "fmi3InstantiateModelExchange",
+    )
 }
 
 #[no_mangle]
@@ -241,7 +278,11 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _lockPreemption: fmi3LockPreemptionCallback,
     _unlockPreemption: fmi3UnlockPreemptionCallback,
 ) -> fmi3Instance {
-    refuse_instantiation(instanceEnvironment, logMessage, "fmi3InstantiateScheduledExecution")
+    refuse_instantiation(
+        instanceEnvironment,
+        logMessage,
+        "fmi3InstantiateScheduledExecution",
+    )
 }
 
 #[no_mangle]
@@ -275,7 +316,9 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
-    with_instance(instance, "fmi3ExitInitializationMode", |inst| inst.exit_initialization_mode())
+    with_instance(instance, "fmi3ExitInitializationMode", |inst| {
+        inst.exit_initialization_mode()
+    })
 }
 
 #[no_mangle]
@@ -289,19 +332,33 @@ pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
 }
 
 /// Checks that every value reference is a variable of the FMI 3 type `want`.
-fn check_fmi3_type(inst: &mut Instance, function: &str, vrs: &[u32], want: &str) -> Result<(), Status> {
+fn check_fmi3_type(
+    inst: &mut Instance,
+    function: &str,
+    vrs: &[u32],
+    want: &str,
+) -> Result<(), Status> {
     for &vr in vrs {
         let ty = match variables::variable(vr).map(|v| v.kind) {
             Some(Kind::RealParameter { .. } | Kind::RealOutput(_)) => "Float64",
-            Some(Kind::IntegerParameter { .. } | Kind::IntegerOutput(_) | Kind::IntegerConstant(_)) => "Int32",
+            Some(
+                Kind::IntegerParameter { .. } | Kind::IntegerOutput(_) | Kind::IntegerConstant(_),
+            ) => "Int32",
             Some(Kind::EnumParameter { .. } | Kind::EnumOutput { .. }) => "Int64",
-            Some(Kind::BooleanParameter { .. } | Kind::BooleanInput { .. } | Kind::BooleanOutput(_)) => "Boolean",
+            Some(
+                Kind::BooleanParameter { .. } | Kind::BooleanInput { .. } | Kind::BooleanOutput(_),
+            ) => "Boolean",
             Some(Kind::StringParameter { .. }) => "String",
             None if vr == FMI3_TIME_VR => "Float64",
-            None => return Err(inst.bad_argument(function, &format!("unknown value reference {vr}"))),
+            None => {
+                return Err(inst.bad_argument(function, &format!("unknown value reference {vr}")))
+            }
         };
         if ty != want {
-            return Err(inst.bad_argument(function, &format!("value reference {vr} is a {ty} variable, not {want}")));
+            return Err(inst.bad_argument(
+                function,
+                &format!("value reference {vr} is a {ty} variable, not {want}"),
+            ));
         }
     }
     Ok(())
@@ -316,11 +373,17 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     nValues: usize,
 ) -> fmi3Status {
     with_instance(instance, "fmi3GetFloat64", |inst| {
-        let (Some(vrs), Some(out)) = (slice(valueReferences, nValueReferences), slice_mut(values, nValues)) else {
+        let (Some(vrs), Some(out)) = (
+            slice(valueReferences, nValueReferences),
+            slice_mut(values, nValues),
+        ) else {
             return inst.bad_argument("fmi3GetFloat64", "null array with a non-zero length");
         };
         if nValues != nValueReferences {
-            return inst.bad_argument("fmi3GetFloat64", "nValues != nValueReferences (all variables are scalars)");
+            return inst.bad_argument(
+                "fmi3GetFloat64",
+                "nValues != nValueReferences (all variables are scalars)",
+            );
         }
         if let Err(s) = check_fmi3_type(inst, "fmi3GetFloat64", vrs, "Float64") {
             return s;
@@ -328,7 +391,10 @@ pub unsafe extern "C" fn fmi3GetFloat64(
         for (vr, o) in vrs.iter().zip(out.iter_mut()) {
             if *vr == FMI3_TIME_VR {
                 if matches!(inst.state(), State::Instantiated) {
-                    return inst.bad_argument("fmi3GetFloat64", "`time` is not available before initialisation");
+                    return inst.bad_argument(
+                        "fmi3GetFloat64",
+                        "`time` is not available before initialisation",
+                    );
                 }
                 *o = inst.time();
             } else {
@@ -353,14 +419,23 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     nValues: usize,
 ) -> fmi3Status {
     with_instance(instance, "fmi3SetFloat64", |inst| {
-        let (Some(vrs), Some(vals)) = (slice(valueReferences, nValueReferences), slice(values, nValues)) else {
+        let (Some(vrs), Some(vals)) = (
+            slice(valueReferences, nValueReferences),
+            slice(values, nValues),
+        ) else {
             return inst.bad_argument("fmi3SetFloat64", "null array with a non-zero length");
         };
         if nValues != nValueReferences {
-            return inst.bad_argument("fmi3SetFloat64", "nValues != nValueReferences (all variables are scalars)");
+            return inst.bad_argument(
+                "fmi3SetFloat64",
+                "nValues != nValueReferences (all variables are scalars)",
+            );
         }
         if vrs.contains(&FMI3_TIME_VR) {
-            return inst.bad_argument("fmi3SetFloat64", "`time` is the independent variable: it cannot be set");
+            return inst.bad_argument(
+                "fmi3SetFloat64",
+                "`time` is the independent variable: it cannot be set",
+            );
         }
         if let Err(s) = check_fmi3_type(inst, "fmi3SetFloat64", vrs, "Float64") {
             return s;
@@ -380,11 +455,18 @@ macro_rules! int_access {
             nValues: usize,
         ) -> fmi3Status {
             with_instance(instance, stringify!($get), |inst| {
-                let (Some(vrs), Some(out)) = (slice(valueReferences, nValueReferences), slice_mut(values, nValues)) else {
-                    return inst.bad_argument(stringify!($get), "null array with a non-zero length");
+                let (Some(vrs), Some(out)) = (
+                    slice(valueReferences, nValueReferences),
+                    slice_mut(values, nValues),
+                ) else {
+                    return inst
+                        .bad_argument(stringify!($get), "null array with a non-zero length");
                 };
                 if nValues != nValueReferences {
-                    return inst.bad_argument(stringify!($get), "nValues != nValueReferences (all variables are scalars)");
+                    return inst.bad_argument(
+                        stringify!($get),
+                        "nValues != nValueReferences (all variables are scalars)",
+                    );
                 }
                 if let Err(s) = check_fmi3_type(inst, stringify!($get), vrs, $name) {
                     return s;
@@ -409,11 +491,18 @@ macro_rules! int_access {
             nValues: usize,
         ) -> fmi3Status {
             with_instance(instance, stringify!($set), |inst| {
-                let (Some(vrs), Some(vals)) = (slice(valueReferences, nValueReferences), slice(values, nValues)) else {
-                    return inst.bad_argument(stringify!($set), "null array with a non-zero length");
+                let (Some(vrs), Some(vals)) = (
+                    slice(valueReferences, nValueReferences),
+                    slice(values, nValues),
+                ) else {
+                    return inst
+                        .bad_argument(stringify!($set), "null array with a non-zero length");
                 };
                 if nValues != nValueReferences {
-                    return inst.bad_argument(stringify!($set), "nValues != nValueReferences (all variables are scalars)");
+                    return inst.bad_argument(
+                        stringify!($set),
+                        "nValues != nValueReferences (all variables are scalars)",
+                    );
                 }
                 if let Err(s) = check_fmi3_type(inst, stringify!($set), vrs, $name) {
                     return s;
@@ -422,7 +511,10 @@ macro_rules! int_access {
                 for &v in vals {
                     match i32::try_from(v) {
                         Ok(x) => narrowed.push(x),
-                        Err(_) => return inst.bad_argument(stringify!($set), &format!("value {v} out of range")),
+                        Err(_) => {
+                            return inst
+                                .bad_argument(stringify!($set), &format!("value {v} out of range"))
+                        }
                     }
                 }
                 inst.set_integer(vrs, &narrowed)
@@ -443,7 +535,10 @@ pub unsafe extern "C" fn fmi3GetBoolean(
     nValues: usize,
 ) -> fmi3Status {
     with_instance(instance, "fmi3GetBoolean", |inst| {
-        let (Some(vrs), Some(out)) = (slice(valueReferences, nValueReferences), slice_mut(values, nValues)) else {
+        let (Some(vrs), Some(out)) = (
+            slice(valueReferences, nValueReferences),
+            slice_mut(values, nValues),
+        ) else {
             return inst.bad_argument("fmi3GetBoolean", "null array with a non-zero length");
         };
         if nValues != nValueReferences {
@@ -472,7 +567,10 @@ pub unsafe extern "C" fn fmi3SetBoolean(
     nValues: usize,
 ) -> fmi3Status {
     with_instance(instance, "fmi3SetBoolean", |inst| {
-        let (Some(vrs), Some(vals)) = (slice(valueReferences, nValueReferences), slice(values, nValues)) else {
+        let (Some(vrs), Some(vals)) = (
+            slice(valueReferences, nValueReferences),
+            slice(values, nValues),
+        ) else {
             return inst.bad_argument("fmi3SetBoolean", "null array with a non-zero length");
         };
         if nValues != nValueReferences {
@@ -495,7 +593,10 @@ pub unsafe extern "C" fn fmi3GetString(
     nValues: usize,
 ) -> fmi3Status {
     with_instance(instance, "fmi3GetString", |inst| {
-        let (Some(vrs), Some(out)) = (slice(valueReferences, nValueReferences), slice_mut(values, nValues)) else {
+        let (Some(vrs), Some(out)) = (
+            slice(valueReferences, nValueReferences),
+            slice_mut(values, nValues),
+        ) else {
             return inst.bad_argument("fmi3GetString", "null array with a non-zero length");
         };
         if nValues != nValueReferences {
@@ -525,7 +626,10 @@ pub unsafe extern "C" fn fmi3SetString(
     nValues: usize,
 ) -> fmi3Status {
     with_instance(instance, "fmi3SetString", |inst| {
-        let (Some(vrs), Some(raw)) = (slice(valueReferences, nValueReferences), slice(values, nValues)) else {
+        let (Some(vrs), Some(raw)) = (
+            slice(valueReferences, nValueReferences),
+            slice(values, nValues),
+        ) else {
             return inst.bad_argument("fmi3SetString", "null array with a non-zero length");
         };
         if nValues != nValueReferences {
@@ -557,7 +661,11 @@ pub unsafe extern "C" fn fmi3DoStep(
     lastSuccessfulTime: *mut f64,
 ) -> fmi3Status {
     with_instance(instance, "fmi3DoStep", |inst| {
-        if eventHandlingNeeded.is_null() || terminateSimulation.is_null() || earlyReturn.is_null() || lastSuccessfulTime.is_null() {
+        if eventHandlingNeeded.is_null()
+            || terminateSimulation.is_null()
+            || earlyReturn.is_null()
+            || lastSuccessfulTime.is_null()
+        {
             return inst.bad_argument("fmi3DoStep", "an output argument is null");
         }
         let status = inst.do_step(currentCommunicationPoint, communicationStepSize);
@@ -659,13 +767,19 @@ mod tests {
 
     #[test]
     fn version_and_null_instance() {
-        assert_eq!(unsafe { CStr::from_ptr(fmi3GetVersion()) }.to_str(), Ok("3.0"));
+        assert_eq!(
+            unsafe { CStr::from_ptr(fmi3GetVersion()) }.to_str(),
+            Ok("3.0")
+        );
         assert_eq!(unsafe { fmi3Terminate(std::ptr::null_mut()) }, ERROR);
         assert_eq!(OK, 0);
     }
 
     #[test]
     fn messages_use_fmi3_names() {
-        assert_eq!(fmi3_names("fmi2GetReal: x; fmi2DoStep is not allowed"), "fmi3GetFloat64: x; fmi3DoStep is not allowed");
+        assert_eq!(
+            fmi3_names("fmi2GetReal: x; fmi2DoStep is not allowed"),
+            "fmi3GetFloat64: x; fmi3DoStep is not allowed"
+        );
     }
 }

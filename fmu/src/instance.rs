@@ -15,8 +15,8 @@ use crate::backend::{
 };
 use crate::model_description::{base_type_name, guid, LOG_CATEGORIES};
 use crate::variables::{
-    self, names, BaseType, Causality, Check, Kind, ValueReference, Variability, Variable, PATH_CIRCLE,
-    VARIABLES,
+    self, names, BaseType, Causality, Check, Kind, ValueReference, Variability, Variable,
+    PATH_CIRCLE, VARIABLES,
 };
 
 /// `fmi2Status`.
@@ -80,10 +80,16 @@ enum Value {
 fn start_value(v: &Variable) -> Value {
     match v.kind {
         Kind::RealParameter { start, .. } => Value::Real(start),
-        Kind::IntegerParameter { start, .. } | Kind::EnumParameter { start, .. } => Value::Integer(start),
-        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => Value::Boolean(start),
+        Kind::IntegerParameter { start, .. } | Kind::EnumParameter { start, .. } => {
+            Value::Integer(start)
+        }
+        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => {
+            Value::Boolean(start)
+        }
         // Start strings are literals without NUL.
-        Kind::StringParameter { start, .. } => Value::String(CString::new(start).unwrap_or_default()),
+        Kind::StringParameter { start, .. } => {
+            Value::String(CString::new(start).unwrap_or_default())
+        }
         _ => Value::None,
     }
 }
@@ -134,9 +140,13 @@ pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
     let mut i = 0;
     while i < bytes.len() {
         if bytes[i] == b'%' {
-            let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
+            let hex = bytes
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok());
             let byte = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
-            let byte = byte.ok_or_else(|| format!("resource location `{uri}`: bad percent escape at byte {i}"))?;
+            let byte = byte.ok_or_else(|| {
+                format!("resource location `{uri}`: bad percent escape at byte {i}")
+            })?;
             out.push(byte);
             i += 3;
         } else {
@@ -144,7 +154,8 @@ pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
             i += 1;
         }
     }
-    let s = String::from_utf8(out).map_err(|_| format!("resource location `{uri}` is not UTF-8 once decoded"))?;
+    let s = String::from_utf8(out)
+        .map_err(|_| format!("resource location `{uri}` is not UTF-8 once decoded"))?;
     Ok(PathBuf::from(s))
 }
 
@@ -240,7 +251,10 @@ impl Instance {
         if let Some(w) = warning {
             inst.log_message(Status::Warning, "logStatusWarning", &w);
         }
-        inst.log_event(&format!("instantiated `{name}`, resources {:?}", inst.resources));
+        inst.log_event(&format!(
+            "instantiated `{name}`, resources {:?}",
+            inst.resources
+        ));
         Ok(inst)
     }
 
@@ -288,7 +302,10 @@ impl Instance {
             Ok(())
         } else {
             Err(self.error(
-                format!("{function} is not allowed in state {:?} (allowed: {allowed:?})", self.state),
+                format!(
+                    "{function} is not allowed in state {:?} (allowed: {allowed:?})",
+                    self.state
+                ),
                 false,
             ))
         }
@@ -296,7 +313,10 @@ impl Instance {
 
     /// Marks the instance as broken after a panic caught at the C boundary.
     pub fn on_panic(&mut self, function: &str, what: &str) -> Status {
-        self.error(format!("{function}: internal error (panic caught): {what}"), true)
+        self.error(
+            format!("{function}: internal error (panic caught): {what}"),
+            true,
+        )
     }
 
     /// Logs an unsupported call's reason; returns fmi2Error.
@@ -312,7 +332,14 @@ impl Instance {
     pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> Status {
         if let Err(s) = self.require(
             "fmi2SetDebugLogging",
-            &[State::Instantiated, State::InitializationMode, State::StepComplete, State::StepFailed, State::Terminated, State::Error],
+            &[
+                State::Instantiated,
+                State::InitializationMode,
+                State::StepComplete,
+                State::StepFailed,
+                State::Terminated,
+                State::Error,
+            ],
         ) {
             return s;
         }
@@ -322,7 +349,12 @@ impl Instance {
                 Some(i) => indices.push(i),
                 None => {
                     let known: Vec<&str> = LOG_CATEGORIES.iter().map(|c| c.0).collect();
-                    return self.error(format!("fmi2SetDebugLogging: unknown log category `{c}` (known: {known:?})"), false);
+                    return self.error(
+                        format!(
+                            "fmi2SetDebugLogging: unknown log category `{c}` (known: {known:?})"
+                        ),
+                        false,
+                    );
                 }
             }
         }
@@ -342,11 +374,17 @@ impl Instance {
             return s;
         }
         if !start_time.is_finite() {
-            return self.bad_argument("fmi2SetupExperiment", &format!("startTime {start_time} is not finite"));
+            return self.bad_argument(
+                "fmi2SetupExperiment",
+                &format!("startTime {start_time} is not finite"),
+            );
         }
         if let Some(t) = stop_time {
             if !(t.is_finite() && t >= start_time) {
-                return self.bad_argument("fmi2SetupExperiment", &format!("stopTime {t} is not a finite time >= startTime {start_time}"));
+                return self.bad_argument(
+                    "fmi2SetupExperiment",
+                    &format!("stopTime {t} is not a finite time >= startTime {start_time}"),
+                );
             }
         }
         self.start_time = start_time;
@@ -397,9 +435,15 @@ impl Instance {
         let mut config = Vec::new();
         let mut errors = Vec::new();
         for (v, value) in variables::variables().iter().zip(&self.values) {
-            let mut bad = |reason: String| errors.push(format!("invalid parameter `{}`: {reason}", v.name));
+            let mut bad =
+                |reason: String| errors.push(format!("invalid parameter `{}`: {reason}", v.name));
             match (v.kind, value) {
-                (Kind::RealParameter { check, config_key, .. }, Value::Real(x)) => match check_real(*x, check) {
+                (
+                    Kind::RealParameter {
+                        check, config_key, ..
+                    },
+                    Value::Real(x),
+                ) => match check_real(*x, check) {
                     Err(e) => bad(e),
                     Ok(()) => {
                         if let Some(key) = config_key {
@@ -407,7 +451,12 @@ impl Instance {
                         }
                     }
                 },
-                (Kind::IntegerParameter { check, config_key, .. }, Value::Integer(x)) => match check_integer(*x, check) {
+                (
+                    Kind::IntegerParameter {
+                        check, config_key, ..
+                    },
+                    Value::Integer(x),
+                ) => match check_integer(*x, check) {
                     Err(e) => bad(e),
                     Ok(()) => {
                         if let Some(key) = config_key {
@@ -415,12 +464,25 @@ impl Instance {
                         }
                     }
                 },
-                (Kind::BooleanParameter { config_key: Some(key), .. }, Value::Boolean(b)) => {
+                (
+                    Kind::BooleanParameter {
+                        config_key: Some(key),
+                        ..
+                    },
+                    Value::Boolean(b),
+                ) => {
                     config.push((key, ConfigValue::Boolean(*b)));
                 }
-                (Kind::StringParameter { check, config_key, .. }, Value::String(s)) => match s.to_str() {
+                (
+                    Kind::StringParameter {
+                        check, config_key, ..
+                    },
+                    Value::String(s),
+                ) => match s.to_str() {
                     Err(_) => bad("is not UTF-8".to_owned()),
-                    Ok(s) if check == Check::NonEmpty && s.trim().is_empty() => bad("is empty".to_owned()),
+                    Ok(s) if check == Check::NonEmpty && s.trim().is_empty() => {
+                        bad("is empty".to_owned())
+                    }
                     Ok(s) => {
                         if let Some(key) = config_key {
                             config.push((key, ConfigValue::String(s.to_owned())));
@@ -428,8 +490,16 @@ impl Instance {
                     }
                 },
                 (Kind::EnumParameter { ty, .. }, Value::Integer(x)) if !ty.contains(*x) => {
-                    let items: Vec<String> = ty.items.iter().map(|(n, v, _)| format!("{v} = {n}")).collect();
-                    bad(format!("{x} is not an item of {} ({})", ty.name, items.join(", ")));
+                    let items: Vec<String> = ty
+                        .items
+                        .iter()
+                        .map(|(n, v, _)| format!("{v} = {n}"))
+                        .collect();
+                    bad(format!(
+                        "{x} is not an item of {} ({})",
+                        ty.name,
+                        items.join(", ")
+                    ));
                 }
                 _ => {}
             }
@@ -452,7 +522,10 @@ impl Instance {
             control_period: self.real_named(names::CONTROL_PERIOD),
             simulator_timeout: Duration::from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT)),
             start_time: self.start_time,
-            urdf: self.resources.as_ref().map(|r| r.join(crate::URDF_RESOURCE)),
+            urdf: self
+                .resources
+                .as_ref()
+                .map(|r| r.join(crate::URDF_RESOURCE)),
             path,
             config,
         })
@@ -475,16 +548,25 @@ impl Instance {
         };
         if let Some(urdf) = &parameters.urdf {
             if !urdf.is_file() {
-                let msg = format!("fmi2ExitInitializationMode: the FMU resource {} is missing", urdf.display());
+                let msg = format!(
+                    "fmi2ExitInitializationMode: the FMU resource {} is missing",
+                    urdf.display()
+                );
                 return self.error(msg, true);
             }
         }
         self.log_event(&format!(
             "initialising: LCM {} prefix `{}`, control period {} s, simulator timeout {:?}",
-            parameters.lcm_url, parameters.lcm_prefix, parameters.control_period, parameters.simulator_timeout
+            parameters.lcm_url,
+            parameters.lcm_prefix,
+            parameters.control_period,
+            parameters.simulator_timeout
         ));
         let inputs = self.inputs();
-        let result = self.backend.initialise(&parameters).and_then(|()| self.backend.set_inputs(&inputs));
+        let result = self
+            .backend
+            .initialise(&parameters)
+            .and_then(|()| self.backend.set_inputs(&inputs));
         if let Err(e) = result {
             self.backend.shutdown();
             return self.error(format!("fmi2ExitInitializationMode: {e}"), true);
@@ -505,7 +587,10 @@ impl Instance {
             return s;
         }
         if !(h.is_finite() && h > 0.0) {
-            return self.bad_argument("fmi2DoStep", &format!("communicationStepSize {h} is not a finite value > 0"));
+            return self.bad_argument(
+                "fmi2DoStep",
+                &format!("communicationStepSize {h} is not a finite value > 0"),
+            );
         }
         let tolerance = 1e-9 * (1.0 + t.abs()) + 1e-6 * self.control_period;
         if !t.is_finite() || (t - self.time).abs() > tolerance {
@@ -520,7 +605,8 @@ impl Instance {
             return self.error(format!("fmi2DoStep at t = {t}: {e}"), true);
         }
         let target = t + h;
-        while self.start_time + (self.ticks + 1) as f64 * self.control_period <= target + tolerance {
+        while self.start_time + (self.ticks + 1) as f64 * self.control_period <= target + tolerance
+        {
             match self.backend.tick() {
                 Ok(()) => self.ticks += 1,
                 Err(e @ BackendError::SimulatorTimeout { .. }) => {
@@ -537,7 +623,10 @@ impl Instance {
                 Err(e) => {
                     self.last_do_step = Status::Error;
                     let tick_time = self.start_time + (self.ticks + 1) as f64 * self.control_period;
-                    return self.error(format!("fmi2DoStep: tick ending at t = {tick_time}: {e}"), true);
+                    return self.error(
+                        format!("fmi2DoStep: tick ending at t = {tick_time}: {e}"),
+                        true,
+                    );
                 }
             }
         }
@@ -585,12 +674,28 @@ impl Instance {
         self.log_event("freed");
     }
 
-    fn variable_for(&mut self, function: &str, vr: ValueReference, ty: BaseType) -> Result<&'static Variable, Status> {
+    fn variable_for(
+        &mut self,
+        function: &str,
+        vr: ValueReference,
+        ty: BaseType,
+    ) -> Result<&'static Variable, Status> {
         match variables::variable(vr) {
-            None => Err(self.bad_argument(function, &format!("unknown value reference {vr} (valid: 0..{})", VARIABLES.len()))),
+            None => Err(self.bad_argument(
+                function,
+                &format!(
+                    "unknown value reference {vr} (valid: 0..{})",
+                    VARIABLES.len()
+                ),
+            )),
             Some(v) if v.base_type() != ty => Err(self.bad_argument(
                 function,
-                &format!("value reference {vr} (`{}`) is a {}, not a {}", v.name, base_type_name(v.base_type()), base_type_name(ty)),
+                &format!(
+                    "value reference {vr} (`{}`) is a {}, not a {}",
+                    v.name,
+                    base_type_name(v.base_type()),
+                    base_type_name(ty)
+                ),
             )),
             Some(v) => Ok(v),
         }
@@ -599,7 +704,13 @@ impl Instance {
     fn require_get(&mut self, function: &str) -> Result<(), Status> {
         self.require(
             function,
-            &[State::InitializationMode, State::StepComplete, State::StepFailed, State::Terminated, State::Error],
+            &[
+                State::InitializationMode,
+                State::StepComplete,
+                State::StepFailed,
+                State::Terminated,
+                State::Error,
+            ],
         )
     }
 
@@ -652,7 +763,9 @@ impl Instance {
                 Err(s) => return s,
             };
             *slot = match (&v.kind, &self.values[*vr as usize]) {
-                (Kind::IntegerOutput(get), _) | (Kind::EnumOutput { get, .. }, _) => get(self.backend.outputs()),
+                (Kind::IntegerOutput(get), _) | (Kind::EnumOutput { get, .. }, _) => {
+                    get(self.backend.outputs())
+                }
                 (Kind::IntegerConstant(c), _) => *c,
                 (_, Value::Integer(x)) => *x,
                 _ => 0,
@@ -758,11 +871,20 @@ impl Instance {
     }
 
     fn require_status(&mut self, function: &str) -> Result<(), Status> {
-        self.require(function, &[State::StepComplete, State::StepFailed, State::Terminated, State::Error])
+        self.require(
+            function,
+            &[
+                State::StepComplete,
+                State::StepFailed,
+                State::Terminated,
+                State::Error,
+            ],
+        )
     }
 
     fn status_unavailable(&mut self, function: &str, kind: StatusKind) -> Status {
-        let msg = format!("{function}: status kind {kind:?} is not available (no asynchronous DoStep)");
+        let msg =
+            format!("{function}: status kind {kind:?} is not available (no asynchronous DoStep)");
         self.log_message(Status::Discard, "logStatusDiscard", &msg);
         Status::Discard
     }
@@ -829,9 +951,15 @@ mod tests {
 
     #[test]
     fn resource_uris() {
-        assert_eq!(resource_path("file:///tmp/a%20b/resources"), Ok(PathBuf::from("/tmp/a b/resources")));
+        assert_eq!(
+            resource_path("file:///tmp/a%20b/resources"),
+            Ok(PathBuf::from("/tmp/a b/resources"))
+        );
         assert_eq!(resource_path("file:/tmp/x"), Ok(PathBuf::from("/tmp/x")));
-        assert_eq!(resource_path("file://localhost/tmp/x"), Ok(PathBuf::from("/tmp/x")));
+        assert_eq!(
+            resource_path("file://localhost/tmp/x"),
+            Ok(PathBuf::from("/tmp/x"))
+        );
         assert!(resource_path("http://x/y").is_err());
         assert!(resource_path("file:///tmp/%zz").is_err());
         assert!(resource_path("file://relative").is_err());

@@ -7,17 +7,29 @@
 use std::fmt::Write as _;
 use std::sync::OnceLock;
 
-use crate::variables::{variables, BaseType, Causality, Check, Kind, Variability, Variable, ENUMERATIONS, UNITS, VARIABLES};
+use crate::variables::{
+    variables, BaseType, Causality, Check, Kind, Variability, Variable, ENUMERATIONS, UNITS,
+    VARIABLES,
+};
 
 /// FMI model identifier: the shared library is `binaries/linux64/WalkingController.so`.
 pub const MODEL_IDENTIFIER: &str = "WalkingController";
 
 /// Log categories the FMU declares: (name, description).
 pub const LOG_CATEGORIES: [(&str, &str); 4] = [
-    ("logStatusError", "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)"),
-    ("logStatusDiscard", "Calls that return fmi2Discard, with the reason (always logged)"),
+    (
+        "logStatusError",
+        "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)",
+    ),
+    (
+        "logStatusDiscard",
+        "Calls that return fmi2Discard, with the reason (always logged)",
+    ),
     ("logStatusWarning", "Calls that return fmi2Warning"),
-    ("logEvents", "Lifecycle: instantiation, initialisation, simulator connection, termination"),
+    (
+        "logEvents",
+        "Lifecycle: instantiation, initialisation, simulator connection, termination",
+    ),
 ];
 
 /// Default experiment: (start time, stop time, communication step size) [s].
@@ -77,13 +89,26 @@ fn range_attributes(check: Check) -> String {
 
 /// The type element of a variable (`<Real unit="m" start="0.1" min="0"/>`).
 fn type_element(v: &Variable) -> String {
-    let unit = if v.unit.is_empty() { String::new() } else { format!(" unit=\"{}\"", escape(v.unit)) };
+    let unit = if v.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" unit=\"{}\"", escape(v.unit))
+    };
     match v.kind {
-        Kind::RealParameter { start, check, .. } => format!("<Real{unit} start=\"{start}\"{}/>", range_attributes(check)),
-        Kind::IntegerParameter { start, check, .. } => format!("<Integer start=\"{start}\"{}/>", range_attributes(check)),
-        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => format!("<Boolean start=\"{start}\"/>"),
+        Kind::RealParameter { start, check, .. } => {
+            format!("<Real{unit} start=\"{start}\"{}/>", range_attributes(check))
+        }
+        Kind::IntegerParameter { start, check, .. } => {
+            format!("<Integer start=\"{start}\"{}/>", range_attributes(check))
+        }
+        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => {
+            format!("<Boolean start=\"{start}\"/>")
+        }
         Kind::StringParameter { start, .. } => format!("<String start=\"{}\"/>", escape(start)),
-        Kind::EnumParameter { ty, start } => format!("<Enumeration declaredType=\"{}\" start=\"{start}\"/>", ty.name),
+        Kind::EnumParameter { ty, start } => format!(
+            "<Enumeration declaredType=\"{}\" start=\"{start}\"/>",
+            ty.name
+        ),
         Kind::RealOutput(_) => format!("<Real{unit}/>"),
         Kind::IntegerOutput(_) => "<Integer/>".to_owned(),
         Kind::BooleanOutput(_) => "<Boolean/>".to_owned(),
@@ -118,26 +143,48 @@ fn write_xml(guid: &str) -> String {
         if exponents.is_empty() {
             let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(name));
         } else {
-            let attrs: String = exponents.iter().map(|(b, e)| format!(" {b}=\"{e}\"")).collect();
-            let _ = writeln!(x, "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>", escape(name));
+            let attrs: String = exponents
+                .iter()
+                .map(|(b, e)| format!(" {b}=\"{e}\""))
+                .collect();
+            let _ = writeln!(
+                x,
+                "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>",
+                escape(name)
+            );
         }
     }
     x.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
     for e in &ENUMERATIONS {
-        let _ = writeln!(x, "    <SimpleType name=\"{}\" description=\"{}\">\n      <Enumeration>", e.name, escape(e.description));
+        let _ = writeln!(
+            x,
+            "    <SimpleType name=\"{}\" description=\"{}\">\n      <Enumeration>",
+            e.name,
+            escape(e.description)
+        );
         for (name, value, description) in e.items {
-            let _ = writeln!(x, "        <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>", escape(description));
+            let _ = writeln!(
+                x,
+                "        <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>",
+                escape(description)
+            );
         }
         x.push_str("      </Enumeration>\n    </SimpleType>\n");
     }
     x.push_str("  </TypeDefinitions>\n  <LogCategories>\n");
     for (name, description) in &LOG_CATEGORIES {
-        let _ = writeln!(x, "    <Category name=\"{name}\" description=\"{}\"/>", escape(description));
+        let _ = writeln!(
+            x,
+            "    <Category name=\"{name}\" description=\"{}\"/>",
+            escape(description)
+        );
     }
     let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
     x.push_str("  <ModelVariables>\n");
     for (vr, v) in variables().iter().enumerate() {
-        let initial = initial(v).map(|i| format!(" initial=\"{i}\"")).unwrap_or_default();
+        let initial = initial(v)
+            .map(|i| format!(" initial=\"{i}\""))
+            .unwrap_or_default();
         let _ = writeln!(
             x,
             "    <!-- {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}>\n      {}\n    </ScalarVariable>",
@@ -167,7 +214,9 @@ pub const FMI3_TIME_VR: u32 = VARIABLES.len() as u32;
 /// The FMI 3.0 element of a variable (`<Float64 name=... />`).
 fn fmi3_element(vr: usize, v: &Variable) -> String {
     let head = |tag: &str| {
-        let initial = initial(v).map(|i| format!(" initial=\"{i}\"")).unwrap_or_default();
+        let initial = initial(v)
+            .map(|i| format!(" initial=\"{i}\""))
+            .unwrap_or_default();
         format!(
             "<{tag} name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}",
             escape(v.name),
@@ -176,17 +225,41 @@ fn fmi3_element(vr: usize, v: &Variable) -> String {
             variability(v)
         )
     };
-    let unit = if v.unit.is_empty() { String::new() } else { format!(" unit=\"{}\"", escape(v.unit)) };
+    let unit = if v.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" unit=\"{}\"", escape(v.unit))
+    };
     match v.kind {
-        Kind::RealParameter { start, check, .. } => format!("{}{unit} start=\"{start}\"{}/>", head("Float64"), range_attributes(check)),
-        Kind::IntegerParameter { start, check, .. } => format!("{} start=\"{start}\"{}/>", head("Int32"), range_attributes(check)),
-        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => format!("{} start=\"{start}\"/>", head("Boolean")),
-        Kind::StringParameter { start, .. } => format!("{}>\n      <Start value=\"{}\"/>\n    </String>", head("String"), escape(start)),
-        Kind::EnumParameter { ty, start } => format!("{} declaredType=\"{}\" start=\"{start}\"/>", head("Enumeration"), ty.name),
+        Kind::RealParameter { start, check, .. } => format!(
+            "{}{unit} start=\"{start}\"{}/>",
+            head("Float64"),
+            range_attributes(check)
+        ),
+        Kind::IntegerParameter { start, check, .. } => format!(
+            "{} start=\"{start}\"{}/>",
+            head("Int32"),
+            range_attributes(check)
+        ),
+        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => {
+            format!("{} start=\"{start}\"/>", head("Boolean"))
+        }
+        Kind::StringParameter { start, .. } => format!(
+            "{}>\n      <Start value=\"{}\"/>\n    </String>",
+            head("String"),
+            escape(start)
+        ),
+        Kind::EnumParameter { ty, start } => format!(
+            "{} declaredType=\"{}\" start=\"{start}\"/>",
+            head("Enumeration"),
+            ty.name
+        ),
         Kind::RealOutput(_) => format!("{}{unit}/>", head("Float64")),
         Kind::IntegerOutput(_) => format!("{}/>", head("Int32")),
         Kind::BooleanOutput(_) => format!("{}/>", head("Boolean")),
-        Kind::EnumOutput { ty, .. } => format!("{} declaredType=\"{}\"/>", head("Enumeration"), ty.name),
+        Kind::EnumOutput { ty, .. } => {
+            format!("{} declaredType=\"{}\"/>", head("Enumeration"), ty.name)
+        }
         Kind::IntegerConstant(value) => format!("{} start=\"{value}\"/>", head("Int32")),
     }
 }
@@ -216,21 +289,41 @@ fn write_xml3(token: &str) -> String {
         if exponents.is_empty() {
             let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(name));
         } else {
-            let attrs: String = exponents.iter().map(|(b, e)| format!(" {b}=\"{e}\"")).collect();
-            let _ = writeln!(x, "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>", escape(name));
+            let attrs: String = exponents
+                .iter()
+                .map(|(b, e)| format!(" {b}=\"{e}\""))
+                .collect();
+            let _ = writeln!(
+                x,
+                "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>",
+                escape(name)
+            );
         }
     }
     x.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
     for e in &ENUMERATIONS {
-        let _ = writeln!(x, "    <EnumerationType name=\"{}\" description=\"{}\">", e.name, escape(e.description));
+        let _ = writeln!(
+            x,
+            "    <EnumerationType name=\"{}\" description=\"{}\">",
+            e.name,
+            escape(e.description)
+        );
         for (name, value, description) in e.items {
-            let _ = writeln!(x, "      <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>", escape(description));
+            let _ = writeln!(
+                x,
+                "      <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>",
+                escape(description)
+            );
         }
         x.push_str("    </EnumerationType>\n");
     }
     x.push_str("  </TypeDefinitions>\n  <LogCategories>\n");
     for (name, description) in &LOG_CATEGORIES {
-        let _ = writeln!(x, "    <Category name=\"{name}\" description=\"{}\"/>", escape(description));
+        let _ = writeln!(
+            x,
+            "    <Category name=\"{name}\" description=\"{}\"/>",
+            escape(description)
+        );
     }
     let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
     x.push_str("  <ModelVariables>\n");
@@ -254,7 +347,12 @@ fn write_xml3(token: &str) -> String {
 
 /// 1-based `ModelVariables` indices of the outputs (ModelStructure/Outputs).
 pub fn output_indices() -> Vec<usize> {
-    VARIABLES.iter().enumerate().filter(|(_, v)| v.causality() == Causality::Output).map(|(i, _)| i + 1).collect()
+    VARIABLES
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality() == Causality::Output)
+        .map(|(i, _)| i + 1)
+        .collect()
 }
 
 /// 1-based indices of the outputs computed at initialisation (ModelStructure/InitialUnknowns).
@@ -271,12 +369,21 @@ pub fn initial_unknown_indices() -> Vec<usize> {
 fn fnv1a_128(bytes: &[u8]) -> u128 {
     const OFFSET: u128 = 0x6c62272e07bb014262b821756295c58d;
     const PRIME: u128 = 0x0000000001000000000000000000013B;
-    bytes.iter().fold(OFFSET, |h, &b| (h ^ u128::from(b)).wrapping_mul(PRIME))
+    bytes
+        .iter()
+        .fold(OFFSET, |h, &b| (h ^ u128::from(b)).wrapping_mul(PRIME))
 }
 
 fn format_guid(h: u128) -> String {
     let s = format!("{h:032x}");
-    format!("{{{}-{}-{}-{}-{}}}", &s[0..8], &s[8..12], &s[12..16], &s[16..20], &s[20..32])
+    format!(
+        "{{{}-{}-{}-{}-{}}}",
+        &s[0..8],
+        &s[8..12],
+        &s[12..16],
+        &s[16..20],
+        &s[20..32]
+    )
 }
 
 struct Generated {
@@ -293,7 +400,12 @@ fn generated() -> &'static Generated {
         let xml = write_xml(&guid);
         let token3 = format_guid(fnv1a_128(write_xml3("").as_bytes()));
         let xml3 = write_xml3(&token3);
-        Generated { guid, xml, token3, xml3 }
+        Generated {
+            guid,
+            xml,
+            token3,
+            xml3,
+        }
     })
 }
 
@@ -360,12 +472,21 @@ mod tests {
     #[test]
     fn outputs_index_the_output_variables() {
         let outputs = output_indices();
-        assert_eq!(outputs.len(), VARIABLES.iter().filter(|v| v.causality() == Causality::Output).count());
+        assert_eq!(
+            outputs.len(),
+            VARIABLES
+                .iter()
+                .filter(|v| v.causality() == Causality::Output)
+                .count()
+        );
         for i in outputs {
             assert_eq!(VARIABLES[i - 1].causality(), Causality::Output);
         }
         // The constant is an output but not an initial unknown.
-        let constant = VARIABLES.iter().position(|v| v.name == "num_joints").map(|i| i + 1);
+        let constant = VARIABLES
+            .iter()
+            .position(|v| v.name == "num_joints")
+            .map(|i| i + 1);
         assert!(constant.is_some_and(|c| !initial_unknown_indices().contains(&c)));
     }
 

@@ -51,19 +51,42 @@ pub enum Check {
 pub enum Kind {
     /// Parameter (variability fixed), start value, rule, and its key in the controller's TOML
     /// configuration (`None`: used by the FMI layer or composed by the backend).
-    RealParameter { start: f64, check: Check, config_key: Option<&'static str> },
-    IntegerParameter { start: i32, check: Check, config_key: Option<&'static str> },
-    BooleanParameter { start: bool, config_key: Option<&'static str> },
-    StringParameter { start: &'static str, check: Check, config_key: Option<&'static str> },
+    RealParameter {
+        start: f64,
+        check: Check,
+        config_key: Option<&'static str>,
+    },
+    IntegerParameter {
+        start: i32,
+        check: Check,
+        config_key: Option<&'static str>,
+    },
+    BooleanParameter {
+        start: bool,
+        config_key: Option<&'static str>,
+    },
+    StringParameter {
+        start: &'static str,
+        check: Check,
+        config_key: Option<&'static str>,
+    },
     /// Enumeration parameter of the declared [`Enumeration`] type `ty`.
-    EnumParameter { ty: &'static Enumeration, start: i32 },
+    EnumParameter {
+        ty: &'static Enumeration,
+        start: i32,
+    },
     /// Boolean input (variability discrete) and its start value.
-    BooleanInput { start: bool },
+    BooleanInput {
+        start: bool,
+    },
     /// Outputs (variability discrete, initial calculated) and where their value comes from.
     RealOutput(fn(&Outputs) -> f64),
     IntegerOutput(fn(&Outputs) -> i32),
     BooleanOutput(fn(&Outputs) -> bool),
-    EnumOutput { ty: &'static Enumeration, get: fn(&Outputs) -> i32 },
+    EnumOutput {
+        ty: &'static Enumeration,
+        get: fn(&Outputs) -> i32,
+    },
     /// Integer output of constant variability.
     IntegerConstant(i32),
 }
@@ -155,7 +178,11 @@ pub static PATH_TYPE: Enumeration = Enumeration {
     name: "PathType",
     description: "Walking path",
     items: &[
-        ("straight", PATH_STRAIGHT, "Straight ahead along the initial heading"),
+        (
+            "straight",
+            PATH_STRAIGHT,
+            "Straight ahead along the initial heading",
+        ),
         ("circle", PATH_CIRCLE, "Circle of radius gait.circle_radius"),
     ],
 };
@@ -183,8 +210,18 @@ pub mod names {
     pub const ADAPTATION_ENABLE: &str = "adaptation_enable";
 }
 
-const fn var(name: &'static str, unit: &'static str, description: &'static str, kind: Kind) -> Variable {
-    Variable { name, unit, description, kind }
+const fn var(
+    name: &'static str,
+    unit: &'static str,
+    description: &'static str,
+    kind: Kind,
+) -> Variable {
+    Variable {
+        name,
+        unit,
+        description,
+        kind,
+    }
 }
 
 const fn real_param(
@@ -194,10 +231,24 @@ const fn real_param(
     check: Check,
     description: &'static str,
 ) -> Variable {
-    var(name, unit, description, Kind::RealParameter { start, check, config_key: Some(name) })
+    var(
+        name,
+        unit,
+        description,
+        Kind::RealParameter {
+            start,
+            check,
+            config_key: Some(name),
+        },
+    )
 }
 
-const fn real_out(name: &'static str, unit: &'static str, description: &'static str, get: fn(&Outputs) -> f64) -> Variable {
+const fn real_out(
+    name: &'static str,
+    unit: &'static str,
+    description: &'static str,
+    get: fn(&Outputs) -> f64,
+) -> Variable {
     var(name, unit, description, Kind::RealOutput(get))
 }
 
@@ -295,22 +346,37 @@ pub const NUM_JOINTS: i32 = icub_model::WALKING_JOINTS.len() as i32;
 fn with_start_from(v: &Variable, lookup: &dyn Fn(&str) -> Option<ConfigValue>) -> Variable {
     let mut v = *v;
     match &mut v.kind {
-        Kind::RealParameter { start, config_key: Some(k), .. } => match lookup(k) {
+        Kind::RealParameter {
+            start,
+            config_key: Some(k),
+            ..
+        } => match lookup(k) {
             Some(ConfigValue::Real(x)) => *start = x,
             Some(ConfigValue::Integer(i)) => *start = f64::from(i),
             _ => {}
         },
-        Kind::IntegerParameter { start, config_key: Some(k), .. } => {
+        Kind::IntegerParameter {
+            start,
+            config_key: Some(k),
+            ..
+        } => {
             if let Some(ConfigValue::Integer(i)) = lookup(k) {
                 *start = i;
             }
         }
-        Kind::BooleanParameter { start, config_key: Some(k) } => {
+        Kind::BooleanParameter {
+            start,
+            config_key: Some(k),
+        } => {
             if let Some(ConfigValue::Boolean(b)) = lookup(k) {
                 *start = b;
             }
         }
-        Kind::StringParameter { start, config_key: Some(k), .. } => {
+        Kind::StringParameter {
+            start,
+            config_key: Some(k),
+            ..
+        } => {
             if let Some(ConfigValue::String(text)) = lookup(k) {
                 if text != *start && !text.contains('\0') {
                     // Built once per process (OnceLock below): a bounded, one-time allocation.
@@ -326,12 +392,20 @@ fn with_start_from(v: &Variable, lookup: &dyn Fn(&str) -> Option<ConfigValue>) -
 /// The FMU's variables (see [`VARIABLES`]), in value-reference order.
 pub fn variables() -> &'static [Variable] {
     static EFFECTIVE: OnceLock<Vec<Variable>> = OnceLock::new();
-    EFFECTIVE.get_or_init(|| VARIABLES.iter().map(|v| with_start_from(v, &crate::controller_default)).collect())
+    EFFECTIVE.get_or_init(|| {
+        VARIABLES
+            .iter()
+            .map(|v| with_start_from(v, &crate::controller_default))
+            .collect()
+    })
 }
 
 /// Index (= value reference) of the variable called `name`.
 pub fn value_reference(name: &str) -> Option<ValueReference> {
-    VARIABLES.iter().position(|v| v.name == name).map(|i| i as ValueReference)
+    VARIABLES
+        .iter()
+        .position(|v| v.name == name)
+        .map(|i| i as ValueReference)
 }
 
 /// The variable of value reference `vr`.
@@ -361,8 +435,18 @@ mod tests {
             assert!(seen.insert(v.name), "duplicate {}", v.name);
             for part in v.name.split('.') {
                 assert!(!part.is_empty(), "{}", v.name);
-                assert!(part.chars().next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_'), "{}", v.name);
-                assert!(part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'), "{}", v.name);
+                assert!(
+                    part.chars()
+                        .next()
+                        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_'),
+                    "{}",
+                    v.name
+                );
+                assert!(
+                    part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'),
+                    "{}",
+                    v.name
+                );
             }
             assert!(!v.description.is_empty(), "{} has no description", v.name);
         }
@@ -373,7 +457,12 @@ mod tests {
         let declared: HashSet<&str> = UNITS.iter().map(|u| u.0).collect();
         for v in &VARIABLES {
             if v.base_type() == BaseType::Real {
-                assert!(declared.contains(v.unit), "{}: unit `{}` not declared", v.name, v.unit);
+                assert!(
+                    declared.contains(v.unit),
+                    "{}: unit `{}` not declared",
+                    v.name,
+                    v.unit
+                );
             } else {
                 assert_eq!(v.unit, "", "{}: only Real variables carry a unit", v.name);
             }
@@ -390,7 +479,10 @@ mod tests {
             _ => None,
         };
         let start = |name: &str| {
-            let v = VARIABLES.iter().find(|v| v.name == name).map(|v| with_start_from(v, &lookup));
+            let v = VARIABLES
+                .iter()
+                .find(|v| v.name == name)
+                .map(|v| with_start_from(v, &lookup));
             v.map(|v| match v.kind {
                 Kind::RealParameter { start, .. } => format!("{start}"),
                 Kind::IntegerParameter { start, .. } => format!("{start}"),
@@ -403,7 +495,11 @@ mod tests {
         assert_eq!(start("gait.num_steps").as_deref(), Some("4"));
         assert_eq!(start("lcm.prefix").as_deref(), Some("q/"));
         assert_eq!(start("adaptation.enabled").as_deref(), Some("true"));
-        assert_eq!(start("gait.circle_radius").as_deref(), Some("1"), "no config key: table start");
+        assert_eq!(
+            start("gait.circle_radius").as_deref(),
+            Some("1"),
+            "no config key: table start"
+        );
     }
 
     #[test]
@@ -430,10 +526,18 @@ mod tests {
         for v in variables().iter().chain(&VARIABLES) {
             match v.kind {
                 Kind::RealParameter { start, check, .. } => {
-                    assert!(crate::instance::check_real(start, check).is_ok(), "{}", v.name)
+                    assert!(
+                        crate::instance::check_real(start, check).is_ok(),
+                        "{}",
+                        v.name
+                    )
                 }
                 Kind::IntegerParameter { start, check, .. } => {
-                    assert!(crate::instance::check_integer(start, check).is_ok(), "{}", v.name)
+                    assert!(
+                        crate::instance::check_integer(start, check).is_ok(),
+                        "{}",
+                        v.name
+                    )
                 }
                 Kind::EnumParameter { ty, start } => assert!(ty.contains(start), "{}", v.name),
                 _ => {}

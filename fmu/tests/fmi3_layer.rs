@@ -6,7 +6,9 @@ use std::ptr::{null, null_mut};
 use std::sync::Arc;
 use std::time::Duration;
 
-use walking_controller_fmu::backend::{BackendError, BackendFactory, CoSimulation, Inputs, Outputs, Parameters};
+use walking_controller_fmu::backend::{
+    BackendError, BackendFactory, CoSimulation, Inputs, Outputs, Parameters,
+};
 use walking_controller_fmu::fmi3::*;
 use walking_controller_fmu::model_description::{instantiation_token, FMI3_TIME_VR};
 use walking_controller_fmu::variables::value_reference;
@@ -43,13 +45,29 @@ impl CoSimulation for Counter {
 }
 
 fn factory(timeout_at: Option<i64>) -> BackendFactory {
-    Arc::new(move || Box::new(Counter { outputs: Outputs::default(), timeout_at }) as Box<dyn CoSimulation>)
+    Arc::new(move || {
+        Box::new(Counter {
+            outputs: Outputs::default(),
+            timeout_at,
+        }) as Box<dyn CoSimulation>
+    })
 }
 
 fn instantiate(timeout_at: Option<i64>, token: &str) -> fmi3Instance {
     let name = CString::new("i3").unwrap();
     let token = CString::new(token).unwrap();
-    unsafe { instantiate_co_simulation_with(factory(timeout_at), name.as_ptr(), token.as_ptr(), null(), 0, 0, null_mut(), None) }
+    unsafe {
+        instantiate_co_simulation_with(
+            factory(timeout_at),
+            name.as_ptr(),
+            token.as_ptr(),
+            null(),
+            0,
+            0,
+            null_mut(),
+            None,
+        )
+    }
 }
 
 fn vr(name: &str) -> u32 {
@@ -79,7 +97,11 @@ fn co_simulation_steps_and_typed_access() {
     assert!(!c.is_null());
     unsafe {
         let mut x = 0.0;
-        assert_eq!(fmi3GetFloat64(c, &FMI3_TIME_VR, 1, &mut x, 1), 3, "time before initialisation");
+        assert_eq!(
+            fmi3GetFloat64(c, &FMI3_TIME_VR, 1, &mut x, 1),
+            3,
+            "time before initialisation"
+        );
         init(c);
         assert_eq!(step(c, 0.0, 0.05), (0, false, 0.05));
         let mut tick = 0i32;
@@ -88,15 +110,31 @@ fn co_simulation_steps_and_typed_access() {
         assert_eq!(fmi3GetFloat64(c, &FMI3_TIME_VR, 1, &mut x, 1), 0);
         assert_eq!(x, 0.05);
         let mut path = 0i64;
-        assert_eq!(fmi3GetInt64(c, &vr("gait.path"), 1, &mut path, 1), 0, "enumerations are Int64");
+        assert_eq!(
+            fmi3GetInt64(c, &vr("gait.path"), 1, &mut path, 1),
+            0,
+            "enumerations are Int64"
+        );
         assert_eq!(path, 1);
-        assert_eq!(fmi3GetInt32(c, &vr("gait.path"), 1, &mut tick, 1), 3, "not Int32");
+        assert_eq!(
+            fmi3GetInt32(c, &vr("gait.path"), 1, &mut tick, 1),
+            3,
+            "not Int32"
+        );
         let mut b = 7u8;
         assert_eq!(fmi3GetBoolean(c, &vr("walk"), 1, &mut b, 1), 0);
         assert_eq!(b, 1);
         assert_eq!(fmi3SetInt32(c, &vr("num_joints"), 1, &3, 1), 3, "constant");
-        assert_eq!(fmi3SetFloat64(c, &FMI3_TIME_VR, 1, &1.0, 1), 3, "independent variable");
-        assert_eq!(fmi3GetFloat64(c, &vr("sim_time"), 1, &mut x, 2), 3, "nValues mismatch");
+        assert_eq!(
+            fmi3SetFloat64(c, &FMI3_TIME_VR, 1, &1.0, 1),
+            3,
+            "independent variable"
+        );
+        assert_eq!(
+            fmi3GetFloat64(c, &vr("sim_time"), 1, &mut x, 2),
+            3,
+            "nValues mismatch"
+        );
         assert_eq!(fmi3EnterEventMode(c), 3);
         assert_eq!(fmi3GetFMUState(c, null_mut()), 3);
         assert_eq!(fmi3Terminate(c), 0);

@@ -132,7 +132,11 @@ fn harness(script: Script) -> Harness {
             thread_alive: a.clone(),
         }) as Box<dyn CoSimulation>
     });
-    Harness { record, thread_alive, factory }
+    Harness {
+        record,
+        thread_alive,
+        factory,
+    }
 }
 
 fn vr(name: &str) -> fmi2ValueReference {
@@ -154,7 +158,17 @@ fn instantiate(h: &Harness, name: &str) -> fmi2Component {
         stepFinished: None,
         componentEnvironment: null_mut(),
     };
-    let c = unsafe { instantiate_with(h.factory.clone(), name.as_ptr(), fmi2CoSimulation, g.as_ptr(), null(), &callbacks, fmi2False) };
+    let c = unsafe {
+        instantiate_with(
+            h.factory.clone(),
+            name.as_ptr(),
+            fmi2CoSimulation,
+            g.as_ptr(),
+            null(),
+            &callbacks,
+            fmi2False,
+        )
+    };
     assert!(!c.is_null());
     c
 }
@@ -165,25 +179,40 @@ fn set_real(c: fmi2Component, name: &str, x: f64) -> fmi2Status {
 
 fn get_real(c: fmi2Component, name: &str) -> f64 {
     let mut x = f64::NAN;
-    assert_eq!(unsafe { fmi2GetReal(c, &vr(name), 1, &mut x) }, OK, "get {name}");
+    assert_eq!(
+        unsafe { fmi2GetReal(c, &vr(name), 1, &mut x) },
+        OK,
+        "get {name}"
+    );
     x
 }
 
 fn get_integer(c: fmi2Component, name: &str) -> i32 {
     let mut x = -99;
-    assert_eq!(unsafe { fmi2GetInteger(c, &vr(name), 1, &mut x) }, OK, "get {name}");
+    assert_eq!(
+        unsafe { fmi2GetInteger(c, &vr(name), 1, &mut x) },
+        OK,
+        "get {name}"
+    );
     x
 }
 
 fn get_boolean(c: fmi2Component, name: &str) -> bool {
     let mut x = -1;
-    assert_eq!(unsafe { fmi2GetBoolean(c, &vr(name), 1, &mut x) }, OK, "get {name}");
+    assert_eq!(
+        unsafe { fmi2GetBoolean(c, &vr(name), 1, &mut x) },
+        OK,
+        "get {name}"
+    );
     x != 0
 }
 
 fn initialise(c: fmi2Component, period: f64) {
     unsafe {
-        assert_eq!(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 10.0), OK);
+        assert_eq!(
+            fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 10.0),
+            OK
+        );
         assert_eq!(fmi2EnterInitializationMode(c), OK);
         assert_eq!(set_real(c, "control_period", period), OK);
         assert_eq!(fmi2ExitInitializationMode(c), OK);
@@ -242,16 +271,27 @@ fn calls_out_of_order_are_errors_without_effect() {
     unsafe {
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), ERROR);
         let mut x = 0.0;
-        assert_eq!(fmi2GetReal(c, &vr("sim_time"), 1, &mut x), ERROR, "outputs before initialisation");
+        assert_eq!(
+            fmi2GetReal(c, &vr("sim_time"), 1, &mut x),
+            ERROR,
+            "outputs before initialisation"
+        );
         assert_eq!(fmi2ExitInitializationMode(c), ERROR);
         assert_eq!(fmi2Terminate(c), ERROR);
         // Still usable.
         initialise(c, 0.01);
-        assert_eq!(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), ERROR);
+        assert_eq!(
+            fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0),
+            ERROR
+        );
         assert_eq!(fmi2EnterInitializationMode(c), ERROR);
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
         assert_eq!(fmi2Terminate(c), OK);
-        assert_eq!(fmi2DoStep(c, 0.01, 0.01, fmi2True), ERROR, "DoStep after Terminate");
+        assert_eq!(
+            fmi2DoStep(c, 0.01, 0.01, fmi2True),
+            ERROR,
+            "DoStep after Terminate"
+        );
         fmi2FreeInstance(c);
     }
 }
@@ -262,26 +302,49 @@ fn set_rules_constants_outputs_fixed_parameters_and_inputs() {
     let c = instantiate(&h, "a");
     unsafe {
         let n = 5;
-        assert_eq!(fmi2SetInteger(c, &vr("num_joints"), 1, &n), ERROR, "constant");
+        assert_eq!(
+            fmi2SetInteger(c, &vr("num_joints"), 1, &n),
+            ERROR,
+            "constant"
+        );
         assert_eq!(set_real(c, "sim_time", 1.0), ERROR, "output");
-        assert_eq!(set_real(c, "walk", 1.0), ERROR, "type mismatch: walk is a Boolean");
+        assert_eq!(
+            set_real(c, "walk", 1.0),
+            ERROR,
+            "type mismatch: walk is a Boolean"
+        );
         assert_eq!(set_real(c, "gait.step_length", 0.12), OK);
         initialise(c, 0.01);
         assert_eq!(get_integer(c, "num_joints"), 23);
         assert_eq!(get_real(c, "gait.step_length"), 0.12);
-        assert_eq!(set_real(c, "gait.step_length", 0.2), ERROR, "fixed parameter after initialisation");
+        assert_eq!(
+            set_real(c, "gait.step_length", 0.2),
+            ERROR,
+            "fixed parameter after initialisation"
+        );
         assert_eq!(get_real(c, "gait.step_length"), 0.12);
         let f = fmi2False;
-        assert_eq!(fmi2SetBoolean(c, &vr("walk"), 1, &f), OK, "inputs may change between steps");
+        assert_eq!(
+            fmi2SetBoolean(c, &vr("walk"), 1, &f),
+            OK,
+            "inputs may change between steps"
+        );
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
         assert!(!get_boolean(c, "walking"));
         let bad = 10_000;
         let mut x = 0.0;
-        assert_eq!(fmi2GetReal(c, &bad, 1, &mut x), ERROR, "unknown value reference");
+        assert_eq!(
+            fmi2GetReal(c, &bad, 1, &mut x),
+            ERROR,
+            "unknown value reference"
+        );
         fmi2FreeInstance(c);
     }
     let r = h.record.lock().unwrap();
-    assert!(r.inputs.first().is_some_and(|i| i.walk), "start value true at initialisation");
+    assert!(
+        r.inputs.first().is_some_and(|i| i.walk),
+        "start value true at initialisation"
+    );
     assert!(r.inputs.last().is_some_and(|i| !i.walk));
 }
 
@@ -310,10 +373,20 @@ fn parameters_reach_the_backend_with_their_config_keys() {
     assert_eq!(p.lcm_prefix, "p7/");
     assert_eq!(p.control_period, 0.002);
     assert_eq!(p.simulator_timeout, Duration::from_millis(250));
-    assert_eq!(p.path, PathParameter::Circle { radius: 1.5, turn_left: true });
-    assert!(p.config.iter().any(|(k, v)| *k == "gait.num_steps" && *v == walking_controller_fmu::backend::ConfigValue::Integer(6)));
+    assert_eq!(
+        p.path,
+        PathParameter::Circle {
+            radius: 1.5,
+            turn_left: true
+        }
+    );
+    assert!(p.config.iter().any(|(k, v)| *k == "gait.num_steps"
+        && *v == walking_controller_fmu::backend::ConfigValue::Integer(6)));
     assert!(p.config.iter().any(|(k, _)| *k == "gains.k_dcm"));
-    assert!(!p.config.iter().any(|(k, _)| *k == "simulator_timeout"), "FMU-only parameter");
+    assert!(
+        !p.config.iter().any(|(k, _)| *k == "simulator_timeout"),
+        "FMU-only parameter"
+    );
     assert_eq!(p.urdf, None, "no resource location given");
 }
 
@@ -323,8 +396,11 @@ type Messages = Arc<Mutex<Vec<(Status, String)>>>;
 fn instance_with_log(h: &Harness) -> (Instance, Messages) {
     let log = Arc::new(Mutex::new(Vec::new()));
     let l = log.clone();
-    let sink = Box::new(move |s: Status, _c: &str, m: &str| l.lock().unwrap().push((s, m.to_owned())));
-    let inst = Instance::new("logged", guid(), None, false, sink, h.factory.clone()).map_err(|(_, e)| e).unwrap();
+    let sink =
+        Box::new(move |s: Status, _c: &str, m: &str| l.lock().unwrap().push((s, m.to_owned())));
+    let inst = Instance::new("logged", guid(), None, false, sink, h.factory.clone())
+        .map_err(|(_, e)| e)
+        .unwrap();
     (inst, log)
 }
 
@@ -345,13 +421,20 @@ fn invalid_parameters_are_rejected_at_initialisation_by_name() {
         let (mut inst, log) = instance_with_log(&h);
         set_named_real(&mut inst, name, value);
         assert_eq!(inst.enter_initialization_mode(), Status::Ok);
-        assert_eq!(inst.exit_initialization_mode(), Status::Error, "{name} = {value}");
+        assert_eq!(
+            inst.exit_initialization_mode(),
+            Status::Error,
+            "{name} = {value}"
+        );
         assert_eq!(inst.state(), State::Error);
         let log = log.lock().unwrap();
         let (status, msg) = log.last().unwrap();
         assert_eq!(*status, Status::Error);
         assert!(msg.contains(&format!("`{name}`")), "{msg}");
-        assert!(h.record.lock().unwrap().parameters.is_none(), "backend not initialised");
+        assert!(
+            h.record.lock().unwrap().parameters.is_none(),
+            "backend not initialised"
+        );
     }
     let h = harness(Script::default());
     let (mut inst, log) = instance_with_log(&h);
@@ -360,7 +443,11 @@ fn invalid_parameters_are_rejected_at_initialisation_by_name() {
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Error);
     let msg = log.lock().unwrap().last().unwrap().1.clone();
-    assert!(msg.contains("`gait.num_steps`: 0 is below the minimum 1") && msg.contains("`gait.path`: 7 is not an item of PathType"), "{msg}");
+    assert!(
+        msg.contains("`gait.num_steps`: 0 is below the minimum 1")
+            && msg.contains("`gait.path`: 7 is not an item of PathType"),
+        "{msg}"
+    );
     // Reset restores the start values: initialisation then succeeds.
     assert_eq!(inst.reset(), Status::Ok);
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
@@ -372,34 +459,71 @@ fn out_of_order_calls_log_their_reason() {
     let h = harness(Script::default());
     let (mut inst, log) = instance_with_log(&h);
     assert_eq!(inst.do_step(0.0, 0.01), Status::Error);
-    assert!(log.lock().unwrap().last().unwrap().1.contains("fmi2DoStep is not allowed in state Instantiated"));
+    assert!(log
+        .lock()
+        .unwrap()
+        .last()
+        .unwrap()
+        .1
+        .contains("fmi2DoStep is not allowed in state Instantiated"));
     assert_eq!(inst.set_integer(&[vr("num_joints")], &[3]), Status::Error);
-    assert!(log.lock().unwrap().last().unwrap().1.contains("`num_joints` (value reference"));
-    assert!(log.lock().unwrap().last().unwrap().1.contains("is a constant"));
+    assert!(log
+        .lock()
+        .unwrap()
+        .last()
+        .unwrap()
+        .1
+        .contains("`num_joints` (value reference"));
+    assert!(log
+        .lock()
+        .unwrap()
+        .last()
+        .unwrap()
+        .1
+        .contains("is a constant"));
 }
 
 #[test]
 fn simulator_timeout_ends_the_step_with_discard_and_terminated() {
-    let h = harness(Script { timeout_at_tick: Some(3), ..Script::default() });
+    let h = harness(Script {
+        timeout_at_tick: Some(3),
+        ..Script::default()
+    });
     let (mut inst, log) = instance_with_log(&h);
     assert_eq!(inst.set_real(&[vr("control_period")], &[0.01]), Status::Ok);
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Ok);
     assert_eq!(inst.do_step(0.0, 0.1), Status::Discard);
     assert_eq!(inst.state(), State::StepFailed);
-    assert_eq!(inst.get_boolean_status(walking_controller_fmu::instance::StatusKind::Terminated), (Status::Ok, true));
-    let (s, t) = inst.get_real_status(walking_controller_fmu::instance::StatusKind::LastSuccessfulTime);
+    assert_eq!(
+        inst.get_boolean_status(walking_controller_fmu::instance::StatusKind::Terminated),
+        (Status::Ok, true)
+    );
+    let (s, t) =
+        inst.get_real_status(walking_controller_fmu::instance::StatusKind::LastSuccessfulTime);
     assert_eq!(s, Status::Ok);
     assert!((t - 0.03).abs() < 1e-12, "3 ticks done: {t}");
     let msg = log.lock().unwrap().last().unwrap().1.clone();
-    assert!(msg.contains("icub-dynamics") && msg.contains("udpm://239.255.76.67:7790?ttl=0") && msg.contains("t/"), "{msg}");
-    assert_eq!(inst.do_step(0.03, 0.01), Status::Error, "no DoStep after a terminating discard");
+    assert!(
+        msg.contains("icub-dynamics")
+            && msg.contains("udpm://239.255.76.67:7790?ttl=0")
+            && msg.contains("t/"),
+        "{msg}"
+    );
+    assert_eq!(
+        inst.do_step(0.03, 0.01),
+        Status::Error,
+        "no DoStep after a terminating discard"
+    );
     assert_eq!(inst.terminate(), Status::Ok);
 }
 
 #[test]
 fn timeout_through_the_c_abi_as_fmpy_sees_it() {
-    let h = harness(Script { timeout_at_tick: Some(0), ..Script::default() });
+    let h = harness(Script {
+        timeout_at_tick: Some(0),
+        ..Script::default()
+    });
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
     unsafe {
@@ -414,7 +538,11 @@ fn timeout_through_the_c_abi_as_fmpy_sees_it() {
         assert_eq!(fmi2GetStatus(c, 0, &mut st), OK);
         assert_eq!(st, DISCARD);
         assert_eq!(fmi2GetStatus(c, 1, &mut st), DISCARD, "no pending status");
-        assert_eq!(fmi2GetBooleanStatus(c, 99, &mut terminated), ERROR, "unknown status kind");
+        assert_eq!(
+            fmi2GetBooleanStatus(c, 99, &mut terminated),
+            ERROR,
+            "unknown status kind"
+        );
         assert_eq!(fmi2Terminate(c), OK);
         fmi2FreeInstance(c);
     }
@@ -423,19 +551,35 @@ fn timeout_through_the_c_abi_as_fmpy_sees_it() {
 #[test]
 fn backend_initialisation_errors_are_reported() {
     let h = harness(Script {
-        init_error: Some(BackendError::InvalidParameter { name: "gains.k_zmp".into(), reason: "too large".into() }),
+        init_error: Some(BackendError::InvalidParameter {
+            name: "gains.k_zmp".into(),
+            reason: "too large".into(),
+        }),
         ..Script::default()
     });
     let (mut inst, log) = instance_with_log(&h);
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Error);
-    assert!(log.lock().unwrap().last().unwrap().1.contains("invalid parameter `gains.k_zmp`: too large"));
-    assert_eq!(h.record.lock().unwrap().shutdowns, 1, "backend released after a failed initialisation");
+    assert!(log
+        .lock()
+        .unwrap()
+        .last()
+        .unwrap()
+        .1
+        .contains("invalid parameter `gains.k_zmp`: too large"));
+    assert_eq!(
+        h.record.lock().unwrap().shutdowns,
+        1,
+        "backend released after a failed initialisation"
+    );
 }
 
 #[test]
 fn a_panic_in_the_backend_does_not_cross_the_c_boundary() {
-    let h = harness(Script { panic_at_tick: Some(2), ..Script::default() });
+    let h = harness(Script {
+        panic_at_tick: Some(2),
+        ..Script::default()
+    });
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
     unsafe {
@@ -455,7 +599,10 @@ fn free_instance_stops_the_backend_threads_before_returning() {
     initialise(c, 0.01);
     assert!(h.thread_alive.load(Ordering::SeqCst));
     unsafe { fmi2FreeInstance(c) };
-    assert!(!h.thread_alive.load(Ordering::SeqCst), "thread still running after fmi2FreeInstance");
+    assert!(
+        !h.thread_alive.load(Ordering::SeqCst),
+        "thread still running after fmi2FreeInstance"
+    );
     assert!(h.record.lock().unwrap().shutdowns >= 1);
 }
 
@@ -471,7 +618,11 @@ fn two_instances_run_independently() {
         assert_eq!(get_integer(a, "tick"), 10);
         assert_eq!(get_integer(b, "tick"), 4);
         fmi2FreeInstance(a);
-        assert_eq!(fmi2DoStep(b, 0.02, 0.01, fmi2True), OK, "b unaffected by freeing a");
+        assert_eq!(
+            fmi2DoStep(b, 0.02, 0.01, fmi2True),
+            OK,
+            "b unaffected by freeing a"
+        );
         assert_eq!(get_integer(b, "tick"), 6);
         fmi2FreeInstance(b);
     }
@@ -484,17 +635,77 @@ fn instantiate_rejects_wrong_guid_type_and_null_arguments() {
     let good = CString::new(guid()).unwrap();
     let bad = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
     unsafe {
-        assert!(instantiate_with(h.factory.clone(), name.as_ptr(), fmi2CoSimulation, bad.as_ptr(), null(), null(), 0).is_null());
-        assert!(instantiate_with(h.factory.clone(), name.as_ptr(), 0, good.as_ptr(), null(), null(), 0).is_null(), "ModelExchange");
-        assert!(instantiate_with(h.factory.clone(), name.as_ptr(), fmi2CoSimulation, null(), null(), null(), 0).is_null());
-        assert!(instantiate_with(h.factory.clone(), null(), fmi2CoSimulation, good.as_ptr(), null(), null(), 0).is_null());
+        assert!(instantiate_with(
+            h.factory.clone(),
+            name.as_ptr(),
+            fmi2CoSimulation,
+            bad.as_ptr(),
+            null(),
+            null(),
+            0
+        )
+        .is_null());
+        assert!(
+            instantiate_with(
+                h.factory.clone(),
+                name.as_ptr(),
+                0,
+                good.as_ptr(),
+                null(),
+                null(),
+                0
+            )
+            .is_null(),
+            "ModelExchange"
+        );
+        assert!(instantiate_with(
+            h.factory.clone(),
+            name.as_ptr(),
+            fmi2CoSimulation,
+            null(),
+            null(),
+            null(),
+            0
+        )
+        .is_null());
+        assert!(instantiate_with(
+            h.factory.clone(),
+            null(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            null(),
+            null(),
+            0
+        )
+        .is_null());
         let res = CString::new("http://example.invalid/r").unwrap();
-        assert!(instantiate_with(h.factory.clone(), name.as_ptr(), fmi2CoSimulation, good.as_ptr(), res.as_ptr(), null(), 0).is_null());
+        assert!(instantiate_with(
+            h.factory.clone(),
+            name.as_ptr(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            res.as_ptr(),
+            null(),
+            0
+        )
+        .is_null());
         let res = CString::new("file:///tmp/fmu%20x/resources").unwrap();
-        let c = instantiate_with(h.factory.clone(), name.as_ptr(), fmi2CoSimulation, good.as_ptr(), res.as_ptr(), null(), 0);
+        let c = instantiate_with(
+            h.factory.clone(),
+            name.as_ptr(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            res.as_ptr(),
+            null(),
+            0,
+        );
         assert!(!c.is_null());
         assert_eq!(fmi2EnterInitializationMode(c), OK);
-        assert_eq!(fmi2ExitInitializationMode(c), ERROR, "the URDF resource is missing");
+        assert_eq!(
+            fmi2ExitInitializationMode(c),
+            ERROR,
+            "the URDF resource is missing"
+        );
         fmi2FreeInstance(c);
     }
 }
@@ -506,14 +717,32 @@ fn the_urdf_resource_is_handed_to_the_backend() {
     std::fs::write(dir.join("model.urdf"), "<robot name='x'/>").unwrap();
     let uri = format!("file://{}", dir.display().to_string().replace(' ', "%20"));
     let h = harness(Script::default());
-    let (name, good, res) = (CString::new("x").unwrap(), CString::new(guid()).unwrap(), CString::new(uri).unwrap());
+    let (name, good, res) = (
+        CString::new("x").unwrap(),
+        CString::new(guid()).unwrap(),
+        CString::new(uri).unwrap(),
+    );
     unsafe {
-        let c = instantiate_with(h.factory.clone(), name.as_ptr(), fmi2CoSimulation, good.as_ptr(), res.as_ptr(), null(), 0);
+        let c = instantiate_with(
+            h.factory.clone(),
+            name.as_ptr(),
+            fmi2CoSimulation,
+            good.as_ptr(),
+            res.as_ptr(),
+            null(),
+            0,
+        );
         assert!(!c.is_null());
         initialise(c, 0.01);
         fmi2FreeInstance(c);
     }
-    let urdf = h.record.lock().unwrap().parameters.as_ref().and_then(|p| p.urdf.clone());
+    let urdf = h
+        .record
+        .lock()
+        .unwrap()
+        .parameters
+        .as_ref()
+        .and_then(|p| p.urdf.clone());
     assert_eq!(urdf, Some(dir.join("model.urdf")));
     let _ = std::fs::remove_dir_all(dir);
 }
@@ -532,9 +761,18 @@ fn unsupported_functions_return_error() {
         assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), ERROR);
         assert_eq!(fmi2SerializeFMUstate(c, state, null_mut(), 0), ERROR);
         assert_eq!(fmi2DeSerializeFMUstate(c, null(), 0, &mut state), ERROR);
-        assert_eq!(fmi2GetDirectionalDerivative(c, null(), 0, null(), 0, null(), null_mut()), ERROR);
-        assert_eq!(fmi2SetRealInputDerivatives(c, null(), 0, null(), null()), ERROR);
-        assert_eq!(fmi2GetRealOutputDerivatives(c, null(), 0, null(), null_mut()), ERROR);
+        assert_eq!(
+            fmi2GetDirectionalDerivative(c, null(), 0, null(), 0, null(), null_mut()),
+            ERROR
+        );
+        assert_eq!(
+            fmi2SetRealInputDerivatives(c, null(), 0, null(), null()),
+            ERROR
+        );
+        assert_eq!(
+            fmi2GetRealOutputDerivatives(c, null(), 0, null(), null_mut()),
+            ERROR
+        );
         assert_eq!(fmi2CancelStep(c), ERROR);
         // None of them broke the instance.
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
@@ -551,7 +789,10 @@ fn debug_logging_categories() {
     unsafe {
         assert_eq!(fmi2SetDebugLogging(c, fmi2True, 1, &known.as_ptr()), OK);
         assert_eq!(fmi2SetDebugLogging(c, fmi2True, 0, null()), OK);
-        assert_eq!(fmi2SetDebugLogging(c, fmi2True, 1, &unknown.as_ptr()), ERROR);
+        assert_eq!(
+            fmi2SetDebugLogging(c, fmi2True, 1, &unknown.as_ptr()),
+            ERROR
+        );
         assert_eq!(fmi2SetDebugLogging(c, fmi2True, 1, null()), ERROR);
         fmi2FreeInstance(c);
     }
@@ -581,10 +822,18 @@ fn every_output_is_readable_after_initialisation() {
         let r = i as fmi2ValueReference;
         let status = unsafe {
             match v.base_type() {
-                walking_controller_fmu::variables::BaseType::Real => fmi2GetReal(c, &r, 1, &mut 0.0),
-                walking_controller_fmu::variables::BaseType::Integer => fmi2GetInteger(c, &r, 1, &mut 0),
-                walking_controller_fmu::variables::BaseType::Boolean => fmi2GetBoolean(c, &r, 1, &mut 0),
-                walking_controller_fmu::variables::BaseType::String => fmi2GetString(c, &r, 1, &mut null()),
+                walking_controller_fmu::variables::BaseType::Real => {
+                    fmi2GetReal(c, &r, 1, &mut 0.0)
+                }
+                walking_controller_fmu::variables::BaseType::Integer => {
+                    fmi2GetInteger(c, &r, 1, &mut 0)
+                }
+                walking_controller_fmu::variables::BaseType::Boolean => {
+                    fmi2GetBoolean(c, &r, 1, &mut 0)
+                }
+                walking_controller_fmu::variables::BaseType::String => {
+                    fmi2GetString(c, &r, 1, &mut null())
+                }
             }
         };
         assert_eq!(status, OK, "{}", v.name);

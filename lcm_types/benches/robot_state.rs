@@ -19,9 +19,21 @@ fn state() -> RobotState {
         num_joints: 23,
         joint_positions: (0..23).map(|i| 0.01 * i as f64).collect(),
         joint_velocities: (0..23).map(|i| -0.02 * i as f64).collect(),
-        left_sole: SoleWrench { force: [1.0, 2.0, 160.0], torque: [0.1, 0.2, 0.0], in_contact: true },
-        right_sole: SoleWrench { force: [1.0, 2.0, 160.0], torque: [0.1, 0.2, 0.0], in_contact: true },
-        imu: Imu { orientation: [1.0, 0.0, 0.0, 0.0], angular_velocity: [0.0; 3], linear_acceleration: [0.0, 0.0, 9.81] },
+        left_sole: SoleWrench {
+            force: [1.0, 2.0, 160.0],
+            torque: [0.1, 0.2, 0.0],
+            in_contact: true,
+        },
+        right_sole: SoleWrench {
+            force: [1.0, 2.0, 160.0],
+            torque: [0.1, 0.2, 0.0],
+            in_contact: true,
+        },
+        imu: Imu {
+            orientation: [1.0, 0.0, 0.0, 0.0],
+            angular_velocity: [0.0; 3],
+            linear_acceleration: [0.0, 0.0, 9.81],
+        },
     }
 }
 

@@ -17,7 +17,14 @@ pub const SIM_CONTROL: &str = "SIM_CONTROL";
 pub const SIM_STATUS: &str = "SIM_STATUS";
 
 /// Every channel name above.
-pub const ALL: [&str; 6] = [ROBOT_STATE, TORQUE_COMMAND, TELEMETRY, DISTURBANCE, SIM_CONTROL, SIM_STATUS];
+pub const ALL: [&str; 6] = [
+    ROBOT_STATE,
+    TORQUE_COMMAND,
+    TELEMETRY,
+    DISTURBANCE,
+    SIM_CONTROL,
+    SIM_STATUS,
+];
 
 /// The channel `name` under `prefix`: `prefix + name`.
 pub fn channel(prefix: &str, name: &str) -> String {

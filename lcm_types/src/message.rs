@@ -5,19 +5,39 @@
 pub enum DecodeError {
     /// The buffer's leading 8 bytes are not this type's fingerprint.
     #[error("{type_name}: fingerprint mismatch (expected {expected:#018x}, found {found:#018x})")]
-    FingerprintMismatch { type_name: &'static str, expected: u64, found: u64 },
+    FingerprintMismatch {
+        type_name: &'static str,
+        expected: u64,
+        found: u64,
+    },
     /// The buffer ended before `field` could be read.
     #[error("{type_name}.{field}: buffer truncated (need {needed} more bytes, {remaining} left)")]
-    Truncated { type_name: &'static str, field: &'static str, needed: usize, remaining: usize },
+    Truncated {
+        type_name: &'static str,
+        field: &'static str,
+        needed: usize,
+        remaining: usize,
+    },
     /// A length field is negative, or larger than the remaining buffer could hold.
     #[error("{type_name}.{field}: invalid length {length}")]
-    InvalidLength { type_name: &'static str, field: &'static str, length: i64 },
+    InvalidLength {
+        type_name: &'static str,
+        field: &'static str,
+        length: i64,
+    },
     /// A string is not valid UTF-8 or is not NUL-terminated.
     #[error("{type_name}.{field}: invalid string ({reason})")]
-    InvalidString { type_name: &'static str, field: &'static str, reason: &'static str },
+    InvalidString {
+        type_name: &'static str,
+        field: &'static str,
+        reason: &'static str,
+    },
     /// Bytes remain after the message (only reported by strict decoding).
     #[error("{type_name}: {remaining} trailing bytes after the message")]
-    TrailingBytes { type_name: &'static str, remaining: usize },
+    TrailingBytes {
+        type_name: &'static str,
+        remaining: usize,
+    },
 }
 
 /// Why a message could not be encoded.
@@ -25,10 +45,19 @@ pub enum DecodeError {
 pub enum EncodeError {
     /// A variable-length array's length field disagrees with the array's actual length.
     #[error("{type_name}.{field}: length field {declared} but the array holds {actual} elements")]
-    LengthMismatch { type_name: &'static str, field: &'static str, declared: i64, actual: usize },
+    LengthMismatch {
+        type_name: &'static str,
+        field: &'static str,
+        declared: i64,
+        actual: usize,
+    },
     /// A fixed-size array (or a string containing NUL) cannot be written as declared.
     #[error("{type_name}.{field}: {reason}")]
-    InvalidField { type_name: &'static str, field: &'static str, reason: &'static str },
+    InvalidField {
+        type_name: &'static str,
+        field: &'static str,
+        reason: &'static str,
+    },
 }
 
 /// An LCM message type with the exact lcm-gen wire format.
@@ -71,7 +100,10 @@ pub trait LcmMessage: Sized {
         let m = Self::decode(buf)?;
         let used = m.encoded_size();
         if used != buf.len() {
-            return Err(DecodeError::TrailingBytes { type_name: Self::TYPE_NAME, remaining: buf.len().saturating_sub(used) });
+            return Err(DecodeError::TrailingBytes {
+                type_name: Self::TYPE_NAME,
+                remaining: buf.len().saturating_sub(used),
+            });
         }
         Ok(m)
     }

@@ -28,9 +28,19 @@ impl<'a> Reader<'a> {
 
     /// Takes the next `n` bytes, or reports `type_name.field` truncated.
     #[inline]
-    pub fn take(&mut self, n: usize, type_name: &'static str, field: &'static str) -> Result<&'a [u8], DecodeError> {
+    pub fn take(
+        &mut self,
+        n: usize,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<&'a [u8], DecodeError> {
         if n > self.rest.len() {
-            return Err(DecodeError::Truncated { type_name, field, needed: n, remaining: self.rest.len() });
+            return Err(DecodeError::Truncated {
+                type_name,
+                field,
+                needed: n,
+                remaining: self.rest.len(),
+            });
         }
         let (head, tail) = self.rest.split_at(n);
         self.rest = tail;
@@ -39,7 +49,11 @@ impl<'a> Reader<'a> {
 
     /// Takes the next `N` bytes as an array.
     #[inline]
-    pub fn take_array<const N: usize>(&mut self, type_name: &'static str, field: &'static str) -> Result<[u8; N], DecodeError> {
+    pub fn take_array<const N: usize>(
+        &mut self,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<[u8; N], DecodeError> {
         let s = self.take(N, type_name, field)?;
         let mut a = [0u8; N];
         a.copy_from_slice(s);
@@ -51,11 +65,25 @@ impl<'a> Reader<'a> {
     /// remaining bytes. (Elements that may encode to zero bytes still count one byte, so an
     /// allocation stays proportional to the buffer.)
     #[inline]
-    pub fn array_len(&self, length: i64, min_elem_size: usize, type_name: &'static str, field: &'static str) -> Result<usize, DecodeError> {
-        let n = usize::try_from(length).map_err(|_| DecodeError::InvalidLength { type_name, field, length })?;
+    pub fn array_len(
+        &self,
+        length: i64,
+        min_elem_size: usize,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<usize, DecodeError> {
+        let n = usize::try_from(length).map_err(|_| DecodeError::InvalidLength {
+            type_name,
+            field,
+            length,
+        })?;
         match n.checked_mul(min_elem_size.max(1)) {
             Some(bytes) if bytes <= self.rest.len() => Ok(n),
-            _ => Err(DecodeError::InvalidLength { type_name, field, length }),
+            _ => Err(DecodeError::InvalidLength {
+                type_name,
+                field,
+                length,
+            }),
         }
     }
 }
@@ -69,9 +97,19 @@ pub trait Codec: Default {
     fn payload_len(&self) -> usize;
     /// Appends the encoding; `type_name`/`field` name the enclosing member in errors
     /// (generated structs name their own members instead).
-    fn encode_payload(&self, buf: &mut Vec<u8>, type_name: &'static str, field: &'static str) -> Result<(), EncodeError>;
+    fn encode_payload(
+        &self,
+        buf: &mut Vec<u8>,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<(), EncodeError>;
     /// Decodes into `self`, reusing its allocations.
-    fn decode_payload_into(&mut self, r: &mut Reader<'_>, type_name: &'static str, field: &'static str) -> Result<(), DecodeError>;
+    fn decode_payload_into(
+        &mut self,
+        r: &mut Reader<'_>,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<(), DecodeError>;
 }
 
 macro_rules! numeric_codec {
@@ -102,12 +140,22 @@ impl Codec for bool {
         1
     }
     #[inline]
-    fn encode_payload(&self, buf: &mut Vec<u8>, _: &'static str, _: &'static str) -> Result<(), EncodeError> {
+    fn encode_payload(
+        &self,
+        buf: &mut Vec<u8>,
+        _: &'static str,
+        _: &'static str,
+    ) -> Result<(), EncodeError> {
         buf.push(u8::from(*self));
         Ok(())
     }
     #[inline]
-    fn decode_payload_into(&mut self, r: &mut Reader<'_>, type_name: &'static str, field: &'static str) -> Result<(), DecodeError> {
+    fn decode_payload_into(
+        &mut self,
+        r: &mut Reader<'_>,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<(), DecodeError> {
         let [b] = r.take_array::<1>(type_name, field)?;
         *self = b != 0;
         Ok(())
@@ -120,31 +168,64 @@ impl Codec for String {
     fn payload_len(&self) -> usize {
         4 + self.len() + 1
     }
-    fn encode_payload(&self, buf: &mut Vec<u8>, type_name: &'static str, field: &'static str) -> Result<(), EncodeError> {
+    fn encode_payload(
+        &self,
+        buf: &mut Vec<u8>,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<(), EncodeError> {
         if self.as_bytes().contains(&0) {
-            return Err(EncodeError::InvalidField { type_name, field, reason: "string contains a NUL byte" });
+            return Err(EncodeError::InvalidField {
+                type_name,
+                field,
+                reason: "string contains a NUL byte",
+            });
         }
-        let len = i32::try_from(self.len() + 1)
-            .map_err(|_| EncodeError::InvalidField { type_name, field, reason: "string longer than 2^31-2 bytes" })?;
+        let len = i32::try_from(self.len() + 1).map_err(|_| EncodeError::InvalidField {
+            type_name,
+            field,
+            reason: "string longer than 2^31-2 bytes",
+        })?;
         buf.extend_from_slice(&len.to_be_bytes());
         buf.extend_from_slice(self.as_bytes());
         buf.push(0);
         Ok(())
     }
-    fn decode_payload_into(&mut self, r: &mut Reader<'_>, type_name: &'static str, field: &'static str) -> Result<(), DecodeError> {
+    fn decode_payload_into(
+        &mut self,
+        r: &mut Reader<'_>,
+        type_name: &'static str,
+        field: &'static str,
+    ) -> Result<(), DecodeError> {
         let len = i32::from_be_bytes(r.take_array(type_name, field)?);
         if len < 1 || len as usize > r.remaining() {
-            return Err(DecodeError::InvalidLength { type_name, field, length: len as i64 });
+            return Err(DecodeError::InvalidLength {
+                type_name,
+                field,
+                length: len as i64,
+            });
         }
         let bytes = r.take(len as usize, type_name, field)?;
         let (text, nul) = bytes.split_at(bytes.len() - 1);
         if nul != [0] {
-            return Err(DecodeError::InvalidString { type_name, field, reason: "missing NUL terminator" });
+            return Err(DecodeError::InvalidString {
+                type_name,
+                field,
+                reason: "missing NUL terminator",
+            });
         }
         if text.contains(&0) {
-            return Err(DecodeError::InvalidString { type_name, field, reason: "NUL byte inside the string" });
+            return Err(DecodeError::InvalidString {
+                type_name,
+                field,
+                reason: "NUL byte inside the string",
+            });
         }
-        let s = std::str::from_utf8(text).map_err(|_| DecodeError::InvalidString { type_name, field, reason: "invalid UTF-8" })?;
+        let s = std::str::from_utf8(text).map_err(|_| DecodeError::InvalidString {
+            type_name,
+            field,
+            reason: "invalid UTF-8",
+        })?;
         self.clear();
         self.push_str(s);
         Ok(())
@@ -153,11 +234,21 @@ impl Codec for String {
 
 /// Checks a variable array's length field against the array (encoding).
 #[inline]
-pub fn check_len(declared: i64, actual: usize, type_name: &'static str, field: &'static str) -> Result<(), EncodeError> {
+pub fn check_len(
+    declared: i64,
+    actual: usize,
+    type_name: &'static str,
+    field: &'static str,
+) -> Result<(), EncodeError> {
     if usize::try_from(declared).ok() == Some(actual) {
         Ok(())
     } else {
-        Err(EncodeError::LengthMismatch { type_name, field, declared, actual })
+        Err(EncodeError::LengthMismatch {
+            type_name,
+            field,
+            declared,
+            actual,
+        })
     }
 }
 
@@ -165,20 +256,31 @@ pub fn check_len(declared: i64, actual: usize, type_name: &'static str, field: &
 /// the call. Reserves `encoded_size()` once, so it does not reallocate when `buf` already
 /// has that much spare capacity.
 #[inline]
-pub fn encode_message<T: LcmMessage + Codec>(msg: &T, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
+pub fn encode_message<T: LcmMessage + Codec>(
+    msg: &T,
+    buf: &mut Vec<u8>,
+) -> Result<(), EncodeError> {
     let start = buf.len();
     buf.reserve(msg.encoded_size());
     buf.extend_from_slice(&T::FINGERPRINT.to_be_bytes());
-    msg.encode_payload(buf, T::TYPE_NAME, "").inspect_err(|_| buf.truncate(start))
+    msg.encode_payload(buf, T::TYPE_NAME, "")
+        .inspect_err(|_| buf.truncate(start))
 }
 
 /// Decodes fingerprint and payload from `buf` into `msg` (trailing bytes are ignored).
 #[inline]
-pub fn decode_message_into<T: LcmMessage + Codec>(msg: &mut T, buf: &[u8]) -> Result<(), DecodeError> {
+pub fn decode_message_into<T: LcmMessage + Codec>(
+    msg: &mut T,
+    buf: &[u8],
+) -> Result<(), DecodeError> {
     let mut r = Reader::new(buf);
     let found = u64::from_be_bytes(r.take_array(T::TYPE_NAME, "fingerprint")?);
     if found != T::FINGERPRINT {
-        return Err(DecodeError::FingerprintMismatch { type_name: T::TYPE_NAME, expected: T::FINGERPRINT, found });
+        return Err(DecodeError::FingerprintMismatch {
+            type_name: T::TYPE_NAME,
+            expected: T::FINGERPRINT,
+            found,
+        });
     }
     msg.decode_payload_into(&mut r, T::TYPE_NAME, "")
 }

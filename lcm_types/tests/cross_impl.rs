@@ -22,12 +22,18 @@ fn fingerprints_equal_lcm_gen() {
         })
         .collect();
     let mut rust: BTreeMap<String, u64> = BTreeMap::new();
-    for (n, h) in lcm_types::MESSAGE_TYPES.iter().chain(common::synthetic::MESSAGE_TYPES) {
+    for (n, h) in lcm_types::MESSAGE_TYPES
+        .iter()
+        .chain(common::synthetic::MESSAGE_TYPES)
+    {
         rust.insert(n.to_string(), *h);
     }
     assert_eq!(rust.len(), 13, "9 walking + 4 synthetic types expected");
     for (n, h) in &rust {
-        println!("{n}: rust {h:#018x} lcm-gen {:#018x}", py.get(n).copied().unwrap_or(0));
+        println!(
+            "{n}: rust {h:#018x} lcm-gen {:#018x}",
+            py.get(n).copied().unwrap_or(0)
+        );
     }
     assert_eq!(rust, py, "fingerprints differ from lcm-gen's");
 }
@@ -38,11 +44,20 @@ fn fingerprint_constants_match_the_type_table() {
     // the table against lcm-gen, this one ties the per-type constants to it.
     macro_rules! check {
         ($t:ty, $s:expr) => {{
-            let all: Vec<_> = lcm_types::MESSAGE_TYPES.iter().chain(common::synthetic::MESSAGE_TYPES).collect();
-            let row = all.iter().find(|(n, _)| *n == <$t>::TYPE_NAME).expect("type in table");
+            let all: Vec<_> = lcm_types::MESSAGE_TYPES
+                .iter()
+                .chain(common::synthetic::MESSAGE_TYPES)
+                .collect();
+            let row = all
+                .iter()
+                .find(|(n, _)| *n == <$t>::TYPE_NAME)
+                .expect("type in table");
             assert_eq!(row.1, <$t>::FINGERPRINT);
             let bytes = $s.encode().unwrap();
-            assert_eq!(lcm_types::wire::peek_fingerprint(&bytes), Some(<$t>::FINGERPRINT));
+            assert_eq!(
+                lcm_types::wire::peek_fingerprint(&bytes),
+                Some(<$t>::FINGERPRINT)
+            );
         }};
     }
     for_each_sample!(check);
@@ -74,10 +89,21 @@ fn python_bytes_decode_in_rust_field_for_field() {
         ($t:ty, $s:expr) => {{
             let expected: $t = $s;
             let bytes = &py[<$t>::TYPE_NAME];
-            let decoded = <$t>::decode(bytes).unwrap_or_else(|e| panic!("{}: {e}", <$t>::TYPE_NAME));
-            assert_eq!(decoded, expected, "{} decoded from lcm-gen Python bytes", <$t>::TYPE_NAME);
+            let decoded =
+                <$t>::decode(bytes).unwrap_or_else(|e| panic!("{}: {e}", <$t>::TYPE_NAME));
+            assert_eq!(
+                decoded,
+                expected,
+                "{} decoded from lcm-gen Python bytes",
+                <$t>::TYPE_NAME
+            );
             // Byte-exact: Rust encodes the same sample to the same bytes (incl. -0.0, subnormals).
-            assert_eq!(hex(&expected.encode().unwrap()), hex(bytes), "{} encoding", <$t>::TYPE_NAME);
+            assert_eq!(
+                hex(&expected.encode().unwrap()),
+                hex(bytes),
+                "{} encoding",
+                <$t>::TYPE_NAME
+            );
             assert_eq!(expected.encoded_size(), bytes.len());
         }};
     }
@@ -92,7 +118,11 @@ fn rust_bytes_decode_in_python_field_for_field() {
     macro_rules! enc {
         ($t:ty, $s:expr) => {{
             let m: $t = $s;
-            input.push_str(&format!("{} {}\n", <$t>::TYPE_NAME, hex(&m.encode().unwrap())));
+            input.push_str(&format!(
+                "{} {}\n",
+                <$t>::TYPE_NAME,
+                hex(&m.encode().unwrap())
+            ));
             count += 1;
         }};
     }
@@ -109,7 +139,11 @@ fn python_check_detects_a_wrong_value() {
     let dir = lcm_gen_python("neg", &all_lcm_files());
     let mut m = common::samples::robot_state();
     m.joint_velocities[5] += 1.0;
-    let input = format!("{} {}\n", lcm_types::walking::RobotState::TYPE_NAME, hex(&m.encode().unwrap()));
+    let input = format!(
+        "{} {}\n",
+        lcm_types::walking::RobotState::TYPE_NAME,
+        hex(&m.encode().unwrap())
+    );
     let (ok, out) = cross_py(&dir, &["check"], &input);
     assert!(!ok && out.contains("FAIL"), "{out}");
 }

@@ -31,7 +31,16 @@ struct Stats {
 }
 
 fn mutate(rng: &mut Rng, valid: &[u8], fingerprint: [u8; 8]) -> Vec<u8> {
-    const LENGTHS: [u32; 8] = [0, 1, 0x7fff_ffff, 0x8000_0000, 0xffff_ffff, 0x0100_0000, 0xffff, 0x7fff_fff0];
+    const LENGTHS: [u32; 8] = [
+        0,
+        1,
+        0x7fff_ffff,
+        0x8000_0000,
+        0xffff_ffff,
+        0x0100_0000,
+        0xffff,
+        0x7fff_fff0,
+    ];
     match rng.below(10) {
         0 => (0..rng.below(300)).map(|_| rng.next_u64() as u8).collect(),
         1 => {
@@ -51,7 +60,11 @@ fn mutate(rng: &mut Rng, valid: &[u8], fingerprint: [u8; 8]) -> Vec<u8> {
                     0 => b[at] ^= 1 << rng.below(8),
                     1 => b[at] = rng.next_u64() as u8,
                     2 if at + 4 <= b.len() => {
-                        let v = if rng.below(2) == 0 { LENGTHS[rng.below(LENGTHS.len())] } else { rng.next_u64() as u32 };
+                        let v = if rng.below(2) == 0 {
+                            LENGTHS[rng.below(LENGTHS.len())]
+                        } else {
+                            rng.next_u64() as u32
+                        };
                         b[at..at + 4].copy_from_slice(&v.to_be_bytes());
                     }
                     3 => b.truncate(at),
@@ -66,7 +79,12 @@ fn mutate(rng: &mut Rng, valid: &[u8], fingerprint: [u8; 8]) -> Vec<u8> {
     }
 }
 
-fn fuzz_type<T: LcmMessage + Default + PartialEq + std::fmt::Debug>(sample: &T, n: u64, seed: u64, st: &mut Stats) {
+fn fuzz_type<T: LcmMessage + Default + PartialEq + std::fmt::Debug>(
+    sample: &T,
+    n: u64,
+    seed: u64,
+    st: &mut Stats,
+) {
     let valid = sample.encode().expect("sample encodes");
     let fp = T::FINGERPRINT.to_be_bytes();
     let mut rng = Rng(seed ^ T::FINGERPRINT);
@@ -117,7 +135,12 @@ fn run(per_type: u64) -> Stats {
             let s: $t = $s;
             fuzz_type(&s, per_type, 0x5EED_1CB1_0000_0001, &mut st);
             // Also from the default value (empty arrays/strings): different length fields.
-            fuzz_type(&<$t>::default(), per_type / 10, 0x5EED_1CB1_0000_0002, &mut st);
+            fuzz_type(
+                &<$t>::default(),
+                per_type / 10,
+                0x5EED_1CB1_0000_0002,
+                &mut st,
+            );
         }};
     }
     for_each_sample!(fz);
@@ -133,7 +156,10 @@ fn check(st: &Stats) {
     assert_eq!(st.panics, 0, "{st:?}");
     assert_eq!(st.alloc_violations, 0, "{st:?}");
     assert_eq!(st.roundtrip_violations, 0, "{st:?}");
-    assert!(st.decoded > 0 && st.rejected > 0, "mutations should produce both outcomes: {st:?}");
+    assert!(
+        st.decoded > 0 && st.rejected > 0,
+        "mutations should produce both outcomes: {st:?}"
+    );
 }
 
 #[test]
@@ -146,7 +172,10 @@ fn fuzz_decoders_fast() {
 #[test]
 #[ignore = "long: ~13M inputs; run with --ignored --nocapture"]
 fn fuzz_decoders_long() {
-    let per_type = std::env::var("LCM_FUZZ_INPUTS_PER_TYPE").ok().and_then(|v| v.parse().ok()).unwrap_or(910_000);
+    let per_type = std::env::var("LCM_FUZZ_INPUTS_PER_TYPE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(910_000);
     let st = run(per_type);
     assert!(st.inputs >= 1_000_000 || std::env::var_os("LCM_FUZZ_INPUTS_PER_TYPE").is_some());
     check(&st);

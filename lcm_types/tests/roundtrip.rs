@@ -30,7 +30,11 @@ fn every_type_round_trips() {
             assert_eq!(<$t>::decode(&z.encode().unwrap()).unwrap(), z);
             // Every strict prefix is an error, never a panic.
             for cut in 0..bytes.len() {
-                assert!(<$t>::decode(&bytes[..cut]).is_err(), "{} prefix {cut}", <$t>::TYPE_NAME);
+                assert!(
+                    <$t>::decode(&bytes[..cut]).is_err(),
+                    "{} prefix {cut}",
+                    <$t>::TYPE_NAME
+                );
             }
         }};
     }
@@ -41,8 +45,18 @@ fn every_type_round_trips() {
 fn constants_and_names() {
     assert_eq!(Footstep::LEFT, 0);
     assert_eq!(Footstep::RIGHT, 1);
-    assert_eq!((SimControl::RESET, SimControl::SET_MODE, SimControl::SHUTDOWN), (0, 1, 2));
-    assert_eq!((SimControl::MODE_LOCKSTEP, SimControl::MODE_REALTIME), (0, 1));
+    assert_eq!(
+        (
+            SimControl::RESET,
+            SimControl::SET_MODE,
+            SimControl::SHUTDOWN
+        ),
+        (0, 1, 2)
+    );
+    assert_eq!(
+        (SimControl::MODE_LOCKSTEP, SimControl::MODE_REALTIME),
+        (0, 1)
+    );
     assert_eq!(RobotState::TYPE_NAME, "walking.robot_state_t");
     use common::synthetic::synth::Point;
     assert_eq!(Point::PI, std::f64::consts::PI);
@@ -62,7 +76,10 @@ fn nan_and_signed_zero_round_trip_bitwise() {
     m.joint_positions[2] = f64::NEG_INFINITY;
     let d = RobotState::decode(&m.encode().unwrap()).unwrap();
     for i in 0..3 {
-        assert_eq!(d.joint_positions[i].to_bits(), m.joint_positions[i].to_bits());
+        assert_eq!(
+            d.joint_positions[i].to_bits(),
+            m.joint_positions[i].to_bits()
+        );
     }
 }
 
@@ -108,25 +125,56 @@ fn length_mismatch_is_an_encode_error_naming_the_field() {
     let e = m.encode_into(&mut buf).unwrap_err();
     assert_eq!(
         e,
-        EncodeError::LengthMismatch { type_name: "walking.robot_state_t", field: "joint_positions", declared: 22, actual: 23 }
+        EncodeError::LengthMismatch {
+            type_name: "walking.robot_state_t",
+            field: "joint_positions",
+            declared: 22,
+            actual: 23
+        }
     );
     assert_eq!(buf, vec![1, 2, 3], "buffer restored on error");
-    assert!(e.to_string().contains("walking.robot_state_t.joint_positions"));
-    let mut c = JointTorqueCommand { num_joints: -1, ..Default::default() };
-    assert!(matches!(c.encode(), Err(EncodeError::LengthMismatch { declared: -1, actual: 0, .. })));
+    assert!(e
+        .to_string()
+        .contains("walking.robot_state_t.joint_positions"));
+    let mut c = JointTorqueCommand {
+        num_joints: -1,
+        ..Default::default()
+    };
+    assert!(matches!(
+        c.encode(),
+        Err(EncodeError::LengthMismatch {
+            declared: -1,
+            actual: 0,
+            ..
+        })
+    ));
     c.num_joints = 0;
     assert!(c.encode().is_ok());
     // Multi-dimensional: every inner vector is checked.
     let mut e = samples::everything();
     e.var2d[2].push(1.0);
-    assert!(matches!(e.encode(), Err(EncodeError::LengthMismatch { field: "var2d", declared: 2, actual: 3, .. })));
+    assert!(matches!(
+        e.encode(),
+        Err(EncodeError::LengthMismatch {
+            field: "var2d",
+            declared: 2,
+            actual: 3,
+            ..
+        })
+    ));
 }
 
 #[test]
 fn string_with_nul_is_an_encode_error() {
     let mut m = samples::sim_status();
     m.joint_names[1] = "a\0b".into();
-    assert!(matches!(m.encode(), Err(EncodeError::InvalidField { field: "joint_names", .. })));
+    assert!(matches!(
+        m.encode(),
+        Err(EncodeError::InvalidField {
+            field: "joint_names",
+            ..
+        })
+    ));
 }
 
 /// Byte offset of `sim_status_t.fall_reason`'s length: fingerprint, utime, tick, mode, fallen.
@@ -138,40 +186,97 @@ fn decode_errors_name_type_and_field() {
     // Wrong fingerprint.
     let mut b = good.clone();
     b[0] ^= 1;
-    assert!(matches!(SimStatus::decode(&b), Err(DecodeError::FingerprintMismatch { type_name: "walking.sim_status_t", .. })));
-    assert!(matches!(RobotState::decode(&good), Err(DecodeError::FingerprintMismatch { .. })));
+    assert!(matches!(
+        SimStatus::decode(&b),
+        Err(DecodeError::FingerprintMismatch {
+            type_name: "walking.sim_status_t",
+            ..
+        })
+    ));
+    assert!(matches!(
+        RobotState::decode(&good),
+        Err(DecodeError::FingerprintMismatch { .. })
+    ));
     // Too short for the fingerprint.
-    assert!(matches!(SimStatus::decode(&good[..5]), Err(DecodeError::Truncated { field: "fingerprint", .. })));
+    assert!(matches!(
+        SimStatus::decode(&good[..5]),
+        Err(DecodeError::Truncated {
+            field: "fingerprint",
+            ..
+        })
+    ));
     // Truncated inside a field.
     assert!(matches!(
         SimStatus::decode(&good[..12]),
-        Err(DecodeError::Truncated { type_name: "walking.sim_status_t", field: "utime", needed: 8, remaining: 4 })
+        Err(DecodeError::Truncated {
+            type_name: "walking.sim_status_t",
+            field: "utime",
+            needed: 8,
+            remaining: 4
+        })
     ));
     // String length: negative, zero, huge.
     for (len, expect_len) in [(-1i32, true), (0, true), (i32::MAX, true)] {
         let mut b = good.clone();
         b[FALL_REASON_LEN..FALL_REASON_LEN + 4].copy_from_slice(&len.to_be_bytes());
         let e = SimStatus::decode(&b).unwrap_err();
-        assert_eq!(e, DecodeError::InvalidLength { type_name: "walking.sim_status_t", field: "fall_reason", length: len as i64 }, "{expect_len}");
+        assert_eq!(
+            e,
+            DecodeError::InvalidLength {
+                type_name: "walking.sim_status_t",
+                field: "fall_reason",
+                length: len as i64
+            },
+            "{expect_len}"
+        );
     }
     // Missing NUL, interior NUL, invalid UTF-8 ("base below 0.3 m" is 16 bytes + NUL).
     let text = FALL_REASON_LEN + 4;
     let mut b = good.clone();
     b[text + 16] = b'!';
-    assert!(matches!(SimStatus::decode(&b), Err(DecodeError::InvalidString { field: "fall_reason", reason: "missing NUL terminator", .. })));
+    assert!(matches!(
+        SimStatus::decode(&b),
+        Err(DecodeError::InvalidString {
+            field: "fall_reason",
+            reason: "missing NUL terminator",
+            ..
+        })
+    ));
     let mut b = good.clone();
     b[text + 3] = 0;
-    assert!(matches!(SimStatus::decode(&b), Err(DecodeError::InvalidString { field: "fall_reason", .. })));
+    assert!(matches!(
+        SimStatus::decode(&b),
+        Err(DecodeError::InvalidString {
+            field: "fall_reason",
+            ..
+        })
+    ));
     let mut b = good.clone();
     b[text] = 0xff;
     let e = SimStatus::decode(&b).unwrap_err();
-    assert!(matches!(e, DecodeError::InvalidString { field: "fall_reason", reason: "invalid UTF-8", .. }));
-    assert!(e.to_string().contains("walking.sim_status_t.fall_reason"), "{e}");
+    assert!(matches!(
+        e,
+        DecodeError::InvalidString {
+            field: "fall_reason",
+            reason: "invalid UTF-8",
+            ..
+        }
+    ));
+    assert!(
+        e.to_string().contains("walking.sim_status_t.fall_reason"),
+        "{e}"
+    );
     // Trailing bytes: ignored by decode, rejected by decode_strict.
     let mut b = good.clone();
     b.extend_from_slice(&[0, 0]);
     assert!(SimStatus::decode(&b).is_ok());
-    assert_eq!(SimStatus::decode_strict(&b).unwrap_err(), DecodeError::TrailingBytes { type_name: "walking.sim_status_t", remaining: 2 });
+    assert_eq!(
+        SimStatus::decode_strict(&b).unwrap_err(),
+        DecodeError::TrailingBytes {
+            type_name: "walking.sim_status_t",
+            remaining: 2
+        }
+    );
 }
 
 #[test]
@@ -184,8 +289,19 @@ fn huge_or_negative_array_lengths_are_rejected_before_allocating() {
         alloc::reset();
         let e = JointTorqueCommand::decode(&b).unwrap_err();
         let (_, largest) = alloc::stats();
-        assert_eq!(e, DecodeError::InvalidLength { type_name: "walking.joint_torque_command_t", field: "torques", length: n as i64 });
-        assert!(largest <= 64 * b.len(), "allocated {largest} bytes for a {}-byte input", b.len());
+        assert_eq!(
+            e,
+            DecodeError::InvalidLength {
+                type_name: "walking.joint_torque_command_t",
+                field: "torques",
+                length: n as i64
+            }
+        );
+        assert!(
+            largest <= 64 * b.len(),
+            "allocated {largest} bytes for a {}-byte input",
+            b.len()
+        );
     }
     // Booleans: any non-zero byte is true (as liblcm and lcm-gen Python read them).
     let mut b = samples::sim_status().encode().unwrap();
@@ -197,8 +313,22 @@ fn huge_or_negative_array_lengths_are_rejected_before_allocating() {
 fn channels() {
     use lcm_types::channels::*;
     assert_eq!(
-        [ROBOT_STATE, TORQUE_COMMAND, TELEMETRY, DISTURBANCE, SIM_CONTROL, SIM_STATUS],
-        ["ROBOT_STATE", "TORQUE_COMMAND", "TELEMETRY", "DISTURBANCE", "SIM_CONTROL", "SIM_STATUS"]
+        [
+            ROBOT_STATE,
+            TORQUE_COMMAND,
+            TELEMETRY,
+            DISTURBANCE,
+            SIM_CONTROL,
+            SIM_STATUS
+        ],
+        [
+            "ROBOT_STATE",
+            "TORQUE_COMMAND",
+            "TELEMETRY",
+            "DISTURBANCE",
+            "SIM_CONTROL",
+            "SIM_STATUS"
+        ]
     );
     assert_eq!(channel("test42_", ROBOT_STATE), "test42_ROBOT_STATE");
 }

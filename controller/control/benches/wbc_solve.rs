@@ -14,7 +14,10 @@ use walking_control::{QpFormulation, WbcStatus, WholeBodyQp};
 
 const N: usize = 23;
 fn sample_count() -> usize {
-    std::env::var("WBC_BENCH_SAMPLES").ok().and_then(|s| s.parse().ok()).unwrap_or(5000)
+    std::env::var("WBC_BENCH_SAMPLES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5000)
 }
 
 fn setup(seed: u8, contact: [bool; 2], formulation: QpFormulation) -> WholeBodyQp {

@@ -34,7 +34,11 @@ pub struct DcmControllerParameters {
 
 impl Default for DcmControllerParameters {
     fn default() -> Self {
-        Self { com_height: 0.53, gravity: 9.81, k_dcm: 1.1 }
+        Self {
+            com_height: 0.53,
+            gravity: 9.81,
+            k_dcm: 1.1,
+        }
     }
 }
 
@@ -84,7 +88,12 @@ impl DcmController {
     pub fn initialise(params: DcmControllerParameters) -> Result<Self, ControlError> {
         params.validate()?;
         let b = params.time_constant();
-        Ok(Self { params, b, inputs: None, desired_zmp: Vector2::zeros() })
+        Ok(Self {
+            params,
+            b,
+            inputs: None,
+            desired_zmp: Vector2::zeros(),
+        })
     }
 
     /// Parameters in use.
@@ -119,7 +128,10 @@ impl DcmController {
 
     /// Computes r_zmp_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d).
     pub fn advance(&mut self) -> Result<(), ControlError> {
-        let i = self.inputs.as_ref().ok_or(ControlError::InputNotSet("DcmControllerInputs"))?;
+        let i = self
+            .inputs
+            .as_ref()
+            .ok_or(ControlError::InputNotSet("DcmControllerInputs"))?;
         self.desired_zmp = i.dcm_desired - self.b * i.dcm_velocity_desired
             + self.params.k_dcm * (i.dcm - i.dcm_desired);
         Ok(())
@@ -137,18 +149,33 @@ mod tests {
 
     #[test]
     fn rejects_gain_not_above_one() {
-        let p = DcmControllerParameters { k_dcm: 1.0, ..Default::default() };
+        let p = DcmControllerParameters {
+            k_dcm: 1.0,
+            ..Default::default()
+        };
         let e = DcmController::initialise(p).unwrap_err();
         assert!(e.to_string().contains("k_dcm"), "{e}");
-        let p = DcmControllerParameters { com_height: -0.1, ..Default::default() };
-        assert!(DcmController::initialise(p).unwrap_err().to_string().contains("com_height"));
+        let p = DcmControllerParameters {
+            com_height: -0.1,
+            ..Default::default()
+        };
+        assert!(DcmController::initialise(p)
+            .unwrap_err()
+            .to_string()
+            .contains("com_height"));
     }
 
     #[test]
     fn advance_before_inputs_is_an_error() {
         let mut c = DcmController::initialise(Default::default()).unwrap();
-        assert_eq!(c.advance(), Err(ControlError::InputNotSet("DcmControllerInputs")));
-        let bad = DcmControllerInputs { dcm: Vector2::new(f64::NAN, 0.0), ..Default::default() };
+        assert_eq!(
+            c.advance(),
+            Err(ControlError::InputNotSet("DcmControllerInputs"))
+        );
+        let bad = DcmControllerInputs {
+            dcm: Vector2::new(f64::NAN, 0.0),
+            ..Default::default()
+        };
         assert_eq!(c.set_inputs(&bad), Err(ControlError::NonFiniteInput("dcm")));
     }
 
@@ -156,7 +183,10 @@ mod tests {
     /// (checked against the analytic rate) for a constant and for a moving reference.
     #[test]
     fn reduces_dcm_error_on_lip() {
-        let params = DcmControllerParameters { k_dcm: 2.0, ..Default::default() };
+        let params = DcmControllerParameters {
+            k_dcm: 2.0,
+            ..Default::default()
+        };
         let b = params.time_constant();
         let mut c = DcmController::initialise(params.clone()).unwrap();
         let dt = 1e-4;
@@ -169,8 +199,12 @@ mod tests {
         for k in 0..steps {
             let t = k as f64 * dt;
             let xi_d = v * t + b * v;
-            c.set_inputs(&DcmControllerInputs { dcm: xi, dcm_desired: xi_d, dcm_velocity_desired: v })
-                .unwrap();
+            c.set_inputs(&DcmControllerInputs {
+                dcm: xi,
+                dcm_desired: xi_d,
+                dcm_velocity_desired: v,
+            })
+            .unwrap();
             c.advance().unwrap();
             let r = c.desired_zmp();
             // Exact step of ξ̇ = (ξ − r)/b with r held over dt.
@@ -179,7 +213,10 @@ mod tests {
         }
         let e = xi - (v * t_end + b * v);
         let expected = e0 * (-(params.k_dcm - 1.0) * t_end / b).exp();
-        assert!((e - expected).norm() < 1e-3 * e0.norm(), "e {e:?} expected {expected:?}");
+        assert!(
+            (e - expected).norm() < 1e-3 * e0.norm(),
+            "e {e:?} expected {expected:?}"
+        );
         assert!(e.norm() < 0.05 * e0.norm());
     }
 }

@@ -41,7 +41,11 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), ControlErro
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ControlError::InvalidParameter { name, value, reason: "must be finite and > 0" })
+        Err(ControlError::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        })
     }
 }
 
@@ -50,7 +54,11 @@ pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<(), Control
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(ControlError::InvalidParameter { name, value, reason: "must be finite and >= 0" })
+        Err(ControlError::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and >= 0",
+        })
     }
 }
 

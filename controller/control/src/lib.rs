@@ -18,7 +18,7 @@ pub mod zmp_com;
 pub use dcm::{DcmController, DcmControllerInputs, DcmControllerParameters};
 pub use error::ControlError;
 pub use wbc::{
-    ComInputs, FootInputs, OrientationInputs, QpFormulation, WbcFault, WbcInputs, WbcOutputs, WbcParameters, WbcStatus,
-    WholeBodyQp, LEFT, NUM_FEET, RIGHT,
+    ComInputs, FootInputs, OrientationInputs, QpFormulation, WbcFault, WbcInputs, WbcOutputs,
+    WbcParameters, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
 };
 pub use zmp_com::{ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters};

@@ -91,7 +91,9 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::linalg::householder;
-use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Reflection, Rotation3, Unit, Vector3, Vector6};
+use nalgebra::{
+    Cholesky, DMatrix, DVector, Matrix3, Reflection, Rotation3, Unit, Vector3, Vector6,
+};
 
 use crate::error::{each, non_negative, positive, ControlError};
 
@@ -240,7 +242,11 @@ impl WbcParameters {
     /// Validates every parameter; the error names the offending one.
     pub fn validate(&self) -> Result<(), ControlError> {
         if self.torque_limits.is_empty() {
-            return Err(ControlError::Dimension { name: "torque_limits", expected: 1, actual: 0 });
+            return Err(ControlError::Dimension {
+                name: "torque_limits",
+                expected: 1,
+                actual: 0,
+            });
         }
         each("torque_limits", &self.torque_limits, positive)?;
         positive("dt", self.dt)?;
@@ -253,20 +259,43 @@ impl WbcParameters {
             ("cop_y_max", self.cop_y_max),
         ] {
             if !v.is_finite() {
-                return Err(ControlError::InvalidParameter { name, value: v, reason: "must be finite" });
+                return Err(ControlError::InvalidParameter {
+                    name,
+                    value: v,
+                    reason: "must be finite",
+                });
             }
         }
         if self.cop_x_min >= 0.0 || self.cop_x_max <= 0.0 {
-            let (name, value) = if self.cop_x_min >= 0.0 { ("cop_x_min", self.cop_x_min) } else { ("cop_x_max", self.cop_x_max) };
-            return Err(ControlError::InvalidParameter { name, value, reason: "the CoP rectangle must contain the contact-frame origin" });
+            let (name, value) = if self.cop_x_min >= 0.0 {
+                ("cop_x_min", self.cop_x_min)
+            } else {
+                ("cop_x_max", self.cop_x_max)
+            };
+            return Err(ControlError::InvalidParameter {
+                name,
+                value,
+                reason: "the CoP rectangle must contain the contact-frame origin",
+            });
         }
         if self.cop_y_min >= 0.0 || self.cop_y_max <= 0.0 {
-            let (name, value) = if self.cop_y_min >= 0.0 { ("cop_y_min", self.cop_y_min) } else { ("cop_y_max", self.cop_y_max) };
-            return Err(ControlError::InvalidParameter { name, value, reason: "the CoP rectangle must contain the contact-frame origin" });
+            let (name, value) = if self.cop_y_min >= 0.0 {
+                ("cop_y_min", self.cop_y_min)
+            } else {
+                ("cop_y_max", self.cop_y_max)
+            };
+            return Err(ControlError::InvalidParameter {
+                name,
+                value,
+                reason: "the CoP rectangle must contain the contact-frame origin",
+            });
         }
         positive("torsional_friction", self.torsional_friction)?;
         positive("max_normal_force", self.max_normal_force)?;
-        if !(self.contact_on_threshold.is_finite() && self.contact_on_threshold >= 0.0 && self.contact_on_threshold < 1.0) {
+        if !(self.contact_on_threshold.is_finite()
+            && self.contact_on_threshold >= 0.0
+            && self.contact_on_threshold < 1.0)
+        {
             return Err(ControlError::InvalidParameter {
                 name: "contact_on_threshold",
                 value: self.contact_on_threshold,
@@ -293,7 +322,11 @@ impl WbcParameters {
         non_negative("fallback_damping", self.fallback_damping)?;
         positive("fallback_blend_time", self.fallback_blend_time)?;
         if self.solver_max_iterations == 0 {
-            return Err(ControlError::InvalidParameter { name: "solver_max_iterations", value: 0.0, reason: "must be > 0" });
+            return Err(ControlError::InvalidParameter {
+                name: "solver_max_iterations",
+                value: 0.0,
+                reason: "must be > 0",
+            });
         }
         positive("solver_tolerance", self.solver_tolerance)?;
         Ok(())
@@ -431,14 +464,22 @@ impl WbcInputs {
             if m.nrows() == r && m.ncols() == c {
                 Ok(())
             } else {
-                Err(ControlError::Dimension { name, expected: r * c, actual: m.nrows() * m.ncols() })
+                Err(ControlError::Dimension {
+                    name,
+                    expected: r * c,
+                    actual: m.nrows() * m.ncols(),
+                })
             }
         };
         let vec = |name, v: &DVector<f64>, l: usize| {
             if v.len() == l {
                 Ok(())
             } else {
-                Err(ControlError::Dimension { name, expected: l, actual: v.len() })
+                Err(ControlError::Dimension {
+                    name,
+                    expected: l,
+                    actual: v.len(),
+                })
             }
         };
         mat("mass_matrix", &self.mass_matrix, nv, nv)?;
@@ -641,7 +682,11 @@ fn run_solver(solver: &mut DefaultSolver<f64>) -> Result<(), WbcFault> {
 
 impl std::fmt::Debug for WholeBodyQp {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("WholeBodyQp").field("n", &self.n).field("nx", &self.nx).field("m", &self.m).finish_non_exhaustive()
+        f.debug_struct("WholeBodyQp")
+            .field("n", &self.n)
+            .field("nx", &self.nx)
+            .field("m", &self.m)
+            .finish_non_exhaustive()
     }
 }
 
@@ -703,7 +748,10 @@ impl WholeBodyQp {
         let (p_colptr, p_rowval, p_index) = csc_pattern(sv, |r, c| r <= c, sv);
 
         // Setup data: P = I, A = 0 (values are overwritten every tick).
-        let p_init: Vec<f64> = p_index.iter().map(|&(r, c)| if r == c { 1.0 } else { 0.0 }).collect();
+        let p_init: Vec<f64> = p_index
+            .iter()
+            .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
+            .collect();
         let a_init = vec![0.0; a_index.len()];
         let p_csc = CscMatrix::new(sv, sv, p_colptr, p_rowval, p_init);
         let a_csc = CscMatrix::new(sm, sv, a_colptr, a_rowval, a_init);
@@ -728,24 +776,40 @@ impl WholeBodyQp {
             direct_solve_method: "qdldl".to_string(),
             ..DefaultSettings::default()
         };
-        let relaxed = if params.formulation == QpFormulation::NullSpace && params.lazy_torque_limits {
+        let relaxed = if params.formulation == QpFormulation::NullSpace && params.lazy_torque_limits
+        {
             let rows = WRENCH_ROWS * NUM_FEET;
             let (cp, rv, ix) = csc_pattern(ny, |_, _| true, rows);
             let a_rel = CscMatrix::new(rows, ny, cp, rv, vec![0.0; ix.len()]);
             let b_rel = vec![1.0; rows];
-            let solver = DefaultSolver::new(&p_csc, &q0, &a_rel, &b_rel, &[SupportedConeT::NonnegativeConeT(rows)], settings.clone())
-                .map_err(|e| ControlError::SolverSetup(e.to_string()))?;
+            let solver = DefaultSolver::new(
+                &p_csc,
+                &q0,
+                &a_rel,
+                &b_rel,
+                &[SupportedConeT::NonnegativeConeT(rows)],
+                settings.clone(),
+            )
+            .map_err(|e| ControlError::SolverSetup(e.to_string()))?;
             if !solver.is_data_update_allowed() {
-                return Err(ControlError::SolverSetup("clarabel does not allow data updates with these settings".into()));
+                return Err(ControlError::SolverSetup(
+                    "clarabel does not allow data updates with these settings".into(),
+                ));
             }
-            Some(RelaxedStage { solver, a_values: vec![0.0; ix.len()], b_values: b_rel })
+            Some(RelaxedStage {
+                solver,
+                a_values: vec![0.0; ix.len()],
+                b_values: b_rel,
+            })
         } else {
             None
         };
         let solver = DefaultSolver::new(&p_csc, &q0, &a_csc, &b0, &cones, settings)
             .map_err(|e| ControlError::SolverSetup(e.to_string()))?;
         if !solver.is_data_update_allowed() {
-            return Err(ControlError::SolverSetup("clarabel does not allow data updates with these settings".into()));
+            return Err(ControlError::SolverSetup(
+                "clarabel does not allow data updates with these settings".into(),
+            ));
         }
 
         let a_values = vec![0.0; a_index.len()];
@@ -906,7 +970,10 @@ impl WholeBodyQp {
                 self.fallback(fault);
                 return Ok(());
             }
-            let (iterations, time) = (rel.solver.solution.iterations, rel.solver.solution.solve_time);
+            let (iterations, time) = (
+                rel.solver.solution.iterations,
+                rel.solver.solution.solve_time,
+            );
             self.x.copy_from(&self.x_p);
             for (k, &yk) in rel.solver.solution.x.iter().enumerate() {
                 self.x.axpy(yk, &self.z.column(k), 1.0);
@@ -926,7 +993,10 @@ impl WholeBodyQp {
             return Ok(());
         }
         match self.params.formulation {
-            QpFormulation::Full => self.x.as_mut_slice().copy_from_slice(&self.solver.solution.x),
+            QpFormulation::Full => self
+                .x
+                .as_mut_slice()
+                .copy_from_slice(&self.solver.solution.x),
             QpFormulation::NullSpace => {
                 // x = x_p + Z y
                 self.x.copy_from(&self.x_p);
@@ -935,7 +1005,10 @@ impl WholeBodyQp {
                 }
             }
         }
-        let (iterations, time) = (self.solver.solution.iterations, self.solver.solution.solve_time);
+        let (iterations, time) = (
+            self.solver.solution.iterations,
+            self.solver.solution.solve_time,
+        );
         self.extract_solution(iterations, time);
         self.outputs.torque_rows_used = true;
         Ok(())
@@ -1000,7 +1073,8 @@ impl WholeBodyQp {
                     for c in 0..nv {
                         a[(r0 + k, c)] = f.jacobian[(k, c)];
                     }
-                    b[r0 + k] = -f.bias_acceleration[k] - p.contact_velocity_gain * self.foot_velocity[i][k];
+                    b[r0 + k] = -f.bias_acceleration[k]
+                        - p.contact_velocity_gain * self.foot_velocity[i][k];
                 } else {
                     a[(r0 + k, fc + k)] = 1.0;
                     b[r0 + k] = 0.0;
@@ -1079,7 +1153,9 @@ impl WholeBodyQp {
                     } else {
                         (p.swing_weight_angular.sqrt(), e_r[k - 3])
                     };
-                    let a_cmd = f.acceleration_desired[k] + p.swing_kp * e + p.swing_kd * (f.velocity_desired[k] - v[k]);
+                    let a_cmd = f.acceleration_desired[k]
+                        + p.swing_kp * e
+                        + p.swing_kd * (f.velocity_desired[k] - v[k]);
                     for col in 0..nv {
                         t[(row + k, col)] = w * f.jacobian[(k, col)];
                     }
@@ -1147,7 +1223,9 @@ impl WholeBodyQp {
             self.eq_rhs[r] = self.b_vec[r];
         }
         // Particular solution through the Cholesky factor of EEᵀ (in place, no allocation).
-        let Some(mut eet) = self.eet.take() else { return false };
+        let Some(mut eet) = self.eet.take() else {
+            return false;
+        };
         eet.gemm_tr(1.0, &self.e_t, &self.e_t, 0.0);
         match Cholesky::new(eet) {
             Some(chol) => {
@@ -1285,11 +1363,23 @@ impl WholeBodyQp {
         let alpha = (1.0 - self.fallback_time / self.params.fallback_blend_time).max(0.0);
         let nu = &self.inputs.generalized_velocity;
         for j in 0..self.n {
-            let qd = if j + 6 < nu.len() && nu[6 + j].is_finite() { nu[6 + j] } else { 0.0 };
-            let start = if self.fallback_start[j].is_finite() { self.fallback_start[j] } else { 0.0 };
+            let qd = if j + 6 < nu.len() && nu[6 + j].is_finite() {
+                nu[6 + j]
+            } else {
+                0.0
+            };
+            let start = if self.fallback_start[j].is_finite() {
+                self.fallback_start[j]
+            } else {
+                0.0
+            };
             let tau = alpha * start - (1.0 - alpha) * self.params.fallback_damping * qd;
             let lim = self.params.torque_limits[j];
-            out.joint_torques[j] = if tau.is_finite() { tau.clamp(-lim, lim) } else { 0.0 };
+            out.joint_torques[j] = if tau.is_finite() {
+                tau.clamp(-lim, lim)
+            } else {
+                0.0
+            };
         }
         out.generalized_acceleration.fill(0.0);
         out.contact_wrenches = [Vector6::zeros(); NUM_FEET];

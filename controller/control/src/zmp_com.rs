@@ -56,7 +56,14 @@ pub struct ZmpComControllerParameters {
 
 impl Default for ZmpComControllerParameters {
     fn default() -> Self {
-        Self { com_height: 0.53, gravity: 9.81, k_zmp: 3.5, k_com: 0.2025, zmp_offset_limit: 0.03, dt: 0.001 }
+        Self {
+            com_height: 0.53,
+            gravity: 9.81,
+            k_zmp: 3.5,
+            k_com: 0.2025,
+            zmp_offset_limit: 0.03,
+            dt: 0.001,
+        }
     }
 }
 
@@ -67,7 +74,11 @@ impl ZmpComControllerParameters {
         positive("gravity", self.gravity)?;
         non_negative("k_zmp", self.k_zmp)?;
         if !self.k_com.is_finite() {
-            return Err(ControlError::InvalidParameter { name: "k_com", value: self.k_com, reason: "must be finite" });
+            return Err(ControlError::InvalidParameter {
+                name: "k_com",
+                value: self.k_com,
+                reason: "must be finite",
+            });
         }
         non_negative("zmp_offset_limit", self.zmp_offset_limit)?;
         positive("dt", self.dt)?;
@@ -135,7 +146,11 @@ impl ZmpComController {
 
     /// Changes the gains online (e.g. walking vs standing), validated like the parameters.
     pub fn set_gains(&mut self, k_zmp: f64, k_com: f64) -> Result<(), ControlError> {
-        let p = ZmpComControllerParameters { k_zmp, k_com, ..self.params.clone() };
+        let p = ZmpComControllerParameters {
+            k_zmp,
+            k_com,
+            ..self.params.clone()
+        };
         p.validate()?;
         self.params = p;
         Ok(())
@@ -167,7 +182,10 @@ impl ZmpComController {
 
     /// Computes the commanded ZMP and CoM acceleration, then integrates the ZMP offset.
     pub fn advance(&mut self) -> Result<(), ControlError> {
-        let i = self.inputs.as_ref().ok_or(ControlError::InputNotSet("ZmpComControllerInputs"))?;
+        let i = self
+            .inputs
+            .as_ref()
+            .ok_or(ControlError::InputNotSet("ZmpComControllerInputs"))?;
         let p = &self.params;
         let r_nom = i.desired_zmp + p.k_com * (i.com_position - i.com_position_desired);
         self.commanded_zmp = r_nom + self.zmp_offset;
@@ -223,14 +241,27 @@ mod tests {
     /// Closed loop DCM controller + ZMP–CoM controller + exact LIP, where the realised ZMP is the
     /// commanded one plus a constant model error `bias`; returns the final |ξ − ξ_d|, |x − x_d|
     /// and the peak DCM error after `t_settle`.
-    fn simulate(k_zmp: f64, bias: Vector2<f64>, dx0: Vector2<f64>, dv0: Vector2<f64>, t_end: f64) -> (f64, f64, f64) {
+    fn simulate(
+        k_zmp: f64,
+        bias: Vector2<f64>,
+        dx0: Vector2<f64>,
+        dv0: Vector2<f64>,
+        t_end: f64,
+    ) -> (f64, f64, f64) {
         let dcm_p = DcmControllerParameters::default();
-        let zc_p = ZmpComControllerParameters { k_zmp, ..Default::default() };
+        let zc_p = ZmpComControllerParameters {
+            k_zmp,
+            ..Default::default()
+        };
         let b = dcm_p.time_constant();
         let dt = zc_p.dt;
         let mut dcm = DcmController::initialise(dcm_p).unwrap();
         let mut zc = ZmpComController::initialise(zc_p).unwrap();
-        let reference = Reference { a: Vector2::new(0.02, 0.05), w: 2.0 * std::f64::consts::PI / 2.6, b };
+        let reference = Reference {
+            a: Vector2::new(0.02, 0.05),
+            w: 2.0 * std::f64::consts::PI / 2.6,
+            b,
+        };
         let (x0, v0, _, _) = reference.at(0.0);
         let (mut x, mut v) = (x0 + dx0, v0 + dv0);
         let mut r_meas = x; // first measurement: no valid history; set equal to CoM
@@ -239,8 +270,12 @@ mod tests {
         for k in 0..steps {
             let t = k as f64 * dt;
             let (xd, _vd, xid, xidd) = reference.at(t);
-            dcm.set_inputs(&DcmControllerInputs { dcm: x + b * v, dcm_desired: xid, dcm_velocity_desired: xidd })
-                .unwrap();
+            dcm.set_inputs(&DcmControllerInputs {
+                dcm: x + b * v,
+                dcm_desired: xid,
+                dcm_velocity_desired: xidd,
+            })
+            .unwrap();
             dcm.advance().unwrap();
             zc.set_inputs(&ZmpComControllerInputs {
                 desired_zmp: dcm.desired_zmp(),
@@ -270,35 +305,62 @@ mod tests {
     #[test]
     fn closed_loop_stable_on_lip_after_push() {
         // Push: +0.3 m/s lateral CoM velocity (≈ 10 N·s on 33 kg), no model error.
-        let (e_xi, e_x, peak) = simulate(3.5, Vector2::zeros(), Vector2::zeros(), Vector2::new(0.1, 0.3), 8.0);
-        assert!(e_xi < 1e-3 && e_x < 1e-3 && peak < 2e-3, "e_xi {e_xi} e_x {e_x} peak {peak}");
+        let (e_xi, e_x, peak) = simulate(
+            3.5,
+            Vector2::zeros(),
+            Vector2::zeros(),
+            Vector2::new(0.1, 0.3),
+            8.0,
+        );
+        assert!(
+            e_xi < 1e-3 && e_x < 1e-3 && peak < 2e-3,
+            "e_xi {e_xi} e_x {e_x} peak {peak}"
+        );
     }
 
     #[test]
     fn integral_zmp_feedback_removes_model_error() {
         let bias = Vector2::new(0.01, -0.008);
         let (e_xi, e_x, _) = simulate(3.5, bias, Vector2::new(0.01, 0.0), Vector2::zeros(), 10.0);
-        assert!(e_xi < 1e-3 && e_x < 1e-3, "with k_zmp: e_xi {e_xi} e_x {e_x}");
+        assert!(
+            e_xi < 1e-3 && e_x < 1e-3,
+            "with k_zmp: e_xi {e_xi} e_x {e_x}"
+        );
         // Without it the steady error is |d|/(k_dcm − 1 + k_com) (derived in the module doc).
         let (e_xi0, _, _) = simulate(0.0, bias, Vector2::new(0.01, 0.0), Vector2::zeros(), 10.0);
         let k = DcmControllerParameters::default().k_dcm;
         let expected = bias.norm() / (k - 1.0 + ZmpComControllerParameters::default().k_com);
-        assert!((e_xi0 - expected).abs() < 0.15 * expected, "without k_zmp: {e_xi0} vs {expected}");
+        assert!(
+            (e_xi0 - expected).abs() < 0.15 * expected,
+            "without k_zmp: {e_xi0} vs {expected}"
+        );
     }
 
     #[test]
     fn offset_is_clamped_and_parameters_validated() {
         let mut zc = ZmpComController::initialise(Default::default()).unwrap();
-        let inputs = ZmpComControllerInputs { measured_zmp: Vector2::new(1.0, -1.0), measured_zmp_valid: true, ..Default::default() };
+        let inputs = ZmpComControllerInputs {
+            measured_zmp: Vector2::new(1.0, -1.0),
+            measured_zmp_valid: true,
+            ..Default::default()
+        };
         for _ in 0..100_000 {
             zc.set_inputs(&inputs).unwrap();
             zc.advance().unwrap();
         }
         let lim = zc.parameters().zmp_offset_limit;
         assert!((zc.zmp_offset() - Vector2::new(-lim, lim)).norm() < 1e-12);
-        let e = ZmpComController::initialise(ZmpComControllerParameters { k_zmp: -1.0, ..Default::default() }).unwrap_err();
+        let e = ZmpComController::initialise(ZmpComControllerParameters {
+            k_zmp: -1.0,
+            ..Default::default()
+        })
+        .unwrap_err();
         assert!(e.to_string().contains("k_zmp"));
-        let e = ZmpComController::initialise(ZmpComControllerParameters { dt: 0.0, ..Default::default() }).unwrap_err();
+        let e = ZmpComController::initialise(ZmpComControllerParameters {
+            dt: 0.0,
+            ..Default::default()
+        })
+        .unwrap_err();
         assert!(e.to_string().contains("dt"));
     }
 }

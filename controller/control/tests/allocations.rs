@@ -15,7 +15,11 @@ unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         ALLOCS.fetch_add(1, Ordering::Relaxed);
         if ARMED.swap(false, Ordering::Relaxed) {
-            eprintln!("ALLOC {} bytes at\n{}", l.size(), std::backtrace::Backtrace::force_capture());
+            eprintln!(
+                "ALLOC {} bytes at\n{}",
+                l.size(),
+                std::backtrace::Backtrace::force_capture()
+            );
         }
         unsafe { System.alloc(l) }
     }
@@ -38,7 +42,9 @@ fn advance_allocation_count() {
     qp.inputs_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
     let before = ALLOCS.load(Ordering::Relaxed);
-    if std::env::var_os("TRACE_ALLOC").is_some() { ARMED.store(true, Ordering::Relaxed); }
+    if std::env::var_os("TRACE_ALLOC").is_some() {
+        ARMED.store(true, Ordering::Relaxed);
+    }
     for _ in 0..10 {
         qp.advance().unwrap();
     }

@@ -4,7 +4,9 @@ mod support;
 
 use nalgebra::{DVector, Vector6};
 use support::{problem, problem_with_load};
-use walking_control::{ControlError, WbcFault, WbcInputs, WbcParameters, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT};
+use walking_control::{
+    ControlError, WbcFault, WbcInputs, WbcParameters, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
+};
 
 const N: usize = 23;
 
@@ -41,17 +43,37 @@ fn check_physics(qp: &WholeBodyQp, tol_dyn: f64) {
             let acc = &f.jacobian * &out.generalized_acceleration
                 + DVector::from_iterator(6, f.bias_acceleration.iter().copied())
                 + p.contact_velocity_gain * (&f.jacobian * &inp.generalized_velocity);
-            assert!(acc.amax() < 1e-5, "foot {i} contact acceleration {}", acc.amax());
+            assert!(
+                acc.amax() < 1e-5,
+                "foot {i} contact acceleration {}",
+                acc.amax()
+            );
             let fz = w[2];
             let eps = 1e-4;
-            assert!(fz >= -eps && fz <= f.contact_weight * p.max_normal_force + eps, "f_z {fz}");
-            assert!(w[0].abs() <= mu * fz + eps && w[1].abs() <= mu * fz + eps, "friction {w:?}");
+            assert!(
+                fz >= -eps && fz <= f.contact_weight * p.max_normal_force + eps,
+                "f_z {fz}"
+            );
+            assert!(
+                w[0].abs() <= mu * fz + eps && w[1].abs() <= mu * fz + eps,
+                "friction {w:?}"
+            );
             if fz > 1.0 {
                 let (cx, cy) = (-w[4] / fz, w[3] / fz);
-                assert!(cx >= p.cop_x_min - 1e-6 && cx <= p.cop_x_max + 1e-6, "CoP x {cx}");
-                assert!(cy >= p.cop_y_min - 1e-6 && cy <= p.cop_y_max + 1e-6, "CoP y {cy}");
+                assert!(
+                    cx >= p.cop_x_min - 1e-6 && cx <= p.cop_x_max + 1e-6,
+                    "CoP x {cx}"
+                );
+                assert!(
+                    cy >= p.cop_y_min - 1e-6 && cy <= p.cop_y_max + 1e-6,
+                    "CoP y {cy}"
+                );
             }
-            assert!(w[5].abs() <= p.torsional_friction * fz + eps, "yaw torque {}", w[5]);
+            assert!(
+                w[5].abs() <= p.torsional_friction * fz + eps,
+                "yaw torque {}",
+                w[5]
+            );
         } else {
             assert!(w.amax() < 1e-9, "foot {i} out of contact carries {w:?}");
         }
@@ -82,7 +104,9 @@ fn torque_limits_are_enforced_when_active() {
     check_physics(&qp, 1e-6);
     // Tighten the limit of the most loaded upper-body joint (its acceleration is free).
     let tau = &qp.outputs().joint_torques;
-    let j = (12..N).max_by(|&a, &b| tau[a].abs().total_cmp(&tau[b].abs())).unwrap();
+    let j = (12..N)
+        .max_by(|&a, &b| tau[a].abs().total_cmp(&tau[b].abs()))
+        .unwrap();
     let limit = 0.5 * tau[j].abs();
     assert!(limit > 1.0);
     for lazy in [true, false] {
@@ -92,7 +116,11 @@ fn torque_limits_are_enforced_when_active() {
         let qp2 = solve(&pb.inputs, params);
         check_physics(&qp2, 1e-6);
         let t2 = qp2.outputs().joint_torques[j];
-        assert!((t2.abs() - limit).abs() < 1e-4 * limit, "lazy {lazy}, joint {j}: |τ| {} vs limit {limit}", t2.abs());
+        assert!(
+            (t2.abs() - limit).abs() < 1e-4 * limit,
+            "lazy {lazy}, joint {j}: |τ| {} vs limit {limit}",
+            t2.abs()
+        );
     }
 }
 
@@ -109,17 +137,30 @@ fn feasible_tasks_are_achieved() {
         let inp = qp.inputs();
         let a = &qp.outputs().generalized_acceleration;
         let com = &inp.com.jacobian * a;
-        let com_err = (0..3).map(|k| (com[k] + inp.com.bias_acceleration[k] - inp.com.acceleration_desired[k]).abs()).fold(0.0, f64::max);
+        let com_err = (0..3)
+            .map(|k| {
+                (com[k] + inp.com.bias_acceleration[k] - inp.com.acceleration_desired[k]).abs()
+            })
+            .fold(0.0, f64::max);
         let tor = &inp.torso.jacobian * a;
         let tor_err = (0..3)
-            .map(|k| (tor[k] + inp.torso.bias_acceleration[k] - inp.torso.angular_acceleration_desired[k]).abs())
+            .map(|k| {
+                (tor[k] + inp.torso.bias_acceleration[k]
+                    - inp.torso.angular_acceleration_desired[k])
+                    .abs()
+            })
             .fold(0.0, f64::max);
-        assert!(com_err < 1e-4 && tor_err < 1e-4, "seed {seed}: CoM {com_err} torso {tor_err}");
+        assert!(
+            com_err < 1e-4 && tor_err < 1e-4,
+            "seed {seed}: CoM {com_err} torso {tor_err}"
+        );
         for i in 0..NUM_FEET {
             if !contact[i] {
                 let f = &inp.feet[i];
                 let acc = &f.jacobian * a;
-                let err = (0..6).map(|k| (acc[k] + f.bias_acceleration[k] - f.acceleration_desired[k]).abs()).fold(0.0, f64::max);
+                let err = (0..6)
+                    .map(|k| (acc[k] + f.bias_acceleration[k] - f.acceleration_desired[k]).abs())
+                    .fold(0.0, f64::max);
                 assert!(err < 1e-4, "seed {seed}: swing foot {i} error {err}");
             }
         }
@@ -151,7 +192,8 @@ fn contact_ramp(ramp_ticks: usize, touch_down: bool) -> (f64, f64, f64) {
         r.rotation_desired = r.rotation;
         r.velocity_desired = Vector6::from_iterator(v.iter().copied());
         // Same acceleration as the rigid contact imposes: −k_b J ν − J̇ν + J̇ν.
-        r.acceleration_desired = Vector6::from_iterator((-params.contact_velocity_gain * &v).iter().copied());
+        r.acceleration_desired =
+            Vector6::from_iterator((-params.contact_velocity_gain * &v).iter().copied());
     }
     let mut prev: Option<DVector<f64>> = None;
     let (mut before, mut after, mut fz0) = (0.0_f64, 0.0_f64, 0.0);
@@ -192,13 +234,23 @@ fn contact_weight_ramp_gives_continuous_torques() {
     let (b200, a200, fz0) = lift_off(200); // 0.2 s at 1 kHz
     let (b1000, a1000, _) = lift_off(1000); // 1 s
     let (b1, a1, _) = lift_off(1); // abrupt release
-    assert!(fz0 > 10.0, "the right foot must carry load at c = 1: {fz0} N");
+    assert!(
+        fz0 > 10.0,
+        "the right foot must carry load at c = 1: {fz0} N"
+    );
     // Steps shrink with the ramp rate (continuity in the limit) …
     assert!(b1000 < 0.3 * b200, "1 s ramp {b1000} vs 0.2 s ramp {b200}");
     // … the release itself is no larger than a ramp step …
-    assert!(a200 <= 1.5 * b200 && a1000 <= 1.5 * b1000, "release {a200}, {a1000} vs ramp {b200}, {b1000}");
+    assert!(
+        a200 <= 1.5 * b200 && a1000 <= 1.5 * b1000,
+        "release {a200}, {a1000} vs ramp {b200}, {b1000}"
+    );
     // … and an abrupt release jumps by far more (the checks above can fail).
-    assert!(b1.max(a1) > 3.0 * b200, "abrupt {} vs ramp {b200}", b1.max(a1));
+    assert!(
+        b1.max(a1) > 3.0 * b200,
+        "abrupt {} vs ramp {b200}",
+        b1.max(a1)
+    );
 }
 
 #[test]
@@ -209,8 +261,15 @@ fn touch_down_ramp_gives_continuous_torques() {
     assert!(fz0.abs() < 1e-9, "swing foot carries {fz0} N");
     assert!(b1000 < 0.3 * b200, "1 s ramp {b1000} vs 0.2 s ramp {b200}");
     // The activation tick (rigid contact on, first force increment) is no larger than a ramp step.
-    assert!(a200 <= 1.5 * b200 && a1000 <= 1.5 * b1000, "activation {a200}, {a1000} vs ramp {b200}, {b1000}");
-    assert!(b1.max(a1) > 3.0 * b200, "abrupt {} vs ramp {b200}", b1.max(a1));
+    assert!(
+        a200 <= 1.5 * b200 && a1000 <= 1.5 * b1000,
+        "activation {a200}, {a1000} vs ramp {b200}, {b1000}"
+    );
+    assert!(
+        b1.max(a1) > 3.0 * b200,
+        "abrupt {} vs ramp {b200}",
+        b1.max(a1)
+    );
 }
 
 #[test]
@@ -225,14 +284,21 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
     let tau_good = qp.outputs().joint_torques.clone();
     // Infeasible: the rigid contacts ask for ~1e5 m/s² foot accelerations, which the torque
     // limits (60 N·m) and bounded contact forces cannot produce: ‖M ν̇‖ ≤ ‖Sᵀτ + Jᵀw − h‖.
-    let bias = [pb.inputs.feet[LEFT].bias_acceleration, pb.inputs.feet[RIGHT].bias_acceleration];
+    let bias = [
+        pb.inputs.feet[LEFT].bias_acceleration,
+        pb.inputs.feet[RIGHT].bias_acceleration,
+    ];
     for i in 0..NUM_FEET {
         qp.inputs_mut().feet[i].bias_acceleration = Vector6::repeat(1e5);
     }
     qp.advance().unwrap();
     let out = qp.outputs();
     assert_eq!(out.status, WbcStatus::Fallback);
-    assert!(matches!(out.fault, Some(WbcFault::Solver(_))), "{:?}", out.fault);
+    assert!(
+        matches!(out.fault, Some(WbcFault::Solver(_))),
+        "{:?}",
+        out.fault
+    );
     // First fallback tick: last good torques.
     assert!((&out.joint_torques - &tau_good).amax() < 1e-12);
     for _ in 0..20 {
@@ -271,11 +337,18 @@ fn nan_input_falls_back_and_names_the_input() {
     for _ in 0..1000 {
         qp.advance().unwrap();
     }
-    assert!(qp.outputs().joint_torques.iter().all(|t| t.is_finite() && t.abs() <= 60.0));
+    assert!(qp
+        .outputs()
+        .joint_torques
+        .iter()
+        .all(|t| t.is_finite() && t.abs() <= 60.0));
     qp.inputs_mut().feet[LEFT].bias_acceleration[0] = f64::NAN;
     qp.inputs_mut().mass_matrix[(3, 4)] = pb.inputs.mass_matrix[(3, 4)];
     qp.advance().unwrap();
-    assert_eq!(qp.outputs().fault, Some(WbcFault::NonFiniteInput("generalized_velocity")));
+    assert_eq!(
+        qp.outputs().fault,
+        Some(WbcFault::NonFiniteInput("generalized_velocity"))
+    );
 }
 
 #[test]
@@ -286,10 +359,16 @@ fn parameters_and_dimensions_are_validated() {
     assert!(e.to_string().contains("friction_coefficient"), "{e}");
     let mut p = WbcParameters::with_torque_limits(vec![10.0; N]);
     p.torque_limits[4] = 0.0;
-    assert!(WholeBodyQp::initialise(p).unwrap_err().to_string().contains("torque_limits"));
+    assert!(WholeBodyQp::initialise(p)
+        .unwrap_err()
+        .to_string()
+        .contains("torque_limits"));
     let mut p = WbcParameters::with_torque_limits(vec![10.0; N]);
     p.cop_x_min = 0.01;
-    assert!(WholeBodyQp::initialise(p).unwrap_err().to_string().contains("cop_x_min"));
+    assert!(WholeBodyQp::initialise(p)
+        .unwrap_err()
+        .to_string()
+        .contains("cop_x_min"));
     let mut qp = WholeBodyQp::initialise(WbcParameters::with_torque_limits(vec![10.0; N])).unwrap();
     qp.inputs_mut().feet[RIGHT].jacobian = nalgebra::DMatrix::zeros(6, 3);
     match qp.advance() {
@@ -302,7 +381,11 @@ fn parameters_and_dimensions_are_validated() {
 #[test]
 fn null_space_and_full_formulations_agree() {
     use walking_control::QpFormulation;
-    for (seed, contact) in [(30u8, [true, true]), (31, [true, false]), (32, [false, false])] {
+    for (seed, contact) in [
+        (30u8, [true, true]),
+        (31, [true, false]),
+        (32, [false, false]),
+    ] {
         let pb = problem(seed, N, contact);
         let mut params = pb.params.clone();
         params.solver_tolerance = 1e-10;
@@ -312,13 +395,19 @@ fn null_space_and_full_formulations_agree() {
         params.formulation = QpFormulation::Full;
         let full = solve(&pb.inputs, params);
         check_physics(&reduced_all_rows, 1e-6);
-        let d = (&reduced_all_rows.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
+        let d =
+            (&reduced_all_rows.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
         assert!(d < 1e-4, "seed {seed}: lazy vs all torque rows {d}");
         check_physics(&full, 1e-6);
         check_physics(&reduced, 1e-6);
         let dt = (&full.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
-        let da = (&full.outputs().generalized_acceleration - &reduced.outputs().generalized_acceleration).amax();
-        assert!(dt < 1e-4 && da < 1e-4, "seed {seed}: torque diff {dt}, acceleration diff {da}");
+        let da = (&full.outputs().generalized_acceleration
+            - &reduced.outputs().generalized_acceleration)
+            .amax();
+        assert!(
+            dt < 1e-4 && da < 1e-4,
+            "seed {seed}: torque diff {dt}, acceleration diff {da}"
+        );
         assert_eq!(reduced.solver_problem_size(), (23, 70));
         assert_eq!(full.solver_problem_size(), (41, 88));
     }

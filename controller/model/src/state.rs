@@ -13,7 +13,11 @@ use nalgebra::{DVector, IsometryMatrix3, Quaternion, Translation3, UnitQuaternio
 use crate::model::{Model, ModelError};
 
 /// `x` has `expected` entries, all finite; the error names `what` and the first bad index.
-pub(crate) fn check_slice(what: &'static str, x: &[f64], expected: usize) -> Result<(), ModelError> {
+pub(crate) fn check_slice(
+    what: &'static str,
+    x: &[f64],
+    expected: usize,
+) -> Result<(), ModelError> {
     if x.len() != expected {
         return Err(ModelError::WrongSize {
             what,

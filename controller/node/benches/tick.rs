@@ -24,7 +24,11 @@ impl Loop {
         let ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
         let mut sim = Simulator::new(&SimConfig::default()).unwrap();
         sim.reset(Some(ctrl.initial_posture())).unwrap();
-        let mut l = Loop { sim, ctrl, msg: RobotState::default() };
+        let mut l = Loop {
+            sim,
+            ctrl,
+            msg: RobotState::default(),
+        };
         l.restart();
         l
     }
@@ -54,13 +58,19 @@ struct CpuClock(std::fs::File, [u8; 128]);
 
 impl CpuClock {
     fn new() -> Option<Self> {
-        std::fs::File::open("/proc/thread-self/schedstat").ok().map(|f| CpuClock(f, [0; 128]))
+        std::fs::File::open("/proc/thread-self/schedstat")
+            .ok()
+            .map(|f| CpuClock(f, [0; 128]))
     }
     fn now(&mut self) -> f64 {
         use std::os::unix::fs::FileExt;
         let n = self.0.read_at(&mut self.1, 0).unwrap_or(0);
         let s = std::str::from_utf8(&self.1[..n]).unwrap_or("0");
-        s.split_whitespace().next().and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0) * 1e-9
+        s.split_whitespace()
+            .next()
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(0.0)
+            * 1e-9
     }
 }
 

@@ -63,7 +63,10 @@ use thiserror::Error;
 pub enum ConfigError {
     /// The file could not be read.
     #[error("cannot read config file '{path}': {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// TOML syntax or unknown/mistyped key.
     #[error("invalid controller config: {0}")]
     Parse(String),
@@ -84,7 +87,10 @@ pub struct LcmConfig {
 
 impl Default for LcmConfig {
     fn default() -> Self {
-        Self { url: "udpm://239.255.76.67:7667?ttl=0".to_string(), prefix: String::new() }
+        Self {
+            url: "udpm://239.255.76.67:7667?ttl=0".to_string(),
+            prefix: String::new(),
+        }
     }
 }
 
@@ -267,7 +273,13 @@ pub struct PostureConfig {
 
 impl Default for PostureConfig {
     fn default() -> Self {
-        Self { com_height: 0.53, com_x_in_sole: 0.0265, shoulder_pitch: 0.0, shoulder_roll: 0.25, elbow: 0.5 }
+        Self {
+            com_height: 0.53,
+            com_x_in_sole: 0.0265,
+            shoulder_pitch: 0.0,
+            shoulder_roll: 0.25,
+            elbow: 0.5,
+        }
     }
 }
 
@@ -280,7 +292,9 @@ pub struct FaultConfig {
 
 impl Default for FaultConfig {
     fn default() -> Self {
-        Self { min_normal_force: 20.0 }
+        Self {
+            min_normal_force: 20.0,
+        }
     }
 }
 
@@ -319,7 +333,9 @@ fn check(name: &str, value: f64, ok: bool, what: &str) -> Result<(), ConfigError
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err(ConfigError::Invalid(format!("{name} must be {what} (got {value})")))
+        Err(ConfigError::Invalid(format!(
+            "{name} must be {what} (got {value})"
+        )))
     }
 }
 
@@ -333,7 +349,10 @@ impl ControllerConfig {
 
     /// Reads, parses and validates a TOML file.
     pub fn from_toml_file(p: &Path) -> Result<Self, ConfigError> {
-        let s = std::fs::read_to_string(p).map_err(|source| ConfigError::Read { path: p.to_path_buf(), source })?;
+        let s = std::fs::read_to_string(p).map_err(|source| ConfigError::Read {
+            path: p.to_path_buf(),
+            source,
+        })?;
         Self::from_toml_str(&s).map_err(|e| match e {
             ConfigError::Parse(m) => ConfigError::Parse(format!("{}: {m}", p.display())),
             other => other,
@@ -349,35 +368,106 @@ impl ControllerConfig {
     /// The component parameters are checked again by each component.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if !(self.lcm.url.starts_with("udpm://") || self.lcm.url.starts_with("memq://")) {
-            return Err(ConfigError::Invalid(format!("lcm.url must start with udpm:// or memq:// (got '{}')", self.lcm.url)));
+            return Err(ConfigError::Invalid(format!(
+                "lcm.url must start with udpm:// or memq:// (got '{}')",
+                self.lcm.url
+            )));
         }
-        check("control_period", self.control_period, self.control_period > 0.0 && self.control_period <= 0.02, "in (0, 0.02] s")?;
+        check(
+            "control_period",
+            self.control_period,
+            self.control_period > 0.0 && self.control_period <= 0.02,
+            "in (0, 0.02] s",
+        )?;
         let g = &self.gait;
-        check("gait.step_length", g.step_length, g.step_length >= 0.0 && g.step_length <= 0.16, "in [0, 0.16] m")?;
-        check("gait.step_width", g.step_width, g.step_width >= 0.13 && g.step_width <= 0.25, "in [0.13, 0.25] m")?;
-        check("gait.step_duration", g.step_duration, g.step_duration > 0.0, "> 0")?;
+        check(
+            "gait.step_length",
+            g.step_length,
+            g.step_length >= 0.0 && g.step_length <= 0.16,
+            "in [0, 0.16] m",
+        )?;
+        check(
+            "gait.step_width",
+            g.step_width,
+            g.step_width >= 0.13 && g.step_width <= 0.25,
+            "in [0.13, 0.25] m",
+        )?;
+        check(
+            "gait.step_duration",
+            g.step_duration,
+            g.step_duration > 0.0,
+            "> 0",
+        )?;
         check(
             "gait.double_support_share",
             g.double_support_share,
             g.double_support_share > 0.0 && g.double_support_share < 0.9,
             "in (0, 0.9)",
         )?;
-        check("gait.step_height", g.step_height, g.step_height >= 0.0 && g.step_height <= 0.1, "in [0, 0.1] m")?;
-        check("gait.initial_transfer_duration", g.initial_transfer_duration, g.initial_transfer_duration >= 0.2, ">= 0.2 s")?;
-        check("gait.final_transfer_duration", g.final_transfer_duration, g.final_transfer_duration >= 0.1, ">= 0.1 s")?;
-        check("gait.zmp_heel_x", g.zmp_heel_x, g.zmp_heel_x > -0.05 && g.zmp_heel_x < 0.1, "in (-0.05, 0.1) m")?;
-        check("gait.zmp_toe_x", g.zmp_toe_x, g.zmp_toe_x > g.zmp_heel_x && g.zmp_toe_x < 0.1, "in (zmp_heel_x, 0.1) m")?;
+        check(
+            "gait.step_height",
+            g.step_height,
+            g.step_height >= 0.0 && g.step_height <= 0.1,
+            "in [0, 0.1] m",
+        )?;
+        check(
+            "gait.initial_transfer_duration",
+            g.initial_transfer_duration,
+            g.initial_transfer_duration >= 0.2,
+            ">= 0.2 s",
+        )?;
+        check(
+            "gait.final_transfer_duration",
+            g.final_transfer_duration,
+            g.final_transfer_duration >= 0.1,
+            ">= 0.1 s",
+        )?;
+        check(
+            "gait.zmp_heel_x",
+            g.zmp_heel_x,
+            g.zmp_heel_x > -0.05 && g.zmp_heel_x < 0.1,
+            "in (-0.05, 0.1) m",
+        )?;
+        check(
+            "gait.zmp_toe_x",
+            g.zmp_toe_x,
+            g.zmp_toe_x > g.zmp_heel_x && g.zmp_toe_x < 0.1,
+            "in (zmp_heel_x, 0.1) m",
+        )?;
         if let PathConfig::Circle { radius, .. } = g.path {
             check("gait.path.radius", radius, radius >= 0.3, ">= 0.3 m")?;
         }
         if g.num_steps == 0 || g.num_steps > 1000 {
-            return Err(ConfigError::Invalid(format!("gait.num_steps must be in 1..=1000 (got {})", g.num_steps)));
+            return Err(ConfigError::Invalid(format!(
+                "gait.num_steps must be in 1..=1000 (got {})",
+                g.num_steps
+            )));
         }
         let a = &self.adaptation;
-        check("adaptation.weight_footstep", a.weight_footstep, a.weight_footstep > 0.0, "> 0")?;
-        check("adaptation.weight_dcm_offset", a.weight_dcm_offset, a.weight_dcm_offset > 0.0, "> 0")?;
-        check("adaptation.weight_sigma", a.weight_sigma, a.weight_sigma > 0.0, "> 0")?;
-        check("adaptation.timing_tolerance", a.timing_tolerance, a.timing_tolerance >= 0.0 && a.timing_tolerance <= 2.0, "in [0, 2] s")?;
+        check(
+            "adaptation.weight_footstep",
+            a.weight_footstep,
+            a.weight_footstep > 0.0,
+            "> 0",
+        )?;
+        check(
+            "adaptation.weight_dcm_offset",
+            a.weight_dcm_offset,
+            a.weight_dcm_offset > 0.0,
+            "> 0",
+        )?;
+        check(
+            "adaptation.weight_sigma",
+            a.weight_sigma,
+            a.weight_sigma > 0.0,
+            "> 0",
+        )?;
+        check(
+            "adaptation.timing_tolerance",
+            a.timing_tolerance,
+            a.timing_tolerance >= 0.0 && a.timing_tolerance <= 2.0,
+            "in [0, 2] s",
+        )?;
         let t_ss = g.step_duration * (1.0 - g.double_support_share);
         check(
             "adaptation.min_remaining_time",
@@ -385,7 +475,12 @@ impl ControllerConfig {
             a.min_remaining_time >= 0.001 && a.min_remaining_time < t_ss,
             "in [0.001 s, single-support duration)",
         )?;
-        check("adaptation.push_threshold", a.push_threshold, a.push_threshold >= 0.0 && a.push_threshold < 1.0, "in [0, 1) m")?;
+        check(
+            "adaptation.push_threshold",
+            a.push_threshold,
+            a.push_threshold >= 0.0 && a.push_threshold < 1.0,
+            "in [0, 1) m",
+        )?;
         for (n, v) in [
             ("adaptation.region_front", a.region_front),
             ("adaptation.region_back", a.region_back),
@@ -396,9 +491,24 @@ impl ControllerConfig {
         }
         let k = &self.gains;
         check("gains.k_dcm", k.k_dcm, k.k_dcm > 1.0, "> 1")?;
-        check("gains.k_zmp", k.k_zmp, k.k_zmp >= 0.0 && k.k_zmp * self.control_period < 1.0, ">= 0 with k_zmp * control_period < 1")?;
-        check("gains.k_com", k.k_com, k.k_com > 1.0 - k.k_dcm, "> 1 - k_dcm")?;
-        check("gains.zmp_offset_limit", k.zmp_offset_limit, k.zmp_offset_limit >= 0.0, ">= 0")?;
+        check(
+            "gains.k_zmp",
+            k.k_zmp,
+            k.k_zmp >= 0.0 && k.k_zmp * self.control_period < 1.0,
+            ">= 0 with k_zmp * control_period < 1",
+        )?;
+        check(
+            "gains.k_com",
+            k.k_com,
+            k.k_com > 1.0 - k.k_dcm,
+            "> 1 - k_dcm",
+        )?;
+        check(
+            "gains.zmp_offset_limit",
+            k.zmp_offset_limit,
+            k.zmp_offset_limit >= 0.0,
+            ">= 0",
+        )?;
         for (n, v) in [
             ("gains.com_kp_z", k.com_kp_z),
             ("gains.com_kd_z", k.com_kd_z),
@@ -415,9 +525,24 @@ impl ControllerConfig {
         }
         let w = &self.wbc;
         check("wbc.mu", w.mu, w.mu > 0.0, "> 0")?;
-        check("wbc.cop_margin", w.cop_margin, w.cop_margin >= 0.0 && w.cop_margin < 0.03, "in [0, 0.03) m")?;
-        check("wbc.torsional_friction", w.torsional_friction, w.torsional_friction > 0.0, "> 0")?;
-        check("wbc.max_normal_force", w.max_normal_force, w.max_normal_force > 0.0, "> 0")?;
+        check(
+            "wbc.cop_margin",
+            w.cop_margin,
+            w.cop_margin >= 0.0 && w.cop_margin < 0.03,
+            "in [0, 0.03) m",
+        )?;
+        check(
+            "wbc.torsional_friction",
+            w.torsional_friction,
+            w.torsional_friction > 0.0,
+            "> 0",
+        )?;
+        check(
+            "wbc.max_normal_force",
+            w.max_normal_force,
+            w.max_normal_force > 0.0,
+            "> 0",
+        )?;
         for (n, v) in [
             ("wbc.com_weight", w.com_weight),
             ("wbc.swing_weight", w.swing_weight),
@@ -430,17 +555,43 @@ impl ControllerConfig {
         ] {
             check(n, v, v >= 0.0, ">= 0")?;
         }
-        check("wbc.fallback_blend_time", w.fallback_blend_time, w.fallback_blend_time > 0.0, "> 0")?;
+        check(
+            "wbc.fallback_blend_time",
+            w.fallback_blend_time,
+            w.fallback_blend_time > 0.0,
+            "> 0",
+        )?;
         if w.solver_max_iterations == 0 {
-            return Err(ConfigError::Invalid("wbc.solver_max_iterations must be > 0 (got 0)".to_string()));
+            return Err(ConfigError::Invalid(
+                "wbc.solver_max_iterations must be > 0 (got 0)".to_string(),
+            ));
         }
         let p = &self.posture;
-        check("posture.com_height", p.com_height, p.com_height >= 0.35 && p.com_height <= 0.62, "in [0.35, 0.62] m")?;
-        check("posture.com_x_in_sole", p.com_x_in_sole, p.com_x_in_sole.abs() < 0.05, "in (-0.05, 0.05) m")?;
-        for (n, v) in [("posture.shoulder_pitch", p.shoulder_pitch), ("posture.shoulder_roll", p.shoulder_roll), ("posture.elbow", p.elbow)] {
+        check(
+            "posture.com_height",
+            p.com_height,
+            p.com_height >= 0.35 && p.com_height <= 0.62,
+            "in [0.35, 0.62] m",
+        )?;
+        check(
+            "posture.com_x_in_sole",
+            p.com_x_in_sole,
+            p.com_x_in_sole.abs() < 0.05,
+            "in (-0.05, 0.05) m",
+        )?;
+        for (n, v) in [
+            ("posture.shoulder_pitch", p.shoulder_pitch),
+            ("posture.shoulder_roll", p.shoulder_roll),
+            ("posture.elbow", p.elbow),
+        ] {
             check(n, v, v.abs() < 2.0, "in (-2, 2) rad")?;
         }
-        check("fault.min_normal_force", self.fault.min_normal_force, self.fault.min_normal_force > 0.0, "> 0")?;
+        check(
+            "fault.min_normal_force",
+            self.fault.min_normal_force,
+            self.fault.min_normal_force > 0.0,
+            "> 0",
+        )?;
         Ok(())
     }
 }
@@ -475,7 +626,16 @@ mod tests {
 
     #[test]
     fn circle_path_parses() {
-        let c = ControllerConfig::from_toml_str("[gait]\npath = { type = \"circle\", radius = 1.0, turn_left = true }\n").unwrap();
-        assert_eq!(c.gait.path, PathConfig::Circle { radius: 1.0, turn_left: true });
+        let c = ControllerConfig::from_toml_str(
+            "[gait]\npath = { type = \"circle\", radius = 1.0, turn_left = true }\n",
+        )
+        .unwrap();
+        assert_eq!(
+            c.gait.path,
+            PathConfig::Circle {
+                radius: 1.0,
+                turn_left: true
+            }
+        );
     }
 }

@@ -24,18 +24,21 @@
 use std::time::Instant;
 
 use icub_model::{
-    centroidal_momentum_bias, compute_all_terms, frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, frames,
-    state, Data, FrameId, Model, ReferenceFrame,
+    centroidal_momentum_bias, compute_all_terms, frame_jacobian, frame_jdot_v, frame_pose,
+    frame_velocity, frames, state, Data, FrameId, Model, ReferenceFrame,
 };
 use lcm_types::walking::{ControllerTelemetry, Footstep as FootstepMsg, RobotState};
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6};
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6,
+};
 use walking_control::{
-    DcmController, DcmControllerInputs, DcmControllerParameters, WbcParameters, WbcStatus, WholeBodyQp,
-    ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT,
+    DcmController, DcmControllerInputs, DcmControllerParameters, WbcParameters, WbcStatus,
+    WholeBodyQp, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT,
 };
 use walking_trajectory::{
-    dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase, InitialState, PathShape,
-    StepAdaptationParameters, SwingParameters, TurnDirection, WalkingPlanner, WalkingPlannerParameters,
+    dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase,
+    InitialState, PathShape, StepAdaptationParameters, SwingParameters, TurnDirection,
+    WalkingPlanner, WalkingPlannerParameters,
 };
 
 use crate::config::{ControllerConfig, PathConfig};
@@ -131,7 +134,11 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
         double_support_ratio: share / (1.0 - share),
         initial_transfer_duration: g.initial_transfer_duration,
         final_transfer_duration: g.final_transfer_duration,
-        zmp: ZmpOffsets { heel_x: g.zmp_heel_x, toe_x: g.zmp_toe_x, inward_y: 0.0 },
+        zmp: ZmpOffsets {
+            heel_x: g.zmp_heel_x,
+            toe_x: g.zmp_toe_x,
+            inward_y: 0.0,
+        },
         adaptation_enabled: a.enabled,
         push_threshold: a.push_threshold,
         // the planner's timer adds one period per cycle above the threshold
@@ -142,7 +149,10 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
             number_of_steps: g.num_steps,
             ..FootstepPlannerParameters::default()
         },
-        swing: SwingParameters { step_height: g.step_height, ..SwingParameters::default() },
+        swing: SwingParameters {
+            step_height: g.step_height,
+            ..SwingParameters::default()
+        },
         adaptation: StepAdaptationParameters {
             weight_footstep: a.weight_footstep,
             weight_dcm_offset: a.weight_dcm_offset,
@@ -150,8 +160,18 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
             timing_tolerance: a.timing_tolerance,
             min_remaining_time: a.min_remaining_time,
             // (front, back, left, right)
-            region_left_landing: [a.region_front, a.region_back, a.region_outward, a.region_inward],
-            region_right_landing: [a.region_front, a.region_back, a.region_inward, a.region_outward],
+            region_left_landing: [
+                a.region_front,
+                a.region_back,
+                a.region_outward,
+                a.region_inward,
+            ],
+            region_right_landing: [
+                a.region_front,
+                a.region_back,
+                a.region_inward,
+                a.region_outward,
+            ],
             ..defaults.adaptation
         },
     }
@@ -201,7 +221,12 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 fn check_finite(tick: i64, field: &'static str, x: &[f64]) -> Result<(), ControllerError> {
     match x.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(ControllerError::NonFiniteState { tick, field, index, value: x[index] }),
+        Some(index) => Err(ControllerError::NonFiniteState {
+            tick,
+            field,
+            index,
+            value: x[index],
+        }),
         None => Ok(()),
     }
 }
@@ -213,7 +238,9 @@ impl WalkingController {
         let model = Model::icub_walking(config.urdf.as_deref())?;
         let n = model.n_joints();
         let frame = |name: &str| {
-            model.frame_id(name).ok_or_else(|| ControllerError::Posture(format!("frame '{name}' missing in the model")))
+            model.frame_id(name).ok_or_else(|| {
+                ControllerError::Posture(format!("frame '{name}' missing in the model"))
+            })
         };
         let id_sole = [frame(frames::L_SOLE)?, frame(frames::R_SOLE)?];
         let id_base = frame(frames::ROOT_LINK)?;
@@ -228,7 +255,11 @@ impl WalkingController {
         let b = (z_lip / GRAVITY).sqrt();
         let planner = WalkingPlanner::initialise(planner_parameters(config, z_lip))?;
         let g = &config.gains;
-        let dcm = DcmController::initialise(DcmControllerParameters { com_height: z_lip, gravity: GRAVITY, k_dcm: g.k_dcm })?;
+        let dcm = DcmController::initialise(DcmControllerParameters {
+            com_height: z_lip,
+            gravity: GRAVITY,
+            k_dcm: g.k_dcm,
+        })?;
         let zmp = ZmpComController::initialise(ZmpComControllerParameters {
             com_height: z_lip,
             gravity: GRAVITY,
@@ -243,7 +274,11 @@ impl WalkingController {
             PathConfig::Straight => PathShape::Straight,
             PathConfig::Circle { radius, turn_left } => PathShape::Circular {
                 radius,
-                direction: if turn_left { TurnDirection::Left } else { TurnDirection::Right },
+                direction: if turn_left {
+                    TurnDirection::Left
+                } else {
+                    TurnDirection::Right
+                },
             },
         };
         let nv = model.nv();
@@ -273,7 +308,12 @@ impl WalkingController {
             mode: Mode::Uninitialised,
             path,
             fault_count: 0,
-            info: TickInfo { tick: -1, wbc_status: WbcStatus::NotRun, phase: GaitPhase::Idle, tick_time: 0.0 },
+            info: TickInfo {
+                tick: -1,
+                wbc_status: WbcStatus::NotRun,
+                phase: GaitPhase::Idle,
+                tick_time: 0.0,
+            },
             p_W_com: Vector3::zeros(),
             p_W_dcm: Vector2::zeros(),
             p_W_zmp: Vector2::zeros(),
@@ -358,8 +398,15 @@ impl WalkingController {
 
     fn validate_state(&self, s: &RobotState) -> Result<(), ControllerError> {
         let t = s.tick;
-        if s.joint_positions.len() != self.n || s.joint_velocities.len() != self.n || s.num_joints as usize != self.n {
-            return Err(ControllerError::WrongJointCount { tick: t, got: s.joint_positions.len(), expected: self.n });
+        if s.joint_positions.len() != self.n
+            || s.joint_velocities.len() != self.n
+            || s.num_joints as usize != self.n
+        {
+            return Err(ControllerError::WrongJointCount {
+                tick: t,
+                got: s.joint_positions.len(),
+                expected: self.n,
+            });
         }
         check_finite(t, "sim_time", &[s.sim_time])?;
         check_finite(t, "base_position", &s.base_position)?;
@@ -403,16 +450,33 @@ impl WalkingController {
             let p = c.translation.vector + c.rotation * Vector3::new(0.0, 0.0, SOLE_TO_CONTACT);
             // keep the yaw only (flat ground)
             let yaw = c.rotation.euler_angles().2;
-            Isometry3::from_parts(p.into(), UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw))
+            Isometry3::from_parts(
+                p.into(),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
+            )
         };
         let out = self.planner.output();
-        let p_W_com = if self.mode == Mode::Uninitialised { self.p_W_com } else { out.p_W_com };
-        InitialState { world_T_left_sole: iso(LEFT), world_T_right_sole: iso(RIGHT), p_W_com }
+        let p_W_com = if self.mode == Mode::Uninitialised {
+            self.p_W_com
+        } else {
+            out.p_W_com
+        };
+        InitialState {
+            world_T_left_sole: iso(LEFT),
+            world_T_right_sole: iso(RIGHT),
+            p_W_com,
+        }
     }
 
     fn run(&mut self, s: &RobotState) -> Result<(), ControllerError> {
         let model = &self.model;
-        state::q_from_lcm(model, &s.base_position, &s.base_orientation, &s.joint_positions, &mut self.q)?;
+        state::q_from_lcm(
+            model,
+            &s.base_position,
+            &s.base_orientation,
+            &s.joint_positions,
+            &mut self.q,
+        )?;
         state::nu_from_lcm(
             model,
             &s.base_orientation,
@@ -426,7 +490,10 @@ impl WalkingController {
         let mass = model.total_mass();
         let p_com = icub_model::com(model, &mut self.data)?;
         let v_com = icub_model::com_velocity(model, &mut self.data)?;
-        let com_bias: Vector3<f64> = centroidal_momentum_bias(model, &mut self.data)?.fixed_rows::<3>(0).into_owned() / mass;
+        let com_bias: Vector3<f64> = centroidal_momentum_bias(model, &mut self.data)?
+            .fixed_rows::<3>(0)
+            .into_owned()
+            / mass;
         let p_dcm = p_com.xy() + self.b * v_com.xy();
         self.p_W_com = p_com;
         self.p_W_dcm = p_dcm;
@@ -478,7 +545,11 @@ impl WalkingController {
         let out = *self.planner.output();
 
         // Simplified-model layer.
-        self.dcm.set_inputs(&DcmControllerInputs { dcm: p_dcm, dcm_desired: out.p_W_dcm, dcm_velocity_desired: out.v_W_dcm })?;
+        self.dcm.set_inputs(&DcmControllerInputs {
+            dcm: p_dcm,
+            dcm_desired: out.p_W_dcm,
+            dcm_velocity_desired: out.v_W_dcm,
+        })?;
         self.dcm.advance()?;
         let zmp_d = self.dcm.desired_zmp();
         self.zmp.set_inputs(&ZmpComControllerInputs {
@@ -498,9 +569,18 @@ impl WalkingController {
         inputs.bias_forces.copy_from(self.data.nonlinear_effects());
         inputs.generalized_velocity.copy_from(&self.nu);
         inputs.joint_positions.copy_from(&self.q.rows(7, self.n));
-        inputs.joint_positions_desired.copy_from_slice(&self.posture);
+        inputs
+            .joint_positions_desired
+            .copy_from_slice(&self.posture);
         for (k, reference) in [(LEFT, &out.left), (RIGHT, &out.right)] {
-            fill_foot(model, &self.data, self.id_sole[k], &mut self.j6, &mut inputs.feet[k], reference)?;
+            fill_foot(
+                model,
+                &self.data,
+                self.id_sole[k],
+                &mut self.j6,
+                &mut inputs.feet[k],
+                reference,
+            )?;
         }
         let c = &mut inputs.com;
         c.jacobian.copy_from(self.data.com_jacobian());
@@ -509,15 +589,31 @@ impl WalkingController {
         c.position_desired = Vector3::new(out.p_W_com.x, out.p_W_com.y, com_z_ref);
         c.velocity_desired = Vector3::new(out.v_W_com.x, out.v_W_com.y, 0.0);
         c.acceleration_desired = Vector3::new(a_xy.x, a_xy.y, 0.0);
-        frame_jacobian(model, &self.data, self.id_base, ReferenceFrame::LocalWorldAligned, &mut self.j6)?;
+        frame_jacobian(
+            model,
+            &self.data,
+            self.id_base,
+            ReferenceFrame::LocalWorldAligned,
+            &mut self.j6,
+        )?;
         let o = &mut inputs.torso;
         o.jacobian.copy_from(&self.j6.rows(3, 3));
-        o.bias_acceleration = frame_jdot_v(model, &self.data, self.id_base, ReferenceFrame::LocalWorldAligned)?.fixed_rows::<3>(3).into_owned();
+        o.bias_acceleration = frame_jdot_v(
+            model,
+            &self.data,
+            self.id_base,
+            ReferenceFrame::LocalWorldAligned,
+        )?
+        .fixed_rows::<3>(3)
+        .into_owned();
         o.rotation = frame_pose(model, &self.data, self.id_base)?.rotation;
         let yaw = mean_yaw(&out.left, &out.right);
-        o.rotation_desired = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * self.world_R_base0;
-        o.angular_velocity_desired = Vector3::new(0.0, 0.0, 0.5 * (out.left.omega_W.z + out.right.omega_W.z));
-        o.angular_acceleration_desired = Vector3::new(0.0, 0.0, 0.5 * (out.left.alpha_W.z + out.right.alpha_W.z));
+        o.rotation_desired =
+            Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * self.world_R_base0;
+        o.angular_velocity_desired =
+            Vector3::new(0.0, 0.0, 0.5 * (out.left.omega_W.z + out.right.omega_W.z));
+        o.angular_acceleration_desired =
+            Vector3::new(0.0, 0.0, 0.5 * (out.left.alpha_W.z + out.right.alpha_W.z));
         let qp_start = Instant::now();
         self.wbc.advance()?;
         let qp_time = qp_start.elapsed().as_secs_f64();
@@ -561,11 +657,16 @@ impl WalkingController {
             self.fault_count += 1;
             tm.fault.clear();
             use std::fmt::Write;
-            let _ = write!(tm.fault, "whole-body QP fallback at tick {}: {:?}", s.tick, wbc_fault);
+            let _ = write!(
+                tm.fault,
+                "whole-body QP fallback at tick {}: {:?}",
+                s.tick, wbc_fault
+            );
         } else if out.solver_fault {
             self.fault_count += 1;
             tm.fault.clear();
-            tm.fault.push_str("step adaptation QP failed; plan in force kept");
+            tm.fault
+                .push_str("step adaptation QP failed; plan in force kept");
         } else if !tm.fault.is_empty() {
             tm.fault.clear();
         }
@@ -614,7 +715,11 @@ fn fill_foot(
     foot.bias_acceleration = Vector6::new(a_lin.x, a_lin.y, a_lin.z, alpha.x, alpha.y, alpha.z);
     foot.position = pose.translation.vector + r;
     foot.rotation = rr;
-    foot.contact_weight = if reference.in_contact { reference.contact_weight.clamp(0.0, 1.0) } else { 0.0 };
+    foot.contact_weight = if reference.in_contact {
+        reference.contact_weight.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let rd = reference.world_T_sole.rotation.to_rotation_matrix();
     let r_d = rd * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
     foot.position_desired = reference.world_T_sole.translation.vector + r_d;
@@ -623,7 +728,13 @@ fn fill_foot(
     let v_d = reference.v_W + wd.cross(&r_d);
     let a_d = reference.a_W + reference.alpha_W.cross(&r_d) + wd.cross(&wd.cross(&r_d));
     foot.velocity_desired = Vector6::new(v_d.x, v_d.y, v_d.z, wd.x, wd.y, wd.z);
-    foot.acceleration_desired =
-        Vector6::new(a_d.x, a_d.y, a_d.z, reference.alpha_W.x, reference.alpha_W.y, reference.alpha_W.z);
+    foot.acceleration_desired = Vector6::new(
+        a_d.x,
+        a_d.y,
+        a_d.z,
+        reference.alpha_W.x,
+        reference.alpha_W.y,
+        reference.alpha_W.z,
+    );
     Ok(())
 }

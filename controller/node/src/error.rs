@@ -21,12 +21,25 @@ pub enum ControllerError {
     Posture(String),
     /// The state has the wrong number of joints.
     #[error("robot state of tick {tick} has {got} joints, expected {expected}")]
-    WrongJointCount { tick: i64, got: usize, expected: usize },
+    WrongJointCount {
+        tick: i64,
+        got: usize,
+        expected: usize,
+    },
     /// A state field is NaN or infinite: no torques are computed from it.
-    #[error("robot state of tick {tick}: {field}[{index}] = {value} is not finite; state rejected")]
-    NonFiniteState { tick: i64, field: &'static str, index: usize, value: f64 },
+    #[error(
+        "robot state of tick {tick}: {field}[{index}] = {value} is not finite; state rejected"
+    )]
+    NonFiniteState {
+        tick: i64,
+        field: &'static str,
+        index: usize,
+        value: f64,
+    },
     /// The state's tick does not follow the last accepted one.
-    #[error("robot state of tick {tick} is out of sequence (last accepted tick {last}); state rejected")]
+    #[error(
+        "robot state of tick {tick} is out of sequence (last accepted tick {last}); state rejected"
+    )]
     OutOfSequence { tick: i64, last: i64 },
 }
 
@@ -34,12 +47,19 @@ pub enum ControllerError {
 #[derive(Debug, Error)]
 pub enum NodeError {
     #[error("LCM on '{url}': {source}")]
-    Lcm { url: String, source: lcm_transport::LcmError },
+    Lcm {
+        url: String,
+        source: lcm_transport::LcmError,
+    },
     #[error(
         "no robot state on channel '{channel}' of {url} within {waited:?}: start the simulator node \
          (`icub-dynamics --url '{url}'`, same prefix) on that URL"
     )]
-    SimulatorTimeout { url: String, channel: String, waited: Duration },
+    SimulatorTimeout {
+        url: String,
+        channel: String,
+        waited: Duration,
+    },
     #[error("posture has {got} joints, expected {expected}")]
     PostureSize { got: usize, expected: usize },
     #[error(transparent)]

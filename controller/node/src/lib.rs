@@ -18,7 +18,10 @@ pub mod error;
 pub mod lockstep;
 pub mod posture;
 
-pub use config::{AdaptationConfig, ConfigError, ControllerConfig, GainsConfig, GaitConfig, LcmConfig, PathConfig, WbcConfig};
+pub use config::{
+    AdaptationConfig, ConfigError, ControllerConfig, GainsConfig, GaitConfig, LcmConfig,
+    PathConfig, WbcConfig,
+};
 pub use controller::{TickInfo, WalkingController};
 pub use error::{ControllerError, NodeError};
 pub use lockstep::{LockstepSession, TickReport};

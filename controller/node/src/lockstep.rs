@@ -65,12 +65,17 @@ impl LockstepSession {
     /// Opens the LCM URL and subscribes; the error names the URL.
     pub fn connect(lcm: &LcmConfig) -> Result<Self, NodeError> {
         let url = lcm.url.clone();
-        let err = |source: LcmError| NodeError::Lcm { url: lcm.url.clone(), source };
+        let err = |source: LcmError| NodeError::Lcm {
+            url: lcm.url.clone(),
+            source,
+        };
         let l = Lcm::new(&lcm.url).map_err(err)?;
         let p = &lcm.prefix;
         let ch_state = channels::channel(p, channels::ROBOT_STATE);
         let states = l.subscribe_latest::<RobotState>(&ch_state).map_err(err)?;
-        let status_rx = l.subscribe_latest::<SimStatus>(&channels::channel(p, channels::SIM_STATUS)).map_err(err)?;
+        let status_rx = l
+            .subscribe_latest::<SimStatus>(&channels::channel(p, channels::SIM_STATUS))
+            .map_err(err)?;
         Ok(Self {
             lcm: l,
             url,
@@ -92,7 +97,10 @@ impl LockstepSession {
     }
 
     fn lcm_err(&self, source: LcmError) -> NodeError {
-        NodeError::Lcm { url: self.url.clone(), source }
+        NodeError::Lcm {
+            url: self.url.clone(),
+            source,
+        }
     }
 
     fn poll(&mut self, wait: Duration) -> Result<(), NodeError> {
@@ -105,7 +113,11 @@ impl LockstepSession {
     }
 
     fn timeout_error(&self, waited: Duration) -> NodeError {
-        NodeError::SimulatorTimeout { url: self.url.clone(), channel: self.ch_state.clone(), waited }
+        NodeError::SimulatorTimeout {
+            url: self.url.clone(),
+            channel: self.ch_state.clone(),
+            waited,
+        }
     }
 
     /// Sends SIM_CONTROL RESET with the posture (23 joints [rad]), waits (≤ timeout) for the
@@ -114,7 +126,10 @@ impl LockstepSession {
     /// interval when it was already at tick 0).
     pub fn reset_simulator(&mut self, posture: &[f64], timeout: Duration) -> Result<(), NodeError> {
         if posture.len() != icub_model::WALKING_JOINTS.len() {
-            return Err(NodeError::PostureSize { got: posture.len(), expected: icub_model::WALKING_JOINTS.len() });
+            return Err(NodeError::PostureSize {
+                got: posture.len(),
+                expected: icub_model::WALKING_JOINTS.len(),
+            });
         }
         let msg = SimControl {
             command: SimControl::RESET,
@@ -127,7 +142,9 @@ impl LockstepSession {
         loop {
             // RESET is idempotent: re-send it if the simulator started after us.
             if last_send.map_or(true, |t| t.elapsed() > Duration::from_millis(700)) {
-                self.lcm.publish(&self.ch_control, &msg).map_err(|e| self.lcm_err(e))?;
+                self.lcm
+                    .publish(&self.ch_control, &msg)
+                    .map_err(|e| self.lcm_err(e))?;
                 last_send = Some(Instant::now());
             }
             let waited = start.elapsed();
@@ -138,7 +155,10 @@ impl LockstepSession {
             if let Some(Ok(())) = self.states.take_into(&mut self.state) {
                 let s = &self.state;
                 let at_posture = s.joint_positions.len() == posture.len()
-                    && s.joint_positions.iter().zip(posture).all(|(a, b)| (a - b).abs() < 1e-6)
+                    && s.joint_positions
+                        .iter()
+                        .zip(posture)
+                        .all(|(a, b)| (a - b).abs() < 1e-6)
                     && s.joint_velocities.iter().all(|v| v.abs() < 1e-9);
                 if s.tick == 0 && at_posture {
                     self.pending = true;
@@ -153,7 +173,11 @@ impl LockstepSession {
     /// Waits (≤ timeout) for the next robot state, runs one controller tick, publishes the torque
     /// command answering it and the telemetry. A timeout returns [`NodeError::SimulatorTimeout`]
     /// (its message says which node to start on which URL). Never hangs.
-    pub fn step(&mut self, controller: &mut WalkingController, timeout: Duration) -> Result<TickReport, NodeError> {
+    pub fn step(
+        &mut self,
+        controller: &mut WalkingController,
+        timeout: Duration,
+    ) -> Result<TickReport, NodeError> {
         let start = Instant::now();
         loop {
             if !self.pending {
@@ -186,10 +210,14 @@ impl LockstepSession {
                 c.num_joints = controller.torques().len() as i32;
                 c.torques.clear();
                 c.torques.extend_from_slice(controller.torques());
-                self.lcm.publish(&self.ch_command, &self.command).map_err(|e| self.lcm_err(e))?;
+                self.lcm
+                    .publish(&self.ch_command, &self.command)
+                    .map_err(|e| self.lcm_err(e))?;
                 self.last_answered = Some(tick);
             }
-            self.lcm.publish(&self.ch_telemetry, controller.telemetry()).map_err(|e| self.lcm_err(e))?;
+            self.lcm
+                .publish(&self.ch_telemetry, controller.telemetry())
+                .map_err(|e| self.lcm_err(e))?;
             return Ok(TickReport {
                 tick,
                 sim_time: self.state.sim_time,
@@ -208,13 +236,20 @@ impl LockstepSession {
 
     /// Publishes a disturbance for the simulator (world-frame wrench on a link).
     pub fn send_disturbance(&self, d: &Disturbance) -> Result<(), NodeError> {
-        self.lcm.publish(&self.ch_disturbance, d).map_err(|e| self.lcm_err(e))
+        self.lcm
+            .publish(&self.ch_disturbance, d)
+            .map_err(|e| self.lcm_err(e))
     }
 
     /// Sends SIM_CONTROL SHUTDOWN (the simulator node exits).
     pub fn shutdown_simulator(&self) -> Result<(), NodeError> {
-        let msg = SimControl { command: SimControl::SHUTDOWN, ..SimControl::default() };
-        self.lcm.publish(&self.ch_control, &msg).map_err(|e| self.lcm_err(e))
+        let msg = SimControl {
+            command: SimControl::SHUTDOWN,
+            ..SimControl::default()
+        };
+        self.lcm
+            .publish(&self.ch_control, &msg)
+            .map_err(|e| self.lcm_err(e))
     }
 
     /// The URL in use.

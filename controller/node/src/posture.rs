@@ -21,11 +21,16 @@ use crate::error::ControllerError;
 pub const SOLE_TO_CONTACT: f64 = 0.0105;
 
 fn joint(model: &Model, name: &str) -> Result<usize, ControllerError> {
-    model.joint_index(name).ok_or_else(|| ControllerError::Posture(format!("joint '{name}' missing in the model")))
+    model
+        .joint_index(name)
+        .ok_or_else(|| ControllerError::Posture(format!("joint '{name}' missing in the model")))
 }
 
 /// Solves the crouched posture; returns the 23 joint positions [rad] (model joint order).
-pub fn solve_crouched_posture(model: &Model, cfg: &PostureConfig) -> Result<Vec<f64>, ControllerError> {
+pub fn solve_crouched_posture(
+    model: &Model,
+    cfg: &PostureConfig,
+) -> Result<Vec<f64>, ControllerError> {
     let mut data = icub_model::Data::new(model);
     let n = model.n_joints();
     let mut s = vec![0.0; n];
@@ -35,15 +40,26 @@ pub fn solve_crouched_posture(model: &Model, cfg: &PostureConfig) -> Result<Vec<
         s[joint(model, &format!("{side}_elbow"))?] = cfg.elbow;
     }
     let idx = [
-        [joint(model, "l_hip_pitch")?, joint(model, "l_knee")?, joint(model, "l_ankle_pitch")?],
-        [joint(model, "r_hip_pitch")?, joint(model, "r_knee")?, joint(model, "r_ankle_pitch")?],
+        [
+            joint(model, "l_hip_pitch")?,
+            joint(model, "l_knee")?,
+            joint(model, "l_ankle_pitch")?,
+        ],
+        [
+            joint(model, "r_hip_pitch")?,
+            joint(model, "r_knee")?,
+            joint(model, "r_ankle_pitch")?,
+        ],
     ];
     let sole = model
         .frame_id(frames::L_SOLE)
         .ok_or_else(|| ControllerError::Posture("frame l_sole missing in the model".to_string()))?;
     let mut q = model.neutral_configuration();
     let r0 = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
-    let mut residual = |x: &Vector3<f64>, s: &mut Vec<f64>, q: &mut DVector<f64>| -> Result<Vector3<f64>, ControllerError> {
+    let mut residual = |x: &Vector3<f64>,
+                        s: &mut Vec<f64>,
+                        q: &mut DVector<f64>|
+     -> Result<Vector3<f64>, ControllerError> {
         for leg in idx {
             for k in 0..3 {
                 s[leg[k]] = x[k];
@@ -55,7 +71,11 @@ pub fn solve_crouched_posture(model: &Model, cfg: &PostureConfig) -> Result<Vec<
         let c = com(model, &mut data)?;
         let c_sole = base_T_sole.rotation.inverse() * (c - base_T_sole.translation.vector);
         let e_rot = (r0.inverse() * base_T_sole.rotation).scaled_axis();
-        Ok(Vector3::new(e_rot.y, c_sole.x - cfg.com_x_in_sole, c_sole.z + SOLE_TO_CONTACT - cfg.com_height))
+        Ok(Vector3::new(
+            e_rot.y,
+            c_sole.x - cfg.com_x_in_sole,
+            c_sole.z + SOLE_TO_CONTACT - cfg.com_height,
+        ))
     };
     let mut x = Vector3::new(0.4, -0.8, -0.4);
     for _ in 0..30 {
@@ -85,10 +105,9 @@ pub fn solve_crouched_posture(model: &Model, cfg: &PostureConfig) -> Result<Vec<
             let d = (residual(&xp, &mut s, &mut q)? - residual(&xm, &mut s, &mut q)?) / (2.0 * h);
             jac.set_column(k, &d);
         }
-        let dx = jac
-            .lu()
-            .solve(&(-r))
-            .ok_or_else(|| ControllerError::Posture("singular IK Jacobian (straight knees?)".to_string()))?;
+        let dx = jac.lu().solve(&(-r)).ok_or_else(|| {
+            ControllerError::Posture("singular IK Jacobian (straight knees?)".to_string())
+        })?;
         x += dx.map(|v| v.clamp(-0.2, 0.2));
     }
     Err(ControllerError::Posture(format!(

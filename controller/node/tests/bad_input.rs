@@ -20,8 +20,22 @@ fn nan_and_out_of_sequence_states_are_rejected() {
     let mut bad = cl.msg.clone();
     bad.joint_velocities[14] = f64::NAN;
     let e = cl.ctrl.tick(&bad).unwrap_err();
-    assert!(matches!(e, ControllerError::NonFiniteState { field: "joint_velocities", index: 14, .. }), "{e}");
-    assert_eq!(cl.ctrl.torques(), before.as_slice(), "no torques computed from a NaN state");
+    assert!(
+        matches!(
+            e,
+            ControllerError::NonFiniteState {
+                field: "joint_velocities",
+                index: 14,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(
+        cl.ctrl.torques(),
+        before.as_slice(),
+        "no torques computed from a NaN state"
+    );
     assert_eq!(cl.ctrl.telemetry().fault_count, faults + 1);
     assert!(cl.ctrl.telemetry().fault.contains("joint_velocities[14]"));
     // NaN wrench
@@ -35,13 +49,19 @@ fn nan_and_out_of_sequence_states_are_rejected() {
     assert!(matches!(e, ControllerError::OutOfSequence { .. }), "{e}");
     let mut old = cl.msg.clone();
     old.tick -= 10;
-    assert!(matches!(cl.ctrl.tick(&old).unwrap_err(), ControllerError::OutOfSequence { .. }));
+    assert!(matches!(
+        cl.ctrl.tick(&old).unwrap_err(),
+        ControllerError::OutOfSequence { .. }
+    ));
     assert!(cl.ctrl.torques().iter().all(|t| t.is_finite()));
     // wrong size
     let mut short = cl.msg.clone();
     short.tick += 1;
     short.joint_positions.pop();
-    assert!(matches!(cl.ctrl.tick(&short).unwrap_err(), ControllerError::WrongJointCount { .. }));
+    assert!(matches!(
+        cl.ctrl.tick(&short).unwrap_err(),
+        ControllerError::WrongJointCount { .. }
+    ));
     // bad quaternion
     let mut q = cl.msg.clone();
     q.tick += 1;
@@ -58,9 +78,21 @@ fn qp_failure_falls_back_to_finite_damped_torques() {
     let mut cl = ClosedLoop::new(&cfg);
     state_msg(cl.sim.state(), &mut cl.msg);
     cl.ctrl.tick(&cl.msg).unwrap();
-    assert_eq!(cl.ctrl.info().wbc_status, walking_control::WbcStatus::Fallback);
-    assert!(cl.ctrl.telemetry().fault.contains("fallback"), "{}", cl.ctrl.telemetry().fault);
-    let limits: Vec<f64> = icub_model::Model::icub_walking(None).unwrap().joint_limits().iter().map(|l| l.effort).collect();
+    assert_eq!(
+        cl.ctrl.info().wbc_status,
+        walking_control::WbcStatus::Fallback
+    );
+    assert!(
+        cl.ctrl.telemetry().fault.contains("fallback"),
+        "{}",
+        cl.ctrl.telemetry().fault
+    );
+    let limits: Vec<f64> = icub_model::Model::icub_walking(None)
+        .unwrap()
+        .joint_limits()
+        .iter()
+        .map(|l| l.effort)
+        .collect();
     for _ in 0..300 {
         cl.sim.step(cl.ctrl.torques()).unwrap();
         state_msg(cl.sim.state(), &mut cl.msg);

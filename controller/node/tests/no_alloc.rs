@@ -21,7 +21,11 @@ unsafe impl GlobalAlloc for Counting {
             COUNT.fetch_add(1, Ordering::Relaxed);
             if TRACE.load(Ordering::Relaxed) {
                 ON.store(false, Ordering::Relaxed);
-                eprintln!("ALLOC {} bytes at {}", l.size(), std::backtrace::Backtrace::force_capture());
+                eprintln!(
+                    "ALLOC {} bytes at {}",
+                    l.size(),
+                    std::backtrace::Backtrace::force_capture()
+                );
                 ON.store(true, Ordering::Relaxed);
             }
         }
@@ -44,7 +48,9 @@ static A: Counting = Counting;
 #[test]
 fn tick_does_not_allocate() {
     // ALLOC_TRACE=k: print the backtraces of the allocations of tick k
-    let trace_tick: Option<usize> = std::env::var("ALLOC_TRACE").ok().and_then(|v| v.parse().ok());
+    let trace_tick: Option<usize> = std::env::var("ALLOC_TRACE")
+        .ok()
+        .and_then(|v| v.parse().ok());
     let mut cl = ClosedLoop::new(&ControllerConfig::default());
     cl.ctrl.set_walk(true);
     let mut per_phase = Vec::new();
@@ -68,10 +74,17 @@ fn tick_does_not_allocate() {
     if let Some(p) = per_phase.iter().find(|p| p.1 == max) {
         eprintln!("first tick with {max} allocations: {p:?}");
     }
-    eprintln!("{} of 4997 ticks allocated, at most {max} allocations in one tick", per_phase.len());
+    eprintln!(
+        "{} of 4997 ticks allocated, at most {max} allocations in one tick",
+        per_phase.len()
+    );
     // Known and not ours: clarabel 0.11 allocates its timer map (clarabel::timers, a HashMap
     // entry, 404 bytes) once per solve: WholeBodyQp::advance (one solve, two with lazy torque
     // limits) and the step adaptation QP in single support. Checked with ALLOC_TRACE on the worst
     // tick: every allocation is in clarabel's start_subtimer. Nothing else in the tick allocates.
-    assert!(max <= 3, "ticks that allocated (tick, allocations, phase): {:?}", &per_phase[..per_phase.len().min(20)]);
+    assert!(
+        max <= 3,
+        "ticks that allocated (tick, allocations, phase): {:?}",
+        &per_phase[..per_phase.len().min(20)]
+    );
 }

@@ -7,11 +7,16 @@ use std::time::{Duration, Instant};
 
 use icub_dynamics::node::{Node, NodeConfig};
 use lcm_transport::udpm_url;
-use walking_controller::{ControllerConfig, LcmConfig, LockstepSession, NodeError, WalkingController};
+use walking_controller::{
+    ControllerConfig, LcmConfig, LockstepSession, NodeError, WalkingController,
+};
 
 fn start_sim(port: u16) -> JoinHandle<()> {
     let h = std::thread::spawn(move || {
-        let cfg = NodeConfig { url: udpm_url(port), ..NodeConfig::default() };
+        let cfg = NodeConfig {
+            url: udpm_url(port),
+            ..NodeConfig::default()
+        };
         let mut node = Node::new(cfg).unwrap();
         node.run().unwrap();
     });
@@ -23,10 +28,19 @@ fn start_sim(port: u16) -> JoinHandle<()> {
 fn lockstep_session_stands_one_second() {
     let port = 7700;
     let sim = start_sim(port);
-    let lcm = LcmConfig { url: udpm_url(port), prefix: String::new() };
-    let mut ctrl = WalkingController::new(&ControllerConfig { lcm: lcm.clone(), ..ControllerConfig::default() }).unwrap();
+    let lcm = LcmConfig {
+        url: udpm_url(port),
+        prefix: String::new(),
+    };
+    let mut ctrl = WalkingController::new(&ControllerConfig {
+        lcm: lcm.clone(),
+        ..ControllerConfig::default()
+    })
+    .unwrap();
     let mut session = LockstepSession::connect(&lcm).unwrap();
-    session.reset_simulator(ctrl.initial_posture(), Duration::from_secs(5)).unwrap();
+    session
+        .reset_simulator(ctrl.initial_posture(), Duration::from_secs(5))
+        .unwrap();
     let t0 = Instant::now();
     let mut last = -1;
     for k in 0..1000 {
@@ -45,7 +59,11 @@ fn lockstep_session_stands_one_second() {
     assert_eq!(status.rejected_commands, 0);
     assert_eq!(status.wrong_tick_commands, 0);
     let com = ctrl.com_measured();
-    assert!((com.z - ctrl.lip_height()).abs() < 0.01, "CoM height {}", com.z);
+    assert!(
+        (com.z - ctrl.lip_height()).abs() < 0.01,
+        "CoM height {}",
+        com.z
+    );
     session.shutdown_simulator().unwrap();
     sim.join().unwrap();
 }
@@ -55,7 +73,13 @@ fn binary_runs_against_the_simulator() {
     let port = 7701;
     let sim = start_sim(port);
     let out = Command::new(env!("CARGO_BIN_EXE_walking-controller"))
-        .args(["--url", &udpm_url(port), "--duration", "0.5", "--shutdown-sim"])
+        .args([
+            "--url",
+            &udpm_url(port),
+            "--duration",
+            "0.5",
+            "--shutdown-sim",
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
@@ -79,13 +103,21 @@ fn binary_reports_a_missing_simulator() {
 
 #[test]
 fn session_timeout_names_url_and_channel() {
-    let lcm = LcmConfig { url: udpm_url(7703), prefix: "nobody/".into() };
+    let lcm = LcmConfig {
+        url: udpm_url(7703),
+        prefix: "nobody/".into(),
+    };
     let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
     let mut session = LockstepSession::connect(&lcm).unwrap();
     let t0 = Instant::now();
-    let e = session.step(&mut ctrl, Duration::from_millis(200)).unwrap_err();
+    let e = session
+        .step(&mut ctrl, Duration::from_millis(200))
+        .unwrap_err();
     assert!(t0.elapsed() < Duration::from_secs(2));
     assert!(matches!(e, NodeError::SimulatorTimeout { .. }));
     let m = e.to_string();
-    assert!(m.contains("nobody/ROBOT_STATE") && m.contains(&lcm.url), "{m}");
+    assert!(
+        m.contains("nobody/ROBOT_STATE") && m.contains(&lcm.url),
+        "{m}"
+    );
 }

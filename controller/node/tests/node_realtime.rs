@@ -10,15 +10,24 @@ use walking_controller::{ControllerConfig, LcmConfig, LockstepSession, WalkingCo
 fn session_follows_a_realtime_simulator() {
     let port = 7704;
     let h = std::thread::spawn(move || {
-        let cfg = NodeConfig { url: udpm_url(port), mode: icub_dynamics::node::Mode::Realtime, ..NodeConfig::default() };
+        let cfg = NodeConfig {
+            url: udpm_url(port),
+            mode: icub_dynamics::node::Mode::Realtime,
+            ..NodeConfig::default()
+        };
         let mut node = Node::new(cfg).unwrap();
         node.run().unwrap();
     });
     std::thread::sleep(Duration::from_millis(300));
-    let lcm = LcmConfig { url: udpm_url(port), prefix: String::new() };
+    let lcm = LcmConfig {
+        url: udpm_url(port),
+        prefix: String::new(),
+    };
     let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
     let mut session = LockstepSession::connect(&lcm).unwrap();
-    session.reset_simulator(ctrl.initial_posture(), Duration::from_secs(5)).unwrap();
+    session
+        .reset_simulator(ctrl.initial_posture(), Duration::from_secs(5))
+        .unwrap();
     let mut answered = 0;
     let mut last = -1;
     let mut fallen = false;
@@ -33,7 +42,10 @@ fn session_follows_a_realtime_simulator() {
     // Balance is not asserted here: in real time a starved controller (2 loaded cores) answers
     // late and the simulator holds old torques; the closed-loop behaviour is tested in lockstep.
     eprintln!("real time: answered {answered} states, last tick {last}, fallen {fallen}");
-    assert!(answered > 100 && last > 300, "answered {answered}, last tick {last}");
+    assert!(
+        answered > 100 && last > 300,
+        "answered {answered}, last tick {last}"
+    );
     session.shutdown_simulator().unwrap();
     h.join().unwrap();
 }

@@ -25,15 +25,24 @@ pub struct Trial {
 fn config(path: Path) -> ControllerConfig {
     let mut cfg = ControllerConfig::default();
     // experiments only: WC_TIMING_TOLERANCE overrides adaptation.timing_tolerance
-    if let Some(v) = std::env::var("WC_TIMING_TOLERANCE").ok().and_then(|v| v.parse().ok()) {
+    if let Some(v) = std::env::var("WC_TIMING_TOLERANCE")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
         cfg.adaptation.timing_tolerance = v;
     }
-    if let Some(v) = std::env::var("WC_REGION_OUTWARD").ok().and_then(|v| v.parse().ok()) {
+    if let Some(v) = std::env::var("WC_REGION_OUTWARD")
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
         cfg.adaptation.region_outward = v;
     }
     cfg.gait.num_steps = 8;
     if path == Path::Circle {
-        cfg.gait.path = PathConfig::Circle { radius: 1.0, turn_left: true };
+        cfg.gait.path = PathConfig::Circle {
+            radius: 1.0,
+            turn_left: true,
+        };
     }
     cfg
 }
@@ -51,7 +60,10 @@ pub fn trial(path: Path, adaptation: bool, force: f64) -> Trial {
     let t_ss = g.step_duration * (1.0 - g.double_support_share);
     let k = 4.0;
     let t_push = g.initial_transfer_duration + (k - 1.0) * g.step_duration + 0.05;
-    let t_end = g.initial_transfer_duration + (g.num_steps as f64 + 1.0) * g.step_duration + g.final_transfer_duration + 1.5;
+    let t_end = g.initial_transfer_duration
+        + (g.num_steps as f64 + 1.0) * g.step_duration
+        + g.final_transfer_duration
+        + 1.5;
     let dt = cl.sim.timestep();
     let mut pushed = false;
     let mut was_walking = false;
@@ -71,7 +83,11 @@ pub fn trial(path: Path, adaptation: bool, force: f64) -> Trial {
             pushed = true;
             out.push_time = time;
             let stance = &cl.ctrl.telemetry().current_footstep;
-            assert_eq!(stance.foot, lcm_types::walking::Footstep::RIGHT, "push must fall in right-stance single support");
+            assert_eq!(
+                stance.foot,
+                lcm_types::walking::Footstep::RIGHT,
+                "push must fall in right-stance single support"
+            );
             let yaw = stance.yaw;
             // towards the swing (left) foot: heading rotated by +90°
             let f = [-force * yaw.sin(), force * yaw.cos(), 0.0];
@@ -81,9 +97,20 @@ pub fn trial(path: Path, adaptation: bool, force: f64) -> Trial {
             let tm = cl.ctrl.telemetry();
             let n = tm.next_footstep_nominal.position;
             let a = tm.next_footstep_adapted.position;
-            out.max_adapt_diff = out.max_adapt_diff.max(((n[0] - a[0]).powi(2) + (n[1] - a[1]).powi(2)).sqrt());
+            out.max_adapt_diff = out
+                .max_adapt_diff
+                .max(((n[0] - a[0]).powi(2) + (n[1] - a[1]).powi(2)).sqrt());
             if std::env::var_os("PUSH_DEBUG").is_some() && (cl.sim.state().tick % 20 == 0) {
-                eprintln!("t {time:.3} active {} nom {:?} ad {:?} dcm {:?} dcm_d {:?} T {:.3}/{:.3}", tm.adaptation_active, n, a, tm.dcm_measured, tm.dcm_desired, tm.step_duration_nominal, tm.step_duration_adapted);
+                eprintln!(
+                    "t {time:.3} active {} nom {:?} ad {:?} dcm {:?} dcm_d {:?} T {:.3}/{:.3}",
+                    tm.adaptation_active,
+                    n,
+                    a,
+                    tm.dcm_measured,
+                    tm.dcm_desired,
+                    tm.step_duration_nominal,
+                    tm.step_duration_adapted
+                );
             }
             out.adaptation_active |= tm.adaptation_active;
         }
@@ -99,7 +126,10 @@ pub fn trial(path: Path, adaptation: bool, force: f64) -> Trial {
 
 fn survived(path: Path, adaptation: bool, force: f64) -> bool {
     let t = trial(path, adaptation, force);
-    eprintln!("  {path:?} adaptation {adaptation} {force:.1} N: fallen {} finished {} adapt {:.3} m", t.fallen, t.finished, t.max_adapt_diff);
+    eprintln!(
+        "  {path:?} adaptation {adaptation} {force:.1} N: fallen {} finished {} adapt {:.3} m",
+        t.fallen, t.finished, t.max_adapt_diff
+    );
     !t.fallen && t.finished
 }
 
@@ -126,7 +156,11 @@ fn scenario4_straight_push_50n_with_adaptation() {
     assert!(!t.fallen, "fell: {}", t.fall_reason);
     assert!(t.finished, "walk did not finish");
     assert!(t.adaptation_active, "push not detected");
-    assert!(t.max_adapt_diff > 0.005, "adapted step equals the nominal one ({} m)", t.max_adapt_diff);
+    assert!(
+        t.max_adapt_diff > 0.005,
+        "adapted step equals the nominal one ({} m)",
+        t.max_adapt_diff
+    );
 }
 
 #[test]
@@ -146,7 +180,10 @@ fn push_bisection() {
         let with = bisect(path, true, 50.0, 400.0, 5.0);
         let without = bisect(path, false, 0.0, 400.0, 5.0);
         eprintln!("RESULT {path:?}: largest push survived (N over 0.1 s): with adaptation {with:.1}, without {without:.1}");
-        assert!(with > without, "{path:?}: adaptation {with} N vs none {without} N");
+        assert!(
+            with > without,
+            "{path:?}: adaptation {with} N vs none {without} N"
+        );
     }
 }
 
@@ -155,7 +192,11 @@ fn push_bisection() {
 #[test]
 #[ignore]
 fn push_probe() {
-    let forces: Vec<f64> = std::env::var("WC_PROBE_FORCES").ok().map_or(vec![0.0, 50.0, -50.0], |s| s.split(',').map(|x| x.parse().unwrap()).collect());
+    let forces: Vec<f64> = std::env::var("WC_PROBE_FORCES")
+        .ok()
+        .map_or(vec![0.0, 50.0, -50.0], |s| {
+            s.split(',').map(|x| x.parse().unwrap()).collect()
+        });
     for f in forces {
         let t = trial(Path::Straight, true, f);
         eprintln!("PROBE {f}: {t:?}");

@@ -42,25 +42,45 @@ fn scenario2_straight_walk() {
     cfg.gait.num_steps = 10;
     let speed = cfg.gait.step_length / cfg.gait.step_duration;
     assert!(speed >= 0.15 - 1e-12);
-    let dur = cfg.gait.initial_transfer_duration + (cfg.gait.num_steps + 1) as f64 * cfg.gait.step_duration + cfg.gait.final_transfer_duration + 1.0;
+    let dur = cfg.gait.initial_transfer_duration
+        + (cfg.gait.num_steps + 1) as f64 * cfg.gait.step_duration
+        + cfg.gait.final_transfer_duration
+        + 1.0;
     let (stats, slip, cl) = walk(&cfg, dur);
     eprintln!("straight: {stats:?} {slip:?}");
-    assert!(!stats.fallen, "fell at {} s: {}", stats.fall_time, stats.fall_reason);
+    assert!(
+        !stats.fallen,
+        "fell at {} s: {}",
+        stats.fall_time, stats.fall_reason
+    );
     assert!(stats.walk_finished, "walk did not finish");
     assert!(slip.contact_phases.iter().sum::<usize>() >= 10);
     assert!(slip.max_slip < 0.01, "slip {} m", slip.max_slip);
     let x = cl.sim.com()[0];
-    assert!(x > 0.9 * cfg.gait.step_length * cfg.gait.num_steps as f64, "CoM only at x = {x}");
+    assert!(
+        x > 0.9 * cfg.gait.step_length * cfg.gait.num_steps as f64,
+        "CoM only at x = {x}"
+    );
 }
 
 #[test]
 fn scenario3_circle_walk() {
     let mut cfg = ControllerConfig::default();
     cfg.gait.num_steps = 12;
-    cfg.gait.path = PathConfig::Circle { radius: 1.0, turn_left: true };
-    let dur = cfg.gait.initial_transfer_duration + (cfg.gait.num_steps + 1) as f64 * cfg.gait.step_duration + cfg.gait.final_transfer_duration + 1.0;
+    cfg.gait.path = PathConfig::Circle {
+        radius: 1.0,
+        turn_left: true,
+    };
+    let dur = cfg.gait.initial_transfer_duration
+        + (cfg.gait.num_steps + 1) as f64 * cfg.gait.step_duration
+        + cfg.gait.final_transfer_duration
+        + 1.0;
     let (stats, slip, _cl) = walk(&cfg, dur);
     eprintln!("circle: {stats:?} {slip:?}");
-    assert!(!stats.fallen, "fell at {} s: {}", stats.fall_time, stats.fall_reason);
+    assert!(
+        !stats.fallen,
+        "fell at {} s: {}",
+        stats.fall_time, stats.fall_reason
+    );
     assert!(stats.walk_finished, "walk did not finish");
 }

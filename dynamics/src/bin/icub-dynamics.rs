@@ -34,7 +34,11 @@ OPTIONS (command-line values override the config file):
 fn floats(s: &str, n: usize, what: &str) -> Result<Vec<f64>> {
     let v: Vec<f64> = s
         .split(',')
-        .map(|x| x.trim().parse::<f64>().with_context(|| format!("{what}: '{x}' is not a number")))
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .with_context(|| format!("{what}: '{x}' is not a number"))
+        })
         .collect::<Result<_>>()?;
     if v.len() != n {
         bail!("{what}: expected {n} comma-separated numbers, got '{s}'");
@@ -64,7 +68,8 @@ fn main() -> Result<()> {
     // The config file first, so that the other options override it.
     if let Some(i) = args.iter().position(|a| a == "--config") {
         let path = args.get(i + 1).context("--config needs a file")?;
-        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config file '{path}'"))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read config file '{path}'"))?;
         config = NodeConfig::from_toml(&text, path)?;
     }
     let (mut print_mjcf, mut print_config) = (false, false);
@@ -90,13 +95,20 @@ fn main() -> Result<()> {
             }
             "--timeout" => config.command_timeout = floats(value()?, 1, "--timeout")?[0],
             "--damping" => config.fallback_damping = floats(value()?, 1, "--damping")?[0],
-            "--realtime-factor" => config.realtime_factor = floats(value()?, 1, "--realtime-factor")?[0],
+            "--realtime-factor" => {
+                config.realtime_factor = floats(value()?, 1, "--realtime-factor")?[0]
+            }
             "--fall-height" => config.sim.fall_height = floats(value()?, 1, "--fall-height")?[0],
             "--urdf" => config.sim.model.urdf = Some(value()?.into()),
             "--posture" => {
                 for kv in value()?.split(',') {
-                    let (k, v) = kv.split_once('=').with_context(|| format!("--posture: '{kv}' is not JOINT=VALUE"))?;
-                    config.sim.initial_posture.insert(k.trim().to_string(), floats(v, 1, "--posture")?[0]);
+                    let (k, v) = kv
+                        .split_once('=')
+                        .with_context(|| format!("--posture: '{kv}' is not JOINT=VALUE"))?;
+                    config
+                        .sim
+                        .initial_posture
+                        .insert(k.trim().to_string(), floats(v, 1, "--posture")?[0]);
                 }
             }
             "--push" => config.sim.disturbances.push(parse_push(value()?)?),

@@ -19,7 +19,10 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
-        [flag, out] if flag == "--fmi3" => match std::fs::write(out, walking_controller_fmu::model_description::model_description_xml_fmi3()) {
+        [flag, out] if flag == "--fmi3" => match std::fs::write(
+            out,
+            walking_controller_fmu::model_description::model_description_xml_fmi3(),
+        ) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fmu-model-description: cannot write {out}: {e}");
@@ -27,10 +30,16 @@ fn main() -> ExitCode {
             }
         },
         [out] if out == "-" => {
-            print!("{}", walking_controller_fmu::model_description::model_description_xml());
+            print!(
+                "{}",
+                walking_controller_fmu::model_description::model_description_xml()
+            );
             ExitCode::SUCCESS
         }
-        [out] => match std::fs::write(out, walking_controller_fmu::model_description::model_description_xml()) {
+        [out] => match std::fs::write(
+            out,
+            walking_controller_fmu::model_description::model_description_xml(),
+        ) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("fmu-model-description: cannot write {out}: {e}");

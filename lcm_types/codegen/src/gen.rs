@@ -42,7 +42,10 @@ fn struct_path(from_pkg: &str, q: &QualifiedName) -> String {
     if from_pkg == q.package {
         return name;
     }
-    let mut parts: Vec<String> = package_segments(from_pkg).iter().map(|_| "super".to_string()).collect();
+    let mut parts: Vec<String> = package_segments(from_pkg)
+        .iter()
+        .map(|_| "super".to_string())
+        .collect();
     parts.extend(package_segments(&q.package).iter().map(|s| ident(s)));
     parts.push(name);
     parts.join("::")
@@ -57,7 +60,11 @@ struct Ctx<'a> {
 impl Ctx<'_> {
     /// The length member `n` as an `i64` expression.
     fn len_field(&self, n: &str) -> String {
-        let is_i64 = self.s.members.iter().any(|m| m.name == n && m.ty == TypeRef::Primitive(Primitive::Int64));
+        let is_i64 = self
+            .s
+            .members
+            .iter()
+            .any(|m| m.name == n && m.ty == TypeRef::Primitive(Primitive::Int64));
         if is_i64 {
             format!("self.{}", ident(n))
         } else {
@@ -86,7 +93,10 @@ impl Ctx<'_> {
     fn default_expr(&self, dims: &[Dim]) -> String {
         match dims.first() {
             None => "::core::default::Default::default()".to_string(),
-            Some(Dim::Fixed { .. }) => format!("::core::array::from_fn(|_| {})", self.default_expr(&dims[1..])),
+            Some(Dim::Fixed { .. }) => format!(
+                "::core::array::from_fn(|_| {})",
+                self.default_expr(&dims[1..])
+            ),
             Some(Dim::Var(_)) => "::std::vec::Vec::new()".to_string(),
         }
     }
@@ -95,7 +105,11 @@ impl Ctx<'_> {
     fn elem_min(&self, ty: &TypeRef) -> String {
         match ty {
             TypeRef::Primitive(p) => p.min_size().to_string(),
-            TypeRef::Struct(q) => format!("<{} as {}::wire::Codec>::MIN_SIZE", struct_path(self.pkg, q), self.rt),
+            TypeRef::Struct(q) => format!(
+                "<{} as {}::wire::Codec>::MIN_SIZE",
+                struct_path(self.pkg, q),
+                self.rt
+            ),
         }
     }
 
@@ -135,14 +149,21 @@ impl Ctx<'_> {
         if let (Some(sz), true) = (fixed_elem, all_fixed) {
             let n: usize = dims
                 .iter()
-                .map(|d| if let Dim::Fixed { size, .. } = d { *size } else { 1 })
+                .map(|d| {
+                    if let Dim::Fixed { size, .. } = d {
+                        *size
+                    } else {
+                        1
+                    }
+                })
                 .fold(1usize, |a, b| a.saturating_mul(b));
             return format!("{}", n.saturating_mul(sz));
         }
         match dims.first() {
             None => format!("{v}.payload_len()"),
             Some(_) => {
-                let inner_fixed = fixed_elem.is_some() && dims[1..].iter().all(|d| matches!(d, Dim::Fixed { .. }));
+                let inner_fixed = fixed_elem.is_some()
+                    && dims[1..].iter().all(|d| matches!(d, Dim::Fixed { .. }));
                 if inner_fixed {
                     let inner = self.len_expr(ty, &dims[1..], "_unused", depth + 1);
                     if inner == "1" {
@@ -163,7 +184,15 @@ impl Ctx<'_> {
         matches!(ty, TypeRef::Primitive(Primitive::Byte))
     }
 
-    fn encode_stmts(&self, out: &mut String, m: &Member, dims: &[Dim], v: &str, depth: usize, indent: &str) {
+    fn encode_stmts(
+        &self,
+        out: &mut String,
+        m: &Member,
+        dims: &[Dim],
+        v: &str,
+        depth: usize,
+        indent: &str,
+    ) {
         let rt = self.rt;
         let f = &m.name;
         if let Some(d) = dims.first() {
@@ -183,11 +212,22 @@ impl Ctx<'_> {
             self.encode_stmts(out, m, &dims[1..], &x, depth + 1, &format!("{indent}    "));
             let _ = writeln!(out, "{indent}}}");
         } else {
-            let _ = writeln!(out, "{indent}{rt}::wire::Codec::encode_payload({v}, buf, TYPE, \"{f}\")?;");
+            let _ = writeln!(
+                out,
+                "{indent}{rt}::wire::Codec::encode_payload({v}, buf, TYPE, \"{f}\")?;"
+            );
         }
     }
 
-    fn decode_stmts(&self, out: &mut String, m: &Member, dims: &[Dim], v: &str, depth: usize, indent: &str) {
+    fn decode_stmts(
+        &self,
+        out: &mut String,
+        m: &Member,
+        dims: &[Dim],
+        v: &str,
+        depth: usize,
+        indent: &str,
+    ) {
         let rt = self.rt;
         let f = &m.name;
         if let Some(d) = dims.first() {
@@ -201,14 +241,23 @@ impl Ctx<'_> {
                     );
                     if dims.len() == 1 && Self::is_byte(&m.ty) {
                         let _ = writeln!(out, "{indent}{v}.clear();");
-                        let _ = writeln!(out, "{indent}{v}.extend_from_slice(r.take(len, TYPE, \"{f}\")?);");
+                        let _ = writeln!(
+                            out,
+                            "{indent}{v}.extend_from_slice(r.take(len, TYPE, \"{f}\")?);"
+                        );
                         return;
                     }
-                    let _ = writeln!(out, "{indent}{v}.resize_with(len, ::core::default::Default::default);");
+                    let _ = writeln!(
+                        out,
+                        "{indent}{v}.resize_with(len, ::core::default::Default::default);"
+                    );
                 }
                 Dim::Fixed { size, .. } => {
                     if dims.len() == 1 && Self::is_byte(&m.ty) {
-                        let _ = writeln!(out, "{indent}{v}.copy_from_slice(r.take({size}, TYPE, \"{f}\")?);");
+                        let _ = writeln!(
+                            out,
+                            "{indent}{v}.copy_from_slice(r.take({size}, TYPE, \"{f}\")?);"
+                        );
                         return;
                     }
                 }
@@ -218,7 +267,10 @@ impl Ctx<'_> {
             self.decode_stmts(out, m, &dims[1..], &x, depth + 1, &format!("{indent}    "));
             let _ = writeln!(out, "{indent}}}");
         } else {
-            let _ = writeln!(out, "{indent}{rt}::wire::Codec::decode_payload_into({v}, r, TYPE, \"{f}\")?;");
+            let _ = writeln!(
+                out,
+                "{indent}{rt}::wire::Codec::decode_payload_into({v}, r, TYPE, \"{f}\")?;"
+            );
         }
     }
 }
@@ -247,18 +299,35 @@ fn float_lit(x: f64, ty: &str) -> String {
 
 fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, indent: &str) {
     let rt = opts.runtime.as_str();
-    let ctx = Ctx { rt, pkg: &s.name.package, s };
+    let ctx = Ctx {
+        rt,
+        pkg: &s.name.package,
+        s,
+    };
     let name = rust_struct_name(&s.name.name);
     let full = s.name.full();
-    let fp = schema.index_of(&s.name).map(|i| schema.fingerprint_at(i)).unwrap_or(0);
-    let file = std::path::Path::new(&s.file).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    let fp = schema
+        .index_of(&s.name)
+        .map(|i| schema.fingerprint_at(i))
+        .unwrap_or(0);
+    let file = std::path::Path::new(&s.file)
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or_default();
 
     push_doc(out, indent, &s.doc);
     if !s.doc.is_empty() {
         let _ = writeln!(out, "{indent}///");
     }
-    let _ = writeln!(out, "{indent}/// LCM type `{full}` (fingerprint `{fp:#018x}`), generated from `{file}`.");
-    let big_array = s.members.iter().any(|m| m.dims.iter().any(|d| matches!(d, Dim::Fixed { size, .. } if *size > 32)));
+    let _ = writeln!(
+        out,
+        "{indent}/// LCM type `{full}` (fingerprint `{fp:#018x}`), generated from `{file}`."
+    );
+    let big_array = s.members.iter().any(|m| {
+        m.dims
+            .iter()
+            .any(|d| matches!(d, Dim::Fixed { size, .. } if *size > 32))
+    });
     if big_array {
         let _ = writeln!(out, "{indent}#[derive(Debug, Clone, PartialEq)]");
     } else {
@@ -294,20 +363,34 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
         let _ = writeln!(out, "{indent}    fn default() -> Self {{");
         let _ = writeln!(out, "{indent}        Self {{");
         for m in &s.members {
-            let _ = writeln!(out, "{indent}            {}: {},", ident(&m.name), ctx.default_expr(&m.dims));
+            let _ = writeln!(
+                out,
+                "{indent}            {}: {},",
+                ident(&m.name),
+                ctx.default_expr(&m.dims)
+            );
         }
         let _ = writeln!(out, "{indent}        }}\n{indent}    }}\n{indent}}}\n");
     }
 
     if !s.constants.is_empty() {
-        let _ = writeln!(out, "{indent}#[allow(non_upper_case_globals, clippy::approx_constant)]");
+        let _ = writeln!(
+            out,
+            "{indent}#[allow(non_upper_case_globals, clippy::approx_constant)]"
+        );
         let _ = writeln!(out, "{indent}impl {name} {{");
         for c in &s.constants {
             push_doc(out, &format!("{indent}    "), &c.doc);
             if !c.doc.is_empty() {
                 let _ = writeln!(out, "{indent}    ///");
             }
-            let _ = writeln!(out, "{indent}    /// LCM: `const {} {} = {}`.", c.ty.lcm_name(), c.name, c.text);
+            let _ = writeln!(
+                out,
+                "{indent}    /// LCM: `const {} {} = {}`.",
+                c.ty.lcm_name(),
+                c.name,
+                c.text
+            );
             let _ = writeln!(
                 out,
                 "{indent}    pub const {}: {} = {};",
@@ -330,7 +413,11 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
     let mut min = vec![min_const.to_string()];
     min.extend(min_terms);
     let _ = writeln!(out, "{indent}impl {rt}::wire::Codec for {name} {{");
-    let _ = writeln!(out, "{indent}    const MIN_SIZE: usize = {};", min.join(" + "));
+    let _ = writeln!(
+        out,
+        "{indent}    const MIN_SIZE: usize = {};",
+        min.join(" + ")
+    );
     let _ = writeln!(out, "{indent}    #[inline]");
     let _ = writeln!(out, "{indent}    fn payload_len(&self) -> usize {{");
     let _ = writeln!(out, "{indent}        #[allow(unused_imports)]");
@@ -385,7 +472,10 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
 
     // Message.
     let _ = writeln!(out, "{indent}impl {rt}::LcmMessage for {name} {{");
-    let _ = writeln!(out, "{indent}    const TYPE_NAME: &'static str = \"{full}\";");
+    let _ = writeln!(
+        out,
+        "{indent}    const TYPE_NAME: &'static str = \"{full}\";"
+    );
     let _ = writeln!(out, "{indent}    const FINGERPRINT: u64 = {fp:#018x};");
     let _ = writeln!(out, "{indent}    #[inline]");
     let _ = writeln!(out, "{indent}    fn encoded_size(&self) -> usize {{ 8 + {rt}::wire::Codec::payload_len(self) }}");
@@ -412,12 +502,23 @@ struct ModTree<'a> {
     children: BTreeMap<String, ModTree<'a>>,
 }
 
-fn emit_tree(schema: &Schema, tree: &ModTree<'_>, path: &str, opts: &GenOptions, out: &mut String, indent: &str) {
+fn emit_tree(
+    schema: &Schema,
+    tree: &ModTree<'_>,
+    path: &str,
+    opts: &GenOptions,
+    out: &mut String,
+    indent: &str,
+) {
     for s in &tree.structs {
         gen_struct(schema, s, opts, out, indent);
     }
     for (seg, child) in &tree.children {
-        let pkg = if path.is_empty() { seg.clone() } else { format!("{path}.{seg}") };
+        let pkg = if path.is_empty() {
+            seg.clone()
+        } else {
+            format!("{path}.{seg}")
+        };
         let _ = writeln!(out, "{indent}/// LCM package `{pkg}`.");
         let _ = writeln!(out, "{indent}pub mod {} {{", ident(seg));
         emit_tree(schema, child, &pkg, opts, out, &format!("{indent}    "));
@@ -440,7 +541,10 @@ pub(crate) fn generate(schema: &Schema, opts: &GenOptions) -> String {
     out.push_str("/// Every generated type: (full LCM type name, fingerprint).\n");
     out.push_str("pub const MESSAGE_TYPES: &[(&str, u64)] = &[\n");
     for s in schema.structs() {
-        let mut path: Vec<String> = package_segments(&s.name.package).iter().map(|p| ident(p)).collect();
+        let mut path: Vec<String> = package_segments(&s.name.package)
+            .iter()
+            .map(|p| ident(p))
+            .collect();
         path.push(rust_struct_name(&s.name.name));
         let _ = writeln!(
             out,

@@ -52,8 +52,17 @@ pub fn base_hash(s: &Struct) -> u64 {
 
 /// The recursive fingerprint of `structs[index]`; struct members are looked up by `resolve`
 /// (which returns the index of a member's type in `structs`).
-pub fn fingerprint(structs: &[Struct], index: usize, resolve: &dyn Fn(&TypeRef) -> Option<usize>) -> u64 {
-    fn rec(structs: &[Struct], i: usize, parents: &mut Vec<usize>, resolve: &dyn Fn(&TypeRef) -> Option<usize>) -> u64 {
+pub fn fingerprint(
+    structs: &[Struct],
+    index: usize,
+    resolve: &dyn Fn(&TypeRef) -> Option<usize>,
+) -> u64 {
+    fn rec(
+        structs: &[Struct],
+        i: usize,
+        parents: &mut Vec<usize>,
+        resolve: &dyn Fn(&TypeRef) -> Option<usize>,
+    ) -> u64 {
         if parents.contains(&i) {
             return 0;
         }

@@ -24,7 +24,7 @@ mod parse;
 use std::collections::HashMap;
 use std::path::Path;
 
-pub use ast::{Constant, ConstValue, Dim, Member, Primitive, QualifiedName, Struct, TypeRef};
+pub use ast::{ConstValue, Constant, Dim, Member, Primitive, QualifiedName, Struct, TypeRef};
 pub use parse::parse_str;
 
 /// Why `.lcm` input could not be turned into Rust.
@@ -35,10 +35,18 @@ pub enum CodegenError {
     Io { path: String, message: String },
     /// Syntax error.
     #[error("{file}:{line}: {message}")]
-    Parse { file: String, line: usize, message: String },
+    Parse {
+        file: String,
+        line: usize,
+        message: String,
+    },
     /// Well-formed but not valid (unknown type, name clash, recursive by-value type, ...).
     #[error("{file}:{line}: {message}")]
-    Semantic { file: String, line: usize, message: String },
+    Semantic {
+        file: String,
+        line: usize,
+        message: String,
+    },
 }
 
 /// Options of the Rust back end.
@@ -51,15 +59,19 @@ pub struct GenOptions {
 
 impl Default for GenOptions {
     fn default() -> Self {
-        Self { runtime: "::lcm_types".to_string() }
+        Self {
+            runtime: "::lcm_types".to_string(),
+        }
     }
 }
 
 /// Reads and parses one `.lcm` file.
 pub fn parse_file(path: impl AsRef<Path>) -> Result<Vec<Struct>, CodegenError> {
     let path = path.as_ref();
-    let src = std::fs::read_to_string(path)
-        .map_err(|e| CodegenError::Io { path: path.display().to_string(), message: e.to_string() })?;
+    let src = std::fs::read_to_string(path).map_err(|e| CodegenError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
     parse_str(&src, &path.display().to_string())
 }
 
@@ -73,10 +85,11 @@ pub struct Schema {
 
 const RESERVED: &[&str] = &["self", "Self", "super", "crate", "_"];
 const KEYWORDS: &[&str] = &[
-    "as", "break", "const", "continue", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in", "let",
-    "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "static", "struct", "trait", "true", "type",
-    "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
-    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen",
+    "as", "break", "const", "continue", "else", "enum", "extern", "false", "fn", "for", "if",
+    "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "static",
+    "struct", "trait", "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn",
+    "abstract", "become", "box", "do", "final", "macro", "override", "priv", "typeof", "unsized",
+    "virtual", "yield", "try", "gen",
 ];
 
 /// Rust identifier for an LCM name (raw identifier for keywords); `None` if unrepresentable.
@@ -92,7 +105,10 @@ pub(crate) fn rust_ident(name: &str) -> Option<String> {
 
 /// Rust struct name of an LCM struct: CamelCase, trailing `_t` dropped.
 pub fn rust_struct_name(lcm_name: &str) -> String {
-    let base = lcm_name.strip_suffix("_t").filter(|b| !b.is_empty()).unwrap_or(lcm_name);
+    let base = lcm_name
+        .strip_suffix("_t")
+        .filter(|b| !b.is_empty())
+        .unwrap_or(lcm_name);
     let mut out = String::new();
     for part in base.split('_').filter(|p| !p.is_empty()) {
         let mut cs = part.chars();
@@ -111,36 +127,73 @@ impl Schema {
     /// Validates `structs` (unique names, known member types, no by-value recursion, Rust
     /// names representable and unique) and computes every fingerprint.
     pub fn new(structs: Vec<Struct>) -> Result<Self, CodegenError> {
-        let sem = |s: &Struct, line: usize, message: String| CodegenError::Semantic { file: s.file.clone(), line, message };
+        let sem = |s: &Struct, line: usize, message: String| CodegenError::Semantic {
+            file: s.file.clone(),
+            line,
+            message,
+        };
         let mut index = HashMap::new();
         let mut rust_names: HashMap<(String, String), usize> = HashMap::new();
         for (i, s) in structs.iter().enumerate() {
             if let Some(&j) = index.get(&s.name) {
                 let o: &Struct = &structs[j];
-                return Err(sem(s, s.line, format!("duplicate type {} (first declared at {}:{})", s.name.full(), o.file, o.line)));
+                return Err(sem(
+                    s,
+                    s.line,
+                    format!(
+                        "duplicate type {} (first declared at {}:{})",
+                        s.name.full(),
+                        o.file,
+                        o.line
+                    ),
+                ));
             }
             index.insert(s.name.clone(), i);
             let rn = rust_struct_name(&s.name.name);
             if rn == "Self" {
-                return Err(sem(s, s.line, format!("type name {} maps to the Rust keyword Self", s.name.full())));
+                return Err(sem(
+                    s,
+                    s.line,
+                    format!("type name {} maps to the Rust keyword Self", s.name.full()),
+                ));
             }
             if let Some(&j) = rust_names.get(&(s.name.package.clone(), rn.clone())) {
-                return Err(sem(s, s.line, format!("types {} and {} both map to Rust name {rn}", structs[j].name.full(), s.name.full())));
+                return Err(sem(
+                    s,
+                    s.line,
+                    format!(
+                        "types {} and {} both map to Rust name {rn}",
+                        structs[j].name.full(),
+                        s.name.full()
+                    ),
+                ));
             }
             rust_names.insert((s.name.package.clone(), rn), i);
             for seg in s.name.package.split('.').filter(|p| !p.is_empty()) {
                 if rust_ident(seg).is_none() {
-                    return Err(sem(s, s.line, format!("package segment '{seg}' cannot be a Rust module name")));
+                    return Err(sem(
+                        s,
+                        s.line,
+                        format!("package segment '{seg}' cannot be a Rust module name"),
+                    ));
                 }
             }
             for m in &s.members {
                 if rust_ident(&m.name).is_none() {
-                    return Err(sem(s, m.line, format!("member name '{}' cannot be a Rust field name", m.name)));
+                    return Err(sem(
+                        s,
+                        m.line,
+                        format!("member name '{}' cannot be a Rust field name", m.name),
+                    ));
                 }
             }
             for c in &s.constants {
                 if rust_ident(&c.name).is_none() {
-                    return Err(sem(s, c.line, format!("constant name '{}' cannot be a Rust constant name", c.name)));
+                    return Err(sem(
+                        s,
+                        c.line,
+                        format!("constant name '{}' cannot be a Rust constant name", c.name),
+                    ));
                 }
             }
         }
@@ -148,19 +201,35 @@ impl Schema {
             for m in &s.members {
                 if let TypeRef::Struct(q) = &m.ty {
                     if !index.contains_key(q) {
-                        return Err(sem(s, m.line, format!("unknown type {} of member {}.{}", q.full(), s.name.full(), m.name)));
+                        return Err(sem(
+                            s,
+                            m.line,
+                            format!(
+                                "unknown type {} of member {}.{}",
+                                q.full(),
+                                s.name.full(),
+                                m.name
+                            ),
+                        ));
                     }
                 }
             }
         }
         // By-value recursion (not through a variable-length array) would be an infinite type.
-        fn by_value_cycle(structs: &[Struct], index: &HashMap<QualifiedName, usize>, i: usize, path: &mut Vec<usize>) -> Option<Vec<usize>> {
+        fn by_value_cycle(
+            structs: &[Struct],
+            index: &HashMap<QualifiedName, usize>,
+            i: usize,
+            path: &mut Vec<usize>,
+        ) -> Option<Vec<usize>> {
             if let Some(p) = path.iter().position(|&x| x == i) {
                 return Some(path[p..].to_vec());
             }
             path.push(i);
             for m in &structs[i].members {
-                if let (TypeRef::Struct(q), false) = (&m.ty, m.dims.iter().any(|d| matches!(d, Dim::Var(_)))) {
+                if let (TypeRef::Struct(q), false) =
+                    (&m.ty, m.dims.iter().any(|d| matches!(d, Dim::Var(_))))
+                {
                     if let Some(c) = by_value_cycle(structs, index, index[q], path) {
                         return Some(c);
                     }
@@ -173,15 +242,28 @@ impl Schema {
             if let Some(cycle) = by_value_cycle(&structs, &index, i, &mut Vec::new()) {
                 let names: Vec<String> = cycle.iter().map(|&j| structs[j].name.full()).collect();
                 let s = &structs[i];
-                return Err(sem(s, s.line, format!("types contain each other by value (infinite size): {}", names.join(" -> "))));
+                return Err(sem(
+                    s,
+                    s.line,
+                    format!(
+                        "types contain each other by value (infinite size): {}",
+                        names.join(" -> ")
+                    ),
+                ));
             }
         }
         let resolve = |t: &TypeRef| match t {
             TypeRef::Struct(q) => index.get(q).copied(),
             TypeRef::Primitive(_) => None,
         };
-        let fingerprints = (0..structs.len()).map(|i| hash::fingerprint(&structs, i, &resolve)).collect();
-        Ok(Self { structs, fingerprints, index })
+        let fingerprints = (0..structs.len())
+            .map(|i| hash::fingerprint(&structs, i, &resolve))
+            .collect();
+        Ok(Self {
+            structs,
+            fingerprints,
+            index,
+        })
     }
 
     /// Parses every file and validates them together (types may reference each other across files).
@@ -201,8 +283,14 @@ impl Schema {
     /// lcm-gen fingerprint of a type by its full name (`"walking.robot_state_t"`).
     pub fn fingerprint(&self, full_name: &str) -> Option<u64> {
         let q = match full_name.rsplit_once('.') {
-            Some((p, n)) => QualifiedName { package: p.to_string(), name: n.to_string() },
-            None => QualifiedName { package: String::new(), name: full_name.to_string() },
+            Some((p, n)) => QualifiedName {
+                package: p.to_string(),
+                name: n.to_string(),
+            },
+            None => QualifiedName {
+                package: String::new(),
+                name: full_name.to_string(),
+            },
         };
         self.index.get(&q).map(|&i| self.fingerprints[i])
     }
@@ -271,18 +359,43 @@ mod tests {
         assert_eq!(s.doc, vec!["Doc".to_string(), "of s".to_string()]);
         assert_eq!(s.constants.len(), 3);
         assert_eq!(s.constants[0].value, ConstValue::Int(16));
-        assert_eq!(s.constants[1].value, ConstValue::Int(-8), "strtoll base 0: leading 0 is octal");
+        assert_eq!(
+            s.constants[1].value,
+            ConstValue::Int(-8),
+            "strtoll base 0: leading 0 is octal"
+        );
         assert_eq!(s.constants[0].doc, vec!["trailing".to_string()]);
         assert_eq!(s.constants[2].value, ConstValue::Float(1.5e-3));
         let names: Vec<&str> = s.members.iter().map(|m| m.name.as_str()).collect();
         assert_eq!(names, ["n", "m", "x", "y", "q"]);
-        assert_eq!(s.members[2].dims, vec![Dim::Fixed { size: 3, text: "3".into() }, Dim::Var("n".into())]);
+        assert_eq!(
+            s.members[2].dims,
+            vec![
+                Dim::Fixed {
+                    size: 3,
+                    text: "3".into()
+                },
+                Dim::Var("n".into())
+            ]
+        );
         assert!(s.members[3].dims.is_empty());
         assert_eq!(s.members[2].doc, vec!["both".to_string()]);
         assert_eq!(s.members[3].doc, vec!["both".to_string()]);
         assert_eq!(s.members[4].doc, vec!["leading".to_string()]);
-        assert_eq!(s.members[4].ty, TypeRef::Struct(QualifiedName { package: "a.b".into(), name: "e_t".into() }));
-        assert_eq!(sc.structs()[1].members[0].dims, vec![Dim::Fixed { size: 2, text: "0x2".into() }]);
+        assert_eq!(
+            s.members[4].ty,
+            TypeRef::Struct(QualifiedName {
+                package: "a.b".into(),
+                name: "e_t".into()
+            })
+        );
+        assert_eq!(
+            sc.structs()[1].members[0].dims,
+            vec![Dim::Fixed {
+                size: 2,
+                text: "0x2".into()
+            }]
+        );
         let code = sc.generate_rust(&GenOptions::default());
         assert!(code.contains("pub mod a {"), "{code}");
         assert!(code.contains("pub mod b {"));
@@ -297,7 +410,10 @@ mod tests {
     #[test]
     fn keywords_become_raw_identifiers_and_cross_package_paths_are_relative() {
         let a = parse_str("package p.q; struct x_t { int8_t type; r.y_t y; }", "a.lcm").unwrap();
-        let b = parse_str("package r; struct y_t { p.q.x_t xs[0]; int8_t n; p.q.x_t v[n]; }", "b.lcm");
+        let b = parse_str(
+            "package r; struct y_t { p.q.x_t xs[0]; int8_t n; p.q.x_t v[n]; }",
+            "b.lcm",
+        );
         // Fixed size 0 is illegal (lcm-gen: "Constant array size must be > 0").
         assert!(b.unwrap_err().to_string().starts_with("b.lcm:1:"));
         let b = parse_str("package r; struct y_t { int8_t n; p.q.x_t v[n]; }", "b.lcm").unwrap();
@@ -311,28 +427,76 @@ mod tests {
     #[test]
     fn errors_name_file_and_line() {
         let cases: &[(&str, &str)] = &[
-            ("struct a_t {\n int32_t x\n}", "t.lcm:3: expected ',' or ';' after member, found '}'"),
-            ("struct a_t {\n double x[n];\n}", "t.lcm:2: unknown array size 'n' of x"),
-            ("struct a_t {\n double n;\n double x[n];\n}", "t.lcm:3: array dimension 'n' of x must be an integer type"),
-            ("struct a_t {\n int8_t x;\n int16_t x;\n}", "t.lcm:3: duplicate member name 'x'"),
-            ("struct a_t {\n const int8_t A = 128;\n}", "t.lcm:2: value 128 of A is out of range for int8_t"),
-            ("struct a_t {\n const string S = 1;\n}", "t.lcm:2: invalid type for const"),
-            ("struct a_t {\n const int32_t A = 1.5;\n}", "t.lcm:2: expected integer value"),
-            ("struct a_t {\n int x;\n}", "t.lcm:2: 'int' is not an LCM type"),
+            (
+                "struct a_t {\n int32_t x\n}",
+                "t.lcm:3: expected ',' or ';' after member, found '}'",
+            ),
+            (
+                "struct a_t {\n double x[n];\n}",
+                "t.lcm:2: unknown array size 'n' of x",
+            ),
+            (
+                "struct a_t {\n double n;\n double x[n];\n}",
+                "t.lcm:3: array dimension 'n' of x must be an integer type",
+            ),
+            (
+                "struct a_t {\n int8_t x;\n int16_t x;\n}",
+                "t.lcm:3: duplicate member name 'x'",
+            ),
+            (
+                "struct a_t {\n const int8_t A = 128;\n}",
+                "t.lcm:2: value 128 of A is out of range for int8_t",
+            ),
+            (
+                "struct a_t {\n const string S = 1;\n}",
+                "t.lcm:2: invalid type for const",
+            ),
+            (
+                "struct a_t {\n const int32_t A = 1.5;\n}",
+                "t.lcm:2: expected integer value",
+            ),
+            (
+                "struct a_t {\n int x;\n}",
+                "t.lcm:2: 'int' is not an LCM type",
+            ),
             ("struct a_t {\n b_t x;\n}", "t.lcm:2: unknown type b_t"),
-            ("struct a_t { int8_t x; }\n\nstruct a_t { int8_t y; }", "t.lcm:3: duplicate type a_t"),
-            ("struct a_t { b_t b; }\nstruct b_t { a_t a; }", "t.lcm:1: types contain each other by value"),
-            ("struct a_t { int8_t self; }", "t.lcm:1: member name 'self' cannot be a Rust field name"),
-            ("package p;\nfoo", "t.lcm:2: expected 'package' or 'struct', found 'foo'"),
+            (
+                "struct a_t { int8_t x; }\n\nstruct a_t { int8_t y; }",
+                "t.lcm:3: duplicate type a_t",
+            ),
+            (
+                "struct a_t { b_t b; }\nstruct b_t { a_t a; }",
+                "t.lcm:1: types contain each other by value",
+            ),
+            (
+                "struct a_t { int8_t self; }",
+                "t.lcm:1: member name 'self' cannot be a Rust field name",
+            ),
+            (
+                "package p;\nfoo",
+                "t.lcm:2: expected 'package' or 'struct', found 'foo'",
+            ),
             ("struct a_t {\n int8_t x;\n", "t.lcm:2: end of file"),
-            ("/* never closed\n struct", "t.lcm:1: unterminated /* comment"),
-            ("struct a_t { int8_t x[3; }", "t.lcm:1: expected ']', found ';'"),
-            ("struct a_t { int8_t 9x; }", "t.lcm:1: invalid member name '9x'"),
+            (
+                "/* never closed\n struct",
+                "t.lcm:1: unterminated /* comment",
+            ),
+            (
+                "struct a_t { int8_t x[3; }",
+                "t.lcm:1: expected ']', found ';'",
+            ),
+            (
+                "struct a_t { int8_t 9x; }",
+                "t.lcm:1: invalid member name '9x'",
+            ),
             ("enum e { A, B }", "t.lcm:1: enums are not supported"),
         ];
         for (src, want) in cases {
             let e = err(src);
-            assert!(e.starts_with(want), "for {src:?}: got {e:?}, want prefix {want:?}");
+            assert!(
+                e.starts_with(want),
+                "for {src:?}: got {e:?}, want prefix {want:?}"
+            );
         }
     }
 

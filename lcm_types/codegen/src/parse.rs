@@ -11,7 +11,7 @@
 //! Comments are `// ...` and `/* ... */`; they become doc comments of the next
 //! declaration, or of the previous member when they follow it on the same line.
 
-use crate::ast::{Constant, ConstValue, Dim, Member, Primitive, QualifiedName, Struct, TypeRef};
+use crate::ast::{ConstValue, Constant, Dim, Member, Primitive, QualifiedName, Struct, TypeRef};
 use crate::CodegenError;
 
 #[derive(Debug, Clone, PartialEq)]
@@ -50,7 +50,10 @@ fn tokenize(src: &str, file: &str) -> Result<Vec<Token>, CodegenError> {
                 j += 1;
             }
             let text: String = chars[start..j].iter().collect();
-            out.push(Token { tok: Tok::Comment(text), line });
+            out.push(Token {
+                tok: Tok::Comment(text),
+                line,
+            });
             i = j;
         } else if c == '/' && chars.get(i + 1) == Some(&'*') {
             let start_line = line;
@@ -73,10 +76,16 @@ fn tokenize(src: &str, file: &str) -> Result<Vec<Token>, CodegenError> {
                 j += 1;
             }
             let text: String = chars[start..j].iter().collect();
-            out.push(Token { tok: Tok::Comment(text), line: start_line });
+            out.push(Token {
+                tok: Tok::Comment(text),
+                line: start_line,
+            });
             i = j + 2;
         } else if is_punct(c) {
-            out.push(Token { tok: Tok::Punct(c), line });
+            out.push(Token {
+                tok: Tok::Punct(c),
+                line,
+            });
             i += 1;
         } else {
             let start = i;
@@ -88,7 +97,10 @@ fn tokenize(src: &str, file: &str) -> Result<Vec<Token>, CodegenError> {
             while i < chars.len() && !ends_word(i) {
                 i += 1;
             }
-            out.push(Token { tok: Tok::Word(chars[start..i].iter().collect()), line });
+            out.push(Token {
+                tok: Tok::Word(chars[start..i].iter().collect()),
+                line,
+            });
         }
     }
     Ok(out)
@@ -130,13 +142,14 @@ pub(crate) fn parse_c_integer(s: &str) -> Option<i64> {
         b'+' => (false, &s[1..]),
         _ => (false, s),
     };
-    let (radix, digits) = if let Some(h) = body.strip_prefix("0x").or_else(|| body.strip_prefix("0X")) {
-        (16, h)
-    } else if body.len() > 1 && body.starts_with('0') {
-        (8, &body[1..])
-    } else {
-        (10, body)
-    };
+    let (radix, digits) =
+        if let Some(h) = body.strip_prefix("0x").or_else(|| body.strip_prefix("0X")) {
+            (16, h)
+        } else if body.len() > 1 && body.starts_with('0') {
+            (8, &body[1..])
+        } else {
+            (10, body)
+        };
     if digits.is_empty() || !digits.chars().all(|c| c.is_digit(radix)) {
         return None;
     }
@@ -163,35 +176,44 @@ enum DeclRef {
 
 impl<'a> Parser<'a> {
     fn err(&self, line: usize, message: impl Into<String>) -> CodegenError {
-        CodegenError::Parse { file: self.file.to_string(), line, message: message.into() }
+        CodegenError::Parse {
+            file: self.file.to_string(),
+            line,
+            message: message.into(),
+        }
     }
 
     fn current_line(&self) -> usize {
-        self.toks.get(self.pos).or_else(|| self.toks.last()).map_or(1, |t| t.line)
+        self.toks
+            .get(self.pos)
+            .or_else(|| self.toks.last())
+            .map_or(1, |t| t.line)
     }
 
     /// Collects comments before the next token. Trailing comments on the line of the last
     /// declaration's `;` are attached to that declaration in `s`.
     fn skip_comments(&mut self, s: Option<&mut Struct>) {
         let mut s = s;
-        while let Some(Token { tok: Tok::Comment(text), line }) = self.toks.get(self.pos).cloned() {
+        while let Some(Token {
+            tok: Tok::Comment(text),
+            line,
+        }) = self.toks.get(self.pos).cloned()
+        {
             self.pos += 1;
             let lines = comment_lines(&text);
             match (self.last_decl_end, s.as_deref_mut()) {
-                (Some((end_line, decl)), Some(st)) if end_line == line => {
-                    match decl {
-                        DeclRef::Members { first, count } => {
-                            for m in &mut st.members[first..first + count] {
-                                m.doc.extend(lines.iter().cloned());
-                            }
-                        }
-                        DeclRef::Consts { first, count } => {
-                            for c in &mut st.constants[first..first + count] {
-                                c.doc.extend(lines.iter().cloned());
-                            }
+                (Some((end_line, decl)), Some(st)) if end_line == line => match decl {
+                    DeclRef::Members { first, count } => {
+                        for m in &mut st.members[first..first + count] {
+                            m.doc.extend(lines.iter().cloned());
                         }
                     }
-                }
+                    DeclRef::Consts { first, count } => {
+                        for c in &mut st.constants[first..first + count] {
+                            c.doc.extend(lines.iter().cloned());
+                        }
+                    }
+                },
                 _ => {
                     self.last_decl_end = None;
                     self.pending_doc.extend(lines);
@@ -207,7 +229,10 @@ impl<'a> Parser<'a> {
                 self.pos += 1;
                 Ok(t)
             }
-            None => Err(self.err(self.current_line(), format!("end of file while looking for {what}"))),
+            None => Err(self.err(
+                self.current_line(),
+                format!("end of file while looking for {what}"),
+            )),
         }
     }
 
@@ -263,18 +288,31 @@ impl<'a> Parser<'a> {
                     structs.push(s);
                 }
                 "enum" => return Err(self.err(line, "enums are not supported (deprecated in LCM)")),
-                other => return Err(self.err(line, format!("expected 'package' or 'struct', found '{other}'"))),
+                other => {
+                    return Err(self.err(
+                        line,
+                        format!("expected 'package' or 'struct', found '{other}'"),
+                    ))
+                }
             }
         }
     }
 
-    fn parse_struct(&mut self, package: &str, line: usize, doc: Vec<String>) -> Result<Struct, CodegenError> {
+    fn parse_struct(
+        &mut self,
+        package: &str,
+        line: usize,
+        doc: Vec<String>,
+    ) -> Result<Struct, CodegenError> {
         let (name, l) = self.word("struct name")?;
         if !is_identifier(&name) {
             return Err(self.err(l, format!("invalid struct name '{name}'")));
         }
         let mut s = Struct {
-            name: QualifiedName { package: package.to_string(), name },
+            name: QualifiedName {
+                package: package.to_string(),
+                name,
+            },
             members: Vec::new(),
             constants: Vec::new(),
             file: self.file.to_string(),
@@ -306,10 +344,16 @@ impl<'a> Parser<'a> {
 
     fn check_new_name(&self, s: &Struct, name: &str, line: usize) -> Result<(), CodegenError> {
         if !is_identifier(name) {
-            return Err(self.err(line, format!("invalid member name '{name}': must match [a-zA-Z_][a-zA-Z0-9_]*")));
+            return Err(self.err(
+                line,
+                format!("invalid member name '{name}': must match [a-zA-Z_][a-zA-Z0-9_]*"),
+            ));
         }
         if s.members.iter().any(|m| m.name == name) || s.constants.iter().any(|c| c.name == name) {
-            return Err(self.err(line, format!("duplicate member name '{name}' in {}", s.name.full())));
+            return Err(self.err(
+                line,
+                format!("duplicate member name '{name}' in {}", s.name.full()),
+            ));
         }
         Ok(())
     }
@@ -318,7 +362,12 @@ impl<'a> Parser<'a> {
         let (tyname, line) = self.word("const type")?;
         let ty = Primitive::from_lcm(&tyname)
             .filter(|p| p.is_const_type())
-            .ok_or_else(|| self.err(line, format!("invalid type for const: '{tyname}' (int8_t..int64_t, float, double)")))?;
+            .ok_or_else(|| {
+                self.err(
+                    line,
+                    format!("invalid type for const: '{tyname}' (int8_t..int64_t, float, double)"),
+                )
+            })?;
         let first = s.constants.len();
         let mut doc = Some(doc);
         loop {
@@ -327,8 +376,12 @@ impl<'a> Parser<'a> {
             self.expect('=')?;
             let (text, l) = self.word("const value")?;
             let value = if ty.is_integer() {
-                let v = parse_c_integer(&text)
-                    .ok_or_else(|| self.err(l, format!("expected integer value for {name}, found '{text}'")))?;
+                let v = parse_c_integer(&text).ok_or_else(|| {
+                    self.err(
+                        l,
+                        format!("expected integer value for {name}, found '{text}'"),
+                    )
+                })?;
                 let (lo, hi) = match ty {
                     Primitive::Int8 => (i8::MIN as i64, i8::MAX as i64),
                     Primitive::Int16 => (i16::MIN as i64, i16::MAX as i64),
@@ -336,15 +389,24 @@ impl<'a> Parser<'a> {
                     _ => (i64::MIN, i64::MAX),
                 };
                 if v < lo || v > hi {
-                    return Err(self.err(l, format!("value {text} of {name} is out of range for {tyname}")));
+                    return Err(self.err(
+                        l,
+                        format!("value {text} of {name} is out of range for {tyname}"),
+                    ));
                 }
                 ConstValue::Int(v)
             } else {
-                let v: f64 = text
-                    .parse()
-                    .map_err(|_| self.err(l, format!("expected floating-point value for {name}, found '{text}'")))?;
+                let v: f64 = text.parse().map_err(|_| {
+                    self.err(
+                        l,
+                        format!("expected floating-point value for {name}, found '{text}'"),
+                    )
+                })?;
                 if ty == Primitive::Float && v.is_finite() && v.abs() > f32::MAX as f64 {
-                    return Err(self.err(l, format!("value {text} of {name} is out of range for float")));
+                    return Err(self.err(
+                        l,
+                        format!("value {text} of {name} is out of range for float"),
+                    ));
                 }
                 ConstValue::Float(v)
             };
@@ -360,7 +422,13 @@ impl<'a> Parser<'a> {
             match t.tok {
                 Tok::Punct(',') => continue,
                 Tok::Punct(';') => {
-                    self.last_decl_end = Some((t.line, DeclRef::Consts { first, count: s.constants.len() - first }));
+                    self.last_decl_end = Some((
+                        t.line,
+                        DeclRef::Consts {
+                            first,
+                            count: s.constants.len() - first,
+                        },
+                    ));
                     return Ok(());
                 }
                 _ => return Err(self.err(t.line, "expected ',' or ';' after const value")),
@@ -386,8 +454,14 @@ impl<'a> Parser<'a> {
                     return Err(self.err(line, format!("'{tyname}' is not an LCM type (int8_t, int16_t, int32_t, int64_t, boolean, byte, ...)")));
                 }
                 match tyname.rsplit_once('.') {
-                    Some((pkg, name)) => TypeRef::Struct(QualifiedName { package: pkg.to_string(), name: name.to_string() }),
-                    None => TypeRef::Struct(QualifiedName { package: package.to_string(), name: tyname.to_string() }),
+                    Some((pkg, name)) => TypeRef::Struct(QualifiedName {
+                        package: pkg.to_string(),
+                        name: name.to_string(),
+                    }),
+                    None => TypeRef::Struct(QualifiedName {
+                        package: package.to_string(),
+                        name: tyname.to_string(),
+                    }),
                 }
             }
         };
@@ -401,23 +475,41 @@ impl<'a> Parser<'a> {
                 self.pos += 1;
                 let (size, dl) = self.word("array size")?;
                 if size.starts_with(|c: char| c.is_ascii_digit()) {
-                    let n = parse_c_integer(&size)
-                        .ok_or_else(|| self.err(dl, format!("invalid array size '{size}' of {name}")))?;
+                    let n = parse_c_integer(&size).ok_or_else(|| {
+                        self.err(dl, format!("invalid array size '{size}' of {name}"))
+                    })?;
                     if n <= 0 || n > i32::MAX as i64 {
-                        return Err(self.err(dl, format!("array size of {name} must be in 1..=2^31-1, found {size}")));
+                        return Err(self.err(
+                            dl,
+                            format!("array size of {name} must be in 1..=2^31-1, found {size}"),
+                        ));
                     }
-                    dims.push(Dim::Fixed { size: n as usize, text: size });
+                    dims.push(Dim::Fixed {
+                        size: n as usize,
+                        text: size,
+                    });
                 } else {
                     if !is_identifier(&size) {
                         return Err(self.err(dl, format!("invalid array size '{size}' of {name}")));
                     }
                     match s.members.iter().find(|m| m.name == size) {
                         Some(m) if !m.dims.is_empty() => {
-                            return Err(self.err(dl, format!("array dimension '{size}' of {name} must not be an array")));
+                            return Err(self.err(
+                                dl,
+                                format!("array dimension '{size}' of {name} must not be an array"),
+                            ));
                         }
-                        Some(Member { ty: TypeRef::Primitive(p), .. }) if p.is_integer() => {}
+                        Some(Member {
+                            ty: TypeRef::Primitive(p),
+                            ..
+                        }) if p.is_integer() => {}
                         Some(_) => {
-                            return Err(self.err(dl, format!("array dimension '{size}' of {name} must be an integer type")));
+                            return Err(self.err(
+                                dl,
+                                format!(
+                                    "array dimension '{size}' of {name} must be an integer type"
+                                ),
+                            ));
                         }
                         None => {
                             return Err(self.err(
@@ -430,17 +522,39 @@ impl<'a> Parser<'a> {
                 }
                 self.expect(']')?;
             }
-            s.members.push(Member { name, ty: ty.clone(), dims, line: l, doc: doc.clone().unwrap_or_default() });
+            s.members.push(Member {
+                name,
+                ty: ty.clone(),
+                dims,
+                line: l,
+                doc: doc.clone().unwrap_or_default(),
+            });
             let t = self.next("',' or ';'")?;
             match t.tok {
                 Tok::Punct(',') => continue,
                 Tok::Punct(';') => {
                     doc.take();
-                    self.last_decl_end = Some((t.line, DeclRef::Members { first, count: s.members.len() - first }));
+                    self.last_decl_end = Some((
+                        t.line,
+                        DeclRef::Members {
+                            first,
+                            count: s.members.len() - first,
+                        },
+                    ));
                     return Ok(());
                 }
-                Tok::Punct(c) => return Err(self.err(t.line, format!("expected ',' or ';' after member, found '{c}'"))),
-                Tok::Word(w) => return Err(self.err(t.line, format!("expected ',' or ';' after member, found '{w}'"))),
+                Tok::Punct(c) => {
+                    return Err(self.err(
+                        t.line,
+                        format!("expected ',' or ';' after member, found '{c}'"),
+                    ))
+                }
+                Tok::Word(w) => {
+                    return Err(self.err(
+                        t.line,
+                        format!("expected ',' or ';' after member, found '{w}'"),
+                    ))
+                }
                 Tok::Comment(_) => return Err(self.err(t.line, "expected ',' or ';' after member")),
             }
         }
@@ -450,6 +564,12 @@ impl<'a> Parser<'a> {
 /// Parses the text of one `.lcm` file; `file` names it in error messages.
 pub fn parse_str(src: &str, file: &str) -> Result<Vec<Struct>, CodegenError> {
     let toks = tokenize(src, file)?;
-    let mut p = Parser { toks, pos: 0, file, pending_doc: Vec::new(), last_decl_end: None };
+    let mut p = Parser {
+        toks,
+        pos: 0,
+        file,
+        pending_doc: Vec::new(),
+        last_decl_end: None,
+    };
     p.parse_file()
 }

@@ -18,15 +18,30 @@ fn python() -> PathBuf {
         return p.into();
     }
     let venv = manifest().join("../../.venv/bin/python");
-    if venv.exists() { venv } else { "python3".into() }
+    if venv.exists() {
+        venv
+    } else {
+        "python3".into()
+    }
 }
 
 fn lcm_gen_hashes(tag: &str, files: &[PathBuf]) -> BTreeMap<String, u64> {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("codegen_{tag}_{}", std::process::id()));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("codegen_{tag}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new("lcm-gen").arg("-p").arg("--ppath").arg(&dir).args(files).output().expect("lcm-gen installed");
-    assert!(out.status.success(), "lcm-gen: {}", String::from_utf8_lossy(&out.stdout));
+    let out = Command::new("lcm-gen")
+        .arg("-p")
+        .arg("--ppath")
+        .arg(&dir)
+        .args(files)
+        .output()
+        .expect("lcm-gen installed");
+    assert!(
+        out.status.success(),
+        "lcm-gen: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let out = Command::new(python())
         .arg(manifest().join("../tests/python/lcm_cross.py"))
         .arg("hashes")
@@ -34,7 +49,11 @@ fn lcm_gen_hashes(tag: &str, files: &[PathBuf]) -> BTreeMap<String, u64> {
         .env("PYTHONPATH", &dir)
         .output()
         .unwrap();
-    assert!(out.status.success(), "python: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "python: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout)
         .unwrap()
         .lines()
@@ -48,8 +67,11 @@ fn lcm_gen_hashes(tag: &str, files: &[PathBuf]) -> BTreeMap<String, u64> {
 fn compare(tag: &str, files: &[PathBuf]) -> usize {
     let schema = Schema::from_files(files).unwrap();
     let theirs = lcm_gen_hashes(tag, files);
-    let ours: BTreeMap<String, u64> =
-        schema.structs().iter().map(|s| (s.name.full(), schema.fingerprint(&s.name.full()).unwrap())).collect();
+    let ours: BTreeMap<String, u64> = schema
+        .structs()
+        .iter()
+        .map(|s| (s.name.full(), schema.fingerprint(&s.name.full()).unwrap()))
+        .collect();
     assert_eq!(ours.len(), theirs.len());
     for (n, h) in &ours {
         assert_eq!(Some(h), theirs.get(n), "fingerprint of {n}");
@@ -58,8 +80,11 @@ fn compare(tag: &str, files: &[PathBuf]) -> usize {
 }
 
 fn lcm_files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|x| x == "lcm")).collect();
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "lcm"))
+        .collect();
     v.sort();
     v
 }
@@ -88,9 +113,20 @@ impl Rng {
 /// Writes `files` random .lcm files (packages `rnd_a`, `rnd_b`); structs only reference
 /// earlier structs, so lcm-gen's Python imports stay acyclic.
 fn random_schema(seed: u64, dir: &Path) -> Vec<PathBuf> {
-    const PRIMS: [&str; 9] = ["int8_t", "int16_t", "int32_t", "int64_t", "float", "double", "string", "boolean", "byte"];
+    const PRIMS: [&str; 9] = [
+        "int8_t", "int16_t", "int32_t", "int64_t", "float", "double", "string", "boolean", "byte",
+    ];
     const INTS: [&str; 4] = ["int8_t", "int16_t", "int32_t", "int64_t"];
-    const WORDS: [&str; 8] = ["pos", "velocity", "a", "torque_cmd", "x1", "Name", "_hidden", "data_blob"];
+    const WORDS: [&str; 8] = [
+        "pos",
+        "velocity",
+        "a",
+        "torque_cmd",
+        "x1",
+        "Name",
+        "_hidden",
+        "data_blob",
+    ];
     const FIXED: [&str; 6] = ["1", "2", "3", "7", "0x4", "12"];
     let mut rng = Rng(seed);
     let mut earlier: Vec<(String, String)> = Vec::new(); // (package, name)
@@ -102,7 +138,13 @@ fn random_schema(seed: u64, dir: &Path) -> Vec<PathBuf> {
             let name = format!("s{}_t", earlier.len());
             let _ = writeln!(src, "/* struct {name} */\nstruct {name}\n{{");
             if rng.below(3) == 0 {
-                let _ = writeln!(src, "    const int32_t K{} = {}, L = -0x{:x};", rng.below(9), rng.below(1000), rng.below(255));
+                let _ = writeln!(
+                    src,
+                    "    const int32_t K{} = {}, L = -0x{:x};",
+                    rng.below(9),
+                    rng.below(1000),
+                    rng.below(255)
+                );
                 let _ = writeln!(src, "    const double D = {}.25;", rng.below(50));
             }
             let mut ints: Vec<String> = Vec::new();
@@ -116,7 +158,11 @@ fn random_schema(seed: u64, dir: &Path) -> Vec<PathBuf> {
                 }
                 let ty = if r < 4 && !earlier.is_empty() {
                     let (p, n) = &earlier[rng.below(earlier.len())];
-                    if p == pkg && rng.below(2) == 0 { n.clone() } else { format!("{p}.{n}") }
+                    if p == pkg && rng.below(2) == 0 {
+                        n.clone()
+                    } else {
+                        format!("{p}.{n}")
+                    }
                 } else {
                     PRIMS[rng.below(PRIMS.len())].to_string()
                 };
@@ -144,7 +190,8 @@ fn random_schema(seed: u64, dir: &Path) -> Vec<PathBuf> {
 fn random_schemas() {
     let mut total = 0;
     for seed in 1..=5u64 {
-        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("codegen_rnd_src_{seed}_{}", std::process::id()));
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+            .join(format!("codegen_rnd_src_{seed}_{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
         let files = random_schema(seed, &dir);

@@ -49,7 +49,8 @@ pub fn all_lcm_files() -> Vec<PathBuf> {
 
 /// Runs `lcm-gen -p --ppath <fresh dir>` on `files` and returns the dir.
 pub fn lcm_gen_python(tag: &str, files: &[PathBuf]) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("lcm_gen_py_{tag}_{}", std::process::id()));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("lcm_gen_py_{tag}_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let out = Command::new("lcm-gen")
@@ -59,7 +60,12 @@ pub fn lcm_gen_python(tag: &str, files: &[PathBuf]) -> PathBuf {
         .args(files)
         .output()
         .expect("lcm-gen must be installed (Debian package liblcm-bin)");
-    assert!(out.status.success(), "lcm-gen failed: {}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "lcm-gen failed: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     dir
 }
 
@@ -76,7 +82,12 @@ pub fn cross_py(pydir: &Path, args: &[&str], stdin: &str) -> (bool, String) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("cannot start Python");
-    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
     if !out.stderr.is_empty() {
         eprintln!("python stderr: {}", String::from_utf8_lossy(&out.stderr));
@@ -89,7 +100,10 @@ pub fn hex(bytes: &[u8]) -> String {
 }
 
 pub fn unhex(s: &str) -> Vec<u8> {
-    (0..s.len()).step_by(2).map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap()).collect()
+    (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+        .collect()
 }
 
 /// Deterministic SplitMix64 generator for the fuzz loops.

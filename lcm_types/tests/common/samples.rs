@@ -1,19 +1,35 @@
 //! One sample message per type; the same values as `tests/python/lcm_cross.py` (same formulas).
-use super::synthetic::{other::pkg::Leaf, synth::{Everything, Node, Point}};
+use super::synthetic::{
+    other::pkg::Leaf,
+    synth::{Everything, Node, Point},
+};
 use lcm_types::walking::*;
 
 pub fn footstep(s: i32) -> Footstep {
     let s = s as f64;
-    Footstep { foot: Footstep::RIGHT, position: [0.25 + s, -0.125], yaw: 0.5 * s - 0.75, impact_time: 3.5 + s }
+    Footstep {
+        foot: Footstep::RIGHT,
+        position: [0.25 + s, -0.125],
+        yaw: 0.5 * s - 0.75,
+        impact_time: 3.5 + s,
+    }
 }
 
 pub fn sole_wrench(s: i32) -> SoleWrench {
     let s = s as f64;
-    SoleWrench { force: [1.5 + s, -2.25, 160.0 + s], torque: [0.01 * s, -0.02, 0.03], in_contact: true }
+    SoleWrench {
+        force: [1.5 + s, -2.25, 160.0 + s],
+        torque: [0.01 * s, -0.02, 0.03],
+        in_contact: true,
+    }
 }
 
 pub fn imu() -> Imu {
-    Imu { orientation: [1.0, 0.0, -0.0, 0.0], angular_velocity: [0.1, -0.2, 0.3], linear_acceleration: [0.0, 0.0, 9.81] }
+    Imu {
+        orientation: [1.0, 0.0, -0.0, 0.0],
+        angular_velocity: [0.1, -0.2, 0.3],
+        linear_acceleration: [0.0, 0.0, 9.81],
+    }
 }
 
 pub fn robot_state() -> RobotState {
@@ -35,7 +51,12 @@ pub fn robot_state() -> RobotState {
 }
 
 pub fn joint_torque_command() -> JointTorqueCommand {
-    JointTorqueCommand { utime: 7, tick: 8, num_joints: 23, torques: (0..23).map(|i| 1.5 * i as f64 - 17.25).collect() }
+    JointTorqueCommand {
+        utime: 7,
+        tick: 8,
+        num_joints: 23,
+        torques: (0..23).map(|i| 1.5 * i as f64 - 17.25).collect(),
+    }
 }
 
 pub fn controller_telemetry() -> ControllerTelemetry {
@@ -63,11 +84,22 @@ pub fn controller_telemetry() -> ControllerTelemetry {
 }
 
 pub fn disturbance() -> Disturbance {
-    Disturbance { link: "root_link".into(), force: [40.0, -10.0, 0.0], torque: [0.0, 0.0, 1.5], start_time: 2.0, duration: 0.1 }
+    Disturbance {
+        link: "root_link".into(),
+        force: [40.0, -10.0, 0.0],
+        torque: [0.0, 0.0, 1.5],
+        start_time: 2.0,
+        duration: 0.1,
+    }
 }
 
 pub fn sim_control() -> SimControl {
-    SimControl { command: SimControl::RESET, mode: SimControl::MODE_REALTIME, num_joints: 3, initial_joint_positions: vec![0.1, -0.2, 0.3] }
+    SimControl {
+        command: SimControl::RESET,
+        mode: SimControl::MODE_REALTIME,
+        num_joints: 3,
+        initial_joint_positions: vec![0.1, -0.2, 0.3],
+    }
 }
 
 pub fn sim_status() -> SimStatus {
@@ -87,16 +119,32 @@ pub fn sim_status() -> SimStatus {
 }
 
 pub fn point(s: i32) -> Point {
-    Point { x: 1.5 * s as f64, y: -0.25, z: 0.125 }
+    Point {
+        x: 1.5 * s as f64,
+        y: -0.25,
+        z: 0.125,
+    }
 }
 
 fn node_leaf(label: &str) -> Node {
-    Node { num_children: 0, children: vec![], label: label.into() }
+    Node {
+        num_children: 0,
+        children: vec![],
+        label: label.into(),
+    }
 }
 
 pub fn node() -> Node {
-    let b = Node { num_children: 1, children: vec![node_leaf("c")], label: "b".into() };
-    Node { num_children: 2, children: vec![node_leaf("a"), b], label: "root".into() }
+    let b = Node {
+        num_children: 1,
+        children: vec![node_leaf("c")],
+        label: "b".into(),
+    };
+    Node {
+        num_children: 2,
+        children: vec![node_leaf("a"), b],
+        label: "root".into(),
+    }
 }
 
 pub fn leaf() -> Leaf {
@@ -108,7 +156,11 @@ pub fn leaf() -> Leaf {
             }
         }
     }
-    Leaf { v, big: std::array::from_fn(|i| i as f64 * 0.5), p: point(7) }
+    Leaf {
+        v,
+        big: std::array::from_fn(|i| i as f64 * 0.5),
+        p: point(7),
+    }
 }
 
 pub fn everything() -> Everything {
@@ -127,21 +179,34 @@ pub fn everything() -> Everything {
         k: 2,
         zero: 0,
         fixed2d: std::array::from_fn(|i| std::array::from_fn(|j| (i * 3 + j) as f64 + 0.5)),
-        var2d: (0..3).map(|i| (0..2).map(|j| (i * 2 + j) as f64 - 1.5).collect()).collect(),
-        mixed: std::array::from_fn(|i| (0..3).map(|j| ((i * 3 + j) as f64 * 0.25) as f32).collect()),
+        var2d: (0..3)
+            .map(|i| (0..2).map(|j| (i * 2 + j) as f64 - 1.5).collect())
+            .collect(),
+        mixed: std::array::from_fn(|i| {
+            (0..3).map(|j| ((i * 3 + j) as f64 * 0.25) as f32).collect()
+        }),
         mixed2: (0..3).map(|i| [i * 10, i * 10 + 1]).collect(),
-        cube: std::array::from_fn(|a| (0..2).map(|b| (0..2).map(|c| (100 * a + 10 * b + c) as i16).collect()).collect()),
+        cube: std::array::from_fn(|a| {
+            (0..2)
+                .map(|b| (0..2).map(|c| (100 * a + 10 * b + c) as i16).collect())
+                .collect()
+        }),
         blob: vec![0, 1, 255],
         fixed_blob: [0xDE, 0xAD, 0xBE, 0xEF],
         blob2d: vec![[1, 2, 3], [4, 5, 6]],
         names: vec![String::new(), "x".into()],
-        names2d: [vec!["a".into(), "b".into()], vec!["c".into(), "\u{fc}".into()]],
+        names2d: [
+            vec!["a".into(), "b".into()],
+            vec!["c".into(), "\u{fc}".into()],
+        ],
         flags: vec![true, false],
         empty: vec![],
         pts: vec![point(0), point(1), point(2)],
         pts_fixed: [point(3), point(4)],
         qualified: point(5),
-        grid: (0..2).map(|i| [point(10 + 2 * i), point(10 + 2 * i + 1)]).collect(),
+        grid: (0..2)
+            .map(|i| [point(10 + 2 * i), point(10 + 2 * i + 1)])
+            .collect(),
         bits: [[true, false], [false, true]],
         leaf: leaf(),
         tree: node(),
@@ -160,8 +225,14 @@ macro_rules! for_each_sample {
         $m!(lcm_types::walking::SoleWrench, s::sole_wrench(0));
         $m!(lcm_types::walking::Imu, s::imu());
         $m!(lcm_types::walking::RobotState, s::robot_state());
-        $m!(lcm_types::walking::JointTorqueCommand, s::joint_torque_command());
-        $m!(lcm_types::walking::ControllerTelemetry, s::controller_telemetry());
+        $m!(
+            lcm_types::walking::JointTorqueCommand,
+            s::joint_torque_command()
+        );
+        $m!(
+            lcm_types::walking::ControllerTelemetry,
+            s::controller_telemetry()
+        );
         $m!(lcm_types::walking::Disturbance, s::disturbance());
         $m!(lcm_types::walking::SimControl, s::sim_control());
         $m!(lcm_types::walking::SimStatus, s::sim_status());

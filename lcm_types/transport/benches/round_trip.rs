@@ -38,7 +38,9 @@ impl Bench {
         let lcm = Lcm::new(&url).expect("create lcm");
         let pid = std::process::id();
         let (ping, pong) = (format!("BENCH_PING_{pid}"), format!("BENCH_PONG_{pid}"));
-        let pongs = lcm.subscribe_queue::<RobotState>(&pong, 16).expect("subscribe");
+        let pongs = lcm
+            .subscribe_queue::<RobotState>(&pong, 16)
+            .expect("subscribe");
         let echo = Echo(
             Command::new(env!("CARGO_BIN_EXE_lcm-echo"))
                 .args([url.as_str(), ping.as_str(), pong.as_str(), "5"])
@@ -50,23 +52,51 @@ impl Bench {
             num_joints: 23,
             joint_positions: (0..23).map(|i| 0.01 * i as f64).collect(),
             joint_velocities: vec![0.1; 23],
-            left_sole: SoleWrench { force: [0.0, 0.0, 160.0], torque: [0.0; 3], in_contact: true },
-            right_sole: SoleWrench { force: [0.0, 0.0, 160.0], torque: [0.0; 3], in_contact: true },
-            imu: Imu { orientation: [1.0, 0.0, 0.0, 0.0], ..Default::default() },
+            left_sole: SoleWrench {
+                force: [0.0, 0.0, 160.0],
+                torque: [0.0; 3],
+                in_contact: true,
+            },
+            right_sole: SoleWrench {
+                force: [0.0, 0.0, 160.0],
+                torque: [0.0; 3],
+                in_contact: true,
+            },
+            imu: Imu {
+                orientation: [1.0, 0.0, 0.0, 0.0],
+                ..Default::default()
+            },
             tick: -1,
             ..Default::default()
         };
-        let bench = Bench { lcm, ping, pongs, msg, _echo: echo };
+        let bench = Bench {
+            lcm,
+            ping,
+            pongs,
+            msg,
+            _echo: echo,
+        };
         // Handshake: until the echo answers.
         let deadline = Instant::now() + Duration::from_secs(10);
         loop {
-            assert!(Instant::now() < deadline, "lcm-echo did not answer within 10 s");
+            assert!(
+                Instant::now() < deadline,
+                "lcm-echo did not answer within 10 s"
+            );
             bench.lcm.publish(&bench.ping, &bench.msg).expect("publish");
-            if bench.lcm.handle_timeout(Duration::from_millis(50)).expect("handle") && bench.pongs.pop().is_some() {
+            if bench
+                .lcm
+                .handle_timeout(Duration::from_millis(50))
+                .expect("handle")
+                && bench.pongs.pop().is_some()
+            {
                 break;
             }
         }
-        bench.lcm.handle_timeout(Duration::from_millis(100)).expect("handle");
+        bench
+            .lcm
+            .handle_timeout(Duration::from_millis(100))
+            .expect("handle");
         while bench.lcm.handle_pending().expect("handle") > 0 {}
         while bench.pongs.pop().is_some() {}
         bench
@@ -78,13 +108,19 @@ impl Bench {
         let start = Instant::now();
         self.lcm.publish(&self.ping, &self.msg).expect("publish");
         loop {
-            self.lcm.handle_timeout(Duration::from_secs(1)).expect("handle");
+            self.lcm
+                .handle_timeout(Duration::from_secs(1))
+                .expect("handle");
             while let Some(pong) = self.pongs.pop() {
                 if pong.expect("decode").tick == self.msg.tick {
                     return start.elapsed();
                 }
             }
-            assert!(start.elapsed() < Duration::from_secs(5), "echo of tick {} lost", self.msg.tick);
+            assert!(
+                start.elapsed() < Duration::from_secs(5),
+                "echo of tick {} lost",
+                self.msg.tick
+            );
         }
     }
 }
@@ -103,7 +139,9 @@ fn main() {
     });
     c.final_summary();
 
-    let mut samples: Vec<Duration> = (0..PERCENTILE_SAMPLES).map(|_| bench.round_trip()).collect();
+    let mut samples: Vec<Duration> = (0..PERCENTILE_SAMPLES)
+        .map(|_| bench.round_trip())
+        .collect();
     samples.sort_unstable();
     let us = |d: Duration| d.as_secs_f64() * 1e6;
     println!(

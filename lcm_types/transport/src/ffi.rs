@@ -30,8 +30,13 @@ pub struct lcm_recv_buf_t {
 }
 
 /// `lcm_msg_handler_t`.
-pub type lcm_msg_handler_t =
-    Option<unsafe extern "C" fn(rbuf: *const lcm_recv_buf_t, channel: *const c_char, user_data: *mut c_void)>;
+pub type lcm_msg_handler_t = Option<
+    unsafe extern "C" fn(
+        rbuf: *const lcm_recv_buf_t,
+        channel: *const c_char,
+        user_data: *mut c_void,
+    ),
+>;
 
 /// `LCM_MAX_CHANNEL_NAME_LENGTH`.
 pub const LCM_MAX_CHANNEL_NAME_LENGTH: usize = 63;
@@ -50,9 +55,17 @@ extern "C" {
         userdata: *mut c_void,
     ) -> *mut lcm_subscription_t;
     pub fn lcm_unsubscribe(lcm: *mut lcm_t, handler: *mut lcm_subscription_t) -> c_int;
-    pub fn lcm_publish(lcm: *mut lcm_t, channel: *const c_char, data: *const c_void, datalen: c_uint) -> c_int;
+    pub fn lcm_publish(
+        lcm: *mut lcm_t,
+        channel: *const c_char,
+        data: *const c_void,
+        datalen: c_uint,
+    ) -> c_int;
     pub fn lcm_handle_timeout(lcm: *mut lcm_t, timeout_millis: c_int) -> c_int;
-    pub fn lcm_subscription_set_queue_capacity(handler: *mut lcm_subscription_t, num_messages: c_int) -> c_int;
+    pub fn lcm_subscription_set_queue_capacity(
+        handler: *mut lcm_subscription_t,
+        num_messages: c_int,
+    ) -> c_int;
 }
 
 /// Layout of the Rust `lcm_recv_buf_t`, checked against the C header by `tests/c_layout.rs`.

@@ -108,7 +108,10 @@ pub enum LcmError {
     UrlNul { url: String },
     /// The channel name is empty, too long or contains a NUL byte.
     #[error("LCM channel {channel:?}: {reason}")]
-    InvalidChannel { channel: String, reason: &'static str },
+    InvalidChannel {
+        channel: String,
+        reason: &'static str,
+    },
     /// The message could not be encoded.
     #[error("encoding {type_name} for channel {channel:?}: {source}")]
     Encode {
@@ -122,7 +125,11 @@ pub enum LcmError {
     MessageTooLarge { channel: String, len: usize },
     /// `lcm_publish` returned an error.
     #[error("lcm_publish failed on channel {channel:?} ({len} bytes) of {url:?}")]
-    Publish { channel: String, len: usize, url: String },
+    Publish {
+        channel: String,
+        len: usize,
+        url: String,
+    },
     /// `lcm_subscribe` returned NULL (e.g. the channel is not a valid regular expression).
     #[error("lcm_subscribe failed for channel {channel:?} of {url:?} (channel names are POSIX extended regexes)")]
     Subscribe { channel: String, url: String },
@@ -131,16 +138,32 @@ pub enum LcmError {
     Handle { url: String },
     /// `lcm_unsubscribe` failed, or the subscription belongs to another [`Lcm`].
     #[error("subscription {id} (channel {channel:?}) is not registered with {url:?}")]
-    UnknownSubscription { id: u64, channel: String, url: String },
+    UnknownSubscription {
+        id: u64,
+        channel: String,
+        url: String,
+    },
     /// `lcm_subscription_set_queue_capacity` returned an error.
-    #[error("lcm_subscription_set_queue_capacity({capacity}) failed for channel {channel:?} of {url:?}")]
-    QueueCapacity { channel: String, capacity: usize, url: String },
+    #[error(
+        "lcm_subscription_set_queue_capacity({capacity}) failed for channel {channel:?} of {url:?}"
+    )]
+    QueueCapacity {
+        channel: String,
+        capacity: usize,
+        url: String,
+    },
     /// An operation that would re-enter liblcm's dispatch was called from inside a handler.
     #[error("Lcm::{operation} called from inside a message handler of {url:?}")]
-    InsideHandler { operation: &'static str, url: String },
+    InsideHandler {
+        operation: &'static str,
+        url: String,
+    },
     /// A call re-entered the same [`Lcm`] from inside itself (e.g. from a message's `encode_into`).
     #[error("Lcm::{operation} re-entered on {url:?} while another call of it was running")]
-    Reentrant { operation: &'static str, url: String },
+    Reentrant {
+        operation: &'static str,
+        url: String,
+    },
 }
 
 /// A message as received, borrowed from liblcm for the duration of the callback.
@@ -175,7 +198,10 @@ impl PanicLog {
             std::mem::forget(inner);
         }
         self.count.fetch_add(1, Ordering::Relaxed);
-        let mut last = self.last.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let mut last = self
+            .last
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
         *last = Some(format!("handler on channel {channel:?} panicked: {text}"));
     }
 }
@@ -242,17 +268,23 @@ unsafe impl Send for Lcm {}
 
 impl std::fmt::Debug for Lcm {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Lcm").field("url", &self.url).finish_non_exhaustive()
+        f.debug_struct("Lcm")
+            .field("url", &self.url)
+            .finish_non_exhaustive()
     }
 }
 
 impl Lcm {
     /// Creates an instance for `url` (`memq://`, `udpm://group:port?ttl=0`, `file://...`).
     pub fn new(url: &str) -> Result<Self, LcmError> {
-        let c_url = CString::new(url).map_err(|_| LcmError::UrlNul { url: url.to_owned() })?;
+        let c_url = CString::new(url).map_err(|_| LcmError::UrlNul {
+            url: url.to_owned(),
+        })?;
         // SAFETY: `c_url` is a valid NUL-terminated string that outlives the call.
         let raw = unsafe { ffi::lcm_create(c_url.as_ptr()) };
-        let raw = NonNull::new(raw).ok_or_else(|| LcmError::Create { url: url.to_owned() })?;
+        let raw = NonNull::new(raw).ok_or_else(|| LcmError::Create {
+            url: url.to_owned(),
+        })?;
         Ok(Self {
             raw,
             url: url.to_owned(),
@@ -271,23 +303,33 @@ impl Lcm {
 
     /// Encodes `msg` into a reused buffer and publishes it on `channel`.
     pub fn publish<M: LcmMessage>(&self, channel: &str, msg: &M) -> Result<(), LcmError> {
-        let mut buf = self.encode_buf.try_borrow_mut().map_err(|_| self.reentrant("publish"))?;
+        let mut buf = self
+            .encode_buf
+            .try_borrow_mut()
+            .map_err(|_| self.reentrant("publish"))?;
         buf.clear();
         buf.reserve(msg.encoded_size());
-        msg.encode_into(&mut buf).map_err(|source| LcmError::Encode {
-            channel: channel.to_owned(),
-            type_name: M::TYPE_NAME,
-            source,
-        })?;
+        msg.encode_into(&mut buf)
+            .map_err(|source| LcmError::Encode {
+                channel: channel.to_owned(),
+                type_name: M::TYPE_NAME,
+                source,
+            })?;
         self.publish_raw(channel, &buf)
     }
 
     /// Publishes `data` as is on `channel`.
     pub fn publish_raw(&self, channel: &str, data: &[u8]) -> Result<(), LcmError> {
         if data.len() > MAX_MESSAGE_SIZE {
-            return Err(LcmError::MessageTooLarge { channel: channel.to_owned(), len: data.len() });
+            return Err(LcmError::MessageTooLarge {
+                channel: channel.to_owned(),
+                len: data.len(),
+            });
         }
-        let mut name = self.channel_buf.try_borrow_mut().map_err(|_| self.reentrant("publish_raw"))?;
+        let mut name = self
+            .channel_buf
+            .try_borrow_mut()
+            .map_err(|_| self.reentrant("publish_raw"))?;
         fill_channel(&mut name, channel)?;
         // SAFETY: `raw` is live; `name` is NUL-terminated; `data` is valid for `data.len()`
         // bytes (<= 2^28, fits c_uint); liblcm copies both before returning.
@@ -300,7 +342,11 @@ impl Lcm {
             )
         };
         if rc != 0 {
-            return Err(LcmError::Publish { channel: channel.to_owned(), len: data.len(), url: self.url.clone() });
+            return Err(LcmError::Publish {
+                channel: channel.to_owned(),
+                len: data.len(),
+                url: self.url.clone(),
+            });
         }
         Ok(())
     }
@@ -325,7 +371,11 @@ impl Lcm {
 
     /// Subscribes a queue that keeps the last `capacity` (>= 1) decoded messages of `channel`
     /// for a loop to take after `handle_timeout`; `capacity == 1` keeps the latest value.
-    pub fn subscribe_queue<M>(&self, channel: &str, capacity: usize) -> Result<MessageQueue<M>, LcmError>
+    pub fn subscribe_queue<M>(
+        &self,
+        channel: &str,
+        capacity: usize,
+    ) -> Result<MessageQueue<M>, LcmError>
     where
         M: LcmMessage + Send + 'static,
     {
@@ -351,7 +401,10 @@ impl Lcm {
         }
         self.sweep()?;
         let c_channel = checked_channel(channel)?;
-        let mut entries = self.entries.try_borrow_mut().map_err(|_| self.reentrant("subscribe"))?;
+        let mut entries = self
+            .entries
+            .try_borrow_mut()
+            .map_err(|_| self.reentrant("subscribe"))?;
         let cancelled = Arc::new(AtomicBool::new(false));
         let slot = Box::into_raw(Box::new(Slot {
             cancelled: Arc::clone(&cancelled),
@@ -361,16 +414,34 @@ impl Lcm {
         // SAFETY: `raw` is live; `c_channel` is NUL-terminated (liblcm copies it); `slot`
         // stays valid until it is unsubscribed (`remove`) or `lcm_destroy` has returned.
         let raw_sub = unsafe {
-            ffi::lcm_subscribe(self.raw.as_ptr(), c_channel.as_ptr(), Some(trampoline), slot.cast::<c_void>())
+            ffi::lcm_subscribe(
+                self.raw.as_ptr(),
+                c_channel.as_ptr(),
+                Some(trampoline),
+                slot.cast::<c_void>(),
+            )
         };
         if raw_sub.is_null() {
             // SAFETY: liblcm did not keep `slot`; we still own it.
             drop(unsafe { Box::from_raw(slot) });
-            return Err(LcmError::Subscribe { channel: channel.to_owned(), url: self.url.clone() });
+            return Err(LcmError::Subscribe {
+                channel: channel.to_owned(),
+                url: self.url.clone(),
+            });
         }
         let id = NEXT_SUBSCRIPTION_ID.fetch_add(1, Ordering::Relaxed);
-        entries.push(Entry { id, channel: channel.to_owned(), raw: raw_sub, slot, cancelled: Arc::clone(&cancelled) });
-        Ok(Subscription { id, channel: channel.to_owned(), cancelled })
+        entries.push(Entry {
+            id,
+            channel: channel.to_owned(),
+            raw: raw_sub,
+            slot,
+            cancelled: Arc::clone(&cancelled),
+        });
+        Ok(Subscription {
+            id,
+            channel: channel.to_owned(),
+            cancelled,
+        })
     }
 
     /// Removes `sub` from liblcm now.
@@ -378,11 +449,16 @@ impl Lcm {
         if self.in_handler.get() {
             return Err(self.inside("unsubscribe"));
         }
-        let mut entries = self.entries.try_borrow_mut().map_err(|_| self.reentrant("unsubscribe"))?;
-        let index = entries.iter().position(|e| e.id == sub.id).ok_or_else(|| LcmError::UnknownSubscription {
-            id: sub.id,
-            channel: sub.channel.clone(),
-            url: self.url.clone(),
+        let mut entries = self
+            .entries
+            .try_borrow_mut()
+            .map_err(|_| self.reentrant("unsubscribe"))?;
+        let index = entries.iter().position(|e| e.id == sub.id).ok_or_else(|| {
+            LcmError::UnknownSubscription {
+                id: sub.id,
+                channel: sub.channel.clone(),
+                url: self.url.clone(),
+            }
         })?;
         let entry = entries.swap_remove(index);
         drop(entries);
@@ -396,13 +472,22 @@ impl Lcm {
         if self.in_handler.get() {
             return Err(self.inside("set_queue_capacity"));
         }
-        let entries = self.entries.try_borrow().map_err(|_| self.reentrant("set_queue_capacity"))?;
-        let entry = entries.iter().find(|e| e.id == sub.id).ok_or_else(|| LcmError::UnknownSubscription {
-            id: sub.id,
-            channel: sub.channel.clone(),
-            url: self.url.clone(),
+        let entries = self
+            .entries
+            .try_borrow()
+            .map_err(|_| self.reentrant("set_queue_capacity"))?;
+        let entry = entries.iter().find(|e| e.id == sub.id).ok_or_else(|| {
+            LcmError::UnknownSubscription {
+                id: sub.id,
+                channel: sub.channel.clone(),
+                url: self.url.clone(),
+            }
         })?;
-        let error = || LcmError::QueueCapacity { channel: sub.channel.clone(), capacity, url: self.url.clone() };
+        let error = || LcmError::QueueCapacity {
+            channel: sub.channel.clone(),
+            capacity,
+            url: self.url.clone(),
+        };
         let n = c_int::try_from(capacity).map_err(|_| error())?;
         // SAFETY: `entry.raw` is a live subscription of this instance (entries are removed
         // before being unsubscribed), and we are not inside liblcm's dispatch.
@@ -428,7 +513,9 @@ impl Lcm {
         match rc {
             r if r > 0 => Ok(true),
             0 => Ok(false),
-            _ => Err(LcmError::Handle { url: self.url.clone() }),
+            _ => Err(LcmError::Handle {
+                url: self.url.clone(),
+            }),
         }
     }
 
@@ -455,7 +542,11 @@ impl Lcm {
 
     /// Message of the last caught handler panic, with its channel.
     pub fn last_handler_panic(&self) -> Option<String> {
-        self.panics.last.lock().unwrap_or_else(|p| p.into_inner()).clone()
+        self.panics
+            .last
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
     }
 
     /// Number of subscriptions still registered with liblcm (dropped ones included until swept).
@@ -464,16 +555,25 @@ impl Lcm {
     }
 
     fn inside(&self, operation: &'static str) -> LcmError {
-        LcmError::InsideHandler { operation, url: self.url.clone() }
+        LcmError::InsideHandler {
+            operation,
+            url: self.url.clone(),
+        }
     }
 
     fn reentrant(&self, operation: &'static str) -> LcmError {
-        LcmError::Reentrant { operation, url: self.url.clone() }
+        LcmError::Reentrant {
+            operation,
+            url: self.url.clone(),
+        }
     }
 
     /// Unsubscribes every entry whose [`Subscription`] was dropped.
     fn sweep(&self) -> Result<(), LcmError> {
-        let mut entries = self.entries.try_borrow_mut().map_err(|_| self.reentrant("sweep"))?;
+        let mut entries = self
+            .entries
+            .try_borrow_mut()
+            .map_err(|_| self.reentrant("sweep"))?;
         if !entries.iter().any(|e| e.cancelled.load(Ordering::Acquire)) {
             return Ok(());
         }
@@ -503,7 +603,11 @@ impl Lcm {
         let rc = unsafe { ffi::lcm_unsubscribe(self.raw.as_ptr(), entry.raw) };
         if rc != 0 {
             // liblcm may still hold `slot`: leak it rather than risk a dangling userdata.
-            return Err(LcmError::UnknownSubscription { id: entry.id, channel: entry.channel, url: self.url.clone() });
+            return Err(LcmError::UnknownSubscription {
+                id: entry.id,
+                channel: entry.channel,
+                url: self.url.clone(),
+            });
         }
         // SAFETY: liblcm no longer references `slot`; it came from Box::into_raw.
         drop(unsafe { Box::from_raw(entry.slot) });
@@ -543,16 +647,24 @@ fn channel_error(channel: &str) -> Option<&'static str> {
 
 fn checked_channel(channel: &str) -> Result<CString, LcmError> {
     if let Some(reason) = channel_error(channel) {
-        return Err(LcmError::InvalidChannel { channel: channel.to_owned(), reason });
+        return Err(LcmError::InvalidChannel {
+            channel: channel.to_owned(),
+            reason,
+        });
     }
-    CString::new(channel)
-        .map_err(|_| LcmError::InvalidChannel { channel: channel.to_owned(), reason: "contains a NUL byte" })
+    CString::new(channel).map_err(|_| LcmError::InvalidChannel {
+        channel: channel.to_owned(),
+        reason: "contains a NUL byte",
+    })
 }
 
 /// Writes `channel` NUL-terminated into `buf`, reusing its capacity.
 fn fill_channel(buf: &mut Vec<u8>, channel: &str) -> Result<(), LcmError> {
     if let Some(reason) = channel_error(channel) {
-        return Err(LcmError::InvalidChannel { channel: channel.to_owned(), reason });
+        return Err(LcmError::InvalidChannel {
+            channel: channel.to_owned(),
+            reason,
+        });
     }
     buf.clear();
     buf.extend_from_slice(channel.as_bytes());
@@ -561,7 +673,11 @@ fn fill_channel(buf: &mut Vec<u8>, channel: &str) -> Result<(), LcmError> {
 }
 
 /// liblcm's callback for every subscription. Never unwinds.
-unsafe extern "C" fn trampoline(rbuf: *const ffi::lcm_recv_buf_t, channel: *const c_char, user_data: *mut c_void) {
+unsafe extern "C" fn trampoline(
+    rbuf: *const ffi::lcm_recv_buf_t,
+    channel: *const c_char,
+    user_data: *mut c_void,
+) {
     if rbuf.is_null() || channel.is_null() || user_data.is_null() {
         return;
     }
@@ -581,7 +697,11 @@ unsafe extern "C" fn trampoline(rbuf: *const ffi::lcm_recv_buf_t, channel: *cons
         unsafe { std::slice::from_raw_parts(rbuf.data.cast::<u8>(), rbuf.data_size as usize) }
     };
     let channel: Cow<'_, str> = channel.to_string_lossy();
-    let msg = RawMessage { channel: &channel, data, recv_utime: rbuf.recv_utime };
+    let msg = RawMessage {
+        channel: &channel,
+        data,
+        recv_utime: rbuf.recv_utime,
+    };
     let callback = &mut slot.callback;
     if let Err(payload) = catch_unwind(AssertUnwindSafe(|| callback(&msg))) {
         let panics = &slot.panics;

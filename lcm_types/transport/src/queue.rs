@@ -18,7 +18,9 @@ type Shared<M> = Arc<Mutex<State<M>>>;
 
 fn lock<M>(shared: &Mutex<State<M>>) -> MutexGuard<'_, State<M>> {
     // The handler never panics while holding the lock; recover anyway.
-    shared.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    shared
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
 /// The shared state and the handler that decodes into it (oldest entry dropped when full).
@@ -26,8 +28,12 @@ pub(crate) fn new_shared<M: LcmMessage + Send + 'static>(
     capacity: usize,
 ) -> (Shared<M>, impl FnMut(&RawMessage<'_>) + Send + 'static) {
     let capacity = capacity.max(1);
-    let shared =
-        Arc::new(Mutex::new(State { items: VecDeque::with_capacity(capacity), capacity, received: 0, overwritten: 0 }));
+    let shared = Arc::new(Mutex::new(State {
+        items: VecDeque::with_capacity(capacity),
+        capacity,
+        received: 0,
+        overwritten: 0,
+    }));
     let writer = Arc::clone(&shared);
     let push = move |msg: &RawMessage<'_>| {
         let decoded = M::decode(msg.data);
@@ -53,7 +59,10 @@ pub struct MessageQueue<M> {
 
 impl<M> MessageQueue<M> {
     pub(crate) fn new(subscription: Subscription, shared: Shared<M>) -> Self {
-        Self { subscription, shared }
+        Self {
+            subscription,
+            shared,
+        }
     }
 
     /// Takes the oldest stored entry.
@@ -127,12 +136,21 @@ pub(crate) struct LatestState<M> {
 }
 
 /// The shared slot and the handler that decodes into it in place ([`LcmMessage::decode_into`]).
-pub(crate) fn new_latest<M: LcmMessage + Default + Send + 'static>(
-) -> (Arc<Mutex<LatestState<M>>>, impl FnMut(&RawMessage<'_>) + Send + 'static) {
-    let shared = Arc::new(Mutex::new(LatestState { value: M::default(), fresh: None, received: 0, overwritten: 0 }));
+pub(crate) fn new_latest<M: LcmMessage + Default + Send + 'static>() -> (
+    Arc<Mutex<LatestState<M>>>,
+    impl FnMut(&RawMessage<'_>) + Send + 'static,
+) {
+    let shared = Arc::new(Mutex::new(LatestState {
+        value: M::default(),
+        fresh: None,
+        received: 0,
+        overwritten: 0,
+    }));
     let writer = Arc::clone(&shared);
     let push = move |msg: &RawMessage<'_>| {
-        let mut guard = writer.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+        let mut guard = writer
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
         let state = &mut *guard;
         let outcome = state.value.decode_into(msg.data);
         if state.fresh.is_some() {
@@ -155,11 +173,16 @@ pub struct Latest<M> {
 
 impl<M> Latest<M> {
     pub(crate) fn new(subscription: Subscription, shared: Arc<Mutex<LatestState<M>>>) -> Self {
-        Self { subscription, shared }
+        Self {
+            subscription,
+            shared,
+        }
     }
 
     fn state(&self) -> MutexGuard<'_, LatestState<M>> {
-        self.shared.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+        self.shared
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
     /// If a message arrived since the last call: `Some(Ok(()))` and `out` holds it (swapped

@@ -23,8 +23,17 @@ int main(void) {
 "#,
     )
     .unwrap();
-    let cc = Command::new("cc").arg(&src).arg("-o").arg(&exe).output().expect("run the C compiler `cc`");
-    assert!(cc.status.success(), "cc failed: {}", String::from_utf8_lossy(&cc.stderr));
+    let cc = Command::new("cc")
+        .arg(&src)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("run the C compiler `cc`");
+    assert!(
+        cc.status.success(),
+        "cc failed: {}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
     let out = Command::new(&exe).output().unwrap();
     let c_side = String::from_utf8(out.stdout).unwrap();
     let rust_side = format!(

@@ -39,15 +39,30 @@ fn generate_python_bindings(tag: &str) -> PathBuf {
         .filter(|p| p.extension().is_some_and(|x| x == "lcm"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 9, "expected the 9 .lcm files in {}", lcm_dir.display());
-    let status = Command::new("lcm-gen").arg("-p").arg("--ppath").arg(&out).args(&files).status().expect("run lcm-gen");
+    assert_eq!(
+        files.len(),
+        9,
+        "expected the 9 .lcm files in {}",
+        lcm_dir.display()
+    );
+    let status = Command::new("lcm-gen")
+        .arg("-p")
+        .arg("--ppath")
+        .arg(&out)
+        .args(&files)
+        .status()
+        .expect("run lcm-gen");
     assert!(status.success(), "lcm-gen -p failed");
     out
 }
 
 fn spawn_peer(mode: &str, url: &str, prefix: &str, pythonpath: &PathBuf) -> ChildGuard {
     let py = python();
-    assert!(py.exists(), "Python interpreter {} not found (run `make venv` or set LCM_TRANSPORT_PYTHON)", py.display());
+    assert!(
+        py.exists(),
+        "Python interpreter {} not found (run `make venv` or set LCM_TRANSPORT_PYTHON)",
+        py.display()
+    );
     ChildGuard(Some(
         Command::new(&py)
             .arg(manifest_dir().join("tests/python_peer.py"))
@@ -82,7 +97,11 @@ impl<M: LcmMessage + PartialEq + Debug + Send + 'static> Expectation for Expect<
         !self.queue.is_empty() && self.raw.lock().unwrap().is_some()
     }
     fn verdict(&self) -> Result<(), String> {
-        let got = self.queue.pop().ok_or("nothing received")?.map_err(|e| format!("decode error: {e}"))?;
+        let got = self
+            .queue
+            .pop()
+            .ok_or("nothing received")?
+            .map_err(|e| format!("decode error: {e}"))?;
         if got != self.expected {
             return Err(format!("decoded {got:?}\nexpected {:?}", self.expected));
         }
@@ -107,7 +126,12 @@ fn expect<M: LcmMessage + PartialEq + Debug + Send + 'static>(
             sink.lock().unwrap().get_or_insert_with(|| m.data.to_vec());
         })
         .unwrap();
-    Box::new(Expect { queue: lcm.subscribe_queue::<M>(&channel, 1).unwrap(), raw, _raw_sub: raw_sub, expected })
+    Box::new(Expect {
+        queue: lcm.subscribe_queue::<M>(&channel, 1).unwrap(),
+        raw,
+        _raw_sub: raw_sub,
+        expected,
+    })
 }
 
 #[test]
@@ -131,9 +155,19 @@ fn python_publishes_every_type_rust_decodes_each() {
     let mut peer = spawn_peer("send", &url, prefix, &bindings);
     let deadline = Instant::now() + Duration::from_secs(25);
     while !expectations.iter().all(|e| e.arrived()) {
-        let missing: Vec<_> = expectations.iter().filter(|e| !e.arrived()).map(|e| e.name()).collect();
-        assert!(Instant::now() < deadline, "not received from Python within 25 s: {missing:?}");
-        assert!(peer.child().try_wait().unwrap().is_none(), "Python peer exited early; missing {missing:?}");
+        let missing: Vec<_> = expectations
+            .iter()
+            .filter(|e| !e.arrived())
+            .map(|e| e.name())
+            .collect();
+        assert!(
+            Instant::now() < deadline,
+            "not received from Python within 25 s: {missing:?}"
+        );
+        assert!(
+            peer.child().try_wait().unwrap().is_none(),
+            "Python peer exited early; missing {missing:?}"
+        );
         lcm.handle_timeout(Duration::from_millis(20)).unwrap();
     }
     for _ in 0..10 {
@@ -142,10 +176,18 @@ fn python_publishes_every_type_rust_decodes_each() {
             break;
         }
     }
-    let failures: Vec<String> =
-        expectations.iter().filter_map(|e| e.verdict().err().map(|why| format!("{}: {why}", e.name()))).collect();
-    assert!(failures.is_empty(), "Python -> Rust mismatches:\n{}", failures.join("\n"));
-    let status = peer.wait_timeout(Duration::from_secs(5)).expect("Python peer did not stop after ACK");
+    let failures: Vec<String> = expectations
+        .iter()
+        .filter_map(|e| e.verdict().err().map(|why| format!("{}: {why}", e.name())))
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "Python -> Rust mismatches:\n{}",
+        failures.join("\n")
+    );
+    let status = peer
+        .wait_timeout(Duration::from_secs(5))
+        .expect("Python peer did not stop after ACK");
     assert!(status.success(), "Python peer failed: {status}");
     assert_eq!(lcm.handler_panics(), 0);
     let _ = std::fs::remove_dir_all(&bindings);
@@ -188,7 +230,10 @@ fn rust_publishes_every_type_python_decodes_each() {
         if let Some(status) = peer.child().try_wait().unwrap() {
             break status;
         }
-        assert!(Instant::now() < deadline, "Python peer did not finish within 25 s");
+        assert!(
+            Instant::now() < deadline,
+            "Python peer did not finish within 25 s"
+        );
         lcm.publish(&names[0], &rs).unwrap();
         lcm.publish(&names[1], &jt).unwrap();
         lcm.publish(&names[2], &ct).unwrap();
@@ -201,12 +246,22 @@ fn rust_publishes_every_type_python_decodes_each() {
         std::thread::sleep(Duration::from_millis(20));
     };
     let mut out = String::new();
-    peer.child().stdout.take().unwrap().read_to_string(&mut out).unwrap();
+    peer.child()
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut out)
+        .unwrap();
     assert!(status.success(), "Python peer failed ({status}):\n{out}");
-    let results: Vec<&str> = out.lines().filter_map(|l| l.strip_prefix("RESULT ")).collect();
+    let results: Vec<&str> = out
+        .lines()
+        .filter_map(|l| l.strip_prefix("RESULT "))
+        .collect();
     assert_eq!(results.len(), 9, "expected one RESULT per type:\n{out}");
     for (name, expected_type) in names.iter().zip(types) {
-        let line = results.iter().find(|r| r.split(' ').next() == Some(expected_type));
+        let line = results
+            .iter()
+            .find(|r| r.split(' ').next() == Some(expected_type));
         assert_eq!(
             line.copied(),
             Some(format!("{expected_type} ok").as_str()),

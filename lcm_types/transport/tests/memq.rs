@@ -13,7 +13,10 @@ use lcm_transport::{udpm_url, DecodeError, EncodeError, Lcm, LcmError, LcmMessag
 const WAIT: Duration = Duration::from_millis(200);
 
 fn ping(seq: i64) -> Ping {
-    Ping { seq, values: vec![1.5, -2.25, f64::MAX, f64::MIN_POSITIVE, -0.0] }
+    Ping {
+        seq,
+        values: vec![1.5, -2.25, f64::MAX, f64::MIN_POSITIVE, -0.0],
+    }
 }
 
 #[test]
@@ -21,12 +24,17 @@ fn typed_round_trip() {
     let lcm = Lcm::new("memq://").unwrap();
     let got = Arc::new(Mutex::new(Vec::new()));
     let sink = Arc::clone(&got);
-    let _sub = lcm.subscribe::<Ping, _>("PING", move |m| sink.lock().unwrap().push(m)).unwrap();
+    let _sub = lcm
+        .subscribe::<Ping, _>("PING", move |m| sink.lock().unwrap().push(m))
+        .unwrap();
     lcm.publish("PING", &ping(7)).unwrap();
     lcm.publish("PING", &ping(8)).unwrap();
     assert!(lcm.handle_timeout(WAIT).unwrap());
     assert!(lcm.handle_timeout(WAIT).unwrap());
-    assert!(!lcm.handle_timeout(Duration::from_millis(1)).unwrap(), "only two messages were published");
+    assert!(
+        !lcm.handle_timeout(Duration::from_millis(1)).unwrap(),
+        "only two messages were published"
+    );
     let got = got.lock().unwrap();
     assert_eq!(*got, vec![Ok(ping(7)), Ok(ping(8))]);
 }
@@ -38,19 +46,35 @@ fn raw_round_trip_reports_channel_and_time() {
     let sink = Arc::clone(&got);
     let _sub = lcm
         .subscribe_raw("RAW_.*", move |m| {
-            sink.lock().unwrap().push((m.channel.to_owned(), m.data.to_vec(), m.recv_utime))
+            sink.lock()
+                .unwrap()
+                .push((m.channel.to_owned(), m.data.to_vec(), m.recv_utime))
         })
         .unwrap();
     lcm.publish_raw("RAW_A", b"abc").unwrap();
     lcm.publish_raw("RAW_B", b"").unwrap();
     lcm.publish_raw("OTHER", b"zzz").unwrap();
     // memq queues only messages that have a subscriber: OTHER is not counted.
-    assert_eq!(lcm.handle_pending().unwrap(), 2, "the regex RAW_.* must not match OTHER");
+    assert_eq!(
+        lcm.handle_pending().unwrap(),
+        2,
+        "the regex RAW_.* must not match OTHER"
+    );
     let got = got.lock().unwrap();
     assert_eq!(got.len(), 2);
-    assert_eq!((got[0].0.as_str(), got[0].1.as_slice()), ("RAW_A", &b"abc"[..]));
-    assert_eq!((got[1].0.as_str(), got[1].1.as_slice()), ("RAW_B", &b""[..]));
-    assert!(got[0].2 > 1_600_000_000_000_000, "recv_utime is microseconds since the epoch: {}", got[0].2);
+    assert_eq!(
+        (got[0].0.as_str(), got[0].1.as_slice()),
+        ("RAW_A", &b"abc"[..])
+    );
+    assert_eq!(
+        (got[1].0.as_str(), got[1].1.as_slice()),
+        ("RAW_B", &b""[..])
+    );
+    assert!(
+        got[0].2 > 1_600_000_000_000_000,
+        "recv_utime is microseconds since the epoch: {}",
+        got[0].2
+    );
 }
 
 #[test]
@@ -58,11 +82,14 @@ fn decode_errors_are_delivered() {
     let lcm = Lcm::new("memq://").unwrap();
     let got = Arc::new(Mutex::new(Vec::new()));
     let sink = Arc::clone(&got);
-    let _sub = lcm.subscribe::<Ping, _>("PING", move |m| sink.lock().unwrap().push(m)).unwrap();
+    let _sub = lcm
+        .subscribe::<Ping, _>("PING", move |m| sink.lock().unwrap().push(m))
+        .unwrap();
     let mut wrong = ping(1).encode().unwrap();
     wrong[7] ^= 0xff;
     lcm.publish_raw("PING", &wrong).unwrap();
-    lcm.publish_raw("PING", &Ping::FINGERPRINT.to_be_bytes()).unwrap();
+    lcm.publish_raw("PING", &Ping::FINGERPRINT.to_be_bytes())
+        .unwrap();
     assert_eq!(lcm.handle_pending().unwrap(), 2);
     let got = got.lock().unwrap();
     assert_eq!(
@@ -73,7 +100,11 @@ fn decode_errors_are_delivered() {
             found: Ping::FINGERPRINT ^ 0xff
         })
     );
-    assert!(matches!(got[1], Err(DecodeError::Truncated { field: "seq", .. })), "{:?}", got[1]);
+    assert!(
+        matches!(got[1], Err(DecodeError::Truncated { field: "seq", .. })),
+        "{:?}",
+        got[1]
+    );
 }
 
 #[test]
@@ -95,13 +126,24 @@ fn handler_panic_is_caught_and_lcm_still_works() {
     assert!(lcm.handle_timeout(WAIT).unwrap());
     assert_eq!(lcm.handler_panics(), 1);
     let text = lcm.last_handler_panic().unwrap();
-    assert!(text.contains("boom at seq 3") && text.contains("PING"), "{text}");
-    assert_eq!(good.pop(), Some(Ok(ping(3))), "the other handler of the same message still runs");
+    assert!(
+        text.contains("boom at seq 3") && text.contains("PING"),
+        "{text}"
+    );
+    assert_eq!(
+        good.pop(),
+        Some(Ok(ping(3))),
+        "the other handler of the same message still runs"
+    );
 
     lcm.publish("PING", &ping(4)).unwrap();
     assert!(lcm.handle_timeout(WAIT).unwrap());
     assert_eq!(lcm.handler_panics(), 2);
-    assert_eq!(calls.load(Ordering::SeqCst), 2, "the panicking handler stays subscribed");
+    assert_eq!(
+        calls.load(Ordering::SeqCst),
+        2,
+        "the panicking handler stays subscribed"
+    );
     assert!(lcm.last_handler_panic().unwrap().contains("boom at seq 4"));
     assert_eq!(good.pop(), Some(Ok(ping(4))));
 }
@@ -110,7 +152,10 @@ fn handler_panic_is_caught_and_lcm_still_works() {
 fn bad_url_names_the_url() {
     let err = Lcm::new("nosuchprovider://foo").unwrap_err();
     assert!(matches!(&err, LcmError::Create { url } if url == "nosuchprovider://foo"));
-    assert!(err.to_string().contains("\"nosuchprovider://foo\""), "{err}");
+    assert!(
+        err.to_string().contains("\"nosuchprovider://foo\""),
+        "{err}"
+    );
     let err = Lcm::new("not a url").unwrap_err();
     assert!(err.to_string().contains("not a url"), "{err}");
     let err = Lcm::new("memq://\0").unwrap_err();
@@ -122,12 +167,27 @@ fn invalid_channels_are_rejected_with_their_name() {
     let lcm = Lcm::new("memq://").unwrap();
     let long = "C".repeat(64);
     let err = lcm.publish_raw(&long, b"x").unwrap_err();
-    assert!(matches!(&err, LcmError::InvalidChannel { channel, .. } if *channel == long), "{err}");
-    assert!(matches!(lcm.publish_raw("", b"x"), Err(LcmError::InvalidChannel { .. })));
-    assert!(matches!(lcm.subscribe_raw("A\0B", |_| {}), Err(LcmError::InvalidChannel { .. })));
+    assert!(
+        matches!(&err, LcmError::InvalidChannel { channel, .. } if *channel == long),
+        "{err}"
+    );
+    assert!(matches!(
+        lcm.publish_raw("", b"x"),
+        Err(LcmError::InvalidChannel { .. })
+    ));
+    assert!(matches!(
+        lcm.subscribe_raw("A\0B", |_| {}),
+        Err(LcmError::InvalidChannel { .. })
+    ));
     let err = lcm.subscribe_raw("BAD(", |_| {}).unwrap_err();
-    assert!(matches!(&err, LcmError::Subscribe { channel, .. } if channel == "BAD("), "{err}");
-    assert!(lcm.publish_raw(&"C".repeat(63), b"x").is_ok(), "63 bytes is liblcm's limit, allowed");
+    assert!(
+        matches!(&err, LcmError::Subscribe { channel, .. } if channel == "BAD("),
+        "{err}"
+    );
+    assert!(
+        lcm.publish_raw(&"C".repeat(63), b"x").is_ok(),
+        "63 bytes is liblcm's limit, allowed"
+    );
 }
 
 /// A message whose encoding always fails.
@@ -139,7 +199,12 @@ impl LcmMessage for Unencodable {
         8
     }
     fn encode_into(&self, _: &mut Vec<u8>) -> Result<(), EncodeError> {
-        Err(EncodeError::LengthMismatch { type_name: Self::TYPE_NAME, field: "xs", declared: 3, actual: 2 })
+        Err(EncodeError::LengthMismatch {
+            type_name: Self::TYPE_NAME,
+            field: "xs",
+            declared: 3,
+            actual: 2,
+        })
     }
     fn decode(_: &[u8]) -> Result<Self, DecodeError> {
         Ok(Unencodable)
@@ -151,7 +216,10 @@ fn encode_errors_name_channel_and_type() {
     let lcm = Lcm::new("memq://").unwrap();
     let err = lcm.publish("CHAN_X", &Unencodable).unwrap_err();
     let text = err.to_string();
-    assert!(text.contains("CHAN_X") && text.contains("test.unencodable_t") && text.contains("xs"), "{text}");
+    assert!(
+        text.contains("CHAN_X") && text.contains("test.unencodable_t") && text.contains("xs"),
+        "{text}"
+    );
     // The instance is still usable.
     lcm.publish("CHAN_X", &ping(1)).unwrap();
 }
@@ -206,11 +274,17 @@ fn queue_keeps_the_newest_entries() {
     }
     lcm.publish_raw("Q", b"short").unwrap();
     assert_eq!(lcm.handle_pending().unwrap(), 4);
-    assert_eq!((q.len(), q.capacity(), q.received(), q.overwritten()), (2, 2, 4, 2));
+    assert_eq!(
+        (q.len(), q.capacity(), q.received(), q.overwritten()),
+        (2, 2, 4, 2)
+    );
     assert_eq!(q.pop(), Some(Ok(ping(2))));
     assert!(matches!(q.pop(), Some(Err(DecodeError::Truncated { .. }))));
     assert_eq!(q.pop(), None);
-    assert!(latest.take_latest().unwrap().is_err(), "the latest entry is the short payload");
+    assert!(
+        latest.take_latest().unwrap().is_err(),
+        "the latest entry is the short payload"
+    );
     assert!(latest.is_empty());
     lcm.publish("Q", &ping(9)).unwrap();
     lcm.publish("Q", &ping(10)).unwrap();
@@ -259,9 +333,21 @@ fn reentrant_calls_from_a_handler_are_refused_but_publish_works() {
                     let cell = c.borrow();
                     let lcm = cell.as_ref().unwrap();
                     let mut r = sink.lock().unwrap();
-                    r.push(format!("{:?}", lcm.handle_timeout(Duration::ZERO).map_err(|e| e.to_string())));
-                    r.push(format!("{:?}", lcm.subscribe_raw("Z", |_| {}).map(|_| ()).map_err(|e| e.to_string())));
-                    r.push(format!("{:?}", lcm.publish_raw("OUT", m.data).map_err(|e| e.to_string())));
+                    r.push(format!(
+                        "{:?}",
+                        lcm.handle_timeout(Duration::ZERO)
+                            .map_err(|e| e.to_string())
+                    ));
+                    r.push(format!(
+                        "{:?}",
+                        lcm.subscribe_raw("Z", |_| {})
+                            .map(|_| ())
+                            .map_err(|e| e.to_string())
+                    ));
+                    r.push(format!(
+                        "{:?}",
+                        lcm.publish_raw("OUT", m.data).map_err(|e| e.to_string())
+                    ));
                 })
             })
             .unwrap();
@@ -272,8 +358,16 @@ fn reentrant_calls_from_a_handler_are_refused_but_publish_works() {
         out.pop()
     });
     let results = results.lock().unwrap();
-    assert!(results[0].contains("handle_timeout called from inside a message handler"), "{}", results[0]);
-    assert!(results[1].contains("subscribe called from inside a message handler"), "{}", results[1]);
+    assert!(
+        results[0].contains("handle_timeout called from inside a message handler"),
+        "{}",
+        results[0]
+    );
+    assert!(
+        results[1].contains("subscribe called from inside a message handler"),
+        "{}",
+        results[1]
+    );
     assert_eq!(results[2], "Ok(())");
     assert_eq!(echoed, Some(Ok(ping(5))));
     CURRENT.with(|c| c.borrow_mut().take());
@@ -309,7 +403,11 @@ fn udpm_loopback_between_two_instances() {
             break;
         }
     }
-    assert_eq!(q.pop(), Some(Ok(ping(42))), "udpm multicast on {url} did not arrive");
+    assert_eq!(
+        q.pop(),
+        Some(Ok(ping(42))),
+        "udpm multicast on {url} did not arrive"
+    );
 }
 
 mod generated_types {
@@ -322,10 +420,15 @@ mod generated_types {
         let lcm = Lcm::new("memq://").unwrap();
         let got = Arc::new(Mutex::new(Vec::new()));
         let sink = Arc::clone(&got);
-        let _sub = lcm.subscribe::<RobotState, _>("ROBOT_STATE", move |m| sink.lock().unwrap().push(m)).unwrap();
-        let cmds = lcm.subscribe_queue::<JointTorqueCommand>("TORQUE_COMMAND", 4).unwrap();
+        let _sub = lcm
+            .subscribe::<RobotState, _>("ROBOT_STATE", move |m| sink.lock().unwrap().push(m))
+            .unwrap();
+        let cmds = lcm
+            .subscribe_queue::<JointTorqueCommand>("TORQUE_COMMAND", 4)
+            .unwrap();
         lcm.publish("ROBOT_STATE", &samples::robot_state()).unwrap();
-        lcm.publish("TORQUE_COMMAND", &samples::joint_torque_command()).unwrap();
+        lcm.publish("TORQUE_COMMAND", &samples::joint_torque_command())
+            .unwrap();
         assert_eq!(lcm.handle_pending().unwrap(), 2);
         assert_eq!(*got.lock().unwrap(), vec![Ok(samples::robot_state())]);
         assert_eq!(cmds.pop(), Some(Ok(samples::joint_torque_command())));
@@ -335,7 +438,8 @@ mod generated_types {
     fn wrong_type_on_a_channel_is_a_fingerprint_error() {
         let lcm = Lcm::new("memq://").unwrap();
         let q = lcm.subscribe_queue::<RobotState>("ROBOT_STATE", 4).unwrap();
-        lcm.publish("ROBOT_STATE", &samples::joint_torque_command()).unwrap();
+        lcm.publish("ROBOT_STATE", &samples::joint_torque_command())
+            .unwrap();
         lcm.handle_pending().unwrap();
         assert_eq!(
             q.pop(),
@@ -354,18 +458,38 @@ mod generated_types {
         let mut out = RobotState::default();
         assert_eq!(latest.take_into(&mut out), None);
         for tick in 0..3 {
-            lcm.publish("S", &RobotState { tick, ..samples::robot_state() }).unwrap();
+            lcm.publish(
+                "S",
+                &RobotState {
+                    tick,
+                    ..samples::robot_state()
+                },
+            )
+            .unwrap();
         }
         assert_eq!(lcm.handle_pending().unwrap(), 3);
         assert!(latest.has_new());
         assert_eq!((latest.received(), latest.overwritten()), (3, 2));
         assert_eq!(latest.take_into(&mut out), Some(Ok(())));
-        assert_eq!(out, RobotState { tick: 2, ..samples::robot_state() });
+        assert_eq!(
+            out,
+            RobotState {
+                tick: 2,
+                ..samples::robot_state()
+            }
+        );
         assert_eq!(latest.take_into(&mut out), None, "taken once");
-        lcm.publish_raw("S", &RobotState::FINGERPRINT.to_be_bytes()).unwrap();
+        lcm.publish_raw("S", &RobotState::FINGERPRINT.to_be_bytes())
+            .unwrap();
         lcm.handle_pending().unwrap();
-        assert!(matches!(latest.take_into(&mut out), Some(Err(DecodeError::Truncated { .. }))));
-        assert_eq!(out.tick, 2, "a failed decode leaves the caller's value untouched");
+        assert!(matches!(
+            latest.take_into(&mut out),
+            Some(Err(DecodeError::Truncated { .. }))
+        ));
+        assert_eq!(
+            out.tick, 2,
+            "a failed decode leaves the caller's value untouched"
+        );
     }
 }
 
@@ -383,7 +507,13 @@ impl LcmMessage for PublishesWhileEncoding {
         8
     }
     fn encode_into(&self, buf: &mut Vec<u8>) -> Result<(), EncodeError> {
-        let r = NESTED.with(|c| c.borrow().as_ref().unwrap().publish("N2", &ping(1)).map_err(|e| e.to_string()));
+        let r = NESTED.with(|c| {
+            c.borrow()
+                .as_ref()
+                .unwrap()
+                .publish("N2", &ping(1))
+                .map_err(|e| e.to_string())
+        });
         NESTED_RESULT.with(|s| *s.borrow_mut() = format!("{r:?}"));
         buf.extend_from_slice(&Self::FINGERPRINT.to_be_bytes());
         Ok(())
@@ -396,7 +526,14 @@ impl LcmMessage for PublishesWhileEncoding {
 #[test]
 fn reentrant_publish_is_an_error_not_a_panic() {
     NESTED.with(|c| *c.borrow_mut() = Some(Lcm::new("memq://").unwrap()));
-    NESTED.with(|c| c.borrow().as_ref().unwrap().publish("N1", &PublishesWhileEncoding)).unwrap();
+    NESTED
+        .with(|c| {
+            c.borrow()
+                .as_ref()
+                .unwrap()
+                .publish("N1", &PublishesWhileEncoding)
+        })
+        .unwrap();
     let nested = NESTED_RESULT.with(|s| s.borrow().clone());
     assert!(nested.contains("Lcm::publish re-entered"), "{nested}");
     NESTED.with(|c| c.borrow_mut().take());

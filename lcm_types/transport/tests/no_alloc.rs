@@ -52,6 +52,15 @@ fn publish_dispatch_and_take_into_do_not_allocate() {
         tick(&mut msg, &mut received);
     }
     let allocations = ALLOCATIONS.load(Ordering::Relaxed) - before;
-    assert_eq!(allocations, 0, "{allocations} allocations in 100 steady-state ticks");
-    assert_eq!(received, RobotState { tick: msg.tick, ..common::samples::robot_state() });
+    assert_eq!(
+        allocations, 0,
+        "{allocations} allocations in 100 steady-state ticks"
+    );
+    assert_eq!(
+        received,
+        RobotState {
+            tick: msg.tick,
+            ..common::samples::robot_state()
+        }
+    );
 }

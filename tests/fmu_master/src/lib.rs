@@ -32,7 +32,9 @@ pub const ERROR: i32 = 3;
 /// `fmi2CallbackFunctions` (fmi2FunctionTypes.h).
 #[repr(C)]
 struct CallbackFunctions {
-    logger: Option<unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>,
+    logger: Option<
+        unsafe extern "C" fn(*mut c_void, fmi2String, fmi2Status, fmi2String, fmi2String, ...),
+    >,
     allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
     free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
     step_finished: Option<unsafe extern "C" fn(*mut c_void, fmi2Status)>,
@@ -41,7 +43,14 @@ struct CallbackFunctions {
 
 extern "C" {
     /// csrc/logger.c: formats the printf-style message, calls `env->sink(env->ctx, ...)`.
-    fn fmu_master_logger(env: *mut c_void, instance: fmi2String, status: fmi2Status, category: fmi2String, fmt: fmi2String, ...);
+    fn fmu_master_logger(
+        env: *mut c_void,
+        instance: fmi2String,
+        status: fmi2Status,
+        category: fmi2String,
+        fmt: fmi2String,
+        ...
+    );
 }
 
 /// `struct fmu_master_env` of csrc/logger.c.
@@ -61,11 +70,27 @@ pub struct LogEntry {
 
 type Log = Mutex<Vec<LogEntry>>;
 
-unsafe extern "C" fn log_sink(ctx: *mut c_void, _instance: fmi2String, status: fmi2Status, category: fmi2String, message: fmi2String) {
+unsafe extern "C" fn log_sink(
+    ctx: *mut c_void,
+    _instance: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    message: fmi2String,
+) {
     let log = &*(ctx as *const Log);
-    let text = |p: fmi2String| if p.is_null() { String::new() } else { CStr::from_ptr(p).to_string_lossy().into_owned() };
+    let text = |p: fmi2String| {
+        if p.is_null() {
+            String::new()
+        } else {
+            CStr::from_ptr(p).to_string_lossy().into_owned()
+        }
+    };
     if let Ok(mut l) = log.lock() {
-        l.push(LogEntry { status, category: text(category), message: text(message) });
+        l.push(LogEntry {
+            status,
+            category: text(category),
+            message: text(message),
+        });
     }
 }
 
@@ -77,11 +102,18 @@ pub enum MasterError {
     #[error("modelDescription.xml: {0}")]
     ModelDescription(String),
     #[error("cannot load {path}: {source}")]
-    Load { path: PathBuf, source: libloading::Error },
+    Load {
+        path: PathBuf,
+        source: libloading::Error,
+    },
     #[error("unknown variable `{0}`")]
     UnknownVariable(String),
     #[error("{function} returned status {status}; FMU log: {log}")]
-    Status { function: &'static str, status: i32, log: String },
+    Status {
+        function: &'static str,
+        status: i32,
+        log: String,
+    },
     #[error("fmi2Instantiate returned null; FMU log: {0}")]
     Instantiate(String),
 }
@@ -148,7 +180,10 @@ impl ModelDescription {
             for a in e.attributes() {
                 let a = a.map_err(|err| bad(err.to_string()))?;
                 let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
-                let value = a.unescape_value().map_err(|err| bad(err.to_string()))?.into_owned();
+                let value = a
+                    .unescape_value()
+                    .map_err(|err| bad(err.to_string()))?
+                    .into_owned();
                 attrs.insert(key, value);
             }
             let get = |k: &str| attrs.get(k).cloned().unwrap_or_default();
@@ -160,13 +195,23 @@ impl ModelDescription {
                 b"CoSimulation" => md.model_identifier = get("modelIdentifier"),
                 b"ScalarVariable" => md.variables.push(ScalarVariable {
                     name: get("name"),
-                    value_reference: get("valueReference").parse().map_err(|_| bad(format!("bad valueReference of {}", get("name"))))?,
-                    causality: attrs.get("causality").cloned().unwrap_or_else(|| "local".into()),
-                    variability: attrs.get("variability").cloned().unwrap_or_else(|| "continuous".into()),
+                    value_reference: get("valueReference")
+                        .parse()
+                        .map_err(|_| bad(format!("bad valueReference of {}", get("name"))))?,
+                    causality: attrs
+                        .get("causality")
+                        .cloned()
+                        .unwrap_or_else(|| "local".into()),
+                    variability: attrs
+                        .get("variability")
+                        .cloned()
+                        .unwrap_or_else(|| "continuous".into()),
                     base_type: BaseType::Real,
                     start: None,
                 }),
-                name @ (b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration") if !in_outputs => {
+                name @ (b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration")
+                    if !in_outputs =>
+                {
                     if let Some(v) = md.variables.last_mut() {
                         v.base_type = match name {
                             b"Real" => BaseType::Real,
@@ -179,9 +224,11 @@ impl ModelDescription {
                     }
                 }
                 b"Outputs" => in_outputs = is_start,
-                b"Unknown" if in_outputs => {
-                    md.outputs.push(get("index").parse().map_err(|_| bad("bad Outputs/Unknown index".into()))?)
-                }
+                b"Unknown" if in_outputs => md.outputs.push(
+                    get("index")
+                        .parse()
+                        .map_err(|_| bad("bad Outputs/Unknown index".into()))?,
+                ),
                 _ => {}
             }
         }
@@ -192,7 +239,10 @@ impl ModelDescription {
     }
 
     pub fn variable(&self, name: &str) -> Result<&ScalarVariable, MasterError> {
-        self.variables.iter().find(|v| v.name == name).ok_or_else(|| MasterError::UnknownVariable(name.to_owned()))
+        self.variables
+            .iter()
+            .find(|v| v.name == name)
+            .ok_or_else(|| MasterError::UnknownVariable(name.to_owned()))
     }
 }
 
@@ -277,7 +327,10 @@ impl Fmu {
         static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         let dir = std::env::temp_dir().join(format!("fmu_master_{}_{n}", std::process::id()));
-        let unpack = |reason: String| MasterError::Unpack { path: fmu.to_path_buf(), reason };
+        let unpack = |reason: String| MasterError::Unpack {
+            path: fmu.to_path_buf(),
+            reason,
+        };
         let _ = std::fs::remove_dir_all(&dir);
         let out = std::process::Command::new("python3")
             .args(["-m", "zipfile", "-e"])
@@ -296,22 +349,40 @@ impl Fmu {
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml"))
             .map_err(|e| MasterError::ModelDescription(format!("{}: {e}", dir.display())))?;
         let model = ModelDescription::parse(&xml)?;
-        let so = dir.join("binaries/linux64").join(format!("{}.so", model.model_identifier));
+        let so = dir
+            .join("binaries/linux64")
+            .join(format!("{}.so", model.model_identifier));
         // SAFETY: loading the FMU's library runs no initialiser besides Rust's/libc's.
-        let lib = unsafe { libloading::Library::new(&so) }.map_err(|source| MasterError::Load { path: so.clone(), source })?;
+        let lib = unsafe { libloading::Library::new(&so) }.map_err(|source| MasterError::Load {
+            path: so.clone(),
+            source,
+        })?;
         // SAFETY: the declared types are FMI 2.0's.
         let api = unsafe { Api::load(&lib, &so)? };
-        Ok(Self { api, model, dir: dir.to_path_buf(), _lib: lib })
+        Ok(Self {
+            api,
+            model,
+            dir: dir.to_path_buf(),
+            _lib: lib,
+        })
     }
 
     pub fn version(&self) -> String {
         // SAFETY: returns a static NUL-terminated string.
-        unsafe { CStr::from_ptr((self.api.fmi2GetVersion)()).to_string_lossy().into_owned() }
+        unsafe {
+            CStr::from_ptr((self.api.fmi2GetVersion)())
+                .to_string_lossy()
+                .into_owned()
+        }
     }
 
     pub fn types_platform(&self) -> String {
         // SAFETY: as above.
-        unsafe { CStr::from_ptr((self.api.fmi2GetTypesPlatform)()).to_string_lossy().into_owned() }
+        unsafe {
+            CStr::from_ptr((self.api.fmi2GetTypesPlatform)())
+                .to_string_lossy()
+                .into_owned()
+        }
     }
 
     /// Instantiates a Co-Simulation instance with this FMU's GUID and resources.
@@ -320,9 +391,16 @@ impl Fmu {
     }
 
     /// Instantiates with an explicit GUID (to test the FMU's check).
-    pub fn instantiate_with_guid(&self, name: &str, guid: &str) -> Result<Instance<'_>, MasterError> {
+    pub fn instantiate_with_guid(
+        &self,
+        name: &str,
+        guid: &str,
+    ) -> Result<Instance<'_>, MasterError> {
         let log: Arc<Log> = Arc::new(Mutex::new(Vec::new()));
-        let mut env = Box::new(LoggerEnv { sink: log_sink, ctx: Arc::as_ptr(&log) as *mut c_void });
+        let mut env = Box::new(LoggerEnv {
+            sink: log_sink,
+            ctx: Arc::as_ptr(&log) as *mut c_void,
+        });
         let callbacks = Box::new(CallbackFunctions {
             logger: Some(fmu_master_logger),
             allocate_memory: None,
@@ -330,12 +408,30 @@ impl Fmu {
             step_finished: None,
             component_environment: &mut *env as *mut LoggerEnv as *mut c_void,
         });
-        let cstr = |s: &str| CString::new(s).map_err(|_| MasterError::ModelDescription(format!("NUL in `{s}`")));
+        let cstr = |s: &str| {
+            CString::new(s).map_err(|_| MasterError::ModelDescription(format!("NUL in `{s}`")))
+        };
         let (name_c, guid_c) = (cstr(name)?, cstr(guid)?);
         let resources = cstr(&file_uri(&self.dir.join("resources")))?;
         // SAFETY: FMI 2.0 call with valid strings and callbacks that outlive the instance.
-        let c = unsafe { (self.api.fmi2Instantiate)(name_c.as_ptr(), 1, guid_c.as_ptr(), resources.as_ptr(), &*callbacks, 0, 0) };
-        let instance = Instance { fmu: self, c, log, _env: env, _callbacks: callbacks };
+        let c = unsafe {
+            (self.api.fmi2Instantiate)(
+                name_c.as_ptr(),
+                1,
+                guid_c.as_ptr(),
+                resources.as_ptr(),
+                &*callbacks,
+                0,
+                0,
+            )
+        };
+        let instance = Instance {
+            fmu: self,
+            c,
+            log,
+            _env: env,
+            _callbacks: callbacks,
+        };
         if c.is_null() {
             return Err(MasterError::Instantiate(instance.last_log()));
         }
@@ -368,7 +464,10 @@ impl Instance<'_> {
     }
 
     pub fn last_log(&self) -> String {
-        self.log().last().map(|e| e.message.clone()).unwrap_or_else(|| "(nothing logged)".into())
+        self.log()
+            .last()
+            .map(|e| e.message.clone())
+            .unwrap_or_else(|| "(nothing logged)".into())
     }
 
     /// The raw status of `function` as an error unless OK (or Warning).
@@ -376,7 +475,11 @@ impl Instance<'_> {
         if status == OK || status == WARNING {
             Ok(())
         } else {
-            Err(MasterError::Status { function, status, log: self.last_log() })
+            Err(MasterError::Status {
+                function,
+                status,
+                log: self.last_log(),
+            })
         }
     }
 
@@ -386,7 +489,16 @@ impl Instance<'_> {
 
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), MasterError> {
         // SAFETY (all calls below): valid component and arrays of the stated lengths.
-        let s = unsafe { (self.fmu.api.fmi2SetupExperiment)(self.c, 0, 0.0, start, stop.is_some() as c_int, stop.unwrap_or(0.0)) };
+        let s = unsafe {
+            (self.fmu.api.fmi2SetupExperiment)(
+                self.c,
+                0,
+                0.0,
+                start,
+                stop.is_some() as c_int,
+                stop.unwrap_or(0.0),
+            )
+        };
         self.check("fmi2SetupExperiment", s)
     }
 
@@ -416,9 +528,14 @@ impl Instance<'_> {
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Result<(), MasterError> {
-        let owned: Vec<CString> = categories.iter().map(|c| CString::new(*c).unwrap_or_default()).collect();
+        let owned: Vec<CString> = categories
+            .iter()
+            .map(|c| CString::new(*c).unwrap_or_default())
+            .collect();
         let ptrs: Vec<fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
-        let s = unsafe { (self.fmu.api.fmi2SetDebugLogging)(self.c, on as c_int, ptrs.len(), ptrs.as_ptr()) };
+        let s = unsafe {
+            (self.fmu.api.fmi2SetDebugLogging)(self.c, on as c_int, ptrs.len(), ptrs.as_ptr())
+        };
         self.check("fmi2SetDebugLogging", s)
     }
 
@@ -458,15 +575,23 @@ impl Instance<'_> {
                 }
                 BaseType::Integer | BaseType::Enumeration => {
                     let mut x = 0;
-                    self.check("fmi2GetInteger", (api.fmi2GetInteger)(self.c, &vr, 1, &mut x))?;
+                    self.check(
+                        "fmi2GetInteger",
+                        (api.fmi2GetInteger)(self.c, &vr, 1, &mut x),
+                    )?;
                     Ok(f64::from(x))
                 }
                 BaseType::Boolean => {
                     let mut x = 0;
-                    self.check("fmi2GetBoolean", (api.fmi2GetBoolean)(self.c, &vr, 1, &mut x))?;
+                    self.check(
+                        "fmi2GetBoolean",
+                        (api.fmi2GetBoolean)(self.c, &vr, 1, &mut x),
+                    )?;
                     Ok(if x != 0 { 1.0 } else { 0.0 })
                 }
-                BaseType::String => Err(MasterError::UnknownVariable(format!("{name} is a String"))),
+                BaseType::String => {
+                    Err(MasterError::UnknownVariable(format!("{name} is a String")))
+                }
             }
         }
     }
@@ -477,7 +602,11 @@ impl Instance<'_> {
         let s = unsafe { (self.fmu.api.fmi2GetString)(self.c, &vr, 1, &mut p) };
         self.check("fmi2GetString", s)?;
         if p.is_null() {
-            return Err(MasterError::Status { function: "fmi2GetString", status: OK, log: "null string".into() });
+            return Err(MasterError::Status {
+                function: "fmi2GetString",
+                status: OK,
+                log: "null string".into(),
+            });
         }
         Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
     }
@@ -512,16 +641,63 @@ impl Instance<'_> {
                 ("fmi2GetFMUstate", (api.fmi2GetFMUstate)(c, &mut state)),
                 ("fmi2SetFMUstate", (api.fmi2SetFMUstate)(c, state)),
                 ("fmi2FreeFMUstate", (api.fmi2FreeFMUstate)(c, &mut state)),
-                ("fmi2SerializedFMUstateSize", (api.fmi2SerializedFMUstateSize)(c, state, &mut size)),
-                ("fmi2SerializeFMUstate", (api.fmi2SerializeFMUstate)(c, state, std::ptr::null_mut(), 0)),
-                ("fmi2DeSerializeFMUstate", (api.fmi2DeSerializeFMUstate)(c, std::ptr::null(), 0, &mut state)),
-                ("fmi2GetDirectionalDerivative", (api.fmi2GetDirectionalDerivative)(c, std::ptr::null(), 0, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut())),
-                ("fmi2SetRealInputDerivatives", (api.fmi2SetRealInputDerivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null())),
-                ("fmi2GetRealOutputDerivatives", (api.fmi2GetRealOutputDerivatives)(c, std::ptr::null(), 0, std::ptr::null(), std::ptr::null_mut())),
+                (
+                    "fmi2SerializedFMUstateSize",
+                    (api.fmi2SerializedFMUstateSize)(c, state, &mut size),
+                ),
+                (
+                    "fmi2SerializeFMUstate",
+                    (api.fmi2SerializeFMUstate)(c, state, std::ptr::null_mut(), 0),
+                ),
+                (
+                    "fmi2DeSerializeFMUstate",
+                    (api.fmi2DeSerializeFMUstate)(c, std::ptr::null(), 0, &mut state),
+                ),
+                (
+                    "fmi2GetDirectionalDerivative",
+                    (api.fmi2GetDirectionalDerivative)(
+                        c,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null_mut(),
+                    ),
+                ),
+                (
+                    "fmi2SetRealInputDerivatives",
+                    (api.fmi2SetRealInputDerivatives)(
+                        c,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null(),
+                    ),
+                ),
+                (
+                    "fmi2GetRealOutputDerivatives",
+                    (api.fmi2GetRealOutputDerivatives)(
+                        c,
+                        std::ptr::null(),
+                        0,
+                        std::ptr::null(),
+                        std::ptr::null_mut(),
+                    ),
+                ),
                 ("fmi2CancelStep", (api.fmi2CancelStep)(c)),
-                ("fmi2GetIntegerStatus", (api.fmi2GetIntegerStatus)(c, 0, &mut i)),
-                ("fmi2GetStringStatus", (api.fmi2GetStringStatus)(c, 1, &mut s)),
-                ("fmi2GetStatus(pending)", { let mut st = 0; (api.fmi2GetStatus)(c, 1, &mut st) }),
+                (
+                    "fmi2GetIntegerStatus",
+                    (api.fmi2GetIntegerStatus)(c, 0, &mut i),
+                ),
+                (
+                    "fmi2GetStringStatus",
+                    (api.fmi2GetStringStatus)(c, 1, &mut s),
+                ),
+                ("fmi2GetStatus(pending)", {
+                    let mut st = 0;
+                    (api.fmi2GetStatus)(c, 1, &mut st)
+                }),
             ]
         }
     }
@@ -617,7 +793,12 @@ pub fn simulate(fmu: &Fmu, experiment: &Experiment) -> Result<Table, MasterError
     inst.terminate()?;
     let mut columns = vec!["time".to_owned()];
     columns.extend(experiment.outputs.iter().cloned());
-    Ok(Table { columns, rows, terminated_at, log: inst.log() })
+    Ok(Table {
+        columns,
+        rows,
+        terminated_at,
+        log: inst.log(),
+    })
 }
 
 #[cfg(test)]

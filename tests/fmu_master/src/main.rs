@@ -11,25 +11,40 @@ fn run() -> Result<(), String> {
     let mut args = std::env::args().skip(1);
     let fmu_path = args.next().ok_or("usage: fmu-master FMU [--stop T] [--step H] [--set NAME=VALUE]... [--output NAME]... [--csv OUT]")?;
     let fmu = Fmu::open(fmu_path.as_ref()).map_err(|e| e.to_string())?;
-    let mut experiment = Experiment { stop_time: 1.0, step_size: 0.01, start_values: Vec::new(), outputs: Vec::new() };
+    let mut experiment = Experiment {
+        stop_time: 1.0,
+        step_size: 0.01,
+        start_values: Vec::new(),
+        outputs: Vec::new(),
+    };
     let mut csv = None;
     while let Some(flag) = args.next() {
         let mut value = || args.next().ok_or(format!("{flag} needs a value"));
         match flag.as_str() {
-            "--stop" => experiment.stop_time = value()?.parse().map_err(|e| format!("--stop: {e}"))?,
-            "--step" => experiment.step_size = value()?.parse().map_err(|e| format!("--step: {e}"))?,
+            "--stop" => {
+                experiment.stop_time = value()?.parse().map_err(|e| format!("--stop: {e}"))?
+            }
+            "--step" => {
+                experiment.step_size = value()?.parse().map_err(|e| format!("--step: {e}"))?
+            }
             "--output" => experiment.outputs.push(value()?),
             "--csv" => csv = Some(value()?),
             "--set" => {
                 let v = value()?;
-                let (name, text) = v.split_once('=').ok_or(format!("--set {v}: expected NAME=VALUE"))?;
+                let (name, text) = v
+                    .split_once('=')
+                    .ok_or(format!("--set {v}: expected NAME=VALUE"))?;
                 let var = fmu.model.variable(name).map_err(|e| e.to_string())?;
                 let bad = |e: String| format!("--set {name}: {e}");
                 let parsed = match var.base_type {
-                    BaseType::Real => Value::Real(text.parse().map_err(|e: std::num::ParseFloatError| bad(e.to_string()))?),
-                    BaseType::Integer | BaseType::Enumeration => {
-                        Value::Integer(text.parse().map_err(|e: std::num::ParseIntError| bad(e.to_string()))?)
-                    }
+                    BaseType::Real => Value::Real(
+                        text.parse()
+                            .map_err(|e: std::num::ParseFloatError| bad(e.to_string()))?,
+                    ),
+                    BaseType::Integer | BaseType::Enumeration => Value::Integer(
+                        text.parse()
+                            .map_err(|e: std::num::ParseIntError| bad(e.to_string()))?,
+                    ),
                     BaseType::Boolean => Value::Boolean(matches!(text, "true" | "1")),
                     BaseType::String => Value::String(text.to_owned()),
                 };

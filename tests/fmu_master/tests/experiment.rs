@@ -7,7 +7,12 @@ use common::*;
 use fmu_master::{simulate, Experiment, Fmu, Value};
 
 fn experiment(port: u16, prefix: &str, stop: f64, outputs: &[&str]) -> Experiment {
-    Experiment { stop_time: stop, step_size: 0.01, start_values: start_values(port, prefix), outputs: outputs.iter().map(|s| s.to_string()).collect() }
+    Experiment {
+        stop_time: stop,
+        step_size: 0.01,
+        start_values: start_values(port, prefix),
+        outputs: outputs.iter().map(|s| s.to_string()).collect(),
+    }
 }
 
 /// Short version (2 s: standing, first step, a push in the first step) run by `make test`.
@@ -27,8 +32,16 @@ fn push_experiment_rust_master_matches_fmpy() {
     // than 1 mm after the push (t = 1.3 .. 1.4 s).
     let walking = rust.column("walking").unwrap();
     assert_eq!(walking.last(), Some(&1.0));
-    let (ym, yd) = (rust.column("dcm.measured.y").unwrap(), rust.column("dcm.desired.y").unwrap());
-    let max_err = ym.iter().zip(&yd).skip(140).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let (ym, yd) = (
+        rust.column("dcm.measured.y").unwrap(),
+        rust.column("dcm.desired.y").unwrap(),
+    );
+    let max_err = ym
+        .iter()
+        .zip(&yd)
+        .skip(140)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(max_err > 1e-3, "push not visible in the DCM: {max_err}");
     assert_eq!(rust.column("fallen").unwrap().last(), Some(&0.0));
 }
@@ -48,8 +61,15 @@ fn full_straight_walk_push_experiment_runs_to_the_end() {
     assert_eq!(rust.rows.len(), 1301);
     assert_same(&rust, &py, 1e-12);
     let fallen = rust.column("fallen").unwrap();
-    eprintln!("fallen at the end: {:?}; adaptation active in {} samples", fallen.last(),
-        rust.column("adaptation_active").unwrap().iter().filter(|&&a| a > 0.5).count());
+    eprintln!(
+        "fallen at the end: {:?}; adaptation active in {} samples",
+        fallen.last(),
+        rust.column("adaptation_active")
+            .unwrap()
+            .iter()
+            .filter(|&&a| a > 0.5)
+            .count()
+    );
 }
 
 /// Two instances in one process, on different LCM ports, stepped alternately: each gets what it
@@ -57,7 +77,12 @@ fn full_straight_walk_push_experiment_runs_to_the_end() {
 #[test]
 fn two_instances_in_one_process_run_independently() {
     let fmu = Fmu::open(&fmu_path()).unwrap();
-    let outputs = ["tick", "dcm.measured.y", "com.measured.y", "footstep.next_nominal.y"];
+    let outputs = [
+        "tick",
+        "dcm.measured.y",
+        "com.measured.y",
+        "footstep.next_nominal.y",
+    ];
     let stop = 1.2;
     let n = (stop / 0.01_f64).round() as usize;
     let _sa = Simulator::start(7764, "ia/", &[]);
@@ -78,7 +103,12 @@ fn two_instances_in_one_process_run_independently() {
     for k in 0..n {
         let t = k as f64 * 0.01;
         for (inst, rows) in [(&mut a, &mut rows_a), (&mut b, &mut rows_b)] {
-            assert_eq!(inst.do_step_status(t, (k + 1) as f64 * 0.01 - t), fmu_master::OK, "{}", inst.last_log());
+            assert_eq!(
+                inst.do_step_status(t, (k + 1) as f64 * 0.01 - t),
+                fmu_master::OK,
+                "{}",
+                inst.last_log()
+            );
             let row: Vec<f64> = outputs.iter().map(|o| inst.get_f64(o).unwrap()).collect();
             rows.push(row);
         }
@@ -87,15 +117,24 @@ fn two_instances_in_one_process_run_independently() {
     b.terminate().unwrap();
     drop((a, b));
     // Alone, on the same port as `a`.
-    let alone = simulate(&fmu, &Experiment {
-        stop_time: stop,
-        step_size: 0.01,
-        start_values: start_values(7764, "ia/"),
-        outputs: outputs.iter().map(|s| s.to_string()).collect(),
-    })
+    let alone = simulate(
+        &fmu,
+        &Experiment {
+            stop_time: stop,
+            step_size: 0.01,
+            start_values: start_values(7764, "ia/"),
+            outputs: outputs.iter().map(|s| s.to_string()).collect(),
+        },
+    )
     .unwrap();
     let alone_rows: Vec<Vec<f64>> = alone.rows[1..].iter().map(|r| r[1..].to_vec()).collect();
     assert_eq!(rows_a, alone_rows, "instance a disturbed by instance b");
-    let differs = rows_a.iter().zip(&rows_b).any(|(x, y)| (x[3] - y[3]).abs() > 0.005);
-    assert!(differs, "b's step width (0.13 m vs 0.15 m) shows in its next footstep");
+    let differs = rows_a
+        .iter()
+        .zip(&rows_b)
+        .any(|(x, y)| (x[3] - y[3]).abs() > 0.005);
+    assert!(
+        differs,
+        "b's step width (0.13 m vs 0.15 m) shows in its next footstep"
+    );
 }

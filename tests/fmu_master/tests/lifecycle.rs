@@ -12,7 +12,9 @@ fn version_platform_and_guid_check() {
     assert_eq!(fmu.version(), "2.0");
     assert_eq!(fmu.types_platform(), "default");
     assert_eq!(fmu.model.fmi_version, "2.0");
-    let result = fmu.instantiate_with_guid("x", "{00000000-0000-0000-0000-000000000000}").map(|_| ());
+    let result = fmu
+        .instantiate_with_guid("x", "{00000000-0000-0000-0000-000000000000}")
+        .map(|_| ());
     match result {
         Err(MasterError::Instantiate(log)) => assert!(log.contains("does not match"), "{log}"),
         other => panic!("wrong GUID accepted: {other:?}"),
@@ -24,23 +26,45 @@ fn calls_out_of_order_and_setting_a_constant_are_errors_with_a_reason() {
     let fmu = Fmu::open(&fmu_path()).unwrap();
     let mut inst = fmu.instantiate("order").unwrap();
     assert_eq!(inst.do_step_status(0.0, 0.01), ERROR);
-    assert!(inst.last_log().contains("fmi2DoStep is not allowed in state Instantiated"), "{}", inst.last_log());
-    assert_eq!(inst.set_status("num_joints", &Value::Integer(3)).unwrap(), ERROR);
-    assert!(inst.last_log().contains("is a constant"), "{}", inst.last_log());
-    assert_eq!(inst.set_status("sim_time", &Value::Real(1.0)).unwrap(), ERROR);
+    assert!(
+        inst.last_log()
+            .contains("fmi2DoStep is not allowed in state Instantiated"),
+        "{}",
+        inst.last_log()
+    );
+    assert_eq!(
+        inst.set_status("num_joints", &Value::Integer(3)).unwrap(),
+        ERROR
+    );
+    assert!(
+        inst.last_log().contains("is a constant"),
+        "{}",
+        inst.last_log()
+    );
+    assert_eq!(
+        inst.set_status("sim_time", &Value::Real(1.0)).unwrap(),
+        ERROR
+    );
     assert!(inst.last_log().contains("is an output"));
     // Unsupported capabilities are errors in any state; status queries are out of order here.
     for (name, status) in inst.unsupported_statuses() {
         assert_eq!(status, ERROR, "{name}");
     }
-    assert!(inst.log().iter().any(|e| e.message.contains("fmi2GetFMUstate is not supported")));
+    assert!(inst
+        .log()
+        .iter()
+        .any(|e| e.message.contains("fmi2GetFMUstate is not supported")));
     inst.reset().unwrap();
 }
 
 #[test]
 fn invalid_parameters_are_rejected_at_initialisation_with_their_name() {
     let fmu = Fmu::open(&fmu_path()).unwrap();
-    for (name, value) in [("gait.step_duration", -0.8), ("adaptation.weight_sigma", f64::NAN), ("gait.step_length", 0.5)] {
+    for (name, value) in [
+        ("gait.step_duration", -0.8),
+        ("adaptation.weight_sigma", f64::NAN),
+        ("gait.step_length", 0.5),
+    ] {
         let mut inst = fmu.instantiate("params").unwrap();
         inst.setup_experiment(0.0, None).unwrap();
         inst.enter_initialization_mode().unwrap();
@@ -69,7 +93,10 @@ fn no_simulator_node_fails_initialisation_naming_the_node_and_url() {
     let t0 = std::time::Instant::now();
     let err = inst.exit_initialization_mode().unwrap_err().to_string();
     assert!(t0.elapsed().as_secs_f64() < 3.0, "did not return promptly");
-    assert!(err.contains("icub-dynamics") && err.contains(&url(7770)) && err.contains("none/"), "{err}");
+    assert!(
+        err.contains("icub-dynamics") && err.contains(&url(7770)) && err.contains("none/"),
+        "{err}"
+    );
     assert_eq!(inst.do_step_status(0.0, 0.01), ERROR, "error state");
 }
 
@@ -80,12 +107,29 @@ fn a_simulator_that_stops_ends_the_run_with_discard_and_terminated() {
     let mut values = start_values(7771, "stop/");
     values.push(("simulator_timeout".into(), Value::Real(0.7)));
     let t0 = std::time::Instant::now();
-    let table = simulate(&fmu, &Experiment { stop_time: 1.0, step_size: 0.01, start_values: values, outputs: vec!["tick".into()] }).unwrap();
+    let table = simulate(
+        &fmu,
+        &Experiment {
+            stop_time: 1.0,
+            step_size: 0.01,
+            start_values: values,
+            outputs: vec!["tick".into()],
+        },
+    )
+    .unwrap();
     assert!(t0.elapsed().as_secs_f64() < 10.0);
     let t = table.terminated_at.expect("terminated early");
     assert!((0.24..=0.26).contains(&t), "last successful time {t}");
-    let msg = &table.log.iter().find(|e| e.status == DISCARD).expect("discard logged").message;
-    assert!(msg.contains("icub-dynamics") && msg.contains(&url(7771)), "{msg}");
+    let msg = &table
+        .log
+        .iter()
+        .find(|e| e.status == DISCARD)
+        .expect("discard logged")
+        .message;
+    assert!(
+        msg.contains("icub-dynamics") && msg.contains(&url(7771)),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -93,7 +137,11 @@ fn string_parameters_read_back() {
     let fmu = Fmu::open(&fmu_path()).unwrap();
     let mut inst = fmu.instantiate("strings").unwrap();
     inst.enter_initialization_mode().unwrap();
-    inst.set("lcm.prefix", &Value::String("abc/".into())).unwrap();
+    inst.set("lcm.prefix", &Value::String("abc/".into()))
+        .unwrap();
     assert_eq!(inst.get_string("lcm.prefix").unwrap(), "abc/");
-    assert_eq!(inst.get_string("lcm.url").unwrap(), "udpm://239.255.76.67:7667?ttl=0");
+    assert_eq!(
+        inst.get_string("lcm.url").unwrap(),
+        "udpm://239.255.76.67:7667?ttl=0"
+    );
 }

@@ -7,7 +7,9 @@ use common::*;
 use fmu_master::{Fmu, Value};
 
 fn threads() -> usize {
-    std::fs::read_dir("/proc/self/task").map(|d| d.count()).unwrap_or(0)
+    std::fs::read_dir("/proc/self/task")
+        .map(|d| d.count())
+        .unwrap_or(0)
 }
 
 #[test]
@@ -29,8 +31,15 @@ fn free_instance_joins_the_lcm_threads() {
         }
         let during = threads();
         eprintln!("threads: {before} before, {during} while running");
-        assert!(during > before, "expected the LCM receive thread while running");
+        assert!(
+            during > before,
+            "expected the LCM receive thread while running"
+        );
         drop(inst); // fmi2FreeInstance
-        assert_eq!(threads(), before, "round {round}: {during} threads while running");
+        assert_eq!(
+            threads(),
+            before,
+            "round {round}: {during} threads while running"
+        );
     }
 }

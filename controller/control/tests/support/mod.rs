@@ -78,7 +78,8 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
     let base_cols = |p: &Vector3<f64>| {
         let mut j = DMatrix::zeros(6, 6);
         j.view_mut((0, 0), (3, 3)).copy_from(&Matrix3::identity());
-        j.view_mut((0, 3), (3, 3)).copy_from(&(-skew(&(p - p_base))));
+        j.view_mut((0, 3), (3, 3))
+            .copy_from(&(-skew(&(p - p_base))));
         j.view_mut((3, 3), (3, 3)).copy_from(&Matrix3::identity());
         j
     };
@@ -103,11 +104,22 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
         if contact[i] {
             f.contact_weight = 1.0;
             // J ν̇* + J̇ν + k_b J ν = 0.
-            f.bias_acceleration = Vector6::from_iterator((-&acc - params.contact_velocity_gain * &vel).iter().copied());
+            f.bias_acceleration = Vector6::from_iterator(
+                (-&acc - params.contact_velocity_gain * &vel)
+                    .iter()
+                    .copied(),
+            );
             // Wrench strictly inside the cone (contact frame), rotated to world.
             let load = if loaded[i] { 1.0 } else { 0.0 };
             let fz = load * 33.0 * 9.81 / 2.0 * (1.0 + rng.u(0.2));
-            let w_c = Vector6::new(rng.u(0.1) * fz, rng.u(0.1) * fz, fz, rng.u(0.01) * fz, rng.u(0.01) * fz, rng.u(0.003) * fz);
+            let w_c = Vector6::new(
+                rng.u(0.1) * fz,
+                rng.u(0.1) * fz,
+                fz,
+                rng.u(0.01) * fz,
+                rng.u(0.01) * fz,
+                rng.u(0.003) * fz,
+            );
             let fw = rot * w_c.fixed_rows::<3>(0).into_owned();
             let tw = rot * w_c.fixed_rows::<3>(3).into_owned();
             let w_w = DVector::from_vec(vec![fw.x, fw.y, fw.z, tw.x, tw.y, tw.z]);
@@ -118,7 +130,8 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
             f.position_desired = p;
             f.rotation_desired = rot;
             f.velocity_desired = Vector6::from_iterator(vel.iter().copied());
-            f.acceleration_desired = Vector6::from_iterator((&acc + f.bias_acceleration).iter().copied());
+            f.acceleration_desired =
+                Vector6::from_iterator((&acc + f.bias_acceleration).iter().copied());
         }
     }
     // τ* inside half the limits.
@@ -131,7 +144,8 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
     // CoM and torso tasks: references equal to what ν̇* achieves, PD errors zero.
     let mut jc = DMatrix::zeros(3, nv);
     jc.view_mut((0, 0), (3, 3)).copy_from(&Matrix3::identity());
-    jc.view_mut((0, 3), (3, 3)).copy_from(&(-skew(&(Vector3::new(0.0, 0.0, 0.53) - p_base))));
+    jc.view_mut((0, 3), (3, 3))
+        .copy_from(&(-skew(&(Vector3::new(0.0, 0.0, 0.53) - p_base))));
     jc.view_mut((0, 6), (3, n)).copy_from(&rng.mat(3, n, 0.05));
     inp.com.jacobian = jc.clone();
     inp.com.bias_acceleration = rng.v3(0.2);
@@ -144,7 +158,8 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
 
     let mut jt = DMatrix::zeros(3, nv);
     jt.view_mut((0, 3), (3, 3)).copy_from(&Matrix3::identity());
-    jt.view_mut((0, 6 + 12), (3, 3)).copy_from(&rng.mat(3, 3, 1.0));
+    jt.view_mut((0, 6 + 12), (3, 3))
+        .copy_from(&rng.mat(3, 3, 1.0));
     inp.torso.jacobian = jt.clone();
     inp.torso.bias_acceleration = rng.v3(0.2);
     inp.torso.rotation = Rotation3::from_euler_angles(rng.u(0.1), rng.u(0.1), rng.u(0.1));
@@ -152,7 +167,12 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
     let w = &jt * &nu;
     inp.torso.angular_velocity_desired = Vector3::new(w[0], w[1], w[2]);
     let al = &jt * &nu_dot;
-    inp.torso.angular_acceleration_desired = Vector3::new(al[0], al[1], al[2]) + inp.torso.bias_acceleration;
+    inp.torso.angular_acceleration_desired =
+        Vector3::new(al[0], al[1], al[2]) + inp.torso.bias_acceleration;
 
-    Problem { inputs: inp, params, nu_dot_star: nu_dot }
+    Problem {
+        inputs: inp,
+        params,
+        nu_dot_star: nu_dot,
+    }
 }

@@ -42,14 +42,28 @@ fn parse_push(s: &str) -> Result<Disturbance> {
     }
     let f: Vec<f64> = parts[0]
         .split(',')
-        .map(|x| x.trim().parse::<f64>().with_context(|| format!("--push force: '{x}' is not a number")))
+        .map(|x| {
+            x.trim()
+                .parse::<f64>()
+                .with_context(|| format!("--push force: '{x}' is not a number"))
+        })
         .collect::<Result<_>>()?;
     if f.len() != 3 {
         bail!("--push '{s}': the force needs 3 components");
     }
-    let start: f64 = parts[1].parse().with_context(|| format!("--push start '{}' is not a number", parts[1]))?;
-    let duration: f64 = parts[2].parse().with_context(|| format!("--push duration '{}' is not a number", parts[2]))?;
-    Ok(Disturbance { link: "root_link".to_string(), force: [f[0], f[1], f[2]], torque: [0.0; 3], start_time: start, duration })
+    let start: f64 = parts[1]
+        .parse()
+        .with_context(|| format!("--push start '{}' is not a number", parts[1]))?;
+    let duration: f64 = parts[2]
+        .parse()
+        .with_context(|| format!("--push duration '{}' is not a number", parts[2]))?;
+    Ok(Disturbance {
+        link: "root_link".to_string(),
+        force: [f[0], f[1], f[2]],
+        torque: [0.0; 3],
+        start_time: start,
+        duration,
+    })
 }
 
 fn main() -> Result<()> {
@@ -98,9 +112,16 @@ fn main() -> Result<()> {
     let timeout = Duration::from_secs_f64(timeout);
     let mut controller = WalkingController::new(&config)?;
     let mut session = LockstepSession::connect(&config.lcm)?;
-    eprintln!("walking-controller: LCM {} prefix '{}'", session.url(), config.lcm.prefix);
+    eprintln!(
+        "walking-controller: LCM {} prefix '{}'",
+        session.url(),
+        config.lcm.prefix
+    );
     if reset {
-        session.reset_simulator(controller.initial_posture(), timeout.max(Duration::from_secs(2)))?;
+        session.reset_simulator(
+            controller.initial_posture(),
+            timeout.max(Duration::from_secs(2)),
+        )?;
     }
     for p in &pushes {
         session.send_disturbance(p)?;
@@ -134,7 +155,10 @@ fn main() -> Result<()> {
         if report.fault.is_none() && !tm.fault.is_empty() && tm.fault_count != last_logged {
             last_logged = tm.fault_count;
             if tm.fault_count <= 10 || tm.fault_count % 1000 == 0 {
-                eprintln!("walking-controller: fault #{}: {}", tm.fault_count, tm.fault);
+                eprintln!(
+                    "walking-controller: fault #{}: {}",
+                    tm.fault_count, tm.fault
+                );
             }
         }
         if controller.is_walking() {
@@ -143,8 +167,14 @@ fn main() -> Result<()> {
         }
         if report.fallen {
             fallen = true;
-            let reason = session.last_status().map(|s| s.fall_reason.clone()).unwrap_or_default();
-            eprintln!("walking-controller: the robot fell at t = {:.3} s: {reason}", report.sim_time);
+            let reason = session
+                .last_status()
+                .map(|s| s.fall_reason.clone())
+                .unwrap_or_default();
+            eprintln!(
+                "walking-controller: the robot fell at t = {:.3} s: {reason}",
+                report.sim_time
+            );
             break;
         }
         if report.sim_time - t_start >= duration {

@@ -39,7 +39,10 @@ impl ClosedLoop {
     pub fn new(cfg: &ControllerConfig) -> Self {
         let ctrl = WalkingController::new(cfg).unwrap();
         let mut sim = Simulator::new(&SimConfig::default()).unwrap();
-        assert_eq!(sim.joint_names(), icub_model::WALKING_JOINTS.map(String::from).as_slice());
+        assert_eq!(
+            sim.joint_names(),
+            icub_model::WALKING_JOINTS.map(String::from).as_slice()
+        );
         sim.reset(Some(ctrl.initial_posture())).unwrap();
         let mut msg = RobotState::default();
         state_msg(sim.state(), &mut msg);
@@ -48,12 +51,23 @@ impl ClosedLoop {
 
     pub fn push(&mut self, force: [f64; 3], start: f64, duration: f64) {
         self.sim
-            .add_disturbance(&Disturbance { link: "root_link".into(), force, torque: [0.0; 3], start_time: start, duration })
+            .add_disturbance(&Disturbance {
+                link: "root_link".into(),
+                force,
+                torque: [0.0; 3],
+                start_time: start,
+                duration,
+            })
             .unwrap();
     }
 
     /// Runs `seconds` of simulation (or until a fall); `on_tick` sees the controller after each tick.
-    pub fn run(&mut self, seconds: f64, mut on_tick: impl FnMut(&mut WalkingController, &Simulator, &mut Stats), stats: &mut Stats) {
+    pub fn run(
+        &mut self,
+        seconds: f64,
+        mut on_tick: impl FnMut(&mut WalkingController, &Simulator, &mut Stats),
+        stats: &mut Stats,
+    ) {
         let n = (seconds / self.sim.timestep()).round() as usize;
         for _ in 0..n {
             state_msg(self.sim.state(), &mut self.msg);

@@ -11,11 +11,16 @@ use lcm_transport::Lcm;
 fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 4 || args.len() > 5 {
-        return Err(format!("usage: {} URL IN_CHANNEL OUT_CHANNEL [IDLE_EXIT_S]", args[0]));
+        return Err(format!(
+            "usage: {} URL IN_CHANNEL OUT_CHANNEL [IDLE_EXIT_S]",
+            args[0]
+        ));
     }
     let (url, input, output) = (&args[1], &args[2], &args[3]);
     let idle: f64 = match args.get(4) {
-        Some(s) => s.parse().map_err(|_| format!("IDLE_EXIT_S {s:?} is not a number"))?,
+        Some(s) => s
+            .parse()
+            .map_err(|_| format!("IDLE_EXIT_S {s:?} is not a number"))?,
         None => 30.0,
     };
     let idle = Duration::try_from_secs_f64(idle).map_err(|e| format!("IDLE_EXIT_S {idle}: {e}"))?;
@@ -32,14 +37,21 @@ fn run() -> Result<(), String> {
     let mut outbox = Vec::new();
     let mut last = Instant::now();
     loop {
-        if lcm.handle_timeout(Duration::from_millis(100)).map_err(|e| e.to_string())? {
+        if lcm
+            .handle_timeout(Duration::from_millis(100))
+            .map_err(|e| e.to_string())?
+        {
             last = Instant::now();
         } else if last.elapsed() > idle {
             return Ok(());
         }
-        std::mem::swap(&mut outbox, &mut *inbox.lock().unwrap_or_else(|p| p.into_inner()));
+        std::mem::swap(
+            &mut outbox,
+            &mut *inbox.lock().unwrap_or_else(|p| p.into_inner()),
+        );
         for payload in outbox.drain(..) {
-            lcm.publish_raw(output, &payload).map_err(|e| e.to_string())?;
+            lcm.publish_raw(output, &payload)
+                .map_err(|e| e.to_string())?;
         }
     }
 }

@@ -55,10 +55,15 @@ impl LcmMessage for Ping {
         let seq = i64::from_be_bytes(take(8, 8, "seq")?.try_into().unwrap());
         let n = i32::from_be_bytes(take(16, 4, "n")?.try_into().unwrap());
         if n < 0 || (n as usize) * 8 > buf.len() - 20 {
-            return Err(DecodeError::InvalidLength { type_name: Self::TYPE_NAME, field: "values", length: n as i64 });
+            return Err(DecodeError::InvalidLength {
+                type_name: Self::TYPE_NAME,
+                field: "values",
+                length: n as i64,
+            });
         }
-        let values =
-            (0..n as usize).map(|i| f64::from_be_bytes(buf[20 + 8 * i..28 + 8 * i].try_into().unwrap())).collect();
+        let values = (0..n as usize)
+            .map(|i| f64::from_be_bytes(buf[20 + 8 * i..28 + 8 * i].try_into().unwrap()))
+            .collect();
         Ok(Ping { seq, values })
     }
 }
@@ -77,7 +82,10 @@ impl ChildGuard {
         self.0.as_mut().unwrap()
     }
     /// Waits up to `timeout` for the child to exit; kills it on timeout.
-    pub fn wait_timeout(&mut self, timeout: std::time::Duration) -> Option<std::process::ExitStatus> {
+    pub fn wait_timeout(
+        &mut self,
+        timeout: std::time::Duration,
+    ) -> Option<std::process::ExitStatus> {
         let deadline = std::time::Instant::now() + timeout;
         loop {
             if let Some(status) = self.child().try_wait().unwrap() {

@@ -13,8 +13,14 @@ pub fn workspace() -> PathBuf {
 
 /// `$WALKING_FMU` or target/fmu/WalkingController.fmu (built by `make fmu`).
 pub fn fmu_path() -> PathBuf {
-    let p = std::env::var_os("WALKING_FMU").map(PathBuf::from).unwrap_or_else(|| workspace().join("target/fmu/WalkingController.fmu"));
-    assert!(p.is_file(), "{} is missing: build it with `make fmu`", p.display());
+    let p = std::env::var_os("WALKING_FMU")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| workspace().join("target/fmu/WalkingController.fmu"));
+    assert!(
+        p.is_file(),
+        "{} is missing: build it with `make fmu`",
+        p.display()
+    );
     p
 }
 
@@ -30,7 +36,11 @@ pub struct Simulator {
 impl Simulator {
     pub fn start(port: u16, prefix: &str, extra: &[&str]) -> Self {
         let bin = workspace().join("target/release/icub-dynamics");
-        assert!(bin.is_file(), "{} is missing: cargo build --release -p icub_dynamics", bin.display());
+        assert!(
+            bin.is_file(),
+            "{} is missing: cargo build --release -p icub_dynamics",
+            bin.display()
+        );
         let mut child = Command::new(bin)
             .args(["--url", &url(port), "--prefix", prefix])
             .args(extra)
@@ -44,7 +54,10 @@ impl Simulator {
         std::thread::spawn(move || {
             use std::io::BufRead;
             let mut tx = Some(tx);
-            for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
                 if line.contains("joints") {
                     if let Some(tx) = tx.take() {
                         let _ = tx.send(());
@@ -52,7 +65,10 @@ impl Simulator {
                 }
             }
         });
-        assert!(rx.recv_timeout(Duration::from_secs(60)).is_ok(), "icub-dynamics on port {port} did not start");
+        assert!(
+            rx.recv_timeout(Duration::from_secs(60)).is_ok(),
+            "icub-dynamics on port {port} did not start"
+        );
         Simulator { child }
     }
 }
@@ -79,11 +95,30 @@ pub fn start_values(port: u16, prefix: &str) -> Vec<(String, Value)> {
 
 /// Outputs compared between the masters (qp_solve_time is wall-clock and differs run to run).
 pub const OUTPUTS: [&str; 24] = [
-    "sim_time", "tick", "dcm.measured.x", "dcm.measured.y", "dcm.desired.x", "dcm.desired.y",
-    "zmp.desired.x", "zmp.desired.y", "zmp.measured.y", "com.measured.x", "com.measured.y", "com.measured.z",
-    "footstep.current.foot", "footstep.current.x", "footstep.current.y",
-    "footstep.next_nominal.x", "footstep.next_nominal.y", "footstep.next_adapted.x", "footstep.next_adapted.y",
-    "footstep.next_adapted.impact_time", "step_duration.adapted", "adaptation_active", "walking", "fallen",
+    "sim_time",
+    "tick",
+    "dcm.measured.x",
+    "dcm.measured.y",
+    "dcm.desired.x",
+    "dcm.desired.y",
+    "zmp.desired.x",
+    "zmp.desired.y",
+    "zmp.measured.y",
+    "com.measured.x",
+    "com.measured.y",
+    "com.measured.z",
+    "footstep.current.foot",
+    "footstep.current.x",
+    "footstep.current.y",
+    "footstep.next_nominal.x",
+    "footstep.next_nominal.y",
+    "footstep.next_adapted.x",
+    "footstep.next_adapted.y",
+    "footstep.next_adapted.impact_time",
+    "step_duration.adapted",
+    "adaptation_active",
+    "walking",
+    "fallen",
 ];
 
 /// Runs the FMU with fmpy (the project's venv) and reads its CSV.
@@ -93,20 +128,53 @@ pub fn fmpy_simulate(port: u16, prefix: &str, stop: f64, step: f64, outputs: &[&
     let out = Command::new(py)
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/fmpy_run.py"))
         .arg(fmu_path())
-        .args(["--stop", &stop.to_string(), "--step", &step.to_string(), "--outputs", &outputs.join(",")])
+        .args([
+            "--stop",
+            &stop.to_string(),
+            "--step",
+            &step.to_string(),
+            "--outputs",
+            &outputs.join(","),
+        ])
         .arg("--csv")
         .arg(&csv)
-        .args(["--set", &format!("lcm.url={}", url(port)), "--set", &format!("lcm.prefix={prefix}")])
+        .args([
+            "--set",
+            &format!("lcm.url={}", url(port)),
+            "--set",
+            &format!("lcm.prefix={prefix}"),
+        ])
         .args(["--set", "simulator_timeout=5"])
         .output()
         .expect("run fmpy");
-    assert!(out.status.success(), "fmpy failed: {}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "fmpy failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).expect("fmpy csv");
     let _ = std::fs::remove_file(&csv);
     let mut lines = text.lines();
-    let columns: Vec<String> = lines.next().unwrap_or("").split(',').map(str::to_owned).collect();
-    let rows = lines.map(|l| l.split(',').map(|x| x.parse::<f64>().expect("number")).collect()).collect();
-    Table { columns, rows, terminated_at: None, log: Vec::new() }
+    let columns: Vec<String> = lines
+        .next()
+        .unwrap_or("")
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().expect("number"))
+                .collect()
+        })
+        .collect();
+    Table {
+        columns,
+        rows,
+        terminated_at: None,
+        log: Vec::new(),
+    }
 }
 
 /// Asserts two recorded tables agree (same columns and times; values within `tol`).
