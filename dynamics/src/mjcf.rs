@@ -4,7 +4,7 @@
 //! - one `<body>` per URDF link that has mass or children, named as the link; a `<freejoint>`
 //!   on the root link (`root_link`); massless leaf links (sensor frames, `l_sole`, `r_sole`, ...)
 //!   become `<site>`s of their parent body, named as the link;
-//! - the actuated joints (default: the 23 of [`icub_model::WALKING_JOINTS`]) become hinge
+//! - the actuated joints (default: the 23 of [`robot_description::WALKING_JOINTS`]) become hinge
 //!   (or slide) joints with the URDF axis and limits, each driven by a `<motor>` whose
 //!   ctrlrange is the URDF effort limit; every other joint is welded (the child body is
 //!   attached without a joint, rotated by its configured position, default 0);
@@ -15,8 +15,12 @@
 //!   no mass/inertia bounds, no balancing: MuJoCo never alters the URDF values (a test checks
 //!   the compiled tensors against the URDF to 1e-12 relative).
 //!
+//! The URDF tree analysis and the sole geometry come from `robot_description` (the same the
+//! controller uses).
+//!
 //! Collision (the "contact model"):
-//! - The soles: ONLY the URDF's box collision of each sole link (`l_foot`, `r_foot`:
+//! - The soles: ONLY the URDF's box collision of each sole link (`l_foot`, `r_foot`, found by
+//!   `robot_description::ContactGeometry`:
 //!   0.16 x 0.072 x 0.001 m). In the `l_sole` frame its centre is at (0.0265, 0.005, -0.010) m, so
 //!   **the contact plane (the box's lower face) lies at z = -0.0105 m in the sole frame**: a
 //!   standing foot has its sole frame 10.5 mm above the ground, and the support rectangle in
@@ -56,27 +60,24 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use robot_description::tree::is_movable;
+use robot_description::{Child, RobotDescription, UrdfTree};
 use serde::{Deserialize, Serialize};
 
 /// Why an MJCF could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MjcfError {
     #[error("{0}. The iCub URDF is installed by `make venv` (pip package icub-models into the project's .venv); or pass --urdf PATH / set $ICUB_URDF")]
-    Locate(#[from] icub_model::LocateError),
-    #[error("cannot parse URDF '{path}': {message}")]
-    Urdf { path: PathBuf, message: String },
-    #[error("URDF has no root link (every link is a child) or several: {0:?}")]
-    Root(Vec<String>),
+    Locate(#[from] robot_description::LocateError),
+    /// The URDF does not parse, is not a tree, or has no usable sole boxes.
+    #[error(transparent)]
+    Description(#[from] robot_description::DescriptionError),
     #[error("actuated joint '{0}' is not in the URDF")]
     UnknownJoint(String),
     #[error("actuated joint '{0}' is fixed or floating in the URDF; only revolute, continuous or prismatic joints can be driven")]
     NotMovable(String),
     #[error("welded joint position given for '{0}', which is not a movable URDF joint")]
     UnknownWelded(String),
-    #[error("sole link '{0}' has no box collision in the URDF")]
-    NoSoleBox(String),
-    #[error("sole frame '{0}' is not a link of the URDF")]
-    UnknownSoleFrame(String),
     #[error("invalid parameter {name} = {value}: {reason}")]
     Parameter {
         name: &'static str,
@@ -89,8 +90,8 @@ pub enum MjcfError {
 ///
 /// | name | unit | default |
 /// |---|---|---|
-/// | `urdf` | path | `icub_model::locate_icub_urdf(None)` |
-/// | `actuated_joints` | - | `icub_model::WALKING_JOINTS` |
+/// | `urdf` | path | `robot_description::locate_icub_urdf(None)` |
+/// | `actuated_joints` | - | `robot_description::WALKING_JOINTS` |
 /// | `welded_positions` | rad (m for prismatic) | {} (all welded joints at 0) |
 /// | `timestep` | s | 0.001 |
 /// | `gravity` | m/s^2, world | (0, 0, -9.81) |
@@ -124,7 +125,7 @@ impl Default for ModelConfig {
     fn default() -> Self {
         ModelConfig {
             urdf: None,
-            actuated_joints: icub_model::WALKING_JOINTS
+            actuated_joints: robot_description::WALKING_JOINTS
                 .iter()
                 .map(|s| s.to_string())
                 .collect(),
@@ -143,9 +144,8 @@ impl Default for ModelConfig {
     }
 }
 
-/// Links carrying the sole collision boxes, and the sole frames (sites).
-pub const SOLE_LINKS: [&str; 2] = ["l_foot", "r_foot"];
-pub const SOLE_FRAMES: [&str; 2] = ["l_sole", "r_sole"];
+/// The sole frames (sites), `[left, right]`.
+pub const SOLE_FRAMES: [&str; 2] = robot_description::frames::SOLE_FRAMES;
 /// Names of the generated sole geoms (left, right), the ground geom and the IMU site/sensor.
 pub const SOLE_GEOMS: [&str; 2] = ["l_sole_box", "r_sole_box"];
 pub const GROUND_GEOM: &str = "ground";
@@ -250,48 +250,33 @@ pub fn generate(config: &ModelConfig) -> Result<GeneratedModel, MjcfError> {
             });
         }
     }
-    let path = icub_model::locate_icub_urdf(config.urdf.as_deref())?;
-    let robot = urdf_rs::read_file(&path).map_err(|e| MjcfError::Urdf {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    generate_from_robot(&robot, path, config)
-}
-
-fn is_movable(j: &urdf_rs::JointType) -> bool {
-    matches!(
-        j,
-        urdf_rs::JointType::Revolute
-            | urdf_rs::JointType::Continuous
-            | urdf_rs::JointType::Prismatic
-    )
+    let path = robot_description::locate_icub_urdf(config.urdf.as_deref())?;
+    let description = RobotDescription::from_file(&path)?;
+    generate_from_description(&description, config)
 }
 
 struct Gen<'a> {
-    links: HashMap<&'a str, &'a urdf_rs::Link>,
-    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+    robot: &'a urdf_rs::Robot,
+    tree: &'a UrdfTree,
+    /// Links carrying the sole boxes, `[left, right]`.
+    sole_links: [&'a str; 2],
     actuated: Vec<String>,
     config: &'a ModelConfig,
     frames: HashMap<String, LinkFrame>,
 }
 
 impl<'a> Gen<'a> {
-    fn is_site(&self, link: &str) -> bool {
-        let l = self.links.get(link);
-        let massless = l
-            .map(|l| l.inertial.mass.value == 0.0 && l.collision.is_empty())
-            .unwrap_or(true);
-        massless
-            && self
-                .children
-                .get(link)
-                .map(|c| c.is_empty())
-                .unwrap_or(true)
+    fn is_site(&self, link: usize) -> bool {
+        let l = &self.robot.links[link];
+        l.inertial.mass.value == 0.0
+            && l.collision.is_empty()
+            && self.tree.children(link).is_empty()
     }
 
-    fn body(&mut self, out: &mut String, link_name: &str, depth: usize) -> Result<(), MjcfError> {
+    fn body(&mut self, out: &mut String, link_index: usize, depth: usize) -> Result<(), MjcfError> {
         let ind = "  ".repeat(depth + 1);
-        let link = self.links[link_name];
+        let link = &self.robot.links[link_index];
+        let link_name = link.name.as_str();
         let m = link.inertial.mass.value;
         if m > 0.0 {
             let (p, q) = pose_of(&link.inertial.origin);
@@ -334,12 +319,17 @@ impl<'a> Gen<'a> {
                 );
             }
         }
-        if let Some(k) = SOLE_LINKS.iter().position(|s| *s == link_name) {
+        if let Some(k) = self.sole_links.iter().position(|s| *s == link_name) {
+            // robot_description found this box (the first box collision of the sole link).
             let boxed = link.collision.iter().find_map(|c| match &c.geometry {
                 urdf_rs::Geometry::Box { size } => Some((c, size.0)),
                 _ => None,
             });
-            let (c, size) = boxed.ok_or_else(|| MjcfError::NoSoleBox(link_name.to_string()))?;
+            let Some((c, size)) = boxed else {
+                return Err(MjcfError::Description(
+                    robot_description::DescriptionError::NoSoleBox(SOLE_FRAMES[k].to_string()),
+                ));
+            };
             let (p, q) = pose_of(&c.origin);
             let _ = writeln!(
                 out,
@@ -352,9 +342,14 @@ impl<'a> Gen<'a> {
                 fmtq(&q)
             );
         }
-        let children = self.children.get(link_name).cloned().unwrap_or_default();
-        for joint in children {
-            let child = joint.child.link.as_str();
+        let tree = self.tree;
+        for &Child {
+            joint,
+            link: child_index,
+        } in tree.children(link_index)
+        {
+            let joint = &self.robot.joints[joint];
+            let child = self.robot.links[child_index].name.as_str();
             let (p, mut q) = pose_of(&joint.origin);
             let axis = Vector3::new(
                 joint.axis.xyz.0[0],
@@ -376,7 +371,7 @@ impl<'a> Gen<'a> {
                     q *= UnitQuaternion::from_axis_angle(&unit, pos);
                 }
             }
-            if !actuated && self.is_site(child) {
+            if !actuated && self.is_site(child_index) {
                 let _ = writeln!(
                     out,
                     "{ind}<site name=\"{}\" pos=\"{}\" quat=\"{}\"/>",
@@ -421,7 +416,7 @@ impl<'a> Gen<'a> {
                     self.config.damping
                 );
             }
-            self.body(out, child, depth + 1)?;
+            self.body(out, child_index, depth + 1)?;
             let _ = writeln!(out, "{ind}</body>");
         }
         Ok(())
@@ -434,26 +429,22 @@ pub fn generate_from_robot(
     urdf_path: PathBuf,
     config: &ModelConfig,
 ) -> Result<GeneratedModel, MjcfError> {
-    let links: HashMap<&str, &urdf_rs::Link> =
-        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let description = RobotDescription::from_robot(robot.clone(), urdf_path)?;
+    generate_from_description(&description, config)
+}
+
+/// Generates the MJCF from a robot description (URDF, tree analysis, sole geometry).
+pub fn generate_from_description(
+    description: &RobotDescription,
+    config: &ModelConfig,
+) -> Result<GeneratedModel, MjcfError> {
+    let robot = description.robot();
+    let tree = description.tree();
+    let urdf_path = description.path().to_path_buf();
     let joints: HashMap<&str, &urdf_rs::Joint> =
         robot.joints.iter().map(|j| (j.name.as_str(), j)).collect();
-    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
-    for j in &robot.joints {
-        children.entry(j.parent.link.as_str()).or_default().push(j);
-    }
-    let child_set: std::collections::HashSet<&str> =
-        robot.joints.iter().map(|j| j.child.link.as_str()).collect();
-    let roots: Vec<String> = robot
-        .links
-        .iter()
-        .filter(|l| !child_set.contains(l.name.as_str()))
-        .map(|l| l.name.clone())
-        .collect();
-    if roots.len() != 1 {
-        return Err(MjcfError::Root(roots));
-    }
-    let root = roots[0].clone();
+    let root_index = tree.root();
+    let root = robot.links[root_index].name.clone();
     let mut effort_limits = Vec::new();
     let mut position_limits = Vec::new();
     for name in &config.actuated_joints {
@@ -470,11 +461,6 @@ pub fn generate_from_robot(
         match joints.get(name.as_str()) {
             Some(j) if is_movable(&j.joint_type) => {}
             _ => return Err(MjcfError::UnknownWelded(name.clone())),
-        }
-    }
-    for s in SOLE_FRAMES {
-        if !links.contains_key(s) {
-            return Err(MjcfError::UnknownSoleFrame(s.to_string()));
         }
     }
     let c = config;
@@ -507,16 +493,18 @@ pub fn generate_from_robot(
     );
     let _ = writeln!(out, "      <freejoint name=\"base\"/>");
     let _ = writeln!(out, "      <site name=\"{IMU_SITE}\" pos=\"0 0 0\"/>");
+    let soles = &description.contact().soles;
     let mut gen = Gen {
-        links,
-        children,
+        robot,
+        tree,
+        sole_links: [soles[0].link.as_str(), soles[1].link.as_str()],
         actuated: c.actuated_joints.clone(),
         config: c,
         frames: HashMap::new(),
     };
     gen.frames
         .insert(root.clone(), LinkFrame::Body(root.clone()));
-    gen.body(&mut out, &root, 2)?;
+    gen.body(&mut out, root_index, 2)?;
     let _ = writeln!(out, "    </body>");
     let _ = writeln!(out, "  </worldbody>");
     let _ = writeln!(out, "  <actuator>");
@@ -606,11 +594,16 @@ mod tests {
     }
 
     #[test]
-    fn sole_boxes_sit_where_documented_in_the_sole_frames() {
+    fn sole_boxes_sit_where_the_robot_description_puts_them() {
         let g = generate(&ModelConfig::default()).unwrap();
+        let contact = RobotDescription::from_file(&g.urdf_path)
+            .unwrap()
+            .contact()
+            .clone();
         let mut mj = Mujoco::from_xml(&g.xml).unwrap();
         mj.kinematics().unwrap();
-        for (k, y) in [(0usize, 0.005), (1, -0.005)] {
+        for k in [0usize, 1] {
+            let sole = &contact.soles[k];
             let s = mj.id(ObjKind::Site, SOLE_FRAMES[k]).unwrap();
             let gid = mj.id(ObjKind::Geom, SOLE_GEOMS[k]).unwrap();
             let ps = Vector3::from_column_slice(&mj.site_xpos()[3 * s..3 * s + 3]);
@@ -619,7 +612,7 @@ mod tests {
             let rg = Matrix3::from_row_slice(&mj.geom_xmat()[9 * gid..9 * gid + 9]);
             let c = rs.transpose() * (pg - ps);
             assert!(
-                (c - Vector3::new(0.0265, y, -0.010)).norm() < 1e-9,
+                (c - Vector3::from(sole.box_centre)).norm() < 1e-9,
                 "{}: box centre {c:?}",
                 SOLE_FRAMES[k]
             );
@@ -628,7 +621,11 @@ mod tests {
             let rel = (rs.transpose() * rg).abs();
             assert!((rel - Matrix3::identity()).norm() < 1e-9, "{rel:?}");
             let size = &mj.geom_size()[3 * gid..3 * gid + 3];
-            assert_eq!(size, &[0.08, 0.036, 0.0005]);
+            for i in 0..3 {
+                assert!((size[i] - sole.box_size[i] / 2.0).abs() < 1e-12, "{size:?}");
+            }
+            // the box's lower face is the contact plane
+            assert!((c.z - size[2] - contact.contact_z).abs() < 1e-9);
         }
     }
 
@@ -637,7 +634,7 @@ mod tests {
         let g = generate(&ModelConfig::default()).unwrap();
         let mj = Mujoco::from_xml(&g.xml).unwrap();
         assert_eq!(g.actuated_joints.len(), 23);
-        for (i, name) in icub_model::WALKING_JOINTS.iter().enumerate() {
+        for (i, name) in robot_description::WALKING_JOINTS.iter().enumerate() {
             assert_eq!(mj.id(ObjKind::Actuator, name).unwrap(), i);
             let r = &mj.actuator_ctrlrange()[2 * i..2 * i + 2];
             assert_eq!(r, &[-g.effort_limits[i], g.effort_limits[i]]);

@@ -2,6 +2,15 @@
 #![allow(clippy::field_reassign_with_default)]
 
 use icub_dynamics::{Disturbance, SimConfig, Simulator};
+use robot_description::{ContactGeometry, RobotDescription};
+
+/// The contact geometry the controller uses (robot_description, from the same URDF).
+fn contact() -> ContactGeometry {
+    RobotDescription::load(None)
+        .expect("make venv installs icub-models")
+        .contact()
+        .clone()
+}
 
 /// Joint-space PD about a posture (kp 200, kd 2 as in anchor-parameters.md).
 fn pd(sim: &Simulator, q_ref: &[f64], out: &mut [f64]) {
@@ -12,18 +21,19 @@ fn pd(sim: &Simulator, q_ref: &[f64], out: &mut [f64]) {
 }
 
 fn lowest_sole_corner(sim: &Simulator) -> f64 {
-    // Contact plane at z = -0.0105 m in the sole frame (see mjcf.rs).
+    // The support rectangle's corners on the contact plane (z = -0.0105 m in the sole frame).
+    let c = contact();
     let mut z = f64::INFINITY;
     for side in 0..2 {
         let (p, r) = sim.sole_pose(side);
-        let y0 = if side == 0 { 0.005 } else { -0.005 };
-        for (dx, dy) in [
-            (-0.08, -0.036),
-            (-0.08, 0.036),
-            (0.08, -0.036),
-            (0.08, 0.036),
+        let s = &c.soles[side].support;
+        for (x, y) in [
+            (s.x[0], s.y[0]),
+            (s.x[0], s.y[1]),
+            (s.x[1], s.y[0]),
+            (s.x[1], s.y[1]),
         ] {
-            let l = [0.0265 + dx, y0 + dy, -0.0105];
+            let l = [x, y, c.contact_z];
             z = z.min(p[2] + r[6] * l[0] + r[7] * l[1] + r[8] * l[2]);
         }
     }
@@ -38,7 +48,12 @@ fn reset_puts_both_soles_flat_on_the_ground() {
         // sole z axis vertical
         assert!((r[8] - 1.0).abs() < 1e-9, "sole {side} not level: {r:?}");
         // sole frame 10.5 mm above the ground
-        assert!((p[2] - 0.0105).abs() < 1e-9, "sole {side} height {}", p[2]);
+        let h = contact().sole_to_contact();
+        assert!(
+            (p[2] - h).abs() < 1e-9,
+            "sole {side} height {} vs {h}",
+            p[2]
+        );
     }
     assert!(lowest_sole_corner(&sim).abs() < 1e-9);
     assert!(
@@ -85,17 +100,15 @@ fn stands_5s_on_pd_weight_on_soles_no_slip_no_sink() {
     assert!(max_sink < 1e-3, "feet sank {max_sink} m");
     // Centres of pressure from the sole wrenches (contact plane z = -0.0105 m in the sole
     // frame): inside each sole box, and their weighted mean (the ZMP) under the CoM.
-    let h = -0.0105;
+    let c = contact();
+    let h = c.contact_z;
     let mut zmp = [0.0; 2];
     for (side, w) in [(0usize, s.left_sole), (1, s.right_sole)] {
         let x = (h * w.force[0] - w.torque[1]) / w.force[2];
         let y = (w.torque[0] + h * w.force[1]) / w.force[2];
-        let y0 = if side == 0 { 0.005 } else { -0.005 };
-        assert!(
-            x > 0.0265 - 0.08 && x < 0.0265 + 0.08,
-            "side {side}: cop x {x}"
-        );
-        assert!(y > y0 - 0.036 && y < y0 + 0.036, "side {side}: cop y {y}");
+        let sup = &c.soles[side].support;
+        assert!(x > sup.x[0] && x < sup.x[1], "side {side}: cop x {x}");
+        assert!(y > sup.y[0] && y < sup.y[1], "side {side}: cop y {y}");
         let (p, r) = sim.sole_pose(side);
         let cop_w = [
             p[0] + r[0] * x + r[1] * y + r[2] * h,

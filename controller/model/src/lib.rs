@@ -2,6 +2,8 @@
 #![allow(rustdoc::broken_intra_doc_links)] // units are written in brackets: [m], [rad/s]
 //! iCub model: URDF loading, the reduced walking model and floating-base rigid-body dynamics.
 //!
+//! - The robot description (URDF lookup, joint order, frames, sole geometry, URDF tree analysis)
+//!   lives in the `robot_description` crate; this crate builds the dynamics model on it.
 //! - Model: iCubGazeboV2_5 (PyPI `icub-models`), found by [`locate_icub_urdf`]; reduced to a floating
 //!   base + the 23 [`WALKING_JOINTS`] ([`ReducedModelOptions`]); every other joint locked (default 0)
 //!   and its bodies' inertia merged into the parent body. Total mass 33.06 kg.
@@ -33,7 +35,6 @@
 //! ```
 
 mod algorithms;
-mod locate;
 mod model;
 mod spatial;
 pub mod state;
@@ -44,29 +45,11 @@ pub use algorithms::{
     frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, gravity, nonlinear_effects,
     update_frame_placements, Data, ReferenceFrame,
 };
-pub use locate::{locate_icub_urdf, LocateError, URDF_ENV_VAR, URDF_IN_PREFIX};
 pub use model::{Frame, FrameId, JointKind, JointLimits, Model, ModelError, ReducedModelOptions};
+/// The URDF lookup (re-exported from [`robot_description`], its one home).
+pub use robot_description::{locate_icub_urdf, LocateError, URDF_ENV_VAR, URDF_IN_PREFIX};
 
-/// Names of the frames the walking controller uses.
-pub mod frames {
-    /// Left sole frame (x forward, z up), attached to l_foot by a fixed joint.
-    pub const L_SOLE: &str = "l_sole";
-    /// Right sole frame.
-    pub const R_SOLE: &str = "r_sole";
-    /// Pelvis, the floating base (x backward, y right, z up).
-    pub const ROOT_LINK: &str = "root_link";
-    /// Torso (chest) frame, child of torso_yaw.
-    pub const CHEST: &str = "chest";
-}
-
-/// The 23 joints the iCub walking controllers actuate, in the order used by every
-/// joint vector of the system (LCM messages, the model's generalised coordinates after
-/// the floating base, torque commands).
-#[rustfmt::skip]
-pub const WALKING_JOINTS: [&str; 23] = [
-    "torso_pitch", "torso_roll", "torso_yaw",
-    "l_shoulder_pitch", "l_shoulder_roll", "l_shoulder_yaw", "l_elbow",
-    "r_shoulder_pitch", "r_shoulder_roll", "r_shoulder_yaw", "r_elbow",
-    "l_hip_pitch", "l_hip_roll", "l_hip_yaw", "l_knee", "l_ankle_pitch", "l_ankle_roll",
-    "r_hip_pitch", "r_hip_roll", "r_hip_yaw", "r_knee", "r_ankle_pitch", "r_ankle_roll",
-];
+/// Frame names (re-exported from [`robot_description::frames`], their one home).
+pub use robot_description::frames;
+/// The walking joint order (re-exported from [`robot_description`], its one home).
+pub use robot_description::WALKING_JOINTS;

@@ -5,7 +5,11 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Unit, Vector3};
 
-use crate::locate::{locate_icub_urdf, LocateError};
+use robot_description::tree::pose_of;
+use robot_description::{
+    locate_icub_urdf, Child, LocateError, RobotDescription, TreeError, UrdfTree,
+};
+
 use crate::WALKING_JOINTS;
 
 /// Everything that can go wrong while building a model or running an algorithm.
@@ -17,14 +21,9 @@ pub enum ModelError {
     Urdf { path: PathBuf, message: String },
     #[error("joint '{joint}' has type {kind}, which is not supported (only revolute, continuous, prismatic and fixed)")]
     UnsupportedJointType { joint: String, kind: String },
-    #[error("joint '{joint}' refers to link '{link}', which is not in the URDF")]
-    UnknownLink { joint: String, link: String },
-    #[error("link '{link}' is the child of more than one joint")]
-    LinkWithTwoParents { link: String },
-    #[error("the URDF must have exactly one root link, found {found:?}")]
-    RootLink { found: Vec<String> },
-    #[error("links {links:?} are not connected to the root link (kinematic loop?)")]
-    Disconnected { links: Vec<String> },
+    /// Not a tree (unknown links, two parents, no single root, loops).
+    #[error(transparent)]
+    Tree(#[from] TreeError),
     #[error("joint '{joint}' has a zero or non-finite axis {axis:?}")]
     BadAxis { joint: String, axis: [f64; 3] },
     #[error("joint '{0}' (requested in the reduced model) is not in the URDF")]
@@ -185,16 +184,6 @@ pub struct Model {
     pub(crate) gravity: Vector3<f64>,
 }
 
-fn pose_of(p: &urdf_rs::Pose) -> IsometryMatrix3<f64> {
-    let [x, y, z] = p.xyz.0;
-    let [r, pi, ya] = p.rpy.0;
-    // URDF: R = Rz(yaw) Ry(pitch) Rx(roll), which is nalgebra's from_euler_angles(roll, pitch, yaw).
-    IsometryMatrix3::from_parts(
-        Translation3::new(x, y, z),
-        Rotation3::from_euler_angles(r, pi, ya),
-    )
-}
-
 /// Motion of a 1-DoF joint about/along the unit `axis` at position `q`.
 pub(crate) fn joint_motion(kind: JointKind, axis: &Vector3<f64>, q: f64) -> IsometryMatrix3<f64> {
     match kind {
@@ -206,6 +195,32 @@ pub(crate) fn joint_motion(kind: JointKind, axis: &Vector3<f64>, q: f64) -> Isom
             IsometryMatrix3::from_parts(Translation3::from(axis * q), Rotation3::identity())
         }
     }
+}
+
+/// Finite gravity; only joint types the model supports (revolute, continuous, prismatic, fixed).
+fn check_inputs(robot: &urdf_rs::Robot, options: &ReducedModelOptions) -> Result<(), ModelError> {
+    for (i, g) in options.gravity.iter().enumerate() {
+        if !g.is_finite() {
+            return Err(ModelError::NonFinite {
+                what: "gravity",
+                index: i,
+                value: *g,
+            });
+        }
+    }
+    for j in &robot.joints {
+        use urdf_rs::JointType as T;
+        match j.joint_type {
+            T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
+            ref other => {
+                return Err(ModelError::UnsupportedJointType {
+                    joint: j.name.clone(),
+                    kind: format!("{other:?}").to_lowercase(),
+                })
+            }
+        }
+    }
+    Ok(())
 }
 
 #[derive(Default, Clone, Copy)]
@@ -246,77 +261,33 @@ impl Model {
         robot: &urdf_rs::Robot,
         options: &ReducedModelOptions,
     ) -> Result<Model, ModelError> {
-        for (i, g) in options.gravity.iter().enumerate() {
-            if !g.is_finite() {
-                return Err(ModelError::NonFinite {
-                    what: "gravity",
-                    index: i,
-                    value: *g,
-                });
-            }
-        }
-        let link_index: HashMap<&str, usize> = robot
-            .links
-            .iter()
-            .enumerate()
-            .map(|(i, l)| (l.name.as_str(), i))
-            .collect();
-        let joint_index: HashMap<&str, usize> = robot
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(i, j)| (j.name.as_str(), i))
-            .collect();
-        let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
-        let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
-        for (ji, j) in robot.joints.iter().enumerate() {
-            use urdf_rs::JointType as T;
-            match j.joint_type {
-                T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
-                ref other => {
-                    return Err(ModelError::UnsupportedJointType {
-                        joint: j.name.clone(),
-                        kind: format!("{other:?}").to_lowercase(),
-                    })
-                }
-            }
-            let p =
-                *link_index
-                    .get(j.parent.link.as_str())
-                    .ok_or_else(|| ModelError::UnknownLink {
-                        joint: j.name.clone(),
-                        link: j.parent.link.clone(),
-                    })?;
-            let c =
-                *link_index
-                    .get(j.child.link.as_str())
-                    .ok_or_else(|| ModelError::UnknownLink {
-                        joint: j.name.clone(),
-                        link: j.child.link.clone(),
-                    })?;
-            if parent_joint[c].is_some() {
-                return Err(ModelError::LinkWithTwoParents {
-                    link: j.child.link.clone(),
-                });
-            }
-            parent_joint[c] = Some(ji);
-            children[p].push(ji);
-        }
-        let roots: Vec<usize> = (0..robot.links.len())
-            .filter(|&l| parent_joint[l].is_none())
-            .collect();
-        if roots.len() != 1 {
-            return Err(ModelError::RootLink {
-                found: roots.iter().map(|&l| robot.links[l].name.clone()).collect(),
-            });
-        }
+        check_inputs(robot, options)?;
+        let tree = UrdfTree::new(robot)?;
+        Self::from_tree(robot, &tree, options)
+    }
+
+    /// Builds the reduced model from a robot description (its parsed URDF and tree analysis).
+    pub fn from_description(
+        description: &RobotDescription,
+        options: &ReducedModelOptions,
+    ) -> Result<Model, ModelError> {
+        check_inputs(description.robot(), options)?;
+        Self::from_tree(description.robot(), description.tree(), options)
+    }
+
+    /// Builds the reduced model from a parsed URDF and its tree analysis.
+    fn from_tree(
+        robot: &urdf_rs::Robot,
+        tree: &UrdfTree,
+        options: &ReducedModelOptions,
+    ) -> Result<Model, ModelError> {
         let movable = |j: &urdf_rs::Joint| j.joint_type != urdf_rs::JointType::Fixed;
 
         // Actuated joints.
         let mut active_pos: HashMap<usize, usize> = HashMap::new();
         for (k, name) in options.joints.iter().enumerate() {
-            let &ji = joint_index
-                .get(name.as_str())
+            let ji = tree
+                .joint(name)
                 .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
             if !movable(&robot.joints[ji]) {
                 return Err(ModelError::NotMovable(name.clone()));
@@ -328,8 +299,8 @@ impl Model {
         // Locked positions.
         let mut locked_at: HashMap<usize, f64> = HashMap::new();
         for (name, value) in &options.locked_positions {
-            let &ji = joint_index
-                .get(name.as_str())
+            let ji = tree
+                .joint(name)
                 .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
             if !movable(&robot.joints[ji]) {
                 return Err(ModelError::NotMovable(name.clone()));
@@ -387,11 +358,8 @@ impl Model {
         let mut locked = Vec::new();
 
         // Depth-first traversal: (link, body, body_T_link).
-        let root = roots[0];
-        let mut stack = vec![(root, 0usize, IsometryMatrix3::<f64>::identity())];
-        let mut visited = 0usize;
+        let mut stack = vec![(tree.root(), 0usize, IsometryMatrix3::<f64>::identity())];
         while let Some((link, body, body_T_link)) = stack.pop() {
-            visited += 1;
             let l = &robot.links[link];
             frames.push(Frame {
                 name: l.name.clone(),
@@ -413,9 +381,12 @@ impl Model {
                 a.h += c * m;
                 a.i_o += r * i_local * r.transpose() + crate::spatial::shift(m, &c);
             }
-            for &ji in children[link].iter().rev() {
+            for &Child {
+                joint: ji,
+                link: child,
+            } in tree.children(link).iter().rev()
+            {
                 let j = &robot.joints[ji];
-                let child = link_index[j.child.link.as_str()];
                 let body_T_joint = body_T_link * pose_of(&j.origin);
                 if let Some(&k) = active_pos.get(&ji) {
                     let b = parent.len();
@@ -449,19 +420,6 @@ impl Model {
                 }
             }
         }
-        if visited != robot.links.len() {
-            let seen: std::collections::HashSet<&str> =
-                frames.iter().map(|f| f.name.as_str()).collect();
-            return Err(ModelError::Disconnected {
-                links: robot
-                    .links
-                    .iter()
-                    .map(|l| l.name.clone())
-                    .filter(|l| !seen.contains(l.as_str()))
-                    .collect(),
-            });
-        }
-
         let nb = parent.len();
         let mut mass = Vec::with_capacity(nb);
         let mut com = Vec::with_capacity(nb);

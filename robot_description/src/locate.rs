@@ -50,8 +50,8 @@ pub fn locate_icub_urdf(explicit: Option<&Path>) -> Result<PathBuf, LocateError>
     if let Ok(cwd) = std::env::current_dir() {
         roots.extend(cwd.ancestors().map(Path::to_path_buf));
     }
-    // controller/model -> workspace root
-    roots.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    // robot_description -> workspace root
+    roots.push(Path::new(env!("CARGO_MANIFEST_DIR")).join(".."));
     let mut searched = Vec::new();
     for root in roots {
         let candidate = root.join(".venv").join(URDF_IN_PREFIX);
