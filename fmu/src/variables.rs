@@ -335,12 +335,12 @@ pub static VARIABLES: [Variable; 63] = [
     var("fallen", "", "The simulator node reports a fall (latched until reset)", Kind::BooleanOutput(|o| o.fallen)),
     real_out("qp_solve_time", "s", "Wall-clock time of the last whole-body QP solve", |o| o.qp_solve_time),
     var("fault_count", "", "Faults the controller has seen since the start", Kind::IntegerOutput(|o| o.fault_count)),
-    var("num_joints", "", "Actuated joints of the reduced iCub model (icub_model::WALKING_JOINTS)",
+    var("num_joints", "", "Actuated joints of the reduced iCub model (robot_description::WALKING_JOINTS)",
         Kind::IntegerConstant(NUM_JOINTS)),
 ];
 
-/// Number of actuated joints (`icub_model::WALKING_JOINTS.len()`).
-pub const NUM_JOINTS: i32 = icub_model::WALKING_JOINTS.len() as i32;
+/// Number of actuated joints (`robot_description::WALKING_JOINTS.len()`).
+pub const NUM_JOINTS: i32 = robot_description::WALKING_JOINTS.len() as i32;
 
 /// `v` with its start value taken from `lookup(config_key)` when that gives one of its type.
 fn with_start_from(v: &Variable, lookup: &dyn Fn(&str) -> Option<ConfigValue>) -> Variable {

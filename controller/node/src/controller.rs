@@ -3,8 +3,9 @@
 //! Per tick ([`WalkingController::tick`]):
 //! 1. validate the `walking.robot_state_t` (sizes, finiteness, strictly increasing tick);
 //! 2. model update on the controller's own model: `q`, `ν` (`icub_model::state`), M, h, CoM,
-//!    mixed Jacobians and J̇ν of the two *contact frames* (sole frame translated by
-//!    (0, 0, −0.0105) m in the sole frame: the sole surface) and of the pelvis;
+//!    mixed Jacobians and J̇ν of the two *contact frames* (sole frame translated to the contact
+//!    plane, (0, 0, −0.0105) m in the sole frame: the sole surface; `robot_description`) and of
+//!    the pelvis;
 //! 3. measured DCM ξ = x + b ẋ (b = sqrt(z_lip / g), z_lip = CoM height above the ground of the
 //!    initial posture) and measured ZMP from the two sole wrenches (taken about the sole origins);
 //! 4. planner ([`walking_trajectory::WalkingPlanner`]): DCM/ZMP/CoM references, footsteps, swing
@@ -25,25 +26,27 @@ use std::time::Instant;
 
 use icub_model::{
     centroidal_momentum_bias, compute_all_terms, frame_jacobian, frame_jdot_v, frame_pose,
-    frame_velocity, frames, state, Data, FrameId, Model, ReferenceFrame,
+    frame_velocity, frames, state, Data, FrameId, Model, ReducedModelOptions, ReferenceFrame,
 };
 use lcm_types::walking::{ControllerTelemetry, Footstep as FootstepMsg, RobotState};
 use nalgebra::{
     DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6,
 };
+use robot_description::{Rectangle, RobotDescription};
 use walking_control::{
-    DcmController, DcmControllerInputs, DcmControllerParameters, WbcParameters, WbcStatus,
-    WholeBodyQp, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT,
+    DcmController, DcmControllerInputs, DcmControllerParameters, WbcFault, WbcParameters,
+    WbcStatus, WholeBodyQp, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters,
+    LEFT, RIGHT,
 };
 use walking_trajectory::{
     dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase,
-    InitialState, PathShape, StepAdaptationParameters, SwingParameters, TurnDirection,
-    WalkingPlanner, WalkingPlannerParameters,
+    InitialState, PathShape, PlannerOutput, StepAdaptationParameters, SwingParameters,
+    TurnDirection, WalkingPlanner, WalkingPlannerParameters,
 };
 
 use crate::config::{ControllerConfig, PathConfig};
 use crate::error::ControllerError;
-use crate::posture::{solve_crouched_posture, SOLE_TO_CONTACT};
+use crate::posture::solve_crouched_posture;
 
 const GRAVITY: f64 = 9.81;
 
@@ -103,6 +106,8 @@ pub struct WalkingController {
     p_W_dcm: Vector2<f64>,
     p_W_zmp: Vector2<f64>,
     world_T_contact: [Isometry3<f64>; 2],
+    /// Height of the sole frames above the contact plane [m] (robot_description).
+    sole_to_contact: f64,
 }
 
 fn rot_of(iso: &nalgebra::IsometryMatrix3<f64>) -> Rotation3<f64> {
@@ -177,19 +182,23 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
     }
 }
 
-fn wbc_parameters(c: &ControllerConfig, torque_limits: Vec<f64>) -> WbcParameters {
+fn wbc_parameters(
+    c: &ControllerConfig,
+    support: &Rectangle,
+    torque_limits: Vec<f64>,
+) -> WbcParameters {
     let w = &c.wbc;
     let k = &c.gains;
     let m = w.cop_margin;
-    // Support rectangle of the sole box in the sole frame (dynamics/README.md); y: the part
-    // common to both feet, so one rectangle serves both.
+    // `support`: the sole boxes' rectangle common to both feet (robot_description), so one
+    // rectangle serves both.
     WbcParameters {
         dt: c.control_period,
         friction_coefficient: w.mu,
-        cop_x_min: -0.0535 + m,
-        cop_x_max: 0.1065 - m,
-        cop_y_min: -0.031 + m,
-        cop_y_max: 0.031 - m,
+        cop_x_min: support.x[0] + m,
+        cop_x_max: support.x[1] - m,
+        cop_y_min: support.y[0] + m,
+        cop_y_max: support.y[1] - m,
         torsional_friction: w.torsional_friction,
         max_normal_force: w.max_normal_force,
         contact_velocity_gain: w.contact_velocity_gain,
@@ -235,7 +244,10 @@ impl WalkingController {
     /// Loads the model, solves the initial posture, sets every component up.
     pub fn new(config: &ControllerConfig) -> Result<Self, ControllerError> {
         config.validate()?;
-        let model = Model::icub_walking(config.urdf.as_deref())?;
+        let description = RobotDescription::load(config.urdf.as_deref())?;
+        let model = Model::from_description(&description, &ReducedModelOptions::walking())?;
+        let contact = description.contact();
+        let sole_to_contact = contact.sole_to_contact();
         let n = model.n_joints();
         let frame = |name: &str| {
             model.frame_id(name).ok_or_else(|| {
@@ -244,7 +256,7 @@ impl WalkingController {
         };
         let id_sole = [frame(frames::L_SOLE)?, frame(frames::R_SOLE)?];
         let id_base = frame(frames::ROOT_LINK)?;
-        let posture = solve_crouched_posture(&model, &config.posture)?;
+        let posture = solve_crouched_posture(&model, &config.posture, sole_to_contact)?;
         // Orientation of the base when the left sole is flat along world x (as the simulator resets).
         let mut data = Data::new(&model);
         let mut q = model.neutral_configuration();
@@ -269,7 +281,7 @@ impl WalkingController {
             dt: config.control_period,
         })?;
         let limits: Vec<f64> = model.joint_limits().iter().map(|l| l.effort).collect();
-        let wbc = WholeBodyQp::initialise(wbc_parameters(config, limits))?;
+        let wbc = WholeBodyQp::initialise(wbc_parameters(config, &contact.common_support, limits))?;
         let path = match config.gait.path {
             PathConfig::Straight => PathShape::Straight,
             PathConfig::Circle { radius, turn_left } => PathShape::Circular {
@@ -318,6 +330,7 @@ impl WalkingController {
             p_W_dcm: Vector2::zeros(),
             p_W_zmp: Vector2::zeros(),
             world_T_contact: [Isometry3::identity(); 2],
+            sole_to_contact,
         })
     }
 
@@ -446,8 +459,9 @@ impl WalkingController {
     fn initial_state(&self) -> InitialState {
         let iso = |k: usize| {
             let c = &self.world_T_contact[k];
-            // sole frame = contact frame raised by SOLE_TO_CONTACT along its z
-            let p = c.translation.vector + c.rotation * Vector3::new(0.0, 0.0, SOLE_TO_CONTACT);
+            // sole frame = contact frame raised by sole_to_contact along its z
+            let p =
+                c.translation.vector + c.rotation * Vector3::new(0.0, 0.0, self.sole_to_contact);
             // keep the yaw only (flat ground)
             let yaw = c.rotation.euler_angles().2;
             Isometry3::from_parts(
@@ -468,7 +482,29 @@ impl WalkingController {
         }
     }
 
+    /// One accepted state: estimation, gait mode, planner, simplified-model layer, whole-body
+    /// QP, telemetry.
     fn run(&mut self, s: &RobotState) -> Result<(), ControllerError> {
+        let measured = self.estimate(s)?;
+        let t = s.sim_time;
+        self.update_mode(t)?;
+        self.planner.set_input(t, measured.p_dcm);
+        self.planner.advance()?;
+        let out = *self.planner.output();
+        let simplified = self.simplified_model(&measured, &out)?;
+        self.set_wbc_inputs(&measured, &out, &simplified)?;
+        let qp = self.solve_wbc()?;
+        self.last_tick = Some(s.tick);
+        self.info.tick = s.tick;
+        self.info.wbc_status = qp.status;
+        self.info.phase = out.phase;
+        self.write_telemetry(s, &measured, &out, &simplified, &qp);
+        Ok(())
+    }
+
+    /// State estimation on the controller's own model: `q`, `ν`, every model term, the measured
+    /// CoM, DCM, contact frames and ZMP (stored in `self` for the accessors).
+    fn estimate(&mut self, s: &RobotState) -> Result<Measured, ControllerError> {
         let model = &self.model;
         state::q_from_lcm(
             model,
@@ -486,7 +522,6 @@ impl WalkingController {
             &mut self.nu,
         )?;
         compute_all_terms(model, &mut self.data, &self.q, &self.nu)?;
-        let t = s.sim_time;
         let mass = model.total_mass();
         let p_com = icub_model::com(model, &mut self.data)?;
         let v_com = icub_model::com_velocity(model, &mut self.data)?;
@@ -505,7 +540,7 @@ impl WalkingController {
         for k in [LEFT, RIGHT] {
             let pose = frame_pose(model, &self.data, self.id_sole[k])?;
             let r = rot_of(&pose);
-            let r_off = r * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
+            let r_off = r * Vector3::new(0.0, 0.0, -self.sole_to_contact);
             let p_c = pose.translation.vector + r_off;
             self.world_T_contact[k] =
                 Isometry3::from_parts(p_c.into(), UnitQuaternion::from_rotation_matrix(&r));
@@ -518,8 +553,17 @@ impl WalkingController {
         if zmp_valid {
             self.p_W_zmp = Vector2::new(-tau_o.y / f_tot.z, tau_o.x / f_tot.z);
         }
+        Ok(Measured {
+            p_com,
+            com_bias,
+            p_dcm,
+            zmp_valid,
+        })
+    }
 
-        // Walk state machine.
+    /// The gait mode machine at time `t` [s]: stand on the first state, start the configured
+    /// walk while `walk` is set, stand again when a walk has finished.
+    fn update_mode(&mut self, t: f64) -> Result<(), ControllerError> {
         match self.mode {
             Mode::Uninitialised => {
                 let init = self.initial_state();
@@ -540,30 +584,46 @@ impl WalkingController {
             }
             _ => {}
         }
-        self.planner.set_input(t, p_dcm);
-        self.planner.advance()?;
-        let out = *self.planner.output();
+        Ok(())
+    }
 
-        // Simplified-model layer.
+    /// DCM controller (desired ZMP) and ZMP–CoM controller (desired horizontal CoM acceleration).
+    fn simplified_model(
+        &mut self,
+        m: &Measured,
+        out: &PlannerOutput,
+    ) -> Result<Simplified, ControllerError> {
         self.dcm.set_inputs(&DcmControllerInputs {
-            dcm: p_dcm,
+            dcm: m.p_dcm,
             dcm_desired: out.p_W_dcm,
             dcm_velocity_desired: out.v_W_dcm,
         })?;
         self.dcm.advance()?;
-        let zmp_d = self.dcm.desired_zmp();
+        let zmp_desired = self.dcm.desired_zmp();
         self.zmp.set_inputs(&ZmpComControllerInputs {
-            desired_zmp: zmp_d,
+            desired_zmp: zmp_desired,
             measured_zmp: self.p_W_zmp,
-            measured_zmp_valid: zmp_valid,
-            com_position: p_com.xy(),
+            measured_zmp_valid: m.zmp_valid,
+            com_position: m.p_com.xy(),
             com_position_desired: out.p_W_com.xy(),
         })?;
         self.zmp.advance()?;
-        let a_xy = self.zmp.com_acceleration();
+        Ok(Simplified {
+            zmp_desired,
+            com_acceleration: self.zmp.com_acceleration(),
+        })
+    }
 
-        // Whole-body QP inputs.
+    /// Whole-body QP inputs: model terms, feet (contact frames), CoM and torso tasks.
+    fn set_wbc_inputs(
+        &mut self,
+        m: &Measured,
+        out: &PlannerOutput,
+        simplified: &Simplified,
+    ) -> Result<(), ControllerError> {
+        let model = &self.model;
         let com_z_ref = self.z_lip; // ground plane z = 0
+        let a_xy = simplified.com_acceleration;
         let inputs = self.wbc.inputs_mut();
         inputs.mass_matrix.copy_from(self.data.mass_matrix());
         inputs.bias_forces.copy_from(self.data.nonlinear_effects());
@@ -577,6 +637,7 @@ impl WalkingController {
                 model,
                 &self.data,
                 self.id_sole[k],
+                self.sole_to_contact,
                 &mut self.j6,
                 &mut inputs.feet[k],
                 reference,
@@ -584,8 +645,8 @@ impl WalkingController {
         }
         let c = &mut inputs.com;
         c.jacobian.copy_from(self.data.com_jacobian());
-        c.bias_acceleration = com_bias;
-        c.position = p_com;
+        c.bias_acceleration = m.com_bias;
+        c.position = m.p_com;
         c.position_desired = Vector3::new(out.p_W_com.x, out.p_W_com.y, com_z_ref);
         c.velocity_desired = Vector3::new(out.v_W_com.x, out.v_W_com.y, 0.0);
         c.acceleration_desired = Vector3::new(a_xy.x, a_xy.y, 0.0);
@@ -614,22 +675,38 @@ impl WalkingController {
             Vector3::new(0.0, 0.0, 0.5 * (out.left.omega_W.z + out.right.omega_W.z));
         o.angular_acceleration_desired =
             Vector3::new(0.0, 0.0, 0.5 * (out.left.alpha_W.z + out.right.alpha_W.z));
+        Ok(())
+    }
+
+    /// Solves the whole-body QP and copies its (finite) torques out.
+    fn solve_wbc(&mut self) -> Result<QpResult, ControllerError> {
         let qp_start = Instant::now();
         self.wbc.advance()?;
-        let qp_time = qp_start.elapsed().as_secs_f64();
+        let solve_time = qp_start.elapsed().as_secs_f64();
         let w = self.wbc.outputs();
         for (dst, &src) in self.torques.iter_mut().zip(w.joint_torques.iter()) {
             // the QP guarantees finite torques; this keeps the guarantee local
             *dst = if src.is_finite() { src } else { 0.0 };
         }
-        let wbc_status = w.status;
-        let wbc_fault = w.fault;
-        self.last_tick = Some(s.tick);
-        self.info.tick = s.tick;
-        self.info.wbc_status = wbc_status;
-        self.info.phase = out.phase;
+        Ok(QpResult {
+            status: w.status,
+            fault: w.fault,
+            solve_time,
+        })
+    }
 
-        // Telemetry.
+    /// Telemetry of an accepted tick; counts a QP fallback or an adaptation-QP failure as a fault.
+    fn write_telemetry(
+        &mut self,
+        s: &RobotState,
+        m: &Measured,
+        out: &PlannerOutput,
+        simplified: &Simplified,
+        qp: &QpResult,
+    ) {
+        let p_dcm = m.p_dcm;
+        let p_com = m.p_com;
+        let zmp_d = simplified.zmp_desired;
         let tm = &mut self.telemetry;
         tm.utime = s.utime;
         tm.tick = s.tick;
@@ -638,7 +715,7 @@ impl WalkingController {
         tm.zmp_desired = [zmp_d.x, zmp_d.y];
         tm.zmp_measured = [self.p_W_zmp.x, self.p_W_zmp.y];
         tm.com_measured = [p_com.x, p_com.y, p_com.z];
-        tm.com_desired = [out.p_W_com.x, out.p_W_com.y, com_z_ref];
+        tm.com_desired = [out.p_W_com.x, out.p_W_com.y, self.z_lip];
         tm.current_footstep = footstep_msg(&out.stance_footstep, 0.0);
         if let (Some(nom), Some(ad)) = (out.next_footstep_nominal, out.next_footstep_adapted) {
             tm.next_footstep_nominal = footstep_msg(&nom, out.landing_time_nominal);
@@ -652,15 +729,15 @@ impl WalkingController {
         tm.dcm_offset_adapted = [out.dcm_offset_adapted.x, out.dcm_offset_adapted.y];
         tm.adaptation_active = out.adaptation_active;
         tm.walking = self.mode == Mode::Walking;
-        tm.qp_solve_time = qp_time;
-        if wbc_status == WbcStatus::Fallback {
+        tm.qp_solve_time = qp.solve_time;
+        if qp.status == WbcStatus::Fallback {
             self.fault_count += 1;
             tm.fault.clear();
             use std::fmt::Write;
             let _ = write!(
                 tm.fault,
                 "whole-body QP fallback at tick {}: {:?}",
-                s.tick, wbc_fault
+                s.tick, qp.fault
             );
         } else if out.solver_fault {
             self.fault_count += 1;
@@ -671,8 +748,35 @@ impl WalkingController {
             tm.fault.clear();
         }
         tm.fault_count = self.fault_count;
-        Ok(())
     }
+}
+
+/// State estimate of one tick (world frame).
+struct Measured {
+    /// Measured CoM [m].
+    p_com: Vector3<f64>,
+    /// CoM bias acceleration J̇_com ν [m/s²].
+    com_bias: Vector3<f64>,
+    /// Measured DCM ξ = x + b ẋ (horizontal) [m].
+    p_dcm: Vector2<f64>,
+    /// The total normal force is large enough for a measured ZMP.
+    zmp_valid: bool,
+}
+
+/// Outputs of the simplified-model layer.
+struct Simplified {
+    /// Desired ZMP from the DCM controller [m].
+    zmp_desired: Vector2<f64>,
+    /// Desired horizontal CoM acceleration from the ZMP–CoM controller [m/s²].
+    com_acceleration: Vector2<f64>,
+}
+
+/// Outcome of the whole-body QP.
+struct QpResult {
+    status: WbcStatus,
+    fault: Option<WbcFault>,
+    /// Wall-clock solve time [s].
+    solve_time: f64,
 }
 
 /// Circular mean of the two feet reference yaws [rad].
@@ -683,19 +787,20 @@ fn mean_yaw(l: &FootReference, r: &FootReference) -> f64 {
 }
 
 /// Fills one foot of the QP: mixed Jacobian and J̇ν of the contact frame (sole origin moved by
-/// r = W_R_sole (0, 0, −0.0105)): `v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`;
+/// r = W_R_sole (0, 0, −sole_to_contact), sole_to_contact = 0.0105 m): `v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`;
 /// the references likewise from the planner's sole references.
 fn fill_foot(
     model: &Model,
     data: &Data,
     id: FrameId,
+    sole_to_contact: f64,
     j6: &mut DMatrix<f64>,
     foot: &mut walking_control::FootInputs,
     reference: &FootReference,
 ) -> Result<(), ControllerError> {
     let pose = frame_pose(model, data, id)?;
     let rr = pose.rotation;
-    let r = rr * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
+    let r = rr * Vector3::new(0.0, 0.0, -sole_to_contact);
     frame_jacobian(model, data, id, ReferenceFrame::LocalWorldAligned, j6)?;
     let jdv = frame_jdot_v(model, data, id, ReferenceFrame::LocalWorldAligned)?;
     let vel = frame_velocity(model, data, id, ReferenceFrame::LocalWorldAligned)?;
@@ -721,7 +826,7 @@ fn fill_foot(
         0.0
     };
     let rd = reference.world_T_sole.rotation.to_rotation_matrix();
-    let r_d = rd * Vector3::new(0.0, 0.0, -SOLE_TO_CONTACT);
+    let r_d = rd * Vector3::new(0.0, 0.0, -sole_to_contact);
     foot.position_desired = reference.world_T_sole.translation.vector + r_d;
     foot.rotation_desired = rd;
     let wd = reference.omega_W;

@@ -11,6 +11,8 @@ use crate::config::ConfigError;
 pub enum ControllerError {
     #[error(transparent)]
     Config(#[from] ConfigError),
+    #[error("robot description: {0}")]
+    Description(#[from] robot_description::DescriptionError),
     #[error("model: {0}")]
     Model(#[from] icub_model::ModelError),
     #[error("planner: {0}")]

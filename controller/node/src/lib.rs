@@ -7,10 +7,11 @@
 //! - [`lockstep`]: [`LockstepSession`], the LCM client of the simulator's lockstep protocol;
 //! - binary `walking-controller`: the networked node (`--help`).
 //!
-//! Contact model shared with the simulator (dynamics/README.md): the contact frame of each foot
-//! is the sole frame translated by (0, 0, −0.0105) m in the sole frame (the sole surface); CoP
-//! limits are the sole box rectangle x ∈ [−0.0535, 0.1065] m, y ∈ [−0.031, 0.031] m (the part
-//! common to both feet) minus `wbc.cop_margin`.
+//! Contact model shared with the simulator, both from `robot_description::ContactGeometry`
+//! (derived from the URDF's sole boxes): the contact frame of each foot is the sole frame
+//! translated to the contact plane (0, 0, −0.0105) m in the sole frame (the sole surface); CoP
+//! limits are the common support rectangle x ∈ [−0.0535, 0.1065] m, y ∈ [−0.031, 0.031] m (the
+//! part common to both feet) minus `wbc.cop_margin`.
 
 pub mod config;
 pub mod controller;

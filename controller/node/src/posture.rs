@@ -6,7 +6,8 @@
 //! 1. sole pitch relative to the level pelvis: the `y` component of `log(base_R_sole_0ᵀ base_R_sole)`,
 //!    base_R_sole_0 = the all-zero orientation (Rz(π)), so the pelvis is level when the sole is flat;
 //! 2. CoM `x` in the sole frame minus `com_x_in_sole` (CoM over the support centre);
-//! 3. CoM height above the contact plane (z = −0.0105 m in the sole frame) minus `com_height`.
+//! 3. CoM height above the contact plane (`sole_to_contact` = 0.0105 m below the sole frame,
+//!    from `robot_description::ContactGeometry`) minus `com_height`.
 //!
 //! Jacobian by central differences (h = 1e-6 rad), at most 30 iterations, converged when
 //! ‖residual‖ < 1e-9. Runs once at start-up (allocates).
@@ -17,9 +18,6 @@ use nalgebra::{DVector, Matrix3, Rotation3, Vector3};
 use crate::config::PostureConfig;
 use crate::error::ControllerError;
 
-/// Height of the sole frame above the contact plane [m] (dynamics/README.md).
-pub const SOLE_TO_CONTACT: f64 = 0.0105;
-
 fn joint(model: &Model, name: &str) -> Result<usize, ControllerError> {
     model
         .joint_index(name)
@@ -27,9 +25,12 @@ fn joint(model: &Model, name: &str) -> Result<usize, ControllerError> {
 }
 
 /// Solves the crouched posture; returns the 23 joint positions [rad] (model joint order).
+/// `sole_to_contact`: height of the sole frame above the contact plane [m]
+/// (`robot_description::ContactGeometry::sole_to_contact`).
 pub fn solve_crouched_posture(
     model: &Model,
     cfg: &PostureConfig,
+    sole_to_contact: f64,
 ) -> Result<Vec<f64>, ControllerError> {
     let mut data = icub_model::Data::new(model);
     let n = model.n_joints();
@@ -74,7 +75,7 @@ pub fn solve_crouched_posture(
         Ok(Vector3::new(
             e_rot.y,
             c_sole.x - cfg.com_x_in_sole,
-            c_sole.z + SOLE_TO_CONTACT - cfg.com_height,
+            c_sole.z + sole_to_contact - cfg.com_height,
         ))
     };
     let mut x = Vector3::new(0.4, -0.8, -0.4);
@@ -122,9 +123,11 @@ mod tests {
 
     #[test]
     fn crouched_posture_meets_its_targets() {
-        let model = Model::icub_walking(None).unwrap();
+        let description = robot_description::RobotDescription::load(None).unwrap();
+        let model = Model::from_description(&description, &Default::default()).unwrap();
+        let h = description.contact().sole_to_contact();
         let cfg = PostureConfig::default();
-        let s = solve_crouched_posture(&model, &cfg).unwrap();
+        let s = solve_crouched_posture(&model, &cfg, h).unwrap();
         let k = model.joint_index("l_knee").unwrap();
         assert!(s[k] < -0.3, "knee must be bent: {}", s[k]);
         // Independent check: with the left sole flat on the ground the CoM is at the target height.
@@ -134,7 +137,7 @@ mod tests {
         forward_kinematics_position(&model, &mut data, &q).unwrap();
         let sole = frame_pose(&model, &data, model.frame_id("l_sole").unwrap()).unwrap();
         let c = sole.inverse() * nalgebra::Point3::from(com(&model, &mut data).unwrap());
-        assert!((c.z + SOLE_TO_CONTACT - cfg.com_height).abs() < 1e-6, "{c}");
+        assert!((c.z + h - cfg.com_height).abs() < 1e-6, "{c}");
         assert!((c.x - cfg.com_x_in_sole).abs() < 1e-6, "{c}");
     }
 }

@@ -2,14 +2,14 @@
 //!
 //! Usage: `fmu-model-description OUT.xml` (or `-` for stdout), `--fmi3 OUT.xml` for the FMI 3.0
 //! description; `--urdf` prints the path of the
-//! iCub URDF to ship in `resources/` (icub_model::locate_icub_urdf).
+//! iCub URDF to ship in `resources/` (robot_description::locate_icub_urdf).
 
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.as_slice() {
-        [flag] if flag == "--urdf" => match icub_model::locate_icub_urdf(None) {
+        [flag] if flag == "--urdf" => match robot_description::locate_icub_urdf(None) {
             Ok(p) => {
                 println!("{}", p.display());
                 ExitCode::SUCCESS
