@@ -58,6 +58,7 @@ test: setup fmu
 # Python tests: tests/python (cross-implementation checks), fmu/tests (fmpy) and orchestration/tests.
 PY_TEST_DIRS := $(wildcard tests/python fmu/tests orchestration/tests)
 test-python: setup fmu
+	cargo build $(CARGO_FLAGS) -p robot_description --bin robot-description
 	@if [ -n "$$(find $(PY_TEST_DIRS) -name 'test_*.py' 2>/dev/null)" ]; then \
 	  PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m pytest -q $(PY_TEST_DIRS); \
 	else echo "test-python: no Python tests yet"; fi
@@ -66,12 +67,12 @@ test-python: setup fmu
 # ARGS passes options to `python -m orchestration experiments` (e.g. ARGS="--video").
 ORCH := PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m orchestration
 experiments: setup fmu
-	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) experiments --no-build $(ARGS)
 
 # Push sweep on Dask (SCHEDULER=ADDRESS uses an existing cluster); long, not part of `make test`.
 sweep: setup fmu
-	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
 
 # The independent FMU importer (rust-fmi, crate `fmi`): reads modelDescription.xml and instantiates

@@ -14,19 +14,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import FancyArrow, Polygon  # noqa: E402
 
-from . import analysis  # noqa: E402
+from . import analysis, description  # noqa: E402
 
-# Sole support rectangle in the l_sole / r_sole frame [m] (dynamics/README.md, "Contact plane").
-SOLE_X = (-0.0535, 0.1065)
-SOLE_Y = {0: (-0.031, 0.041), 1: (-0.041, 0.031)}  # 0 left, 1 right
 FOOT_COLOURS = {0: "tab:blue", 1: "tab:red"}
 FOOT_NAMES = {0: "left", 1: "right"}
 
 
 def foot_corners(foot: int, x: float, y: float, yaw: float) -> np.ndarray:
-    """4 x 2 corners [m], world frame, of the sole rectangle of a footstep (sole origin x, y, yaw)."""
-    y0, y1 = SOLE_Y.get(foot, SOLE_Y[0])
-    local = np.array([[SOLE_X[0], y0], [SOLE_X[1], y0], [SOLE_X[1], y1], [SOLE_X[0], y1]])
+    """4 x 2 corners [m], world frame, of the sole rectangle of a footstep (sole origin x, y, yaw); the
+    rectangle in the sole frame comes from the robot description (`description.sole_support`)."""
+    (x0, x1), (y0, y1) = description.sole_support(foot if foot in (0, 1) else 0)
+    local = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
     c, s = math.cos(yaw), math.sin(yaw)
     return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 

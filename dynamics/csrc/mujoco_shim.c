@@ -113,6 +113,7 @@ int shim_nbody(const mjModel* m) { return m->nbody; }
 int shim_njnt(const mjModel* m) { return m->njnt; }
 int shim_ngeom(const mjModel* m) { return m->ngeom; }
 int shim_nsite(const mjModel* m) { return m->nsite; }
+int shim_nsensor(const mjModel* m) { return m->nsensor; }
 int shim_nsensordata(const mjModel* m) { return m->nsensordata; }
 double shim_timestep(const mjModel* m) { return m->opt.timestep; }
 

@@ -49,6 +49,7 @@ extern "C" {
     fn shim_njnt(m: *const MjModelOpaque) -> c_int;
     fn shim_ngeom(m: *const MjModelOpaque) -> c_int;
     fn shim_nsite(m: *const MjModelOpaque) -> c_int;
+    fn shim_nsensor(m: *const MjModelOpaque) -> c_int;
     fn shim_nsensordata(m: *const MjModelOpaque) -> c_int;
     fn shim_timestep(m: *const MjModelOpaque) -> f64;
     fn shim_jnt_qposadr(m: *const MjModelOpaque) -> *const c_int;
@@ -107,6 +108,12 @@ pub enum MujocoError {
     Engine { call: &'static str, message: String },
     #[error("no MuJoCo {kind} named '{name}' in the generated model")]
     UnknownName { kind: &'static str, name: String },
+    #[error("MuJoCo {kind} id {id} is out of range: the model has {count}")]
+    IdOutOfRange {
+        kind: &'static str,
+        id: usize,
+        count: usize,
+    },
 }
 
 /// MuJoCo object kinds for name lookup.
@@ -174,6 +181,7 @@ pub struct Sizes {
     pub njnt: usize,
     pub ngeom: usize,
     pub nsite: usize,
+    pub nsensor: usize,
     pub nsensordata: usize,
 }
 
@@ -193,6 +201,32 @@ fn cstr_to_string(p: *const c_char) -> String {
     }
     // SAFETY: the shim returns pointers to its NUL-terminated thread-local buffers.
     unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
+/// A MuJoCo array as a slice; empty when `len` is 0 or `ptr` is null (MuJoCo may leave the
+/// pointers of empty arrays null; `from_raw_parts` needs a non-null pointer even for 0 elements).
+///
+/// # Safety
+/// When `len > 0` and `ptr` is not null, `ptr` must point to `len` initialised `T` that stay
+/// valid and are not written through another pointer for `'a`.
+unsafe fn array<'a, T>(ptr: *const T, len: usize) -> &'a [T] {
+    if ptr.is_null() || len == 0 {
+        return &[];
+    }
+    // SAFETY: non-null, and `len` valid elements by the caller's contract.
+    unsafe { std::slice::from_raw_parts(ptr, len) }
+}
+
+/// Mutable counterpart of [`array`].
+///
+/// # Safety
+/// As [`array`], and no other reference to the elements may exist for `'a`.
+unsafe fn array_mut<'a, T>(ptr: *mut T, len: usize) -> &'a mut [T] {
+    if ptr.is_null() || len == 0 {
+        return &mut [];
+    }
+    // SAFETY: non-null, `len` valid elements, exclusive by the caller's contract.
+    unsafe { std::slice::from_raw_parts_mut(ptr, len) }
 }
 
 fn to_usize(n: c_int) -> usize {
@@ -228,6 +262,7 @@ impl Mujoco {
             unsafe { shim_delete_model(model) };
             return Err(MujocoError::Engine {
                 call: "mj_makeData",
+                // SAFETY: returns the shim's thread-local, NUL-terminated error buffer.
                 message: cstr_to_string(unsafe { shim_last_error() }),
             });
         }
@@ -241,6 +276,7 @@ impl Mujoco {
                 njnt: to_usize(shim_njnt(model)),
                 ngeom: to_usize(shim_ngeom(model)),
                 nsite: to_usize(shim_nsite(model)),
+                nsensor: to_usize(shim_nsensor(model)),
                 nsensordata: to_usize(shim_nsensordata(model)),
             }
         };
@@ -326,6 +362,7 @@ impl Mujoco {
         // SAFETY: data valid; index bounded by shim_nwarning.
         let n = unsafe { shim_nwarning() };
         for (i, o) in out.iter_mut().enumerate().take(to_usize(n)) {
+            // SAFETY: data valid; i < shim_nwarning().
             *o = unsafe { shim_warning_number(self.data, i as c_int) };
         }
     }
@@ -370,8 +407,9 @@ macro_rules! model_slice {
     ($name:ident, $fun:ident, $t:ty, $len:expr) => {
         impl Mujoco {
             pub fn $name(&self) -> &[$t] {
-                // SAFETY: the array belongs to the model, sized as MuJoCo documents.
-                unsafe { std::slice::from_raw_parts($fun(self.model), $len(&self.sizes)) }
+                // SAFETY: the array belongs to the model (valid for self's lifetime, never
+                // written after loading) and has the documented length.
+                unsafe { array($fun(self.model), $len(&self.sizes)) }
             }
         }
     };
@@ -380,8 +418,9 @@ macro_rules! data_slice {
     ($name:ident, $fun:ident, $len:expr) => {
         impl Mujoco {
             pub fn $name(&self) -> &[f64] {
-                // SAFETY: the array belongs to the data, sized as MuJoCo documents.
-                unsafe { std::slice::from_raw_parts($fun(self.data), $len(&self.sizes)) }
+                // SAFETY: the array belongs to the data, has the documented length, and is only
+                // written by MuJoCo calls that take &mut self.
+                unsafe { array($fun(self.data), $len(&self.sizes)) }
             }
         }
     };
@@ -390,8 +429,9 @@ macro_rules! data_slice_mut {
     ($name:ident, $fun:ident, $len:expr) => {
         impl Mujoco {
             pub fn $name(&mut self) -> &mut [f64] {
-                // SAFETY: the array belongs to the data; &mut self gives exclusive access.
-                unsafe { std::slice::from_raw_parts_mut($fun(self.data), $len(&self.sizes)) }
+                // SAFETY: the array belongs to the data, has the documented length; &mut self
+                // gives exclusive access.
+                unsafe { array_mut($fun(self.data), $len(&self.sizes)) }
             }
         }
     };
@@ -435,18 +475,27 @@ data_slice!(subtree_com, shim_subtree_com, |s: &Sizes| 3 * s.nbody);
 impl Mujoco {
     /// qpos (read-only view).
     pub fn qpos(&self) -> &[f64] {
-        // SAFETY: as data_slice.
-        unsafe { std::slice::from_raw_parts(shim_qpos(self.data), self.sizes.nq) }
+        // SAFETY: as data_slice: nq entries of the data, written only through &mut self.
+        unsafe { array(shim_qpos(self.data), self.sizes.nq) }
     }
     /// qvel (read-only view).
     pub fn qvel(&self) -> &[f64] {
-        // SAFETY: as data_slice.
-        unsafe { std::slice::from_raw_parts(shim_qvel(self.data), self.sizes.nv) }
+        // SAFETY: as data_slice: nv entries of the data, written only through &mut self.
+        unsafe { array(shim_qvel(self.data), self.sizes.nv) }
     }
-    /// Start index in sensordata of sensor `id`.
-    pub fn sensor_adr(&self, id: usize) -> usize {
-        // SAFETY: id is validated by the caller through `id(ObjKind::Sensor, ..)`.
-        to_usize(unsafe { *shim_sensor_adr(self.model).add(id) })
+    /// Start index in sensordata of sensor `id`; an error when `id` is not a sensor of the model
+    /// or its data would not fit in sensordata.
+    pub fn sensor_adr(&self, id: usize) -> Result<usize, MujocoError> {
+        // SAFETY: nsensor entries of the model, never written after loading.
+        let adr = unsafe { array(shim_sensor_adr(self.model), self.sizes.nsensor) };
+        match adr.get(id) {
+            Some(&a) if to_usize(a) < self.sizes.nsensordata => Ok(to_usize(a)),
+            _ => Err(MujocoError::IdOutOfRange {
+                kind: "sensor",
+                id,
+                count: self.sizes.nsensor,
+            }),
+        }
     }
 }
 
@@ -464,6 +513,7 @@ pub fn raise_test_error() -> Result<(), MujocoError> {
     } else {
         Err(MujocoError::Engine {
             call: "mju_error",
+            // SAFETY: returns the shim's thread-local, NUL-terminated error buffer.
             message: cstr_to_string(unsafe { shim_last_error() }),
         })
     }

@@ -5,6 +5,8 @@
 //! - [`sim`]: the [`Simulator`] component (reset / step / state / disturbances / fall status);
 //! - [`node`]: the LCM node (lockstep and real-time modes) used by the `icub-dynamics` binary.
 
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod ffi;
 pub mod mjcf;
 pub mod node;

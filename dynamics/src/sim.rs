@@ -232,7 +232,7 @@ impl Simulator {
             }
         }
         let acc = mj.id(ObjKind::Sensor, mjcf::IMU_ACCELEROMETER)?;
-        let acc_adr = mj.sensor_adr(acc);
+        let acc_adr = mj.sensor_adr(acc)?;
         // Joints not named in the table: 0 clamped into their URDF limits.
         let mut posture: Vec<f64> = generated
             .position_limits
