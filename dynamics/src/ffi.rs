@@ -297,9 +297,9 @@ impl Mujoco {
         if rc == 0 {
             Ok(())
         } else {
-            // SAFETY: returns the shim's thread-local buffer.
             Err(MujocoError::Engine {
                 call,
+                // SAFETY: returns the shim's thread-local, NUL-terminated error buffer.
                 message: cstr_to_string(unsafe { shim_last_error() }),
             })
         }

@@ -11,6 +11,8 @@ struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 static ARMED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
+// SAFETY: every method forwards its arguments unchanged to the system allocator, so the
+// GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         ALLOCS.fetch_add(1, Ordering::Relaxed);
@@ -21,13 +23,16 @@ unsafe impl GlobalAlloc for Counting {
                 std::backtrace::Backtrace::force_capture()
             );
         }
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, s: usize) -> *mut u8 {
         ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.realloc(p, l, s) }
     }
 }

@@ -13,16 +13,21 @@ use nalgebra::{DMatrix, DVector};
 struct Counting;
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+// SAFETY: every method forwards its arguments unchanged to the system allocator, so the
+// GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
         ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }

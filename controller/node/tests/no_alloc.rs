@@ -15,6 +15,8 @@ static ON: AtomicBool = AtomicBool::new(false);
 /// Print the backtrace of every counted allocation (diagnosis, see ALLOC_TRACE).
 static TRACE: AtomicBool = AtomicBool::new(false);
 
+// SAFETY: every method forwards its arguments unchanged to the system allocator, so the
+// GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if ON.load(Ordering::Relaxed) {
@@ -29,15 +31,18 @@ unsafe impl GlobalAlloc for Counting {
                 ON.store(true, Ordering::Relaxed);
             }
         }
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         if ON.load(Ordering::Relaxed) {
             COUNT.fetch_add(1, Ordering::Relaxed);
         }
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.realloc(p, l, n) }
     }
 }

@@ -30,17 +30,22 @@ fn count() {
         }
     });
 }
+// SAFETY: every method forwards its arguments unchanged to the system allocator, so the
+// GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         count();
-        System.alloc(l)
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
+        unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        System.dealloc(p, l)
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
+        unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         count();
-        System.realloc(p, l, n)
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
+        unsafe { System.realloc(p, l, n) }
     }
 }
 

@@ -11,7 +11,12 @@
 //! })?;
 //! # Ok::<(), fmu_master::MasterError>(())
 //! ```
+//!
+//! Loading an FMU runs its library's code: [`Fmu::open`] and [`Fmu::load`] are `unsafe`, the
+//! caller vouches that the file is a conforming FMI 2.0 Co-Simulation FMU. The safe methods
+//! afterwards rely on that conformance (the FMI 2.0 contract of every function).
 #![allow(non_camel_case_types, non_snake_case)]
+#![deny(unsafe_op_in_unsafe_fn)]
 
 use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
@@ -77,12 +82,18 @@ unsafe extern "C" fn log_sink(
     category: fmi2String,
     message: fmi2String,
 ) {
-    let log = &*(ctx as *const Log);
+    if ctx.is_null() {
+        return;
+    }
+    // SAFETY: ctx is `Arc::as_ptr` of the instance's log, which outlives the instance (the
+    // only caller of the logger).
+    let log = unsafe { &*(ctx as *const Log) };
     let text = |p: fmi2String| {
         if p.is_null() {
             String::new()
         } else {
-            CStr::from_ptr(p).to_string_lossy().into_owned()
+            // SAFETY: FMI 2.0 passes NUL-terminated strings valid for the call.
+            unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
         }
     };
     if let Ok(mut l) = log.lock() {
@@ -252,8 +263,11 @@ macro_rules! api {
         #[derive(Clone, Copy)]
         struct Api { $($name: $ty),* }
         impl Api {
+            /// # Safety
+            /// `lib` must export each function with the declared FMI 2.0 signature.
             unsafe fn load(lib: &libloading::Library, path: &Path) -> Result<Self, MasterError> {
-                Ok(Self { $($name: *lib.get::<$ty>(concat!(stringify!($name), "\0").as_bytes())
+                // SAFETY: the symbol types are the caller's promise (FMI 2.0 signatures).
+                Ok(Self { $($name: *unsafe { lib.get::<$ty>(concat!(stringify!($name), "\0").as_bytes()) }
                     .map_err(|source| MasterError::Load { path: path.to_path_buf(), source })?),* })
             }
         }
@@ -320,10 +334,23 @@ pub fn file_uri(dir: &Path) -> String {
     s
 }
 
+/// A string the FMU returns from a static buffer; empty for null.
+fn static_string(p: *const c_char) -> String {
+    if p.is_null() {
+        return String::new();
+    }
+    // SAFETY: non-null; FMI 2.0 returns static NUL-terminated strings here.
+    unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+}
+
 impl Fmu {
     /// Unpacks `fmu` (with `python3 -m zipfile`) into a fresh directory under the system temp
     /// directory and loads `binaries/linux64/<modelIdentifier>.so`.
-    pub fn open(fmu: &Path) -> Result<Self, MasterError> {
+    ///
+    /// # Safety
+    /// `fmu` must be a conforming FMI 2.0 Co-Simulation FMU: loading runs its library's
+    /// initialisers, and every later call trusts its functions (as [`Fmu::load`]).
+    pub unsafe fn open(fmu: &Path) -> Result<Self, MasterError> {
         static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
         let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         let dir = std::env::temp_dir().join(format!("fmu_master_{}_{n}", std::process::id()));
@@ -341,23 +368,29 @@ impl Fmu {
         if !out.status.success() {
             return Err(unpack(String::from_utf8_lossy(&out.stderr).into_owned()));
         }
-        Self::load(&dir)
+        // SAFETY: the caller's promise, passed on.
+        unsafe { Self::load(&dir) }
     }
 
     /// Loads an unpacked FMU directory.
-    pub fn load(dir: &Path) -> Result<Self, MasterError> {
+    ///
+    /// # Safety
+    /// `dir` must hold a conforming FMI 2.0 Co-Simulation FMU: its library's initialisers run
+    /// here, and the safe methods of [`Fmu`] and [`Instance`] call its functions under the FMI 2.0
+    /// contract.
+    pub unsafe fn load(dir: &Path) -> Result<Self, MasterError> {
         let xml = std::fs::read_to_string(dir.join("modelDescription.xml"))
             .map_err(|e| MasterError::ModelDescription(format!("{}: {e}", dir.display())))?;
         let model = ModelDescription::parse(&xml)?;
         let so = dir
             .join("binaries/linux64")
             .join(format!("{}.so", model.model_identifier));
-        // SAFETY: loading the FMU's library runs no initialiser besides Rust's/libc's.
+        // SAFETY: the caller vouches for the library (its initialisers run here).
         let lib = unsafe { libloading::Library::new(&so) }.map_err(|source| MasterError::Load {
             path: so.clone(),
             source,
         })?;
-        // SAFETY: the declared types are FMI 2.0's.
+        // SAFETY: a conforming FMU exports the FMI 2.0 functions with these signatures.
         let api = unsafe { Api::load(&lib, &so)? };
         Ok(Self {
             api,
@@ -367,22 +400,18 @@ impl Fmu {
         })
     }
 
+    /// fmi2GetVersion (empty if the FMU returns null).
     pub fn version(&self) -> String {
-        // SAFETY: returns a static NUL-terminated string.
-        unsafe {
-            CStr::from_ptr((self.api.fmi2GetVersion)())
-                .to_string_lossy()
-                .into_owned()
-        }
+        // SAFETY: FMI 2.0: no arguments, returns a static NUL-terminated string (or null).
+        let p = unsafe { (self.api.fmi2GetVersion)() };
+        static_string(p)
     }
 
+    /// fmi2GetTypesPlatform (empty if the FMU returns null).
     pub fn types_platform(&self) -> String {
-        // SAFETY: as above.
-        unsafe {
-            CStr::from_ptr((self.api.fmi2GetTypesPlatform)())
-                .to_string_lossy()
-                .into_owned()
-        }
+        // SAFETY: as fmi2GetVersion.
+        let p = unsafe { (self.api.fmi2GetTypesPlatform)() };
+        static_string(p)
     }
 
     /// Instantiates a Co-Simulation instance with this FMU's GUID and resources.
@@ -488,7 +517,7 @@ impl Instance<'_> {
     }
 
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> Result<(), MasterError> {
-        // SAFETY (all calls below): valid component and arrays of the stated lengths.
+        // SAFETY: live component (freed only in Drop), scalar arguments.
         let s = unsafe {
             (self.fmu.api.fmi2SetupExperiment)(
                 self.c,
@@ -503,26 +532,31 @@ impl Instance<'_> {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Result<(), MasterError> {
+        // SAFETY: live component.
         let s = unsafe { (self.fmu.api.fmi2EnterInitializationMode)(self.c) };
         self.check("fmi2EnterInitializationMode", s)
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), MasterError> {
+        // SAFETY: live component.
         let s = unsafe { (self.fmu.api.fmi2ExitInitializationMode)(self.c) };
         self.check("fmi2ExitInitializationMode", s)
     }
 
     /// fmi2DoStep's raw status (the caller handles Discard).
     pub fn do_step_status(&mut self, t: f64, h: f64) -> i32 {
+        // SAFETY: live component, scalar arguments.
         unsafe { (self.fmu.api.fmi2DoStep)(self.c, t, h, 1) }
     }
 
     pub fn terminate(&mut self) -> Result<(), MasterError> {
+        // SAFETY: live component.
         let s = unsafe { (self.fmu.api.fmi2Terminate)(self.c) };
         self.check("fmi2Terminate", s)
     }
 
     pub fn reset(&mut self) -> Result<(), MasterError> {
+        // SAFETY: live component.
         let s = unsafe { (self.fmu.api.fmi2Reset)(self.c) };
         self.check("fmi2Reset", s)
     }
@@ -533,6 +567,8 @@ impl Instance<'_> {
             .map(|c| CString::new(*c).unwrap_or_default())
             .collect();
         let ptrs: Vec<fmi2String> = owned.iter().map(|c| c.as_ptr()).collect();
+        // SAFETY: live component; `ptrs` holds `ptrs.len()` NUL-terminated strings that live
+        // (in `owned`) during the call.
         let s = unsafe {
             (self.fmu.api.fmi2SetDebugLogging)(self.c, on as c_int, ptrs.len(), ptrs.as_ptr())
         };
@@ -543,6 +579,7 @@ impl Instance<'_> {
     pub fn set_status(&mut self, name: &str, value: &Value) -> Result<i32, MasterError> {
         let vr = self.vr(name)?;
         let api = self.fmu.api;
+        // SAFETY: live component; one value reference and one value, each valid during the call.
         Ok(unsafe {
             match value {
                 Value::Real(x) => (api.fmi2SetReal)(self.c, &vr, 1, x),
@@ -566,6 +603,7 @@ impl Instance<'_> {
         let v = self.fmu.model.variable(name)?.clone();
         let api = self.fmu.api;
         let vr = v.value_reference;
+        // SAFETY: live component; one value reference and one output slot of the variable's type.
         unsafe {
             match v.base_type {
                 BaseType::Real => {
@@ -599,6 +637,7 @@ impl Instance<'_> {
     pub fn get_string(&mut self, name: &str) -> Result<String, MasterError> {
         let vr = self.vr(name)?;
         let mut p: fmi2String = std::ptr::null();
+        // SAFETY: live component; one value reference, one output pointer.
         let s = unsafe { (self.fmu.api.fmi2GetString)(self.c, &vr, 1, &mut p) };
         self.check("fmi2GetString", s)?;
         if p.is_null() {
@@ -608,12 +647,14 @@ impl Instance<'_> {
                 log: "null string".into(),
             });
         }
+        // SAFETY: non-null; FMI 2.0 strings stay valid until the next call on the instance.
         Ok(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
     }
 
     /// fmi2GetBooleanStatus(fmi2Terminated).
     pub fn terminated(&mut self) -> Result<bool, MasterError> {
         let mut b = 0;
+        // SAFETY: live component, one output slot.
         let s = unsafe { (self.fmu.api.fmi2GetBooleanStatus)(self.c, 3, &mut b) };
         self.check("fmi2GetBooleanStatus", s)?;
         Ok(b != 0)
@@ -622,6 +663,7 @@ impl Instance<'_> {
     /// fmi2GetRealStatus(fmi2LastSuccessfulTime).
     pub fn last_successful_time(&mut self) -> Result<f64, MasterError> {
         let mut t = f64::NAN;
+        // SAFETY: live component, one output slot.
         let s = unsafe { (self.fmu.api.fmi2GetRealStatus)(self.c, 2, &mut t) };
         self.check("fmi2GetRealStatus", s)?;
         Ok(t)
@@ -636,6 +678,8 @@ impl Instance<'_> {
         let mut size = 0usize;
         let mut i = 0;
         let mut s: fmi2String = std::ptr::null();
+        // SAFETY: live component; every array argument is null with length 0 and every output
+        // pointer is valid; FMI 2.0 requires an FMU to reject unsupported calls with a status.
         unsafe {
             vec![
                 ("fmi2GetFMUstate", (api.fmi2GetFMUstate)(c, &mut state)),

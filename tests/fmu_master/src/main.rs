@@ -10,7 +10,8 @@ use fmu_master::{simulate, BaseType, Experiment, Fmu, Value};
 fn run() -> Result<(), String> {
     let mut args = std::env::args().skip(1);
     let fmu_path = args.next().ok_or("usage: fmu-master FMU [--stop T] [--step H] [--set NAME=VALUE]... [--output NAME]... [--csv OUT]")?;
-    let fmu = Fmu::open(fmu_path.as_ref()).map_err(|e| e.to_string())?;
+    // SAFETY: the user names an FMU to run; running it means trusting it (as any importer).
+    let fmu = unsafe { Fmu::open(fmu_path.as_ref()) }.map_err(|e| e.to_string())?;
     let mut experiment = Experiment {
         stop_time: 1.0,
         step_size: 0.01,

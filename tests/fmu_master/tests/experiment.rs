@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use fmu_master::{simulate, Experiment, Fmu, Value};
+use fmu_master::{simulate, Experiment, Value};
 
 fn experiment(port: u16, prefix: &str, stop: f64, outputs: &[&str]) -> Experiment {
     Experiment {
@@ -18,7 +18,7 @@ fn experiment(port: u16, prefix: &str, stop: f64, outputs: &[&str]) -> Experimen
 /// Short version (2 s: standing, first step, a push in the first step) run by `make test`.
 #[test]
 fn push_experiment_rust_master_matches_fmpy() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let (rust, py) = {
         let _sim = Simulator::start(7760, "rm/", &["--push", &push(1.3)]);
         let rust = simulate(&fmu, &experiment(7760, "rm/", 2.0, &OUTPUTS)).unwrap();
@@ -51,7 +51,7 @@ fn push_experiment_rust_master_matches_fmpy() {
 #[test]
 #[ignore = "long (about 100 s): the full walk with fmpy and with the Rust master"]
 fn full_straight_walk_push_experiment_runs_to_the_end() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let stop = 13.0;
     let _a = Simulator::start(7762, "fa/", &["--push", &push(3.0)]);
     let rust = simulate(&fmu, &experiment(7762, "fa/", stop, &OUTPUTS)).unwrap();
@@ -76,7 +76,7 @@ fn full_straight_walk_push_experiment_runs_to_the_end() {
 /// gets alone; different parameters give different outputs.
 #[test]
 fn two_instances_in_one_process_run_independently() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let outputs = [
         "tick",
         "dcm.measured.y",

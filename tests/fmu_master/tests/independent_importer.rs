@@ -16,7 +16,7 @@ fn rust_fmi_reads_the_model_description_and_instantiates() {
     let md = import.model_description();
     assert_eq!(md.fmi_version, "2.0");
     assert_eq!(md.model_name, "WalkingController");
-    let ours = fmu_master::Fmu::open(&common::fmu_path()).unwrap();
+    let ours = common::open_fmu();
     assert_eq!(md.guid, ours.model.guid);
     let cs = md.co_simulation.as_ref().expect("CoSimulation");
     assert_eq!(cs.model_identifier, "WalkingController");

@@ -4,11 +4,11 @@
 mod common;
 
 use common::*;
-use fmu_master::{simulate, Experiment, Fmu, MasterError, Value, DISCARD, ERROR};
+use fmu_master::{simulate, Experiment, MasterError, Value, DISCARD, ERROR};
 
 #[test]
 fn version_platform_and_guid_check() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     assert_eq!(fmu.version(), "2.0");
     assert_eq!(fmu.types_platform(), "default");
     assert_eq!(fmu.model.fmi_version, "2.0");
@@ -23,7 +23,7 @@ fn version_platform_and_guid_check() {
 
 #[test]
 fn calls_out_of_order_and_setting_a_constant_are_errors_with_a_reason() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let mut inst = fmu.instantiate("order").unwrap();
     assert_eq!(inst.do_step_status(0.0, 0.01), ERROR);
     assert!(
@@ -59,7 +59,7 @@ fn calls_out_of_order_and_setting_a_constant_are_errors_with_a_reason() {
 
 #[test]
 fn invalid_parameters_are_rejected_at_initialisation_with_their_name() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     for (name, value) in [
         ("gait.step_duration", -0.8),
         ("adaptation.weight_sigma", f64::NAN),
@@ -82,7 +82,7 @@ fn invalid_parameters_are_rejected_at_initialisation_with_their_name() {
 
 #[test]
 fn no_simulator_node_fails_initialisation_naming_the_node_and_url() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let mut inst = fmu.instantiate("alone").unwrap();
     inst.setup_experiment(0.0, None).unwrap();
     inst.enter_initialization_mode().unwrap();
@@ -102,7 +102,7 @@ fn no_simulator_node_fails_initialisation_naming_the_node_and_url() {
 
 #[test]
 fn a_simulator_that_stops_ends_the_run_with_discard_and_terminated() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let _sim = Simulator::start(7771, "stop/", &["--max-ticks", "250"]);
     let mut values = start_values(7771, "stop/");
     values.push(("simulator_timeout".into(), Value::Real(0.7)));
@@ -134,7 +134,7 @@ fn a_simulator_that_stops_ends_the_run_with_discard_and_terminated() {
 
 #[test]
 fn string_parameters_read_back() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let mut inst = fmu.instantiate("strings").unwrap();
     inst.enter_initialization_mode().unwrap();
     inst.set("lcm.prefix", &Value::String("abc/".into()))

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use fmu_master::{Fmu, Value};
+use fmu_master::Value;
 
 fn threads() -> usize {
     std::fs::read_dir("/proc/self/task")
@@ -14,7 +14,7 @@ fn threads() -> usize {
 
 #[test]
 fn free_instance_joins_the_lcm_threads() {
-    let fmu = Fmu::open(&fmu_path()).unwrap();
+    let fmu = open_fmu();
     let _sim = Simulator::start(7772, "th/", &[]);
     let before = threads();
     for round in 0..2 {

@@ -24,6 +24,12 @@ pub fn fmu_path() -> PathBuf {
     p
 }
 
+/// Opens [`fmu_path`].
+pub fn open_fmu() -> fmu_master::Fmu {
+    // SAFETY: this workspace's own FMU (built by `make fmu`), a conforming FMI 2.0 FMU.
+    unsafe { fmu_master::Fmu::open(&fmu_path()) }.expect("the FMU opens")
+}
+
 pub fn url(port: u16) -> String {
     format!("udpm://239.255.76.67:{port}?ttl=0")
 }
