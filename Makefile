@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu lint test test-python experiments sweep test-importer bench fuzz clean
 
 all: build
 
@@ -51,7 +51,15 @@ $(LCM_PYTHON)/.stamp: $(LCM_FILES) $(BUILD)/.deps-stamp
 build: setup
 	cargo build $(CARGO_FLAGS) --workspace --all-targets
 
-test: setup fmu
+# Lint: rustfmt, clippy (every target, warnings are errors), ruff (ruff.toml) and the SAFETY-comment
+# check of every unsafe block (tests/lint/safety_comments.py). Part of `make test`.
+lint: setup
+	cargo fmt --all --check
+	cargo clippy --locked --workspace --all-targets -- -D warnings
+	$(VENV)/bin/ruff check .
+	$(PY) tests/lint/safety_comments.py
+
+test: setup lint fmu
 	cargo test $(CARGO_FLAGS) --workspace
 	$(MAKE) --no-print-directory test-python
 

@@ -3,7 +3,8 @@
 //! status of every call, and records outputs at each communication point like `fmpy simulate`.
 //!
 //! ```no_run
-//! let fmu = fmu_master::Fmu::open("target/fmu/WalkingController.fmu".as_ref())?;
+//! // SAFETY: this workspace's FMU (`make fmu`), a conforming FMI 2.0 FMU.
+//! let fmu = unsafe { fmu_master::Fmu::open("target/fmu/WalkingController.fmu".as_ref()) }?;
 //! let table = fmu_master::simulate(&fmu, &fmu_master::Experiment {
 //!     stop_time: 2.0, step_size: 0.01,
 //!     start_values: vec![("lcm.url".into(), fmu_master::Value::String("udpm://239.255.76.67:7760?ttl=0".into()))],
