@@ -53,9 +53,12 @@ build: setup
 
 # Lint: rustfmt, clippy (every target, warnings are errors), ruff (ruff.toml) and the SAFETY-comment
 # check of every unsafe block (tests/lint/safety_comments.py). Part of `make test`.
+# Allowed: neg_cmp_op_on_partial_ord, because the input checks are written `!(x > lo)` on purpose
+# (NaN fails them, unlike `x <= lo`).
+CLIPPY_ALLOW := -A clippy::neg_cmp_op_on_partial_ord
 lint: setup
 	cargo fmt --all --check
-	cargo clippy --locked --workspace --all-targets -- -D warnings
+	cargo clippy --locked --workspace --all-targets -- -D warnings $(CLIPPY_ALLOW)
 	$(VENV)/bin/ruff check .
 	$(PY) tests/lint/safety_comments.py
 

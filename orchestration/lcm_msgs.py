@@ -9,9 +9,9 @@ import hashlib
 import importlib
 import os
 import shutil
-import tempfile
 import subprocess
 import sys
+import tempfile
 
 from .components import ROOT, MissingComponent
 

@@ -4,8 +4,9 @@ capability map."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import matplotlib
 
@@ -99,7 +100,7 @@ def topview(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, t
 def dcm_zmp(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, title: str) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     t = trace["time"]
-    for ax, axis in zip(axes, ("x", "y")):
+    for ax, axis in zip(axes, ("x", "y"), strict=True):
         for name, style, text in (("dcm.measured", dict(color="tab:purple"), "DCM measured"),
                                   ("dcm.desired", dict(color="tab:purple", ls="--"), "DCM desired"),
                                   ("zmp.measured", dict(color="tab:green", lw=0.8), "ZMP measured"),
@@ -169,7 +170,7 @@ def capability_map(cells: Sequence[dict[str, Any]], path: Path, title: str, max_
     fig, axes = plt.subplots(1, 2, figsize=(11, 0.6 * len(dirs) + 3), sharey=True)
     vmax = max_force or max([c["max_survived_N"] or 0.0 for c in cells] + [1.0])
     im = None
-    for ax, on in zip(axes, (True, False)):
+    for ax, on in zip(axes, (True, False), strict=True):
         grid = np.full((len(dirs), len(phases)), np.nan)
         text = [["—"] * len(phases) for _ in dirs]  # no run in this cell
         for c in cells:

@@ -16,10 +16,11 @@ import signal
 import subprocess
 import sys
 import threading
+from collections.abc import Sequence
 from pathlib import Path
-from typing import IO, Sequence
+from typing import IO
 
-_LIVE: dict[int, "Child"] = {}
+_LIVE: dict[int, Child] = {}
 _LOCK = threading.Lock()
 _PR_SET_PDEATHSIG = 1
 

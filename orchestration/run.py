@@ -12,8 +12,9 @@ from __future__ import annotations
 import json
 import math
 import time as wallclock
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -348,4 +349,4 @@ def _sha256(path: Path) -> str:
 
 def _mtime(path: Path) -> str:
     import datetime
-    return datetime.datetime.fromtimestamp(Path(path).stat().st_mtime, datetime.timezone.utc).isoformat()
+    return datetime.datetime.fromtimestamp(Path(path).stat().st_mtime, datetime.UTC).isoformat()

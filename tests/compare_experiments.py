@@ -40,7 +40,7 @@ def compare_run(base: Path, new: Path, com_tol: float) -> tuple[bool, str]:
         problems.append(f"sample times differ ({len(tb['time'])} vs {len(tn['time'])} samples)")
         worst = math.inf
     else:
-        worst = max((abs(a - b) for k in COM for a, b in zip(tb[k], tn[k])), default=0.0)
+        worst = max((abs(a - b) for k in COM for a, b in zip(tb[k], tn[k], strict=True)), default=0.0)
         if not worst <= com_tol:
             problems.append(f"CoM differs by {worst:.3e} m > {com_tol:.1e} m")
     line = (f"{base.name}: fell={sn.get('fell')} fall_time={sn.get('fall_time_s')} "

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 from fmpy import read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,7 +51,7 @@ def test_every_variable_has_a_description_and_reals_a_unit(fmu):
 
 def test_no_simulator_node_fails_fast_and_says_what_to_start(fmu, capsys):
     t0 = time.monotonic()
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         simulate_fmu(fmu, stop_time=0.1, step_size=0.01,
                      start_values={"lcm.url": url(7780), "lcm.prefix": "none/", "simulator_timeout": 0.3})
     assert time.monotonic() - t0 < 10.0

@@ -51,7 +51,7 @@ def test_lcm_logger_records_the_run_and_the_log_is_readable(tmp_path):
         logger.stop()
     s = lcmlog.sim_status_summary(tmp_path / "lcm.log", prefix)
     # lcm-logger may drop a few messages on a loaded machine (UDP receive buffer)
-    assert 45 <= s["channels"][prefix + "ROBOT_STATE"] and 45 <= s["channels"][prefix + "TORQUE_COMMAND"] <= 50
+    assert s["channels"][prefix + "ROBOT_STATE"] >= 45 and 45 <= s["channels"][prefix + "TORQUE_COMMAND"] <= 50
     assert s["sim_fallen"] is False and s["sim_last_tick"] >= 49
     assert s["sim_rejected_commands"] == 0 and s["sim_wrong_tick_commands"] == 0
     assert check_urdf().exists()

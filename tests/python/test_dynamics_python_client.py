@@ -4,7 +4,6 @@ Proves the wire format of robot_state_t, sim_status_t, joint_torque_command_t an
 sim_control_t to third parties. Uses udpm port 7660 (ports 7650-7699 belong to icub_dynamics).
 """
 
-import os
 import select
 import subprocess
 import sys

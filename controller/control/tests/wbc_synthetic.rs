@@ -154,8 +154,8 @@ fn feasible_tasks_are_achieved() {
             com_err < 1e-4 && tor_err < 1e-4,
             "seed {seed}: CoM {com_err} torso {tor_err}"
         );
-        for i in 0..NUM_FEET {
-            if !contact[i] {
+        for (i, &in_contact) in contact.iter().enumerate() {
+            if !in_contact {
                 let f = &inp.feet[i];
                 let acc = &f.jacobian * a;
                 let err = (0..6)
@@ -312,8 +312,8 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
         assert!((out.joint_torques[j] - expect).abs() < 1e-12, "joint {j}");
     }
     // Recovers on the next feasible tick.
-    for i in 0..NUM_FEET {
-        qp.inputs_mut().feet[i].bias_acceleration = bias[i];
+    for (i, b) in bias.iter().enumerate() {
+        qp.inputs_mut().feet[i].bias_acceleration = *b;
     }
     qp.advance().unwrap();
     assert_eq!(qp.outputs().status, WbcStatus::Solved);

@@ -48,7 +48,7 @@ def build(req):
 def q_to_pin(model, q, joints_q):
     out = np.zeros(model.nq)
     out[:7] = q[:7]
-    for k, (iq, nq) in enumerate(zip(*joints_q)):
+    for k, (iq, nq) in enumerate(zip(*joints_q, strict=True)):
         if nq == 1:
             out[iq] = q[7 + k]
         else:

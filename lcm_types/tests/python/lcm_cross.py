@@ -165,7 +165,7 @@ def main():
                 if f.endswith(".py") and f != "__init__.py":
                     rel = os.path.relpath(os.path.join(dirpath, f[:-3]), root)
                     full = rel.replace(os.sep, ".")
-                    print(full, "%016x" % cls(full)._get_hash_recursive([]))
+                    print(full, f"{cls(full)._get_hash_recursive([]):016x}")
     elif cmd == "encode":
         for name in sys.argv[2:]:
             print(name, binascii.hexlify(SAMPLES[name]().encode()).decode())

@@ -13,8 +13,17 @@ import sys
 import time
 
 import lcm
-from walking import (controller_telemetry_t, disturbance_t, footstep_t, imu_t, joint_torque_command_t,
-                     robot_state_t, sim_control_t, sim_status_t, sole_wrench_t)
+from walking import (
+    controller_telemetry_t,
+    disturbance_t,
+    footstep_t,
+    imu_t,
+    joint_torque_command_t,
+    robot_state_t,
+    sim_control_t,
+    sim_status_t,
+    sole_wrench_t,
+)
 
 TIMEOUT_S = 20.0
 JOINTS = ["torso_pitch", "torso_roll", "torso_yaw",
@@ -159,18 +168,18 @@ def diff(path, got, want):
         return None
     if isinstance(want, (list, tuple)):
         if len(got) != len(want):
-            return "%s: length %d, expected %d" % (path, len(got), len(want))
-        for i, (g, w) in enumerate(zip(got, want)):
-            d = diff("%s[%d]" % (path, i), g, w)
+            return f"{path}: length {len(got)}, expected {len(want)}"
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            d = diff(f"{path}[{i}]", g, w)
             if d:
                 return d
         return None
     if isinstance(want, float):
         if not isinstance(got, float) or math.copysign(1.0, got) != math.copysign(1.0, want) or got != want:
-            return "%s: %r, expected %r" % (path, got, want)
+            return f"{path}: {got!r}, expected {want!r}"
         return None
     if got != want or type(got) is not type(want):
-        return "%s: %r, expected %r" % (path, got, want)
+        return f"{path}: {got!r}, expected {want!r}"
     return None
 
 
@@ -182,7 +191,7 @@ def send(url, prefix):
     deadline = time.monotonic() + TIMEOUT_S
     while not acked:
         if time.monotonic() > deadline:
-            print("send: no ACK within %.0f s" % TIMEOUT_S, flush=True)
+            print(f"send: no ACK within {TIMEOUT_S:.0f} s", flush=True)
             return 3
         for channel, payload in payloads:
             lc.publish(channel, payload)
@@ -203,7 +212,7 @@ def recv(url, prefix):
     while len(received) < len(SAMPLES):
         if time.monotonic() > deadline:
             missing = [n for n, _, _ in SAMPLES if prefix + n not in received]
-            print("recv: missing %s after %.0f s" % (missing, TIMEOUT_S), flush=True)
+            print(f"recv: missing {missing} after {TIMEOUT_S:.0f} s", flush=True)
             return 3
         lc.handle_timeout(50)
     for name, cls, make in SAMPLES:
@@ -212,12 +221,12 @@ def recv(url, prefix):
         try:
             got = cls.decode(data)
         except Exception as e:  # a decode failure is a reported result, not a crash
-            print("RESULT walking.%s decode failed: %r" % (name, e), flush=True)
+            print(f"RESULT walking.{name} decode failed: {e!r}", flush=True)
             continue
         d = diff(name, got, want)
         if d is None and data != want.encode():
             d = "bytes differ from lcm-gen's encoding of the sample"
-        print("RESULT walking.%s %s" % (name, "ok" if d is None else d), flush=True)
+        print(f"RESULT walking.{name} {'ok' if d is None else d}", flush=True)
     return 0
 
 
