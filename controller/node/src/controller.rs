@@ -354,7 +354,7 @@ impl WalkingController {
         self.planner.set_adaptation_enabled(on);
     }
 
-    /// Joint torques [N·m], 23, `icub_model::WALKING_JOINTS` order; always finite.
+    /// Joint torques [N·m], 23, `robot_description::WALKING_JOINTS` order; always finite.
     pub fn torques(&self) -> &[f64] {
         &self.torques
     }
