@@ -109,7 +109,7 @@ pub struct Parameters {
     pub control_period: f64,
     /// Longest wait for the simulator node's answer, per tick and for the reset.
     pub simulator_timeout: Duration,
-    /// `fmi2SetupExperiment`'s start time [s].
+    /// The experiment's start time [s].
     pub start_time: f64,
     /// The URDF shipped in the FMU's `resources/`, when the importer gave a resource location.
     pub urdf: Option<PathBuf>,
@@ -126,8 +126,8 @@ pub enum BackendError {
     /// A parameter the backend rejects (the controller's own validation).
     #[error("invalid parameter `{name}`: {reason}")]
     InvalidParameter { name: String, reason: String },
-    /// The simulator node did not answer in time. The FMI layer ends the step with
-    /// fmi2Discard + terminated (fmpy stops cleanly).
+    /// The simulator node did not answer in time. The FMI layer ends the step with Discard +
+    /// terminate (fmpy stops cleanly).
     #[error(
         "no answer from the simulator node on LCM URL {url} (channel `{channel}`) within {waited:?}: \
          is it running? Start it (lockstep mode) with \
@@ -138,6 +138,24 @@ pub enum BackendError {
         channel: String,
         prefix: String,
         waited: Duration,
+    },
+    /// The simulator node reset itself (tick and time went back: MuJoCo diverged, typically
+    /// after a fall, or another client sent RESET). The FMI layer ends the step with Discard +
+    /// terminate: the results up to the last completed tick stay valid.
+    #[error(
+        "the simulator node on LCM URL {url} reset itself: after tick {last_tick} (t = {last_time} s) it \
+         sent tick {tick} (t = {time} s){reason}; the co-simulation cannot go on from the reset state"
+    )]
+    SimulatorReset {
+        url: String,
+        /// Tick and simulation time [s] of the last state handled before the reset.
+        last_tick: i64,
+        last_time: f64,
+        /// Tick and simulation time [s] of the state after the reset.
+        tick: i64,
+        time: f64,
+        /// `: its last fault: ...` from SIM_STATUS, or empty.
+        reason: String,
     },
     /// Any other failure of the controller or the node (message from its error type).
     #[error("{0}")]

@@ -5,8 +5,14 @@
 //! with a config key, `gait.path` composed from `gait.path`/`gait.circle_radius`/`gait.turn_left`,
 //! `urdf` = the FMU's `resources/model.urdf`), parsed and validated by
 //! `ControllerConfig::from_toml_str` (its errors name the parameter); then LCM connects and the
-//! simulator is reset to the controller's initial posture (≤ `simulator_timeout`).
-//! `tick`: one `LockstepSession::step` (≤ `simulator_timeout`).
+//! simulator is reset to the controller's initial posture (≤ `simulator_timeout`). The outputs
+//! at the start time are the controller's answer to that first state (computed on the
+//! controller that the first `step` resets anyway, so the closed loop is unchanged).
+//! `tick`: one `LockstepSession::step` (≤ `simulator_timeout`); a state whose tick goes back
+//! means the simulator node reset itself ([`BackendError::SimulatorReset`]).
+//!
+//! The URDF is always the FMU's `resources/model.urdf`: without a resource location
+//! initialisation fails (no fallback to a path of the build machine).
 
 use std::time::Duration;
 
@@ -34,6 +40,8 @@ struct Running {
     control_period: f64,
     /// Simulation time of the first state handled [s] (timestep consistency check).
     first_sim_time: Option<f64>,
+    /// Tick and simulation time [s] of the last state handled (reset detection).
+    last_state: Option<(i64, f64)>,
     ticks: u64,
 }
 
@@ -184,6 +192,13 @@ impl ControllerBackend {
 impl CoSimulation for ControllerBackend {
     fn initialise(&mut self, parameters: &Parameters) -> Result<(), BackendError> {
         self.shutdown();
+        if parameters.urdf.is_none() {
+            return Err(BackendError::Failed(
+                "no FMU resource location was given at instantiation (fmuResourceLocation / \
+                 resourcePath is NULL or empty): the controller needs the FMU's resources/model.urdf"
+                    .to_owned(),
+            ));
+        }
         let config = controller_config(parameters)?;
         let controller = WalkingController::new(&config)
             .map_err(|e| BackendError::Failed(format!("walking controller: {e}")))?;
@@ -200,6 +215,15 @@ impl CoSimulation for ControllerBackend {
         session
             .reset_simulator(controller.initial_posture(), parameters.simulator_timeout)
             .map_err(|e| node_error(e, &prefix))?;
+        let mut controller = controller;
+        // Outputs of the first state: the next `step` answers this state again after
+        // resetting the controller (LockstepSession resets it after a simulator reset).
+        let first = session.pending_state().map(|state| {
+            // A rejected state still fills the telemetry (with its fault).
+            let _ = controller.tick(state);
+            (state.sim_time, state.tick)
+        });
+        let fallen = session.last_status().is_some_and(|s| s.fallen);
         self.running = Some(Running {
             controller,
             session,
@@ -208,12 +232,16 @@ impl CoSimulation for ControllerBackend {
             timeout: parameters.simulator_timeout,
             control_period: parameters.control_period,
             first_sim_time: None,
+            last_state: None,
             ticks: 0,
         });
         self.outputs = Outputs {
             time: parameters.start_time,
             ..Outputs::default()
         };
+        if let Some((time, tick)) = first {
+            self.update_outputs(time, tick, fallen);
+        }
         Ok(())
     }
 
@@ -238,6 +266,26 @@ impl CoSimulation for ControllerBackend {
             .session
             .step(&mut r.controller, r.timeout)
             .map_err(|e| node_error(e, &r.prefix))?;
+        if let Some((last_tick, last_time)) = r.last_state {
+            if report.tick < last_tick || report.sim_time < last_time {
+                let reason = r
+                    .session
+                    .last_status()
+                    .map(|s| s.fault.trim())
+                    .filter(|f| !f.is_empty())
+                    .map(|f| format!(": its last fault: \"{f}\""))
+                    .unwrap_or_default();
+                return Err(BackendError::SimulatorReset {
+                    url: r.url.clone(),
+                    last_tick,
+                    last_time,
+                    tick: report.tick,
+                    time: report.sim_time,
+                    reason,
+                });
+            }
+        }
+        r.last_state = Some((report.tick, report.sim_time));
         let first = *r.first_sim_time.get_or_insert(report.sim_time);
         // Lockstep: state k+1 is one simulator timestep after state k; the FMU counts time in
         // control periods, so both must agree.
@@ -278,7 +326,9 @@ mod tests {
 
     fn default_parameters() -> Parameters {
         let inst = Instance::new(
+            &crate::fmi2::FMI2,
             "t",
+            guid(),
             guid(),
             None,
             false,
@@ -375,6 +425,16 @@ mod tests {
                 urdf: c.urdf.clone(),
                 ..ControllerConfig::default()
             }
+        );
+    }
+
+    #[test]
+    fn no_resource_location_is_a_clear_error() {
+        let mut backend = ControllerBackend::default();
+        let err = backend.initialise(&default_parameters()).unwrap_err();
+        assert!(
+            err.to_string().contains("no FMU resource location") && err.to_string().contains("model.urdf"),
+            "{err}"
         );
     }
 

@@ -1,22 +1,24 @@
-//! The FMI 2.0 C ABI (fmi2Functions.h / fmi2FunctionTypes.h / fmi2TypesPlatform.h, FMI 2.0.x).
+//! The FMI 2.0 shell: C ABI (fmi2Functions.h / fmi2FunctionTypes.h / fmi2TypesPlatform.h,
+//! FMI 2.0.x) over the version-neutral [`Instance`].
 //!
-//! Every entry point catches panics (none crosses the C boundary), checks its pointers, and
-//! forwards to [`Instance`]. Functions of capabilities the FMU does not declare (FMU state,
-//! directional derivatives, input/output derivatives, asynchronous steps) return fmi2Error with a
-//! logged reason.
-#![allow(
-    non_camel_case_types,
-    non_snake_case,
-    non_upper_case_globals,
-    clippy::missing_safety_doc
-)]
+//! Each entry point converts its C arguments, looks its handle up in the registry of live
+//! instances ([`crate::c_abi::Registry`]: handles are never dereferenced), and forwards to the
+//! core with panics caught. This file only maps names ([`FMI2`]), statuses and C types.
+//! Functions of capabilities the FMU does not declare (FMU state, directional derivatives,
+//! input/output derivatives, asynchronous steps) return fmi2Error with a logged reason.
+#![allow(non_camel_case_types, non_snake_case, non_upper_case_globals)]
 
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::ffi::{c_char, c_int, c_uint, c_void, CString};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::PathBuf;
 
 use crate::backend::BackendFactory;
-use crate::c_abi::{guarded, slice, slice_mut};
-use crate::instance::{Instance, LogSink, Status, StatusKind};
+use crate::c_abi::{
+    boolean, c_str, c_str_array, int32, real, slice, slice_mut, str_arg, str_array, string_ptr,
+    to_cstring, Registry,
+};
+use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
+use crate::model_description::guid;
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2ComponentEnvironment = *mut c_void;
@@ -64,17 +66,80 @@ pub struct fmi2CallbackFunctions {
     pub componentEnvironment: fmi2ComponentEnvironment,
 }
 
-const MAGIC: u64 = 0x5741_4c4b_464d_5532; // "WALKFMU2"
+/// The live FMI 2 instances.
+static REGISTRY: Registry = Registry::new();
 
-/// What an `fmi2Component` points to.
-struct Component {
-    magic: u64,
-    instance: Instance,
+/// Number of live FMI 2 instances (tests: FreeInstance releases them).
+pub fn live_instances() -> usize {
+    REGISTRY.len()
 }
 
-#[cfg(test)]
-const OK: fmi2Status = Status::Ok as fmi2Status;
-const ERROR: fmi2Status = Status::Error as fmi2Status;
+fn function(call: Call) -> &'static str {
+    match call {
+        Call::Instantiate => "fmi2Instantiate",
+        Call::SetDebugLogging => "fmi2SetDebugLogging",
+        Call::SetupExperiment => "fmi2SetupExperiment",
+        Call::EnterInitializationMode => "fmi2EnterInitializationMode",
+        Call::ExitInitializationMode => "fmi2ExitInitializationMode",
+        Call::DoStep => "fmi2DoStep",
+        Call::Terminate => "fmi2Terminate",
+        Call::Reset => "fmi2Reset",
+        Call::Get(Access::Float64) => "fmi2GetReal",
+        Call::Get(Access::Boolean) => "fmi2GetBoolean",
+        Call::Get(Access::String) => "fmi2GetString",
+        Call::Get(_) => "fmi2GetInteger",
+        Call::Set(Access::Float64) => "fmi2SetReal",
+        Call::Set(Access::Boolean) => "fmi2SetBoolean",
+        Call::Set(Access::String) => "fmi2SetString",
+        Call::Set(_) => "fmi2SetInteger",
+        Call::Named(name) => name,
+    }
+}
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::Ok => "fmi2OK",
+        Status::Warning => "fmi2Warning",
+        Status::Discard => "fmi2Discard",
+        Status::Error => "fmi2Error",
+        Status::Fatal => "fmi2Fatal",
+    }
+}
+
+fn type_name(a: Access) -> &'static str {
+    match a {
+        Access::Float64 => "Real",
+        Access::IntegerOrEnumeration | Access::Int32 | Access::Enumeration => "Integer",
+        Access::Boolean => "Boolean",
+        Access::String => "String",
+    }
+}
+
+fn variable_type_name(t: VariableType) -> &'static str {
+    match t {
+        VariableType::Real => "Real",
+        VariableType::Integer => "Integer",
+        VariableType::Enumeration => "Enumeration",
+        VariableType::Boolean => "Boolean",
+        VariableType::String => "String",
+    }
+}
+
+/// FMI 2.0 names.
+pub static FMI2: Dialect = Dialect {
+    standard: "FMI 2.0",
+    function,
+    status: status_name,
+    token: "GUID",
+    terminated: "fmi2Terminated = true (fmi2GetBooleanStatus) and fmi2LastSuccessfulTime",
+    type_name,
+    variable_type_name,
+    time_vr: None,
+};
+
+fn status(s: Status) -> fmi2Status {
+    s as fmi2Status
+}
 
 /// The importer's logger as a [`LogSink`]: calls `logger(env, instanceName, status, category, "%s", message)`.
 struct CLogger {
@@ -98,7 +163,9 @@ impl CLogger {
     fn call(&self, status: Status, category: &str, message: &str) {
         let category = to_cstring(category);
         let message = to_cstring(message);
-        // SAFETY: the importer's logger, with NUL-terminated strings valid for the call.
+        // SAFETY: the importer's logger (fmi2CallbackLogger), given the environment it passed
+        // at instantiation and NUL-terminated strings that live for the call; "%s" consumes
+        // exactly the one string argument.
         unsafe {
             (self.logger)(
                 self.env,
@@ -110,10 +177,6 @@ impl CLogger {
             )
         }
     }
-}
-
-fn to_cstring(text: &str) -> CString {
-    CString::new(text.replace('\0', "\u{FFFD}")).unwrap_or_default()
 }
 
 fn log_sink(functions: Option<&fmi2CallbackFunctions>, instance_name: &str) -> LogSink {
@@ -132,12 +195,39 @@ fn log_sink(functions: Option<&fmi2CallbackFunctions>, instance_name: &str) -> L
     }
 }
 
-unsafe fn str_arg<'a>(s: fmi2String) -> Option<&'a str> {
-    if s.is_null() {
-        None
-    } else {
-        CStr::from_ptr(s).to_str().ok()
+/// Converts an FMU resource location (`file:///abs/path` or `file:/abs/path`, percent-encoded)
+/// to a local path.
+pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
+    let rest = uri
+        .strip_prefix("file://")
+        .map(|r| r.strip_prefix("localhost").unwrap_or(r))
+        .or_else(|| uri.strip_prefix("file:"))
+        .ok_or_else(|| format!("resource location `{uri}` is not a file: URI"))?;
+    if !rest.starts_with('/') {
+        return Err(format!("resource location `{uri}` has no absolute path"));
     }
+    let bytes = rest.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes
+                .get(i + 1..i + 3)
+                .and_then(|h| std::str::from_utf8(h).ok());
+            let byte = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
+            let byte = byte.ok_or_else(|| {
+                format!("resource location `{uri}`: bad percent escape at byte {i}")
+            })?;
+            out.push(byte);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    let s = String::from_utf8(out)
+        .map_err(|_| format!("resource location `{uri}` is not UTF-8 once decoded"))?;
+    Ok(PathBuf::from(s))
 }
 
 /// `fmi2Instantiate` with a given backend factory (the exported `fmi2Instantiate` uses the
@@ -156,8 +246,17 @@ pub unsafe fn instantiate_with(
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
     let result = catch_unwind(AssertUnwindSafe(|| {
-        let functions = functions.as_ref().copied();
-        let name = str_arg(instanceName).unwrap_or("");
+        // SAFETY: null or a valid fmi2CallbackFunctions (caller's contract); copied out.
+        let functions = unsafe { functions.as_ref() }.copied();
+        // SAFETY: null or NUL-terminated (caller's contract), for all three strings.
+        let (name, guid_arg, location) = unsafe {
+            (
+                str_arg(instanceName),
+                str_arg(fmuGUID),
+                c_str(fmuResourceLocation),
+            )
+        };
+        let name = name.unwrap_or("");
         let mut log = log_sink(functions.as_ref(), name);
         let fail = |log: &mut LogSink, msg: &str| {
             log(Status::Error, "logStatusError", msg);
@@ -166,48 +265,30 @@ pub unsafe fn instantiate_with(
         if fmuType != fmi2CoSimulation {
             return fail(&mut log, &format!("fmi2Instantiate: fmuType {fmuType} requested; this FMU supports Co-Simulation (1) only"));
         }
-        let Some(guid) = str_arg(fmuGUID) else {
+        let Some(guid_arg) = guid_arg else {
             return fail(&mut log, "fmi2Instantiate: fmuGUID is null or not UTF-8");
         };
-        let resources = if fmuResourceLocation.is_null() {
-            None
-        } else {
-            match str_arg(fmuResourceLocation) {
-                Some(r) => Some(r),
-                None => {
-                    return fail(
-                        &mut log,
-                        "fmi2Instantiate: fmuResourceLocation is not UTF-8",
-                    )
-                }
+        let resources: Option<PathBuf> = match location.map(|l| l.to_str()) {
+            None => None,
+            Some(Err(_)) => {
+                return fail(
+                    &mut log,
+                    "fmi2Instantiate: fmuResourceLocation is not UTF-8",
+                )
             }
+            Some(Ok("")) => None,
+            Some(Ok(uri)) => match resource_path(uri) {
+                Ok(p) => Some(p),
+                Err(e) => return fail(&mut log, &format!("fmi2Instantiate: {e}")),
+            },
         };
-        match Instance::new(name, guid, resources, loggingOn != fmi2False, log, factory) {
-            Ok(instance) => Box::into_raw(Box::new(Component {
-                magic: MAGIC,
-                instance,
-            })) as fmi2Component,
+        let logging = loggingOn != fmi2False;
+        match Instance::new(&FMI2, name, guid_arg, guid(), resources, logging, log, factory) {
+            Ok(instance) => REGISTRY.insert(instance),
             Err((mut log, msg)) => fail(&mut log, &msg),
         }
     }));
     result.unwrap_or(std::ptr::null_mut())
-}
-
-unsafe fn component<'a>(c: fmi2Component) -> Option<&'a mut Component> {
-    let comp = (c as *mut Component).as_mut()?;
-    (comp.magic == MAGIC).then_some(comp)
-}
-
-/// Runs `body` on the instance behind `c`, catching panics.
-unsafe fn with_instance(
-    c: fmi2Component,
-    function: &str,
-    body: impl FnOnce(&mut Instance) -> Status,
-) -> fmi2Status {
-    match component(c) {
-        Some(comp) => guarded(&mut comp.instance, function, body) as fmi2Status,
-        None => ERROR,
-    }
 }
 
 // ------------------------------------------------------------------ common functions
@@ -222,6 +303,8 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// # Safety
+/// `categories` is null or points to `nCategories` NUL-terminated strings (or nulls).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
@@ -229,27 +312,18 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
     nCategories: usize,
     categories: *const fmi2String,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SetDebugLogging", |inst| {
-        let Some(raw) = slice(categories, nCategories) else {
-            return inst.bad_argument(
-                "fmi2SetDebugLogging",
-                "categories is null with nCategories > 0",
-            );
-        };
-        let mut names = Vec::with_capacity(raw.len());
-        for &p in raw {
-            match str_arg(p) {
-                Some(s) => names.push(s),
-                None => {
-                    return inst
-                        .bad_argument("fmi2SetDebugLogging", "a category is null or not UTF-8")
-                }
-            }
+    const CALL: Call = Call::SetDebugLogging;
+    status(REGISTRY.with_instance(c, CALL, |inst| {
+        // SAFETY: the importer's array of nCategories strings (function contract).
+        match unsafe { str_array(categories, nCategories) } {
+            Ok(names) => inst.set_debug_logging(loggingOn != fmi2False, &names),
+            Err(e) => inst.bad_argument(CALL, &format!("categories: {e}")),
         }
-        inst.set_debug_logging(loggingOn != fmi2False, &names)
-    })
+    }))
 }
 
+/// # Safety
+/// As `fmi2Instantiate`: strings null or NUL-terminated, `functions` null or valid.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Instantiate(
     instanceName: fmi2String,
@@ -260,32 +334,29 @@ pub unsafe extern "C" fn fmi2Instantiate(
     _visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
 ) -> fmi2Component {
-    instantiate_with(
-        std::sync::Arc::new(crate::default_backend),
-        instanceName,
-        fmuType,
-        fmuGUID,
-        fmuResourceLocation,
-        functions,
-        loggingOn,
-    )
+    // SAFETY: forwarded contract.
+    unsafe {
+        instantiate_with(
+            std::sync::Arc::new(crate::default_backend),
+            instanceName,
+            fmuType,
+            fmuGUID,
+            fmuResourceLocation,
+            functions,
+            loggingOn,
+        )
+    }
 }
 
-/// Stops the backend (its LCM threads are joined) before returning.
+/// Stops the backend (its LCM threads are joined) before returning. A freed or unknown handle
+/// is ignored (never dereferenced).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    let Some(comp) = component(c) else {
-        return;
-    };
-    let _ = catch_unwind(AssertUnwindSafe(|| comp.instance.free()));
-    comp.magic = 0;
-    let boxed = Box::from_raw(c as *mut Component);
-    // Dropping runs Instance::drop (backend shutdown, idempotent); never unwind into C.
-    let _ = catch_unwind(AssertUnwindSafe(move || drop(boxed)));
+pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    REGISTRY.free(c);
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetupExperiment(
+pub extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
     _toleranceDefined: fmi2Boolean,
     _tolerance: fmi2Real,
@@ -293,168 +364,100 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     stopTimeDefined: fmi2Boolean,
     stopTime: fmi2Real,
 ) -> fmi2Status {
-    with_instance(c, "fmi2SetupExperiment", |inst| {
-        inst.setup_experiment(
-            startTime,
-            (stopTimeDefined != fmi2False).then_some(stopTime),
-        )
-    })
+    const CALL: Call = Call::SetupExperiment;
+    status(REGISTRY.with_instance(c, CALL, |inst| {
+        let stop = (stopTimeDefined != fmi2False).then_some(stopTime);
+        inst.setup_experiment(CALL, startTime, stop)
+    }))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2EnterInitializationMode", |inst| {
+pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    status(REGISTRY.with_instance(c, Call::EnterInitializationMode, |inst| {
         inst.enter_initialization_mode()
-    })
+    }))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2ExitInitializationMode", |inst| {
+pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    status(REGISTRY.with_instance(c, Call::ExitInitializationMode, |inst| {
         inst.exit_initialization_mode()
-    })
+    }))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2Terminate", |inst| inst.terminate())
+pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    status(REGISTRY.with_instance(c, Call::Terminate, |inst| inst.terminate()))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2Reset", |inst| inst.reset())
+pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    status(REGISTRY.with_instance(c, Call::Reset, |inst| inst.reset()))
 }
 
-macro_rules! getter {
-    ($fn_name:ident, $c_ty:ty, $method:ident, $rust_ty:ty, $from:expr) => {
+/// fmi2GetX / fmi2SetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
+/// C type conversions differ.
+macro_rules! get_set {
+    ($get:ident, $set:ident, $c:ty, $access:expr, $to_c:expr, $from_c:expr) => {
+        /// # Safety
+        /// `vr` and `value` are null or point to `nvr` elements.
         #[no_mangle]
-        pub unsafe extern "C" fn $fn_name(
+        pub unsafe extern "C" fn $get(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             nvr: usize,
-            value: *mut $c_ty,
+            value: *mut $c,
         ) -> fmi2Status {
-            with_instance(c, stringify!($fn_name), |inst| {
-                let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-                    return inst
-                        .bad_argument(stringify!($fn_name), "vr or value is null with nvr > 0");
+            const CALL: Call = Call::Get($access);
+            status(REGISTRY.with_instance(c, CALL, |inst| {
+                // SAFETY: the importer's arrays of nvr elements (function contract); `value`
+                // is only written.
+                let (vrs, out) = unsafe { (slice(vr, nvr), slice_mut(value, nvr)) };
+                let (Some(vrs), Some(out)) = (vrs, out) else {
+                    return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
                 };
-                let mut tmp: Vec<$rust_ty> = vec![Default::default(); nvr];
-                let status = inst.$method(vrs, &mut tmp);
-                if status == Status::Ok {
-                    for (o, t) in out.iter_mut().zip(tmp) {
-                        *o = $from(t);
-                    }
+                inst.get($access, vrs, |i, x| out[i] = $to_c(x))
+            }))
+        }
+
+        /// # Safety
+        /// `vr` and `value` are null or point to `nvr` elements (strings: NUL-terminated).
+        #[no_mangle]
+        pub unsafe extern "C" fn $set(
+            c: fmi2Component,
+            vr: *const fmi2ValueReference,
+            nvr: usize,
+            value: *const $c,
+        ) -> fmi2Status {
+            const CALL: Call = Call::Set($access);
+            status(REGISTRY.with_instance(c, CALL, |inst| {
+                // SAFETY: the importer's arrays of nvr elements (function contract).
+                let (vrs, raw) = unsafe { (slice(vr, nvr), slice(value, nvr)) };
+                let (Some(vrs), Some(raw)) = (vrs, raw) else {
+                    return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
+                };
+                match $from_c(raw) {
+                    Ok(values) => inst.set($access, vrs, &values),
+                    Err(e) => inst.bad_argument(CALL, &e),
                 }
-                status
-            })
+            }))
         }
     };
 }
 
-getter!(fmi2GetReal, fmi2Real, get_real, f64, |x| x);
-getter!(fmi2GetInteger, fmi2Integer, get_integer, i32, |x| x);
-getter!(
-    fmi2GetBoolean,
-    fmi2Boolean,
-    get_boolean,
-    bool,
-    |b: bool| if b { fmi2True } else { fmi2False }
-);
-
-/// The returned strings stay valid until the next fmi2GetString call on this instance.
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *mut fmi2String,
-) -> fmi2Status {
-    with_instance(c, "fmi2GetString", |inst| {
-        let (Some(vrs), Some(out)) = (slice(vr, nvr), slice_mut(value, nvr)) else {
-            return inst.bad_argument("fmi2GetString", "vr or value is null with nvr > 0");
-        };
-        match inst.get_string(vrs) {
-            Ok(strings) => {
-                for (o, s) in out.iter_mut().zip(strings) {
-                    *o = s.as_ptr();
-                }
-                Status::Ok
-            }
-            Err(s) => s,
-        }
-    })
+/// The values of a non-string Set.
+fn plain<T: Copy>(raw: &[T], f: impl Fn(T) -> Scalar<'static>) -> Result<Vec<Scalar<'static>>, String> {
+    Ok(raw.iter().map(|&x| f(x)).collect())
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetReal(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Real,
-) -> fmi2Status {
-    with_instance(c, "fmi2SetReal", |inst| {
-        match (slice(vr, nvr), slice(value, nvr)) {
-            (Some(vrs), Some(values)) => inst.set_real(vrs, values),
-            _ => inst.bad_argument("fmi2SetReal", "vr or value is null with nvr > 0"),
-        }
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetInteger(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Integer,
-) -> fmi2Status {
-    with_instance(c, "fmi2SetInteger", |inst| {
-        match (slice(vr, nvr), slice(value, nvr)) {
-            (Some(vrs), Some(values)) => inst.set_integer(vrs, values),
-            _ => inst.bad_argument("fmi2SetInteger", "vr or value is null with nvr > 0"),
-        }
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetBoolean(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2Boolean,
-) -> fmi2Status {
-    with_instance(c, "fmi2SetBoolean", |inst| {
-        match (slice(vr, nvr), slice(value, nvr)) {
-            (Some(vrs), Some(values)) => {
-                let values: Vec<bool> = values.iter().map(|&b| b != fmi2False).collect();
-                inst.set_boolean(vrs, &values)
-            }
-            _ => inst.bad_argument("fmi2SetBoolean", "vr or value is null with nvr > 0"),
-        }
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetString(
-    c: fmi2Component,
-    vr: *const fmi2ValueReference,
-    nvr: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
-    with_instance(c, "fmi2SetString", |inst| {
-        let (Some(vrs), Some(raw)) = (slice(vr, nvr), slice(value, nvr)) else {
-            return inst.bad_argument("fmi2SetString", "vr or value is null with nvr > 0");
-        };
-        let mut values = Vec::with_capacity(raw.len());
-        for (i, &p) in raw.iter().enumerate() {
-            if p.is_null() {
-                return inst.bad_argument("fmi2SetString", &format!("value[{i}] is null"));
-            }
-            values.push(CStr::from_ptr(p));
-        }
-        inst.set_string(vrs, &values)
-    })
-}
+get_set!(fmi2GetReal, fmi2SetReal, fmi2Real, Access::Float64, real, |raw: &[fmi2Real]| plain(raw, Scalar::Real));
+get_set!(fmi2GetInteger, fmi2SetInteger, fmi2Integer, Access::IntegerOrEnumeration, int32, |raw: &[fmi2Integer]| plain(raw, |x| Scalar::Integer(i64::from(x))));
+get_set!(fmi2GetBoolean, fmi2SetBoolean, fmi2Boolean, Access::Boolean, |x| if boolean(x) { fmi2True } else { fmi2False }, |raw: &[fmi2Boolean]| plain(raw, |x| Scalar::Boolean(x != fmi2False)));
+get_set!(fmi2GetString, fmi2SetString, fmi2String, Access::String, string_ptr, |raw: &[fmi2String]| {
+    // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi2SetString).
+    let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
+    strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
+});
 
 // ------------------------------------------------------------------ unsupported capabilities
 
@@ -463,273 +466,206 @@ const NO_FMU_STATE: &str =
 const NO_SERIALIZE: &str = "canSerializeFMUstate = false";
 const NO_DERIVATIVES: &str = "providesDirectionalDerivative = false";
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetFMUstate(
-    c: fmi2Component,
-    _FMUstate: *mut fmi2FMUstate,
-) -> fmi2Status {
-    with_instance(c, "fmi2GetFMUstate", |inst| {
-        inst.unsupported("fmi2GetFMUstate", NO_FMU_STATE)
-    })
+/// Exported functions of undeclared capabilities: Error with the reason; their pointer
+/// arguments are never read.
+macro_rules! unsupported {
+    ($($name:ident ( $($arg:ident : $ty:ty),* ) => $reason:expr;)*) => {
+        $(
+            #[no_mangle]
+            pub extern "C" fn $name(c: fmi2Component $(, $arg: $ty)*) -> fmi2Status {
+                $(let _ = $arg;)*
+                const CALL: Call = Call::Named(stringify!($name));
+                status(REGISTRY.with_instance(c, CALL, |inst| inst.unsupported(CALL, $reason)))
+            }
+        )*
+    };
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _FMUstate: fmi2FMUstate) -> fmi2Status {
-    with_instance(c, "fmi2SetFMUstate", |inst| {
-        inst.unsupported("fmi2SetFMUstate", NO_FMU_STATE)
-    })
-}
+type Vrs = *const fmi2ValueReference;
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2FreeFMUstate(
-    c: fmi2Component,
-    _FMUstate: *mut fmi2FMUstate,
-) -> fmi2Status {
-    with_instance(c, "fmi2FreeFMUstate", |inst| {
-        inst.unsupported("fmi2FreeFMUstate", NO_FMU_STATE)
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
-    c: fmi2Component,
-    _FMUstate: fmi2FMUstate,
-    _size: *mut usize,
-) -> fmi2Status {
-    with_instance(c, "fmi2SerializedFMUstateSize", |inst| {
-        inst.unsupported("fmi2SerializedFMUstateSize", NO_SERIALIZE)
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SerializeFMUstate(
-    c: fmi2Component,
-    _FMUstate: fmi2FMUstate,
-    _serializedState: *mut fmi2Byte,
-    _size: usize,
-) -> fmi2Status {
-    with_instance(c, "fmi2SerializeFMUstate", |inst| {
-        inst.unsupported("fmi2SerializeFMUstate", NO_SERIALIZE)
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
-    c: fmi2Component,
-    _serializedState: *const fmi2Byte,
-    _size: usize,
-    _FMUstate: *mut fmi2FMUstate,
-) -> fmi2Status {
-    with_instance(c, "fmi2DeSerializeFMUstate", |inst| {
-        inst.unsupported("fmi2DeSerializeFMUstate", NO_SERIALIZE)
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
-    c: fmi2Component,
-    _vUnknown_ref: *const fmi2ValueReference,
-    _nUnknown: usize,
-    _vKnown_ref: *const fmi2ValueReference,
-    _nKnown: usize,
-    _dvKnown: *const fmi2Real,
-    _dvUnknown: *mut fmi2Real,
-) -> fmi2Status {
-    with_instance(c, "fmi2GetDirectionalDerivative", |inst| {
-        inst.unsupported("fmi2GetDirectionalDerivative", NO_DERIVATIVES)
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
-) -> fmi2Status {
-    with_instance(c, "fmi2SetRealInputDerivatives", |inst| {
-        inst.unsupported(
-            "fmi2SetRealInputDerivatives",
-            "canInterpolateInputs = false (and the FMU has no Real inputs)",
-        )
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
-    c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *mut fmi2Real,
-) -> fmi2Status {
-    with_instance(c, "fmi2GetRealOutputDerivatives", |inst| {
-        inst.unsupported(
-            "fmi2GetRealOutputDerivatives",
-            "maxOutputDerivativeOrder = 0",
-        )
-    })
+unsupported! {
+    fmi2GetFMUstate(s: *mut fmi2FMUstate) => NO_FMU_STATE;
+    fmi2SetFMUstate(s: fmi2FMUstate) => NO_FMU_STATE;
+    fmi2FreeFMUstate(s: *mut fmi2FMUstate) => NO_FMU_STATE;
+    fmi2SerializedFMUstateSize(s: fmi2FMUstate, n: *mut usize) => NO_SERIALIZE;
+    fmi2SerializeFMUstate(s: fmi2FMUstate, b: *mut fmi2Byte, n: usize) => NO_SERIALIZE;
+    fmi2DeSerializeFMUstate(b: *const fmi2Byte, n: usize, s: *mut fmi2FMUstate) => NO_SERIALIZE;
+    fmi2GetDirectionalDerivative(u: Vrs, nu: usize, k: Vrs, nk: usize, dk: *const fmi2Real, du: *mut fmi2Real) => NO_DERIVATIVES;
+    fmi2SetRealInputDerivatives(v: Vrs, n: usize, o: *const fmi2Integer, x: *const fmi2Real) => "canInterpolateInputs = false (and the FMU has no Real inputs)";
+    fmi2GetRealOutputDerivatives(v: Vrs, n: usize, o: *const fmi2Integer, x: *mut fmi2Real) => "maxOutputDerivativeOrder = 0";
+    fmi2CancelStep() => "canRunAsynchronuously = false: fmi2DoStep never returns fmi2Pending";
 }
 
 // ------------------------------------------------------------------ Co-Simulation
 
+/// A step the simulator cannot complete returns fmi2Discard with fmi2Terminated = true (read
+/// with fmi2GetBooleanStatus) and fmi2LastSuccessfulTime.
 #[no_mangle]
-pub unsafe extern "C" fn fmi2DoStep(
+pub extern "C" fn fmi2DoStep(
     c: fmi2Component,
     currentCommunicationPoint: fmi2Real,
     communicationStepSize: fmi2Real,
     _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
 ) -> fmi2Status {
-    with_instance(c, "fmi2DoStep", |inst| {
+    status(REGISTRY.with_instance(c, Call::DoStep, |inst| {
         inst.do_step(currentCommunicationPoint, communicationStepSize)
-    })
+            .status
+    }))
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
-    with_instance(c, "fmi2CancelStep", |inst| {
-        inst.unsupported(
-            "fmi2CancelStep",
-            "canRunAsynchronuously = false: fmi2DoStep never returns fmi2Pending",
-        )
-    })
+/// fmi2StatusKind: DoStepStatus 0, PendingStatus 1, LastSuccessfulTime 2, Terminated 3.
+const STATUS_KINDS: [&str; 4] = [
+    "fmi2DoStepStatus",
+    "fmi2PendingStatus",
+    "fmi2LastSuccessfulTime",
+    "fmi2Terminated",
+];
+
+/// The fmi2GetXStatus functions: `read(inst, kind)` gives the value of a provided kind (None:
+/// not provided, Discard).
+///
+/// # Safety
+/// `value` is null or valid for writes.
+unsafe fn get_status<T>(
+    c: fmi2Component,
+    name: &'static str,
+    kind: fmi2StatusKind,
+    value: *mut T,
+    read: impl FnOnce(&Instance, usize) -> Option<T>,
+) -> fmi2Status {
+    let call = Call::Named(name);
+    status(REGISTRY.with_instance(c, call, |inst| {
+        let Some(kind) = usize::try_from(kind).ok().filter(|&k| k < STATUS_KINDS.len()) else {
+            return inst.bad_argument(call, &format!("unknown fmi2StatusKind {kind}"));
+        };
+        // SAFETY: null or valid for writes (function contract).
+        let Some(out) = (unsafe { value.as_mut() }) else {
+            return inst.bad_argument(call, "value is null");
+        };
+        if let Err(s) = inst.require_status(call) {
+            return s;
+        }
+        match read(inst, kind) {
+            Some(v) => {
+                *out = v;
+                Status::Ok
+            }
+            None => inst.status_unavailable(call, STATUS_KINDS[kind]),
+        }
+    }))
 }
 
-fn status_kind(
-    inst: &mut Instance,
-    function: &str,
-    s: fmi2StatusKind,
-) -> Result<StatusKind, Status> {
-    StatusKind::from_raw(s)
-        .ok_or_else(|| inst.bad_argument(function, &format!("unknown fmi2StatusKind {s}")))
-}
-
+/// # Safety
+/// `value` is null or valid for writes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Status,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetStatus", |inst| {
-        let kind = match status_kind(inst, "fmi2GetStatus", s) {
-            Ok(k) => k,
-            Err(st) => return st,
-        };
-        let Some(out) = value.as_mut() else {
-            return inst.bad_argument("fmi2GetStatus", "value is null");
-        };
-        let (status, v) = inst.get_status(kind);
-        if status == Status::Ok {
-            *out = v as fmi2Status;
-        }
-        status
-    })
+    // SAFETY: forwarded contract.
+    unsafe {
+        get_status(c, "fmi2GetStatus", s, value, |inst, k| {
+            (k == 0).then(|| status(inst.last_do_step_status()))
+        })
+    }
 }
 
+/// # Safety
+/// `value` is null or valid for writes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Real,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetRealStatus", |inst| {
-        let kind = match status_kind(inst, "fmi2GetRealStatus", s) {
-            Ok(k) => k,
-            Err(st) => return st,
-        };
-        let Some(out) = value.as_mut() else {
-            return inst.bad_argument("fmi2GetRealStatus", "value is null");
-        };
-        let (status, v) = inst.get_real_status(kind);
-        if status == Status::Ok {
-            *out = v;
-        }
-        status
-    })
+    // SAFETY: forwarded contract.
+    unsafe {
+        get_status(c, "fmi2GetRealStatus", s, value, |inst, k| {
+            (k == 2).then(|| inst.last_successful_time())
+        })
+    }
 }
 
+/// # Safety
+/// `value` is null or valid for writes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Integer,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetIntegerStatus", |inst| {
-        let kind = match status_kind(inst, "fmi2GetIntegerStatus", s) {
-            Ok(k) => k,
-            Err(st) => return st,
-        };
-        let Some(out) = value.as_mut() else {
-            return inst.bad_argument("fmi2GetIntegerStatus", "value is null");
-        };
-        let (status, v) = inst.get_integer_status(kind);
-        if status == Status::Ok {
-            *out = v;
-        }
-        status
-    })
+    // SAFETY: forwarded contract.
+    unsafe { get_status(c, "fmi2GetIntegerStatus", s, value, |_, _| None) }
 }
 
+/// # Safety
+/// `value` is null or valid for writes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetBooleanStatus", |inst| {
-        let kind = match status_kind(inst, "fmi2GetBooleanStatus", s) {
-            Ok(k) => k,
-            Err(st) => return st,
-        };
-        let Some(out) = value.as_mut() else {
-            return inst.bad_argument("fmi2GetBooleanStatus", "value is null");
-        };
-        let (status, v) = inst.get_boolean_status(kind);
-        if status == Status::Ok {
-            *out = if v { fmi2True } else { fmi2False };
-        }
-        status
-    })
+    // SAFETY: forwarded contract.
+    unsafe {
+        get_status(c, "fmi2GetBooleanStatus", s, value, |inst, k| {
+            (k == 3).then_some(if inst.terminated() { fmi2True } else { fmi2False })
+        })
+    }
 }
 
+/// # Safety
+/// `value` is null or valid for writes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(
     c: fmi2Component,
     s: fmi2StatusKind,
     value: *mut fmi2String,
 ) -> fmi2Status {
-    with_instance(c, "fmi2GetStringStatus", |inst| {
-        let kind = match status_kind(inst, "fmi2GetStringStatus", s) {
-            Ok(k) => k,
-            Err(st) => return st,
-        };
-        if value.is_null() {
-            return inst.bad_argument("fmi2GetStringStatus", "value is null");
-        }
-        inst.get_string_status(kind)
-    })
+    // SAFETY: forwarded contract.
+    unsafe { get_status(c, "fmi2GetStringStatus", s, value, |_, _| None) }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    const ERROR: fmi2Status = Status::Error as fmi2Status;
+
     #[test]
-    fn null_component_is_an_error_not_a_crash() {
-        unsafe {
-            assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 0.1, fmi2True), ERROR);
-            assert_eq!(fmi2Terminate(std::ptr::null_mut()), ERROR);
-            fmi2FreeInstance(std::ptr::null_mut());
-        }
-        assert_eq!(OK, 0);
+    fn null_and_unknown_components_are_errors_not_crashes() {
+        assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 0.1, fmi2True), ERROR);
+        assert_eq!(fmi2Terminate(std::ptr::null_mut()), ERROR);
+        fmi2FreeInstance(std::ptr::null_mut());
+        let bogus = std::ptr::without_provenance_mut(0xdead_beef);
+        assert_eq!(fmi2Terminate(bogus), ERROR);
+        fmi2FreeInstance(bogus);
     }
 
     #[test]
     fn version_strings() {
-        let v = unsafe { CStr::from_ptr(fmi2GetVersion()) };
+        // SAFETY: static NUL-terminated strings.
+        let v = unsafe { std::ffi::CStr::from_ptr(fmi2GetVersion()) };
         assert_eq!(v.to_str(), Ok("2.0"));
-        let p = unsafe { CStr::from_ptr(fmi2GetTypesPlatform()) };
+        // SAFETY: as above.
+        let p = unsafe { std::ffi::CStr::from_ptr(fmi2GetTypesPlatform()) };
         assert_eq!(p.to_str(), Ok("default"));
+    }
+
+    #[test]
+    fn resource_uris() {
+        assert_eq!(
+            resource_path("file:///tmp/a%20b/resources"),
+            Ok(PathBuf::from("/tmp/a b/resources"))
+        );
+        assert_eq!(resource_path("file:/tmp/x"), Ok(PathBuf::from("/tmp/x")));
+        assert_eq!(
+            resource_path("file://localhost/tmp/x"),
+            Ok(PathBuf::from("/tmp/x"))
+        );
+        assert!(resource_path("http://x/y").is_err());
+        assert!(resource_path("file:///tmp/%zz").is_err());
+        assert!(resource_path("file://relative").is_err());
     }
 }

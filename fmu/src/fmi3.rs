@@ -1,27 +1,26 @@
-//! The FMI 3.0 C ABI (fmi3FunctionTypes.h / fmi3PlatformTypes.h), Co-Simulation without event
-//! mode, over the same [`Instance`] state machine and variable table as FMI 2.0
+//! The FMI 3.0 shell: C ABI (fmi3FunctionTypes.h / fmi3PlatformTypes.h), Co-Simulation without
+//! event mode, over the version-neutral [`Instance`] and the same variable table as FMI 2.0
 //! (`modelDescription.xml` from [`crate::model_description::model_description_xml_fmi3`]).
 //!
 //! Mapping: Float64 = the Real variables, Int32 = Integer, Int64 = Enumeration, Boolean, String;
-//! value reference [`FMI3_TIME_VR`] is the independent variable `time`. A simulator timeout ends
-//! `fmi3DoStep` with `terminateSimulation = true` and `lastSuccessfulTime` (status fmi3OK, the
-//! reason logged at Discard level), so importers stop cleanly. Every other function of the
-//! standard is exported; those of undeclared capabilities return fmi3Error with a logged reason.
-#![allow(
-    non_camel_case_types,
-    non_snake_case,
-    clippy::missing_safety_doc,
-    clippy::too_many_arguments
-)]
+//! value reference [`FMI3_TIME_VR`] is the independent variable `time`. A step the simulator
+//! cannot complete (timeout, simulator reset) returns fmi3Discard with
+//! `terminateSimulation = true` and `lastSuccessfulTime` = the end of the last completed tick.
+//! Every other function of the standard is exported; those of undeclared capabilities return
+//! fmi3Error with a logged reason. Handles are looked up in the registry of live instances,
+//! never dereferenced.
+#![allow(non_camel_case_types, non_snake_case, clippy::too_many_arguments)]
 
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::ffi::{c_char, c_int, c_void};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
-use crate::c_abi::{guarded, slice, slice_mut};
-use crate::instance::{Instance, LogSink, State, Status};
+use crate::c_abi::{
+    boolean, c_str_array, int32, int64, real, slice, slice_mut, str_arg, str_array, string_ptr,
+    to_cstring, Registry,
+};
+use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::{instantiation_token, FMI3_TIME_VR};
-use crate::variables::{self, Kind};
 
 pub type fmi3Instance = *mut c_void;
 pub type fmi3InstanceEnvironment = *mut c_void;
@@ -67,25 +66,81 @@ pub type fmi3ClockUpdateCallback = Option<unsafe extern "C" fn(fmi3InstanceEnvir
 pub type fmi3LockPreemptionCallback = Option<unsafe extern "C" fn()>;
 pub type fmi3UnlockPreemptionCallback = Option<unsafe extern "C" fn()>;
 
-#[cfg(test)]
-const OK: fmi3Status = 0;
-const ERROR: fmi3Status = 3;
-const MAGIC: u64 = 0x5741_4c4b_464d_5533; // "WALKFMU3"
+/// The live FMI 3 instances.
+static REGISTRY: Registry = Registry::new();
 
-struct Component {
-    magic: u64,
-    instance: Instance,
+/// Number of live FMI 3 instances (tests: FreeInstance releases them).
+pub fn live_instances() -> usize {
+    REGISTRY.len()
 }
 
-/// FMI 2 names in the shared state machine's messages, as FMI 3 calls them.
-fn fmi3_names(message: &str) -> String {
-    message
-        .replace("fmi2GetReal", "fmi3GetFloat64")
-        .replace("fmi2SetReal", "fmi3SetFloat64")
-        .replace("fmi2GetInteger", "fmi3GetInt32/Int64")
-        .replace("fmi2SetInteger", "fmi3SetInt32/Int64")
-        .replace("fmi2SetupExperiment", "fmi3EnterInitializationMode")
-        .replace("fmi2", "fmi3")
+fn function(call: Call) -> &'static str {
+    match call {
+        Call::Instantiate => "fmi3InstantiateCoSimulation",
+        Call::SetDebugLogging => "fmi3SetDebugLogging",
+        Call::SetupExperiment | Call::EnterInitializationMode => "fmi3EnterInitializationMode",
+        Call::ExitInitializationMode => "fmi3ExitInitializationMode",
+        Call::DoStep => "fmi3DoStep",
+        Call::Terminate => "fmi3Terminate",
+        Call::Reset => "fmi3Reset",
+        Call::Get(Access::Float64) => "fmi3GetFloat64",
+        Call::Get(Access::Int32 | Access::IntegerOrEnumeration) => "fmi3GetInt32",
+        Call::Get(Access::Enumeration) => "fmi3GetInt64",
+        Call::Get(Access::Boolean) => "fmi3GetBoolean",
+        Call::Get(Access::String) => "fmi3GetString",
+        Call::Set(Access::Float64) => "fmi3SetFloat64",
+        Call::Set(Access::Int32 | Access::IntegerOrEnumeration) => "fmi3SetInt32",
+        Call::Set(Access::Enumeration) => "fmi3SetInt64",
+        Call::Set(Access::Boolean) => "fmi3SetBoolean",
+        Call::Set(Access::String) => "fmi3SetString",
+        Call::Named(name) => name,
+    }
+}
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::Ok => "fmi3OK",
+        Status::Warning => "fmi3Warning",
+        Status::Discard => "fmi3Discard",
+        Status::Error => "fmi3Error",
+        Status::Fatal => "fmi3Fatal",
+    }
+}
+
+fn type_name(a: Access) -> &'static str {
+    match a {
+        Access::Float64 => "Float64",
+        Access::Int32 | Access::IntegerOrEnumeration => "Int32",
+        Access::Enumeration => "Int64 (Enumeration)",
+        Access::Boolean => "Boolean",
+        Access::String => "String",
+    }
+}
+
+fn variable_type_name(t: VariableType) -> &'static str {
+    match t {
+        VariableType::Real => "Float64",
+        VariableType::Integer => "Int32",
+        VariableType::Enumeration => "Enumeration (Int64)",
+        VariableType::Boolean => "Boolean",
+        VariableType::String => "String",
+    }
+}
+
+/// FMI 3.0 names.
+pub static FMI3: Dialect = Dialect {
+    standard: "FMI 3.0",
+    function,
+    status: status_name,
+    token: "instantiationToken",
+    terminated: "terminateSimulation = true and lastSuccessfulTime",
+    type_name,
+    variable_type_name,
+    time_vr: Some(FMI3_TIME_VR),
+};
+
+fn status(s: Status) -> fmi3Status {
+    s as fmi3Status
 }
 
 struct CLogger {
@@ -99,34 +154,21 @@ unsafe impl Send for CLogger {}
 
 impl CLogger {
     fn call(&self, status: Status, category: &str, message: &str) {
-        let c = CString::new(category.replace('\0', "?")).unwrap_or_default();
-        let m = CString::new(fmi3_names(message).replace('\0', "?")).unwrap_or_default();
-        // SAFETY: importer callback with NUL-terminated strings valid for the call.
+        let c = to_cstring(category);
+        let m = to_cstring(message);
+        // SAFETY: the importer's fmi3LogMessageCallback with the environment it passed at
+        // instantiation and NUL-terminated strings that live for the call.
         unsafe { (self.log)(self.env, status as fmi3Status, c.as_ptr(), m.as_ptr()) }
     }
 }
 
-unsafe fn str_arg<'a>(s: fmi3String) -> Option<&'a str> {
-    if s.is_null() {
-        None
-    } else {
-        CStr::from_ptr(s).to_str().ok()
-    }
-}
-
-unsafe fn component<'a>(c: fmi3Instance) -> Option<&'a mut Component> {
-    let comp = (c as *mut Component).as_mut()?;
-    (comp.magic == MAGIC).then_some(comp)
-}
-
-unsafe fn with_instance(
-    c: fmi3Instance,
-    function: &str,
-    body: impl FnOnce(&mut Instance) -> Status,
-) -> fmi3Status {
-    match component(c) {
-        Some(comp) => guarded(&mut comp.instance, function, body) as fmi3Status,
-        None => ERROR,
+fn log_sink(callback: fmi3LogMessageCallback, env: fmi3InstanceEnvironment) -> LogSink {
+    match callback {
+        Some(log) => {
+            let sink = CLogger { log, env };
+            Box::new(move |s: Status, c: &str, m: &str| sink.call(s, c, m))
+        }
+        None => Box::new(|_: Status, _: &str, _: &str| {}),
     }
 }
 
@@ -135,6 +177,8 @@ pub extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
+/// # Safety
+/// `categories` is null or points to `nCategories` NUL-terminated strings (or nulls).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetDebugLogging(
     instance: fmi3Instance,
@@ -142,29 +186,23 @@ pub unsafe extern "C" fn fmi3SetDebugLogging(
     nCategories: usize,
     categories: *const fmi3String,
 ) -> fmi3Status {
-    with_instance(instance, "fmi3SetDebugLogging", |inst| {
-        let Some(raw) = slice(categories, nCategories) else {
-            return inst.bad_argument(
-                "fmi3SetDebugLogging",
-                "categories is null with nCategories > 0",
-            );
-        };
-        let mut names = Vec::with_capacity(raw.len());
-        for &p in raw {
-            match str_arg(p) {
-                Some(s) => names.push(s),
-                None => {
-                    return inst
-                        .bad_argument("fmi3SetDebugLogging", "a category is null or not UTF-8")
-                }
-            }
+    const CALL: Call = Call::SetDebugLogging;
+    status(REGISTRY.with_instance(instance, CALL, |inst| {
+        // SAFETY: the importer's array of nCategories strings (function contract).
+        match unsafe { str_array(categories, nCategories) } {
+            Ok(names) => inst.set_debug_logging(loggingOn != 0, &names),
+            Err(e) => inst.bad_argument(CALL, &format!("categories: {e}")),
         }
-        inst.set_debug_logging(loggingOn != 0, &names)
-    })
+    }))
 }
 
 /// Creates an FMI 3 Co-Simulation instance with a given backend factory (the exported
-/// `fmi3InstantiateCoSimulation` uses the walking-controller backend).
+/// `fmi3InstantiateCoSimulation` uses the walking-controller backend). Null on failure, after
+/// logging the reason.
+///
+/// # Safety
+/// Strings null or NUL-terminated; `logMessage` null or a valid callback taking
+/// `instanceEnvironment`.
 pub unsafe fn instantiate_co_simulation_with(
     factory: crate::backend::BackendFactory,
     instanceName: fmi3String,
@@ -176,25 +214,33 @@ pub unsafe fn instantiate_co_simulation_with(
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
     catch_unwind(AssertUnwindSafe(|| {
-        let mut log: LogSink = match logMessage {
-            Some(l) => {
-                let sink = CLogger { log: l, env: instanceEnvironment };
-                Box::new(move |s: Status, c: &str, m: &str| sink.call(s, c, m))
-            }
-            None => Box::new(|_: Status, _: &str, _: &str| {}),
+        let mut log = log_sink(logMessage, instanceEnvironment);
+        let mut fail = |msg: &str| {
+            log(Status::Error, "logStatusError", msg);
+            std::ptr::null_mut()
         };
-        let name = str_arg(instanceName).unwrap_or("");
+        // SAFETY: null or NUL-terminated (caller's contract), for the three strings.
+        let (name, token, resources) = unsafe {
+            (
+                str_arg(instanceName),
+                str_arg(instantiationToken),
+                str_arg(resourcePath),
+            )
+        };
         if eventModeUsed != 0 {
-            log(Status::Error, "logStatusError", "fmi3InstantiateCoSimulation: eventModeUsed requested; this FMU has hasEventMode = false");
-            return std::ptr::null_mut();
+            return fail("fmi3InstantiateCoSimulation: eventModeUsed requested; this FMU has hasEventMode = false");
         }
-        let Some(token) = str_arg(instantiationToken) else {
-            log(Status::Error, "logStatusError", "fmi3InstantiateCoSimulation: instantiationToken is null or not UTF-8");
-            return std::ptr::null_mut();
+        let Some(token) = token else {
+            return fail("fmi3InstantiateCoSimulation: instantiationToken is null or not UTF-8");
         };
-        let resources = str_arg(resourcePath).filter(|p| !p.is_empty()).map(PathBuf::from);
-        match Instance::create(name, token, instantiation_token(), resources, loggingOn != 0, log, factory) {
-            Ok(instance) => Box::into_raw(Box::new(Component { magic: MAGIC, instance })) as fmi3Instance,
+        if !resourcePath.is_null() && resources.is_none() {
+            return fail("fmi3InstantiateCoSimulation: resourcePath is not UTF-8");
+        }
+        let resources = resources.filter(|p| !p.is_empty()).map(PathBuf::from);
+        let log = log_sink(logMessage, instanceEnvironment);
+        let name = name.unwrap_or("");
+        match Instance::new(&FMI3, name, token, instantiation_token(), resources, loggingOn != 0, log, factory) {
+            Ok(instance) => REGISTRY.insert(instance),
             Err((mut log, msg)) => {
                 log(Status::Error, "logStatusError", &msg);
                 std::ptr::null_mut()
@@ -204,6 +250,8 @@ pub unsafe fn instantiate_co_simulation_with(
     .unwrap_or(std::ptr::null_mut())
 }
 
+/// # Safety
+/// As [`instantiate_co_simulation_with`]; the intermediate-variable array is not read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     instanceName: fmi3String,
@@ -219,35 +267,40 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     logMessage: fmi3LogMessageCallback,
     _intermediateUpdate: fmi3IntermediateUpdateCallback,
 ) -> fmi3Instance {
-    instantiate_co_simulation_with(
-        std::sync::Arc::new(crate::default_backend),
-        instanceName,
-        instantiationToken,
-        resourcePath,
-        loggingOn,
-        eventModeUsed,
-        instanceEnvironment,
-        logMessage,
-    )
+    // SAFETY: forwarded contract.
+    unsafe {
+        instantiate_co_simulation_with(
+            std::sync::Arc::new(crate::default_backend),
+            instanceName,
+            instantiationToken,
+            resourcePath,
+            loggingOn,
+            eventModeUsed,
+            instanceEnvironment,
+            logMessage,
+        )
+    }
 }
 
-fn refuse_instantiation(
+/// # Safety
+/// `log` is null or a valid callback taking `env`.
+unsafe fn refuse_instantiation(
     env: fmi3InstanceEnvironment,
     log: fmi3LogMessageCallback,
     what: &str,
 ) -> fmi3Instance {
-    if let Some(l) = log {
-        let _ = catch_unwind(AssertUnwindSafe(|| {
-            CLogger { log: l, env }.call(
-                Status::Error,
-                "logStatusError",
-                &format!("{what}: this FMU supports Co-Simulation only"),
-            )
-        }));
-    }
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        log_sink(log, env)(
+            Status::Error,
+            "logStatusError",
+            &format!("{what}: this FMU supports Co-Simulation only"),
+        )
+    }));
     std::ptr::null_mut()
 }
 
+/// # Safety
+/// `logMessage` null or a valid callback taking `instanceEnvironment`; nothing else is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     _instanceName: fmi3String,
@@ -258,13 +311,18 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     instanceEnvironment: fmi3InstanceEnvironment,
     logMessage: fmi3LogMessageCallback,
 ) -> fmi3Instance {
-    refuse_instantiation(
-        instanceEnvironment,
-        logMessage,
-        "fmi3InstantiateModelExchange",
-    )
+    // SAFETY: forwarded contract.
+    unsafe {
+        refuse_instantiation(
+            instanceEnvironment,
+            logMessage,
+            "fmi3InstantiateModelExchange",
+        )
+    }
 }
 
+/// # Safety
+/// `logMessage` null or a valid callback taking `instanceEnvironment`; nothing else is read.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _instanceName: fmi3String,
@@ -278,26 +336,25 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _lockPreemption: fmi3LockPreemptionCallback,
     _unlockPreemption: fmi3UnlockPreemptionCallback,
 ) -> fmi3Instance {
-    refuse_instantiation(
-        instanceEnvironment,
-        logMessage,
-        "fmi3InstantiateScheduledExecution",
-    )
+    // SAFETY: forwarded contract.
+    unsafe {
+        refuse_instantiation(
+            instanceEnvironment,
+            logMessage,
+            "fmi3InstantiateScheduledExecution",
+        )
+    }
+}
+
+/// Stops the backend (its LCM threads are joined) before returning. A freed or unknown handle
+/// is ignored (never dereferenced).
+#[no_mangle]
+pub extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
+    REGISTRY.free(instance);
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    let Some(comp) = component(instance) else {
-        return;
-    };
-    let _ = catch_unwind(AssertUnwindSafe(|| comp.instance.free()));
-    comp.magic = 0;
-    let boxed = Box::from_raw(instance as *mut Component);
-    let _ = catch_unwind(AssertUnwindSafe(move || drop(boxed)));
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3EnterInitializationMode(
+pub extern "C" fn fmi3EnterInitializationMode(
     instance: fmi3Instance,
     _toleranceDefined: fmi3Boolean,
     _tolerance: f64,
@@ -305,350 +362,129 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     stopTimeDefined: fmi3Boolean,
     stopTime: f64,
 ) -> fmi3Status {
-    with_instance(instance, "fmi3EnterInitializationMode", |inst| {
-        let s = inst.setup_experiment(startTime, (stopTimeDefined != 0).then_some(stopTime));
+    const CALL: Call = Call::EnterInitializationMode;
+    status(REGISTRY.with_instance(instance, CALL, |inst| {
+        let s = inst.setup_experiment(CALL, startTime, (stopTimeDefined != 0).then_some(stopTime));
         if s != Status::Ok {
             return s;
         }
         inst.enter_initialization_mode()
-    })
+    }))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
-    with_instance(instance, "fmi3ExitInitializationMode", |inst| {
+pub extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
+    status(REGISTRY.with_instance(instance, Call::ExitInitializationMode, |inst| {
         inst.exit_initialization_mode()
-    })
+    }))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
-    with_instance(instance, "fmi3Terminate", |inst| inst.terminate())
+pub extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
+    status(REGISTRY.with_instance(instance, Call::Terminate, |inst| inst.terminate()))
 }
 
 #[no_mangle]
-pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
-    with_instance(instance, "fmi3Reset", |inst| inst.reset())
+pub extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
+    status(REGISTRY.with_instance(instance, Call::Reset, |inst| inst.reset()))
 }
 
-/// Checks that every value reference is a variable of the FMI 3 type `want`.
-fn check_fmi3_type(
-    inst: &mut Instance,
-    function: &str,
-    vrs: &[u32],
-    want: &str,
-) -> Result<(), Status> {
-    for &vr in vrs {
-        let ty = match variables::variable(vr).map(|v| v.kind) {
-            Some(Kind::RealParameter { .. } | Kind::RealOutput(_)) => "Float64",
-            Some(
-                Kind::IntegerParameter { .. } | Kind::IntegerOutput(_) | Kind::IntegerConstant(_),
-            ) => "Int32",
-            Some(Kind::EnumParameter { .. } | Kind::EnumOutput { .. }) => "Int64",
-            Some(
-                Kind::BooleanParameter { .. } | Kind::BooleanInput { .. } | Kind::BooleanOutput(_),
-            ) => "Boolean",
-            Some(Kind::StringParameter { .. }) => "String",
-            None if vr == FMI3_TIME_VR => "Float64",
-            None => {
-                return Err(inst.bad_argument(function, &format!("unknown value reference {vr}")))
-            }
-        };
-        if ty != want {
-            return Err(inst.bad_argument(
-                function,
-                &format!("value reference {vr} is a {ty} variable, not {want}"),
-            ));
-        }
-    }
-    Ok(())
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut f64,
-    nValues: usize,
-) -> fmi3Status {
-    with_instance(instance, "fmi3GetFloat64", |inst| {
-        let (Some(vrs), Some(out)) = (
-            slice(valueReferences, nValueReferences),
-            slice_mut(values, nValues),
-        ) else {
-            return inst.bad_argument("fmi3GetFloat64", "null array with a non-zero length");
-        };
-        if nValues != nValueReferences {
-            return inst.bad_argument(
-                "fmi3GetFloat64",
-                "nValues != nValueReferences (all variables are scalars)",
-            );
-        }
-        if let Err(s) = check_fmi3_type(inst, "fmi3GetFloat64", vrs, "Float64") {
-            return s;
-        }
-        for (vr, o) in vrs.iter().zip(out.iter_mut()) {
-            if *vr == FMI3_TIME_VR {
-                if matches!(inst.state(), State::Instantiated) {
-                    return inst.bad_argument(
-                        "fmi3GetFloat64",
-                        "`time` is not available before initialisation",
-                    );
-                }
-                *o = inst.time();
-            } else {
-                let mut x = [0.0];
-                let s = inst.get_real(&[*vr], &mut x);
-                if s != Status::Ok {
-                    return s;
-                }
-                *o = x[0];
-            }
-        }
-        Status::Ok
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetFloat64(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const f64,
-    nValues: usize,
-) -> fmi3Status {
-    with_instance(instance, "fmi3SetFloat64", |inst| {
-        let (Some(vrs), Some(vals)) = (
-            slice(valueReferences, nValueReferences),
-            slice(values, nValues),
-        ) else {
-            return inst.bad_argument("fmi3SetFloat64", "null array with a non-zero length");
-        };
-        if nValues != nValueReferences {
-            return inst.bad_argument(
-                "fmi3SetFloat64",
-                "nValues != nValueReferences (all variables are scalars)",
-            );
-        }
-        if vrs.contains(&FMI3_TIME_VR) {
-            return inst.bad_argument(
-                "fmi3SetFloat64",
-                "`time` is the independent variable: it cannot be set",
-            );
-        }
-        if let Err(s) = check_fmi3_type(inst, "fmi3SetFloat64", vrs, "Float64") {
-            return s;
-        }
-        inst.set_real(vrs, vals)
-    })
-}
-
-macro_rules! int_access {
-    ($get:ident, $set:ident, $ty:ty, $name:literal) => {
+/// fmi3GetX / fmi3SetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
+/// C type conversions differ. Every variable is a scalar: nValues must equal nValueReferences.
+macro_rules! get_set {
+    ($get:ident, $set:ident, $c:ty, $access:expr, $to_c:expr, $from_c:expr) => {
+        /// # Safety
+        /// `valueReferences` and `values` are null or point to their stated lengths.
         #[no_mangle]
         pub unsafe extern "C" fn $get(
             instance: fmi3Instance,
             valueReferences: *const fmi3ValueReference,
             nValueReferences: usize,
-            values: *mut $ty,
+            values: *mut $c,
             nValues: usize,
         ) -> fmi3Status {
-            with_instance(instance, stringify!($get), |inst| {
-                let (Some(vrs), Some(out)) = (
-                    slice(valueReferences, nValueReferences),
-                    slice_mut(values, nValues),
-                ) else {
-                    return inst
-                        .bad_argument(stringify!($get), "null array with a non-zero length");
+            const CALL: Call = Call::Get($access);
+            status(REGISTRY.with_instance(instance, CALL, |inst| {
+                // SAFETY: the importer's arrays of the given lengths (function contract);
+                // `values` is only written.
+                let (vrs, out) = unsafe {
+                    (
+                        slice(valueReferences, nValueReferences),
+                        slice_mut(values, nValues),
+                    )
+                };
+                let (Some(vrs), Some(out)) = (vrs, out) else {
+                    return inst.bad_argument(CALL, "null array with a non-zero length");
                 };
                 if nValues != nValueReferences {
                     return inst.bad_argument(
-                        stringify!($get),
-                        "nValues != nValueReferences (all variables are scalars)",
+                        CALL,
+                        &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
                     );
                 }
-                if let Err(s) = check_fmi3_type(inst, stringify!($get), vrs, $name) {
-                    return s;
-                }
-                let mut tmp = vec![0i32; vrs.len()];
-                let s = inst.get_integer(vrs, &mut tmp);
-                if s == Status::Ok {
-                    for (o, t) in out.iter_mut().zip(tmp) {
-                        *o = <$ty>::from(t);
-                    }
-                }
-                s
-            })
+                inst.get($access, vrs, |i, x| out[i] = $to_c(x))
+            }))
         }
 
+        /// # Safety
+        /// `valueReferences` and `values` are null or point to their stated lengths (strings:
+        /// NUL-terminated).
         #[no_mangle]
         pub unsafe extern "C" fn $set(
             instance: fmi3Instance,
             valueReferences: *const fmi3ValueReference,
             nValueReferences: usize,
-            values: *const $ty,
+            values: *const $c,
             nValues: usize,
         ) -> fmi3Status {
-            with_instance(instance, stringify!($set), |inst| {
-                let (Some(vrs), Some(vals)) = (
-                    slice(valueReferences, nValueReferences),
-                    slice(values, nValues),
-                ) else {
-                    return inst
-                        .bad_argument(stringify!($set), "null array with a non-zero length");
+            const CALL: Call = Call::Set($access);
+            status(REGISTRY.with_instance(instance, CALL, |inst| {
+                // SAFETY: the importer's arrays of the given lengths (function contract).
+                let (vrs, raw) = unsafe {
+                    (
+                        slice(valueReferences, nValueReferences),
+                        slice(values, nValues),
+                    )
+                };
+                let (Some(vrs), Some(raw)) = (vrs, raw) else {
+                    return inst.bad_argument(CALL, "null array with a non-zero length");
                 };
                 if nValues != nValueReferences {
                     return inst.bad_argument(
-                        stringify!($set),
-                        "nValues != nValueReferences (all variables are scalars)",
+                        CALL,
+                        &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
                     );
                 }
-                if let Err(s) = check_fmi3_type(inst, stringify!($set), vrs, $name) {
-                    return s;
+                match $from_c(raw) {
+                    Ok(values) => inst.set($access, vrs, &values),
+                    Err(e) => inst.bad_argument(CALL, &e),
                 }
-                let mut narrowed = Vec::with_capacity(vals.len());
-                for &v in vals {
-                    match i32::try_from(v) {
-                        Ok(x) => narrowed.push(x),
-                        Err(_) => {
-                            return inst
-                                .bad_argument(stringify!($set), &format!("value {v} out of range"))
-                        }
-                    }
-                }
-                inst.set_integer(vrs, &narrowed)
-            })
+            }))
         }
     };
 }
 
-int_access!(fmi3GetInt32, fmi3SetInt32, i32, "Int32");
-int_access!(fmi3GetInt64, fmi3SetInt64, i64, "Int64");
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetBoolean(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3Boolean,
-    nValues: usize,
-) -> fmi3Status {
-    with_instance(instance, "fmi3GetBoolean", |inst| {
-        let (Some(vrs), Some(out)) = (
-            slice(valueReferences, nValueReferences),
-            slice_mut(values, nValues),
-        ) else {
-            return inst.bad_argument("fmi3GetBoolean", "null array with a non-zero length");
-        };
-        if nValues != nValueReferences {
-            return inst.bad_argument("fmi3GetBoolean", "nValues != nValueReferences");
-        }
-        if let Err(s) = check_fmi3_type(inst, "fmi3GetBoolean", vrs, "Boolean") {
-            return s;
-        }
-        let mut tmp = vec![false; vrs.len()];
-        let s = inst.get_boolean(vrs, &mut tmp);
-        if s == Status::Ok {
-            for (o, t) in out.iter_mut().zip(tmp) {
-                *o = u8::from(t);
-            }
-        }
-        s
-    })
+/// The values of a non-string Set.
+fn plain<T: Copy>(raw: &[T], f: impl Fn(T) -> Scalar<'static>) -> Result<Vec<Scalar<'static>>, String> {
+    Ok(raw.iter().map(|&x| f(x)).collect())
 }
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetBoolean(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3Boolean,
-    nValues: usize,
-) -> fmi3Status {
-    with_instance(instance, "fmi3SetBoolean", |inst| {
-        let (Some(vrs), Some(vals)) = (
-            slice(valueReferences, nValueReferences),
-            slice(values, nValues),
-        ) else {
-            return inst.bad_argument("fmi3SetBoolean", "null array with a non-zero length");
-        };
-        if nValues != nValueReferences {
-            return inst.bad_argument("fmi3SetBoolean", "nValues != nValueReferences");
-        }
-        if let Err(s) = check_fmi3_type(inst, "fmi3SetBoolean", vrs, "Boolean") {
-            return s;
-        }
-        let b: Vec<bool> = vals.iter().map(|&v| v != 0).collect();
-        inst.set_boolean(vrs, &b)
-    })
-}
+get_set!(fmi3GetFloat64, fmi3SetFloat64, fmi3Float64, Access::Float64, real, |raw: &[f64]| plain(raw, Scalar::Real));
+get_set!(fmi3GetInt32, fmi3SetInt32, fmi3Int32, Access::Int32, int32, |raw: &[i32]| plain(raw, |x| Scalar::Integer(i64::from(x))));
+get_set!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, Access::Enumeration, int64, |raw: &[i64]| plain(raw, Scalar::Integer));
+get_set!(fmi3GetBoolean, fmi3SetBoolean, fmi3Boolean, Access::Boolean, |x| u8::from(boolean(x)), |raw: &[u8]| plain(raw, |x| Scalar::Boolean(x != 0)));
+get_set!(fmi3GetString, fmi3SetString, fmi3String, Access::String, string_ptr, |raw: &[fmi3String]| {
+    // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi3SetString).
+    let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
+    strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
+});
 
-#[no_mangle]
-pub unsafe extern "C" fn fmi3GetString(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *mut fmi3String,
-    nValues: usize,
-) -> fmi3Status {
-    with_instance(instance, "fmi3GetString", |inst| {
-        let (Some(vrs), Some(out)) = (
-            slice(valueReferences, nValueReferences),
-            slice_mut(values, nValues),
-        ) else {
-            return inst.bad_argument("fmi3GetString", "null array with a non-zero length");
-        };
-        if nValues != nValueReferences {
-            return inst.bad_argument("fmi3GetString", "nValues != nValueReferences");
-        }
-        if let Err(s) = check_fmi3_type(inst, "fmi3GetString", vrs, "String") {
-            return s;
-        }
-        match inst.get_string(vrs) {
-            Ok(strings) => {
-                for (o, s) in out.iter_mut().zip(strings) {
-                    *o = s.as_ptr();
-                }
-                Status::Ok
-            }
-            Err(s) => s,
-        }
-    })
-}
-
-#[no_mangle]
-pub unsafe extern "C" fn fmi3SetString(
-    instance: fmi3Instance,
-    valueReferences: *const fmi3ValueReference,
-    nValueReferences: usize,
-    values: *const fmi3String,
-    nValues: usize,
-) -> fmi3Status {
-    with_instance(instance, "fmi3SetString", |inst| {
-        let (Some(vrs), Some(raw)) = (
-            slice(valueReferences, nValueReferences),
-            slice(values, nValues),
-        ) else {
-            return inst.bad_argument("fmi3SetString", "null array with a non-zero length");
-        };
-        if nValues != nValueReferences {
-            return inst.bad_argument("fmi3SetString", "nValues != nValueReferences");
-        }
-        if let Err(s) = check_fmi3_type(inst, "fmi3SetString", vrs, "String") {
-            return s;
-        }
-        let mut strings = Vec::with_capacity(raw.len());
-        for (i, &p) in raw.iter().enumerate() {
-            if p.is_null() {
-                return inst.bad_argument("fmi3SetString", &format!("values[{i}] is null"));
-            }
-            strings.push(CStr::from_ptr(p));
-        }
-        inst.set_string(vrs, &strings)
-    })
-}
-
+/// A step the simulator cannot complete returns fmi3Discard with `terminateSimulation = true`
+/// and `lastSuccessfulTime` = the end of the last completed tick; the importer then calls
+/// fmi3Terminate.
+///
+/// # Safety
+/// The four output pointers are null or valid for writes.
 #[no_mangle]
 pub unsafe extern "C" fn fmi3DoStep(
     instance: fmi3Instance,
@@ -660,43 +496,40 @@ pub unsafe extern "C" fn fmi3DoStep(
     earlyReturn: *mut fmi3Boolean,
     lastSuccessfulTime: *mut f64,
 ) -> fmi3Status {
-    with_instance(instance, "fmi3DoStep", |inst| {
-        if eventHandlingNeeded.is_null()
-            || terminateSimulation.is_null()
-            || earlyReturn.is_null()
-            || lastSuccessfulTime.is_null()
-        {
-            return inst.bad_argument("fmi3DoStep", "an output argument is null");
-        }
-        let status = inst.do_step(currentCommunicationPoint, communicationStepSize);
-        *eventHandlingNeeded = 0;
-        *earlyReturn = 0;
-        match status {
-            // Simulator timeout: the step could not be completed; ask the importer to stop.
-            Status::Discard => {
-                let (_, t) = inst.get_real_status(crate::instance::StatusKind::LastSuccessfulTime);
-                *terminateSimulation = 1;
-                *lastSuccessfulTime = t;
-                Status::Ok
-            }
-            s => {
-                *terminateSimulation = 0;
-                *lastSuccessfulTime = inst.time();
-                s
-            }
-        }
-    })
+    status(REGISTRY.with_instance(instance, Call::DoStep, |inst| {
+        // SAFETY: null or valid for writes (function contract).
+        let outs = unsafe {
+            (
+                eventHandlingNeeded.as_mut(),
+                terminateSimulation.as_mut(),
+                earlyReturn.as_mut(),
+                lastSuccessfulTime.as_mut(),
+            )
+        };
+        let (Some(event), Some(terminate), Some(early), Some(last)) = outs else {
+            return inst.bad_argument(Call::DoStep, "an output argument is null");
+        };
+        let outcome = inst.do_step(currentCommunicationPoint, communicationStepSize);
+        *event = 0;
+        *early = 0;
+        *terminate = u8::from(outcome.terminate);
+        *last = outcome.last_successful_time;
+        outcome.status
+    }))
 }
 
 // ------------------------------------------------------------------ undeclared capabilities
 
+/// Exported functions of undeclared capabilities: Error with the reason; their pointer
+/// arguments are never read.
 macro_rules! unsupported {
     ($($name:ident ( $($arg:ident : $ty:ty),* ) => $reason:literal;)*) => {
         $(
             #[no_mangle]
-            pub unsafe extern "C" fn $name(instance: fmi3Instance $(, $arg: $ty)*) -> fmi3Status {
+            pub extern "C" fn $name(instance: fmi3Instance $(, $arg: $ty)*) -> fmi3Status {
                 $(let _ = $arg;)*
-                with_instance(instance, stringify!($name), |inst| inst.unsupported(stringify!($name), $reason))
+                const CALL: Call = Call::Named(stringify!($name));
+                status(REGISTRY.with_instance(instance, CALL, |inst| inst.unsupported(CALL, $reason)))
             }
         )*
     };
@@ -765,21 +598,28 @@ unsupported! {
 mod tests {
     use super::*;
 
+    const ERROR: fmi3Status = Status::Error as fmi3Status;
+
     #[test]
-    fn version_and_null_instance() {
-        assert_eq!(
-            unsafe { CStr::from_ptr(fmi3GetVersion()) }.to_str(),
-            Ok("3.0")
-        );
-        assert_eq!(unsafe { fmi3Terminate(std::ptr::null_mut()) }, ERROR);
-        assert_eq!(OK, 0);
+    fn version_and_unknown_instances() {
+        // SAFETY: a static NUL-terminated string.
+        let v = unsafe { std::ffi::CStr::from_ptr(fmi3GetVersion()) };
+        assert_eq!(v.to_str(), Ok("3.0"));
+        assert_eq!(fmi3Terminate(std::ptr::null_mut()), ERROR);
+        assert_eq!(fmi3Terminate(std::ptr::without_provenance_mut(12345)), ERROR);
+        fmi3FreeInstance(std::ptr::without_provenance_mut(12345));
     }
 
     #[test]
-    fn messages_use_fmi3_names() {
-        assert_eq!(
-            fmi3_names("fmi2GetReal: x; fmi2DoStep is not allowed"),
-            "fmi3GetFloat64: x; fmi3DoStep is not allowed"
-        );
+    fn names_are_fmi3() {
+        for call in [
+            Call::Instantiate,
+            Call::DoStep,
+            Call::Get(Access::Float64),
+            Call::Set(Access::Enumeration),
+        ] {
+            assert!(function(call).starts_with("fmi3"), "{call:?}");
+        }
+        assert_eq!(status_name(Status::Discard), "fmi3Discard");
     }
 }

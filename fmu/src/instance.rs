@@ -1,10 +1,13 @@
-//! One FMU instance: the FMI 2.0 Co-Simulation state machine, the variable values, time
-//! bookkeeping and logging, over a [`CoSimulation`] backend. Safe Rust; the C ABI is in
-//! [`crate::fmi2`].
+//! One FMU instance: the Co-Simulation state machine, the variable values, time bookkeeping and
+//! logging, over a [`CoSimulation`] backend. Safe Rust and version-neutral: the FMI 2.0 and 3.0
+//! shells ([`crate::fmi2`], [`crate::fmi3`]) convert C arguments, and name functions and
+//! statuses through their [`Dialect`]; typed Get/Set is written once here ([`Instance::get`],
+//! [`Instance::set`]) over [`Scalar`].
 //!
-//! States (FMI 2.0 section 4.2.4): Instantiated → (SetupExperiment) → InitializationMode →
-//! StepComplete ⇄ DoStep; DoStep failing on a simulator timeout → StepFailed (fmi2Discard,
-//! terminated); Terminate → Terminated; any fmi2Error → Error; Reset → Instantiated.
+//! States (FMI 2.0 section 4.2.4, FMI 3.0 section 4.2): Instantiated → InitializationMode →
+//! StepComplete ⇄ DoStep; a step the simulator cannot complete (timeout, simulator reset) →
+//! StepFailed (Discard, terminate); Terminate → Terminated; any Error → Error; Reset →
+//! Instantiated.
 
 use std::ffi::{CStr, CString};
 use std::path::PathBuf;
@@ -13,13 +16,14 @@ use std::time::Duration;
 use crate::backend::{
     BackendError, BackendFactory, CoSimulation, ConfigValue, Inputs, Parameters, PathParameter,
 };
-use crate::model_description::{base_type_name, guid, LOG_CATEGORIES};
+use crate::model_description::LOG_CATEGORIES;
 use crate::variables::{
-    self, names, BaseType, Causality, Check, Kind, ValueReference, Variability, Variable,
-    PATH_CIRCLE, VARIABLES,
+    self, names, Causality, Check, Kind, ValueReference, Variability, Variable, PATH_CIRCLE,
+    VARIABLES,
 };
 
-/// `fmi2Status`.
+/// Status of an FMI call; the same numbers in FMI 2.0 (`fmi2Status`) and FMI 3.0
+/// (`fmi3Status`): OK 0, Warning 1, Discard 2, Error 3, Fatal 4.
 #[repr(i32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Status {
@@ -28,31 +32,9 @@ pub enum Status {
     Discard = 2,
     Error = 3,
     Fatal = 4,
-    Pending = 5,
 }
 
-/// `fmi2StatusKind`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StatusKind {
-    DoStepStatus,
-    PendingStatus,
-    LastSuccessfulTime,
-    Terminated,
-}
-
-impl StatusKind {
-    pub fn from_raw(raw: i32) -> Option<Self> {
-        match raw {
-            0 => Some(Self::DoStepStatus),
-            1 => Some(Self::PendingStatus),
-            2 => Some(Self::LastSuccessfulTime),
-            3 => Some(Self::Terminated),
-            _ => None,
-        }
-    }
-}
-
-/// FMI 2.0 Co-Simulation states.
+/// Co-Simulation states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum State {
     Instantiated,
@@ -63,8 +45,126 @@ pub enum State {
     Error,
 }
 
+/// The FMI call an instance method serves, for messages (named by the [`Dialect`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Call {
+    Instantiate,
+    SetDebugLogging,
+    /// FMI 2 `fmi2SetupExperiment`; FMI 3 passes the experiment to `fmi3EnterInitializationMode`.
+    SetupExperiment,
+    EnterInitializationMode,
+    ExitInitializationMode,
+    DoStep,
+    Terminate,
+    Reset,
+    Get(Access),
+    Set(Access),
+    /// Any other function, by its exported name.
+    Named(&'static str),
+}
+
+/// Which variables a typed Get/Set reaches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    /// Real variables (FMI 2 Real, FMI 3 Float64).
+    Float64,
+    /// Integer and Enumeration variables (FMI 2 Integer).
+    IntegerOrEnumeration,
+    /// Integer variables (FMI 3 Int32).
+    Int32,
+    /// Enumeration variables (FMI 3 Int64).
+    Enumeration,
+    Boolean,
+    String,
+}
+
+/// The FMI type of a variable, as a Get/Set function reaches it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VariableType {
+    Real,
+    Integer,
+    Enumeration,
+    Boolean,
+    String,
+}
+
+impl VariableType {
+    pub fn of(v: &Variable) -> Self {
+        match v.kind {
+            Kind::RealParameter { .. } | Kind::RealOutput(_) => Self::Real,
+            Kind::IntegerParameter { .. } | Kind::IntegerOutput(_) | Kind::IntegerConstant(_) => {
+                Self::Integer
+            }
+            Kind::EnumParameter { .. } | Kind::EnumOutput { .. } => Self::Enumeration,
+            Kind::BooleanParameter { .. } | Kind::BooleanInput { .. } | Kind::BooleanOutput(_) => {
+                Self::Boolean
+            }
+            Kind::StringParameter { .. } => Self::String,
+        }
+    }
+}
+
+impl Access {
+    /// Whether this access reaches variables of type `t`.
+    pub fn reaches(self, t: VariableType) -> bool {
+        matches!(
+            (self, t),
+            (Access::Float64, VariableType::Real)
+                | (
+                    Access::IntegerOrEnumeration,
+                    VariableType::Integer | VariableType::Enumeration
+                )
+                | (Access::Int32, VariableType::Integer)
+                | (Access::Enumeration, VariableType::Enumeration)
+                | (Access::Boolean, VariableType::Boolean)
+                | (Access::String, VariableType::String)
+        )
+    }
+}
+
+/// One value crossing a Get/Set, whatever the C type (the shells convert).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scalar<'a> {
+    Real(f64),
+    /// Integer and Enumeration values (FMI 3 Int64 values are range-checked into i32).
+    Integer(i64),
+    Boolean(bool),
+    String(&'a CStr),
+}
+
+/// How one FMI version names functions, statuses and flags: the whole difference between the
+/// FMI 2.0 and 3.0 shells as far as the core is concerned.
+pub struct Dialect {
+    /// "FMI 2.0" / "FMI 3.0".
+    pub standard: &'static str,
+    /// Exported name of a call.
+    pub function: fn(Call) -> &'static str,
+    /// Name of a status (`fmi2Discard`).
+    pub status: fn(Status) -> &'static str,
+    /// Name of the model description's token (`GUID` / `instantiationToken`).
+    pub token: &'static str,
+    /// How the shell tells the importer that a failed step ends the simulation.
+    pub terminated: &'static str,
+    /// Name of the type a Get/Set of `access` is about (`Real`, `Float64`).
+    pub type_name: fn(Access) -> &'static str,
+    /// Name of a variable type in this standard (`Integer`, `Int32`).
+    pub variable_type_name: fn(VariableType) -> &'static str,
+    /// Value reference of the independent variable `time` (FMI 3), readable as Float64.
+    pub time_vr: Option<ValueReference>,
+}
+
 /// Receives the instance's log messages: (status, category, message).
 pub type LogSink = Box<dyn FnMut(Status, &str, &str) + Send>;
+
+/// What `DoStep` did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome {
+    pub status: Status,
+    /// The simulation cannot go on (FMI 2 `fmi2Terminated`, FMI 3 `terminateSimulation`).
+    pub terminate: bool,
+    /// Time up to which the step was computed [s] (the request's end when it succeeded).
+    pub last_successful_time: f64,
+}
 
 /// A stored variable value (parameters and inputs).
 #[derive(Clone, Debug)]
@@ -124,43 +224,9 @@ pub fn check_integer(value: i32, check: Check) -> Result<(), String> {
     }
 }
 
-/// Converts an FMU resource location (`file:///abs/path` or `file:/abs/path`, percent-encoded)
-/// to a local path.
-pub fn resource_path(uri: &str) -> Result<PathBuf, String> {
-    let rest = uri
-        .strip_prefix("file://")
-        .map(|r| r.strip_prefix("localhost").unwrap_or(r))
-        .or_else(|| uri.strip_prefix("file:"))
-        .ok_or_else(|| format!("resource location `{uri}` is not a file: URI"))?;
-    if !rest.starts_with('/') {
-        return Err(format!("resource location `{uri}` has no absolute path"));
-    }
-    let bytes = rest.as_bytes();
-    let mut out = Vec::with_capacity(bytes.len());
-    let mut i = 0;
-    while i < bytes.len() {
-        if bytes[i] == b'%' {
-            let hex = bytes
-                .get(i + 1..i + 3)
-                .and_then(|h| std::str::from_utf8(h).ok());
-            let byte = hex.and_then(|h| u8::from_str_radix(h, 16).ok());
-            let byte = byte.ok_or_else(|| {
-                format!("resource location `{uri}`: bad percent escape at byte {i}")
-            })?;
-            out.push(byte);
-            i += 3;
-        } else {
-            out.push(bytes[i]);
-            i += 1;
-        }
-    }
-    let s = String::from_utf8(out)
-        .map_err(|_| format!("resource location `{uri}` is not UTF-8 once decoded"))?;
-    Ok(PathBuf::from(s))
-}
-
 /// One FMU instance.
 pub struct Instance {
+    dialect: &'static Dialect,
     name: String,
     state: State,
     values: Vec<Value>,
@@ -181,34 +247,15 @@ pub struct Instance {
     ticks: u64,
     last_do_step: Status,
     terminated: bool,
-    /// Backing store of the strings returned by GetString (valid until the next call).
-    returned_strings: Vec<CString>,
 }
 
 impl Instance {
-    /// `fmi2Instantiate` for Co-Simulation. `resource_location` is the importer's
-    /// `fmuResourceLocation` (may be absent: the backend then locates the URDF itself).
+    /// Instantiation (Co-Simulation): checks the importer's `token` against `expected` (GUID /
+    /// instantiationToken of the matching model description). `resources` is the FMU's
+    /// `resources/` folder, None when the importer gave none (the backend decides whether it
+    /// needs it).
     pub fn new(
-        name: &str,
-        fmu_guid: &str,
-        resource_location: Option<&str>,
-        logging_on: bool,
-        log: LogSink,
-        factory: BackendFactory,
-    ) -> Result<Self, (LogSink, String)> {
-        let resources = match resource_location {
-            None | Some("") => None,
-            Some(uri) => match resource_path(uri) {
-                Ok(p) => Some(p),
-                Err(e) => return Err((log, format!("fmi2Instantiate: {e}"))),
-            },
-        };
-        Self::create(name, fmu_guid, guid(), resources, logging_on, log, factory)
-    }
-
-    /// Instantiation common to FMI 2 and 3: checks the importer's `token` against `expected`
-    /// (GUID / instantiationToken of the matching model description).
-    pub fn create(
+        dialect: &'static Dialect,
         name: &str,
         token: &str,
         expected: &str,
@@ -217,19 +264,21 @@ impl Instance {
         log: LogSink,
         factory: BackendFactory,
     ) -> Result<Self, (LogSink, String)> {
+        let f = (dialect.function)(Call::Instantiate);
         if name.is_empty() {
-            return Err((log, "fmi2Instantiate: instanceName is empty".to_owned()));
+            return Err((log, format!("{f}: instanceName is empty")));
         }
         if token != expected {
             return Err((
                 log,
-                format!("fmi2Instantiate: GUID `{token}` does not match this binary's modelDescription GUID `{expected}`"),
+                format!(
+                    "{f}: {} `{token}` does not match this binary's {} `{expected}` ({} model description)",
+                    dialect.token, dialect.token, dialect.standard
+                ),
             ));
         }
-        let warning = resources
-            .is_none()
-            .then(|| "no resource location given: the controller locates the URDF itself ($ICUB_URDF or the venv)".to_owned());
         let mut inst = Self {
+            dialect,
             name: name.to_owned(),
             state: State::Instantiated,
             values: variables::variables().iter().map(start_value).collect(),
@@ -246,14 +295,10 @@ impl Instance {
             ticks: 0,
             last_do_step: Status::Ok,
             terminated: false,
-            returned_strings: Vec::new(),
         };
-        if let Some(w) = warning {
-            inst.log_message(Status::Warning, "logStatusWarning", &w);
-        }
         inst.log_event(&format!(
-            "instantiated `{name}`, resources {:?}",
-            inst.resources
+            "{f}: instantiated `{name}` ({}), resources {:?}",
+            dialect.standard, inst.resources
         ));
         Ok(inst)
     }
@@ -266,44 +311,62 @@ impl Instance {
         self.state
     }
 
+    pub fn dialect(&self) -> &'static Dialect {
+        self.dialect
+    }
+
     /// Current communication time [s].
     pub fn time(&self) -> f64 {
         self.time
     }
 
-    fn log_message(&mut self, status: Status, category: &str, message: &str) {
-        let always = matches!(status, Status::Error | Status::Fatal | Status::Discard);
+    fn function(&self, call: Call) -> &'static str {
+        (self.dialect.function)(call)
+    }
+
+    /// Sends `message` to the importer's logger when `status` is not OK (always) or the category
+    /// is enabled. Every non-OK return of the instance logs exactly one message with its status.
+    fn log_message(&mut self, status: Status, message: &str) {
+        let category = match status {
+            Status::Ok => "logEvents",
+            Status::Warning => "logStatusWarning",
+            Status::Discard => "logStatusDiscard",
+            Status::Error => "logStatusError",
+            Status::Fatal => "logStatusFatal",
+        };
         let enabled = LOG_CATEGORIES
             .iter()
             .position(|(c, _)| *c == category)
             .map(|i| self.categories[i])
             .unwrap_or(true);
-        if always || (self.logging_on && enabled) {
+        if status != Status::Ok || (self.logging_on && enabled) {
             (self.log)(status, category, message);
         }
     }
 
     fn log_event(&mut self, message: &str) {
-        self.log_message(Status::Ok, "logEvents", message);
+        self.log_message(Status::Ok, message);
     }
 
-    /// Logs `message` and returns fmi2Error; the instance enters the Error state when `fatal_to_instance`.
+    /// Logs `message` at Error and returns Error; the instance enters the Error state when
+    /// `fatal_to_instance`.
     fn error(&mut self, message: String, fatal_to_instance: bool) -> Status {
         if fatal_to_instance {
             self.state = State::Error;
         }
-        self.log_message(Status::Error, "logStatusError", &message);
+        self.log_message(Status::Error, &message);
         Status::Error
     }
 
     /// Rejects a call out of order (the state is kept: the call had no effect).
-    fn require(&mut self, function: &str, allowed: &[State]) -> Result<(), Status> {
+    fn require(&mut self, call: Call, allowed: &[State]) -> Result<(), Status> {
         if allowed.contains(&self.state) {
             Ok(())
         } else {
+            let f = self.function(call);
             Err(self.error(
                 format!(
-                    "{function} is not allowed in state {:?} (allowed: {allowed:?})",
+                    "{f} is not allowed in state {:?} (allowed: {allowed:?})",
                     self.state
                 ),
                 false,
@@ -312,35 +375,33 @@ impl Instance {
     }
 
     /// Marks the instance as broken after a panic caught at the C boundary.
-    pub fn on_panic(&mut self, function: &str, what: &str) -> Status {
-        self.error(
-            format!("{function}: internal error (panic caught): {what}"),
-            true,
-        )
+    pub fn on_panic(&mut self, call: Call, what: &str) -> Status {
+        let f = self.function(call);
+        self.error(format!("{f}: internal error (panic caught): {what}"), true)
     }
 
-    /// Logs an unsupported call's reason; returns fmi2Error.
-    pub fn unsupported(&mut self, function: &str, reason: &str) -> Status {
-        self.error(format!("{function} is not supported: {reason}"), false)
+    /// Logs an unsupported call's reason; returns Error (no effect).
+    pub fn unsupported(&mut self, call: Call, reason: &str) -> Status {
+        let f = self.function(call);
+        self.error(format!("{f} is not supported: {reason}"), false)
     }
 
     /// Reports a call made with a bad argument (no effect).
-    pub fn bad_argument(&mut self, function: &str, reason: &str) -> Status {
-        self.error(format!("{function}: {reason}"), false)
+    pub fn bad_argument(&mut self, call: Call, reason: &str) -> Status {
+        let f = self.function(call);
+        self.error(format!("{f}: {reason}"), false)
     }
 
     pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[&str]) -> Status {
-        if let Err(s) = self.require(
-            "fmi2SetDebugLogging",
-            &[
-                State::Instantiated,
-                State::InitializationMode,
-                State::StepComplete,
-                State::StepFailed,
-                State::Terminated,
-                State::Error,
-            ],
-        ) {
+        const ALL: [State; 6] = [
+            State::Instantiated,
+            State::InitializationMode,
+            State::StepComplete,
+            State::StepFailed,
+            State::Terminated,
+            State::Error,
+        ];
+        if let Err(s) = self.require(Call::SetDebugLogging, &ALL) {
             return s;
         }
         let mut indices = Vec::with_capacity(categories.len());
@@ -349,11 +410,9 @@ impl Instance {
                 Some(i) => indices.push(i),
                 None => {
                     let known: Vec<&str> = LOG_CATEGORIES.iter().map(|c| c.0).collect();
-                    return self.error(
-                        format!(
-                            "fmi2SetDebugLogging: unknown log category `{c}` (known: {known:?})"
-                        ),
-                        false,
+                    return self.bad_argument(
+                        Call::SetDebugLogging,
+                        &format!("unknown log category `{c}` (known: {known:?})"),
                     );
                 }
             }
@@ -369,20 +428,24 @@ impl Instance {
         Status::Ok
     }
 
-    pub fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>) -> Status {
-        if let Err(s) = self.require("fmi2SetupExperiment", &[State::Instantiated]) {
+    /// The experiment's start and (optional) stop time [s]. `call` is the shell's function
+    /// (FMI 2 SetupExperiment, FMI 3 EnterInitializationMode).
+    pub fn setup_experiment(
+        &mut self,
+        call: Call,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Status {
+        if let Err(s) = self.require(call, &[State::Instantiated]) {
             return s;
         }
         if !start_time.is_finite() {
-            return self.bad_argument(
-                "fmi2SetupExperiment",
-                &format!("startTime {start_time} is not finite"),
-            );
+            return self.bad_argument(call, &format!("startTime {start_time} is not finite"));
         }
         if let Some(t) = stop_time {
             if !(t.is_finite() && t >= start_time) {
                 return self.bad_argument(
-                    "fmi2SetupExperiment",
+                    call,
                     &format!("stopTime {t} is not a finite time >= startTime {start_time}"),
                 );
             }
@@ -393,7 +456,7 @@ impl Instance {
     }
 
     pub fn enter_initialization_mode(&mut self) -> Status {
-        if let Err(s) = self.require("fmi2EnterInitializationMode", &[State::Instantiated]) {
+        if let Err(s) = self.require(Call::EnterInitializationMode, &[State::Instantiated]) {
             return s;
         }
         self.state = State::InitializationMode;
@@ -539,24 +602,23 @@ impl Instance {
     }
 
     pub fn exit_initialization_mode(&mut self) -> Status {
-        if let Err(s) = self.require("fmi2ExitInitializationMode", &[State::InitializationMode]) {
+        const CALL: Call = Call::ExitInitializationMode;
+        if let Err(s) = self.require(CALL, &[State::InitializationMode]) {
             return s;
         }
+        let f = self.function(CALL);
         let parameters = match self.parameters() {
             Ok(p) => p,
-            Err(e) => return self.error(format!("fmi2ExitInitializationMode: {e}"), true),
+            Err(e) => return self.error(format!("{f}: {e}"), true),
         };
         if let Some(urdf) = &parameters.urdf {
             if !urdf.is_file() {
-                let msg = format!(
-                    "fmi2ExitInitializationMode: the FMU resource {} is missing",
-                    urdf.display()
-                );
+                let msg = format!("{f}: the FMU resource {} is missing", urdf.display());
                 return self.error(msg, true);
             }
         }
         self.log_event(&format!(
-            "initialising: LCM {} prefix `{}`, control period {} s, simulator timeout {:?}",
+            "{f}: initialising: LCM {} prefix `{}`, control period {} s, simulator timeout {:?}",
             parameters.lcm_url,
             parameters.lcm_prefix,
             parameters.control_period,
@@ -569,87 +631,149 @@ impl Instance {
             .and_then(|()| self.backend.set_inputs(&inputs));
         if let Err(e) = result {
             self.backend.shutdown();
-            return self.error(format!("fmi2ExitInitializationMode: {e}"), true);
+            return self.error(format!("{f}: {e}"), true);
         }
         self.control_period = parameters.control_period;
         self.time = self.start_time;
         self.ticks = 0;
         self.terminated = false;
         self.state = State::StepComplete;
-        self.log_event("initialised; in lockstep with the simulator node");
+        self.log_event(&format!(
+            "{f}: initialised; in lockstep with the simulator node"
+        ));
         Status::Ok
     }
 
-    /// `fmi2DoStep`: runs every control tick whose end lies in (t, t + h] (ticks at
+    /// Time of the end of the last completed tick [s].
+    fn tick_time(&self, ticks: u64) -> f64 {
+        self.start_time + ticks as f64 * self.control_period
+    }
+
+    /// `DoStep(t, h)`: runs every control tick whose end lies in (t, t + h] (ticks at
     /// start_time + k · control_period); the FMU time becomes t + h.
-    pub fn do_step(&mut self, t: f64, h: f64) -> Status {
-        if let Err(s) = self.require("fmi2DoStep", &[State::StepComplete]) {
-            return s;
+    ///
+    /// Outcomes: OK; Error without effect (called out of order, bad t or h, past stopTime);
+    /// Discard with terminate (the simulator node did not answer in time, or reset itself);
+    /// Error with the instance broken (any other backend failure).
+    pub fn do_step(&mut self, t: f64, h: f64) -> StepOutcome {
+        const CALL: Call = Call::DoStep;
+        let unchanged = |status: Status, time: f64| StepOutcome {
+            status,
+            terminate: false,
+            last_successful_time: time,
+        };
+        if let Err(s) = self.require(CALL, &[State::StepComplete]) {
+            let done = matches!(self.state, State::StepFailed | State::Terminated | State::Error);
+            return StepOutcome {
+                terminate: done,
+                ..unchanged(s, self.last_successful_time())
+            };
         }
         if !(h.is_finite() && h > 0.0) {
-            return self.bad_argument(
-                "fmi2DoStep",
+            let s = self.bad_argument(
+                CALL,
                 &format!("communicationStepSize {h} is not a finite value > 0"),
             );
+            return unchanged(s, self.time);
         }
         let tolerance = 1e-9 * (1.0 + t.abs()) + 1e-6 * self.control_period;
         if !t.is_finite() || (t - self.time).abs() > tolerance {
-            return self.bad_argument(
-                "fmi2DoStep",
-                &format!("currentCommunicationPoint {t} differs from the FMU time {} (steps must be contiguous)", self.time),
+            let msg = format!(
+                "currentCommunicationPoint {t} differs from the FMU time {} (steps must be contiguous)",
+                self.time
             );
+            let s = self.bad_argument(CALL, &msg);
+            return unchanged(s, self.time);
         }
+        let target = t + h;
+        if let Some(stop) = self.stop_time {
+            if target > stop + tolerance {
+                let msg = format!(
+                    "the step to t = {target} ends after stopTime {stop} (set at initialisation)"
+                );
+                let s = self.bad_argument(CALL, &msg);
+                return unchanged(s, self.time);
+            }
+        }
+        let f = self.function(CALL);
         let inputs = self.inputs();
         if let Err(e) = self.backend.set_inputs(&inputs) {
             self.last_do_step = Status::Error;
-            return self.error(format!("fmi2DoStep at t = {t}: {e}"), true);
+            let s = self.error(format!("{f} at t = {t}: {e}"), true);
+            return StepOutcome {
+                terminate: true,
+                ..unchanged(s, self.time)
+            };
         }
-        let target = t + h;
-        while self.start_time + (self.ticks + 1) as f64 * self.control_period <= target + tolerance
-        {
+        while self.tick_time(self.ticks + 1) <= target + tolerance {
             match self.backend.tick() {
                 Ok(()) => self.ticks += 1,
-                Err(e @ BackendError::SimulatorTimeout { .. }) => {
+                Err(
+                    e @ (BackendError::SimulatorTimeout { .. }
+                    | BackendError::SimulatorReset { .. }),
+                ) => {
                     self.state = State::StepFailed;
                     self.terminated = true;
                     self.last_do_step = Status::Discard;
+                    let last = self.last_successful_time();
                     let msg = format!(
-                        "fmi2DoStep at t = {t}: {e}; simulation terminated at t = {} (fmi2Terminated = true)",
-                        self.last_successful_time()
+                        "{f} at t = {t}: {e}; the step cannot be completed: {} with {}, last successful time {last}",
+                        (self.dialect.status)(Status::Discard),
+                        self.dialect.terminated
                     );
-                    self.log_message(Status::Discard, "logStatusDiscard", &msg);
-                    return Status::Discard;
+                    self.log_message(Status::Discard, &msg);
+                    return StepOutcome {
+                        status: Status::Discard,
+                        terminate: true,
+                        last_successful_time: last,
+                    };
                 }
                 Err(e) => {
                     self.last_do_step = Status::Error;
-                    let tick_time = self.start_time + (self.ticks + 1) as f64 * self.control_period;
-                    return self.error(
-                        format!("fmi2DoStep: tick ending at t = {tick_time}: {e}"),
-                        true,
-                    );
+                    let tick_time = self.tick_time(self.ticks + 1);
+                    let s = self.error(format!("{f}: tick ending at t = {tick_time}: {e}"), true);
+                    return StepOutcome {
+                        status: s,
+                        terminate: true,
+                        last_successful_time: self.tick_time(self.ticks),
+                    };
                 }
             }
         }
         self.time = target;
         self.last_do_step = Status::Ok;
-        Status::Ok
+        unchanged(Status::Ok, self.time)
     }
 
-    fn last_successful_time(&self) -> f64 {
-        if self.state == State::StepFailed {
-            self.start_time + self.ticks as f64 * self.control_period
-        } else {
-            self.time
+    /// Time up to which the simulation was computed [s].
+    pub fn last_successful_time(&self) -> f64 {
+        match self.state {
+            State::StepFailed | State::Error if self.control_period > 0.0 => {
+                self.tick_time(self.ticks)
+            }
+            _ => self.time,
         }
     }
 
+    /// Status of the last DoStep (FMI 2 `fmi2GetStatus(fmi2DoStepStatus)`).
+    pub fn last_do_step_status(&self) -> Status {
+        self.last_do_step
+    }
+
+    /// A step ended the simulation (FMI 2 `fmi2Terminated`).
+    pub fn terminated(&self) -> bool {
+        self.terminated
+    }
+
     pub fn terminate(&mut self) -> Status {
-        if let Err(s) = self.require("fmi2Terminate", &[State::StepComplete, State::StepFailed]) {
+        const CALL: Call = Call::Terminate;
+        if let Err(s) = self.require(CALL, &[State::StepComplete, State::StepFailed]) {
             return s;
         }
         self.backend.shutdown();
         self.state = State::Terminated;
-        self.log_event("terminated; LCM released");
+        let f = self.function(CALL);
+        self.log_event(&format!("{f}: terminated; LCM released"));
         Status::Ok
     }
 
@@ -660,219 +784,191 @@ impl Instance {
         self.start_time = 0.0;
         self.stop_time = None;
         self.time = 0.0;
+        self.control_period = 0.0;
         self.ticks = 0;
         self.terminated = false;
         self.last_do_step = Status::Ok;
         self.state = State::Instantiated;
-        self.log_event("reset to the instantiated state, start values restored");
+        let f = self.function(Call::Reset);
+        self.log_event(&format!(
+            "{f}: reset to the instantiated state, start values restored"
+        ));
         Status::Ok
     }
 
-    /// Called by fmi2FreeInstance before the instance is dropped: stops the backend's threads.
+    /// Called by FreeInstance before the instance is dropped: stops the backend's threads.
     pub fn free(&mut self) {
         self.backend.shutdown();
         self.log_event("freed");
     }
 
+    /// The variable behind `vr` if `access` reaches it (None: the FMI 3 `time`).
     fn variable_for(
         &mut self,
-        function: &str,
+        call: Call,
+        access: Access,
         vr: ValueReference,
-        ty: BaseType,
-    ) -> Result<&'static Variable, Status> {
+    ) -> Result<Option<&'static Variable>, Status> {
+        let type_name = self.dialect.type_name;
+        let variable_type_name = self.dialect.variable_type_name;
+        if Some(vr) == self.dialect.time_vr {
+            return if access == Access::Float64 {
+                Ok(None)
+            } else {
+                Err(self.bad_argument(
+                    call,
+                    &format!(
+                        "value reference {vr} (`time`) is a {}, not a {}",
+                        type_name(Access::Float64),
+                        type_name(access)
+                    ),
+                ))
+            };
+        }
         match variables::variable(vr) {
             None => Err(self.bad_argument(
-                function,
+                call,
                 &format!(
-                    "unknown value reference {vr} (valid: 0..{})",
-                    VARIABLES.len()
+                    "unknown value reference {vr} (valid: 0..{}{})",
+                    VARIABLES.len(),
+                    self.dialect
+                        .time_vr
+                        .map(|t| format!(" and {t} = `time`"))
+                        .unwrap_or_default()
                 ),
             )),
-            Some(v) if v.base_type() != ty => Err(self.bad_argument(
-                function,
+            Some(v) if !access.reaches(VariableType::of(v)) => Err(self.bad_argument(
+                call,
                 &format!(
                     "value reference {vr} (`{}`) is a {}, not a {}",
                     v.name,
-                    base_type_name(v.base_type()),
-                    base_type_name(ty)
+                    variable_type_name(VariableType::of(v)),
+                    type_name(access)
                 ),
             )),
-            Some(v) => Ok(v),
+            Some(v) => Ok(Some(v)),
         }
     }
 
-    fn require_get(&mut self, function: &str) -> Result<(), Status> {
-        self.require(
-            function,
-            &[
-                State::InitializationMode,
-                State::StepComplete,
-                State::StepFailed,
-                State::Terminated,
-                State::Error,
-            ],
-        )
+    /// Typed Get of `vrs` (every value reference is checked before anything is written);
+    /// `write(i, value)` stores the value of `vrs[i]`. String values stay valid until the
+    /// variable is set again, Reset or FreeInstance.
+    pub fn get(
+        &mut self,
+        access: Access,
+        vrs: &[ValueReference],
+        mut write: impl FnMut(usize, Scalar<'_>),
+    ) -> Status {
+        let call = Call::Get(access);
+        let allowed = [
+            State::InitializationMode,
+            State::StepComplete,
+            State::StepFailed,
+            State::Terminated,
+            State::Error,
+        ];
+        if let Err(s) = self.require(call, &allowed) {
+            return s;
+        }
+        let mut found = Vec::with_capacity(vrs.len());
+        for &vr in vrs {
+            match self.variable_for(call, access, vr) {
+                Ok(v) => found.push(v),
+                Err(s) => return s,
+            }
+        }
+        let outputs = self.backend.outputs();
+        for (i, (&vr, v)) in vrs.iter().zip(found).enumerate() {
+            let value = match v.map(|v| (&v.kind, &self.values[vr as usize])) {
+                None => Scalar::Real(self.time),
+                Some((Kind::RealOutput(get), _)) => Scalar::Real(get(outputs)),
+                Some((Kind::IntegerOutput(get), _) | (Kind::EnumOutput { get, .. }, _)) => {
+                    Scalar::Integer(i64::from(get(outputs)))
+                }
+                Some((Kind::BooleanOutput(get), _)) => Scalar::Boolean(get(outputs)),
+                Some((Kind::IntegerConstant(c), _)) => Scalar::Integer(i64::from(*c)),
+                Some((_, Value::Real(x))) => Scalar::Real(*x),
+                Some((_, Value::Integer(x))) => Scalar::Integer(i64::from(*x)),
+                Some((_, Value::Boolean(b))) => Scalar::Boolean(*b),
+                Some((_, Value::String(s))) => Scalar::String(s.as_c_str()),
+                Some((_, Value::None)) => Scalar::Real(f64::NAN),
+            };
+            write(i, value);
+        }
+        Status::Ok
     }
 
     /// Checks that `v` may be set now.
-    fn settable(&mut self, function: &str, vr: ValueReference, v: &Variable) -> Result<(), Status> {
+    fn settable(&mut self, call: Call, vr: ValueReference, v: &Variable) -> Result<(), Status> {
+        let exit = self.function(Call::ExitInitializationMode);
         let reason = match (v.variability(), v.causality(), self.state) {
             (Variability::Constant, _, _) => Some(format!("`{}` (value reference {vr}) is a constant", v.name)),
             (_, Causality::Output, _) => Some(format!("`{}` (value reference {vr}) is an output", v.name)),
             (_, _, State::Instantiated | State::InitializationMode) => None,
             (_, Causality::Input, State::StepComplete) => None,
             (Variability::Fixed, Causality::Parameter, State::StepComplete) => Some(format!(
-                "`{}` (value reference {vr}) is a fixed parameter: set it before fmi2ExitInitializationMode",
+                "`{}` (value reference {vr}) is a fixed parameter: set it before {exit}",
                 v.name
             )),
             (_, _, s) => Some(format!("variables cannot be set in state {s:?}")),
         };
         match reason {
             None => Ok(()),
-            Some(r) => Err(self.error(format!("{function}: {r}"), false)),
+            Some(r) => Err(self.bad_argument(call, &r)),
         }
     }
 
-    pub fn get_real(&mut self, vrs: &[ValueReference], out: &mut [f64]) -> Status {
-        const F: &str = "fmi2GetReal";
-        if let Err(s) = self.require_get(F) {
-            return s;
+    /// Typed Set of `vrs` to `values` (same length; every value reference, value and rule is
+    /// checked before anything is stored: a refused Set has no effect).
+    pub fn set(&mut self, access: Access, vrs: &[ValueReference], values: &[Scalar<'_>]) -> Status {
+        let call = Call::Set(access);
+        if vrs.len() != values.len() {
+            return self.bad_argument(
+                call,
+                &format!("{} value references but {} values", vrs.len(), values.len()),
+            );
         }
-        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let v = match self.variable_for(F, *vr, BaseType::Real) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
-            *slot = match (&v.kind, &self.values[*vr as usize]) {
-                (Kind::RealOutput(get), _) => get(self.backend.outputs()),
-                (_, Value::Real(x)) => *x,
-                _ => f64::NAN,
-            };
-        }
-        Status::Ok
-    }
-
-    pub fn get_integer(&mut self, vrs: &[ValueReference], out: &mut [i32]) -> Status {
-        const F: &str = "fmi2GetInteger";
-        if let Err(s) = self.require_get(F) {
-            return s;
-        }
-        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let v = match self.variable_for(F, *vr, BaseType::Integer) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
-            *slot = match (&v.kind, &self.values[*vr as usize]) {
-                (Kind::IntegerOutput(get), _) | (Kind::EnumOutput { get, .. }, _) => {
-                    get(self.backend.outputs())
+        let mut staged = Vec::with_capacity(vrs.len());
+        for (&vr, value) in vrs.iter().zip(values) {
+            let v = match self.variable_for(call, access, vr) {
+                Ok(Some(v)) => v,
+                Ok(None) => {
+                    return self.bad_argument(
+                        call,
+                        &format!("value reference {vr} is `time`, the independent variable: it cannot be set"),
+                    )
                 }
-                (Kind::IntegerConstant(c), _) => *c,
-                (_, Value::Integer(x)) => *x,
-                _ => 0,
-            };
-        }
-        Status::Ok
-    }
-
-    pub fn get_boolean(&mut self, vrs: &[ValueReference], out: &mut [bool]) -> Status {
-        const F: &str = "fmi2GetBoolean";
-        if let Err(s) = self.require_get(F) {
-            return s;
-        }
-        for (vr, slot) in vrs.iter().zip(out.iter_mut()) {
-            let v = match self.variable_for(F, *vr, BaseType::Boolean) {
-                Ok(v) => v,
                 Err(s) => return s,
             };
-            *slot = match (&v.kind, &self.values[*vr as usize]) {
-                (Kind::BooleanOutput(get), _) => get(self.backend.outputs()),
-                (_, Value::Boolean(b)) => *b,
-                _ => false,
-            };
-        }
-        Status::Ok
-    }
-
-    /// The returned strings stay valid until the next call on this instance that returns strings
-    /// (or Reset/FreeInstance).
-    pub fn get_string(&mut self, vrs: &[ValueReference]) -> Result<&[CString], Status> {
-        const F: &str = "fmi2GetString";
-        self.require_get(F)?;
-        let mut strings = Vec::with_capacity(vrs.len());
-        for vr in vrs {
-            self.variable_for(F, *vr, BaseType::String)?;
-            strings.push(match &self.values[*vr as usize] {
-                Value::String(s) => s.clone(),
-                _ => CString::default(),
-            });
-        }
-        self.returned_strings = strings;
-        Ok(&self.returned_strings)
-    }
-
-    pub fn set_real(&mut self, vrs: &[ValueReference], values: &[f64]) -> Status {
-        const F: &str = "fmi2SetReal";
-        for (vr, x) in vrs.iter().zip(values) {
-            let v = match self.variable_for(F, *vr, BaseType::Real) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
-            if let Err(s) = self.settable(F, *vr, v) {
+            if let Err(s) = self.settable(call, vr, v) {
                 return s;
             }
-            self.values[*vr as usize] = Value::Real(*x);
-        }
-        Status::Ok
-    }
-
-    pub fn set_integer(&mut self, vrs: &[ValueReference], values: &[i32]) -> Status {
-        const F: &str = "fmi2SetInteger";
-        for (vr, x) in vrs.iter().zip(values) {
-            let v = match self.variable_for(F, *vr, BaseType::Integer) {
-                Ok(v) => v,
-                Err(s) => return s,
+            let stored = match *value {
+                Scalar::Real(x) => Value::Real(x),
+                Scalar::Integer(x) => match i32::try_from(x) {
+                    Ok(x) => Value::Integer(x),
+                    Err(_) => {
+                        return self.bad_argument(
+                            call,
+                            &format!("value {x} of `{}` is outside the 32-bit range", v.name),
+                        )
+                    }
+                },
+                Scalar::Boolean(b) => Value::Boolean(b),
+                Scalar::String(s) => Value::String(s.to_owned()),
             };
-            if let Err(s) = self.settable(F, *vr, v) {
-                return s;
-            }
-            self.values[*vr as usize] = Value::Integer(*x);
+            staged.push((vr as usize, stored));
+        }
+        for (i, value) in staged {
+            self.values[i] = value;
         }
         Status::Ok
     }
 
-    pub fn set_boolean(&mut self, vrs: &[ValueReference], values: &[bool]) -> Status {
-        const F: &str = "fmi2SetBoolean";
-        for (vr, b) in vrs.iter().zip(values) {
-            let v = match self.variable_for(F, *vr, BaseType::Boolean) {
-                Ok(v) => v,
-                Err(s) => return s,
-            };
-            if let Err(s) = self.settable(F, *vr, v) {
-                return s;
-            }
-            self.values[*vr as usize] = Value::Boolean(*b);
-        }
-        Status::Ok
-    }
-
-    pub fn set_string(&mut self, vrs: &[ValueReference], values: &[&CStr]) -> Status {
-        const F: &str = "fmi2SetString";
-        for (vr, s) in vrs.iter().zip(values) {
-            let v = match self.variable_for(F, *vr, BaseType::String) {
-                Ok(v) => v,
-                Err(st) => return st,
-            };
-            if let Err(st) = self.settable(F, *vr, v) {
-                return st;
-            }
-            self.values[*vr as usize] = Value::String((*s).to_owned());
-        }
-        Status::Ok
-    }
-
-    fn require_status(&mut self, function: &str) -> Result<(), Status> {
+    /// The FMI 2 status getters are allowed in these states.
+    pub fn require_status(&mut self, call: Call) -> Result<(), Status> {
         self.require(
-            function,
+            call,
             &[
                 State::StepComplete,
                 State::StepFailed,
@@ -882,60 +978,12 @@ impl Instance {
         )
     }
 
-    fn status_unavailable(&mut self, function: &str, kind: StatusKind) -> Status {
-        let msg =
-            format!("{function}: status kind {kind:?} is not available (no asynchronous DoStep)");
-        self.log_message(Status::Discard, "logStatusDiscard", &msg);
+    /// A status kind the FMU does not provide (no asynchronous DoStep): Discard, logged.
+    pub fn status_unavailable(&mut self, call: Call, kind: &str) -> Status {
+        let f = self.function(call);
+        let msg = format!("{f}: status kind {kind} is not available (no asynchronous DoStep)");
+        self.log_message(Status::Discard, &msg);
         Status::Discard
-    }
-
-    pub fn get_status(&mut self, kind: StatusKind) -> (Status, Status) {
-        const F: &str = "fmi2GetStatus";
-        if let Err(s) = self.require_status(F) {
-            return (s, Status::Ok);
-        }
-        match kind {
-            StatusKind::DoStepStatus => (Status::Ok, self.last_do_step),
-            _ => (self.status_unavailable(F, kind), Status::Ok),
-        }
-    }
-
-    pub fn get_real_status(&mut self, kind: StatusKind) -> (Status, f64) {
-        const F: &str = "fmi2GetRealStatus";
-        if let Err(s) = self.require_status(F) {
-            return (s, 0.0);
-        }
-        match kind {
-            StatusKind::LastSuccessfulTime => (Status::Ok, self.last_successful_time()),
-            _ => (self.status_unavailable(F, kind), 0.0),
-        }
-    }
-
-    pub fn get_integer_status(&mut self, kind: StatusKind) -> (Status, i32) {
-        const F: &str = "fmi2GetIntegerStatus";
-        if let Err(s) = self.require_status(F) {
-            return (s, 0);
-        }
-        (self.status_unavailable(F, kind), 0)
-    }
-
-    pub fn get_boolean_status(&mut self, kind: StatusKind) -> (Status, bool) {
-        const F: &str = "fmi2GetBooleanStatus";
-        if let Err(s) = self.require_status(F) {
-            return (s, false);
-        }
-        match kind {
-            StatusKind::Terminated => (Status::Ok, self.terminated),
-            _ => (self.status_unavailable(F, kind), false),
-        }
-    }
-
-    pub fn get_string_status(&mut self, kind: StatusKind) -> Status {
-        const F: &str = "fmi2GetStringStatus";
-        if let Err(s) = self.require_status(F) {
-            return s;
-        }
-        self.status_unavailable(F, kind)
     }
 }
 
@@ -950,22 +998,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn resource_uris() {
-        assert_eq!(
-            resource_path("file:///tmp/a%20b/resources"),
-            Ok(PathBuf::from("/tmp/a b/resources"))
-        );
-        assert_eq!(resource_path("file:/tmp/x"), Ok(PathBuf::from("/tmp/x")));
-        assert_eq!(
-            resource_path("file://localhost/tmp/x"),
-            Ok(PathBuf::from("/tmp/x"))
-        );
-        assert!(resource_path("http://x/y").is_err());
-        assert!(resource_path("file:///tmp/%zz").is_err());
-        assert!(resource_path("file://relative").is_err());
-    }
-
-    #[test]
     fn checks() {
         assert!(check_real(f64::NAN, Check::NonNegative).is_err());
         assert!(check_real(-1.0, Check::Positive).is_err());
@@ -976,5 +1008,16 @@ mod tests {
         assert!(check_real(f64::NAN, Check::Fraction).is_err());
         assert!(check_integer(0, Check::AtLeast(1)).is_err());
         assert!(check_integer(1, Check::AtLeast(1)).is_ok());
+    }
+
+    #[test]
+    fn access_reaches_the_types_of_both_standards() {
+        use Access as A;
+        use VariableType as T;
+        assert!(A::IntegerOrEnumeration.reaches(T::Integer));
+        assert!(A::IntegerOrEnumeration.reaches(T::Enumeration));
+        assert!(A::Int32.reaches(T::Integer) && !A::Int32.reaches(T::Enumeration));
+        assert!(A::Enumeration.reaches(T::Enumeration) && !A::Enumeration.reaches(T::Integer));
+        assert!(!A::Float64.reaches(T::Boolean));
     }
 }

@@ -1,4 +1,4 @@
-//! FMI 2.0 Co-Simulation FMU of the walking controller (`WalkingController.fmu`).
+//! FMI 2.0 and 3.0 Co-Simulation FMU of the walking controller (`WalkingController.fmu`).
 //!
 //! Layers:
 //! - [`variables`]: the one declaration of the FMU's variables (value references, causality,
@@ -17,6 +17,8 @@
 //!
 //! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML
 //! (defaults: `walking_controller::ControllerConfig::default()`).
+
+#![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod backend;
 mod c_abi;

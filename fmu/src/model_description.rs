@@ -1,8 +1,10 @@
-//! `modelDescription.xml` (FMI 2.0 Co-Simulation), written from [`crate::variables::variables`].
+//! `modelDescription.xml` (FMI 2.0 and FMI 3.0 Co-Simulation), written from
+//! [`crate::variables::variables`].
 //!
-//! The GUID is the FNV-1a 128-bit hash of the XML written with an empty GUID, so any change of
-//! the table (names, types, starts, units, descriptions, order) changes it; `fmi2Instantiate`
-//! compares the importer's GUID with the same computation.
+//! The GUID (FMI 3: instantiationToken) is the FNV-1a 128-bit hash of the XML written with an
+//! empty GUID and no generation date, so any change of the table (names, types, starts, units,
+//! descriptions, order) changes it; instantiation compares the importer's token with the same
+//! computation.
 
 use std::fmt::Write as _;
 use std::sync::OnceLock;
@@ -15,22 +17,74 @@ use crate::variables::{
 /// FMI model identifier: the shared library is `binaries/linux64/WalkingController.so`.
 pub const MODEL_IDENTIFIER: &str = "WalkingController";
 
-/// Log categories the FMU declares: (name, description).
-pub const LOG_CATEGORIES: [(&str, &str); 4] = [
+/// Log categories the FMU declares: (name, description; `{fmi}` becomes `fmi2` / `fmi3`).
+/// The names are those the FMI 2.0 and 3.0 standards suggest.
+pub const LOG_CATEGORIES: [(&str, &str); 5] = [
     (
         "logStatusError",
-        "Calls that return fmi2Error or fmi2Fatal, with the reason (always logged)",
+        "Calls that return {fmi}Error, with the reason (always logged)",
+    ),
+    (
+        "logStatusFatal",
+        "Calls that return {fmi}Fatal, with the reason (always logged; never returned today)",
     ),
     (
         "logStatusDiscard",
-        "Calls that return fmi2Discard, with the reason (always logged)",
+        "Calls that return {fmi}Discard, with the reason (always logged)",
     ),
-    ("logStatusWarning", "Calls that return fmi2Warning"),
+    ("logStatusWarning", "Calls that return {fmi}Warning (always logged)"),
     (
         "logEvents",
         "Lifecycle: instantiation, initialisation, simulator connection, termination",
     ),
 ];
+
+/// Model metadata written to both descriptions.
+pub const AUTHOR: &str = "iCub walking-controller project";
+pub const LICENSE: &str = "BSD-3-Clause";
+
+/// `generationDateAndTime` (ISO 8601, UTC) of the description written now: `SOURCE_DATE_EPOCH`
+/// [s since 1970] when set (reproducible builds), else the current time. Not part of the
+/// GUID / instantiationToken hash.
+pub fn generation_date_and_time() -> String {
+    let secs = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|s| s.trim().parse::<u64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs())
+                .unwrap_or(0)
+        });
+    iso8601_utc(secs)
+}
+
+/// `secs` since 1970-01-01T00:00:00Z as `YYYY-MM-DDThh:mm:ssZ` (proleptic Gregorian calendar).
+pub fn iso8601_utc(secs: u64) -> String {
+    let days = (secs / 86_400) as i64;
+    let rem = secs % 86_400;
+    // Civil-from-days (H. Hinnant): days since 1970-01-01 to (year, month, day).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+/// The description of log category `description` for FMI `prefix` (`fmi2` / `fmi3`).
+fn category_description(description: &str, prefix: &str) -> String {
+    description.replace("{fmi}", prefix)
+}
 
 /// Default experiment: (start time, stop time, communication step size) [s].
 pub const DEFAULT_EXPERIMENT: (f64, f64, f64) = (0.0, 10.0, 0.01);
@@ -117,7 +171,7 @@ fn type_element(v: &Variable) -> String {
     }
 }
 
-fn write_xml(guid: &str) -> String {
+fn write_xml(guid: &str, date: &str) -> String {
     let mut x = String::with_capacity(32 * 1024);
     let (t0, t1, h) = DEFAULT_EXPERIMENT;
     // `write!` into a String cannot fail.
@@ -127,8 +181,10 @@ fn write_xml(guid: &str) -> String {
          <fmiModelDescription fmiVersion=\"2.0\" modelName=\"{MODEL_IDENTIFIER}\" guid=\"{guid}\"\n  \
          description=\"Layered DCM walking controller of the iCub with step position and timing adaptation, \
          in lockstep over LCM with the icub-dynamics simulator node\"\n  \
-         generationTool=\"walking_controller_fmu {}\" variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n",
-        env!("CARGO_PKG_VERSION")
+         author=\"{AUTHOR}\" version=\"{version}\" license=\"{LICENSE}\"\n  \
+         generationTool=\"walking_controller_fmu {version}\"{date} variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n",
+        version = env!("CARGO_PKG_VERSION"),
+        date = date_attribute(date),
     );
     let _ = writeln!(
         x,
@@ -176,7 +232,7 @@ fn write_xml(guid: &str) -> String {
         let _ = writeln!(
             x,
             "    <Category name=\"{name}\" description=\"{}\"/>",
-            escape(description)
+            escape(&category_description(description, "fmi2"))
         );
     }
     let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
@@ -206,6 +262,15 @@ fn write_xml(guid: &str) -> String {
     }
     x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
     x
+}
+
+/// ` generationDateAndTime="..."`, or nothing for the hashed form.
+fn date_attribute(date: &str) -> String {
+    if date.is_empty() {
+        String::new()
+    } else {
+        format!(" generationDateAndTime=\"{}\"", escape(date))
+    }
 }
 
 /// FMI 3.0 value reference of the independent variable `time` (only in the FMI 3 description).
@@ -264,7 +329,7 @@ fn fmi3_element(vr: usize, v: &Variable) -> String {
     }
 }
 
-fn write_xml3(token: &str) -> String {
+fn write_xml3(token: &str, date: &str) -> String {
     let mut x = String::with_capacity(32 * 1024);
     let (t0, t1, h) = DEFAULT_EXPERIMENT;
     let _ = write!(
@@ -273,8 +338,10 @@ fn write_xml3(token: &str) -> String {
          <fmiModelDescription fmiVersion=\"3.0\" modelName=\"{MODEL_IDENTIFIER}\" instantiationToken=\"{token}\"\n  \
          description=\"Layered DCM walking controller of the iCub with step position and timing adaptation, \
          in lockstep over LCM with the icub-dynamics simulator node\"\n  \
-         generationTool=\"walking_controller_fmu {}\" variableNamingConvention=\"structured\">\n",
-        env!("CARGO_PKG_VERSION")
+         author=\"{AUTHOR}\" version=\"{version}\" license=\"{LICENSE}\"\n  \
+         generationTool=\"walking_controller_fmu {version}\"{date} variableNamingConvention=\"structured\">\n",
+        version = env!("CARGO_PKG_VERSION"),
+        date = date_attribute(date),
     );
     let _ = writeln!(
         x,
@@ -322,7 +389,7 @@ fn write_xml3(token: &str) -> String {
         let _ = writeln!(
             x,
             "    <Category name=\"{name}\" description=\"{}\"/>",
-            escape(description)
+            escape(&category_description(description, "fmi3"))
         );
     }
     let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
@@ -388,24 +455,16 @@ fn format_guid(h: u128) -> String {
 
 struct Generated {
     guid: String,
-    xml: String,
     token3: String,
-    xml3: String,
 }
 
 fn generated() -> &'static Generated {
     static GENERATED: OnceLock<Generated> = OnceLock::new();
     GENERATED.get_or_init(|| {
-        let guid = format_guid(fnv1a_128(write_xml("").as_bytes()));
-        let xml = write_xml(&guid);
-        let token3 = format_guid(fnv1a_128(write_xml3("").as_bytes()));
-        let xml3 = write_xml3(&token3);
-        Generated {
-            guid,
-            xml,
-            token3,
-            xml3,
-        }
+        // The hash covers everything but the token itself and the generation date.
+        let guid = format_guid(fnv1a_128(write_xml("", "").as_bytes()));
+        let token3 = format_guid(fnv1a_128(write_xml3("", "").as_bytes()));
+        Generated { guid, token3 }
     })
 }
 
@@ -414,9 +473,10 @@ pub fn instantiation_token() -> &'static str {
     &generated().token3
 }
 
-/// The complete FMI 3.0 `modelDescription.xml` (same variables, value references and rules).
-pub fn model_description_xml_fmi3() -> &'static str {
-    &generated().xml3
+/// The complete FMI 3.0 `modelDescription.xml` (same variables, value references and rules),
+/// dated `date` ([`generation_date_and_time`]; empty: no date attribute).
+pub fn model_description_xml_fmi3(date: &str) -> String {
+    write_xml3(instantiation_token(), date)
 }
 
 /// The GUID of this build's model description.
@@ -424,9 +484,9 @@ pub fn guid() -> &'static str {
     &generated().guid
 }
 
-/// The complete `modelDescription.xml`.
-pub fn model_description_xml() -> &'static str {
-    &generated().xml
+/// The complete FMI 2.0 `modelDescription.xml`, dated `date` (empty: no date attribute).
+pub fn model_description_xml(date: &str) -> String {
+    write_xml(guid(), date)
 }
 
 /// Base type name for messages.
@@ -448,7 +508,7 @@ mod tests {
         let g = guid();
         assert_eq!(g.len(), 38);
         assert!(g.starts_with('{') && g.ends_with('}'));
-        assert!(model_description_xml().contains(&format!("guid=\"{g}\"")));
+        assert!(model_description_xml("").contains(&format!("guid=\"{g}\"")));
     }
 
     #[test]
@@ -462,7 +522,7 @@ mod tests {
 
     #[test]
     fn every_variable_appears_once_with_its_value_reference() {
-        let xml = model_description_xml();
+        let xml = model_description_xml("");
         for (vr, v) in VARIABLES.iter().enumerate() {
             let needle = format!("name=\"{}\" valueReference=\"{vr}\"", v.name);
             assert_eq!(xml.matches(&needle).count(), 1, "{}", v.name);
@@ -488,6 +548,38 @@ mod tests {
             .position(|v| v.name == "num_joints")
             .map(|i| i + 1);
         assert!(constant.is_some_and(|c| !initial_unknown_indices().contains(&c)));
+    }
+
+    #[test]
+    fn metadata_is_declared_and_the_date_is_not_hashed() {
+        for xml in [
+            model_description_xml("2026-12-15T03:00:00Z"),
+            model_description_xml_fmi3("2026-12-15T03:00:00Z"),
+        ] {
+            assert!(xml.contains(&format!("author=\"{AUTHOR}\"")), "{xml}");
+            assert!(xml.contains(&format!("version=\"{}\"", env!("CARGO_PKG_VERSION"))));
+            assert!(xml.contains("generationDateAndTime=\"2026-12-15T03:00:00Z\""));
+        }
+        assert!(model_description_xml("").contains(guid()));
+        assert!(!model_description_xml("").contains("generationDateAndTime"));
+        let (a, b) = (model_description_xml("x"), model_description_xml("y"));
+        assert_ne!(a, b);
+        assert!(a.contains(guid()) && b.contains(guid()));
+    }
+
+    #[test]
+    fn fmi3_description_speaks_fmi3() {
+        let xml = model_description_xml_fmi3("");
+        assert!(!xml.contains("fmi2") && !xml.contains("GUID"), "{xml}");
+        assert!(xml.contains("fmi3Error") && xml.contains("instantiationToken"));
+        assert!(!model_description_xml("").contains("fmi3"));
+    }
+
+    #[test]
+    fn iso8601() {
+        assert_eq!(iso8601_utc(0), "1970-01-01T00:00:00Z");
+        assert_eq!(iso8601_utc(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(iso8601_utc(1_765_768_830), "2025-12-15T03:20:30Z");
     }
 
     #[test]

@@ -263,7 +263,7 @@ pub static VARIABLES: [Variable; 63] = [
         Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
     var(names::LCM_PREFIX, "", "LCM channel prefix of this run (same as the simulator node's --prefix)",
         Kind::StringParameter { start: "", check: Check::Any, config_key: Some("lcm.prefix") }),
-    var(names::SIMULATOR_TIMEOUT, "s", "Longest wait for the simulator node's answer (per tick and for the reset); then the step ends with fmi2Discard and terminated",
+    var(names::SIMULATOR_TIMEOUT, "s", "Longest wait for the simulator node's answer (per tick and for the reset); then the step ends with status Discard and the simulation terminates",
         Kind::RealParameter { start: 5.0, check: Check::Positive, config_key: None }),
     real_param(names::CONTROL_PERIOD, "s", 0.001, Check::Positive, "Controller period: one lockstep tick per period"),
     // --- parameters: nominal gait ---

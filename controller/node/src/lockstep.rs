@@ -229,6 +229,12 @@ impl LockstepSession {
         }
     }
 
+    /// The state received by [`reset_simulator`](Self::reset_simulator) that the next
+    /// [`step`](Self::step) answers (and resets the controller for); None once answered.
+    pub fn pending_state(&self) -> Option<&RobotState> {
+        self.pending.then_some(&self.state)
+    }
+
     /// Latest SIM_STATUS received (fallen etc.).
     pub fn last_status(&self) -> Option<&SimStatus> {
         self.has_status.then_some(&self.status)

@@ -1,10 +1,15 @@
 //! Writes the FMU's `modelDescription.xml` (generated from `walking_controller_fmu::variables`).
 //!
 //! Usage: `fmu-model-description OUT.xml` (or `-` for stdout), `--fmi3 OUT.xml` for the FMI 3.0
-//! description; `--urdf` prints the path of the
+//! description (generationDateAndTime from `SOURCE_DATE_EPOCH`, else now); `--urdf` prints the path of the
 //! iCub URDF to ship in `resources/` (icub_model::locate_icub_urdf).
 
 use std::process::ExitCode;
+
+/// generationDateAndTime: `SOURCE_DATE_EPOCH` or now.
+fn date() -> String {
+    walking_controller_fmu::model_description::generation_date_and_time()
+}
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -21,7 +26,7 @@ fn main() -> ExitCode {
         },
         [flag, out] if flag == "--fmi3" => match std::fs::write(
             out,
-            walking_controller_fmu::model_description::model_description_xml_fmi3(),
+            &walking_controller_fmu::model_description::model_description_xml_fmi3(&date()),
         ) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
@@ -32,13 +37,13 @@ fn main() -> ExitCode {
         [out] if out == "-" => {
             print!(
                 "{}",
-                walking_controller_fmu::model_description::model_description_xml()
+                walking_controller_fmu::model_description::model_description_xml(&date())
             );
             ExitCode::SUCCESS
         }
         [out] => match std::fs::write(
             out,
-            walking_controller_fmu::model_description::model_description_xml(),
+            walking_controller_fmu::model_description::model_description_xml(&date()),
         ) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
