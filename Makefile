@@ -7,7 +7,7 @@ SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
-DEB_PACKAGES := liblcm-dev liblcm-bin libmujoco-dev pkg-config iproute2
+DEB_PACKAGES := liblcm-dev liblcm-bin libmujoco-dev pkg-config iproute2 valgrind util-linux
 LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
@@ -93,21 +93,33 @@ clean:
 	rm -rf $(BUILD)
 
 # FMI 2.0 Co-Simulation FMU of the walking controller: target/fmu/WalkingController.fmu
-# (modelDescription.xml generated from fmu/src/variables.rs, binaries/linux64, resources/model.urdf),
-# and the same binary as FMI 3.0 Co-Simulation: target/fmu/WalkingController3.fmu.
+# (modelDescription.xml generated from fmu/src/variables.rs, binaries/linux64 with the libraries a
+# base Debian lacks, resources/model.urdf), and the same binary as FMI 3.0 Co-Simulation:
+# target/fmu/WalkingController3.fmu. The shared library is built in its own target directory with
+# the build paths remapped and no debug info (no path of this machine in the binary), RPATH
+# $ORIGIN (fmu/build.rs); liblcm and GLib are bundled next to it (fmu/README.md).
 FMU_DIR := target/fmu
 FMU := $(FMU_DIR)/WalkingController.fmu
+FMU_TARGET := target/fmu-build
+FMU_SO := $(FMU_TARGET)/release/libwalking_controller_fmu.so
+CARGO_HOME ?= $(HOME)/.cargo
+FMU_RUSTFLAGS := --remap-path-prefix=$(CURDIR)=/walking_controller --remap-path-prefix=$(CARGO_HOME)=/cargo
+FMU_BUNDLE := $(foreach l,liblcm.so.1 libglib-2.0.so.0 libpcre2-8.so.0,--bundle $(l))
+# generationDateAndTime: the last commit's time (reproducible), else now.
+FMU_DATE := $(shell git log -1 --format=%ct 2>/dev/null)
 .PHONY: fmu
 fmu: setup
-	cargo build $(CARGO_FLAGS) -p walking_controller_fmu --lib --bin fmu-model-description
+	cargo build $(CARGO_FLAGS) -p walking_controller_fmu --bin fmu-model-description
+	CARGO_TARGET_DIR=$(FMU_TARGET) RUSTFLAGS='$(FMU_RUSTFLAGS)' CARGO_PROFILE_RELEASE_DEBUG=false \
+	  CARGO_PROFILE_RELEASE_STRIP=symbols cargo build $(CARGO_FLAGS) -p walking_controller_fmu --lib
 	@mkdir -p $(FMU_DIR)
-	target/release/fmu-model-description $(FMU_DIR)/modelDescription.xml
+	SOURCE_DATE_EPOCH=$(FMU_DATE) target/release/fmu-model-description $(FMU_DIR)/modelDescription.xml
 	$(PY) fmu/package_fmu.py --model-description $(FMU_DIR)/modelDescription.xml \
-	  --binary target/release/libwalking_controller_fmu.so \
+	  --binary $(FMU_SO) $(FMU_BUNDLE) \
 	  --urdf "$$(target/release/fmu-model-description --urdf)" --out $(FMU)
 	$(VENV)/bin/fmpy validate $(FMU)
-	target/release/fmu-model-description --fmi3 $(FMU_DIR)/modelDescription3.xml
+	SOURCE_DATE_EPOCH=$(FMU_DATE) target/release/fmu-model-description --fmi3 $(FMU_DIR)/modelDescription3.xml
 	$(PY) fmu/package_fmu.py --fmi3 --model-description $(FMU_DIR)/modelDescription3.xml \
-	  --binary target/release/libwalking_controller_fmu.so \
+	  --binary $(FMU_SO) $(FMU_BUNDLE) \
 	  --urdf "$$(target/release/fmu-model-description --urdf)" --out $(FMU_DIR)/WalkingController3.fmu
 	$(VENV)/bin/fmpy validate $(FMU_DIR)/WalkingController3.fmu

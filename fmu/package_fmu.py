@@ -1,15 +1,37 @@
 #!/usr/bin/env python3
-"""Packages WalkingController.fmu (FMI 2.0 Co-Simulation) with Python's zipfile.
+"""Packages WalkingController.fmu (FMI 2.0 or 3.0 Co-Simulation) with Python's zipfile.
 
     package_fmu.py --model-description XML --binary SO --urdf URDF --out FMU [--fmi3]
+                   [--bundle SONAME]... [--platform-file SRC[=NAME]]... [--resource SRC[=NAME]]...
 
-Layout: modelDescription.xml, binaries/linux64/WalkingController.so (FMI 3.0:
-binaries/x86_64-linux/), resources/model.urdf.
+Layout: modelDescription.xml; binaries/linux64/WalkingController.so (FMI 3.0:
+binaries/x86_64-linux/) with the shared libraries it needs that a base Debian system lacks
+(--bundle SONAME: the file ldd resolves for that soname, copied next to the binary, found
+through the binary's RPATH $ORIGIN); resources/model.urdf. --platform-file adds any other file
+to the platform folder (e.g. a helper executable), --resource any file to resources/.
 """
 import argparse
+import re
+import subprocess
 import sys
 import zipfile
 from pathlib import Path
+
+
+def ldd_paths(binary: Path) -> dict[str, Path]:
+    """soname -> resolved path, as the dynamic loader resolves the binary's dependencies."""
+    out = subprocess.run(["ldd", str(binary)], check=True, capture_output=True, text=True).stdout
+    paths = {}
+    for line in out.splitlines():
+        m = re.match(r"\s*(\S+)\s+=>\s+(\S+)\s+\(", line)
+        if m:
+            paths[m.group(1)] = Path(m.group(2))
+    return paths
+
+
+def pair(text: str) -> tuple[Path, str]:
+    src, _, name = text.partition("=")
+    return Path(src), name or Path(src).name
 
 
 def main() -> int:
@@ -19,18 +41,35 @@ def main() -> int:
     p.add_argument("--urdf", required=True, type=Path, help="iCub URDF shipped as resources/model.urdf")
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("--fmi3", action="store_true", help="FMI 3.0 platform folder (x86_64-linux)")
+    p.add_argument("--bundle", action="append", default=[], metavar="SONAME",
+                   help="bundle the library ldd resolves for SONAME next to the binary")
+    p.add_argument("--platform-file", action="append", default=[], metavar="SRC[=NAME]")
+    p.add_argument("--resource", action="append", default=[], metavar="SRC[=NAME]")
     args = p.parse_args()
-    for f in (args.model_description, args.binary, args.urdf):
+    platform_files = [pair(f) for f in args.platform_file]
+    resources = [(args.urdf, "model.urdf")] + [pair(r) for r in args.resource]
+    for f in [args.model_description, args.binary] + [s for s, _ in platform_files + resources]:
         if not f.is_file():
             print(f"package_fmu.py: missing input {f}", file=sys.stderr)
             return 1
+    if args.bundle:
+        resolved = ldd_paths(args.binary)
+        for soname in args.bundle:
+            path = resolved.get(soname)
+            if path is None or not path.is_file():
+                print(f"package_fmu.py: {args.binary} does not load {soname} (ldd: {path})", file=sys.stderr)
+                return 1
+            platform_files.append((path.resolve(), soname))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_suffix(".fmu.tmp")
+    platform = "x86_64-linux" if args.fmi3 else "linux64"
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
         z.write(args.model_description, "modelDescription.xml")
-        platform = "x86_64-linux" if args.fmi3 else "linux64"
         z.write(args.binary, f"binaries/{platform}/WalkingController.so")
-        z.write(args.urdf, "resources/model.urdf")
+        for src, name in platform_files:
+            z.write(src, f"binaries/{platform}/{name}")
+        for src, name in resources:
+            z.write(src, f"resources/{name}")
     tmp.replace(args.out)
     print(f"wrote {args.out}")
     return 0

@@ -433,7 +433,8 @@ mod tests {
         let mut backend = ControllerBackend::default();
         let err = backend.initialise(&default_parameters()).unwrap_err();
         assert!(
-            err.to_string().contains("no FMU resource location") && err.to_string().contains("model.urdf"),
+            err.to_string().contains("no FMU resource location")
+                && err.to_string().contains("model.urdf"),
             "{err}"
         );
     }

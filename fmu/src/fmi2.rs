@@ -283,7 +283,16 @@ pub unsafe fn instantiate_with(
             },
         };
         let logging = loggingOn != fmi2False;
-        match Instance::new(&FMI2, name, guid_arg, guid(), resources, logging, log, factory) {
+        match Instance::new(
+            &FMI2,
+            name,
+            guid_arg,
+            guid(),
+            resources,
+            logging,
+            log,
+            factory,
+        ) {
             Ok(instance) => REGISTRY.insert(instance),
             Err((mut log, msg)) => fail(&mut log, &msg),
         }
@@ -373,16 +382,20 @@ pub extern "C" fn fmi2SetupExperiment(
 
 #[no_mangle]
 pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
-    status(REGISTRY.with_instance(c, Call::EnterInitializationMode, |inst| {
-        inst.enter_initialization_mode()
-    }))
+    status(
+        REGISTRY.with_instance(c, Call::EnterInitializationMode, |inst| {
+            inst.enter_initialization_mode()
+        }),
+    )
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
-    status(REGISTRY.with_instance(c, Call::ExitInitializationMode, |inst| {
-        inst.exit_initialization_mode()
-    }))
+    status(
+        REGISTRY.with_instance(c, Call::ExitInitializationMode, |inst| {
+            inst.exit_initialization_mode()
+        }),
+    )
 }
 
 #[no_mangle]
@@ -446,18 +459,49 @@ macro_rules! get_set {
 }
 
 /// The values of a non-string Set.
-fn plain<T: Copy>(raw: &[T], f: impl Fn(T) -> Scalar<'static>) -> Result<Vec<Scalar<'static>>, String> {
+fn plain<T: Copy>(
+    raw: &[T],
+    f: impl Fn(T) -> Scalar<'static>,
+) -> Result<Vec<Scalar<'static>>, String> {
     Ok(raw.iter().map(|&x| f(x)).collect())
 }
 
-get_set!(fmi2GetReal, fmi2SetReal, fmi2Real, Access::Float64, real, |raw: &[fmi2Real]| plain(raw, Scalar::Real));
-get_set!(fmi2GetInteger, fmi2SetInteger, fmi2Integer, Access::IntegerOrEnumeration, int32, |raw: &[fmi2Integer]| plain(raw, |x| Scalar::Integer(i64::from(x))));
-get_set!(fmi2GetBoolean, fmi2SetBoolean, fmi2Boolean, Access::Boolean, |x| if boolean(x) { fmi2True } else { fmi2False }, |raw: &[fmi2Boolean]| plain(raw, |x| Scalar::Boolean(x != fmi2False)));
-get_set!(fmi2GetString, fmi2SetString, fmi2String, Access::String, string_ptr, |raw: &[fmi2String]| {
-    // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi2SetString).
-    let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
-    strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
-});
+get_set!(
+    fmi2GetReal,
+    fmi2SetReal,
+    fmi2Real,
+    Access::Float64,
+    real,
+    |raw: &[fmi2Real]| plain(raw, Scalar::Real)
+);
+get_set!(
+    fmi2GetInteger,
+    fmi2SetInteger,
+    fmi2Integer,
+    Access::IntegerOrEnumeration,
+    int32,
+    |raw: &[fmi2Integer]| plain(raw, |x| Scalar::Integer(i64::from(x)))
+);
+get_set!(
+    fmi2GetBoolean,
+    fmi2SetBoolean,
+    fmi2Boolean,
+    Access::Boolean,
+    |x| if boolean(x) { fmi2True } else { fmi2False },
+    |raw: &[fmi2Boolean]| plain(raw, |x| Scalar::Boolean(x != fmi2False))
+);
+get_set!(
+    fmi2GetString,
+    fmi2SetString,
+    fmi2String,
+    Access::String,
+    string_ptr,
+    |raw: &[fmi2String]| {
+        // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi2SetString).
+        let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
+        strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
+    }
+);
 
 // ------------------------------------------------------------------ unsupported capabilities
 
@@ -535,7 +579,10 @@ unsafe fn get_status<T>(
 ) -> fmi2Status {
     let call = Call::Named(name);
     status(REGISTRY.with_instance(c, call, |inst| {
-        let Some(kind) = usize::try_from(kind).ok().filter(|&k| k < STATUS_KINDS.len()) else {
+        let Some(kind) = usize::try_from(kind)
+            .ok()
+            .filter(|&k| k < STATUS_KINDS.len())
+        else {
             return inst.bad_argument(call, &format!("unknown fmi2StatusKind {kind}"));
         };
         // SAFETY: null or valid for writes (function contract).
@@ -610,7 +657,11 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
     // SAFETY: forwarded contract.
     unsafe {
         get_status(c, "fmi2GetBooleanStatus", s, value, |inst, k| {
-            (k == 3).then_some(if inst.terminated() { fmi2True } else { fmi2False })
+            (k == 3).then_some(if inst.terminated() {
+                fmi2True
+            } else {
+                fmi2False
+            })
         })
     }
 }

@@ -374,9 +374,11 @@ pub extern "C" fn fmi3EnterInitializationMode(
 
 #[no_mangle]
 pub extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> fmi3Status {
-    status(REGISTRY.with_instance(instance, Call::ExitInitializationMode, |inst| {
-        inst.exit_initialization_mode()
-    }))
+    status(
+        REGISTRY.with_instance(instance, Call::ExitInitializationMode, |inst| {
+            inst.exit_initialization_mode()
+        }),
+    )
 }
 
 #[no_mangle]
@@ -465,19 +467,57 @@ macro_rules! get_set {
 }
 
 /// The values of a non-string Set.
-fn plain<T: Copy>(raw: &[T], f: impl Fn(T) -> Scalar<'static>) -> Result<Vec<Scalar<'static>>, String> {
+fn plain<T: Copy>(
+    raw: &[T],
+    f: impl Fn(T) -> Scalar<'static>,
+) -> Result<Vec<Scalar<'static>>, String> {
     Ok(raw.iter().map(|&x| f(x)).collect())
 }
 
-get_set!(fmi3GetFloat64, fmi3SetFloat64, fmi3Float64, Access::Float64, real, |raw: &[f64]| plain(raw, Scalar::Real));
-get_set!(fmi3GetInt32, fmi3SetInt32, fmi3Int32, Access::Int32, int32, |raw: &[i32]| plain(raw, |x| Scalar::Integer(i64::from(x))));
-get_set!(fmi3GetInt64, fmi3SetInt64, fmi3Int64, Access::Enumeration, int64, |raw: &[i64]| plain(raw, Scalar::Integer));
-get_set!(fmi3GetBoolean, fmi3SetBoolean, fmi3Boolean, Access::Boolean, |x| u8::from(boolean(x)), |raw: &[u8]| plain(raw, |x| Scalar::Boolean(x != 0)));
-get_set!(fmi3GetString, fmi3SetString, fmi3String, Access::String, string_ptr, |raw: &[fmi3String]| {
-    // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi3SetString).
-    let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
-    strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
-});
+get_set!(
+    fmi3GetFloat64,
+    fmi3SetFloat64,
+    fmi3Float64,
+    Access::Float64,
+    real,
+    |raw: &[f64]| plain(raw, Scalar::Real)
+);
+get_set!(
+    fmi3GetInt32,
+    fmi3SetInt32,
+    fmi3Int32,
+    Access::Int32,
+    int32,
+    |raw: &[i32]| plain(raw, |x| Scalar::Integer(i64::from(x)))
+);
+get_set!(
+    fmi3GetInt64,
+    fmi3SetInt64,
+    fmi3Int64,
+    Access::Enumeration,
+    int64,
+    |raw: &[i64]| plain(raw, Scalar::Integer)
+);
+get_set!(
+    fmi3GetBoolean,
+    fmi3SetBoolean,
+    fmi3Boolean,
+    Access::Boolean,
+    |x| u8::from(boolean(x)),
+    |raw: &[u8]| plain(raw, |x| Scalar::Boolean(x != 0))
+);
+get_set!(
+    fmi3GetString,
+    fmi3SetString,
+    fmi3String,
+    Access::String,
+    string_ptr,
+    |raw: &[fmi3String]| {
+        // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi3SetString).
+        let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
+        strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
+    }
+);
 
 /// A step the simulator cannot complete returns fmi3Discard with `terminateSimulation = true`
 /// and `lastSuccessfulTime` = the end of the last completed tick; the importer then calls
@@ -606,7 +646,10 @@ mod tests {
         let v = unsafe { std::ffi::CStr::from_ptr(fmi3GetVersion()) };
         assert_eq!(v.to_str(), Ok("3.0"));
         assert_eq!(fmi3Terminate(std::ptr::null_mut()), ERROR);
-        assert_eq!(fmi3Terminate(std::ptr::without_provenance_mut(12345)), ERROR);
+        assert_eq!(
+            fmi3Terminate(std::ptr::without_provenance_mut(12345)),
+            ERROR
+        );
         fmi3FreeInstance(std::ptr::without_provenance_mut(12345));
     }
 

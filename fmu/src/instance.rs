@@ -663,7 +663,10 @@ impl Instance {
             last_successful_time: time,
         };
         if let Err(s) = self.require(CALL, &[State::StepComplete]) {
-            let done = matches!(self.state, State::StepFailed | State::Terminated | State::Error);
+            let done = matches!(
+                self.state,
+                State::StepFailed | State::Terminated | State::Error
+            );
             return StepOutcome {
                 terminate: done,
                 ..unchanged(s, self.last_successful_time())
@@ -902,8 +905,12 @@ impl Instance {
     fn settable(&mut self, call: Call, vr: ValueReference, v: &Variable) -> Result<(), Status> {
         let exit = self.function(Call::ExitInitializationMode);
         let reason = match (v.variability(), v.causality(), self.state) {
-            (Variability::Constant, _, _) => Some(format!("`{}` (value reference {vr}) is a constant", v.name)),
-            (_, Causality::Output, _) => Some(format!("`{}` (value reference {vr}) is an output", v.name)),
+            (Variability::Constant, _, _) => {
+                Some(format!("`{}` (value reference {vr}) is a constant", v.name))
+            }
+            (_, Causality::Output, _) => {
+                Some(format!("`{}` (value reference {vr}) is an output", v.name))
+            }
             (_, _, State::Instantiated | State::InitializationMode) => None,
             (_, Causality::Input, State::StepComplete) => None,
             (Variability::Fixed, Causality::Parameter, State::StepComplete) => Some(format!(

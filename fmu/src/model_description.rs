@@ -32,7 +32,10 @@ pub const LOG_CATEGORIES: [(&str, &str); 5] = [
         "logStatusDiscard",
         "Calls that return {fmi}Discard, with the reason (always logged)",
     ),
-    ("logStatusWarning", "Calls that return {fmi}Warning (always logged)"),
+    (
+        "logStatusWarning",
+        "Calls that return {fmi}Warning (always logged)",
+    ),
     (
         "logEvents",
         "Lifecycle: instantiation, initialisation, simulator connection, termination",

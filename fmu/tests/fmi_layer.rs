@@ -14,7 +14,7 @@ use walking_controller_fmu::backend::{
     BackendError, BackendFactory, CoSimulation, Inputs, Outputs, Parameters, PathParameter,
 };
 use walking_controller_fmu::fmi2::*;
-use walking_controller_fmu::instance::{Instance, State, Status};
+use walking_controller_fmu::instance::{Access, Instance, Scalar, State, Status};
 use walking_controller_fmu::model_description::guid;
 use walking_controller_fmu::variables::{value_reference, VARIABLES};
 
@@ -35,6 +35,10 @@ struct Script {
     timeout_at_tick: Option<u64>,
     /// The tick with this index panics.
     panic_at_tick: Option<u64>,
+    /// The tick with this index sees the simulator reset itself.
+    reset_at_tick: Option<u64>,
+    /// The tick with this index fails (any other backend error).
+    fail_at_tick: Option<u64>,
 }
 
 /// TEST DOUBLE of the backend: outputs are a deterministic function of the tick count.
@@ -59,6 +63,7 @@ impl CoSimulation for FakeBackend {
         self.period = parameters.control_period;
         self.start = parameters.start_time;
         self.outputs.time = self.start;
+        self.outputs.xi_W_measured = [0.0, -0.5];
         let stop = Arc::new(AtomicBool::new(false));
         let (s, alive) = (stop.clone(), self.thread_alive.clone());
         alive.store(true, Ordering::SeqCst);
@@ -85,6 +90,20 @@ impl CoSimulation for FakeBackend {
                 prefix: "t/".into(),
                 waited: Duration::from_millis(20),
             });
+        }
+        if self.script.reset_at_tick == Some(r.ticks) {
+            return Err(BackendError::SimulatorReset {
+                url: "udpm://239.255.76.67:7790?ttl=0".into(),
+                last_tick: r.ticks as i64,
+                last_time: r.ticks as f64 * self.period,
+                tick: 0,
+                time: 0.0,
+                reason: ": its last fault: \"simulation diverged; reset to the initial posture\""
+                    .into(),
+            });
+        }
+        if self.script.fail_at_tick == Some(r.ticks) {
+            return Err(BackendError::Failed("scripted backend failure".into()));
         }
         if self.script.panic_at_tick == Some(r.ticks) {
             drop(r);
@@ -208,15 +227,13 @@ fn get_boolean(c: fmi2Component, name: &str) -> bool {
 }
 
 fn initialise(c: fmi2Component, period: f64) {
-    unsafe {
-        assert_eq!(
-            fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 10.0),
-            OK
-        );
-        assert_eq!(fmi2EnterInitializationMode(c), OK);
-        assert_eq!(set_real(c, "control_period", period), OK);
-        assert_eq!(fmi2ExitInitializationMode(c), OK);
-    }
+    assert_eq!(
+        fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 10.0),
+        OK
+    );
+    assert_eq!(fmi2EnterInitializationMode(c), OK);
+    assert_eq!(set_real(c, "control_period", period), OK);
+    assert_eq!(fmi2ExitInitializationMode(c), OK);
 }
 
 #[test]
@@ -254,14 +271,12 @@ fn do_step_must_continue_from_the_current_time() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
-    unsafe {
-        assert_eq!(fmi2DoStep(c, 0.5, 0.01, fmi2True), ERROR);
-        assert_eq!(fmi2DoStep(c, 0.0, -0.01, fmi2True), ERROR);
-        assert_eq!(fmi2DoStep(c, 0.0, f64::NAN, fmi2True), ERROR);
-        // Rejected arguments leave the instance usable.
-        assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
-        fmi2FreeInstance(c);
-    }
+    assert_eq!(fmi2DoStep(c, 0.5, 0.01, fmi2True), ERROR);
+    assert_eq!(fmi2DoStep(c, 0.0, -0.01, fmi2True), ERROR);
+    assert_eq!(fmi2DoStep(c, 0.0, f64::NAN, fmi2True), ERROR);
+    // Rejected arguments leave the instance usable.
+    assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
+    fmi2FreeInstance(c);
 }
 
 #[test]
@@ -398,14 +413,34 @@ fn instance_with_log(h: &Harness) -> (Instance, Messages) {
     let l = log.clone();
     let sink =
         Box::new(move |s: Status, _c: &str, m: &str| l.lock().unwrap().push((s, m.to_owned())));
-    let inst = Instance::new("logged", guid(), None, false, sink, h.factory.clone())
-        .map_err(|(_, e)| e)
-        .unwrap();
+    let inst = Instance::new(
+        &FMI2,
+        "logged",
+        guid(),
+        guid(),
+        None,
+        false,
+        sink,
+        h.factory.clone(),
+    )
+    .map_err(|(_, e)| e)
+    .unwrap();
     (inst, log)
 }
 
 fn set_named_real(inst: &mut Instance, name: &str, x: f64) {
-    assert_eq!(inst.set_real(&[vr(name)], &[x]), Status::Ok);
+    assert_eq!(
+        inst.set(Access::Float64, &[vr(name)], &[Scalar::Real(x)]),
+        Status::Ok
+    );
+}
+
+fn set_named_integer(inst: &mut Instance, name: &str, x: i64) -> Status {
+    inst.set(
+        Access::IntegerOrEnumeration,
+        &[vr(name)],
+        &[Scalar::Integer(x)],
+    )
 }
 
 #[test]
@@ -438,8 +473,11 @@ fn invalid_parameters_are_rejected_at_initialisation_by_name() {
     }
     let h = harness(Script::default());
     let (mut inst, log) = instance_with_log(&h);
-    assert_eq!(inst.set_integer(&[vr("gait.num_steps")], &[0]), Status::Ok);
-    assert_eq!(inst.set_integer(&[vr("gait.path")], &[7]), Status::Ok);
+    assert_eq!(
+        set_named_integer(&mut inst, "gait.num_steps", 0),
+        Status::Ok
+    );
+    assert_eq!(set_named_integer(&mut inst, "gait.path", 7), Status::Ok);
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Error);
     let msg = log.lock().unwrap().last().unwrap().1.clone();
@@ -458,7 +496,7 @@ fn invalid_parameters_are_rejected_at_initialisation_by_name() {
 fn out_of_order_calls_log_their_reason() {
     let h = harness(Script::default());
     let (mut inst, log) = instance_with_log(&h);
-    assert_eq!(inst.do_step(0.0, 0.01), Status::Error);
+    assert_eq!(inst.do_step(0.0, 0.01).status, Status::Error);
     assert!(log
         .lock()
         .unwrap()
@@ -466,7 +504,7 @@ fn out_of_order_calls_log_their_reason() {
         .unwrap()
         .1
         .contains("fmi2DoStep is not allowed in state Instantiated"));
-    assert_eq!(inst.set_integer(&[vr("num_joints")], &[3]), Status::Error);
+    assert_eq!(set_named_integer(&mut inst, "num_joints", 3), Status::Error);
     assert!(log
         .lock()
         .unwrap()
@@ -490,19 +528,17 @@ fn simulator_timeout_ends_the_step_with_discard_and_terminated() {
         ..Script::default()
     });
     let (mut inst, log) = instance_with_log(&h);
-    assert_eq!(inst.set_real(&[vr("control_period")], &[0.01]), Status::Ok);
+    set_named_real(&mut inst, "control_period", 0.01);
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Ok);
-    assert_eq!(inst.do_step(0.0, 0.1), Status::Discard);
+    let outcome = inst.do_step(0.0, 0.1);
+    assert_eq!(outcome.status, Status::Discard);
+    assert!(outcome.terminate);
     assert_eq!(inst.state(), State::StepFailed);
-    assert_eq!(
-        inst.get_boolean_status(walking_controller_fmu::instance::StatusKind::Terminated),
-        (Status::Ok, true)
-    );
-    let (s, t) =
-        inst.get_real_status(walking_controller_fmu::instance::StatusKind::LastSuccessfulTime);
-    assert_eq!(s, Status::Ok);
+    assert!(inst.terminated());
+    let t = inst.last_successful_time();
     assert!((t - 0.03).abs() < 1e-12, "3 ticks done: {t}");
+    assert_eq!(outcome.last_successful_time, t);
     let msg = log.lock().unwrap().last().unwrap().1.clone();
     assert!(
         msg.contains("icub-dynamics")
@@ -511,7 +547,7 @@ fn simulator_timeout_ends_the_step_with_discard_and_terminated() {
         "{msg}"
     );
     assert_eq!(
-        inst.do_step(0.03, 0.01),
+        inst.do_step(0.03, 0.01).status,
         Status::Error,
         "no DoStep after a terminating discard"
     );
@@ -582,14 +618,12 @@ fn a_panic_in_the_backend_does_not_cross_the_c_boundary() {
     });
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
-    unsafe {
-        assert_eq!(fmi2DoStep(c, 0.0, 0.05, fmi2True), ERROR);
-        // Error state: Get is allowed for diagnosis, DoStep not; Reset recovers.
-        assert_eq!(get_integer(c, "tick"), 2);
-        assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), ERROR);
-        assert_eq!(fmi2Reset(c), OK);
-        fmi2FreeInstance(c);
-    }
+    assert_eq!(fmi2DoStep(c, 0.0, 0.05, fmi2True), ERROR);
+    // Error state: Get is allowed for diagnosis, DoStep not; Reset recovers.
+    assert_eq!(get_integer(c, "tick"), 2);
+    assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), ERROR);
+    assert_eq!(fmi2Reset(c), OK);
+    fmi2FreeInstance(c);
 }
 
 #[test]
@@ -598,7 +632,7 @@ fn free_instance_stops_the_backend_threads_before_returning() {
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
     assert!(h.thread_alive.load(Ordering::SeqCst));
-    unsafe { fmi2FreeInstance(c) };
+    fmi2FreeInstance(c);
     assert!(
         !h.thread_alive.load(Ordering::SeqCst),
         "thread still running after fmi2FreeInstance"
@@ -612,20 +646,18 @@ fn two_instances_run_independently() {
     let (a, b) = (instantiate(&ha, "a"), instantiate(&hb, "b"));
     initialise(a, 0.01);
     initialise(b, 0.005);
-    unsafe {
-        assert_eq!(fmi2DoStep(a, 0.0, 0.1, fmi2True), OK);
-        assert_eq!(fmi2DoStep(b, 0.0, 0.02, fmi2True), OK);
-        assert_eq!(get_integer(a, "tick"), 10);
-        assert_eq!(get_integer(b, "tick"), 4);
-        fmi2FreeInstance(a);
-        assert_eq!(
-            fmi2DoStep(b, 0.02, 0.01, fmi2True),
-            OK,
-            "b unaffected by freeing a"
-        );
-        assert_eq!(get_integer(b, "tick"), 6);
-        fmi2FreeInstance(b);
-    }
+    assert_eq!(fmi2DoStep(a, 0.0, 0.1, fmi2True), OK);
+    assert_eq!(fmi2DoStep(b, 0.0, 0.02, fmi2True), OK);
+    assert_eq!(get_integer(a, "tick"), 10);
+    assert_eq!(get_integer(b, "tick"), 4);
+    fmi2FreeInstance(a);
+    assert_eq!(
+        fmi2DoStep(b, 0.02, 0.01, fmi2True),
+        OK,
+        "b unaffected by freeing a"
+    );
+    assert_eq!(get_integer(b, "tick"), 6);
+    fmi2FreeInstance(b);
 }
 
 #[test]
@@ -752,32 +784,30 @@ fn unsupported_functions_return_error() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
-    unsafe {
-        let mut state: fmi2FMUstate = null_mut();
-        assert_eq!(fmi2GetFMUstate(c, &mut state), ERROR);
-        assert_eq!(fmi2SetFMUstate(c, state), ERROR);
-        assert_eq!(fmi2FreeFMUstate(c, &mut state), ERROR);
-        let mut size = 0usize;
-        assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), ERROR);
-        assert_eq!(fmi2SerializeFMUstate(c, state, null_mut(), 0), ERROR);
-        assert_eq!(fmi2DeSerializeFMUstate(c, null(), 0, &mut state), ERROR);
-        assert_eq!(
-            fmi2GetDirectionalDerivative(c, null(), 0, null(), 0, null(), null_mut()),
-            ERROR
-        );
-        assert_eq!(
-            fmi2SetRealInputDerivatives(c, null(), 0, null(), null()),
-            ERROR
-        );
-        assert_eq!(
-            fmi2GetRealOutputDerivatives(c, null(), 0, null(), null_mut()),
-            ERROR
-        );
-        assert_eq!(fmi2CancelStep(c), ERROR);
-        // None of them broke the instance.
-        assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
-        fmi2FreeInstance(c);
-    }
+    let mut state: fmi2FMUstate = null_mut();
+    assert_eq!(fmi2GetFMUstate(c, &mut state), ERROR);
+    assert_eq!(fmi2SetFMUstate(c, state), ERROR);
+    assert_eq!(fmi2FreeFMUstate(c, &mut state), ERROR);
+    let mut size = 0usize;
+    assert_eq!(fmi2SerializedFMUstateSize(c, state, &mut size), ERROR);
+    assert_eq!(fmi2SerializeFMUstate(c, state, null_mut(), 0), ERROR);
+    assert_eq!(fmi2DeSerializeFMUstate(c, null(), 0, &mut state), ERROR);
+    assert_eq!(
+        fmi2GetDirectionalDerivative(c, null(), 0, null(), 0, null(), null_mut()),
+        ERROR
+    );
+    assert_eq!(
+        fmi2SetRealInputDerivatives(c, null(), 0, null(), null()),
+        ERROR
+    );
+    assert_eq!(
+        fmi2GetRealOutputDerivatives(c, null(), 0, null(), null_mut()),
+        ERROR
+    );
+    assert_eq!(fmi2CancelStep(c), ERROR);
+    // None of them broke the instance.
+    assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), OK);
+    fmi2FreeInstance(c);
 }
 
 #[test]
@@ -838,5 +868,281 @@ fn every_output_is_readable_after_initialisation() {
         };
         assert_eq!(status, OK, "{}", v.name);
     }
-    unsafe { fmi2FreeInstance(c) };
+    fmi2FreeInstance(c);
+}
+
+#[test]
+fn freed_handles_are_refused_and_never_free_another_instance() {
+    let h = harness(Script::default());
+    let live = live_instances();
+    let a = instantiate(&h, "a");
+    fmi2FreeInstance(a);
+    let b = instantiate(&h, "b");
+    assert_ne!(a, b, "handles are never reused");
+    // Freeing `a` again must not free `b`; calls on `a` are refused without dereferencing it.
+    fmi2FreeInstance(a);
+    assert_eq!(fmi2Terminate(a), ERROR);
+    assert_eq!(fmi2SetupExperiment(a, 0, 0.0, 0.0, 0, 0.0), ERROR);
+    let mut x = 0.0;
+    assert_eq!(unsafe { fmi2GetReal(a, &vr("sim_time"), 1, &mut x) }, ERROR);
+    assert_eq!(live_instances(), live + 1, "b is still live");
+    initialise(b, 0.01);
+    assert_eq!(fmi2DoStep(b, 0.0, 0.02, fmi2True), OK);
+    assert_eq!(get_integer(b, "tick"), 2);
+    fmi2FreeInstance(b);
+    fmi2FreeInstance(b);
+    assert_eq!(live_instances(), live);
+    assert_eq!(fmi2DoStep(b, 0.02, 0.01, fmi2True), ERROR);
+}
+
+/// One row of the DoStep outcome table.
+struct Outcome {
+    case: &'static str,
+    script: Script,
+    /// Initialise (stopTime 1 s, period 0.01 s) before the step.
+    initialised: bool,
+    t: f64,
+    h: f64,
+    status: Status,
+    terminated: bool,
+    last_successful_time: f64,
+    state: State,
+    /// Text of the one non-OK log message (None: nothing logged above OK).
+    message: Option<&'static str>,
+}
+
+fn outcomes() -> Vec<Outcome> {
+    let s = Script::default;
+    let row = |case, script, t, h, status, terminated, last, state, message| Outcome {
+        case,
+        script,
+        initialised: true,
+        t,
+        h,
+        status,
+        terminated,
+        last_successful_time: last,
+        state,
+        message,
+    };
+    vec![
+        row(
+            "ok",
+            s(),
+            0.0,
+            0.05,
+            Status::Ok,
+            false,
+            0.05,
+            State::StepComplete,
+            None,
+        ),
+        Outcome {
+            initialised: false,
+            ..row(
+                "out of order",
+                s(),
+                0.0,
+                0.01,
+                Status::Error,
+                false,
+                0.0,
+                State::Instantiated,
+                Some("fmi2DoStep is not allowed in state Instantiated"),
+            )
+        },
+        row(
+            "bad step size",
+            s(),
+            0.0,
+            -0.01,
+            Status::Error,
+            false,
+            0.0,
+            State::StepComplete,
+            Some("communicationStepSize -0.01 is not a finite value > 0"),
+        ),
+        row(
+            "not contiguous",
+            s(),
+            0.5,
+            0.01,
+            Status::Error,
+            false,
+            0.0,
+            State::StepComplete,
+            Some("differs from the FMU time 0"),
+        ),
+        row(
+            "past stopTime",
+            s(),
+            0.0,
+            1.5,
+            Status::Error,
+            false,
+            0.0,
+            State::StepComplete,
+            Some("ends after stopTime 1"),
+        ),
+        row(
+            "simulator timeout",
+            Script {
+                timeout_at_tick: Some(3),
+                ..s()
+            },
+            0.0,
+            0.1,
+            Status::Discard,
+            true,
+            0.03,
+            State::StepFailed,
+            Some("no answer from the simulator node"),
+        ),
+        row(
+            "simulator reset",
+            Script {
+                reset_at_tick: Some(2),
+                ..s()
+            },
+            0.0,
+            0.1,
+            Status::Discard,
+            true,
+            0.02,
+            State::StepFailed,
+            Some("reset itself"),
+        ),
+        row(
+            "backend failure",
+            Script {
+                fail_at_tick: Some(1),
+                ..s()
+            },
+            0.0,
+            0.1,
+            Status::Error,
+            false,
+            0.01,
+            State::Error,
+            Some("scripted backend failure"),
+        ),
+    ]
+}
+
+/// Every DoStep outcome, through the core (its log: one message with the returned status) and
+/// through the C ABI (status, fmi2GetStatus, fmi2Terminated, fmi2LastSuccessfulTime).
+#[test]
+fn every_do_step_outcome_fmi2() {
+    for o in outcomes() {
+        let h = harness(o.script.clone());
+        let (mut inst, log) = instance_with_log(&h);
+        if o.initialised {
+            assert_eq!(
+                inst.setup_experiment(
+                    walking_controller_fmu::instance::Call::SetupExperiment,
+                    0.0,
+                    Some(1.0)
+                ),
+                Status::Ok
+            );
+            set_named_real(&mut inst, "control_period", 0.01);
+            assert_eq!(inst.enter_initialization_mode(), Status::Ok);
+            assert_eq!(inst.exit_initialization_mode(), Status::Ok);
+        }
+        let before = log.lock().unwrap().len();
+        let outcome = inst.do_step(o.t, o.h);
+        assert_eq!(outcome.status, o.status, "{}", o.case);
+        assert_eq!(inst.state(), o.state, "{}", o.case);
+        let logged: Vec<(Status, String)> = log.lock().unwrap()[before..]
+            .iter()
+            .filter(|(s, _)| *s != Status::Ok)
+            .cloned()
+            .collect();
+        match o.message {
+            None => assert!(logged.is_empty(), "{}: {logged:?}", o.case),
+            Some(text) => {
+                assert_eq!(logged.len(), 1, "{}: {logged:?}", o.case);
+                assert_eq!(logged[0].0, o.status, "{}: log and status agree", o.case);
+                assert!(logged[0].1.contains(text), "{}: {}", o.case, logged[0].1);
+                assert!(
+                    logged[0].1.contains("fmi2") && !logged[0].1.contains("fmi3"),
+                    "{}",
+                    logged[0].1
+                );
+            }
+        }
+        if o.status == Status::Discard {
+            assert!(
+                logged[0].1.contains("fmi2Discard") && logged[0].1.contains("fmi2Terminated"),
+                "{}",
+                logged[0].1
+            );
+        }
+
+        // The same through the C ABI.
+        let h = harness(o.script.clone());
+        let c = instantiate(&h, "table");
+        if o.initialised {
+            assert_eq!(
+                fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 1.0),
+                OK
+            );
+            assert_eq!(fmi2EnterInitializationMode(c), OK);
+            assert_eq!(set_real(c, "control_period", 0.01), OK);
+            assert_eq!(fmi2ExitInitializationMode(c), OK);
+        }
+        assert_eq!(
+            fmi2DoStep(c, o.t, o.h, fmi2True),
+            o.status as fmi2Status,
+            "{}",
+            o.case
+        );
+        if o.initialised {
+            let (mut st, mut term, mut last) = (-1, -1, -1.0);
+            unsafe {
+                assert_eq!(fmi2GetStatus(c, 0, &mut st), OK, "{}", o.case);
+                assert_eq!(fmi2GetBooleanStatus(c, 3, &mut term), OK, "{}", o.case);
+                assert_eq!(fmi2GetRealStatus(c, 2, &mut last), OK, "{}", o.case);
+            }
+            let changed = matches!(
+                o.case,
+                "ok" | "simulator timeout" | "simulator reset" | "backend failure"
+            );
+            if changed {
+                assert_eq!(st, o.status as fmi2Status, "{}: fmi2DoStepStatus", o.case);
+            }
+            assert_eq!(term != 0, o.terminated, "{}: fmi2Terminated", o.case);
+            assert!(
+                (last - o.last_successful_time).abs() < 1e-12,
+                "{}: {last}",
+                o.case
+            );
+        }
+        fmi2FreeInstance(c);
+    }
+}
+
+#[test]
+fn panic_outcome_fmi2() {
+    let h = harness(Script {
+        panic_at_tick: Some(1),
+        ..Script::default()
+    });
+    let c = instantiate(&h, "p");
+    initialise(c, 0.01);
+    assert_eq!(fmi2DoStep(c, 0.0, 0.05, fmi2True), ERROR);
+    let mut last = -1.0;
+    assert_eq!(unsafe { fmi2GetRealStatus(c, 2, &mut last) }, OK);
+    assert!((last - 0.01).abs() < 1e-12, "{last}");
+    fmi2FreeInstance(c);
+}
+
+#[test]
+fn outputs_after_initialisation_are_the_backends_first_outputs() {
+    let h = harness(Script::default());
+    let c = instantiate(&h, "a");
+    initialise(c, 0.01);
+    // The test double reports xi_W_measured.y = -0.5 from initialisation on.
+    assert_eq!(get_real(c, "dcm.measured.y"), -0.5);
+    fmi2FreeInstance(c);
 }

@@ -26,7 +26,8 @@ pub enum LocateError {
 /// 1. `explicit`, when given;
 /// 2. the file named by `$ICUB_URDF`;
 /// 3. `<dir>/.venv/share/iCub/robots/iCubGazeboV2_5/model.urdf` for the current directory
-///    and each of its ancestors, then for this crate's workspace root (the project's `.venv`).
+///    and each of its ancestors, then for the running executable's ancestors (the project's
+///    `.venv` next to `target/`).
 pub fn locate_icub_urdf(explicit: Option<&Path>) -> Result<PathBuf, LocateError> {
     if let Some(path) = explicit {
         return if path.is_file() {
@@ -50,8 +51,11 @@ pub fn locate_icub_urdf(explicit: Option<&Path>) -> Result<PathBuf, LocateError>
     if let Ok(cwd) = std::env::current_dir() {
         roots.extend(cwd.ancestors().map(Path::to_path_buf));
     }
-    // controller/model -> workspace root
-    roots.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."));
+    // The running executable's folders (target/release/… of the workspace): found at run
+    // time, so no path of the build machine is compiled into binaries (the FMU).
+    if let Ok(exe) = std::env::current_exe() {
+        roots.extend(exe.ancestors().skip(1).map(Path::to_path_buf));
+    }
     let mut searched = Vec::new();
     for root in roots {
         let candidate = root.join(".venv").join(URDF_IN_PREFIX);
