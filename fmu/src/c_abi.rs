@@ -39,16 +39,17 @@ impl Registry {
     pub(crate) fn insert(&self, instance: Instance) -> *mut c_void {
         let id = NEXT_HANDLE.fetch_add(1, Ordering::Relaxed);
         lock(&self.live).insert(id, Arc::new(Mutex::new(instance)));
-        std::ptr::without_provenance_mut(id)
+        // A number, not an address: never dereferenced.
+        id as *mut c_void
     }
 
     fn get(&self, handle: *mut c_void) -> Option<Arc<Mutex<Instance>>> {
-        lock(&self.live).get(&handle.addr()).cloned()
+        lock(&self.live).get(&(handle as usize)).cloned()
     }
 
     /// Unregisters `handle`; the instance it named, if it was live.
     pub(crate) fn remove(&self, handle: *mut c_void) -> Option<Arc<Mutex<Instance>>> {
-        lock(&self.live).remove(&handle.addr())
+        lock(&self.live).remove(&(handle as usize))
     }
 
     /// Number of live instances.

@@ -408,10 +408,10 @@ pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     status(REGISTRY.with_instance(c, Call::Reset, |inst| inst.reset()))
 }
 
-/// fmi2GetX / fmi2SetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
+/// fmi2GetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
 /// C type conversions differ.
-macro_rules! get_set {
-    ($get:ident, $set:ident, $c:ty, $access:expr, $to_c:expr, $from_c:expr) => {
+macro_rules! getter {
+    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
         /// # Safety
         /// `vr` and `value` are null or point to `nvr` elements.
         #[no_mangle]
@@ -432,7 +432,12 @@ macro_rules! get_set {
                 inst.get($access, vrs, |i, x| out[i] = $to_c(x))
             }))
         }
+    };
+}
 
+/// fmi2SetX (non-string types) over the core's typed [`Instance::set`].
+macro_rules! setter {
+    ($set:ident, $c:ty, $access:expr, $from_c:expr) => {
         /// # Safety
         /// `vr` and `value` are null or point to `nvr` elements (strings: NUL-terminated).
         #[no_mangle]
@@ -449,59 +454,62 @@ macro_rules! get_set {
                 let (Some(vrs), Some(raw)) = (vrs, raw) else {
                     return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
                 };
-                match $from_c(raw) {
-                    Ok(values) => inst.set($access, vrs, &values),
-                    Err(e) => inst.bad_argument(CALL, &e),
-                }
+                let values: Vec<Scalar<'static>> = raw.iter().map(|&x| $from_c(x)).collect();
+                inst.set($access, vrs, &values)
             }))
         }
     };
 }
 
-/// The values of a non-string Set.
-fn plain<T: Copy>(
-    raw: &[T],
-    f: impl Fn(T) -> Scalar<'static>,
-) -> Result<Vec<Scalar<'static>>, String> {
-    Ok(raw.iter().map(|&x| f(x)).collect())
-}
-
-get_set!(
-    fmi2GetReal,
-    fmi2SetReal,
-    fmi2Real,
-    Access::Float64,
-    real,
-    |raw: &[fmi2Real]| plain(raw, Scalar::Real)
-);
-get_set!(
+getter!(fmi2GetReal, fmi2Real, Access::Float64, real);
+setter!(fmi2SetReal, fmi2Real, Access::Float64, Scalar::Real);
+getter!(
     fmi2GetInteger,
+    fmi2Integer,
+    Access::IntegerOrEnumeration,
+    int32
+);
+setter!(
     fmi2SetInteger,
     fmi2Integer,
     Access::IntegerOrEnumeration,
-    int32,
-    |raw: &[fmi2Integer]| plain(raw, |x| Scalar::Integer(i64::from(x)))
+    |x| Scalar::Integer(i64::from(x))
 );
-get_set!(
+getter!(
     fmi2GetBoolean,
-    fmi2SetBoolean,
     fmi2Boolean,
     Access::Boolean,
-    |x| if boolean(x) { fmi2True } else { fmi2False },
-    |raw: &[fmi2Boolean]| plain(raw, |x| Scalar::Boolean(x != fmi2False))
+    |x| if boolean(x) { fmi2True } else { fmi2False }
 );
-get_set!(
-    fmi2GetString,
-    fmi2SetString,
-    fmi2String,
-    Access::String,
-    string_ptr,
-    |raw: &[fmi2String]| {
-        // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi2SetString).
-        let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
-        strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
-    }
-);
+setter!(fmi2SetBoolean, fmi2Boolean, Access::Boolean, |x| {
+    Scalar::Boolean(x != fmi2False)
+});
+getter!(fmi2GetString, fmi2String, Access::String, string_ptr);
+
+/// # Safety
+/// `vr` and `value` are null or point to `nvr` elements; each string is null or NUL-terminated.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    const CALL: Call = Call::Set(Access::String);
+    status(REGISTRY.with_instance(c, CALL, |inst| {
+        // SAFETY: the importer's arrays of nvr elements and NUL-terminated strings that live
+        // for the call (function contract).
+        let (vrs, strings) = unsafe { (slice(vr, nvr), c_str_array(value, nvr)) };
+        match (vrs, strings) {
+            (Some(vrs), Ok(strings)) => {
+                let values: Vec<Scalar<'_>> = strings.into_iter().map(Scalar::String).collect();
+                inst.set(Access::String, vrs, &values)
+            }
+            (None, _) => inst.bad_argument(CALL, "vr is null with nvr > 0"),
+            (_, Err(e)) => inst.bad_argument(CALL, &format!("value: {e}")),
+        }
+    }))
+}
 
 // ------------------------------------------------------------------ unsupported capabilities
 
@@ -689,7 +697,7 @@ mod tests {
         assert_eq!(fmi2DoStep(std::ptr::null_mut(), 0.0, 0.1, fmi2True), ERROR);
         assert_eq!(fmi2Terminate(std::ptr::null_mut()), ERROR);
         fmi2FreeInstance(std::ptr::null_mut());
-        let bogus = std::ptr::without_provenance_mut(0xdead_beef);
+        let bogus = 0xdead_beef_usize as fmi2Component;
         assert_eq!(fmi2Terminate(bogus), ERROR);
         fmi2FreeInstance(bogus);
     }

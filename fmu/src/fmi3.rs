@@ -391,10 +391,10 @@ pub extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
     status(REGISTRY.with_instance(instance, Call::Reset, |inst| inst.reset()))
 }
 
-/// fmi3GetX / fmi3SetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
+/// fmi3GetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
 /// C type conversions differ. Every variable is a scalar: nValues must equal nValueReferences.
-macro_rules! get_set {
-    ($get:ident, $set:ident, $c:ty, $access:expr, $to_c:expr, $from_c:expr) => {
+macro_rules! getter {
+    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
         /// # Safety
         /// `valueReferences` and `values` are null or point to their stated lengths.
         #[no_mangle]
@@ -427,7 +427,12 @@ macro_rules! get_set {
                 inst.get($access, vrs, |i, x| out[i] = $to_c(x))
             }))
         }
+    };
+}
 
+/// fmi3SetX (non-string types) over the core's typed [`Instance::set`].
+macro_rules! setter {
+    ($set:ident, $c:ty, $access:expr, $from_c:expr) => {
         /// # Safety
         /// `valueReferences` and `values` are null or point to their stated lengths (strings:
         /// NUL-terminated).
@@ -457,67 +462,66 @@ macro_rules! get_set {
                         &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
                     );
                 }
-                match $from_c(raw) {
-                    Ok(values) => inst.set($access, vrs, &values),
-                    Err(e) => inst.bad_argument(CALL, &e),
-                }
+                let values: Vec<Scalar<'static>> = raw.iter().map(|&x| $from_c(x)).collect();
+                inst.set($access, vrs, &values)
             }))
         }
     };
 }
 
-/// The values of a non-string Set.
-fn plain<T: Copy>(
-    raw: &[T],
-    f: impl Fn(T) -> Scalar<'static>,
-) -> Result<Vec<Scalar<'static>>, String> {
-    Ok(raw.iter().map(|&x| f(x)).collect())
-}
-
-get_set!(
-    fmi3GetFloat64,
-    fmi3SetFloat64,
-    fmi3Float64,
-    Access::Float64,
-    real,
-    |raw: &[f64]| plain(raw, Scalar::Real)
-);
-get_set!(
-    fmi3GetInt32,
-    fmi3SetInt32,
-    fmi3Int32,
-    Access::Int32,
-    int32,
-    |raw: &[i32]| plain(raw, |x| Scalar::Integer(i64::from(x)))
-);
-get_set!(
-    fmi3GetInt64,
+getter!(fmi3GetFloat64, fmi3Float64, Access::Float64, real);
+setter!(fmi3SetFloat64, fmi3Float64, Access::Float64, Scalar::Real);
+getter!(fmi3GetInt32, fmi3Int32, Access::Int32, int32);
+setter!(fmi3SetInt32, fmi3Int32, Access::Int32, |x| Scalar::Integer(
+    i64::from(x)
+));
+getter!(fmi3GetInt64, fmi3Int64, Access::Enumeration, int64);
+setter!(
     fmi3SetInt64,
     fmi3Int64,
     Access::Enumeration,
-    int64,
-    |raw: &[i64]| plain(raw, Scalar::Integer)
+    Scalar::Integer
 );
-get_set!(
-    fmi3GetBoolean,
-    fmi3SetBoolean,
-    fmi3Boolean,
-    Access::Boolean,
-    |x| u8::from(boolean(x)),
-    |raw: &[u8]| plain(raw, |x| Scalar::Boolean(x != 0))
-);
-get_set!(
-    fmi3GetString,
-    fmi3SetString,
-    fmi3String,
-    Access::String,
-    string_ptr,
-    |raw: &[fmi3String]| {
-        // SAFETY: each entry is null or NUL-terminated and lives for the call (fmi3SetString).
-        let strings = unsafe { c_str_array(raw.as_ptr(), raw.len()) };
-        strings.map(|v| v.into_iter().map(Scalar::String).collect::<Vec<_>>())
-    }
-);
+getter!(fmi3GetBoolean, fmi3Boolean, Access::Boolean, |x| u8::from(
+    boolean(x)
+));
+setter!(fmi3SetBoolean, fmi3Boolean, Access::Boolean, |x| {
+    Scalar::Boolean(x != 0)
+});
+getter!(fmi3GetString, fmi3String, Access::String, string_ptr);
+
+/// # Safety
+/// `valueReferences` and `values` are null or point to their stated lengths; each string is null
+/// or NUL-terminated.
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    const CALL: Call = Call::Set(Access::String);
+    status(REGISTRY.with_instance(instance, CALL, |inst| {
+        if nValues != nValueReferences {
+            return inst.bad_argument(
+                CALL,
+                &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
+            );
+        }
+        // SAFETY: the importer's arrays of the given lengths and NUL-terminated strings that
+        // live for the call (function contract).
+        let (vrs, strings) = unsafe { (slice(valueReferences, nValueReferences), c_str_array(values, nValues)) };
+        match (vrs, strings) {
+            (Some(vrs), Ok(strings)) => {
+                let values: Vec<Scalar<'_>> = strings.into_iter().map(Scalar::String).collect();
+                inst.set(Access::String, vrs, &values)
+            }
+            (None, _) => inst.bad_argument(CALL, "valueReferences is null with a non-zero length"),
+            (_, Err(e)) => inst.bad_argument(CALL, &format!("values: {e}")),
+        }
+    }))
+}
 
 /// A step the simulator cannot complete returns fmi3Discard with `terminateSimulation = true`
 /// and `lastSuccessfulTime` = the end of the last completed tick; the importer then calls
@@ -646,11 +650,8 @@ mod tests {
         let v = unsafe { std::ffi::CStr::from_ptr(fmi3GetVersion()) };
         assert_eq!(v.to_str(), Ok("3.0"));
         assert_eq!(fmi3Terminate(std::ptr::null_mut()), ERROR);
-        assert_eq!(
-            fmi3Terminate(std::ptr::without_provenance_mut(12345)),
-            ERROR
-        );
-        fmi3FreeInstance(std::ptr::without_provenance_mut(12345));
+        assert_eq!(fmi3Terminate(12345usize as fmi3Instance), ERROR);
+        fmi3FreeInstance(12345usize as fmi3Instance);
     }
 
     #[test]

@@ -254,6 +254,7 @@ impl Instance {
     /// instantiationToken of the matching model description). `resources` is the FMU's
     /// `resources/` folder, None when the importer gave none (the backend decides whether it
     /// needs it).
+    #[allow(clippy::too_many_arguments)] // the arguments of FMI instantiation, plus the dialect
     pub fn new(
         dialect: &'static Dialect,
         name: &str,
@@ -567,6 +568,13 @@ impl Instance {
                 _ => {}
             }
         }
+        let timeout = Duration::try_from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT));
+        if timeout.is_err() {
+            errors.push(format!(
+                "invalid parameter `{}`: not a representable duration",
+                names::SIMULATOR_TIMEOUT
+            ));
+        }
         if !errors.is_empty() {
             return Err(errors.join("; "));
         }
@@ -583,7 +591,7 @@ impl Instance {
             lcm_url: self.string_named(names::LCM_URL),
             lcm_prefix: self.string_named(names::LCM_PREFIX),
             control_period: self.real_named(names::CONTROL_PERIOD),
-            simulator_timeout: Duration::from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT)),
+            simulator_timeout: timeout.unwrap_or(Duration::MAX),
             start_time: self.start_time,
             urdf: self
                 .resources

@@ -1,23 +1,26 @@
-//! FMI 2.0 and 3.0 Co-Simulation FMU of the walking controller (`WalkingController.fmu`).
+//! FMI 2.0 and 3.0 Co-Simulation FMU of the walking controller (`WalkingController.fmu`,
+//! `WalkingController3.fmu`; one shared library exports both APIs).
 //!
 //! Layers:
 //! - [`variables`]: the one declaration of the FMU's variables (value references, causality,
 //!   units, starts, rules); [`model_description`] writes `modelDescription.xml` from it
 //!   (`cargo run --release -p walking_controller_fmu --bin fmu-model-description -- OUT.xml`).
-//! - [`instance`]: the FMI state machine, values, time bookkeeping and logging (safe Rust).
-//! - [`fmi2`]: the exported C ABI (`WalkingController.so`), panics caught at every entry point.
+//! - [`instance`]: the version-neutral core: state machine, values, time bookkeeping, logging
+//!   (safe Rust), naming functions and statuses through a [`instance::Dialect`].
+//! - [`fmi2`], [`fmi3`]: thin shells, the exported C ABI of each standard over the core; handles
+//!   are looked up in a registry of live instances, panics caught at every entry point.
 //! - [`backend`]: the [`backend::CoSimulation`] trait; the real backend is
 //!   `controller_backend::ControllerBackend` (feature `controller`): the walking controller in
 //!   lockstep with the `icub-dynamics` simulator node over LCM.
 //!
-//! `fmi2DoStep(t, h)` runs every control tick ending in (t, t + h] (ticks at
+//! `DoStep(t, h)` runs every control tick ending in (t, t + h] (ticks at
 //! startTime + k · `control_period`). When the simulator node does not answer within
-//! `simulator_timeout`, the step returns fmi2Discard with fmi2Terminated = true (fmpy stops and
-//! keeps the results up to fmi2LastSuccessfulTime) and logs which node to start on which URL.
+//! `simulator_timeout`, or resets itself, the step returns Discard and ends the simulation
+//! (FMI 2: fmi2Terminated; FMI 3: terminateSimulation) with the last successful time, and logs
+//! what happened (for a timeout: which node to start on which URL).
 //!
 //! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML
 //! (defaults: `walking_controller::ControllerConfig::default()`).
-
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod backend;

@@ -229,13 +229,26 @@ fn freed_handles_are_refused_and_never_free_another_instance() {
     assert_eq!(walking_controller_fmu::fmi2::fmi2Terminate(b), 3);
 }
 
-/// Every DoStep outcome: (case, script, initialised, t, h, status, terminateSimulation,
+/// One DoStep outcome: (case, script, initialised, t, h, status, terminateSimulation,
 /// lastSuccessfulTime, text of the one logged message).
+type Row = (
+    &'static str,
+    Script,
+    bool,
+    f64,
+    f64,
+    i32,
+    bool,
+    f64,
+    Option<&'static str>,
+);
+
+/// Every DoStep outcome.
 #[test]
 fn every_do_step_outcome_fmi3() {
     let s = Script::default;
     #[rustfmt::skip]
-    let table: [(&str, Script, bool, f64, f64, i32, bool, f64, Option<&str>); 9] = [
+    let table: [Row; 9] = [
         ("ok", s(), true, 0.0, 0.05, 0, false, 0.05, None),
         ("out of order", s(), false, 0.0, 0.01, 3, false, 0.0, Some("fmi3DoStep is not allowed in state Instantiated")),
         ("bad step size", s(), true, 0.0, -0.01, 3, false, 0.0, Some("communicationStepSize")),

@@ -26,7 +26,7 @@ fn main() -> ExitCode {
         },
         [flag, out] if flag == "--fmi3" => match std::fs::write(
             out,
-            &walking_controller_fmu::model_description::model_description_xml_fmi3(&date()),
+            walking_controller_fmu::model_description::model_description_xml_fmi3(&date()),
         ) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
