@@ -102,6 +102,8 @@ unsafe extern "C" fn logger(
 fn instantiate_logged(script: Script, token: &str, log: &Log) -> fmi3Instance {
     let name = CString::new("i3").unwrap();
     let token = CString::new(token).unwrap();
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         instantiate_co_simulation_with(
             factory(script),
@@ -119,6 +121,8 @@ fn instantiate_logged(script: Script, token: &str, log: &Log) -> fmi3Instance {
 fn instantiate(script: Script, token: &str) -> fmi3Instance {
     let name = CString::new("i3").unwrap();
     let token = CString::new(token).unwrap();
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         instantiate_co_simulation_with(
             factory(script),
@@ -138,6 +142,8 @@ fn vr(name: &str) -> u32 {
 }
 
 fn init(c: fmi3Instance) {
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let period = 0.01;
         assert_eq!(fmi3SetFloat64(c, &vr("control_period"), 1, &period, 1), 0);
@@ -148,6 +154,8 @@ fn init(c: fmi3Instance) {
 
 fn step(c: fmi3Instance, t: f64, h: f64) -> (i32, bool, f64) {
     let (mut ev, mut term, mut early, mut last) = (9u8, 9u8, 9u8, -1.0);
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     let s = unsafe { fmi3DoStep(c, t, h, 1, &mut ev, &mut term, &mut early, &mut last) };
     if s == 0 || s == 2 {
         assert_eq!((ev, early), (0, 0));
@@ -160,6 +168,8 @@ fn co_simulation_steps_and_typed_access() {
     assert!(instantiate(Script::default(), "{wrong}").is_null());
     let c = instantiate(Script::default(), instantiation_token());
     assert!(!c.is_null());
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let mut x = 0.0;
         assert_eq!(
@@ -312,12 +322,16 @@ fn messages_name_fmi3_functions_and_the_instantiation_token() {
     assert!(instantiate_logged(Script::default(), "{wrong}", &log).is_null());
     let c = instantiate_logged(Script::default(), instantiation_token(), &log);
     init(c);
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let mut x = 0i32;
         assert_eq!(fmi3GetInt32(c, &vr("sim_time"), 1, &mut x, 1), 3);
     }
     let period = 0.02;
     assert_eq!(
+        // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+        // valid for the call or deliberately null (the entry points must reject it).
         unsafe { fmi3SetFloat64(c, &vr("control_period"), 1, &period, 1) },
         3
     );

@@ -177,6 +177,8 @@ fn instantiate(h: &Harness, name: &str) -> fmi2Component {
         stepFinished: None,
         componentEnvironment: null_mut(),
     };
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     let c = unsafe {
         instantiate_with(
             h.factory.clone(),
@@ -193,12 +195,16 @@ fn instantiate(h: &Harness, name: &str) -> fmi2Component {
 }
 
 fn set_real(c: fmi2Component, name: &str, x: f64) -> fmi2Status {
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe { fmi2SetReal(c, &vr(name), 1, &x) }
 }
 
 fn get_real(c: fmi2Component, name: &str) -> f64 {
     let mut x = f64::NAN;
     assert_eq!(
+        // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+        // valid for the call or deliberately null (the entry points must reject it).
         unsafe { fmi2GetReal(c, &vr(name), 1, &mut x) },
         OK,
         "get {name}"
@@ -209,6 +215,8 @@ fn get_real(c: fmi2Component, name: &str) -> f64 {
 fn get_integer(c: fmi2Component, name: &str) -> i32 {
     let mut x = -99;
     assert_eq!(
+        // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+        // valid for the call or deliberately null (the entry points must reject it).
         unsafe { fmi2GetInteger(c, &vr(name), 1, &mut x) },
         OK,
         "get {name}"
@@ -219,6 +227,8 @@ fn get_integer(c: fmi2Component, name: &str) -> i32 {
 fn get_boolean(c: fmi2Component, name: &str) -> bool {
     let mut x = -1;
     assert_eq!(
+        // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+        // valid for the call or deliberately null (the entry points must reject it).
         unsafe { fmi2GetBoolean(c, &vr(name), 1, &mut x) },
         OK,
         "get {name}"
@@ -241,6 +251,8 @@ fn do_step_runs_the_ticks_that_cover_h_including_uneven_steps() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         assert_eq!(fmi2DoStep(c, 0.0, 0.05, fmi2True), OK);
         assert_eq!(get_integer(c, "tick"), 5);
@@ -283,6 +295,8 @@ fn do_step_must_continue_from_the_current_time() {
 fn calls_out_of_order_are_errors_without_effect() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), ERROR);
         let mut x = 0.0;
@@ -315,6 +329,8 @@ fn calls_out_of_order_are_errors_without_effect() {
 fn set_rules_constants_outputs_fixed_parameters_and_inputs() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let n = 5;
         assert_eq!(
@@ -367,6 +383,8 @@ fn set_rules_constants_outputs_fixed_parameters_and_inputs() {
 fn parameters_reach_the_backend_with_their_config_keys() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let url = CString::new("udpm://239.255.76.67:7791?ttl=0").unwrap();
         let prefix = CString::new("p7/").unwrap();
@@ -562,6 +580,8 @@ fn timeout_through_the_c_abi_as_fmpy_sees_it() {
     });
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         assert_eq!(fmi2DoStep(c, 0.0, 0.01, fmi2True), DISCARD);
         let mut terminated = 0;
@@ -666,6 +686,8 @@ fn instantiate_rejects_wrong_guid_type_and_null_arguments() {
     let name = CString::new("x").unwrap();
     let good = CString::new(guid()).unwrap();
     let bad = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         assert!(instantiate_with(
             h.factory.clone(),
@@ -754,6 +776,8 @@ fn the_urdf_resource_is_handed_to_the_backend() {
         CString::new(guid()).unwrap(),
         CString::new(uri).unwrap(),
     );
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let c = instantiate_with(
             h.factory.clone(),
@@ -816,6 +840,8 @@ fn debug_logging_categories() {
     let c = instantiate(&h, "a");
     let known = CString::new("logEvents").unwrap();
     let unknown = CString::new("logEverything").unwrap();
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         assert_eq!(fmi2SetDebugLogging(c, fmi2True, 1, &known.as_ptr()), OK);
         assert_eq!(fmi2SetDebugLogging(c, fmi2True, 0, null()), OK);
@@ -833,6 +859,8 @@ fn null_arrays_with_nonzero_length_are_rejected() {
     let h = harness(Script::default());
     let c = instantiate(&h, "a");
     initialise(c, 0.01);
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     unsafe {
         let mut x = 0.0;
         assert_eq!(fmi2GetReal(c, null(), 1, &mut x), ERROR);
@@ -850,6 +878,8 @@ fn every_output_is_readable_after_initialisation() {
     initialise(c, 0.01);
     for (i, v) in VARIABLES.iter().enumerate() {
         let r = i as fmi2ValueReference;
+        // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+        // valid for the call or deliberately null (the entry points must reject it).
         let status = unsafe {
             match v.base_type() {
                 walking_controller_fmu::variables::BaseType::Real => {
@@ -884,6 +914,8 @@ fn freed_handles_are_refused_and_never_free_another_instance() {
     assert_eq!(fmi2Terminate(a), ERROR);
     assert_eq!(fmi2SetupExperiment(a, 0, 0.0, 0.0, 0, 0.0), ERROR);
     let mut x = 0.0;
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     assert_eq!(unsafe { fmi2GetReal(a, &vr("sim_time"), 1, &mut x) }, ERROR);
     assert_eq!(live_instances(), live + 1, "b is still live");
     initialise(b, 0.01);
@@ -1099,6 +1131,8 @@ fn every_do_step_outcome_fmi2() {
         );
         if o.initialised {
             let (mut st, mut term, mut last) = (-1, -1, -1.0);
+            // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+            // valid for the call or deliberately null (the entry points must reject it).
             unsafe {
                 assert_eq!(fmi2GetStatus(c, 0, &mut st), OK, "{}", o.case);
                 assert_eq!(fmi2GetBooleanStatus(c, 3, &mut term), OK, "{}", o.case);
@@ -1132,6 +1166,8 @@ fn panic_outcome_fmi2() {
     initialise(c, 0.01);
     assert_eq!(fmi2DoStep(c, 0.0, 0.05, fmi2True), ERROR);
     let mut last = -1.0;
+    // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer is
+    // valid for the call or deliberately null (the entry points must reject it).
     assert_eq!(unsafe { fmi2GetRealStatus(c, 2, &mut last) }, OK);
     assert!((last - 0.01).abs() < 1e-12, "{last}");
     fmi2FreeInstance(c);

@@ -115,8 +115,15 @@ def _slave(fmu, port, prefix, tmp_path, log):
     vr = {v.name: v.valueReference for v in md.modelVariables}
     d = extract(fmu, unzipdir=tmp_path / "x")
     from ctypes import byref
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE, calloc, free)
+
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
     from fmpy.logging import addLoggerProxy
     s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName="t")
@@ -151,10 +158,10 @@ def test_outputs_after_initialisation_are_those_of_the_first_state(fmu, tmp_path
         s.terminate()
         s.freeInstance()
     names = [v.variable.name for v in reals]
-    init_reals = dict(zip(names, at_init[0]))
+    init_reals = dict(zip(names, at_init[0], strict=True))
     assert init_reals["com.measured.z"] > 0.4 and init_reals["footstep.current.y"] != 0.0, init_reals
-    for kind, a, b, vs in zip(("Real", "Integer", "Boolean"), at_init, after, (reals, ints, bools)):
-        for v, x, y in zip(vs, a, b):
+    for kind, a, b, vs in zip(("Real", "Integer", "Boolean"), at_init, after, (reals, ints, bools), strict=True):
+        for v, x, y in zip(vs, a, b, strict=True):
             assert x == y, f"{kind} {v.variable.name}: {x} after initialisation, {y} after the first tick"
 
 
@@ -162,9 +169,10 @@ def test_a_simulator_reset_ends_the_step_with_discard_naming_the_reset(fmu, tmp_
     """Issue 11: when the simulator node resets itself (here: a RESET from another client, as
     after MuJoCo diverges) the FMU says so and stops with fmi2Discard + fmi2Terminated."""
     import lcm
-    from fmpy.fmi2 import fmi2Terminated, fmi2LastSuccessfulTime
-    from orchestration.lcm_msgs import walking
+    from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
     from fmu_helpers import Simulator
+
+    from orchestration.lcm_msgs import walking
     w = walking()
     messages = []
     with Simulator(7715, "reset/"):

@@ -7,7 +7,6 @@ import os
 import subprocess
 
 import pytest
-
 from fmu_helpers import FMU2, FMU3, ROOT, VENV_PY, Simulator, url
 
 STOP, STEP = 2.0, 0.01
@@ -39,7 +38,7 @@ def run(importer: str, fmu, port: int, tmp_path) -> list[list[float]]:
 def reference(tmp_path_factory):
     assert FMU2.is_file(), "make fmu"
     rows = run("fmpy", FMU2, 7700, tmp_path_factory.mktemp("fmpy"))
-    last = dict(zip(OUTPUTS, rows[-1]))
+    last = dict(zip(OUTPUTS, rows[-1], strict=True))
     assert last["walking"] == 1.0 and last["fallen"] == 0.0, last
     assert last["com.measured.x"] > 0.05, f"2 s of walking: the CoM advanced, {last}"
     return rows
@@ -54,8 +53,8 @@ def reference(tmp_path_factory):
 def test_importer_outputs_equal_fmpys(reference, importer, fmu, port, tmp_path):
     rows = run(importer, fmu, port, tmp_path)
     worst = 0.0
-    for k, (a, b) in enumerate(zip(reference, rows)):
-        for name, x, y in zip(OUTPUTS, a, b):
+    for k, (a, b) in enumerate(zip(reference, rows, strict=True)):
+        for name, x, y in zip(OUTPUTS, a, b, strict=True):
             assert abs(x - y) <= 1e-12, f"{importer} {fmu.name}: step {k + 1} ({(k + 1) * STEP:.2f} s), {name}: {x} vs {y}"
             worst = max(worst, abs(x - y))
     print(f"{importer} {fmu.name}: {len(rows)} steps, largest difference {worst:g}")

@@ -2,16 +2,13 @@
 mount namespace with /dev/null bind-mounted over them), its binary needs only libraries of a
 base Debian system besides the bundled ones, and contains no path of the build machine.
 Ports 7710-7711."""
-import ctypes.util
 import os
 import re
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
 import pytest
-
 from fmu_helpers import FMU2, FMU3, ROOT, VENV_PY, Simulator, url
 
 # Libraries of every Debian system (packages libc6, libgcc-s1: priority required).

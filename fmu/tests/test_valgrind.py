@@ -10,7 +10,6 @@ import subprocess
 import zipfile
 
 import pytest
-
 from fmu_helpers import FMU2, FMU3, ROOT, Simulator, url
 
 HERE = ROOT / "fmu/tests"
@@ -46,7 +45,7 @@ def test_valgrind_session(session, fmu, version, port, tmp_path):
     assert "Invalid read" not in report and "Invalid write" not in report, summary
     lost = re.search(r"definitely lost: ([\d,]+) bytes", report)
     assert lost is None or lost.group(1) == "0", summary
-    used = dict((name, int(n)) for n, name in re.findall(r"used_suppression:\s+(\d+) (\S+)", report))
+    used = {name: int(n) for n, name in re.findall(r"used_suppression:\s+(\d+) (\S+)", report)}
     assert used.get("liblcm-1.3.1-lcm_destroy-leaves-handle_mutex", 0) <= 1, f"one LCM instance: {used}"
     assert set(used) <= {"liblcm-1.3.1-lcm_destroy-leaves-handle_mutex", "glibc-ld.so-is_dst-strncmp-reads-words"}, used
     print(f"{version}: {summary.splitlines()[-1]}")

@@ -2,7 +2,7 @@
 same line or in the comment lines just above it (rustdoc `# Safety` sections document `unsafe fn`s;
 clippy's `undocumented_unsafe_blocks` is not stable-configurable per workspace here).
 
-    python tests/lint/safety_comments.py [DIR...]   (default: the workspace, without target/ and fmu/)
+    python tests/lint/safety_comments.py [DIR...]   (default: the workspace, without target/, .venv/, build/)
 
 Exit status 1 and one line per offender when a comment is missing."""
 
@@ -13,8 +13,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-# fmu/ is owned by the FMU work of issue 16 (its own SAFETY pass); add it here when it lands.
-EXCLUDE = {"target", ".venv", "build", ".git", "fmu"}
+EXCLUDE = {"target", ".venv", "build", ".git"}
 UNSAFE = re.compile(r"\bunsafe\s*(\{|impl\b)")
 
 
