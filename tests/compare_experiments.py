@@ -4,7 +4,10 @@ largest footstep and timing change within the tolerance), and the
 measured CoM trace within a tolerance (default 1e-6 m; lockstep runs are deterministic, so only
 reordered floating-point sums may differ).
 
-    python tests/compare_experiments.py BASELINE_RESULTS NEW_RESULTS [--com-tol 1e-6]
+    python tests/compare_experiments.py BASELINE_RESULTS NEW_RESULTS [--com-tol 1e-6] [--skip-rows N]
+
+`--skip-rows N` leaves the first N trace samples out of the CoM comparison (e.g. 1 when one side's
+FMU reported no outputs before its first state, at t = 0).
 
 Prints one line per run; exit status 0 when every run agrees, 1 otherwise."""
 
@@ -27,7 +30,7 @@ def load_trace(path: Path) -> dict[str, list[float]]:
     return {k: [float(r[k]) for r in rows] for k in ("time", *COM)}
 
 
-def compare_run(base: Path, new: Path, com_tol: float) -> tuple[bool, str]:
+def compare_run(base: Path, new: Path, com_tol: float, skip_rows: int = 0) -> tuple[bool, str]:
     sb = json.loads((base / "summary.json").read_text())
     sn = json.loads((new / "summary.json").read_text())
     problems = [f"{k}: {sb.get(k)!r} -> {sn.get(k)!r}" for k in VERDICT if sb.get(k) != sn.get(k)]
@@ -40,7 +43,10 @@ def compare_run(base: Path, new: Path, com_tol: float) -> tuple[bool, str]:
         problems.append(f"sample times differ ({len(tb['time'])} vs {len(tn['time'])} samples)")
         worst = math.inf
     else:
-        worst = max((abs(a - b) for k in COM for a, b in zip(tb[k], tn[k], strict=True)), default=0.0)
+        worst = max(
+            (abs(a - b) for k in COM for a, b in zip(tb[k][skip_rows:], tn[k][skip_rows:], strict=True)),
+            default=0.0,
+        )
         if not worst <= com_tol:
             problems.append(f"CoM differs by {worst:.3e} m > {com_tol:.1e} m")
     line = (f"{base.name}: fell={sn.get('fell')} fall_time={sn.get('fall_time_s')} "
@@ -55,6 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("baseline", type=Path)
     p.add_argument("new", type=Path)
     p.add_argument("--com-tol", type=float, default=1e-6, help="largest CoM difference [m] (default 1e-6)")
+    p.add_argument("--skip-rows", type=int, default=0, help="trace samples left out at the start (default 0)")
     a = p.parse_args(argv)
     runs = sorted(d.name for d in a.baseline.iterdir() if (d / "summary.json").is_file())
     if not runs:
@@ -66,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: missing in {a.new}")
             ok = False
             continue
-        same, line = compare_run(a.baseline / name, a.new / name, a.com_tol)
+        same, line = compare_run(a.baseline / name, a.new / name, a.com_tol, a.skip_rows)
         ok &= same
         print(line)
     print("all runs agree" if ok else "runs DIFFER")
