@@ -121,3 +121,4 @@ impl SlipMeter {
         }
     }
 }
+pub mod wbc_record;
