@@ -3,7 +3,7 @@
 //! * [`DcmController`]: desired ZMP from the DCM reference and the measured DCM;
 //! * [`ZmpComController`]: desired horizontal CoM acceleration from the desired and measured ZMP
 //!   and the CoM error (integral ZMP feedback, derived for torque control);
-//! * [`WholeBodyQp`]: whole-body torque QP (clarabel) with rigid contacts, contact-wrench cones,
+//! * [`WholeBodyQp`]: whole-body torque QP (dense active set, or clarabel) with rigid contacts, contact-wrench cones,
 //!   torque limits, weighted tasks, smooth contact switching and a safe fallback.
 //!
 //! All components take plain `nalgebra` data computed by the caller (rigid-body model, planner),
@@ -11,14 +11,17 @@
 //! `advance()` / outputs; each module documents its parameter table (name, unit, default).
 
 pub mod dcm;
+pub mod dense_qp;
 pub mod error;
+mod kernels;
 pub mod wbc;
 pub mod zmp_com;
 
 pub use dcm::{DcmController, DcmControllerInputs, DcmControllerParameters};
+pub use dense_qp::{DenseQp, DenseQpError, DenseQpStats};
 pub use error::ControlError;
 pub use wbc::{
     ComInputs, FootInputs, OrientationInputs, QpFormulation, WbcFault, WbcInputs, WbcOutputs,
-    WbcParameters, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
+    WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
 };
 pub use zmp_com::{ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters};

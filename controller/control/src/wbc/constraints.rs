@@ -3,7 +3,9 @@
 //! `0..EQ_ROWS` equalities (unactuated dynamics, then 6 contact rows per foot), then 12 wrench-cone
 //! rows per foot, then 2n torque-limit rows; and the torque map τ(x) = G x + h_a.
 
-use nalgebra::{DMatrix, Matrix3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector6};
+
+use crate::kernels::matmul;
 
 use super::io::WbcInputs;
 use super::parameters::WbcParameters;
@@ -31,6 +33,8 @@ pub(super) struct Constraints {
     pub j_contact: [DMatrix<f64>; NUM_FEET],
     /// Foot velocities J ν [m/s, rad/s], world axes.
     pub foot_velocity: [Vector6<f64>; NUM_FEET],
+    /// Torque-row scales 1/τ_max,j [1/(N·m)].
+    torque_scale: Vec<f64>,
 }
 
 impl Constraints {
@@ -46,6 +50,7 @@ impl Constraints {
             g_tau: DMatrix::zeros(n, nx),
             j_contact: [DMatrix::zeros(6, nv), DMatrix::zeros(6, nv)],
             foot_velocity: [Vector6::zeros(); NUM_FEET],
+            torque_scale: p.torque_limits.iter().map(|t| 1.0 / t).collect(),
         }
     }
 
@@ -176,8 +181,67 @@ impl Constraints {
         }
     }
 
+    /// Inequality rows after the elimination x = x_p + Z y, from the rows' structure: cone rows
+    /// C Z_w per foot (Z_w the foot's 6 wrench rows of Z), torque rows ±(G Z)_j / τ_max,j;
+    /// a_y = A_in Z ((m − EQ_ROWS)×ny), b_y = b_in − A_in x_p. `gz` (n×ny) receives G Z.
+    pub fn reduce(
+        &self,
+        z: &DMatrix<f64>,
+        x_p: &DVector<f64>,
+        gz: &mut DMatrix<f64>,
+        a_y: &mut DMatrix<f64>,
+        b_y: &mut DVector<f64>,
+    ) {
+        let (nx, ny) = z.shape();
+        let n = self.g_tau.nrows();
+        let nv = n + 6;
+        for i in 0..NUM_FEET {
+            let fc = nv + 6 * i;
+            for k in 0..WRENCH_ROWS {
+                let r = WRENCH_ROWS * i + k;
+                let mut bx = self.b[EQ_ROWS + r];
+                for j in 0..6 {
+                    bx -= self.cone_rows[(k, j)] * x_p[fc + j];
+                }
+                b_y[r] = bx;
+                for col in 0..ny {
+                    let mut v = 0.0;
+                    for j in 0..6 {
+                        v += self.cone_rows[(k, j)] * z[(fc + j, col)];
+                    }
+                    a_y[(r, col)] = v;
+                }
+            }
+        }
+        matmul(
+            gz.as_mut_slice(),
+            self.g_tau.as_slice(),
+            n,
+            0,
+            n,
+            z.as_slice(),
+            nx,
+            ny,
+        );
+        let t0 = TORQUE_ROW0 - EQ_ROWS;
+        for j in 0..n {
+            let mut gx = 0.0;
+            for c in 0..nx {
+                gx += self.g_tau[(j, c)] * x_p[c];
+            }
+            let scale = self.torque_scale[j];
+            b_y[t0 + j] = self.b[TORQUE_ROW0 + j] - gx * scale;
+            b_y[t0 + n + j] = self.b[TORQUE_ROW0 + n + j] + gx * scale;
+            for col in 0..ny {
+                let v = gz[(j, col)] * scale;
+                a_y[(t0 + j, col)] = v;
+                a_y[(t0 + n + j, col)] = -v;
+            }
+        }
+    }
+
     /// τ_j(x) = (G x + h_a)_j [N·m].
-    pub fn torque(&self, inp: &WbcInputs, x: &nalgebra::DVector<f64>, j: usize) -> f64 {
+    pub fn torque(&self, inp: &WbcInputs, x: &DVector<f64>, j: usize) -> f64 {
         let mut tau = inp.bias_forces[6 + j];
         for c in 0..self.g_tau.ncols() {
             tau += self.g_tau[(j, c)] * x[c];

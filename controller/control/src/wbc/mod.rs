@@ -87,6 +87,16 @@
 //! | `solver_tolerance`                | –             | 1e-7               |
 //! | `formulation`                     | –             | `NullSpace`        |
 //! | `lazy_torque_limits`              | –             | true               |
+//! | `solver`                          | –             | `ActiveSet`        |
+//!
+//! # Solvers ([`WbcSolver`])
+//! `ActiveSet` (default): the null-space QP (23 variables, 70 rows) by the dense Goldfarb–Idnani
+//! method of [`crate::dense_qp`], warm-started from the previous tick's active set, every row
+//! included (inactive rows cost one dot product per iteration, so `lazy_torque_limits` does not
+//! apply); its failures are reported with clarabel's status names: infeasible →
+//! `Solver(PrimalInfeasible)`, iteration bound → `Solver(MaxIterations)`, reduced Hessian not
+//! positive definite or non-finite → `Solver(NumericalError)`. `Clarabel`: the interior-point
+//! reference, with `formulation` and `lazy_torque_limits` as below.
 //!
 //! # Code layout
 //! `parameters` (parameters and validation), `io` (inputs and outputs), `tasks` (one type per
@@ -105,9 +115,11 @@ use nalgebra::{DMatrix, DVector, Vector6};
 pub use io::{
     ComInputs, FootInputs, OrientationInputs, WbcFault, WbcInputs, WbcOutputs, WbcStatus,
 };
-pub use parameters::{QpFormulation, WbcParameters};
+pub use parameters::{QpFormulation, WbcParameters, WbcSolver};
 
+use crate::dense_qp::{DenseQp, DenseQpError};
 use crate::error::ControlError;
+use clarabel::solver::SolverStatus;
 use constraints::Constraints;
 use fallback::Fallback;
 use solve::{ClarabelQp, NullSpace, Solved};
@@ -144,6 +156,8 @@ pub struct WholeBodyQp {
     q_dense: DVector<f64>,
     null_space: NullSpace,
     clarabel: ClarabelQp,
+    /// Active-set solver of the null-space problem (`WbcSolver::ActiveSet`).
+    active_set: DenseQp,
     /// Solution x = [ν̇; ŵ_L; ŵ_R], nx.
     x: DVector<f64>,
     fallback: Fallback,
@@ -191,8 +205,9 @@ impl WholeBodyQp {
             tasks: TaskStack::new(n, nx),
             p_dense: DMatrix::zeros(nx, nx),
             q_dense: DVector::zeros(nx),
-            null_space: NullSpace::new(nx, m),
+            null_space: NullSpace::new(nx, m, TaskStack::num_rows(n)),
             clarabel,
+            active_set: DenseQp::new(nx - EQ_ROWS, m - EQ_ROWS),
             x: DVector::zeros(nx),
             fallback: Fallback::new(n),
             params,
@@ -237,16 +252,49 @@ impl WholeBodyQp {
         &self.outputs
     }
 
+    /// Cost ½ xᵀPx + qᵀx of the last tick's solution x (meaningful when it was solved).
+    pub fn objective(&self) -> f64 {
+        self.tasks.objective(&self.x)
+    }
+
+    /// Largest constraint violation of the last tick's solution x: max over the equality rows of
+    /// |E x − b_E| and over the inequality rows of max(0, A x − b) (rows as scaled in the module
+    /// documentation; torque rows in units of τ_max). Allocates: for tests.
+    pub fn constraint_violation(&self) -> f64 {
+        let ax = &self.constraints.a * &self.x;
+        (0..self.m)
+            .map(|r| {
+                let v = ax[r] - self.constraints.b[r];
+                if r < EQ_ROWS {
+                    v.abs()
+                } else {
+                    v.max(0.0)
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
     /// Runs one tick. Returns `Err` only if an input was resized (a programming error; outputs
     /// are then left unchanged). Non-finite inputs and QP failures are not errors: they produce
     /// fallback torques and set [`WbcOutputs::fault`].
     pub fn advance(&mut self) -> Result<(), ControlError> {
         self.inputs.check_dimensions(self.n)?;
         if let Some(name) = self.inputs.first_non_finite() {
-            return Ok(self.fail(WbcFault::NonFiniteInput(name)));
+            self.fail(WbcFault::NonFiniteInput(name));
+            return Ok(());
         }
         self.assemble();
-        if self.params.formulation == QpFormulation::NullSpace
+        if self.params.solver == WbcSolver::ActiveSet {
+            if !self.null_space.eliminate_from_tasks(
+                &self.constraints.a,
+                &self.constraints.b,
+                &self.tasks,
+                &self.constraints,
+            ) {
+                self.fail(WbcFault::RankDeficientConstraints);
+                return Ok(());
+            }
+        } else if self.params.formulation == QpFormulation::NullSpace
             && !self.null_space.eliminate(
                 &self.constraints.a,
                 &self.constraints.b,
@@ -254,7 +302,31 @@ impl WholeBodyQp {
                 &self.q_dense,
             )
         {
-            return Ok(self.fail(WbcFault::RankDeficientConstraints));
+            self.fail(WbcFault::RankDeficientConstraints);
+            return Ok(());
+        }
+        if self.params.solver == WbcSolver::ActiveSet {
+            let ns = &self.null_space;
+            let solved = self.active_set.solve(&ns.p_y, &ns.q_y, &ns.a_y, &ns.b_y);
+            match solved {
+                Ok(stats) => {
+                    ns.recover(self.active_set.solution(), &mut self.x);
+                    let t0 = constraints::TORQUE_ROW0 - EQ_ROWS;
+                    let torque_rows_used =
+                        (t0..self.m - EQ_ROWS).any(|i| self.active_set.multiplier(i) != 0.0);
+                    self.extract_solution(Solved {
+                        iterations: stats.iterations,
+                        time: 0.0,
+                        torque_rows_used,
+                    });
+                }
+                Err(e) => self.fail(WbcFault::Solver(match e {
+                    DenseQpError::Infeasible => SolverStatus::PrimalInfeasible,
+                    DenseQpError::MaxIterations => SolverStatus::MaxIterations,
+                    DenseQpError::NotConvex | DenseQpError::BadData => SolverStatus::NumericalError,
+                })),
+            }
+            return Ok(());
         }
         let (c, inp, lim) = (&self.constraints, &self.inputs, &self.params.torque_limits);
         // τ(x) within ±τ_max (relative slack 1e-9 for the solver tolerance).
@@ -287,8 +359,10 @@ impl WholeBodyQp {
             g_tau: &self.constraints.g_tau,
             n: self.n,
         };
-        self.tasks
-            .fill_cost(&ctx, &mut self.p_dense, &mut self.q_dense);
+        self.tasks.fill(&ctx);
+        if self.params.solver == WbcSolver::Clarabel {
+            self.tasks.dense_cost(&mut self.p_dense, &mut self.q_dense);
+        }
     }
 
     fn fail(&mut self, fault: WbcFault) {

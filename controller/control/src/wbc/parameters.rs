@@ -77,6 +77,21 @@ pub struct WbcParameters {
     /// `NullSpace` only: first solve without the 2n torque-limit rows; if the resulting torques
     /// are within the limits they are the optimum of the full QP, otherwise solve again with them.
     pub lazy_torque_limits: bool,
+    /// QP solver: the dense active-set method (default) or clarabel (the reference).
+    pub solver: WbcSolver,
+}
+
+/// Which solver solves the whole-body QP. Both give the same optimum (to solver tolerance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WbcSolver {
+    /// Dense Goldfarb–Idnani dual active-set method ([`crate::dense_qp`]) on the null-space
+    /// problem, warm-started from the previous tick's active set; needs
+    /// [`QpFormulation::NullSpace`]. Exact optimum of its active set. Default (faster).
+    #[default]
+    ActiveSet,
+    /// clarabel's interior-point method (tolerance `solver_tolerance`, `solver_max_iterations`),
+    /// with `formulation` and `lazy_torque_limits`.
+    Clarabel,
 }
 
 /// How the equality constraints reach clarabel. Both give the same optimum.
@@ -129,6 +144,7 @@ impl WbcParameters {
             solver_tolerance: 1e-7,
             formulation: QpFormulation::NullSpace,
             lazy_torque_limits: true,
+            solver: WbcSolver::ActiveSet,
         }
     }
 
@@ -227,6 +243,13 @@ impl WbcParameters {
             });
         }
         positive("solver_tolerance", self.solver_tolerance)?;
+        if self.solver == WbcSolver::ActiveSet && self.formulation != QpFormulation::NullSpace {
+            return Err(ControlError::InvalidParameter {
+                name: "formulation",
+                value: 0.0,
+                reason: "solver ActiveSet needs formulation NullSpace",
+            });
+        }
         Ok(())
     }
 }

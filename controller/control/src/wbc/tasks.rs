@@ -188,8 +188,13 @@ pub(super) struct TaskStack {
 }
 
 impl TaskStack {
+    /// Total number of task rows for n joints.
+    pub fn num_rows(n: usize) -> usize {
+        TASKS.iter().map(|t| t.rows(n)).sum()
+    }
+
     pub fn new(n: usize, nx: usize) -> Self {
-        let rows = TASKS.iter().map(|t| t.rows(n)).sum();
+        let rows = Self::num_rows(n);
         Self {
             t: DMatrix::zeros(rows, nx),
             r: DVector::zeros(rows),
@@ -197,8 +202,8 @@ impl TaskStack {
         }
     }
 
-    /// Fills every task's rows, then P = TᵀT + D and q = −Tᵀ r.
-    pub fn fill_cost(&mut self, ctx: &TaskContext, p: &mut DMatrix<f64>, q: &mut DVector<f64>) {
+    /// Fills every task's rows T, r and the diagonal D.
+    pub fn fill(&mut self, ctx: &TaskContext) {
         self.t.fill(0.0);
         self.d.fill(0.0);
         let mut row = 0;
@@ -212,10 +217,21 @@ impl TaskStack {
             task.add_diagonal(ctx, &mut self.d);
             row += k;
         }
+    }
+
+    /// P = TᵀT + D and q = −Tᵀ r (after [`TaskStack::fill`]).
+    pub fn dense_cost(&self, p: &mut DMatrix<f64>, q: &mut DVector<f64>) {
         p.gemm_tr(1.0, &self.t, &self.t, 0.0);
         q.gemv_tr(-1.0, &self.t, &self.r, 0.0);
         for c in 0..p.ncols() {
             p[(c, c)] += self.d[c];
         }
+    }
+
+    /// ½ xᵀ P x + qᵀ x = ½ ‖T x‖² + ½ xᵀ D x − rᵀ T x (after [`TaskStack::fill`]). Allocates.
+    pub fn objective(&self, x: &DVector<f64>) -> f64 {
+        let tx = &self.t * x;
+        let dx: f64 = x.iter().zip(self.d.iter()).map(|(a, w)| a * a * w).sum();
+        0.5 * tx.norm_squared() + 0.5 * dx - self.r.dot(&tx)
     }
 }

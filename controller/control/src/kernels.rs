@@ -1,0 +1,51 @@
+//! Small dense kernels on column-major slices, written for the sizes of the whole-body QP
+//! (tens of rows): contiguous inner loops with independent accumulators, no allocation
+//! (nalgebra's `gemm` allocates packing buffers through matrixmultiply).
+
+/// Dot product with four independent accumulators (a dependent chain of additions is latency
+/// bound). Lengths must match.
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// out (rows×k, column-major) = A[r0..r0+rows, :] · B, A column-major with leading dimension
+/// `lda` and `inner` columns, B column-major inner×k.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn matmul(
+    out: &mut [f64],
+    a: &[f64],
+    lda: usize,
+    r0: usize,
+    rows: usize,
+    b: &[f64],
+    inner: usize,
+    k: usize,
+) {
+    for j in 0..k {
+        let o = &mut out[j * rows..(j + 1) * rows];
+        o.fill(0.0);
+        for c in 0..inner {
+            let bv = b[j * inner + c];
+            if bv == 0.0 {
+                continue;
+            }
+            let col = &a[c * lda + r0..c * lda + r0 + rows];
+            for (ov, &av) in o.iter_mut().zip(col) {
+                *ov += av * bv;
+            }
+        }
+    }
+}
