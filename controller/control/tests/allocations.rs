@@ -5,7 +5,7 @@ mod support;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use walking_control::{WbcStatus, WholeBodyQp};
+use walking_control::{WbcSolver, WbcStatus, WholeBodyQp};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
@@ -38,7 +38,9 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn advance_allocation_count() {
     let pb = support::problem(1, 23, [true, true]);
-    let mut qp = WholeBodyQp::initialise(pb.params).unwrap();
+    let mut params = pb.params.clone();
+    params.solver = WbcSolver::Clarabel;
+    let mut qp = WholeBodyQp::initialise(params).unwrap();
     qp.inputs_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
     let before = ALLOCS.load(Ordering::Relaxed);
@@ -53,4 +55,15 @@ fn advance_allocation_count() {
     println!("allocations per advance: {}", n as f64 / 10.0);
     // clarabel 0.11 re-creates its timer map in every solve (one allocation); nothing else allocates.
     assert!(n <= 10, "{n} allocations in 10 ticks");
+    // The active-set solver (default) allocates nothing.
+    let mut qp = WholeBodyQp::initialise(pb.params).unwrap();
+    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.advance().unwrap();
+    let before = ALLOCS.load(Ordering::Relaxed);
+    for _ in 0..10 {
+        qp.advance().unwrap();
+    }
+    assert_eq!(qp.outputs().status, WbcStatus::Solved);
+    let n = ALLOCS.load(Ordering::Relaxed) - before;
+    assert_eq!(n, 0, "{n} allocations in 10 active-set ticks");
 }

@@ -48,6 +48,7 @@
 //! | `wbc.fallback_damping` | N·m·s/rad | 2 | joint damping of the QP fallback |
 //! | `wbc.fallback_blend_time` | s | 0.2 | blend from the last torques to damping |
 //! | `wbc.solver_max_iterations` | – | 50 | clarabel iteration limit |
+//! | `wbc.solver` | – | `active_set` | QP solver: `active_set` (dense Goldfarb–Idnani) or `clarabel` (reference) |
 //! | `posture.com_height` | m | 0.53 | CoM height above the ground of the initial posture (solved by IK) |
 //! | `posture.com_x_in_sole` | m | 0.0265 | CoM ahead of the sole frame (support centre) |
 //! | `posture.shoulder_pitch`, `shoulder_roll`, `elbow` | rad | 0.0, 0.25, 0.5 | arm posture (both arms) |
@@ -237,6 +238,18 @@ pub struct WbcConfig {
     pub fallback_damping: f64,
     pub fallback_blend_time: f64,
     pub solver_max_iterations: u32,
+    pub solver: WbcSolverChoice,
+}
+
+/// `wbc.solver`: the whole-body QP solver (`walking_control::WbcSolver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WbcSolverChoice {
+    /// Dense Goldfarb–Idnani active set (default).
+    #[default]
+    ActiveSet,
+    /// clarabel interior point (the reference).
+    Clarabel,
 }
 
 impl Default for WbcConfig {
@@ -256,6 +269,7 @@ impl Default for WbcConfig {
             fallback_damping: 2.0,
             fallback_blend_time: 0.2,
             solver_max_iterations: 50,
+            solver: WbcSolverChoice::ActiveSet,
         }
     }
 }

@@ -32,8 +32,9 @@ use nalgebra::{
     DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6,
 };
 use walking_control::{
-    DcmController, DcmControllerInputs, DcmControllerParameters, WbcParameters, WbcStatus,
-    WholeBodyQp, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT,
+    DcmController, DcmControllerInputs, DcmControllerParameters, WbcParameters, WbcSolver,
+    WbcStatus, WholeBodyQp, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters,
+    LEFT, RIGHT,
 };
 use walking_trajectory::{
     dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase,
@@ -211,6 +212,10 @@ fn wbc_parameters(c: &ControllerConfig, torque_limits: Vec<f64>) -> WbcParameter
         fallback_damping: w.fallback_damping,
         fallback_blend_time: w.fallback_blend_time,
         solver_max_iterations: w.solver_max_iterations,
+        solver: match w.solver {
+            crate::config::WbcSolverChoice::ActiveSet => WbcSolver::ActiveSet,
+            crate::config::WbcSolverChoice::Clarabel => WbcSolver::Clarabel,
+        },
         ..WbcParameters::with_torque_limits(torque_limits)
     }
 }

@@ -74,6 +74,7 @@ fn nan_and_out_of_sequence_states_are_rejected() {
 fn qp_failure_falls_back_to_finite_damped_torques() {
     // One interior-point iteration cannot solve the QP: every tick is a solver failure.
     let mut cfg = ControllerConfig::default();
+    cfg.wbc.solver = walking_controller::WbcSolverChoice::Clarabel;
     cfg.wbc.solver_max_iterations = 1;
     let mut cl = ClosedLoop::new(&cfg);
     state_msg(cl.sim.state(), &mut cl.msg);

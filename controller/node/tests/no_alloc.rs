@@ -78,12 +78,11 @@ fn tick_does_not_allocate() {
         "{} of 4997 ticks allocated, at most {max} allocations in one tick",
         per_phase.len()
     );
-    // Known and not ours: clarabel 0.11 allocates its timer map (clarabel::timers, a HashMap
-    // entry, 404 bytes) once per solve: WholeBodyQp::advance (one solve, two with lazy torque
-    // limits) and the step adaptation QP in single support. Checked with ALLOC_TRACE on the worst
-    // tick: every allocation is in clarabel's start_subtimer. Nothing else in the tick allocates.
+    // With the default solvers (active-set whole-body QP, exact step adaptation) nothing in a
+    // tick allocates. (clarabel 0.11, the configurable reference, allocates its timer map once
+    // per solve.)
     assert!(
-        max <= 3,
+        max == 0,
         "ticks that allocated (tick, allocations, phase): {:?}",
         &per_phase[..per_phase.len().min(20)]
     );

@@ -1,4 +1,5 @@
-//! Step position + timing adaptation QP (eq. 9–11), solved with clarabel.
+//! Step position + timing adaptation QP (eq. 9–11), solved exactly by enumerating its active
+//! sets ([`solve_box_qp`]); clarabel stays as the reference ([`StepAdaptation::solve_clarabel`]).
 //!
 //! At time `t` in single support, with measured DCM `ξ0`, planned ZMP `r1 = r(t)`, stance toe
 //! ZMP `r2`, `m = (r1 + r2)/2` and the remaining time `T_rem` (σ = e^{T_rem/b}), the exact
@@ -20,7 +21,16 @@
 //! `r_T` is the ZMP at the start of the next step, i.e. the heel ZMP point of the landing foot;
 //! the footstep is `p = r_T − W_R_next · heel_offset` ([`crate::dcm::ZmpOffsets::footstep_from_heel`]).
 //!
-//! The solver is set up once (presolve and zero dropping off); each solve updates `q`, two
+//! **Exact solve (default, [`StepAdaptation::solve`]).** `g` is free, so (9) eliminates it:
+//! `g = σ e − u`, leaving a strictly convex QP in `z = (u_x, u_y, σ)` with box bounds only,
+//! `min ½ zᵀHz + cᵀz`, `H = 2 [[(α1+α2) I, −α2 e], [−α2 eᵀ, α2|e|² + α3]]`,
+//! `c = 2 [α2 g_nom − α1 u_nom; −α2 eᵀg_nom − α3 σ_nom]`. Each of the 3 variables is at its lower
+//! bound, at its upper bound or free: the 27 active sets are enumerated, each gives a ≤ 3×3 linear
+//! system, and the best candidate within the bounds is the optimum (the optimum of a convex QP is
+//! the unconstrained optimum of its active set). An empty box is reported infeasible. No
+//! iteration, no tolerance, no allocation.
+//!
+//! **Reference (clarabel).** The solver is set up once (presolve and zero dropping off); each solve updates `q`, two
 //! entries of `A` (the `σ` column of (9)) and `b` in place (clarabel still allocates a few small
 //! blocks per solve for its internal timers, which cannot be switched off in 0.11). After the solve, `u` and `σ` are
 //! clamped to their bounds and `γ_T` is recomputed from (9), so the returned triple satisfies
@@ -41,7 +51,8 @@
 //! | `min_step_width` | m | 0.13 |
 //! | `timing_tolerance` | s | 0.3 |
 //! | `min_remaining_time` | s | 0.05 |
-//! | `max_iterations` | – | 50 |
+//! | `max_iterations` | – | 50 (clarabel only) |
+//! | `solver` | – | `Exact` (`Clarabel`: the reference) |
 
 use std::iter::zip;
 
@@ -65,7 +76,20 @@ pub struct StepAdaptationParameters {
     pub min_step_width: f64,
     pub timing_tolerance: f64,
     pub min_remaining_time: f64,
+    /// clarabel iteration limit (`solver = Clarabel` only).
     pub max_iterations: u32,
+    /// Which solver [`StepAdaptation::solve`] uses.
+    pub solver: AdaptationSolver,
+}
+
+/// Solver of the adaptation QP; both give the same optimum (clarabel to its tolerance).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AdaptationSolver {
+    /// Exact active-set enumeration ([`solve_box_qp`]). Default.
+    #[default]
+    Exact,
+    /// clarabel (interior point), the reference.
+    Clarabel,
 }
 
 impl Default for StepAdaptationParameters {
@@ -80,6 +104,7 @@ impl Default for StepAdaptationParameters {
             timing_tolerance: 0.3,
             min_remaining_time: 0.05,
             max_iterations: 50,
+            solver: AdaptationSolver::Exact,
         }
     }
 }
@@ -168,10 +193,177 @@ impl AdaptationResult {
     }
 }
 
+/// The reduced adaptation QP in `z = (u_x, u_y, σ)` (module doc): `min ½ zᵀHz + cᵀz`,
+/// `lo ≤ z ≤ hi`. H must be symmetric positive definite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoxQp {
+    pub h: [[f64; 3]; 3],
+    pub c: [f64; 3],
+    pub lo: [f64; 3],
+    pub hi: [f64; 3],
+}
+
+impl BoxQp {
+    /// The reduced QP of (9)–(11): weights (α1, α2, α3), nominal `u`, `g`, `σ`, `e`, bounds.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_adaptation(
+        weights: [f64; 3],
+        u_nom: Vector2<f64>,
+        g_nom: Vector2<f64>,
+        sigma_nom: f64,
+        e: Vector2<f64>,
+        u_box: [[f64; 2]; 2],
+        sigma_bounds: [f64; 2],
+    ) -> Self {
+        let [a1, a2, a3] = weights;
+        let huu = 2.0 * (a1 + a2);
+        let (hx, hy) = (-2.0 * a2 * e.x, -2.0 * a2 * e.y);
+        Self {
+            h: [
+                [huu, 0.0, hx],
+                [0.0, huu, hy],
+                [hx, hy, 2.0 * (a2 * e.norm_squared() + a3)],
+            ],
+            c: [
+                2.0 * (a2 * g_nom.x - a1 * u_nom.x),
+                2.0 * (a2 * g_nom.y - a1 * u_nom.y),
+                -2.0 * (a2 * e.dot(&g_nom) + a3 * sigma_nom),
+            ],
+            lo: [u_box[0][0], u_box[1][0], sigma_bounds[0]],
+            hi: [u_box[0][1], u_box[1][1], sigma_bounds[1]],
+        }
+    }
+
+    /// ½ zᵀHz + cᵀz.
+    pub fn objective(&self, z: &[f64; 3]) -> f64 {
+        let mut f = 0.0;
+        for i in 0..3 {
+            let hz: f64 = (0..3).map(|j| self.h[i][j] * z[j]).sum();
+            f += z[i] * (0.5 * hz + self.c[i]);
+        }
+        f
+    }
+}
+
+/// Exact solution of a [`BoxQp`] by enumeration of the 27 active sets; `None` if the box is empty
+/// (infeasible) or the data are not finite. The free variables of a candidate must lie within
+/// their bounds up to 1e-12 relative (then they are clamped); the candidate of least objective is
+/// returned.
+pub fn solve_box_qp(qp: &BoxQp) -> Option<[f64; 3]> {
+    let finite =
+        qp.h.iter()
+            .flatten()
+            .chain(&qp.c)
+            .chain(&qp.lo)
+            .chain(&qp.hi)
+            .all(|v| v.is_finite());
+    if !finite || (0..3).any(|i| qp.lo[i] > qp.hi[i]) {
+        return None;
+    }
+    let mut best: Option<([f64; 3], f64)> = None;
+    // state per variable: 0 lower, 1 upper, 2 free
+    for code in 0..27usize {
+        let state = [code % 3, (code / 3) % 3, code / 9];
+        let mut z = [0.0; 3];
+        let mut free = [0usize; 3];
+        let mut k = 0;
+        for i in 0..3 {
+            match state[i] {
+                0 => z[i] = qp.lo[i],
+                1 => z[i] = qp.hi[i],
+                _ => {
+                    free[k] = i;
+                    k += 1;
+                }
+            }
+        }
+        // Skip duplicate candidates of a pinned variable (lo == hi): lower bound only.
+        if (0..3).any(|i| state[i] == 1 && qp.lo[i] == qp.hi[i]) {
+            continue;
+        }
+        // H_FF z_F = −(c_F + H_FB z_B)
+        let mut a = [[0.0; 3]; 3];
+        let mut rhs = [0.0; 3];
+        for (r, &i) in free[..k].iter().enumerate() {
+            let mut v = -qp.c[i];
+            for j in 0..3 {
+                if state[j] != 2 {
+                    v -= qp.h[i][j] * z[j];
+                }
+            }
+            rhs[r] = v;
+            for (cidx, &j) in free[..k].iter().enumerate() {
+                a[r][cidx] = qp.h[i][j];
+            }
+        }
+        let Some(sol) = cholesky_solve(&a, &rhs, k) else {
+            continue;
+        };
+        let mut inside = true;
+        for (r, &i) in free[..k].iter().enumerate() {
+            let slack = 1e-12 * (1.0 + qp.lo[i].abs().max(qp.hi[i].abs()));
+            if sol[r] < qp.lo[i] - slack || sol[r] > qp.hi[i] + slack {
+                inside = false;
+            }
+            z[i] = sol[r].clamp(qp.lo[i], qp.hi[i]);
+        }
+        if !inside {
+            continue;
+        }
+        let f = qp.objective(&z);
+        if best.map_or(true, |(_, fb)| f < fb) {
+            best = Some((z, f));
+        }
+    }
+    best.map(|(z, _)| z)
+}
+
+/// Solves the k×k (k ≤ 3) symmetric positive definite system `a x = b` by Cholesky; `None` if not
+/// positive definite.
+fn cholesky_solve(a: &[[f64; 3]; 3], b: &[f64; 3], k: usize) -> Option<[f64; 3]> {
+    let mut l = [[0.0; 3]; 3];
+    for i in 0..k {
+        for j in 0..=i {
+            let v = a[i][j] - (0..j).map(|p| l[i][p] * l[j][p]).sum::<f64>();
+            if i == j {
+                if v.is_nan() || v <= 0.0 {
+                    return None;
+                }
+                l[i][i] = v.sqrt();
+            } else {
+                l[i][j] = v / l[j][j];
+            }
+        }
+    }
+    let mut y = [0.0; 3];
+    for i in 0..k {
+        let v = b[i] - (0..i).map(|p| l[i][p] * y[p]).sum::<f64>();
+        y[i] = v / l[i][i];
+    }
+    let mut x = [0.0; 3];
+    for i in (0..k).rev() {
+        let v = y[i] - (i + 1..k).map(|p| l[p][i] * x[p]).sum::<f64>();
+        x[i] = v / l[i][i];
+    }
+    Some(x)
+}
+
 const NX: usize = 5;
 const NCON: usize = 8;
 /// nzval indices of the σ column entries in the two equality rows.
 const A_SIGMA_IDX: [usize; 2] = [6, 7];
+
+/// Stance-frame data of one problem (module doc).
+struct Prepared {
+    s_R_w: Rotation2<f64>,
+    m: Vector2<f64>,
+    e: Vector2<f64>,
+    u_nom: Vector2<f64>,
+    g_nom: Vector2<f64>,
+    sigma_nom: f64,
+    sb: [f64; 2],
+    ub: [[f64; 2]; 2],
+}
 
 /// The QP, set up once; [`solve`](Self::solve) only updates its data (no allocation by this code).
 pub struct StepAdaptation {
@@ -308,9 +500,44 @@ impl StepAdaptation {
         }
     }
 
-    /// Solves the QP for one control cycle. Never returns NaN: on bad input or solver failure
-    /// the nominal values are returned with the status saying so.
+    /// Solves the QP for one control cycle with the configured solver (`solver` parameter).
     pub fn solve(&mut self, pb: &AdaptationProblem) -> AdaptationResult {
+        match self.params.solver {
+            AdaptationSolver::Exact => self.solve_exact(pb),
+            AdaptationSolver::Clarabel => self.solve_clarabel(pb),
+        }
+    }
+
+    /// Solves the QP exactly ([`solve_box_qp`]). Never returns NaN: on bad input or an
+    /// infeasible problem the nominal values are returned with the status saying so.
+    pub fn solve_exact(&mut self, pb: &AdaptationProblem) -> AdaptationResult {
+        let Some(d) = self.prepare(pb) else {
+            return self.nominal(pb, AdaptationStatus::InvalidInput);
+        };
+        let qp = BoxQp::from_adaptation(
+            [
+                self.params.weight_footstep,
+                self.params.weight_dcm_offset,
+                self.params.weight_sigma,
+            ],
+            d.u_nom,
+            d.g_nom,
+            d.sigma_nom,
+            d.e,
+            d.ub,
+            d.sb,
+        );
+        match solve_box_qp(&qp) {
+            Some(z) => self.result(pb, &d, Vector2::new(z[0], z[1]), z[2], 0),
+            None => self.nominal(
+                pb,
+                AdaptationStatus::SolverFailed(SolverStatus::PrimalInfeasible),
+            ),
+        }
+    }
+
+    /// Problem data in the stance frame, or `None` if an input is not finite.
+    fn prepare(&self, pb: &AdaptationProblem) -> Option<Prepared> {
         let finite2 = |v: &Vector2<f64>| v.x.is_finite() && v.y.is_finite();
         let ok = [
             pb.xi0_W,
@@ -327,28 +554,68 @@ impl StepAdaptation {
             && pb.stance.yaw.is_finite()
             && pb.t_remaining_nominal.is_finite();
         if !ok {
-            return self.nominal(pb, AdaptationStatus::InvalidInput);
+            return None;
         }
+        let s_R_w = Rotation2::new(pb.stance.yaw).inverse();
+        let m = 0.5 * (pb.r_zmp_now_W + pb.r_toe_W);
+        let u_nom = s_R_w * (pb.r_next_nominal_W - m);
+        Some(Prepared {
+            s_R_w,
+            m,
+            e: s_R_w * (pb.xi0_W - m),
+            u_nom,
+            g_nom: s_R_w * pb.gamma_nominal_W,
+            sigma_nom: (pb.t_remaining_nominal.max(0.0) / self.b).exp(),
+            sb: self.sigma_bounds(pb.t_remaining_nominal),
+            ub: self.u_box(pb, &s_R_w, m, u_nom),
+        })
+    }
+
+    /// The result for a solution `u`, `σ` (clamped to the bounds; γ_T exact from (9)).
+    fn result(
+        &self,
+        pb: &AdaptationProblem,
+        d: &Prepared,
+        u: Vector2<f64>,
+        sigma: f64,
+        iterations: u32,
+    ) -> AdaptationResult {
+        let (ub, sb) = (d.ub, d.sb);
+        let u = Vector2::new(u.x.clamp(ub[0][0], ub[0][1]), u.y.clamp(ub[1][0], ub[1][1]));
+        let sigma = sigma.clamp(sb[0], sb[1]);
+        let w_R_s = d.s_R_w.inverse();
+        let r_t = d.m + w_R_s * u;
+        // Exact (9): γ_T = m + σ (ξ0 − m) − r_T.
+        let gamma = d.m + sigma * (pb.xi0_W - d.m) - r_t;
+        AdaptationResult {
+            status: AdaptationStatus::Solved,
+            r_T_W: r_t,
+            sigma,
+            t_remaining: self.b * sigma.ln(),
+            gamma_W: gamma,
+            sigma_bounds: sb,
+            iterations,
+        }
+    }
+
+    /// The same QP solved by clarabel (the reference; interior point, `max_iterations`). Never
+    /// returns NaN: on bad input or solver failure the nominal values are returned.
+    pub fn solve_clarabel(&mut self, pb: &AdaptationProblem) -> AdaptationResult {
+        let Some(d) = self.prepare(pb) else {
+            return self.nominal(pb, AdaptationStatus::InvalidInput);
+        };
         let (a1, a2, a3) = (
             self.params.weight_footstep,
             self.params.weight_dcm_offset,
             self.params.weight_sigma,
         );
-        let s_R_w = Rotation2::new(pb.stance.yaw).inverse();
-        let m = 0.5 * (pb.r_zmp_now_W + pb.r_toe_W);
-        let e = s_R_w * (pb.xi0_W - m);
-        let u_nom = s_R_w * (pb.r_next_nominal_W - m);
-        let g_nom = s_R_w * pb.gamma_nominal_W;
-        let sigma_nom = (pb.t_remaining_nominal.max(0.0) / self.b).exp();
-        let sb = self.sigma_bounds(pb.t_remaining_nominal);
-        let ub = self.u_box(pb, &s_R_w, m, u_nom);
-
+        let (ub, sb, e) = (d.ub, d.sb, d.e);
         self.q = [
-            -2.0 * a1 * u_nom.x,
-            -2.0 * a1 * u_nom.y,
-            -2.0 * a3 * sigma_nom,
-            -2.0 * a2 * g_nom.x,
-            -2.0 * a2 * g_nom.y,
+            -2.0 * a1 * d.u_nom.x,
+            -2.0 * a1 * d.u_nom.y,
+            -2.0 * a3 * d.sigma_nom,
+            -2.0 * a2 * d.g_nom.x,
+            -2.0 * a2 * d.g_nom.y,
         ];
         self.bvec = [
             0.0, 0.0, ub[0][1], ub[1][1], -ub[0][0], -ub[1][0], sb[1], -sb[0],
@@ -378,23 +645,7 @@ impl StepAdaptation {
             r.iterations = sol.iterations;
             return r;
         }
-        let u = Vector2::new(
-            sol.x[0].clamp(ub[0][0], ub[0][1]),
-            sol.x[1].clamp(ub[1][0], ub[1][1]),
-        );
-        let sigma = sol.x[2].clamp(sb[0], sb[1]);
-        let w_R_s = s_R_w.inverse();
-        let r_t = m + w_R_s * u;
-        // Exact (9): γ_T = m + σ (ξ0 − m) − r_T.
-        let gamma = m + sigma * (pb.xi0_W - m) - r_t;
-        AdaptationResult {
-            status: AdaptationStatus::Solved,
-            r_T_W: r_t,
-            sigma,
-            t_remaining: self.b * sigma.ln(),
-            gamma_W: gamma,
-            sigma_bounds: sb,
-            iterations: sol.iterations,
-        }
+        let (u, sigma, it) = (Vector2::new(sol.x[0], sol.x[1]), sol.x[2], sol.iterations);
+        self.result(pb, &d, u, sigma, it)
     }
 }

@@ -5,7 +5,8 @@
 //!   support (eq. 2–3), smooth ZMP transfer in double support, DCM computed backwards from rest.
 //! - [`swing`]: swing-foot trajectory (quintic splines, step height and apex), re-plannable from
 //!   the current foot state.
-//! - [`adaptation`]: step position + timing adaptation QP (eq. 9–11) solved with clarabel.
+//! - [`adaptation`]: step position + timing adaptation QP (eq. 9–11), solved exactly by active-set
+//!   enumeration (clarabel as the reference).
 //! - [`planner`]: the component the controller calls every control period.
 //!
 //! All positions are in the world frame `W` (z up, flat ground) unless stated otherwise; units SI.
@@ -61,7 +62,8 @@ mod poly;
 pub mod swing;
 
 pub use adaptation::{
-    AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters,
+    solve_box_qp, AdaptationProblem, AdaptationResult, AdaptationSolver, AdaptationStatus, BoxQp,
+    StepAdaptation, StepAdaptationParameters,
 };
 pub use dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
 pub use footsteps::{

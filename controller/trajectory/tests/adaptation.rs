@@ -272,6 +272,8 @@ fn bounds_clamp_when_active() {
 #[test]
 fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
     let mut params = WalkingPlannerParameters::default();
+    // clarabel with one iteration: the exact solver has no iteration limit to hit
+    params.adaptation.solver = walking_trajectory::AdaptationSolver::Clarabel;
     params.adaptation.max_iterations = 1;
     params.push_detection_time = 0.0;
     let t = ss_time(&params, 2, 0.5);
