@@ -1,4 +1,4 @@
-//! One whole-body QP tick (assemble + clarabel data update + solve) at iCub size:
+//! One whole-body QP tick (assemble + solve; active set, and clarabel in both formulations) at iCub size:
 //! nv = 29, n = 23, both feet in contact, random but consistent data (tests/support).
 //! Criterion reports the mean/median; the median and p99 over `WBC_BENCH_SAMPLES` (default 5000) single ticks are printed
 //! by `percentiles` (criterion does not report p99).
@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, Criterion};
-use walking_control::{QpFormulation, WbcStatus, WholeBodyQp};
+use walking_control::{QpFormulation, WbcSolver, WbcStatus, WholeBodyQp};
 
 const N: usize = 23;
 fn sample_count() -> usize {
@@ -20,10 +20,14 @@ fn sample_count() -> usize {
         .unwrap_or(5000)
 }
 
-fn setup(seed: u8, contact: [bool; 2], formulation: QpFormulation) -> WholeBodyQp {
+/// `formulation = None`: the active-set solver (default); `Some(f)`: clarabel with formulation f.
+fn setup(seed: u8, contact: [bool; 2], formulation: Option<QpFormulation>) -> WholeBodyQp {
     let pb = support::problem(seed, N, contact);
     let mut params = pb.params;
-    params.formulation = formulation;
+    if let Some(f) = formulation {
+        params.solver = WbcSolver::Clarabel;
+        params.formulation = f;
+    }
     let mut qp = WholeBodyQp::initialise(params).unwrap();
     qp.inputs_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
@@ -32,21 +36,35 @@ fn setup(seed: u8, contact: [bool; 2], formulation: QpFormulation) -> WholeBodyQ
 }
 
 fn bench(c: &mut Criterion) {
-    let mut qp = setup(1, [true, true], QpFormulation::NullSpace);
+    let mut qp = setup(1, [true, true], None);
+    c.bench_function("wbc_tick_icub_double_support_active_set", |b| {
+        b.iter(|| {
+            qp.advance().unwrap();
+            black_box(qp.outputs().joint_torques[0])
+        })
+    });
+    let mut qp = setup(2, [true, false], None);
+    c.bench_function("wbc_tick_icub_single_support_active_set", |b| {
+        b.iter(|| {
+            qp.advance().unwrap();
+            black_box(qp.outputs().joint_torques[0])
+        })
+    });
+    let mut qp = setup(1, [true, true], Some(QpFormulation::NullSpace));
     c.bench_function("wbc_tick_icub_double_support", |b| {
         b.iter(|| {
             qp.advance().unwrap();
             black_box(qp.outputs().joint_torques[0])
         })
     });
-    let mut qp = setup(2, [true, false], QpFormulation::NullSpace);
+    let mut qp = setup(2, [true, false], Some(QpFormulation::NullSpace));
     c.bench_function("wbc_tick_icub_single_support", |b| {
         b.iter(|| {
             qp.advance().unwrap();
             black_box(qp.outputs().joint_torques[0])
         })
     });
-    let mut qp = setup(1, [true, true], QpFormulation::Full);
+    let mut qp = setup(1, [true, true], Some(QpFormulation::Full));
     c.bench_function("wbc_tick_icub_double_support_full_formulation", |b| {
         b.iter(|| {
             qp.advance().unwrap();
@@ -56,7 +74,7 @@ fn bench(c: &mut Criterion) {
 }
 
 /// Median and p99 of single ticks over several random problems (double support).
-fn percentiles(formulation: QpFormulation) {
+fn percentiles(formulation: Option<QpFormulation>) {
     let mut samples = Vec::with_capacity(sample_count());
     let mut iters = Vec::with_capacity(sample_count());
     let mut solver = Vec::with_capacity(sample_count());
@@ -79,7 +97,7 @@ fn percentiles(formulation: QpFormulation) {
     let q = |p: f64| samples[((samples.len() - 1) as f64 * p).round() as usize];
     let (nx, m) = setup(0, [true, true], formulation).solver_problem_size();
     println!(
-        "wbc tick {formulation:?} (clarabel sees {nx} variables, {m} rows; {} samples, 10 problems): median {:.1} us, p99 {:.1} us, max {:.1} us, \
+        "wbc tick {formulation:?} (None = active set; the solver sees {nx} variables, {m} rows; {} samples, 10 problems): median {:.1} us, p99 {:.1} us, max {:.1} us, \
          iterations {}..{}, clarabel solve median {solver_median:.1} us, \
          torque-limit rows solved in {second_stage} ticks",
         samples.len(),
@@ -100,11 +118,12 @@ fn main() {
     }
     // WBC_BENCH_FORMULATION=full|null-space restricts the percentile run to one formulation.
     let only = std::env::var("WBC_BENCH_FORMULATION").ok();
+    percentiles(None);
     if only.as_deref() != Some("full") {
-        percentiles(QpFormulation::NullSpace);
+        percentiles(Some(QpFormulation::NullSpace));
     }
     if only.as_deref() != Some("null-space") {
-        percentiles(QpFormulation::Full);
+        percentiles(Some(QpFormulation::Full));
     }
     Criterion::default().configure_from_args().final_summary();
 }

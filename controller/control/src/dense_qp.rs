@@ -128,6 +128,35 @@ impl DenseQp {
         a: &DMatrix<f64>,
         b: &DVector<f64>,
     ) -> Result<DenseQpStats, DenseQpError> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::kernels::has_avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            return unsafe { self.solve_avx2(h, g, a, b) };
+        }
+        self.solve_impl(h, g, a, b)
+    }
+
+    /// [`DenseQp::solve`] compiled for AVX2 (same operations in the same order).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn solve_avx2(
+        &mut self,
+        h: &DMatrix<f64>,
+        g: &DVector<f64>,
+        a: &DMatrix<f64>,
+        b: &DVector<f64>,
+    ) -> Result<DenseQpStats, DenseQpError> {
+        self.solve_impl(h, g, a, b)
+    }
+
+    #[inline(always)]
+    fn solve_impl(
+        &mut self,
+        h: &DMatrix<f64>,
+        g: &DVector<f64>,
+        a: &DMatrix<f64>,
+        b: &DVector<f64>,
+    ) -> Result<DenseQpStats, DenseQpError> {
         let (n, m) = (self.n, self.m);
         if h.shape() != (n, n) || g.len() != n || a.shape() != (m, n) || b.len() != m {
             return Err(DenseQpError::BadData);
@@ -232,6 +261,7 @@ impl DenseQp {
 
     /// H = LLᵀ (L row-major, row-oriented so that every inner sum is a contiguous dot), then
     /// J = L⁻ᵀ (column k of L⁻¹ by forward substitution is row k of J).
+    #[inline(always)]
     fn factorise(&mut self, h: &DMatrix<f64>) -> Result<(), DenseQpError> {
         let n = self.n;
         let l = &mut self.l;
@@ -264,6 +294,7 @@ impl DenseQp {
     }
 
     /// s = b − A x (column-major sweep).
+    #[inline(always)]
     fn slacks(&mut self, a: &DMatrix<f64>, b: &DVector<f64>) {
         self.s.copy_from_slice(b.as_slice());
         for c in 0..self.n {
@@ -276,6 +307,7 @@ impl DenseQp {
     }
 
     /// Most violated inactive constraint, among the previously active ones first.
+    #[inline(always)]
     fn pick_violated(&self) -> Option<usize> {
         let mut best = None;
         let mut worst = -FEAS_TOL;
@@ -294,6 +326,7 @@ impl DenseQp {
     }
 
     /// d = Jᵀ n_p, z = J₂ d₂ (columns q..n), r = R⁻¹ d₁.
+    #[inline(always)]
     fn directions(&mut self) {
         let (n, q) = (self.n, self.q);
         for jc in 0..n {
@@ -318,6 +351,7 @@ impl DenseQp {
     }
 
     /// Adds constraint p (its d = Jᵀ n_p is current); false if it depends on the active ones.
+    #[inline(always)]
     fn add(&mut self, p: usize) -> bool {
         let (n, q) = (self.n, self.q);
         for jc in (q + 1..n).rev() {
@@ -359,6 +393,7 @@ impl DenseQp {
     }
 
     /// Removes the active constraint at position k and restores R upper triangular.
+    #[inline(always)]
     fn delete(&mut self, k: usize) {
         let n = self.n;
         let q = self.q;

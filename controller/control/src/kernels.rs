@@ -4,7 +4,7 @@
 
 /// Dot product with four independent accumulators (a dependent chain of additions is latency
 /// bound). Lengths must match.
-#[inline]
+#[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
@@ -24,6 +24,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// out (rows×k, column-major) = A[r0..r0+rows, :] · B, A column-major with leading dimension
 /// `lda` and `inner` columns, B column-major inner×k.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub(crate) fn matmul(
     out: &mut [f64],
     a: &[f64],
@@ -48,4 +49,11 @@ pub(crate) fn matmul(
             }
         }
     }
+}
+
+/// Whether the CPU has AVX2 (detected once, then cached by std).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_avx2() -> bool {
+    std::arch::is_x86_feature_detected!("avx2")
 }

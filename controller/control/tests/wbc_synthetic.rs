@@ -389,6 +389,8 @@ fn null_space_and_full_formulations_agree() {
         let pb = problem(seed, N, contact);
         let mut params = pb.params.clone();
         params.solver_tolerance = 1e-10;
+        let active_set = solve(&pb.inputs, params.clone());
+        params.solver = walking_control::WbcSolver::Clarabel;
         let reduced = solve(&pb.inputs, params.clone());
         params.lazy_torque_limits = false;
         let reduced_all_rows = solve(&pb.inputs, params.clone());
@@ -407,6 +409,12 @@ fn null_space_and_full_formulations_agree() {
         assert!(
             dt < 1e-4 && da < 1e-4,
             "seed {seed}: torque diff {dt}, acceleration diff {da}"
+        );
+        check_physics(&active_set, 1e-6);
+        let ds = (&full.outputs().joint_torques - &active_set.outputs().joint_torques).amax();
+        assert!(
+            ds < 1e-4,
+            "seed {seed}: active set vs full clarabel torque diff {ds}"
         );
         assert_eq!(reduced.solver_problem_size(), (23, 70));
         assert_eq!(full.solver_problem_size(), (41, 88));

@@ -1,6 +1,7 @@
 //! Step adaptation QP solve, full re-plan, and planner ticks. Prints median and p99 from its own
 //! sampling (criterion reports the mean/median estimate with confidence intervals).
-//! Run: `cargo bench -p walking_trajectory --bench step_adaptation`
+//! Run: `cargo bench -p walking_trajectory --bench step_adaptation` (the exact solver and
+//! clarabel, the old path, in the same run).
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -99,7 +100,19 @@ fn main() {
         q.xi0_W.y += 1e-4 * (i % 7) as f64;
         black_box(qp.solve(black_box(&q)));
     };
-    percentiles("qp_solve", 20000, &mut solve);
+    percentiles("qp_solve (exact enumeration, default)", 20000, &mut solve);
+    let mut j = 0u64;
+    let mut solve_ref = || {
+        j += 1;
+        let mut q = pb;
+        q.xi0_W.y += 1e-4 * (j % 7) as f64;
+        black_box(qp.solve_clarabel(black_box(&q)));
+    };
+    percentiles(
+        "qp_solve_clarabel (old path, same run)",
+        20000,
+        &mut solve_ref,
+    );
 
     // full re-plan of the ZMP/DCM/CoM plan from step 3 of a 6-step and a 20-step walk
     for steps in [6usize, 20] {
@@ -161,6 +174,9 @@ fn main() {
     let mut c = Criterion::default().configure_from_args();
     c.bench_function("qp_solve", |bch| {
         bch.iter(|| black_box(qp.solve(black_box(&pb))))
+    });
+    c.bench_function("qp_solve_clarabel", |bch| {
+        bch.iter(|| black_box(qp.solve_clarabel(black_box(&pb))))
     });
     let (mut p, t, xi) = adapting_planner(6);
     c.bench_function("advance_adapting_6_steps", |bch| {

@@ -184,6 +184,7 @@ impl Constraints {
     /// Inequality rows after the elimination x = x_p + Z y, from the rows' structure: cone rows
     /// C Z_w per foot (Z_w the foot's 6 wrench rows of Z), torque rows ±(G Z)_j / τ_max,j;
     /// a_y = A_in Z ((m − EQ_ROWS)×ny), b_y = b_in − A_in x_p. `gz` (n×ny) receives G Z.
+    #[inline(always)]
     pub fn reduce(
         &self,
         z: &DMatrix<f64>,

@@ -166,6 +166,36 @@ impl NullSpace {
         tasks: &TaskStack,
         constraints: &Constraints,
     ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if crate::kernels::has_avx2() {
+            // SAFETY: the CPU supports AVX2 (checked at run time just above).
+            return unsafe { self.eliminate_avx2(a_dense, b_vec, tasks, constraints) };
+        }
+        self.eliminate_impl(a_dense, b_vec, tasks, constraints)
+    }
+
+    /// [`NullSpace::eliminate_from_tasks`] compiled for AVX2 (4-wide vectors; the same
+    /// operations in the same order, so the same results as the baseline build).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn eliminate_avx2(
+        &mut self,
+        a_dense: &DMatrix<f64>,
+        b_vec: &[f64],
+        tasks: &TaskStack,
+        constraints: &Constraints,
+    ) -> bool {
+        self.eliminate_impl(a_dense, b_vec, tasks, constraints)
+    }
+
+    #[inline(always)]
+    fn eliminate_impl(
+        &mut self,
+        a_dense: &DMatrix<f64>,
+        b_vec: &[f64],
+        tasks: &TaskStack,
+        constraints: &Constraints,
+    ) -> bool {
         let nx = a_dense.ncols();
         let ny = self.ny;
         for r in 0..EQ_ROWS {
@@ -282,6 +312,7 @@ impl NullSpace {
 
 /// v ← Q v with Q = H_0 ⋯ H_17 from the Householder vectors stored in `et` (nx×EQ_ROWS,
 /// column-major; as nalgebra's `QR::q`, each reflection with the sign of its diagonal).
+#[inline(always)]
 fn apply_q(et: &[f64], diag: &DVector<f64>, v: &mut [f64], nx: usize) {
     for i in (0..EQ_ROWS).rev() {
         let axis = &et[i * nx + i..(i + 1) * nx];

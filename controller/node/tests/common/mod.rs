@@ -5,7 +5,7 @@
 
 use icub_dynamics::{Disturbance, SimConfig, Simulator};
 use lcm_types::walking::RobotState;
-use walking_controller::{ControllerConfig, WalkingController};
+use walking_controller::{ControllerConfig, PathConfig, WalkingController};
 
 /// The dynamics node's state message for `s`: the very conversion the node publishes.
 pub use icub_dynamics::node::fill_state_message as state_msg;
@@ -121,4 +121,51 @@ impl SlipMeter {
         }
     }
 }
+
+/// Runs one pushed walk, calling `each` after every controller tick.
+pub fn pushed_walk(
+    circle: bool,
+    adaptation: bool,
+    force: f64,
+    mut each: impl FnMut(&ClosedLoop, usize),
+) {
+    let mut cfg = ControllerConfig::default();
+    cfg.gait.num_steps = 8;
+    if circle {
+        cfg.gait.path = PathConfig::Circle {
+            radius: 1.0,
+            turn_left: true,
+        };
+    }
+    let mut cl = ClosedLoop::new(&cfg);
+    cl.ctrl.set_adaptation_enabled(adaptation);
+    cl.ctrl.set_walk(true);
+    let g = &cfg.gait;
+    let t_push = g.initial_transfer_duration + 3.0 * g.step_duration + 0.05;
+    let t_end = g.initial_transfer_duration
+        + (g.num_steps as f64 + 1.0) * g.step_duration
+        + g.final_transfer_duration
+        + 1.0;
+    let dt = cl.sim.timestep();
+    let mut pushed = false;
+    for k in 0..(t_end / dt).round() as usize {
+        state_msg(cl.sim.state(), &mut cl.msg);
+        cl.ctrl.tick(&cl.msg).unwrap();
+        if cl.ctrl.is_walking() {
+            cl.ctrl.set_walk(false);
+        }
+        each(&cl, k);
+        let time = cl.sim.state().time;
+        if !pushed && time >= t_push {
+            pushed = true;
+            let yaw = cl.ctrl.telemetry().current_footstep.yaw;
+            cl.push([-force * yaw.sin(), force * yaw.cos(), 0.0], time, 0.1);
+        }
+        cl.sim.step(cl.ctrl.torques()).unwrap();
+        if cl.sim.fall_status().fallen {
+            return;
+        }
+    }
+}
+
 pub mod wbc_record;
