@@ -266,9 +266,11 @@ pub struct WbcOutputs {
     pub fault: Option<WbcFault>,
     /// Number of consecutive fallback ticks.
     pub consecutive_faults: u32,
-    /// Interior-point iterations of the last solve (0 if not solved).
+    /// Iterations of the last solve (0 if not solved): interior-point iterations (clarabel) or
+    /// active-set changes (active set).
     pub solver_iterations: u32,
-    /// Solve time reported by clarabel for the last tick [s] (0 if not solved).
+    /// Solve time of the last tick [s] (0 if not solved): reported by clarabel, or measured around
+    /// the active-set solve (elimination excluded).
     pub solver_time: f64,
     /// `true` if the QP with the torque-limit rows was solved this tick (always with
     /// `lazy_torque_limits = false`; otherwise only when the relaxed solution broke a limit).

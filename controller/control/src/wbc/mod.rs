@@ -307,7 +307,9 @@ impl WholeBodyQp {
         }
         if self.params.solver == WbcSolver::ActiveSet {
             let ns = &self.null_space;
+            let started = std::time::Instant::now();
             let solved = self.active_set.solve(&ns.p_y, &ns.q_y, &ns.a_y, &ns.b_y);
+            let time = started.elapsed().as_secs_f64();
             match solved {
                 Ok(stats) => {
                     ns.recover(self.active_set.solution(), &mut self.x);
@@ -316,7 +318,7 @@ impl WholeBodyQp {
                         (t0..self.m - EQ_ROWS).any(|i| self.active_set.multiplier(i) != 0.0);
                     self.extract_solution(Solved {
                         iterations: stats.iterations,
-                        time: 0.0,
+                        time,
                         torque_rows_used,
                     });
                 }
