@@ -35,8 +35,8 @@ use nalgebra::{
 use robot_description::{Rectangle, RobotDescription};
 use walking_control::{
     DcmController, DcmControllerInputs, DcmControllerParameters, WbcFault, WbcParameters,
-    WbcStatus, WholeBodyQp, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters,
-    LEFT, RIGHT,
+    WbcSolver, WbcStatus, WholeBodyQp, ZmpComController, ZmpComControllerInputs,
+    ZmpComControllerParameters, LEFT, RIGHT,
 };
 use walking_trajectory::{
     dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase,
@@ -220,6 +220,10 @@ fn wbc_parameters(
         fallback_damping: w.fallback_damping,
         fallback_blend_time: w.fallback_blend_time,
         solver_max_iterations: w.solver_max_iterations,
+        solver: match w.solver {
+            crate::config::WbcSolverChoice::ActiveSet => WbcSolver::ActiveSet,
+            crate::config::WbcSolverChoice::Clarabel => WbcSolver::Clarabel,
+        },
         ..WbcParameters::with_torque_limits(torque_limits)
     }
 }
