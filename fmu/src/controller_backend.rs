@@ -1,17 +1,19 @@
 //! The real co-simulation backend: [`WalkingController`] in lockstep with the `icub-dynamics`
 //! simulator node through [`LockstepSession`] (LCM).
 //!
-//! `initialise`: the FMU parameters become a `ControllerConfig` TOML document (every parameter
-//! with a config key, `gait.path` composed from `gait.path`/`gait.circle_radius`/`gait.turn_left`,
-//! `urdf` = the FMU's `resources/model.urdf`), parsed and validated by
-//! `ControllerConfig::from_toml_str` (its errors name the parameter); then LCM connects and the
+//! `initialise`: the FMU parameters become a `ControllerConfig` as typed values
+//! ([`controller_config`]: every parameter with a config key through `ControllerConfig::set`,
+//! the path from `gait.path`/`gait.circle_radius`/`gait.turn_left`, `urdf` = the FMU's
+//! `resources/model.urdf`), validated against the parameter table (its errors name the
+//! parameter); then LCM connects and the
 //! simulator is reset to the controller's initial posture (≤ `simulator_timeout`).
 //! `tick`: one `LockstepSession::step` (≤ `simulator_timeout`).
 
 use std::time::Duration;
 
 use walking_controller::{
-    ConfigError, ControllerConfig, LockstepSession, NodeError, WalkingController,
+    ConfigError, ControllerConfig, LockstepSession, NodeError, ParameterValue, PathType,
+    WalkingController,
 };
 
 use crate::backend::{
@@ -37,95 +39,53 @@ struct Running {
     ticks: u64,
 }
 
-/// Inserts `value` at the dotted `key` of `table`, creating sub-tables.
-fn insert(table: &mut toml::Table, key: &str, value: toml::Value) {
-    let mut parts: Vec<&str> = key.split('.').collect();
-    let last = parts.pop().unwrap_or(key);
-    let mut t = table;
-    for p in parts {
-        let entry = t
-            .entry(p.to_owned())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        if !entry.is_table() {
-            *entry = toml::Value::Table(toml::Table::new());
-        }
-        match entry {
-            toml::Value::Table(sub) => t = sub,
-            _ => return,
-        }
-    }
-    t.insert(last.to_owned(), value);
-}
-
-/// The controller configuration TOML of `parameters`.
-pub fn config_toml(parameters: &Parameters) -> String {
-    let mut table = toml::Table::new();
+/// The controller configuration of `parameters`, built as typed values
+/// (`ControllerConfig::set` per parameter, from the shipped defaults) and validated against the
+/// parameter table; an error names the parameter.
+pub fn controller_config(parameters: &Parameters) -> Result<ControllerConfig, BackendError> {
+    let mut c = ControllerConfig::default();
+    let invalid = |e: ConfigError| match e {
+        ConfigError::Invalid(i) => BackendError::InvalidParameter {
+            name: i.parameter.to_owned(),
+            reason: i.to_string(),
+        },
+        ConfigError::Set { name, reason } => BackendError::InvalidParameter { name, reason },
+        other => BackendError::Failed(format!("controller configuration: {other}")),
+    };
     for (key, value) in &parameters.config {
         let v = match value {
-            ConfigValue::Real(x) => toml::Value::Float(*x),
-            ConfigValue::Integer(i) => toml::Value::Integer(i64::from(*i)),
-            ConfigValue::Boolean(b) => toml::Value::Boolean(*b),
-            ConfigValue::String(s) => toml::Value::String(s.clone()),
+            ConfigValue::Real(x) => ParameterValue::Real(*x),
+            ConfigValue::Integer(i) => ParameterValue::Integer(i64::from(*i)),
+            ConfigValue::Boolean(b) => ParameterValue::Boolean(*b),
+            ConfigValue::String(s) => ParameterValue::Text(s.clone()),
         };
-        insert(&mut table, key, v);
+        c.set(key, v).map_err(invalid)?;
     }
-    let mut path = toml::Table::new();
     match parameters.path {
-        PathParameter::Straight => {
-            path.insert("type".into(), toml::Value::String("straight".into()));
-        }
+        PathParameter::Straight => c.gait.path = PathType::Straight,
         PathParameter::Circle { radius, turn_left } => {
-            path.insert("type".into(), toml::Value::String("circle".into()));
-            path.insert("radius".into(), toml::Value::Float(radius));
-            path.insert("turn_left".into(), toml::Value::Boolean(turn_left));
+            c.gait.path = PathType::Circle;
+            c.gait.circle_radius = radius;
+            c.gait.turn_left = turn_left;
         }
     }
-    insert(&mut table, "gait.path", toml::Value::Table(path));
-    if let Some(urdf) = &parameters.urdf {
-        insert(
-            &mut table,
-            "urdf",
-            toml::Value::String(urdf.display().to_string()),
-        );
-    }
-    table.to_string()
+    c.urdf = parameters.urdf.clone();
+    c.validate().map_err(invalid)?;
+    Ok(c)
 }
 
-/// The controller configuration of `parameters` (validated).
-pub fn controller_config(parameters: &Parameters) -> Result<ControllerConfig, BackendError> {
-    ControllerConfig::from_toml_str(&config_toml(parameters)).map_err(|e| match e {
-        // "invalid controller config: gait.step_duration must be > 0 (got -1)": the message names it.
-        ConfigError::Invalid(reason) => BackendError::InvalidParameter {
-            name: reason.split_whitespace().next().unwrap_or("?").to_owned(),
-            reason,
-        },
-        other => BackendError::Failed(format!("controller configuration: {other}")),
-    })
-}
-
-/// The value of `key` (dotted path) in `ControllerConfig::default()`'s TOML.
+/// The shipped default of parameter `key` (the parameter table's).
 pub fn default_value(key: &str) -> Option<ConfigValue> {
-    static DEFAULTS: std::sync::OnceLock<Option<toml::Table>> = std::sync::OnceLock::new();
-    let table = DEFAULTS
-        .get_or_init(|| {
-            ControllerConfig::default()
-                .to_toml_string()
-                .ok()?
-                .parse()
-                .ok()
-        })
-        .as_ref()?;
-    let mut parts = key.split('.');
-    let mut v = table.get(parts.next()?)?;
-    for p in parts {
-        v = v.as_table()?.get(p)?;
-    }
-    match v {
-        toml::Value::Float(x) => Some(ConfigValue::Real(*x)),
-        toml::Value::Integer(i) => i32::try_from(*i).ok().map(ConfigValue::Integer),
-        toml::Value::Boolean(b) => Some(ConfigValue::Boolean(*b)),
-        toml::Value::String(s) => Some(ConfigValue::String(s.clone())),
-        _ => None,
+    use walking_parameters::Parameter;
+    match walking_parameters::find(key)? {
+        Parameter::Real(p) => Some(ConfigValue::Real(p.default)),
+        Parameter::Integer(p) => Some(ConfigValue::Integer(p.default)),
+        Parameter::Boolean(p) => Some(ConfigValue::Boolean(p.default)),
+        Parameter::Text(p) => p.default.map(|s| ConfigValue::String(s.to_owned())),
+        Parameter::Choice(p) => p
+            .items
+            .get(p.default)
+            .map(|i| ConfigValue::String(i.0.to_owned())),
     }
 }
 
@@ -275,6 +235,7 @@ mod tests {
     use crate::model_description::guid;
     use crate::variables::Kind;
     use std::sync::Arc;
+    use walking_controller::ParameterValue;
 
     fn default_parameters() -> Parameters {
         let inst = Instance::new(
@@ -290,64 +251,28 @@ mod tests {
         inst.parameters().unwrap()
     }
 
-    fn lookup<'a>(table: &'a toml::Table, key: &str) -> Option<&'a toml::Value> {
-        let mut parts = key.split('.');
-        let mut v = table.get(parts.next()?)?;
-        for p in parts {
-            v = v.as_table()?.get(p)?;
-        }
-        Some(v)
-    }
-
-    /// Every config key of the table exists in the controller's configuration, with the
-    /// parameter's type, and the FMU's start value is the controller's default.
+    /// Every config key of the FMU reaches the controller's configuration, typed, and the FMU's
+    /// start value is the controller's default.
     #[test]
     fn config_keys_exist_and_starts_are_the_controller_defaults() {
-        let defaults: toml::Table = ControllerConfig::default()
-            .to_toml_string()
-            .unwrap()
-            .parse()
-            .unwrap();
-        for v in crate::variables::variables() {
-            let (key, start) = match v.kind {
-                Kind::RealParameter {
-                    start,
-                    config_key: Some(k),
-                    ..
-                } => (k, toml::Value::Float(start)),
-                Kind::IntegerParameter {
-                    start,
-                    config_key: Some(k),
-                    ..
-                } => (k, toml::Value::Integer(start.into())),
-                Kind::BooleanParameter {
-                    start,
-                    config_key: Some(k),
-                } => (k, toml::Value::Boolean(start)),
-                Kind::StringParameter {
-                    start,
-                    config_key: Some(k),
-                    ..
-                } => (k, toml::Value::String(start.into())),
-                _ => continue,
+        let p = default_parameters();
+        assert!(p.config.len() > 20);
+        for (key, value) in &p.config {
+            let mut c = ControllerConfig::default();
+            let v = match value {
+                ConfigValue::Real(x) => ParameterValue::Real(*x),
+                ConfigValue::Integer(i) => ParameterValue::Integer(i64::from(*i)),
+                ConfigValue::Boolean(b) => ParameterValue::Boolean(*b),
+                ConfigValue::String(s) => ParameterValue::Text(s.clone()),
             };
-            let d = lookup(&defaults, key)
-                .unwrap_or_else(|| panic!("`{key}` is not a ControllerConfig key"));
-            let same = match (d, &start) {
-                (toml::Value::Float(a), toml::Value::Float(b)) => a == b,
-                (toml::Value::Integer(a), toml::Value::Float(b)) => *a as f64 == *b,
-                (a, b) => a == b,
-            };
-            assert!(
-                same,
-                "{}: FMU start {start} != controller default {d}",
-                v.name
+            c.set(key, v).unwrap_or_else(|e| panic!("{key}: {e}"));
+            assert_eq!(
+                c,
+                ControllerConfig::default(),
+                "{key}: FMU start != controller default"
             );
         }
-        let path = lookup(&defaults, "gait.path")
-            .and_then(|p| p.get("type"))
-            .and_then(|t| t.as_str());
-        assert_eq!(path, Some("straight"));
+        assert_eq!(controller_config(&p).unwrap(), ControllerConfig::default());
     }
 
     #[test]
@@ -358,13 +283,10 @@ mod tests {
             turn_left: false,
         };
         p.urdf = Some("/tmp/x/model.urdf".into());
-        let c = ControllerConfig::from_toml_str(&config_toml(&p)).unwrap();
+        let c = controller_config(&p).unwrap();
         assert_eq!(
-            c.gait.path,
-            walking_controller::PathConfig::Circle {
-                radius: 1.25,
-                turn_left: false
-            }
+            (c.gait.path, c.gait.circle_radius, c.gait.turn_left),
+            (PathType::Circle, 1.25, false)
         );
         assert_eq!(c.urdf, Some("/tmp/x/model.urdf".into()));
         assert_eq!(c.lcm.url, p.lcm_url);
@@ -381,16 +303,88 @@ mod tests {
     #[test]
     fn the_controllers_own_validation_names_the_parameter() {
         let mut p = default_parameters();
+        p.lcm_url = "tcp://x".into();
         for (k, v) in p.config.iter_mut() {
-            if *k == "gait.step_length" {
-                *v = ConfigValue::Real(0.5); // > 0.16 m: rejected by ControllerConfig::validate
+            if *k == "lcm.url" {
+                *v = ConfigValue::String("tcp://x".into()); // not udpm:// or memq://
             }
         }
         match controller_config(&p) {
             Err(BackendError::InvalidParameter { name, reason }) => {
-                assert!(reason.contains("gait.step_length"), "{name}: {reason}");
+                assert_eq!(name, "lcm.url", "{reason}");
+                assert!(reason.contains("lcm.url"), "{reason}");
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// Issue 14 item 4: each parameter at its declared min and max (the modelDescription's) is
+    /// accepted through the FMU's set path (fmi2SetReal/SetInteger, the range check at
+    /// exitInitializationMode, the controller configuration); just beyond each bound it is
+    /// refused with a message naming the parameter.
+    #[test]
+    fn declared_bounds_are_what_validation_accepts() {
+        let next = |x: f64, up: bool| {
+            // nearest f64 above (up) or below x
+            let b = x.to_bits();
+            if x == 0.0 {
+                if up {
+                    f64::from_bits(1)
+                } else {
+                    -f64::from_bits(1)
+                }
+            } else if (x > 0.0) == up {
+                f64::from_bits(b + 1)
+            } else {
+                f64::from_bits(b - 1)
+            }
+        };
+        let mut checked = 0;
+        for (vr, v) in crate::variables::variables().iter().enumerate() {
+            let vr = vr as u32;
+            let (min, max) = match v.kind {
+                Kind::RealParameter { check, .. } | Kind::IntegerParameter { check, .. } => {
+                    match check.declared_bounds() {
+                        (Some(a), Some(b)) => (a, b),
+                        _ => panic!("{}: no declared min/max", v.name),
+                    }
+                }
+                _ => continue,
+            };
+            let try_value = |x: &str| -> Result<(), String> {
+                let mut inst = Instance::new(
+                    "t",
+                    guid(),
+                    None,
+                    false,
+                    Box::new(|_, _, _| {}),
+                    Arc::new(crate::default_backend),
+                )
+                .map_err(|(_, e)| e)
+                .unwrap();
+                let status = match v.kind {
+                    Kind::RealParameter { .. } => inst.set_real(&[vr], &[x.parse().unwrap()]),
+                    _ => inst.set_integer(&[vr], &[x.parse().unwrap()]),
+                };
+                assert_eq!(status, crate::instance::Status::Ok, "{}: set {x}", v.name);
+                let p = inst.parameters()?;
+                controller_config(&p).map(|_| ()).map_err(|e| e.to_string())
+            };
+            for (bound, up) in [(&min, false), (&max, true)] {
+                try_value(bound)
+                    .unwrap_or_else(|e| panic!("{} = {bound} (declared) refused: {e}", v.name));
+                let beyond = match v.kind {
+                    Kind::RealParameter { .. } => format!("{:e}", next(bound.parse().unwrap(), up)),
+                    _ => format!(
+                        "{}",
+                        bound.parse::<i64>().unwrap() + if up { 1 } else { -1 }
+                    ),
+                };
+                let e = try_value(&beyond).expect_err(&format!("{} = {beyond} accepted", v.name));
+                assert!(e.contains(v.name), "{} = {beyond}: {e}", v.name);
+            }
+            checked += 1;
+        }
+        assert!(checked >= 20, "{checked}");
     }
 }

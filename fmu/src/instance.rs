@@ -94,34 +94,14 @@ fn start_value(v: &Variable) -> Value {
     }
 }
 
-/// Applies a real parameter's rule; Err is the reason.
+/// Applies a real parameter's rule ([`Check::check_real`]); Err is the reason.
 pub fn check_real(value: f64, check: Check) -> Result<(), String> {
-    let ok = match check {
-        Check::Any => true,
-        Check::Positive => value.is_finite() && value > 0.0,
-        Check::NonNegative => value.is_finite() && value >= 0.0,
-        Check::Fraction => (0.0..1.0).contains(&value),
-        Check::AtLeast(_) | Check::NonEmpty => false,
-    };
-    if ok {
-        return Ok(());
-    }
-    Err(match check {
-        Check::Positive => format!("{value} is not a finite value > 0"),
-        Check::NonNegative => format!("{value} is not a finite value >= 0"),
-        Check::Fraction => format!("{value} is not in [0, 1)"),
-        _ => format!("{value} does not fit rule {check:?}"),
-    })
+    check.check_real(value)
 }
 
-/// Applies an integer parameter's rule; Err is the reason.
+/// Applies an integer parameter's rule ([`Check::check_integer`]); Err is the reason.
 pub fn check_integer(value: i32, check: Check) -> Result<(), String> {
-    match check {
-        Check::Any => Ok(()),
-        Check::AtLeast(m) if value >= m => Ok(()),
-        Check::AtLeast(m) => Err(format!("{value} is below the minimum {m}")),
-        _ => Err(format!("rule {check:?} does not apply to an Integer")),
-    }
+    check.check_integer(value)
 }
 
 /// Converts an FMU resource location (`file:///abs/path` or `file:/abs/path`, percent-encoded)
@@ -967,14 +947,13 @@ mod tests {
 
     #[test]
     fn checks() {
-        assert!(check_real(f64::NAN, Check::NonNegative).is_err());
-        assert!(check_real(-1.0, Check::Positive).is_err());
-        assert!(check_real(0.0, Check::Positive).is_err());
-        assert!(check_real(0.0, Check::NonNegative).is_ok());
-        assert!(check_real(f64::INFINITY, Check::NonNegative).is_err());
-        assert!(check_real(1.0, Check::Fraction).is_err());
-        assert!(check_real(f64::NAN, Check::Fraction).is_err());
-        assert!(check_integer(0, Check::AtLeast(1)).is_err());
-        assert!(check_integer(1, Check::AtLeast(1)).is_ok());
+        let unit = Check::Real(walking_parameters::closed(0.0, 1.0));
+        assert!(check_real(f64::NAN, unit).is_err());
+        assert!(check_real(-1e-9, unit).is_err());
+        assert!(check_real(0.0, unit).is_ok());
+        assert!(check_real(1.0, unit).is_ok());
+        assert!(check_real(f64::INFINITY, unit).is_err());
+        assert!(check_integer(0, Check::Integer { min: 1, max: 3 }).is_err());
+        assert!(check_integer(1, Check::Integer { min: 1, max: 3 }).is_ok());
     }
 }

@@ -78,13 +78,18 @@ fn initial(v: &Variable) -> Option<&'static str> {
     }
 }
 
+/// ` min=".." max=".."`: the declared bounds of the parameter table's range
+/// ([`Check::declared_bounds`]; exclusive bounds as the nearest value inside).
 fn range_attributes(check: Check) -> String {
-    match check {
-        Check::Positive | Check::NonNegative => " min=\"0\"".to_owned(),
-        Check::Fraction => " min=\"0\" max=\"1\"".to_owned(),
-        Check::AtLeast(m) => format!(" min=\"{m}\""),
-        Check::Any | Check::NonEmpty => String::new(),
+    let (min, max) = check.declared_bounds();
+    let mut s = String::new();
+    if let Some(m) = min {
+        s += &format!(" min=\"{m}\"");
     }
+    if let Some(m) = max {
+        s += &format!(" max=\"{m}\"");
+    }
+    s
 }
 
 /// The type element of a variable (`<Real unit="m" start="0.1" min="0"/>`).

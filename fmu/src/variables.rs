@@ -1,13 +1,19 @@
 //! The one declaration of the FMU's variables.
 //!
+//! Every parameter is an entry of the parameter table `walking_parameters` (name, unit, start =
+//! the shipped default, min/max, description): its declared min/max are the table's range, the
+//! exact set [`Check::check_real`] (at exitInitializationMode) and the controller's validation
+//! accept. An exclusive bound is declared as the nearest representable value inside it (FMI
+//! min/max are inclusive) and the description says "exclusive".
+//!
 //! [`VARIABLES`] is read by the FMI layer (value references, types, causality, what may be set
 //! when, range checks at initialisation, where each output comes from) and by
 //! [`crate::model_description`] that writes `modelDescription.xml` from it: the XML is never
 //! edited by hand. The value reference of a variable is its index in [`VARIABLES`].
 
-use std::sync::OnceLock;
+use walking_parameters::{self as table, Range};
 
-use crate::backend::{ConfigValue, Outputs};
+use crate::backend::Outputs;
 
 /// FMI value reference (`fmi2ValueReference`).
 pub type ValueReference = u32;
@@ -29,21 +35,51 @@ pub enum Variability {
 }
 
 /// Validity rule of a parameter, checked at `fmi2ExitInitializationMode` (NaN fails every
-/// rule on reals). Written to the XML as min/max where FMI can express it.
+/// real rule). Written to the XML as min/max.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Check {
     /// Anything.
     Any,
-    /// Real, finite and > 0 (XML: min = 0).
-    Positive,
-    /// Real, finite and >= 0 (XML: min = 0).
-    NonNegative,
-    /// Real in [0, 1) (XML: min = 0, max = 1).
-    Fraction,
-    /// Integer >= the bound (XML: min).
-    AtLeast(i32),
+    /// Real in the range of its table entry (XML: declared min/max of the range).
+    Real(Range),
+    /// Integer in `[min, max]` (XML: min, max).
+    Integer { min: i32, max: i32 },
     /// Non-empty string.
     NonEmpty,
+}
+
+impl Check {
+    /// The rule on a real; Err is the reason.
+    pub fn check_real(&self, value: f64) -> Result<(), String> {
+        match self {
+            Check::Any => Ok(()),
+            Check::Real(r) if r.contains(value) => Ok(()),
+            Check::Real(r) => Err(format!("{value} is not in {r}")),
+            _ => Err(format!("rule {self:?} does not apply to a Real")),
+        }
+    }
+
+    /// The rule on an integer; Err is the reason.
+    pub fn check_integer(&self, value: i32) -> Result<(), String> {
+        match *self {
+            Check::Any => Ok(()),
+            Check::Integer { min, max } if (min..=max).contains(&value) => Ok(()),
+            Check::Integer { min, max } => Err(format!("{value} is not in {min}..={max}")),
+            _ => Err(format!("rule {self:?} does not apply to an Integer")),
+        }
+    }
+
+    /// Declared (inclusive) (min, max) as XML attribute values.
+    pub fn declared_bounds(&self) -> (Option<String>, Option<String>) {
+        match self {
+            Check::Real(r) => (
+                r.declared_min().map(|v| format!("{v}")),
+                r.declared_max().map(|v| format!("{v}")),
+            ),
+            Check::Integer { min, max } => (Some(format!("{min}")), Some(format!("{max}"))),
+            Check::Any | Check::NonEmpty => (None, None),
+        }
+    }
 }
 
 /// Type, start value and role of a variable.
@@ -224,21 +260,61 @@ const fn var(
     }
 }
 
-const fn real_param(
-    name: &'static str,
-    unit: &'static str,
-    start: f64,
-    check: Check,
-    description: &'static str,
-) -> Variable {
+/// The real parameter of table entry `p`; `config`: it is a key of the controller's
+/// configuration (else the FMI layer or the backend uses it).
+const fn real_param(p: &'static table::Real, config: bool) -> Variable {
     var(
-        name,
-        unit,
-        description,
+        p.name,
+        p.unit,
+        p.description,
         Kind::RealParameter {
-            start,
+            start: p.default,
+            check: Check::Real(p.range),
+            config_key: if config { Some(p.name) } else { None },
+        },
+    )
+}
+
+const fn int_param(p: &'static table::Integer) -> Variable {
+    var(
+        p.name,
+        "",
+        p.description,
+        Kind::IntegerParameter {
+            start: p.default,
+            check: Check::Integer {
+                min: p.min,
+                max: p.max,
+            },
+            config_key: Some(p.name),
+        },
+    )
+}
+
+const fn bool_param(p: &'static table::Boolean, config: bool) -> Variable {
+    var(
+        p.name,
+        "",
+        p.description,
+        Kind::BooleanParameter {
+            start: p.default,
+            config_key: if config { Some(p.name) } else { None },
+        },
+    )
+}
+
+const fn text_param(p: &'static table::Text, check: Check) -> Variable {
+    var(
+        p.name,
+        "",
+        p.description,
+        Kind::StringParameter {
+            start: match p.default {
+                Some(s) => s,
+                None => "",
+            },
             check,
-            config_key: Some(name),
+            config_key: Some(p.name),
         },
     )
 }
@@ -252,48 +328,39 @@ const fn real_out(
     var(name, unit, description, Kind::RealOutput(get))
 }
 
-/// The declared variables, in value-reference order. The FMU uses [`variables`]: the same table
-/// with the start value of every parameter that has a config key replaced by
-/// `walking_controller::ControllerConfig::default()`'s (feature `controller`), so the FMU's start
-/// values are the controller's defaults by construction; the starts written here are the
-/// fallback of builds without the controller.
+/// The declared variables, in value-reference order. Parameters: entries of the parameter table
+/// `walking_parameters` (start = shipped default, range, unit, description).
 pub static VARIABLES: [Variable; 63] = [
     // --- parameters: FMU / LCM ---
-    var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
-        Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
-    var(names::LCM_PREFIX, "", "LCM channel prefix of this run (same as the simulator node's --prefix)",
-        Kind::StringParameter { start: "", check: Check::Any, config_key: Some("lcm.prefix") }),
-    var(names::SIMULATOR_TIMEOUT, "s", "Longest wait for the simulator node's answer (per tick and for the reset); then the step ends with fmi2Discard and terminated",
-        Kind::RealParameter { start: 5.0, check: Check::Positive, config_key: None }),
-    real_param(names::CONTROL_PERIOD, "s", 0.001, Check::Positive, "Controller period: one lockstep tick per period"),
+    text_param(&table::lcm::URL, Check::NonEmpty),
+    text_param(&table::lcm::PREFIX, Check::Any),
+    real_param(&table::fmu::SIMULATOR_TIMEOUT, false),
+    real_param(&table::top::CONTROL_PERIOD, true),
     // --- parameters: nominal gait ---
-    real_param("gait.step_length", "m", 0.12, Check::NonNegative, "Nominal step length: centre-line advance per step (stride = 2x), at most 0.16 m"),
-    real_param("gait.step_width", "m", 0.15, Check::Positive, "Nominal lateral distance between the feet"),
-    real_param("gait.step_duration", "s", 0.8, Check::Positive, "Nominal duration of one step (single + double support)"),
-    real_param("gait.double_support_share", "1", 0.3, Check::Fraction, "Share of the step duration spent in double support"),
-    var(names::PATH, "", "Walking path", Kind::EnumParameter { ty: &PATH_TYPE, start: PATH_STRAIGHT }),
-    var(names::CIRCLE_RADIUS, "m", "Radius of the circular path (gait.path = circle), sole midpoint",
-        Kind::RealParameter { start: 1.0, check: Check::Positive, config_key: None }),
-    var(names::TURN_LEFT, "", "Circular path turns left (true) or right (false)",
-        Kind::BooleanParameter { start: true, config_key: None }),
-    var("gait.num_steps", "", "Number of steps of the path (the planner adds a closing step)",
-        Kind::IntegerParameter { start: 12, check: Check::AtLeast(1), config_key: Some("gait.num_steps") }),
+    real_param(&table::gait::STEP_LENGTH, true),
+    real_param(&table::gait::STEP_WIDTH, true),
+    real_param(&table::gait::STEP_DURATION, true),
+    real_param(&table::gait::DOUBLE_SUPPORT_SHARE, true),
+    var(names::PATH, "", table::gait::PATH.description, Kind::EnumParameter { ty: &PATH_TYPE, start: PATH_STRAIGHT }),
+    real_param(&table::gait::CIRCLE_RADIUS, false),
+    bool_param(&table::gait::TURN_LEFT, false),
+    int_param(&table::gait::NUM_STEPS),
     // --- parameters: step adaptation ---
-    var("adaptation.enabled", "", "Build the step adaptation (footstep position and timing QP); the input adaptation_enable switches it at run time",
-        Kind::BooleanParameter { start: true, config_key: Some("adaptation.enabled") }),
-    real_param("adaptation.weight_footstep", "1/m2", 1.0, Check::NonNegative, "Adaptation QP weight alpha1 on the footstep position deviation from nominal (paper eq. 10)"),
-    real_param("adaptation.weight_dcm_offset", "1/m2", 100.0, Check::NonNegative, "Adaptation QP weight alpha2 on the DCM offset deviation from nominal"),
-    real_param("adaptation.weight_sigma", "1", 0.035, Check::NonNegative, "Adaptation QP weight alpha3 on sigma = exp(omega T) deviation from nominal (step timing)"),
-    real_param("adaptation.timing_tolerance", "s", 0.12, Check::NonNegative, "Largest change of the landing time the adaptation may make (earlier or later than nominal)"),
-    real_param("adaptation.min_remaining_time", "s", 0.1, Check::Positive, "The adapted step cannot end sooner than this from now; no adaptation closer than this to touch-down"),
-    real_param("adaptation.region_front", "m", 0.08, Check::NonNegative, "Step region: forward extent around the nominal landing foot, stance-foot yaw frame"),
-    real_param("adaptation.region_back", "m", 0.05, Check::NonNegative, "Step region: backward extent around the nominal landing foot, stance-foot yaw frame"),
-    real_param("adaptation.region_outward", "m", 0.10, Check::NonNegative, "Step region: lateral extent away from the stance foot, stance-foot yaw frame"),
-    real_param("adaptation.region_inward", "m", 0.01, Check::NonNegative, "Step region: lateral extent towards the stance foot (a 0.13 m minimum step width also holds)"),
+    var(table::adaptation::ENABLED.name, "", "Build the step adaptation (footstep position and timing QP); the input adaptation_enable switches it at run time",
+        Kind::BooleanParameter { start: table::adaptation::ENABLED.default, config_key: Some(table::adaptation::ENABLED.name) }),
+    real_param(&table::adaptation::WEIGHT_FOOTSTEP, true),
+    real_param(&table::adaptation::WEIGHT_DCM_OFFSET, true),
+    real_param(&table::adaptation::WEIGHT_SIGMA, true),
+    real_param(&table::adaptation::TIMING_TOLERANCE, true),
+    real_param(&table::adaptation::MIN_REMAINING_TIME, true),
+    real_param(&table::adaptation::REGION_FRONT, true),
+    real_param(&table::adaptation::REGION_BACK, true),
+    real_param(&table::adaptation::REGION_OUTWARD, true),
+    real_param(&table::adaptation::REGION_INWARD, true),
     // --- parameters: gains ---
-    real_param("gains.k_dcm", "1", 1.6, Check::Positive, "DCM feedback gain (> 1)"),
-    real_param("gains.k_zmp", "1/s", 3.0, Check::NonNegative, "ZMP-CoM controller: integral ZMP feedback gain"),
-    real_param("gains.k_com", "1", 0.3, Check::NonNegative, "ZMP-CoM controller: CoM error to ZMP gain"),
+    real_param(&table::gains::K_DCM, true),
+    real_param(&table::gains::K_ZMP, true),
+    real_param(&table::gains::K_COM, true),
     // --- inputs ---
     var(names::WALK, "", "Walk (true) or stop and stand (false)", Kind::BooleanInput { start: true }),
     var(names::ADAPTATION_ENABLE, "", "Step adaptation allowed at run time (needs adaptation.enabled)",
@@ -342,62 +409,10 @@ pub static VARIABLES: [Variable; 63] = [
 /// Number of actuated joints (`icub_model::WALKING_JOINTS.len()`).
 pub const NUM_JOINTS: i32 = icub_model::WALKING_JOINTS.len() as i32;
 
-/// `v` with its start value taken from `lookup(config_key)` when that gives one of its type.
-fn with_start_from(v: &Variable, lookup: &dyn Fn(&str) -> Option<ConfigValue>) -> Variable {
-    let mut v = *v;
-    match &mut v.kind {
-        Kind::RealParameter {
-            start,
-            config_key: Some(k),
-            ..
-        } => match lookup(k) {
-            Some(ConfigValue::Real(x)) => *start = x,
-            Some(ConfigValue::Integer(i)) => *start = f64::from(i),
-            _ => {}
-        },
-        Kind::IntegerParameter {
-            start,
-            config_key: Some(k),
-            ..
-        } => {
-            if let Some(ConfigValue::Integer(i)) = lookup(k) {
-                *start = i;
-            }
-        }
-        Kind::BooleanParameter {
-            start,
-            config_key: Some(k),
-        } => {
-            if let Some(ConfigValue::Boolean(b)) = lookup(k) {
-                *start = b;
-            }
-        }
-        Kind::StringParameter {
-            start,
-            config_key: Some(k),
-            ..
-        } => {
-            if let Some(ConfigValue::String(text)) = lookup(k) {
-                if text != *start && !text.contains('\0') {
-                    // Built once per process (OnceLock below): a bounded, one-time allocation.
-                    *start = Box::leak(text.into_boxed_str());
-                }
-            }
-        }
-        _ => {}
-    }
-    v
-}
-
-/// The FMU's variables (see [`VARIABLES`]), in value-reference order.
+/// The FMU's variables (see [`VARIABLES`]), in value-reference order; starts are the table's
+/// defaults by construction.
 pub fn variables() -> &'static [Variable] {
-    static EFFECTIVE: OnceLock<Vec<Variable>> = OnceLock::new();
-    EFFECTIVE.get_or_init(|| {
-        VARIABLES
-            .iter()
-            .map(|v| with_start_from(v, &crate::controller_default))
-            .collect()
-    })
+    &VARIABLES
 }
 
 /// Index (= value reference) of the variable called `name`.
@@ -470,39 +485,6 @@ mod tests {
     }
 
     #[test]
-    fn start_values_come_from_the_lookup_by_config_key() {
-        let lookup = |k: &str| match k {
-            "gait.step_length" => Some(ConfigValue::Real(0.07)),
-            "gait.num_steps" => Some(ConfigValue::Integer(4)),
-            "lcm.prefix" => Some(ConfigValue::String("q/".into())),
-            "adaptation.enabled" => Some(ConfigValue::Real(1.0)), // wrong type: ignored
-            _ => None,
-        };
-        let start = |name: &str| {
-            let v = VARIABLES
-                .iter()
-                .find(|v| v.name == name)
-                .map(|v| with_start_from(v, &lookup));
-            v.map(|v| match v.kind {
-                Kind::RealParameter { start, .. } => format!("{start}"),
-                Kind::IntegerParameter { start, .. } => format!("{start}"),
-                Kind::BooleanParameter { start, .. } => format!("{start}"),
-                Kind::StringParameter { start, .. } => start.to_owned(),
-                _ => String::new(),
-            })
-        };
-        assert_eq!(start("gait.step_length").as_deref(), Some("0.07"));
-        assert_eq!(start("gait.num_steps").as_deref(), Some("4"));
-        assert_eq!(start("lcm.prefix").as_deref(), Some("q/"));
-        assert_eq!(start("adaptation.enabled").as_deref(), Some("true"));
-        assert_eq!(
-            start("gait.circle_radius").as_deref(),
-            Some("1"),
-            "no config key: table start"
-        );
-    }
-
-    #[test]
     fn named_lookups_exist_with_the_right_types() {
         for (name, ty) in [
             (names::LCM_URL, BaseType::String),
@@ -526,18 +508,10 @@ mod tests {
         for v in variables().iter().chain(&VARIABLES) {
             match v.kind {
                 Kind::RealParameter { start, check, .. } => {
-                    assert!(
-                        crate::instance::check_real(start, check).is_ok(),
-                        "{}",
-                        v.name
-                    )
+                    assert!(check.check_real(start).is_ok(), "{}", v.name)
                 }
                 Kind::IntegerParameter { start, check, .. } => {
-                    assert!(
-                        crate::instance::check_integer(start, check).is_ok(),
-                        "{}",
-                        v.name
-                    )
+                    assert!(check.check_integer(start).is_ok(), "{}", v.name)
                 }
                 Kind::EnumParameter { ty, start } => assert!(ty.contains(start), "{}", v.name),
                 _ => {}

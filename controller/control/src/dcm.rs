@@ -13,11 +13,15 @@
 //!
 //! | parameter    | unit   | default | meaning                                   |
 //! |--------------|--------|---------|-------------------------------------------|
-//! | `com_height` | m      | 0.53    | constant CoM height z0 of the LIP          |
+//! | `com_height` | m      | table   | constant CoM height z0 of the LIP          |
 //! | `gravity`    | m/s²   | 9.81    | gravity acceleration g                     |
-//! | `k_dcm`      | –      | 1.1     | DCM feedback gain (> 1); anchor value 1.1 |
+//! | `k_dcm`      | –      | table   | DCM feedback gain (> 1); anchor value 1.1 |
+//!
+//! "table": the shipped value of the parameter table `walking_parameters` (`posture.com_height`,
+//! `gains.k_dcm`).
 
 use nalgebra::Vector2;
+use walking_parameters::{gains, posture};
 
 use crate::error::{positive, ControlError};
 
@@ -35,9 +39,9 @@ pub struct DcmControllerParameters {
 impl Default for DcmControllerParameters {
     fn default() -> Self {
         Self {
-            com_height: 0.53,
+            com_height: posture::COM_HEIGHT.default,
             gravity: 9.81,
-            k_dcm: 1.1,
+            k_dcm: gains::K_DCM.default,
         }
     }
 }

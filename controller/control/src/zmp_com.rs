@@ -22,18 +22,21 @@
 //! with the LIP, r_d from [`crate::DcmController`] with gain k_dcm):
 //! `b ė_ξ = −(k_dcm − 1) e_ξ − k_com e_x`, `b ė_x = e_ξ − e_x`, characteristic polynomial
 //! `(b s)² + k_dcm (b s) + (k_dcm − 1 + k_com)`: stable iff k_dcm > 1 and k_com > 1 − k_dcm;
-//! critically damped for k_com = k_dcm²/4 − k_dcm + 1 (0.2025 for k_dcm = 1.1, the default).
+//! critically damped for k_com = k_dcm²/4 − k_dcm + 1 (0.2025 for k_dcm = 1.1, the anchor's).
+//! Defaults: the shipped values of the parameter table `walking_parameters` (`gains.k_zmp`,
+//! `gains.k_com`, `gains.zmp_offset_limit`, `posture.com_height`, `control_period`).
 //!
 //! | parameter           | unit | default | meaning                                             |
 //! |---------------------|------|---------|-----------------------------------------------------|
-//! | `com_height`        | m    | 0.53    | constant CoM height z0                              |
+//! | `com_height`        | m    | table   | constant CoM height z0                              |
 //! | `gravity`           | m/s² | 9.81    | gravity g                                           |
-//! | `k_zmp`             | 1/s  | 3.5     | integral gain on the ZMP error (anchor walking 3.5) |
-//! | `k_com`             | –    | 0.2025  | CoM-error-to-ZMP gain (> −(k_dcm − 1))              |
-//! | `zmp_offset_limit`  | m    | 0.03    | clamp of the learnt ZMP offset u, per axis          |
-//! | `dt`                | s    | 0.001   | control period (integration step of u)              |
+//! | `k_zmp`             | 1/s  | table   | integral gain on the ZMP error (anchor walking 3.5) |
+//! | `k_com`             | –    | table   | CoM-error-to-ZMP gain (> −(k_dcm − 1))              |
+//! | `zmp_offset_limit`  | m    | table   | clamp of the learnt ZMP offset u, per axis          |
+//! | `dt`                | s    | table   | control period (integration step of u)              |
 
 use nalgebra::Vector2;
+use walking_parameters::{gains, posture, top};
 
 use crate::error::{non_negative, positive, ControlError};
 
@@ -57,12 +60,12 @@ pub struct ZmpComControllerParameters {
 impl Default for ZmpComControllerParameters {
     fn default() -> Self {
         Self {
-            com_height: 0.53,
+            com_height: posture::COM_HEIGHT.default,
             gravity: 9.81,
-            k_zmp: 3.5,
-            k_com: 0.2025,
-            zmp_offset_limit: 0.03,
-            dt: 0.001,
+            k_zmp: gains::K_ZMP.default,
+            k_com: gains::K_COM.default,
+            zmp_offset_limit: gains::ZMP_OFFSET_LIMIT.default,
+            dt: top::CONTROL_PERIOD.default,
         }
     }
 }

@@ -1,62 +1,20 @@
-//! Configuration of the walking controller: one TOML file, every key optional (defaults below).
+//! Configuration of the walking controller: one TOML file, every key optional.
 //!
-//! | key | unit | default | meaning |
-//! |---|---|---|---|
-//! | `control_period` | s | 0.001 | controller period (= simulator timestep in lockstep) |
-//! | `urdf` | path | none | iCub URDF; none: `icub_model::locate_icub_urdf(None)` |
-//! | `lcm.url` | LCM URL | `udpm://239.255.76.67:7667?ttl=0` | network of the node |
-//! | `lcm.prefix` | – | "" | channel prefix |
-//! | `gait.step_length` | m | 0.12 | centre-line advance per step (stride = 2×) |
-//! | `gait.step_width` | m | 0.15 | lateral distance of the feet |
-//! | `gait.step_duration` | s | 0.8 | single + double support of one step |
-//! | `gait.double_support_share` | – | 0.3 | T_ds / step_duration |
-//! | `gait.step_height` | m | 0.025 | swing apex height |
-//! | `gait.initial_transfer_duration` | s | 1.0 | first double support |
-//! | `gait.final_transfer_duration` | s | 1.0 | last double support (to rest) |
-//! | `gait.zmp_heel_x`, `gait.zmp_toe_x` | m | −0.01, 0.04 | single-support ZMP path (sole frame x) |
-//! | `gait.path` | – | `{ type = "straight" }` | or `{ type = "circle", radius = 1.0, turn_left = true }` |
-//! | `gait.num_steps` | – | 12 | steps of the path (the planner adds a closing step) |
-//! | `adaptation.enabled` | – | true | step adaptation on/off |
-//! | `adaptation.weight_footstep` | 1/m² | 1.0 | α1 (eq. 10) |
-//! | `adaptation.weight_dcm_offset` | 1/m² | 100 | α2 |
-//! | `adaptation.weight_sigma` | – | 0.035 | α3 |
-//! | `adaptation.timing_tolerance` | s | 0.12 | allowed change of the landing time |
-//! | `adaptation.min_remaining_time` | s | 0.1 | no adaptation closer to touch-down |
-//! | `adaptation.push_threshold` | m | 0.02 | DCM error (x or y) that counts as a push |
-//! | `adaptation.push_detection_cycles` | – | 5 | consecutive cycles above the threshold |
-//! | `adaptation.region_front`, `_back`, `_outward`, `_inward` | m | 0.08, 0.05, 0.10, 0.01 | step region around the nominal landing foot (stance yaw frame) |
-//! | `gains.k_dcm` | – | 1.6 | DCM feedback gain (> 1) |
-//! | `gains.k_zmp` | 1/s | 3.0 | integral ZMP feedback |
-//! | `gains.k_com` | – | 0.3 | CoM error to ZMP |
-//! | `gains.zmp_offset_limit` | m | 0.02 | clamp of the learnt ZMP offset |
-//! | `gains.com_kp_z`, `gains.com_kd_z` | 1/s², 1/s | 100, 20 | CoM height PD |
-//! | `gains.com_kp_xy`, `gains.com_kd_xy` | 1/s², 1/s | 0, 0 | extra CoM xy PD in the QP |
-//! | `gains.swing_kp`, `gains.swing_kd` | 1/s², 1/s | 400, 40 | swing foot PD |
-//! | `gains.torso_kp`, `gains.torso_kd` | 1/s², 1/s | 50, 14 | pelvis orientation PD |
-//! | `gains.posture_kp`, `gains.posture_kd` | 1/s², 1/s | 10, 6.3 | joint posture PD |
-//! | `wbc.mu` | – | 0.33 | friction coefficient of the contact cone |
-//! | `wbc.cop_margin` | m | 0.01 | margin inside the sole rectangle |
-//! | `wbc.torsional_friction` | m | 0.01 | yaw torque bound |τ_z| ≤ γ f_z |
-//! | `wbc.max_normal_force` | N | 800 | normal force bound of a fully loaded foot |
-//! | `wbc.com_weight` | – | 100 | CoM task weight |
-//! | `wbc.swing_weight` | – | 100 | swing foot task weight (linear and angular) |
-//! | `wbc.torso_weight` | – | 10 | pelvis orientation weight |
-//! | `wbc.posture_weight` | – | 0.1 | joint posture weight |
-//! | `wbc.torque_weight` | 1/(N·m)² | 1e-4 | torque regularisation |
-//! | `wbc.wrench_weight` | 1/N² | 1e-5 | wrench regularisation |
-//! | `wbc.contact_velocity_gain` | 1/s | 2 | Baumgarte gain of the rigid contacts |
-//! | `wbc.fallback_damping` | N·m·s/rad | 2 | joint damping of the QP fallback |
-//! | `wbc.fallback_blend_time` | s | 0.2 | blend from the last torques to damping |
-//! | `wbc.solver_max_iterations` | – | 50 | clarabel iteration limit |
-//! | `posture.com_height` | m | 0.53 | CoM height above the ground of the initial posture (solved by IK) |
-//! | `posture.com_x_in_sole` | m | 0.0265 | CoM ahead of the sole frame (support centre) |
-//! | `posture.shoulder_pitch`, `shoulder_roll`, `elbow` | rad | 0.0, 0.25, 0.5 | arm posture (both arms) |
-//! | `fault.min_normal_force` | N | 20 | total normal force below which the measured ZMP is invalid |
+//! Every key, its unit, default (the shipped value), range and meaning are in the one parameter
+//! table, [`walking_parameters::PARAMETERS`] (crate `controller/parameters`): `Default` takes
+//! its values from there, [`ControllerConfig::validate`] its ranges, `config/default.toml` and
+//! the table of `controller/node/README.md` are generated from it (both checked by tests).
+//! The ranges are chosen so that each parameter is valid anywhere in its range with the others
+//! anywhere in theirs: validation is the table, with no rule across parameters.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+use walking_parameters::{
+    adaptation as pa, fault as pf, gains as pk, gait as pg, lcm as pl, posture as pp, top,
+    wbc as pw, Boolean, Choice, Integer, Invalid, Real, Text,
+};
 
 /// Errors of configuration loading and validation; each names the key or file.
 #[derive(Debug, Error)]
@@ -70,41 +28,70 @@ pub enum ConfigError {
     /// TOML syntax or unknown/mistyped key.
     #[error("invalid controller config: {0}")]
     Parse(String),
-    /// A value is out of range.
-    #[error("{0}")]
-    Invalid(String),
+    /// A value is out of its table range (names the parameter).
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
+    /// [`ControllerConfig::set`]: no such parameter, or a value of another type.
+    #[error("parameter `{name}`: {reason}")]
+    Set { name: String, reason: String },
+}
+
+/// A typed parameter value ([`ControllerConfig::set`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParameterValue {
+    Real(f64),
+    Integer(i64),
+    Boolean(bool),
+    /// Text, a path, or the item name of a choice (`gait.path = "circle"`).
+    Text(String),
 }
 
 /// LCM network settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LcmConfig {
-    /// LCM URL (`udpm://239.255.76.67:PORT?ttl=0` or `memq://`).
+    /// `lcm.url`.
     pub url: String,
-    /// Channel prefix.
+    /// `lcm.prefix`.
     pub prefix: String,
 }
 
 impl Default for LcmConfig {
     fn default() -> Self {
         Self {
-            url: "udpm://239.255.76.67:7667?ttl=0".to_string(),
-            prefix: String::new(),
+            url: pl::URL.default.unwrap_or_default().to_owned(),
+            prefix: pl::PREFIX.default.unwrap_or_default().to_owned(),
         }
     }
 }
 
-/// Path followed by the walk.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum PathConfig {
+/// `gait.path`: the walking path (items of `walking_parameters::gait::PATH`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PathType {
     /// Straight ahead (the initial heading).
     Straight,
-    /// Circle of `radius` [m] (centre line).
-    Circle { radius: f64, turn_left: bool },
+    /// Circle of radius `gait.circle_radius`, turning as `gait.turn_left`.
+    Circle,
 }
 
-/// Gait parameters (module table).
+impl PathType {
+    /// The item name (`straight`, `circle`).
+    pub fn name(self) -> &'static str {
+        match self {
+            PathType::Straight => "straight",
+            PathType::Circle => "circle",
+        }
+    }
+
+    fn from_name(s: &str) -> Option<Self> {
+        [PathType::Straight, PathType::Circle]
+            .into_iter()
+            .find(|p| p.name() == s)
+    }
+}
+
+/// `[gait]` (table entries `gait.*`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GaitConfig {
@@ -117,29 +104,33 @@ pub struct GaitConfig {
     pub final_transfer_duration: f64,
     pub zmp_heel_x: f64,
     pub zmp_toe_x: f64,
-    pub path: PathConfig,
     pub num_steps: usize,
+    pub path: PathType,
+    pub circle_radius: f64,
+    pub turn_left: bool,
 }
 
 impl Default for GaitConfig {
     fn default() -> Self {
         Self {
-            step_length: 0.12,
-            step_width: 0.15,
-            step_duration: 0.8,
-            double_support_share: 0.3,
-            step_height: 0.025,
-            initial_transfer_duration: 1.0,
-            final_transfer_duration: 1.0,
-            zmp_heel_x: -0.01,
-            zmp_toe_x: 0.04,
-            path: PathConfig::Straight,
-            num_steps: 12,
+            step_length: pg::STEP_LENGTH.default,
+            step_width: pg::STEP_WIDTH.default,
+            step_duration: pg::STEP_DURATION.default,
+            double_support_share: pg::DOUBLE_SUPPORT_SHARE.default,
+            step_height: pg::STEP_HEIGHT.default,
+            initial_transfer_duration: pg::INITIAL_TRANSFER_DURATION.default,
+            final_transfer_duration: pg::FINAL_TRANSFER_DURATION.default,
+            zmp_heel_x: pg::ZMP_HEEL_X.default,
+            zmp_toe_x: pg::ZMP_TOE_X.default,
+            num_steps: pg::NUM_STEPS.default.unsigned_abs() as usize,
+            path: PathType::Straight,
+            circle_radius: pg::CIRCLE_RADIUS.default,
+            turn_left: pg::TURN_LEFT.default,
         }
     }
 }
 
-/// Step adaptation and push detection (module table).
+/// `[adaptation]`: step adaptation and push detection (table entries `adaptation.*`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct AdaptationConfig {
@@ -151,8 +142,6 @@ pub struct AdaptationConfig {
     pub min_remaining_time: f64,
     pub push_threshold: f64,
     pub push_detection_cycles: u32,
-    /// Step region around the nominal landing foot, stance yaw frame [m]: forward, backward,
-    /// outward (away from the stance foot), inward.
     pub region_front: f64,
     pub region_back: f64,
     pub region_outward: f64,
@@ -162,23 +151,23 @@ pub struct AdaptationConfig {
 impl Default for AdaptationConfig {
     fn default() -> Self {
         Self {
-            enabled: true,
-            weight_footstep: 1.0,
-            weight_dcm_offset: 100.0,
-            weight_sigma: 0.035,
-            timing_tolerance: 0.12,
-            min_remaining_time: 0.1,
-            push_threshold: 0.02,
-            push_detection_cycles: 5,
-            region_front: 0.08,
-            region_back: 0.05,
-            region_outward: 0.10,
-            region_inward: 0.01,
+            enabled: pa::ENABLED.default,
+            weight_footstep: pa::WEIGHT_FOOTSTEP.default,
+            weight_dcm_offset: pa::WEIGHT_DCM_OFFSET.default,
+            weight_sigma: pa::WEIGHT_SIGMA.default,
+            timing_tolerance: pa::TIMING_TOLERANCE.default,
+            min_remaining_time: pa::MIN_REMAINING_TIME.default,
+            push_threshold: pa::PUSH_THRESHOLD.default,
+            push_detection_cycles: pa::PUSH_DETECTION_CYCLES.default.unsigned_abs(),
+            region_front: pa::REGION_FRONT.default,
+            region_back: pa::REGION_BACK.default,
+            region_outward: pa::REGION_OUTWARD.default,
+            region_inward: pa::REGION_INWARD.default,
         }
     }
 }
 
-/// Gains of the simplified-model and whole-body layers (module table).
+/// `[gains]`: simplified-model and whole-body gains (table entries `gains.*`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GainsConfig {
@@ -201,25 +190,25 @@ pub struct GainsConfig {
 impl Default for GainsConfig {
     fn default() -> Self {
         Self {
-            k_dcm: 1.6,
-            k_zmp: 3.0,
-            k_com: 0.3,
-            zmp_offset_limit: 0.02,
-            com_kp_z: 100.0,
-            com_kd_z: 20.0,
-            com_kp_xy: 0.0,
-            com_kd_xy: 0.0,
-            swing_kp: 400.0,
-            swing_kd: 40.0,
-            torso_kp: 50.0,
-            torso_kd: 14.0,
-            posture_kp: 10.0,
-            posture_kd: 6.3,
+            k_dcm: pk::K_DCM.default,
+            k_zmp: pk::K_ZMP.default,
+            k_com: pk::K_COM.default,
+            zmp_offset_limit: pk::ZMP_OFFSET_LIMIT.default,
+            com_kp_z: pk::COM_KP_Z.default,
+            com_kd_z: pk::COM_KD_Z.default,
+            com_kp_xy: pk::COM_KP_XY.default,
+            com_kd_xy: pk::COM_KD_XY.default,
+            swing_kp: pk::SWING_KP.default,
+            swing_kd: pk::SWING_KD.default,
+            torso_kp: pk::TORSO_KP.default,
+            torso_kd: pk::TORSO_KD.default,
+            posture_kp: pk::POSTURE_KP.default,
+            posture_kd: pk::POSTURE_KD.default,
         }
     }
 }
 
-/// Whole-body QP settings (module table).
+/// `[wbc]`: whole-body QP settings (table entries `wbc.*`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct WbcConfig {
@@ -242,25 +231,25 @@ pub struct WbcConfig {
 impl Default for WbcConfig {
     fn default() -> Self {
         Self {
-            mu: 0.33,
-            cop_margin: 0.01,
-            torsional_friction: 0.01,
-            max_normal_force: 800.0,
-            com_weight: 100.0,
-            swing_weight: 100.0,
-            torso_weight: 10.0,
-            posture_weight: 0.1,
-            torque_weight: 1e-4,
-            wrench_weight: 1e-5,
-            contact_velocity_gain: 2.0,
-            fallback_damping: 2.0,
-            fallback_blend_time: 0.2,
-            solver_max_iterations: 50,
+            mu: pw::MU.default,
+            cop_margin: pw::COP_MARGIN.default,
+            torsional_friction: pw::TORSIONAL_FRICTION.default,
+            max_normal_force: pw::MAX_NORMAL_FORCE.default,
+            com_weight: pw::COM_WEIGHT.default,
+            swing_weight: pw::SWING_WEIGHT.default,
+            torso_weight: pw::TORSO_WEIGHT.default,
+            posture_weight: pw::POSTURE_WEIGHT.default,
+            torque_weight: pw::TORQUE_WEIGHT.default,
+            wrench_weight: pw::WRENCH_WEIGHT.default,
+            contact_velocity_gain: pw::CONTACT_VELOCITY_GAIN.default,
+            fallback_damping: pw::FALLBACK_DAMPING.default,
+            fallback_blend_time: pw::FALLBACK_BLEND_TIME.default,
+            solver_max_iterations: pw::SOLVER_MAX_ITERATIONS.default.unsigned_abs(),
         }
     }
 }
 
-/// Initial (crouched) posture: solved by IK at start-up (module table).
+/// `[posture]`: the initial (crouched) posture, solved by IK at start-up (table `posture.*`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PostureConfig {
@@ -274,16 +263,16 @@ pub struct PostureConfig {
 impl Default for PostureConfig {
     fn default() -> Self {
         Self {
-            com_height: 0.53,
-            com_x_in_sole: 0.0265,
-            shoulder_pitch: 0.0,
-            shoulder_roll: 0.25,
-            elbow: 0.5,
+            com_height: pp::COM_HEIGHT.default,
+            com_x_in_sole: pp::COM_X_IN_SOLE.default,
+            shoulder_pitch: pp::SHOULDER_PITCH.default,
+            shoulder_roll: pp::SHOULDER_ROLL.default,
+            elbow: pp::ELBOW.default,
         }
     }
 }
 
-/// Fault handling thresholds.
+/// `[fault]`: fault handling thresholds (table `fault.*`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FaultConfig {
@@ -293,18 +282,18 @@ pub struct FaultConfig {
 impl Default for FaultConfig {
     fn default() -> Self {
         Self {
-            min_normal_force: 20.0,
+            min_normal_force: pf::MIN_NORMAL_FORCE.default,
         }
     }
 }
 
-/// The whole configuration (module table).
+/// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ControllerConfig {
-    pub lcm: LcmConfig,
     pub control_period: f64,
     pub urdf: Option<PathBuf>,
+    pub lcm: LcmConfig,
     pub gait: GaitConfig,
     pub adaptation: AdaptationConfig,
     pub gains: GainsConfig,
@@ -316,9 +305,9 @@ pub struct ControllerConfig {
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
+            control_period: top::CONTROL_PERIOD.default,
+            urdf: top::URDF.default.map(PathBuf::from),
             lcm: LcmConfig::default(),
-            control_period: 0.001,
-            urdf: None,
             gait: GaitConfig::default(),
             adaptation: AdaptationConfig::default(),
             gains: GainsConfig::default(),
@@ -329,17 +318,165 @@ impl Default for ControllerConfig {
     }
 }
 
-fn check(name: &str, value: f64, ok: bool, what: &str) -> Result<(), ConfigError> {
-    if value.is_finite() && ok {
+/// A configuration field with its table entry.
+pub enum Field<'a> {
+    Real(&'a mut f64, &'static Real),
+    Count(&'a mut u32, &'static Integer),
+    Size(&'a mut usize, &'static Integer),
+    Boolean(&'a mut bool, &'static Boolean),
+    Text(&'a mut String, &'static Text),
+    Path(&'a mut Option<PathBuf>, &'static Text),
+    PathType(&'a mut PathType, &'static Choice),
+}
+
+impl Field<'_> {
+    /// Name of the table entry.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Field::Real(_, p) => p.name,
+            Field::Count(_, p) | Field::Size(_, p) => p.name,
+            Field::Boolean(_, p) => p.name,
+            Field::Text(_, p) | Field::Path(_, p) => p.name,
+            Field::PathType(_, p) => p.name,
+        }
+    }
+
+    /// Checks the field's value against its table entry.
+    fn check(&self) -> Result<(), Invalid> {
+        match self {
+            Field::Real(v, p) => p.check(**v),
+            Field::Count(v, p) => p.check(i64::from(**v)),
+            Field::Size(v, p) => p.check(i64::try_from(**v).unwrap_or(i64::MAX)),
+            Field::Text(v, p) => p.check(v),
+            Field::Boolean(..) | Field::Path(..) | Field::PathType(..) => Ok(()),
+        }
+    }
+
+    /// Assigns `value` (type checked; the range is checked by `validate`).
+    fn assign(self, value: ParameterValue) -> Result<(), String> {
+        use ParameterValue as V;
+        match (self, value) {
+            (Field::Real(f, _), V::Real(x)) => *f = x,
+            (Field::Real(f, _), V::Integer(i)) => *f = i as f64,
+            (Field::Count(f, p), V::Integer(i)) => {
+                *f = u32::try_from(i).map_err(|_| format!("{i} is not in {}..={}", p.min, p.max))?
+            }
+            (Field::Size(f, p), V::Integer(i)) => {
+                *f = usize::try_from(i)
+                    .map_err(|_| format!("{i} is not in {}..={}", p.min, p.max))?
+            }
+            (Field::Boolean(f, _), V::Boolean(b)) => *f = b,
+            (Field::Text(f, _), V::Text(s)) => *f = s,
+            (Field::Path(f, _), V::Text(s)) => *f = (!s.is_empty()).then(|| PathBuf::from(s)),
+            (Field::PathType(f, p), V::Text(s)) => {
+                *f = PathType::from_name(&s).ok_or_else(|| {
+                    let items: Vec<&str> = p.items.iter().map(|i| i.0).collect();
+                    format!("'{s}' is not one of {}", items.join(", "))
+                })?
+            }
+            (_, v) => return Err(format!("a value of another type ({v:?})")),
+        }
         Ok(())
-    } else {
-        Err(ConfigError::Invalid(format!(
-            "{name} must be {what} (got {value})"
-        )))
     }
 }
 
 impl ControllerConfig {
+    /// Every field with its table entry, in table order.
+    pub fn fields(&mut self) -> Vec<Field<'_>> {
+        let (g, a, k, w, p) = (
+            &mut self.gait,
+            &mut self.adaptation,
+            &mut self.gains,
+            &mut self.wbc,
+            &mut self.posture,
+        );
+        vec![
+            Field::Real(&mut self.control_period, &top::CONTROL_PERIOD),
+            Field::Path(&mut self.urdf, &top::URDF),
+            Field::Text(&mut self.lcm.url, &pl::URL),
+            Field::Text(&mut self.lcm.prefix, &pl::PREFIX),
+            Field::Real(&mut g.step_length, &pg::STEP_LENGTH),
+            Field::Real(&mut g.step_width, &pg::STEP_WIDTH),
+            Field::Real(&mut g.step_duration, &pg::STEP_DURATION),
+            Field::Real(&mut g.double_support_share, &pg::DOUBLE_SUPPORT_SHARE),
+            Field::Real(&mut g.step_height, &pg::STEP_HEIGHT),
+            Field::Real(
+                &mut g.initial_transfer_duration,
+                &pg::INITIAL_TRANSFER_DURATION,
+            ),
+            Field::Real(&mut g.final_transfer_duration, &pg::FINAL_TRANSFER_DURATION),
+            Field::Real(&mut g.zmp_heel_x, &pg::ZMP_HEEL_X),
+            Field::Real(&mut g.zmp_toe_x, &pg::ZMP_TOE_X),
+            Field::Size(&mut g.num_steps, &pg::NUM_STEPS),
+            Field::PathType(&mut g.path, &pg::PATH),
+            Field::Real(&mut g.circle_radius, &pg::CIRCLE_RADIUS),
+            Field::Boolean(&mut g.turn_left, &pg::TURN_LEFT),
+            Field::Boolean(&mut a.enabled, &pa::ENABLED),
+            Field::Real(&mut a.weight_footstep, &pa::WEIGHT_FOOTSTEP),
+            Field::Real(&mut a.weight_dcm_offset, &pa::WEIGHT_DCM_OFFSET),
+            Field::Real(&mut a.weight_sigma, &pa::WEIGHT_SIGMA),
+            Field::Real(&mut a.timing_tolerance, &pa::TIMING_TOLERANCE),
+            Field::Real(&mut a.min_remaining_time, &pa::MIN_REMAINING_TIME),
+            Field::Real(&mut a.push_threshold, &pa::PUSH_THRESHOLD),
+            Field::Count(&mut a.push_detection_cycles, &pa::PUSH_DETECTION_CYCLES),
+            Field::Real(&mut a.region_front, &pa::REGION_FRONT),
+            Field::Real(&mut a.region_back, &pa::REGION_BACK),
+            Field::Real(&mut a.region_outward, &pa::REGION_OUTWARD),
+            Field::Real(&mut a.region_inward, &pa::REGION_INWARD),
+            Field::Real(&mut k.k_dcm, &pk::K_DCM),
+            Field::Real(&mut k.k_zmp, &pk::K_ZMP),
+            Field::Real(&mut k.k_com, &pk::K_COM),
+            Field::Real(&mut k.zmp_offset_limit, &pk::ZMP_OFFSET_LIMIT),
+            Field::Real(&mut k.com_kp_z, &pk::COM_KP_Z),
+            Field::Real(&mut k.com_kd_z, &pk::COM_KD_Z),
+            Field::Real(&mut k.com_kp_xy, &pk::COM_KP_XY),
+            Field::Real(&mut k.com_kd_xy, &pk::COM_KD_XY),
+            Field::Real(&mut k.swing_kp, &pk::SWING_KP),
+            Field::Real(&mut k.swing_kd, &pk::SWING_KD),
+            Field::Real(&mut k.torso_kp, &pk::TORSO_KP),
+            Field::Real(&mut k.torso_kd, &pk::TORSO_KD),
+            Field::Real(&mut k.posture_kp, &pk::POSTURE_KP),
+            Field::Real(&mut k.posture_kd, &pk::POSTURE_KD),
+            Field::Real(&mut w.mu, &pw::MU),
+            Field::Real(&mut w.cop_margin, &pw::COP_MARGIN),
+            Field::Real(&mut w.torsional_friction, &pw::TORSIONAL_FRICTION),
+            Field::Real(&mut w.max_normal_force, &pw::MAX_NORMAL_FORCE),
+            Field::Real(&mut w.com_weight, &pw::COM_WEIGHT),
+            Field::Real(&mut w.swing_weight, &pw::SWING_WEIGHT),
+            Field::Real(&mut w.torso_weight, &pw::TORSO_WEIGHT),
+            Field::Real(&mut w.posture_weight, &pw::POSTURE_WEIGHT),
+            Field::Real(&mut w.torque_weight, &pw::TORQUE_WEIGHT),
+            Field::Real(&mut w.wrench_weight, &pw::WRENCH_WEIGHT),
+            Field::Real(&mut w.contact_velocity_gain, &pw::CONTACT_VELOCITY_GAIN),
+            Field::Real(&mut w.fallback_damping, &pw::FALLBACK_DAMPING),
+            Field::Real(&mut w.fallback_blend_time, &pw::FALLBACK_BLEND_TIME),
+            Field::Count(&mut w.solver_max_iterations, &pw::SOLVER_MAX_ITERATIONS),
+            Field::Real(&mut p.com_height, &pp::COM_HEIGHT),
+            Field::Real(&mut p.com_x_in_sole, &pp::COM_X_IN_SOLE),
+            Field::Real(&mut p.shoulder_pitch, &pp::SHOULDER_PITCH),
+            Field::Real(&mut p.shoulder_roll, &pp::SHOULDER_ROLL),
+            Field::Real(&mut p.elbow, &pp::ELBOW),
+            Field::Real(&mut self.fault.min_normal_force, &pf::MIN_NORMAL_FORCE),
+        ]
+    }
+
+    /// Sets the parameter `name` (its table name, e.g. `gait.step_length`) to `value`, typed:
+    /// the way the FMU builds its configuration. The range is checked by [`Self::validate`].
+    pub fn set(&mut self, name: &str, value: ParameterValue) -> Result<(), ConfigError> {
+        let field = self
+            .fields()
+            .into_iter()
+            .find(|f| f.name() == name)
+            .ok_or_else(|| ConfigError::Set {
+                name: name.to_owned(),
+                reason: "not a configuration parameter".to_owned(),
+            })?;
+        field.assign(value).map_err(|reason| ConfigError::Set {
+            name: name.to_owned(),
+            reason,
+        })
+    }
+
     /// Parses and validates a TOML document.
     pub fn from_toml_str(s: &str) -> Result<Self, ConfigError> {
         let c: Self = toml::from_str(s).map_err(|e| ConfigError::Parse(e.to_string()))?;
@@ -364,234 +501,13 @@ impl ControllerConfig {
         toml::to_string(self).map_err(|e| ConfigError::Parse(e.to_string()))
     }
 
-    /// Range checks; the error names the bad parameter, e.g. "gait.step_duration must be > 0".
-    /// The component parameters are checked again by each component.
+    /// Every value against its table range; the error names the first bad parameter, e.g.
+    /// "gait.step_duration must be in [0.4, 10] s (got -1)".
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(self.lcm.url.starts_with("udpm://") || self.lcm.url.starts_with("memq://")) {
-            return Err(ConfigError::Invalid(format!(
-                "lcm.url must start with udpm:// or memq:// (got '{}')",
-                self.lcm.url
-            )));
+        let mut c = self.clone();
+        for f in c.fields() {
+            f.check()?;
         }
-        check(
-            "control_period",
-            self.control_period,
-            self.control_period > 0.0 && self.control_period <= 0.02,
-            "in (0, 0.02] s",
-        )?;
-        let g = &self.gait;
-        check(
-            "gait.step_length",
-            g.step_length,
-            g.step_length >= 0.0 && g.step_length <= 0.16,
-            "in [0, 0.16] m",
-        )?;
-        check(
-            "gait.step_width",
-            g.step_width,
-            g.step_width >= 0.13 && g.step_width <= 0.25,
-            "in [0.13, 0.25] m",
-        )?;
-        check(
-            "gait.step_duration",
-            g.step_duration,
-            g.step_duration > 0.0,
-            "> 0",
-        )?;
-        check(
-            "gait.double_support_share",
-            g.double_support_share,
-            g.double_support_share > 0.0 && g.double_support_share < 0.9,
-            "in (0, 0.9)",
-        )?;
-        check(
-            "gait.step_height",
-            g.step_height,
-            g.step_height >= 0.0 && g.step_height <= 0.1,
-            "in [0, 0.1] m",
-        )?;
-        check(
-            "gait.initial_transfer_duration",
-            g.initial_transfer_duration,
-            g.initial_transfer_duration >= 0.2,
-            ">= 0.2 s",
-        )?;
-        check(
-            "gait.final_transfer_duration",
-            g.final_transfer_duration,
-            g.final_transfer_duration >= 0.1,
-            ">= 0.1 s",
-        )?;
-        check(
-            "gait.zmp_heel_x",
-            g.zmp_heel_x,
-            g.zmp_heel_x > -0.05 && g.zmp_heel_x < 0.1,
-            "in (-0.05, 0.1) m",
-        )?;
-        check(
-            "gait.zmp_toe_x",
-            g.zmp_toe_x,
-            g.zmp_toe_x > g.zmp_heel_x && g.zmp_toe_x < 0.1,
-            "in (zmp_heel_x, 0.1) m",
-        )?;
-        if let PathConfig::Circle { radius, .. } = g.path {
-            check("gait.path.radius", radius, radius >= 0.3, ">= 0.3 m")?;
-        }
-        if g.num_steps == 0 || g.num_steps > 1000 {
-            return Err(ConfigError::Invalid(format!(
-                "gait.num_steps must be in 1..=1000 (got {})",
-                g.num_steps
-            )));
-        }
-        let a = &self.adaptation;
-        check(
-            "adaptation.weight_footstep",
-            a.weight_footstep,
-            a.weight_footstep > 0.0,
-            "> 0",
-        )?;
-        check(
-            "adaptation.weight_dcm_offset",
-            a.weight_dcm_offset,
-            a.weight_dcm_offset > 0.0,
-            "> 0",
-        )?;
-        check(
-            "adaptation.weight_sigma",
-            a.weight_sigma,
-            a.weight_sigma > 0.0,
-            "> 0",
-        )?;
-        check(
-            "adaptation.timing_tolerance",
-            a.timing_tolerance,
-            a.timing_tolerance >= 0.0 && a.timing_tolerance <= 2.0,
-            "in [0, 2] s",
-        )?;
-        let t_ss = g.step_duration * (1.0 - g.double_support_share);
-        check(
-            "adaptation.min_remaining_time",
-            a.min_remaining_time,
-            a.min_remaining_time >= 0.001 && a.min_remaining_time < t_ss,
-            "in [0.001 s, single-support duration)",
-        )?;
-        check(
-            "adaptation.push_threshold",
-            a.push_threshold,
-            a.push_threshold >= 0.0 && a.push_threshold < 1.0,
-            "in [0, 1) m",
-        )?;
-        for (n, v) in [
-            ("adaptation.region_front", a.region_front),
-            ("adaptation.region_back", a.region_back),
-            ("adaptation.region_outward", a.region_outward),
-            ("adaptation.region_inward", a.region_inward),
-        ] {
-            check(n, v, (0.0..=0.2).contains(&v), "in [0, 0.2] m")?;
-        }
-        let k = &self.gains;
-        check("gains.k_dcm", k.k_dcm, k.k_dcm > 1.0, "> 1")?;
-        check(
-            "gains.k_zmp",
-            k.k_zmp,
-            k.k_zmp >= 0.0 && k.k_zmp * self.control_period < 1.0,
-            ">= 0 with k_zmp * control_period < 1",
-        )?;
-        check(
-            "gains.k_com",
-            k.k_com,
-            k.k_com > 1.0 - k.k_dcm,
-            "> 1 - k_dcm",
-        )?;
-        check(
-            "gains.zmp_offset_limit",
-            k.zmp_offset_limit,
-            k.zmp_offset_limit >= 0.0,
-            ">= 0",
-        )?;
-        for (n, v) in [
-            ("gains.com_kp_z", k.com_kp_z),
-            ("gains.com_kd_z", k.com_kd_z),
-            ("gains.com_kp_xy", k.com_kp_xy),
-            ("gains.com_kd_xy", k.com_kd_xy),
-            ("gains.swing_kp", k.swing_kp),
-            ("gains.swing_kd", k.swing_kd),
-            ("gains.torso_kp", k.torso_kp),
-            ("gains.torso_kd", k.torso_kd),
-            ("gains.posture_kp", k.posture_kp),
-            ("gains.posture_kd", k.posture_kd),
-        ] {
-            check(n, v, v >= 0.0, ">= 0")?;
-        }
-        let w = &self.wbc;
-        check("wbc.mu", w.mu, w.mu > 0.0, "> 0")?;
-        check(
-            "wbc.cop_margin",
-            w.cop_margin,
-            w.cop_margin >= 0.0 && w.cop_margin < 0.03,
-            "in [0, 0.03) m",
-        )?;
-        check(
-            "wbc.torsional_friction",
-            w.torsional_friction,
-            w.torsional_friction > 0.0,
-            "> 0",
-        )?;
-        check(
-            "wbc.max_normal_force",
-            w.max_normal_force,
-            w.max_normal_force > 0.0,
-            "> 0",
-        )?;
-        for (n, v) in [
-            ("wbc.com_weight", w.com_weight),
-            ("wbc.swing_weight", w.swing_weight),
-            ("wbc.torso_weight", w.torso_weight),
-            ("wbc.posture_weight", w.posture_weight),
-            ("wbc.torque_weight", w.torque_weight),
-            ("wbc.wrench_weight", w.wrench_weight),
-            ("wbc.contact_velocity_gain", w.contact_velocity_gain),
-            ("wbc.fallback_damping", w.fallback_damping),
-        ] {
-            check(n, v, v >= 0.0, ">= 0")?;
-        }
-        check(
-            "wbc.fallback_blend_time",
-            w.fallback_blend_time,
-            w.fallback_blend_time > 0.0,
-            "> 0",
-        )?;
-        if w.solver_max_iterations == 0 {
-            return Err(ConfigError::Invalid(
-                "wbc.solver_max_iterations must be > 0 (got 0)".to_string(),
-            ));
-        }
-        let p = &self.posture;
-        check(
-            "posture.com_height",
-            p.com_height,
-            p.com_height >= 0.35 && p.com_height <= 0.62,
-            "in [0.35, 0.62] m",
-        )?;
-        check(
-            "posture.com_x_in_sole",
-            p.com_x_in_sole,
-            p.com_x_in_sole.abs() < 0.05,
-            "in (-0.05, 0.05) m",
-        )?;
-        for (n, v) in [
-            ("posture.shoulder_pitch", p.shoulder_pitch),
-            ("posture.shoulder_roll", p.shoulder_roll),
-            ("posture.elbow", p.elbow),
-        ] {
-            check(n, v, v.abs() < 2.0, "in (-2, 2) rad")?;
-        }
-        check(
-            "fault.min_normal_force",
-            self.fault.min_normal_force,
-            self.fault.min_normal_force > 0.0,
-            "> 0",
-        )?;
         Ok(())
     }
 }
@@ -599,6 +515,7 @@ impl ControllerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use walking_parameters::{Parameter, Scope, PARAMETERS};
 
     #[test]
     fn defaults_validate_and_round_trip() {
@@ -606,6 +523,37 @@ mod tests {
         c.validate().unwrap();
         let s = c.to_toml_string().unwrap();
         assert_eq!(ControllerConfig::from_toml_str(&s).unwrap(), c);
+    }
+
+    /// The fields are the table's configuration entries, one each, in table order, and hold
+    /// the table's defaults.
+    #[test]
+    fn fields_are_the_table_and_defaults_are_its_defaults() {
+        let mut c = ControllerConfig::default();
+        let fields = c.fields();
+        let names: Vec<&str> = fields.iter().map(|f| f.name()).collect();
+        let table: Vec<&str> = PARAMETERS
+            .iter()
+            .filter(|p| p.scope() == Scope::Config)
+            .map(|p| p.name())
+            .collect();
+        assert_eq!(names, table);
+        for f in fields {
+            let entry = walking_parameters::find(f.name()).unwrap();
+            let same = match (&f, entry) {
+                (Field::Real(v, _), Parameter::Real(p)) => **v == p.default,
+                (Field::Count(v, _), Parameter::Integer(p)) => {
+                    i64::from(**v) == i64::from(p.default)
+                }
+                (Field::Size(v, _), Parameter::Integer(p)) => **v as i64 == i64::from(p.default),
+                (Field::Boolean(v, _), Parameter::Boolean(p)) => **v == p.default,
+                (Field::Text(v, _), Parameter::Text(p)) => Some(v.as_str()) == p.default,
+                (Field::Path(v, _), Parameter::Text(p)) => v.is_none() && p.default.is_none(),
+                (Field::PathType(v, _), Parameter::Choice(p)) => v.name() == p.items[p.default].0,
+                _ => false,
+            };
+            assert!(same, "{}: default differs from the table", entry.name());
+        }
     }
 
     #[test]
@@ -616,26 +564,132 @@ mod tests {
         assert!(e.to_string().contains("gains.k_dcm"), "{e}");
         let e = ControllerConfig::from_toml_str("[gait]\nstep_lenght = 0.1\n").unwrap_err();
         assert!(e.to_string().contains("step_lenght"), "{e}");
+        let e = ControllerConfig::from_toml_str("lcm = { url = \"tcp://x\" }\n").unwrap_err();
+        assert!(e.to_string().contains("lcm.url"), "{e}");
     }
 
     #[test]
-    fn shipped_config_file_is_the_default() {
-        let c = ControllerConfig::from_toml_str(include_str!("../config/default.toml")).unwrap();
-        assert_eq!(c, ControllerConfig::default());
+    fn set_is_typed_and_names_the_parameter() {
+        let mut c = ControllerConfig::default();
+        c.set("gait.step_length", ParameterValue::Real(0.07))
+            .unwrap();
+        c.set("gait.num_steps", ParameterValue::Integer(4)).unwrap();
+        c.set("gait.path", ParameterValue::Text("circle".into()))
+            .unwrap();
+        c.set("urdf", ParameterValue::Text("/x/model.urdf".into()))
+            .unwrap();
+        assert_eq!(
+            (c.gait.step_length, c.gait.num_steps, c.gait.path),
+            (0.07, 4, PathType::Circle)
+        );
+        assert_eq!(c.urdf.as_deref(), Some(Path::new("/x/model.urdf")));
+        for (name, v) in [
+            ("gait.no_such", ParameterValue::Real(1.0)),
+            ("gait.num_steps", ParameterValue::Integer(-1)),
+            ("gait.path", ParameterValue::Text("zigzag".into())),
+            ("adaptation.enabled", ParameterValue::Real(1.0)),
+        ] {
+            let e = c.set(name, v).unwrap_err();
+            assert!(e.to_string().contains(name), "{e}");
+        }
+    }
+
+    /// Generated from the table (`walking-parameters toml`); `WC_WRITE_GENERATED=1` rewrites it.
+    #[test]
+    fn shipped_config_file_is_generated_from_the_table() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/config/default.toml");
+        let generated = walking_parameters::default_toml();
+        if std::env::var_os("WC_WRITE_GENERATED").is_some() {
+            std::fs::write(path, &generated).unwrap();
+        }
+        let shipped = std::fs::read_to_string(path).unwrap();
+        assert!(shipped == generated, "{path} is not the generated one (WC_WRITE_GENERATED=1 cargo test -p walking_controller --lib rewrites it):\n{generated}");
+        assert_eq!(
+            ControllerConfig::from_toml_str(&shipped).unwrap(),
+            ControllerConfig::default()
+        );
+    }
+
+    /// The README's parameter table is the generated one; `WC_WRITE_GENERATED=1` rewrites it.
+    #[test]
+    fn readme_table_is_generated_from_the_table() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
+        let readme = std::fs::read_to_string(path).unwrap();
+        assert!(
+            readme.contains(walking_parameters::README_BEGIN),
+            "no generated table in {path}"
+        );
+        let table = |_: &str| walking_parameters::markdown_table(&|p| p.scope() == Scope::Config);
+        let generated = walking_parameters::fill_readme(&readme, &table).unwrap();
+        if std::env::var_os("WC_WRITE_GENERATED").is_some() {
+            std::fs::write(path, &generated).unwrap();
+        }
+        let readme = std::fs::read_to_string(path).unwrap();
+        assert!(readme == generated, "{path}: the parameter table is not the generated one (WC_WRITE_GENERATED=1 cargo test -p walking_controller --lib rewrites it)");
+    }
+
+    /// Issue 14 item 4 through the TOML path: every numeric parameter at its declared (FMI)
+    /// min and max is accepted; just beyond, refused with a message naming the parameter.
+    #[test]
+    fn declared_bounds_are_what_validation_accepts() {
+        let toml_of = |name: &str, v: &str| {
+            let (sec, key) = name.rsplit_once('.').unwrap_or(("", name));
+            if sec.is_empty() {
+                format!("{key} = {v}\n")
+            } else {
+                format!("[{sec}]\n{key} = {v}\n")
+            }
+        };
+        let next = |x: f64, up: bool| {
+            if x == 0.0 {
+                f64::from_bits(1) * if up { 1.0 } else { -1.0 }
+            } else if (x > 0.0) == up {
+                f64::from_bits(x.to_bits() + 1)
+            } else {
+                f64::from_bits(x.to_bits() - 1)
+            }
+        };
+        let mut n = 0;
+        for p in PARAMETERS.iter().filter(|p| p.scope() == Scope::Config) {
+            let cases: Vec<(String, String)> = match p {
+                Parameter::Real(r) => {
+                    let (lo, hi) = (
+                        r.range.declared_min().unwrap(),
+                        r.range.declared_max().unwrap(),
+                    );
+                    vec![
+                        (format!("{lo:?}"), format!("{:?}", next(lo, false))),
+                        (format!("{hi:?}"), format!("{:?}", next(hi, true))),
+                    ]
+                }
+                Parameter::Integer(i) => vec![
+                    (format!("{}", i.min), format!("{}", i64::from(i.min) - 1)),
+                    (format!("{}", i.max), format!("{}", i64::from(i.max) + 1)),
+                ],
+                _ => continue,
+            };
+            for (ok, beyond) in cases {
+                ControllerConfig::from_toml_str(&toml_of(p.name(), &ok))
+                    .unwrap_or_else(|e| panic!("{} = {ok}: {e}", p.name()));
+                let e = ControllerConfig::from_toml_str(&toml_of(p.name(), &beyond))
+                    .expect_err(&format!("{} = {beyond} accepted", p.name()));
+                let leaf = p.name().rsplit('.').next().unwrap_or_default();
+                assert!(e.to_string().contains(leaf), "{} = {beyond}: {e}", p.name());
+            }
+            n += 1;
+        }
+        assert!(n > 50, "{n}");
     }
 
     #[test]
     fn circle_path_parses() {
         let c = ControllerConfig::from_toml_str(
-            "[gait]\npath = { type = \"circle\", radius = 1.0, turn_left = true }\n",
+            "[gait]\npath = \"circle\"\ncircle_radius = 1.5\nturn_left = false\n",
         )
         .unwrap();
         assert_eq!(
-            c.gait.path,
-            PathConfig::Circle {
-                radius: 1.0,
-                turn_left: true
-            }
+            (c.gait.path, c.gait.circle_radius, c.gait.turn_left),
+            (PathType::Circle, 1.5, false)
         );
     }
 }

@@ -16,7 +16,10 @@
 //! Walking on/off: [`WalkingController::set_walk`]. While `walk` is true and the robot stands,
 //! the configured walk starts; at its end the robot stands again (and starts the path again if
 //! `walk` is still true). `set_walk(false)` during a walk lets it finish its planned steps and
-//! stop at rest (the planner has no early-stop).
+//! stop at rest (the planner has no early-stop). A walk that cannot start (the planner refuses
+//! the path from the measured feet) leaves the robot standing on a fresh stand plan, reports the
+//! reason once in the telemetry's fault, and is not retried until `walk` goes false and true
+//! again.
 //!
 //! Allocation: none per tick, except a fault message (on a rejected state) and the re-planning
 //! at the start/end of a walk (planner `start_walking`/`stand`, documented as allocating).
@@ -41,7 +44,7 @@ use walking_trajectory::{
     WalkingPlanner, WalkingPlannerParameters,
 };
 
-use crate::config::{ControllerConfig, PathConfig};
+use crate::config::{ControllerConfig, PathType};
 use crate::error::ControllerError;
 use crate::posture::{solve_crouched_posture, SOLE_TO_CONTACT};
 
@@ -93,6 +96,8 @@ pub struct WalkingController {
     telemetry: ControllerTelemetry,
     last_tick: Option<i64>,
     walk: bool,
+    /// The last walk could not start; no new attempt until `set_walk(false)`.
+    walk_refused: bool,
     adaptation_enabled: bool,
     mode: Mode,
     path: PathShape,
@@ -125,13 +130,12 @@ fn footstep_msg(f: &Footstep, impact_time: f64) -> FootstepMsg {
 fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParameters {
     let g = &c.gait;
     let a = &c.adaptation;
-    let share = g.double_support_share;
     let defaults = WalkingPlannerParameters::default();
     WalkingPlannerParameters {
         com_height: z_lip,
         gravity: GRAVITY,
         step_duration: g.step_duration,
-        double_support_ratio: share / (1.0 - share),
+        double_support_share: g.double_support_share,
         initial_transfer_duration: g.initial_transfer_duration,
         final_transfer_duration: g.final_transfer_duration,
         zmp: ZmpOffsets {
@@ -141,8 +145,7 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
         },
         adaptation_enabled: a.enabled,
         push_threshold: a.push_threshold,
-        // the planner's timer adds one period per cycle above the threshold
-        push_detection_time: (a.push_detection_cycles as f64 - 0.5).max(0.0) * c.control_period,
+        push_detection_cycles: a.push_detection_cycles,
         footsteps: FootstepPlannerParameters {
             step_length: g.step_length,
             step_width: g.step_width,
@@ -159,19 +162,10 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
             weight_sigma: a.weight_sigma,
             timing_tolerance: a.timing_tolerance,
             min_remaining_time: a.min_remaining_time,
-            // (front, back, left, right)
-            region_left_landing: [
-                a.region_front,
-                a.region_back,
-                a.region_outward,
-                a.region_inward,
-            ],
-            region_right_landing: [
-                a.region_front,
-                a.region_back,
-                a.region_inward,
-                a.region_outward,
-            ],
+            region_front: a.region_front,
+            region_back: a.region_back,
+            region_outward: a.region_outward,
+            region_inward: a.region_inward,
             ..defaults.adaptation
         },
     }
@@ -271,10 +265,10 @@ impl WalkingController {
         let limits: Vec<f64> = model.joint_limits().iter().map(|l| l.effort).collect();
         let wbc = WholeBodyQp::initialise(wbc_parameters(config, limits))?;
         let path = match config.gait.path {
-            PathConfig::Straight => PathShape::Straight,
-            PathConfig::Circle { radius, turn_left } => PathShape::Circular {
-                radius,
-                direction: if turn_left {
+            PathType::Straight => PathShape::Straight,
+            PathType::Circle => PathShape::Circular {
+                radius: config.gait.circle_radius,
+                direction: if config.gait.turn_left {
                     TurnDirection::Left
                 } else {
                     TurnDirection::Right
@@ -304,6 +298,7 @@ impl WalkingController {
             telemetry: ControllerTelemetry::default(),
             last_tick: None,
             walk: false,
+            walk_refused: false,
             adaptation_enabled: config.adaptation.enabled,
             mode: Mode::Uninitialised,
             path,
@@ -326,6 +321,7 @@ impl WalkingController {
     pub fn reset(&mut self) {
         self.last_tick = None;
         self.mode = Mode::Uninitialised;
+        self.walk_refused = false;
         self.torques.iter_mut().for_each(|t| *t = 0.0);
         self.zmp.reset();
     }
@@ -333,6 +329,9 @@ impl WalkingController {
     /// Input: start walking the configured path (true) / stop at the end of the walk (false).
     pub fn set_walk(&mut self, walk: bool) {
         self.walk = walk;
+        if !walk {
+            self.walk_refused = false;
+        }
     }
 
     /// Input: step adaptation on/off (takes effect at the next tick).
@@ -520,6 +519,7 @@ impl WalkingController {
         }
 
         // Walk state machine.
+        let mut walk_fault = None;
         match self.mode {
             Mode::Uninitialised => {
                 let init = self.initial_state();
@@ -527,11 +527,18 @@ impl WalkingController {
                 self.planner.set_adaptation_enabled(self.adaptation_enabled);
                 self.mode = Mode::Standing;
             }
-            Mode::Standing if self.walk => {
+            Mode::Standing if self.walk && !self.walk_refused => {
                 let init = self.initial_state();
-                self.planner.start_walking(t, &init, &self.path)?;
+                match self.planner.start_walking(t, &init, &self.path) {
+                    Ok(()) => self.mode = Mode::Walking,
+                    Err(e) => {
+                        // Stay standing on a fresh plan (start_walking has reset the planner).
+                        self.walk_refused = true;
+                        self.planner.stand(t, &init)?;
+                        walk_fault = Some(e);
+                    }
+                }
                 self.planner.set_adaptation_enabled(self.adaptation_enabled);
-                self.mode = Mode::Walking;
             }
             Mode::Walking if self.planner.output().phase == GaitPhase::Finished => {
                 let init = self.initial_state();
@@ -653,7 +660,10 @@ impl WalkingController {
         tm.adaptation_active = out.adaptation_active;
         tm.walking = self.mode == Mode::Walking;
         tm.qp_solve_time = qp_time;
-        if wbc_status == WbcStatus::Fallback {
+        if let Some(e) = walk_fault {
+            self.fault_count += 1;
+            tm.fault = format!("walk not started, standing: {e}");
+        } else if wbc_status == WbcStatus::Fallback {
             self.fault_count += 1;
             tm.fault.clear();
             use std::fmt::Write;

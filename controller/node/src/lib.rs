@@ -20,7 +20,7 @@ pub mod posture;
 
 pub use config::{
     AdaptationConfig, ConfigError, ControllerConfig, GainsConfig, GaitConfig, LcmConfig,
-    PathConfig, WbcConfig,
+    ParameterValue, PathType, WbcConfig,
 };
 pub use controller::{TickInfo, WalkingController};
 pub use error::{ControllerError, NodeError};

@@ -3,7 +3,7 @@
 mod common;
 
 use common::{state_msg, ClosedLoop};
-use walking_controller::{ControllerConfig, PathConfig};
+use walking_controller::{ControllerConfig, PathType};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Path {
@@ -39,10 +39,9 @@ fn config(path: Path) -> ControllerConfig {
     }
     cfg.gait.num_steps = 8;
     if path == Path::Circle {
-        cfg.gait.path = PathConfig::Circle {
-            radius: 1.0,
-            turn_left: true,
-        };
+        cfg.gait.path = PathType::Circle;
+        cfg.gait.circle_radius = 1.0;
+        cfg.gait.turn_left = true;
     }
     cfg
 }

@@ -2,7 +2,7 @@
 mod common;
 
 use common::{ClosedLoop, SlipMeter, Stats};
-use walking_controller::{ControllerConfig, PathConfig};
+use walking_controller::{ControllerConfig, PathType};
 
 fn walk(cfg: &ControllerConfig, seconds: f64) -> (Stats, SlipMeter, ClosedLoop) {
     let mut cl = ClosedLoop::new(cfg);
@@ -67,10 +67,9 @@ fn scenario2_straight_walk() {
 fn scenario3_circle_walk() {
     let mut cfg = ControllerConfig::default();
     cfg.gait.num_steps = 12;
-    cfg.gait.path = PathConfig::Circle {
-        radius: 1.0,
-        turn_left: true,
-    };
+    cfg.gait.path = PathType::Circle;
+    cfg.gait.circle_radius = 1.0;
+    cfg.gait.turn_left = true;
     let dur = cfg.gait.initial_transfer_duration
         + (cfg.gait.num_steps + 1) as f64 * cfg.gait.step_duration
         + cfg.gait.final_transfer_duration
@@ -83,4 +82,63 @@ fn scenario3_circle_walk() {
         stats.fall_time, stats.fall_reason
     );
     assert!(stats.walk_finished, "walk did not finish");
+}
+
+/// Issue 11: at the longest step (0.16 m, 0.2 m/s) the path ends and, `walk` still true, the
+/// walk starts again from the measured feet. Before the reachability tolerance the planner
+/// refused that path on every tick ("forward step length = 0.1601 violates limit 0.1600") and
+/// the CoM sagged; now every tick succeeds, nothing faults and the robot walks on upright.
+#[test]
+fn longest_steps_to_the_end_of_the_path_and_on() {
+    let mut cfg = ControllerConfig::default();
+    cfg.gait.step_length = walking_parameters::gait::STEP_LENGTH
+        .range
+        .declared_max()
+        .unwrap();
+    cfg.gait.num_steps = 4;
+    let speed = cfg.gait.step_length / cfg.gait.step_duration;
+    assert!((speed - 0.2).abs() < 1e-12, "{speed}");
+    let path_end = cfg.gait.initial_transfer_duration
+        + (cfg.gait.num_steps + 1) as f64 * cfg.gait.step_duration
+        + cfg.gait.final_transfer_duration;
+    let mut cl = ClosedLoop::new(&cfg);
+    cl.ctrl.set_walk(true);
+    let mut stats = Stats::default();
+    let mut walks = 0;
+    let mut was_walking = false;
+    let mut faults = Vec::new();
+    let mut min_com_z = f64::INFINITY;
+    cl.run(
+        path_end + 2.0,
+        |c, sim, st| {
+            if c.is_walking() && !was_walking {
+                walks += 1;
+            }
+            was_walking = c.is_walking();
+            let tm = c.telemetry();
+            if !tm.fault.is_empty() && faults.len() < 5 {
+                faults.push(format!("t {:.3}: {}", sim.state().time, tm.fault));
+            }
+            if st.ticks > 500 {
+                min_com_z = min_com_z.min(sim.com()[2]);
+            }
+        },
+        &mut stats,
+    );
+    assert!(
+        !stats.fallen,
+        "fell at {} s: {}",
+        stats.fall_time, stats.fall_reason
+    );
+    assert!(faults.is_empty(), "{faults:?}");
+    assert_eq!(
+        walks, 2,
+        "the walk did not start again at the end of the path"
+    );
+    assert_eq!(cl.ctrl.telemetry().fault_count, 0);
+    let z0 = cfg.posture.com_height;
+    assert!(
+        min_com_z > z0 - 0.03,
+        "CoM sagged to {min_com_z} m (nominal {z0} m)"
+    );
 }

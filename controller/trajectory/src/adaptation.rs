@@ -10,8 +10,8 @@
 //!
 //! - equality (9): `u + g − σ e = 0` (2 rows, clarabel ZeroCone);
 //! - cost (10): `α1 |u − u_nom|² + α2 |g − g_nom|² + α3 (σ − σ_nom)²`;
-//! - bounds (11) (6 rows, NonnegativeCone): `u` in the box `(front, back, left, right)` around
-//!   `u_nom` (offsets of the landing foot), the inner lateral side further limited so the landing
+//! - bounds (11) (6 rows, NonnegativeCone): `u` in the box `front`, `back`, `outward` (away
+//!   from the stance foot), `inward` around `u_nom` (offsets of the landing foot), the inner lateral side further limited so the landing
 //!   foot stays at least `min_step_width` beside the stance foot (no leg crossing);
 //!   `σ_min = e^{max(T_nom − tol, T_min)/b} <= σ <= σ_max = e^{max(T_nom + tol, ·)/b}`, where
 //!   `T_nom` is the nominal remaining time, so both bounds shrink as the step progresses and the
@@ -31,16 +31,18 @@
 //! the step position adapts first, timing mostly late in the step or when the position bound is
 //! active. From the KKT conditions, unconstrained: `Δσ = −(α1/α3) e·Δu` and `Δg = (α1/α2) Δu`.
 //!
+//! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, entry
+//! `adaptation.<name>`, where unit, range and meaning are; the others as given):
+//!
 //! | parameter | unit | default |
 //! |---|---|---|
-//! | `weight_footstep` (α1) | 1/m² | 1.0 |
-//! | `weight_dcm_offset` (α2) | 1/m² | 100.0 |
-//! | `weight_sigma` (α3) | – | 0.035 |
-//! | `region_left_landing` (front, back, left, right) | m | (0.08, 0.05, 0.07, 0.01) |
-//! | `region_right_landing` (front, back, left, right) | m | (0.08, 0.05, 0.01, 0.07) |
-//! | `min_step_width` | m | 0.13 |
-//! | `timing_tolerance` | s | 0.3 |
-//! | `min_remaining_time` | s | 0.05 |
+//! | `weight_footstep` (α1) | 1/m² | table |
+//! | `weight_dcm_offset` (α2) | 1/m² | table |
+//! | `weight_sigma` (α3) | – | table |
+//! | `region_front`, `region_back`, `region_outward`, `region_inward` | m | table |
+//! | `min_step_width` | m | 0.13 (the footstep planner's) |
+//! | `timing_tolerance` | s | table |
+//! | `min_remaining_time` | s | table |
 //! | `max_iterations` | – | 50 |
 
 use std::iter::zip;
@@ -51,6 +53,7 @@ use nalgebra::{Rotation2, Vector2};
 
 use crate::footsteps::{Foot, Footstep};
 use crate::{check_range, TrajectoryError};
+use walking_parameters::adaptation;
 
 /// Parameters of the adaptation QP (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,10 +61,14 @@ pub struct StepAdaptationParameters {
     pub weight_footstep: f64,
     pub weight_dcm_offset: f64,
     pub weight_sigma: f64,
-    /// Region offsets (front, back, left, right) (m) for a left-foot landing, stance yaw frame.
-    pub region_left_landing: [f64; 4],
-    /// Region offsets (front, back, left, right) (m) for a right-foot landing.
-    pub region_right_landing: [f64; 4],
+    /// Step region around the nominal landing foot (m), stance yaw frame: forward.
+    pub region_front: f64,
+    /// Backward.
+    pub region_back: f64,
+    /// Lateral, away from the stance foot.
+    pub region_outward: f64,
+    /// Lateral, towards the stance foot (`min_step_width` also holds).
+    pub region_inward: f64,
     pub min_step_width: f64,
     pub timing_tolerance: f64,
     pub min_remaining_time: f64,
@@ -71,14 +78,16 @@ pub struct StepAdaptationParameters {
 impl Default for StepAdaptationParameters {
     fn default() -> Self {
         Self {
-            weight_footstep: 1.0,
-            weight_dcm_offset: 100.0,
-            weight_sigma: 0.035,
-            region_left_landing: [0.08, 0.05, 0.07, 0.01],
-            region_right_landing: [0.08, 0.05, 0.01, 0.07],
+            weight_footstep: adaptation::WEIGHT_FOOTSTEP.default,
+            weight_dcm_offset: adaptation::WEIGHT_DCM_OFFSET.default,
+            weight_sigma: adaptation::WEIGHT_SIGMA.default,
+            region_front: adaptation::REGION_FRONT.default,
+            region_back: adaptation::REGION_BACK.default,
+            region_outward: adaptation::REGION_OUTWARD.default,
+            region_inward: adaptation::REGION_INWARD.default,
             min_step_width: 0.13,
-            timing_tolerance: 0.3,
-            min_remaining_time: 0.05,
+            timing_tolerance: adaptation::TIMING_TOLERANCE.default,
+            min_remaining_time: adaptation::MIN_REMAINING_TIME.default,
             max_iterations: 50,
         }
     }
@@ -89,12 +98,10 @@ impl StepAdaptationParameters {
         check_range("weight_footstep", self.weight_footstep, 1e-9, 1e9)?;
         check_range("weight_dcm_offset", self.weight_dcm_offset, 1e-9, 1e9)?;
         check_range("weight_sigma", self.weight_sigma, 1e-9, 1e9)?;
-        for v in self.region_left_landing {
-            check_range("region_left_landing", v, 0.0, 1.0)?;
-        }
-        for v in self.region_right_landing {
-            check_range("region_right_landing", v, 0.0, 1.0)?;
-        }
+        check_range("region_front", self.region_front, 0.0, 1.0)?;
+        check_range("region_back", self.region_back, 0.0, 1.0)?;
+        check_range("region_outward", self.region_outward, 0.0, 1.0)?;
+        check_range("region_inward", self.region_inward, 0.0, 1.0)?;
         check_range("min_step_width", self.min_step_width, 0.0, 1.0)?;
         check_range("timing_tolerance", self.timing_tolerance, 0.0, 2.0)?;
         check_range("min_remaining_time", self.min_remaining_time, 1e-3, 1.0)?;
@@ -274,13 +281,15 @@ impl StepAdaptation {
         m: Vector2<f64>,
         u_nom: Vector2<f64>,
     ) -> [[f64; 2]; 2] {
-        let reg = match pb.next_nominal.foot {
-            Foot::Left => self.params.region_left_landing,
-            Foot::Right => self.params.region_right_landing,
+        let p = &self.params;
+        // Outward is +y (left) for a left-foot landing, −y for a right-foot one.
+        let (left, right) = match pb.next_nominal.foot {
+            Foot::Left => (p.region_outward, p.region_inward),
+            Foot::Right => (p.region_inward, p.region_outward),
         };
         let mut bx = [
-            [u_nom.x - reg[1], u_nom.x + reg[0]],
-            [u_nom.y - reg[3], u_nom.y + reg[2]],
+            [u_nom.x - p.region_back, u_nom.x + p.region_front],
+            [u_nom.y - right, u_nom.y + left],
         ];
         // No leg crossing: side * lateral(p_land − p_stance) >= min_step_width, p_land = r_T − heel.
         let side = pb.next_nominal.foot.side();

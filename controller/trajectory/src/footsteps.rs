@@ -14,17 +14,20 @@
 //! Reachability limits, checked for every step (landing foot expressed in the yaw frame of the
 //! stance foot it steps from): forward `|x| <= max_step_length`; lateral separation
 //! (towards the landing foot's side) in `[min_step_width, max_step_width]` — this also forbids
-//! leg crossing; `|Δyaw| <= max_yaw_change`. A violation is an error naming the parameter.
+//! leg crossing; `|Δyaw| <= max_yaw_change`. Each limit holds within a tolerance
+//! ([`REACH_TOLERANCE`] m, [`YAW_TOLERANCE`] rad): a path planned from the measured feet (which
+//! stand a fraction of a millimetre off their planned places after a walk) is not refused for
+//! it. A violation beyond the tolerance is an error naming the parameter.
 //!
 //! | parameter | unit | default |
 //! |---|---|---|
-//! | `step_length` | m | 0.10 |
-//! | `step_width` | m | 0.15 |
+//! | `step_length` | m | `gait.step_length` of the parameter table (0.12) |
+//! | `step_width` | m | `gait.step_width` (0.15) |
 //! | `max_step_length` | m | 0.16 |
 //! | `min_step_width` | m | 0.13 |
 //! | `max_step_width` | m | 0.25 |
 //! | `max_yaw_change` | rad | 0.35 |
-//! | `number_of_steps` | – | 6 |
+//! | `number_of_steps` | – | `gait.num_steps` (12) |
 //! | `first_swing_foot` | – | `Foot::Right` |
 
 use nalgebra::{Rotation2, Vector2};
@@ -108,13 +111,13 @@ pub struct FootstepPlannerParameters {
 impl Default for FootstepPlannerParameters {
     fn default() -> Self {
         Self {
-            step_length: 0.10,
-            step_width: 0.15,
+            step_length: walking_parameters::gait::STEP_LENGTH.default,
+            step_width: walking_parameters::gait::STEP_WIDTH.default,
             max_step_length: 0.16,
             min_step_width: 0.13,
             max_step_width: 0.25,
             max_yaw_change: 0.35,
-            number_of_steps: 6,
+            number_of_steps: walking_parameters::gait::NUM_STEPS.default.unsigned_abs() as usize,
             first_swing_foot: Foot::Right,
         }
     }
@@ -230,7 +233,14 @@ pub fn plan_footsteps(
     Ok(contacts)
 }
 
-/// Checks every step of a contact sequence against the reachability limits (see module doc).
+/// Tolerance of the step length and width limits (m): measured feet are off their planned
+/// places by a fraction of a millimetre (foot slip, touch-down error).
+pub const REACH_TOLERANCE: f64 = 0.002;
+/// Tolerance of the yaw-change limit (rad).
+pub const YAW_TOLERANCE: f64 = 0.005;
+
+/// Checks every step of a contact sequence against the reachability limits, within
+/// [`REACH_TOLERANCE`] and [`YAW_TOLERANCE`] (see module doc).
 pub fn check_reachability(
     params: &FootstepPlannerParameters,
     contacts: &[Footstep],
@@ -239,7 +249,7 @@ pub fn check_reachability(
         let stance = &contacts[k];
         let land = &contacts[k + 1];
         let d = stance.rotation().inverse() * (land.p_W - stance.p_W);
-        if d.x.abs() > params.max_step_length + 1e-12 {
+        if d.x.abs() > params.max_step_length + REACH_TOLERANCE {
             return Err(TrajectoryError::Reachability {
                 step: k,
                 quantity: "forward step length",
@@ -249,7 +259,7 @@ pub fn check_reachability(
             });
         }
         let lat = land.foot.side() * d.y;
-        if lat < params.min_step_width - 1e-12 {
+        if lat < params.min_step_width - REACH_TOLERANCE {
             return Err(TrajectoryError::Reachability {
                 step: k,
                 quantity: "lateral separation",
@@ -258,7 +268,7 @@ pub fn check_reachability(
                 parameter: "min_step_width",
             });
         }
-        if lat > params.max_step_width + 1e-12 {
+        if lat > params.max_step_width + REACH_TOLERANCE {
             return Err(TrajectoryError::Reachability {
                 step: k,
                 quantity: "lateral separation",
@@ -268,7 +278,7 @@ pub fn check_reachability(
             });
         }
         let dyaw = wrap_angle(land.yaw - stance.yaw).abs();
-        if dyaw > params.max_yaw_change + 1e-12 {
+        if dyaw > params.max_yaw_change + YAW_TOLERANCE {
             return Err(TrajectoryError::Reachability {
                 step: k,
                 quantity: "yaw change",

@@ -20,7 +20,7 @@
 //! the measured DCM. Its nominal values are those of the plan at the start of the current single
 //! support (step-nominal), so the problem is the same every cycle of the step.
 //! **Push detection rule**: if `|ξ_meas − ξ_d|` exceeds `push_threshold` in x or in y (world)
-//! continuously for at least `push_detection_time`, the adaptation becomes active and stays
+//! for `push_detection_cycles` consecutive control cycles, the adaptation becomes active and stays
 //! active until touch-down. While active, every solved QP is applied: the next footstep becomes
 //! the adapted one, every later footstep is shifted by the same displacement, every later time by
 //! the landing-time change; the current single support restarts now from the current planned ZMP
@@ -32,23 +32,26 @@
 //! A solver failure or non-finite input keeps the plan in force (nominal, or the last adapted
 //! one) and raises `solver_fault`; no NaN is ever written to the plan.
 //!
-//! | parameter | unit | default |
+//! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, named
+//! there as in the second column; unit, range and meaning are in that table):
+//!
+//! | parameter | table entry | unit |
 //! |---|---|---|
-//! | `com_height` (z0) | m | 0.53 |
-//! | `gravity` | m/s² | 9.81 |
-//! | `step_duration` (single + double support) | s | 1.3 |
-//! | `double_support_ratio` (T_ds / T_ss, "switch-over/swing ratio") | – | 0.8 |
-//! | `initial_transfer_duration` | s | 1.0 |
-//! | `final_transfer_duration` | s | 1.0 |
-//! | `zmp.heel_x` (r1, sole frame) | m | −0.02 |
-//! | `zmp.toe_x` (r2, sole frame) | m | 0.05 |
-//! | `zmp.inward_y` | m | 0.0 |
-//! | `adaptation_enabled` | – | true |
-//! | `push_threshold` | m | 0.02 |
-//! | `push_detection_time` | s | 0.01 |
-//! | `footsteps.*` | | see [`crate::footsteps`] |
-//! | `swing.*` | | see [`crate::swing`] |
-//! | `adaptation.*` | | see [`crate::adaptation`] |
+//! | `com_height` (z0, LIPM height) | `posture.com_height` | m |
+//! | `gravity` | – (9.81) | m/s² |
+//! | `step_duration` (single + double support) | `gait.step_duration` | s |
+//! | `double_support_share` (T_ds / step_duration) | `gait.double_support_share` | – |
+//! | `initial_transfer_duration` | `gait.initial_transfer_duration` | s |
+//! | `final_transfer_duration` | `gait.final_transfer_duration` | s |
+//! | `zmp.heel_x` (r1, sole frame) | `gait.zmp_heel_x` | m |
+//! | `zmp.toe_x` (r2, sole frame) | `gait.zmp_toe_x` | m |
+//! | `zmp.inward_y` | – (0) | m |
+//! | `adaptation_enabled` | `adaptation.enabled` | – |
+//! | `push_threshold` | `adaptation.push_threshold` | m |
+//! | `push_detection_cycles` | `adaptation.push_detection_cycles` | – |
+//! | `footsteps.*` | see [`crate::footsteps`] | |
+//! | `swing.*` | see [`crate::swing`] | |
+//! | `adaptation.*` | see [`crate::adaptation`] | |
 
 use nalgebra::{Isometry3, Vector2, Vector3};
 
@@ -59,6 +62,7 @@ use crate::dcm::{DcmPlan, DcmState, Schedule, SegmentKind, ZmpOffsets};
 use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
 use crate::swing::{FootState, SwingParameters, SwingTrajectory};
 use crate::{check_range, TrajectoryError};
+use walking_parameters::{adaptation, gait, posture};
 
 /// Planner parameters (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,13 +70,13 @@ pub struct WalkingPlannerParameters {
     pub com_height: f64,
     pub gravity: f64,
     pub step_duration: f64,
-    pub double_support_ratio: f64,
+    pub double_support_share: f64,
     pub initial_transfer_duration: f64,
     pub final_transfer_duration: f64,
     pub zmp: ZmpOffsets,
     pub adaptation_enabled: bool,
     pub push_threshold: f64,
-    pub push_detection_time: f64,
+    pub push_detection_cycles: u32,
     pub footsteps: FootstepPlannerParameters,
     pub swing: SwingParameters,
     pub adaptation: StepAdaptationParameters,
@@ -81,20 +85,20 @@ pub struct WalkingPlannerParameters {
 impl Default for WalkingPlannerParameters {
     fn default() -> Self {
         Self {
-            com_height: 0.53,
+            com_height: posture::COM_HEIGHT.default,
             gravity: 9.81,
-            step_duration: 1.3,
-            double_support_ratio: 0.8,
-            initial_transfer_duration: 1.0,
-            final_transfer_duration: 1.0,
+            step_duration: gait::STEP_DURATION.default,
+            double_support_share: gait::DOUBLE_SUPPORT_SHARE.default,
+            initial_transfer_duration: gait::INITIAL_TRANSFER_DURATION.default,
+            final_transfer_duration: gait::FINAL_TRANSFER_DURATION.default,
             zmp: ZmpOffsets {
-                heel_x: -0.02,
-                toe_x: 0.05,
+                heel_x: gait::ZMP_HEEL_X.default,
+                toe_x: gait::ZMP_TOE_X.default,
                 inward_y: 0.0,
             },
-            adaptation_enabled: true,
-            push_threshold: 0.02,
-            push_detection_time: 0.01,
+            adaptation_enabled: adaptation::ENABLED.default,
+            push_threshold: adaptation::PUSH_THRESHOLD.default,
+            push_detection_cycles: adaptation::PUSH_DETECTION_CYCLES.default.unsigned_abs(),
             footsteps: FootstepPlannerParameters::default(),
             swing: SwingParameters::default(),
             adaptation: StepAdaptationParameters::default(),
@@ -108,7 +112,7 @@ impl WalkingPlannerParameters {
         check_range("com_height", self.com_height, 0.05, 5.0)?;
         check_range("gravity", self.gravity, 0.1, 100.0)?;
         check_range("step_duration", self.step_duration, 0.2, 10.0)?;
-        check_range("double_support_ratio", self.double_support_ratio, 0.05, 5.0)?;
+        check_range("double_support_share", self.double_support_share, 0.01, 0.9)?;
         check_range(
             "initial_transfer_duration",
             self.initial_transfer_duration,
@@ -125,7 +129,6 @@ impl WalkingPlannerParameters {
         check_range("zmp.toe_x", self.zmp.toe_x, self.zmp.heel_x + 1e-4, 0.5)?;
         check_range("zmp.inward_y", self.zmp.inward_y, -0.2, 0.2)?;
         check_range("push_threshold", self.push_threshold, 0.0, 1.0)?;
-        check_range("push_detection_time", self.push_detection_time, 0.0, 1.0)?;
         self.footsteps.validate()?;
         self.swing.validate()?;
         self.adaptation.validate()?;
@@ -142,13 +145,13 @@ impl WalkingPlannerParameters {
     pub fn b(&self) -> f64 {
         (self.com_height / self.gravity).sqrt()
     }
-    /// `T_ss = step_duration / (1 + ratio)` (s).
+    /// `T_ss = (1 − share) · step_duration` (s).
     pub fn single_support_duration(&self) -> f64 {
-        self.step_duration / (1.0 + self.double_support_ratio)
+        (1.0 - self.double_support_share) * self.step_duration
     }
-    /// `T_ds = ratio · T_ss` (s).
+    /// `T_ds = share · step_duration` (s).
     pub fn double_support_duration(&self) -> f64 {
-        self.double_support_ratio * self.single_support_duration()
+        self.double_support_share * self.step_duration
     }
 }
 
@@ -272,7 +275,8 @@ pub struct WalkingPlanner {
     qp: StepAdaptation,
     current_step: usize,
     gamma_nominal: Vector2<f64>,
-    push_timer: f64,
+    /// Consecutive cycles of single support with the DCM error above `push_threshold`.
+    push_cycles: u32,
     adaptation_enabled: bool,
     adaptation_active: bool,
     last_qp: Option<AdaptationResult>,
@@ -348,7 +352,7 @@ impl WalkingPlanner {
             qp,
             current_step: 0,
             gamma_nominal: Vector2::zeros(),
-            push_timer: 0.0,
+            push_cycles: 0,
             adaptation_enabled: params.adaptation_enabled,
             adaptation_active: false,
             last_qp: None,
@@ -395,7 +399,7 @@ impl WalkingPlanner {
         ];
         self.current_step = 0;
         self.swing = None;
-        self.push_timer = 0.0;
+        self.push_cycles = 0;
         self.adaptation_active = false;
         self.last_qp = None;
         self.last_t = None;
@@ -492,7 +496,6 @@ impl WalkingPlanner {
                 reason: "not finite",
             });
         }
-        let dt = self.last_t.map_or(0.0, |tl| (t - tl).max(0.0));
         self.last_t = Some(t);
         match self.mode {
             Mode::Idle => Err(TrajectoryError::NotReady(
@@ -509,7 +512,7 @@ impl WalkingPlanner {
                     if step != self.current_step {
                         self.start_step(step);
                     }
-                    self.adapt(step, t, dt)?;
+                    self.adapt(step, t)?;
                 }
                 let phase = match kind {
                     SegmentKind::InitialTransfer => GaitPhase::InitialDoubleSupport,
@@ -534,7 +537,7 @@ impl WalkingPlanner {
         let ss = &self.plan.segments[DcmPlan::ss_index(k)];
         let xi_end = ss.dcm(ss.duration).0;
         self.gamma_nominal = xi_end - self.params.zmp.heel_W(&self.schedule.contacts[k + 1]);
-        self.push_timer = 0.0;
+        self.push_cycles = 0;
         self.adaptation_active = false;
         self.last_qp = None;
         let c = &self.schedule.contacts;
@@ -548,7 +551,7 @@ impl WalkingPlanner {
         ));
     }
 
-    fn adapt(&mut self, k: usize, t: f64, dt: f64) -> Result<(), TrajectoryError> {
+    fn adapt(&mut self, k: usize, t: f64) -> Result<(), TrajectoryError> {
         if !self.adaptation_enabled {
             self.last_qp = None;
             return Ok(());
@@ -578,12 +581,12 @@ impl WalkingPlanner {
         let thr = self.params.push_threshold;
         let finite = self.input_xi.x.is_finite() && self.input_xi.y.is_finite();
         if finite && (err.x.abs() > thr || err.y.abs() > thr) {
-            self.push_timer += dt;
-            if self.push_timer >= self.params.push_detection_time {
+            self.push_cycles = self.push_cycles.saturating_add(1);
+            if self.push_cycles >= self.params.push_detection_cycles {
                 self.adaptation_active = true;
             }
         } else {
-            self.push_timer = 0.0;
+            self.push_cycles = 0;
         }
         if self.adaptation_active && res.solved() {
             self.apply(k, t, &now, &res)?;

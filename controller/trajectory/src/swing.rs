@@ -6,7 +6,7 @@
 //!
 //! | parameter | unit | default |
 //! |---|---|---|
-//! | `step_height` | m | 0.025 |
+//! | `step_height` | m | `gait.step_height` of the parameter table (0.025) |
 //! | `apex_ratio` | – | 0.8 |
 //! | `min_replan_time` | s | 0.02 |
 
@@ -28,7 +28,7 @@ pub struct SwingParameters {
 impl Default for SwingParameters {
     fn default() -> Self {
         Self {
-            step_height: 0.025,
+            step_height: walking_parameters::gait::STEP_HEIGHT.default,
             apex_ratio: 0.8,
             min_replan_time: 0.02,
         }
