@@ -48,7 +48,7 @@ fn initial() -> InitialState {
 fn adapting_planner(steps: usize) -> (WalkingPlanner, f64, Vector2<f64>) {
     let mut params = WalkingPlannerParameters::default();
     params.footsteps.number_of_steps = steps;
-    params.push_detection_time = 0.0;
+    params.push_detection_cycles = 0;
     let mut p = WalkingPlanner::initialise(params).unwrap();
     p.start_walking(
         0.0,

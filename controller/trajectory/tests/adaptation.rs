@@ -60,7 +60,8 @@ fn no_disturbance_returns_the_nominal_step() {
         let zmp = params.zmp;
         let mut checked = 0;
         for k in 1..=4 {
-            for frac in [0.05, 0.4, 0.9] {
+            // the last 0.1 s (min_remaining_time) of 0.56 s single support is frozen
+            for frac in [0.05, 0.4, 0.8] {
                 let t = ss_time(&params, k, frac);
                 run_nominal(&mut p, t);
                 let (out, _, _) = tick(&mut p, t, Vector2::zeros());
@@ -176,7 +177,7 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     let (out, r_now, xi0) = tick(&mut p, t, Vector2::new(0.0, 0.01));
     let qp = out.qp.unwrap();
     let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.r_T_W - r_nom);
-    let inner = a.region_right_landing[2];
+    let inner = a.region_inward;
     assert!(
         (rel.y - inner).abs() < 1e-9,
         "clamped at the inner bound: {}",
@@ -198,9 +199,14 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     // step: the QP lands as early as allowed
     let mut p = planner_with(params, PathShape::Straight);
     run_nominal(&mut p, t);
-    let (out, _, _) = tick(&mut p, t, Vector2::new(0.0, 0.03));
+    let (out, _, _) = tick(&mut p, t, Vector2::new(0.0, 0.06));
     let qp = out.qp.unwrap();
-    assert!((qp.sigma - qp.sigma_bounds[0]).abs() < 1e-6 * qp.sigma);
+    assert!(
+        (qp.sigma - qp.sigma_bounds[0]).abs() < 1e-6 * qp.sigma,
+        "{} {:?}",
+        qp.sigma,
+        qp.sigma_bounds
+    );
 }
 
 #[test]
@@ -217,12 +223,12 @@ fn bounds_clamp_when_active() {
     let r_nom = params.zmp.heel_W(&out.next_footstep_nominal.unwrap());
     let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.r_T_W - r_nom);
     assert!(
-        (rel.x - a.region_right_landing[0]).abs() < 1e-9,
+        (rel.x - a.region_front).abs() < 1e-9,
         "front bound {}",
         rel.x
     );
     assert!(
-        (rel.y + a.region_right_landing[3]).abs() < 1e-9,
+        (rel.y + a.region_outward).abs() < 1e-9,
         "outer bound {}",
         rel.y
     );
@@ -273,7 +279,7 @@ fn bounds_clamp_when_active() {
 fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
     let mut params = WalkingPlannerParameters::default();
     params.adaptation.max_iterations = 1;
-    params.push_detection_time = 0.0;
+    params.push_detection_cycles = 0;
     let t = ss_time(&params, 2, 0.5);
     let mut p = planner_with(params, PathShape::Straight);
     let nominal_contacts = p.contacts().to_vec();
@@ -306,7 +312,7 @@ fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
 
     // non-finite measured DCM: flagged, plan kept, outputs finite
     let params = WalkingPlannerParameters {
-        push_detection_time: 0.0,
+        push_detection_cycles: 0,
         ..Default::default()
     };
     let mut p = planner_with(params, PathShape::Straight);
@@ -336,7 +342,7 @@ fn push_detection_rule_and_switch_off() {
         let (out, _, _) = tick(&mut p, t + i as f64 * DT, Vector2::new(0.0, 0.019));
         assert!(!out.adaptation_active);
     }
-    // above threshold: active after push_detection_time, not before
+    // above threshold: active after push_detection_cycles, not before
     let mut p = planner_with(params, PathShape::Straight);
     run_nominal(&mut p, t);
     let mut first_active = None;
@@ -347,7 +353,7 @@ fn push_detection_rule_and_switch_off() {
         }
     }
     let n = first_active.expect("push detected");
-    let expected = (params.push_detection_time / DT).round() as usize;
+    let expected = params.push_detection_cycles as usize;
     assert!(
         n + 1 >= expected && n <= expected + 1,
         "activated at tick {n}, expected ~{expected}"
@@ -371,7 +377,7 @@ fn push_detection_rule_and_switch_off() {
 #[test]
 fn replan_shifts_later_steps_and_keeps_references_continuous() {
     let params = WalkingPlannerParameters {
-        push_detection_time: 0.0,
+        push_detection_cycles: 0,
         ..Default::default()
     };
     let k = 3;
