@@ -518,4 +518,37 @@ mod tests {
             }
         }
     }
+
+    /// Every parameter is a table entry; the README's table of the FMU parameters is the
+    /// generated one (`WC_WRITE_GENERATED=1` rewrites it).
+    #[test]
+    fn parameters_are_table_entries_and_the_readme_table_is_generated() {
+        let names: HashSet<&str> = VARIABLES
+            .iter()
+            .filter(|v| v.causality() == Causality::Parameter)
+            .map(|v| v.name)
+            .collect();
+        for n in &names {
+            let p = table::find(n).unwrap_or_else(|| panic!("{n} is not in the parameter table"));
+            let v = VARIABLES.iter().find(|v| v.name == *n).unwrap();
+            assert_eq!(v.unit, p.unit(), "{n}");
+        }
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
+        let readme = std::fs::read_to_string(path).unwrap();
+        assert!(
+            readme.contains(table::README_BEGIN),
+            "no generated table in {path}"
+        );
+        let md = |_: &str| table::markdown_table(&|p| names.contains(p.name()));
+        let generated = table::fill_readme(&readme, &md).unwrap();
+        if std::env::var_os("WC_WRITE_GENERATED").is_some() {
+            std::fs::write(path, &generated).unwrap();
+        }
+        let readme = std::fs::read_to_string(path).unwrap();
+        assert!(
+            readme == generated,
+            "{path}: the parameter table is not the generated one \
+             (WC_WRITE_GENERATED=1 cargo test -p walking_controller_fmu --lib readme rewrites it)"
+        );
+    }
 }
