@@ -15,8 +15,8 @@
 //! `simulator_timeout`, the step returns fmi2Discard with fmi2Terminated = true (fmpy stops and
 //! keeps the results up to fmi2LastSuccessfulTime) and logs which node to start on which URL.
 //!
-//! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML
-//! (defaults: `walking_controller::ControllerConfig::default()`).
+//! Parameters: entries of the one parameter table `walking_parameters` (name, unit, default,
+//! range), declared in [`variables::VARIABLES`] and the generated XML.
 
 pub mod backend;
 mod c_abi;

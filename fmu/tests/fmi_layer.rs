@@ -444,7 +444,7 @@ fn invalid_parameters_are_rejected_at_initialisation_by_name() {
     assert_eq!(inst.exit_initialization_mode(), Status::Error);
     let msg = log.lock().unwrap().last().unwrap().1.clone();
     assert!(
-        msg.contains("`gait.num_steps`: 0 is below the minimum 1")
+        msg.contains("`gait.num_steps`: 0 is not in 1..=1000")
             && msg.contains("`gait.path`: 7 is not an item of PathType"),
         "{msg}"
     );
