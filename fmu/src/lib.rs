@@ -19,8 +19,8 @@
 //! (FMI 2: fmi2Terminated; FMI 3: terminateSimulation) with the last successful time, and logs
 //! what happened (for a timeout: which node to start on which URL).
 //!
-//! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML
-//! (defaults: `walking_controller::ControllerConfig::default()`).
+//! Parameters: entries of the one parameter table `walking_parameters` (name, unit, default,
+//! range), declared in [`variables::VARIABLES`] and the generated XML.
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod backend;

@@ -21,7 +21,7 @@ pub mod posture;
 
 pub use config::{
     AdaptationConfig, ConfigError, ControllerConfig, GainsConfig, GaitConfig, LcmConfig,
-    PathConfig, WbcConfig, WbcSolverChoice,
+    ParameterValue, PathType, WbcConfig, WbcSolverChoice,
 };
 pub use controller::{TickInfo, WalkingController};
 pub use error::{ControllerError, NodeError};

@@ -5,7 +5,7 @@
 
 use icub_dynamics::{Disturbance, SimConfig, Simulator};
 use lcm_types::walking::RobotState;
-use walking_controller::{ControllerConfig, PathConfig, WalkingController};
+use walking_controller::{ControllerConfig, PathType, WalkingController};
 
 /// The dynamics node's state message for `s`: the very conversion the node publishes.
 pub use icub_dynamics::node::fill_state_message as state_msg;
@@ -132,10 +132,9 @@ pub fn pushed_walk(
     let mut cfg = ControllerConfig::default();
     cfg.gait.num_steps = 8;
     if circle {
-        cfg.gait.path = PathConfig::Circle {
-            radius: 1.0,
-            turn_left: true,
-        };
+        cfg.gait.path = PathType::Circle;
+        cfg.gait.circle_radius = 1.0;
+        cfg.gait.turn_left = true;
     }
     let mut cl = ClosedLoop::new(&cfg);
     cl.ctrl.set_adaptation_enabled(adaptation);
