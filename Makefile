@@ -7,16 +7,18 @@ SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
-DEB_PACKAGES := liblcm-dev liblcm-bin libmujoco-dev pkg-config iproute2
+# libegl1 libegl-mesa0 libgl1-mesa-dri: offscreen (EGL, software) rendering of the run videos;
+# chromium: the report page's headless-browser test.
+DEB_PACKAGES := liblcm-dev liblcm-bin libmujoco-dev pkg-config iproute2 libegl1 libegl-mesa0 libgl1-mesa-dri chromium
 LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer bench fuzz clean
+.PHONY: all setup multicast deps venv orchestration-package lcm-python build fmu test test-python experiments sweep test-importer bench fuzz clean
 
 all: build
 
-setup: deps venv lcm-python multicast
+setup: deps venv orchestration-package lcm-python multicast
 
 # udpm with ttl=0 needs a route for the LCM multicast group; added on lo only when none exists.
 multicast:
@@ -39,6 +41,15 @@ $(VENV)/.requirements-stamp: requirements.txt
 	@test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -r requirements.txt
+	@touch $@
+
+# The orchestration package installed (not editable) into the venv, as a cluster worker installs it;
+# reinstalled when its code changes. The client still runs the checkout (PYTHONPATH=$(CURDIR)).
+ORCH_SOURCES := pyproject.toml $(wildcard orchestration/*.py)
+orchestration-package: $(VENV)/.orchestration-stamp
+$(VENV)/.orchestration-stamp: $(ORCH_SOURCES) $(VENV)/.requirements-stamp
+	$(PY) -m pip install -q --no-deps --no-build-isolation .
+	@rm -rf build/lib build/bdist.* *.egg-info
 	@touch $@
 
 # Python bindings of the LCM messages, from the standard lcm-gen (never written by hand).

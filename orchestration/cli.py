@@ -175,10 +175,36 @@ def scenario_kw(a: argparse.Namespace) -> dict[str, Any]:
                 parameters=dict(a.param), stop_after_fall=a.run_after_fall)
 
 
+class _VersionAction(argparse.Action):
+    def __init__(self, option_strings, dest, **kw):  # noqa: ANN001
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kw)
+
+    def __call__(self, parser, namespace, values, option_string=None):  # noqa: ANN001
+        print(version_text())
+        parser.exit(0)
+
+
+def version_text() -> str:
+    """`orchestration X.Y.Z`, the git commit of the checkout (when it is one) and the library versions."""
+    from . import provenance
+    g = provenance.git_commit(components.ROOT)
+    commit = g["git_commit"] or "no git checkout"
+    dirty = " (uncommitted changes)" if g["git_dirty"] else ""
+    libs = ", ".join(f"{k} {v}" for k, v in provenance.versions().items() if k != "orchestration")
+    return (f"orchestration {provenance.__version__}\ngit commit {commit}{dirty} ({components.ROOT})\n"
+            f"code sha256 {provenance.code_sha256()}\n{libs}")
+
+
+def entry() -> None:
+    """Console script `icub-orchestration`."""
+    sys.exit(main())
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m orchestration", description=(
         "Push-recovery experiments with the walking-controller FMU (fmpy) and the icub-dynamics simulator over LCM."),
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action=_VersionAction, help="print the version, git commit and library versions, then exit")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     e = sub.add_parser("experiments", help="the paper's four runs and a text report",

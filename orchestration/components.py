@@ -5,13 +5,27 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+
+def _root() -> Path:
+    """The repository: $ORCHESTRATION_ROOT, else the folder above this package when it is the repository
+    (run from the source tree), else the current directory (package installed in a venv)."""
+    env = os.environ.get("ORCHESTRATION_ROOT")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parents[1]
+    return here if (here / "Cargo.toml").is_file() else Path.cwd()
+
+
+ROOT = _root()
 SIMULATOR = ROOT / "target" / "release" / "icub-dynamics"
 FMU = ROOT / "target" / "fmu" / "WalkingController.fmu"
-DEFAULT_URDF = ROOT / ".venv" / "share" / "iCub" / "robots" / "iCubGazeboV2_5" / "model.urdf"
+_URDF_REL = Path("share") / "iCub" / "robots" / "iCubGazeboV2_5" / "model.urdf"
+# icub-models installs the URDF under the environment's prefix (the project's .venv)
+DEFAULT_URDF = Path(sys.prefix) / _URDF_REL if (Path(sys.prefix) / _URDF_REL).is_file() else ROOT / ".venv" / _URDF_REL
 
 SIMULATOR_BUILD = ["cargo", "build", "--release", "-p", "icub_dynamics", "--bin", "icub-dynamics"]
 FMU_BUILD = ["make", "fmu"]

@@ -1,7 +1,9 @@
 """The lcm-gen Python classes of lcm_types/lcm/*.lcm (package `walking`).
 
 Imported from PYTHONPATH (``make lcm-python`` writes them to build/lcm_python); when absent they
-are generated with ``lcm-gen -p`` into a temp cache keyed by the .lcm contents (never written by hand)."""
+are generated with ``lcm-gen -p`` into a temp cache keyed by the .lcm contents (never written by
+hand). A cluster worker, which has no repository, gets the .lcm texts from its task
+(:func:`walking` with `definitions`)."""
 
 from __future__ import annotations
 
@@ -9,42 +11,62 @@ import hashlib
 import importlib
 import os
 import shutil
-import tempfile
 import subprocess
 import sys
+import tempfile
+from pathlib import Path
 
 from .components import ROOT, MissingComponent
 
 LCM_DIR = ROOT / "lcm_types" / "lcm"
 
 
-def _cache_dir():
+def _local_definitions() -> dict[str, str]:
+    return {p.name: p.read_text() for p in sorted(LCM_DIR.glob("*.lcm"))}
+
+
+def _cache_dir(definitions: dict[str, str]) -> Path:
     h = hashlib.sha256()
-    for p in sorted(LCM_DIR.glob("*.lcm")):
-        h.update(p.name.encode())
-        h.update(p.read_bytes())
-    from pathlib import Path
+    for name in sorted(definitions):
+        h.update(name.encode())
+        h.update(definitions[name].encode())
     return Path(tempfile.gettempdir()) / f"orchestration-lcm-python-{h.hexdigest()[:12]}"
 
 
-def walking():
-    """The `walking` package of lcm-gen classes."""
-    try:
-        return importlib.import_module("walking")
-    except ImportError:
-        pass
-    GENERATED = _cache_dir()
-    if not (GENERATED / "walking" / "__init__.py").exists():
+def walking(definitions: dict[str, str] | None = None):
+    """The `walking` package of lcm-gen classes; from `definitions` ({file name: .lcm text}) when given."""
+    if definitions is None:
+        try:
+            return importlib.import_module("walking")
+        except ImportError:
+            pass
+        definitions = _local_definitions()
+        if not definitions:
+            raise MissingComponent(f"no LCM message definitions in {LCM_DIR} and no `walking` package on PYTHONPATH "
+                                   "(run `make lcm-python`)")
+    generated = _cache_dir(definitions)
+    if not (generated / "walking" / "__init__.py").exists():
         gen = shutil.which("lcm-gen")
         if gen is None:
             raise MissingComponent("lcm-gen not found: run `make deps` (Debian package liblcm-bin), then `make lcm-python`")
-        files = sorted(str(p) for p in LCM_DIR.glob("*.lcm"))
-        tmp = tempfile.mkdtemp(prefix=GENERATED.name + ".", dir=GENERATED.parent)
-        subprocess.run([gen, "-p", "--ppath", tmp, *files], check=True)
+        generated.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=generated.name + ".", dir=generated.parent))
+        src = tmp / "src"
+        src.mkdir()
+        for name, text in definitions.items():
+            if Path(name).name != name or not name.endswith(".lcm"):
+                raise ValueError(f"bad LCM definition file name {name!r}")
+            (src / name).write_text(text)
+        subprocess.run([gen, "-p", "--ppath", str(tmp), *sorted(str(p) for p in src.iterdir())], check=True,
+                       capture_output=True)
+        shutil.rmtree(src)
         try:
-            os.rename(tmp, GENERATED)  # atomic: parallel workers never see a half-written package
+            os.rename(tmp, generated)  # atomic: parallel workers never see a half-written package
         except OSError:
             shutil.rmtree(tmp, ignore_errors=True)  # another process won the race
-    if str(GENERATED) not in sys.path:
-        sys.path.insert(0, str(GENERATED))
+    mod = sys.modules.get("walking")
+    if mod is not None:
+        return mod
+    if str(generated) not in sys.path:
+        sys.path.insert(0, str(generated))
     return importlib.import_module("walking")

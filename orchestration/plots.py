@@ -202,3 +202,46 @@ def capability_map(cells: Sequence[dict[str, Any]], path: Path, title: str, max_
     fig.colorbar(im, ax=list(axes), label="largest push survived [N]")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
+
+
+def capability_polar(cells: Sequence[dict[str, Any]], path: Path, title: str, duration_s: float,
+                     max_force: float | None = None) -> None:
+    """Polar capability plot: angle = push direction (0 forward = up, 90 left = left), radius = largest
+    impulse survived [N s] = max_survived_N x `duration_s` [s]; one panel per gait phase, one closed line
+    per adaptation setting (on: green, off: red). `cells` as for :func:`capability_map` (also the
+    ``capability.csv`` rows of ``make capability``). Hollow markers: no fall up to the largest push tried
+    (the true limit is higher); a cell where nothing survived is drawn at 0."""
+    if not cells:
+        raise ValueError("capability_polar: no cells to plot")
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise ValueError(f"capability_polar: push duration must be > 0 s, got {duration_s}")
+    phases = sorted({c["phase"] for c in cells})
+    fig, axes = plt.subplots(1, len(phases), figsize=(5.4 * len(phases) + 0.6, 5.2),
+                             subplot_kw={"projection": "polar"}, squeeze=False)
+    rmax = (max_force or max([c["max_survived_N"] or 0.0 for c in cells] + [1.0])) * duration_s
+    for ax, ph in zip(axes[0], phases):
+        ax.set_theta_zero_location("N")
+        ax.set_theta_direction(1)  # counter-clockwise: +90 deg (left) is drawn on the left
+        for on, colour in ((True, "tab:green"), (False, "tab:red")):
+            cs = sorted((c for c in cells if c["phase"] == ph and bool(c["adaptation"]) == on),
+                        key=lambda c: c["direction_deg"] % 360.0)
+            if not cs:
+                continue
+            th = np.radians([c["direction_deg"] for c in cs])
+            r = np.array([(c["max_survived_N"] or 0.0) * duration_s for c in cs])
+            lower_bound = np.array([c.get("smallest_fall_N") is None and c["max_survived_N"] is not None for c in cs])
+            closed = len(cs) > 2
+            ax.plot(np.append(th, th[0]) if closed else th, np.append(r, r[0]) if closed else r, color=colour,
+                    lw=1.8, label=f"adaptation {'on' if on else 'off'}")
+            ax.fill(th, r, color=colour, alpha=0.12) if closed else None
+            ax.scatter(th[~lower_bound], r[~lower_bound], color=colour, s=28, zorder=3)
+            ax.scatter(th[lower_bound], r[lower_bound], facecolors="none", edgecolors=colour, s=46, zorder=3)
+        ax.set_rlim(0, rmax * 1.05)
+        ax.set_title(f"phase {ph:.2f}", pad=14)
+        ax.set_xticks(np.radians([0, 45, 90, 135, 180, 225, 270, 315]),
+                      ["0° fwd", "45°", "90° left", "135°", "180° back", "-135°", "-90° right", "-45°"], fontsize=8)
+    axes[0][0].legend(loc="lower left", bbox_to_anchor=(-0.15, -0.18), fontsize=8)
+    fig.suptitle(title + f"\nlargest impulse survived [N s] (push {duration_s:.2f} s; hollow: no fall up to the largest tried)",
+                 y=1.02, fontsize=10)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

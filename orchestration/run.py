@@ -17,8 +17,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from . import analysis, components, ports, processes
+from . import analysis, components, ports, processes, provenance
 from .analysis import AppliedPush
+from .components import MissingComponent
+from .run_readme import write_run_readme
 from .scenario import Push, Scenario, default_stop_time
 
 
@@ -147,12 +149,20 @@ def _default_of(variables, name, fallback):
 
 def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False, lcm_log: bool = True,
                  plots: bool = True, wall_timeout: float | None = None, simulator_timeout: float = 5.0,
-                 log: Callable[[str], None] = print) -> dict[str, Any]:
+                 log: Callable[[str], None] = print, comps: components.Components | None = None,
+                 origin: dict[str, Any] | None = None) -> dict[str, Any]:
     """Runs `sc` on udpm port `port` into `out_dir`; returns the summary (also in summary.json).
 
+    `comps`: the components to use (a cluster worker's, see orchestration.bundle); default: the local
+    ones. `origin`: git commit and version of the code that asked for the run (default: this repository).
     Raises MissingComponent (what to build), ValueError (bad scenario/parameter), RunError."""
     sc.validate()
-    comps = components.check_all(build=build, lcm_log=lcm_log)
+    if comps is None:
+        comps = components.check_all(build=build, lcm_log=lcm_log)
+    elif lcm_log and comps.lcm_logger is None:
+        raise MissingComponent("lcm-logger not found on PATH: run `make deps` (Debian package liblcm-bin)")
+    if origin is None:
+        origin = {**provenance.git_commit(components.ROOT), "orchestration_version": provenance.__version__}
     md, variables = _fmu_variables(comps.fmu)
     user_sv = sc.start_values()
     check_parameters(user_sv, variables)
@@ -251,7 +261,7 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     trace.update(analysis.push_columns(trace["time"], applied, monitor.time_offset if monitor else 0.0))
     analysis.write_trace(out_dir / "trace.csv", trace)
 
-    extra: dict[str, Any] = {"fmu_sha256": meta["fmu_sha256"], "wall_time_s": wall, "time_offset_s": monitor.time_offset if monitor else 0.0, "stop_time_s": stop_time, "lcm_url": url, "lcm_prefix": prefix,
+    extra: dict[str, Any] = {"fmu_sha256": meta["fmu_sha256"], **origin, "wall_time_s": wall, "time_offset_s": monitor.time_offset if monitor else 0.0, "stop_time_s": stop_time, "lcm_url": url, "lcm_prefix": prefix,
                              "completed": bool(error is None and trace["time"][-1] >= stop_time - 1e-6),
                              "error": str(error) if error else None,
                              "push_requested": None if sc.push is None else sc.to_json()["push"]}
@@ -284,6 +294,7 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     if plots:
         from . import plots as plotting
         plotting.run_figures(trace, summary, out_dir, title=sc.name)
+    write_run_readme(out_dir)
     if error is not None:
         raise RunError(f"[{sc.name}] co-simulation failed at t = {trace['time'][-1]:.3f} s: {error} "
                        f"(partial results in {out_dir}; simulator log: {out_dir / 'simulator.log'}; "
@@ -338,12 +349,7 @@ def _tail(path: Path, n: int = 10) -> str:
 
 
 def _sha256(path: Path) -> str:
-    import hashlib
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+    return provenance.sha256_file(path)
 
 
 def _mtime(path: Path) -> str:

@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from . import ports
-from .components import ROOT
 from .scenario import Push, Scenario
 
 SWEEP_FIELDS = ["index", "force_N", "direction_deg", "phase", "step", "adaptation", "fell", "fall_time_s",
@@ -33,77 +32,100 @@ SWEEP_FIELDS = ["index", "force_N", "direction_deg", "phase", "step", "adaptatio
 
 
 def make_client(scheduler: str | None, n_workers: int = 2):
-    """Client of an existing scheduler (`scheduler` address) or of a LocalCluster on this machine."""
+    """Client of an existing scheduler (`scheduler` address) or of a LocalCluster on this machine.
+
+    A remote cluster's workers need the ``orchestration`` package installed (same code as here) and the
+    worker environment of orchestration/README.md; nothing is read from this machine's file system."""
     from dask.distributed import Client, LocalCluster
-    paths = [str(ROOT)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
-    os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(paths))  # workers import orchestration
     if scheduler:
-        return Client(scheduler), None
+        return Client(scheduler, timeout=30), None
+    # LocalCluster workers run this very checkout (PYTHONPATH), like the client
+    here = str(Path(__file__).resolve().parents[1])
+    paths = [here] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(paths))
     cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=40)
     return Client(cluster), cluster
 
 
-class TextProgress:
-    """A plain text progress bar on stderr."""
-
-    def __init__(self, total: int, label: str = "runs", width: int = 30, stream=None):
-        self.total, self.label, self.width, self.done = total, label, width, 0
-        self.stream = stream or sys.stderr
-        self.t0 = time.monotonic()
-        self._draw()
-
-    def advance(self, note: str = "") -> None:
-        self.done += 1
-        self._draw(note)
-
-    def _draw(self, note: str = "") -> None:
-        filled = int(self.width * self.done / max(self.total, 1))
-        bar = "#" * filled + "-" * (self.width - filled)
-        el = time.monotonic() - self.t0
-        end = "\n" if self.done >= self.total else ""
-        self.stream.write(f"\r[{bar}] {self.done}/{self.total} {self.label} {el:6.1f} s {note[:40]:<40}{end}")
-        self.stream.flush()
+def _progress(total: int, label: str):
+    from tqdm import tqdm
+    return tqdm(total=total, desc=label, unit="run", file=sys.stderr, dynamic_ncols=True, mininterval=0.5)
 
 
-def execute(fn: Callable[[dict], dict], tasks: Sequence[dict], client=None, progress: bool = True,
-            label: str = "runs") -> list[dict]:
-    """Runs fn(task) for every task on the Dask client (in order of `tasks`); a local loop when client is None."""
-    bar = TextProgress(len(tasks), label) if progress else None
+def execute(fn: Callable[..., dict], tasks: Sequence[dict], client=None, progress: bool = True,
+            label: str = "runs", args: tuple = ()) -> list[dict]:
+    """Runs fn(task, *args) for every task on the Dask client (results in order of `tasks`); a local loop when
+    client is None. A result's ``artefacts`` ({name: bytes}) are written to the task's ``run_dir`` here, on
+    the client, and dropped from the result. Progress: a tqdm bar on stderr (count, rate, ETA)."""
+    bar = _progress(len(tasks), label) if progress else None
     results: list[dict | None] = [None] * len(tasks)
-    if client is None:
-        for i, t in enumerate(tasks):
-            results[i] = fn(t)
-            if bar:
-                bar.advance()
-        return results  # type: ignore[return-value]
-    from dask.distributed import as_completed
-    futures = [client.submit(fn, t, key=f"{fn.__name__}-{t.get('index', i)}-{time.time_ns()}", pure=False)
-               for i, t in enumerate(tasks)]
-    pos = {f.key: i for i, f in enumerate(futures)}
+
+    def done(i: int, res: dict) -> None:
+        arts = res.pop("artefacts", None) if isinstance(res, dict) else None
+        if arts is not None and tasks[i].get("run_dir"):
+            from .bundle import write_artefacts
+            write_artefacts(Path(tasks[i]["run_dir"]), arts)
+        results[i] = res
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"last: {_note(res)}", refresh=False)
+
     try:
-        for fut in as_completed(futures):
-            results[pos[fut.key]] = fut.result()
-            if bar:
-                bar.advance()
-    except BaseException:
-        client.cancel(futures)
-        raise
-    return results  # type: ignore[return-value]
+        if client is None:
+            for i, t in enumerate(tasks):
+                done(i, fn(t, *args))
+            return results  # type: ignore[return-value]
+        from dask.distributed import as_completed
+        futures = [client.submit(fn, t, *args, key=f"{fn.__name__}-{t.get('index', i)}-{time.time_ns()}",
+                                 pure=False) for i, t in enumerate(tasks)]
+        pos = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for fut in as_completed(futures):
+                done(pos[fut.key], fut.result())
+        except BaseException:
+            client.cancel(futures)
+            raise
+        return results  # type: ignore[return-value]
+    finally:
+        if bar is not None:
+            bar.close()
 
 
-def sweep_task(task: dict) -> dict:
-    """One sweep run (executed on a Dask worker). Never raises: errors go to the row."""
+def _note(res: dict) -> str:
+    if not isinstance(res, dict) or "fell" not in res:
+        return ""
+    f = res.get("force_N")
+    verdict = "error" if res.get("fell") is None else ("fell" if res["fell"] else "ok")
+    return f"{f:g} N {verdict}" if isinstance(f, (int, float)) else verdict
+
+
+# files a sweep task returns always; with keep_runs also the plots and lcm.log
+RETURNED = {"summary.json", "scenario.json", "trace.csv", "fmu.log", "simulator.log", "README.txt"}
+
+
+def sweep_task(task: dict, fmu: bytes | None = None, simulator: bytes | None = None,
+               lcm_definitions: dict | None = None) -> dict:
+    """One sweep run (executed on a Dask worker). Never raises: errors go to the row.
+
+    With `fmu`/`simulator` (bytes, shipped by the client, see orchestration.bundle) the run uses them from the
+    worker's scratch cache, checked against the task's sha256; without, this machine's components. The run
+    folder is made in the worker's scratch folder; its files come back as ``artefacts`` and are deleted here."""
+    from . import bundle
     from .run import run_scenario
     from .scenario import scenario_from_json
-    sc = scenario_from_json(task["scenario"])
-    keep_dir = task.get("run_dir")
-    run_dir = Path(keep_dir) if keep_dir else Path(tempfile.mkdtemp(prefix=f"sweep-{task['index']}-"))
     row = {k: task.get(k) for k in ("index", "force_N", "direction_deg", "phase", "step", "adaptation", "port")}
-    row["run_dir"] = str(run_dir) if keep_dir else ""
+    row["run_dir"] = task.get("run_dir") or ""
+    run_dir: Path | None = None
     try:
+        comps = None
+        if task.get("bundle") is not None:
+            comps = bundle.unpack(task["bundle"], fmu, simulator, lcm_definitions)
+        run_dir = Path(tempfile.mkdtemp(prefix=f"sweep-{task['index']}-", dir=bundle.scratch_dir()))
+        sc = scenario_from_json(task["scenario"])
+        origin = (task.get("bundle") or {}).get("provenance")
         s = run_scenario(sc, run_dir, task["port"], lcm_log=task.get("lcm_log", False), plots=task.get("plots", False),
-                         wall_timeout=task.get("wall_timeout"), log=lambda m: None)
+                         wall_timeout=task.get("wall_timeout"), log=lambda m: None, comps=comps, origin=origin)
         row.update({k: s.get(k) for k in ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m", "completed",
                                           "wall_time_s")})
         row["error"] = s.get("error") or ""
@@ -111,14 +133,21 @@ def sweep_task(task: dict) -> dict:
             row["error"] = (row["error"] + "; " if row["error"] else "") + "push never applied"
     except Exception as e:  # noqa: BLE001 - one failed run must not stop the sweep
         row.update(fell=None, error=f"{type(e).__name__}: {e}")
-        partial = run_dir / "summary.json"
-        if partial.exists():  # a failure after a fall (e.g. the simulator diverged on the ground) is a fall
+        partial = run_dir / "summary.json" if run_dir is not None else None
+        if partial is not None and partial.exists():  # a failure after a fall (e.g. the simulator diverged) is a fall
             s = json.loads(partial.read_text())
             if s.get("fell") is True and s.get("push") is not None:
                 row.update({k: s.get(k) for k in ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m",
                                                   "wall_time_s")}, completed=False)
     finally:
-        if not keep_dir:
+        if run_dir is not None:
+            if task.get("run_dir"):
+                names = None if task.get("keep_all") else RETURNED
+                try:
+                    from .bundle import collect
+                    row["artefacts"] = collect(run_dir, names)
+                except OSError as e:
+                    row["error"] = (row.get("error") or "") + f"; artefacts not read: {e}"
             shutil.rmtree(run_dir, ignore_errors=True)
     return row
 
@@ -136,6 +165,7 @@ class SweepSpec:
     keep_runs: bool = False
     lcm_log: bool = False
     wall_timeout: float | None = None
+    bundle_meta: dict | None = None  # set by run_sweep when the components are shipped (orchestration.bundle)
 
 
 def _task(spec: SweepSpec, index: int, force: float, direction: float, phase: float, adaptation: bool,
@@ -150,13 +180,24 @@ def _task(spec: SweepSpec, index: int, force: float, direction: float, phase: fl
     ports.lcm_url(port)  # range check
     return {"index": index, "force_N": force, "direction_deg": direction, "phase": phase, "step": push.step,
             "adaptation": adaptation, "port": port, "scenario": sc.to_json(), "lcm_log": spec.lcm_log,
-            "plots": spec.keep_runs, "wall_timeout": spec.wall_timeout,
-            "run_dir": str(out_dir / "runs" / name) if spec.keep_runs else None}
+            "plots": spec.keep_runs, "keep_all": spec.keep_runs, "wall_timeout": spec.wall_timeout,
+            "run_dir": str(out_dir / "runs" / name), "bundle": spec.bundle_meta}
 
 
-def run_sweep(spec: SweepSpec, out_dir: Path, client, progress: bool = True) -> dict[str, Any]:
+def run_sweep(spec: SweepSpec, out_dir: Path, client, progress: bool = True, ship: bool = True) -> dict[str, Any]:
+    """Runs the sweep on `client` (None: here, one after the other) into out_dir: runs/<name>/ per run (files
+    returned by the workers), sweep.csv, capability.csv, capability_map.png, capability_polar.png, sweep.json.
+
+    `ship`: every task carries the FMU and the simulator (by content hash, see orchestration.bundle), so the
+    workers need no shared file system; False: the workers use their own local components."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    args: tuple = ()
+    if ship and client is not None:
+        from . import bundle
+        packed = bundle.pack(client)
+        spec = dataclasses.replace(spec, bundle_meta=packed.meta)
+        args = packed.args()
     cells = [(d, p, a) for d in spec.directions for p in spec.phases for a in spec.adaptation]
     rows: list[dict] = []
     index = 0
@@ -166,7 +207,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, client, progress: bool = True) -> 
             for f in spec.forces:
                 tasks.append(_task(spec, index, f, d, p, a, out_dir))
                 index += 1
-        rows = execute(sweep_task, tasks, client, progress)
+        rows = execute(sweep_task, tasks, client, progress, args=args)
     elif spec.mode == "bisect":
         hi_bound = max(spec.forces)
         state = {c: [0.0, hi_bound, None] for c in cells}  # lo (assumed survived), hi, last survived
@@ -181,7 +222,7 @@ def run_sweep(spec: SweepSpec, out_dir: Path, client, progress: bool = True) -> 
                 index += 1
             if not tasks:
                 break
-            res = execute(sweep_task, tasks, client, progress, label=f"runs (bisection round {rnd})")
+            res = execute(sweep_task, tasks, client, progress, label=f"bisection round {rnd}", args=args)
             rows += res
             for r in res:
                 c = (r["direction_deg"], r["phase"], r["adaptation"])
@@ -200,15 +241,17 @@ def run_sweep(spec: SweepSpec, out_dir: Path, client, progress: bool = True) -> 
     write_rows(out_dir / "sweep.csv", rows)
     cap = capability(rows)
     write_capability(out_dir / "capability.csv", cap)
-    from .plots import capability_map
-    capability_map(cap, out_dir / "capability_map.png",
-                   title=f"Largest push survived ({spec.base.gait.path} walk, {spec.mode}, "
-                         f"push {spec.base.push.duration if spec.base.push else 0.1:.2f} s on "
-                         f"{spec.base.push.link if spec.base.push else 'root_link'}, step {(spec.base.push.step if spec.base.push else None) or 3})",
-                   max_force=max(spec.forces))
+    from .plots import capability_map, capability_polar
+    title = (f"Largest push survived ({spec.base.gait.path} walk, {spec.mode}, "
+             f"push {spec.base.push.duration if spec.base.push else 0.1:.2f} s on "
+             f"{spec.base.push.link if spec.base.push else 'root_link'}, step {(spec.base.push.step if spec.base.push else None) or 3})")
+    capability_map(cap, out_dir / "capability_map.png", title=title, max_force=max(spec.forces))
+    capability_polar(cap, out_dir / "capability_polar.png", title=title,
+                     duration_s=spec.base.push.duration if spec.base.push else 0.1, max_force=max(spec.forces))
     failed = [r for r in rows if r.get("fell") is None]
     info = {"runs": len(rows), "failed_runs": len(failed), "sweep_csv": str(out_dir / "sweep.csv"),
-            "capability_map": str(out_dir / "capability_map.png")}
+            "capability_map": str(out_dir / "capability_map.png"),
+            "capability_polar": str(out_dir / "capability_polar.png")}
     (out_dir / "sweep.json").write_text(json.dumps({**info, "spec": dataclasses.asdict(spec)}, indent=2, default=str))
     return info
 
