@@ -74,7 +74,7 @@ test-python: setup fmu
 	else echo "test-python: no Python tests yet"; fi
 
 # The paper's experiments (orchestration/README.md): four runs into results/, report.txt at the end.
-# ARGS passes options to `python -m orchestration experiments` (e.g. ARGS="--video").
+# ARGS passes options to `python -m orchestration experiments` (e.g. ARGS="--no-video").
 ORCH := PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m orchestration
 experiments: setup fmu
 	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics

@@ -216,7 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--out", type=Path, default=Path("results"), help="output folder (default results/)")
     e.add_argument("--base-port", type=_port, default=ports.EXPERIMENTS_BASE, help="first LCM port (default 7800)")
     e.add_argument("--no-build", dest="build", action="store_false", help="do not build a missing simulator/FMU")
-    e.add_argument("--video", action="store_true", help="also render video.gif per run (MuJoCo, slow; needs the mujoco package)")
+    e.add_argument("--no-video", dest="video", action="store_false", help="do not render video.mp4 per run")
+    e.add_argument("--no-recording", dest="recording", action="store_false", help="do not write recording.rrd per run")
+    e.add_argument("--media-jobs", type=_int_at_least(1), default=2,
+                   help="runs rendered in parallel (video + recording; default 2)")
     e.add_argument("--circle-push-direction", type=_float("any"), help="push direction of the circular walk [deg] (default: --push-direction)")
     add_push(e)
     add_gait(e, path_default=None)
@@ -253,9 +256,18 @@ def build_parser() -> argparse.ArgumentParser:
     add_gait(s, path_default=None)
     s.set_defaults(lcm_log=False)
 
-    v = sub.add_parser("video", help="GIF of run folders, rendered offscreen with MuJoCo from lcm.log (needs the mujoco package)")
+    v = sub.add_parser("video", help="video.mp4 of run folders, rendered offscreen with MuJoCo from lcm.log")
     v.add_argument("run_dirs", type=Path, nargs="+", help="run folders (with lcm.log, scenario.json, summary.json)")
-    v.add_argument("--fps", type=_int_at_least(1), default=15, help="frames per second of simulated time (default 15)")
+    v.add_argument("--fps", type=_int_at_least(1), default=10, help="frames per second of simulated time (default 10)")
+    v.add_argument("--size", default="640x360", help="WIDTHxHEIGHT in pixels, even numbers (default 640x360)")
+
+    w = sub.add_parser("view", help="open a run's 3D recording (recording.rrd, written when missing) in the rerun "
+                                    "viewer; with no display, write it and print the viewer command")
+    w.add_argument("run_dir", type=Path, help="run folder (with lcm.log, scenario.json, summary.json, trace.csv)")
+    w.add_argument("--rebuild", action="store_true", help="rewrite recording.rrd even when it exists")
+
+    h = sub.add_parser("report", help="(re)write OUT/report.html from the run folders under OUT")
+    h.add_argument("--out", type=Path, default=Path("results"), help="results folder (default results/)")
 
     c = sub.add_parser("check", help="report which components are present; probe the simulator over LCM")
     c.add_argument("--port", type=_port, default=ports.EXPERIMENTS_BASE + 49, help="LCM port of the probe (default 7849)")
@@ -297,8 +309,29 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
         return 0
     if a.command == "video":
         from .video import render_video
+        try:
+            width, height = (int(x) for x in a.size.lower().split("x"))
+        except ValueError:
+            ap.error(f"--size must be WIDTHxHEIGHT, got '{a.size}'")
         for d in a.run_dirs:
-            print(render_video(d, fps=a.fps))
+            try:
+                print(render_video(d, fps=a.fps, width=width, height=height, log=print))
+            except ValueError as e:
+                ap.error(str(e))
+        return 0
+    if a.command == "view":
+        from .recording import open_or_print
+        try:
+            open_or_print(a.run_dir, rebuild=a.rebuild)
+        except ValueError as e:
+            ap.error(str(e))
+        return 0
+    if a.command == "report":
+        from .report_html import write_report
+        runs = sorted(p.parent for p in a.out.glob("*/summary.json"))
+        if not runs:
+            ap.error(f"no run folders (*/summary.json) under {a.out}")
+        print(write_report(a.out, runs, commands=[_command_line()], sweep_dirs=_sweep_dirs(a.out)))
         return 0
     if a.command == "run":
         sc = Scenario(name=a.name, gait=gait_from(a), push=push_from(a), adaptation=a.adaptation, **scenario_kw(a))
@@ -334,14 +367,18 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
         components.check_all(build=a.build, lcm_log=a.lcm_log)  # fail fast, before any run
         rows = run_experiments(scs, a.out, base_port=a.base_port, build=False, lcm_log=a.lcm_log,
                                wall_timeout=a.wall_timeout)
-        if a.video:
-            from .video import render_video
-            for sc in scs:
-                try:
-                    print(render_video(a.out / sc.name))
-                except (MissingComponent, ValueError, OSError) as e:
-                    print(f"video of {sc.name} not rendered: {e}", file=sys.stderr)
-        return 0 if all(r.get("fell") is not None and not r.get("error") for r in rows) else 4
+        run_dirs = [a.out / sc.name for sc in scs]
+        media_ok = True
+        if a.video or a.recording:
+            from .media import render_runs
+            res = render_runs([d for d in run_dirs if (d / "lcm.log").is_file()], jobs=a.media_jobs, video=a.video,
+                              recording=a.recording)
+            media_ok = all(not r["errors"] for r in res) and len(res) == len(run_dirs)
+        from .report_html import write_report
+        print(f"report: {write_report(a.out, run_dirs, commands=['make experiments', _command_line()], sweep_dirs=_sweep_dirs(a.out))}")
+        if not media_ok:
+            print("some videos/recordings were not made (see above)", file=sys.stderr)
+        return 0 if media_ok and all(r.get("fell") is not None and not r.get("error") for r in rows) else 4
     if a.command == "sweep":
         from .sweep import SweepSpec, make_client, run_sweep
         base_push = Push(force=1.0, direction_deg=0.0, frame=a.push_frame, link=a.push_link, duration=a.push_duration,
@@ -370,6 +407,16 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
         return 0 if info["failed_runs"] == 0 else 4
     ap.error(f"unknown command {a.command}")
     return 2
+
+
+def _command_line() -> str:
+    return "python -m orchestration " + " ".join(sys.argv[1:])
+
+
+def _sweep_dirs(out: Path) -> list[Path]:
+    """Folders under `out` (and `out` itself) holding capability figures of a sweep."""
+    return [d for d in [out, *sorted(p for p in out.iterdir() if p.is_dir())] if (d / "capability.csv").is_file()] \
+        if out.is_dir() else []
 
 
 def _check(a: argparse.Namespace) -> int:

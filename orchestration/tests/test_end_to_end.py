@@ -173,7 +173,7 @@ def _assert_parallel_equals_alone(base: Scenario, tmp_path: Path, base_port: int
     assert all(r["error"] == "" for r in rows), rows
     for t in tasks:
         alone_dir = tmp_path / "alone" / Path(t["run_dir"]).name
-        row = sweep.sweep_task(dict(t, run_dir=str(alone_dir)))
+        [row] = sweep.execute(sweep.sweep_task, [dict(t, run_dir=str(alone_dir))], None, progress=False)
         assert row["error"] == ""
         a = analysis.read_trace(Path(t["run_dir"]) / "trace.csv")
         b = analysis.read_trace(alone_dir / "trace.csv")
@@ -232,7 +232,7 @@ def test_sweep_cli_writes_csv_and_capability_map_test_double(use_double, tmp_pat
                         "--base-port", str(ports.TESTS.port(48))], cwd=ROOT, env=env, capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr
-    assert "2/2 runs" in r.stderr  # the progress bar
+    assert "2/2 [" in r.stderr and "<00:00" in r.stderr, r.stderr  # tqdm's bar: count, elapsed<remaining (ETA)
     import csv
     rows = list(csv.DictReader(open(out / "sweep.csv")))
     assert [(float(x["force_N"]), x["fell"]) for x in rows] == [(30.0, "False"), (900.0, "True")]
