@@ -170,7 +170,9 @@ class Playback:
         self.mujoco.mj_kinematics(self.model, d)
 
     def state_index(self, t: float) -> int:
-        return min(int(np.searchsorted(self.t, t)), len(self.t) - 1)
+        """Index of the logged state nearest to simulation time t (lcm-logger may have dropped some)."""
+        i = min(int(np.searchsorted(self.t, t)), len(self.t) - 1)
+        return i - 1 if i > 0 and abs(self.t[i - 1] - t) <= abs(self.t[i] - t) else i
 
     def trace_index(self, t: float) -> int:
         return max(0, min(int(np.searchsorted(self.trace_sim_time, t, side="right")) - 1, len(self.trace_sim_time) - 1))

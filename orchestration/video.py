@@ -80,7 +80,7 @@ def render_video(run_dir: Path, out: Path | None = None, fps: int = 10, width: i
     try:
         for tf in np.arange(pb.t[0], pb.t[-1] + 1e-9, 1.0 / fps):
             i = pb.state_index(tf)
-            t = float(pb.t[i])
+            t = float(tf)  # frame time; the robot pose is the logged state nearest to it
             pb.set_state(i)
             cam.lookat[:] = [pb.base[i][0], pb.base[i][1], 0.45]
             renderer.update_scene(pb.data, cam)

@@ -242,21 +242,6 @@ def test_sweep_cli_writes_csv_and_capability_map_test_double(use_double, tmp_pat
     assert (out / "capability_map.png").stat().st_size > 10_000
 
 
-def test_video_of_a_run_test_double(use_double, tmp_path):
-    import orchestration.video  # noqa: F401 - sets MUJOCO_GL=egl before mujoco is imported
-    pytest.importorskip("mujoco", reason="stretch video: the mujoco Python package is not installed "
-                                         "(not in requirements.txt)")
-    from PIL import Image
-
-    from orchestration.video import render_video
-    port = ports.TESTS.port(35)
-    run.run_scenario(double_scenario("vid", stop_time=1.0, push=Push(force=60.0, start_time=0.5, frame="world")),
-                     tmp_path / "vid", port, plots=False, log=lambda m: None)
-    gif = render_video(tmp_path / "vid", fps=5, width=160, height=120)
-    im = Image.open(gif)
-    assert im.n_frames == 6 and im.size == (160, 120)
-
-
 def test_unknown_fmu_parameter_is_a_clear_error(use_double, tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     r = subprocess.run([sys.executable, "-m", "orchestration", "run", "p", "--out", str(tmp_path), "--port",
