@@ -1,7 +1,9 @@
 """Push sweeps in parallel with Dask: magnitude x direction x gait phase (x adaptation on/off).
 
 Each task is one run (:func:`orchestration.run.run_scenario`) in its own folder on its own LCM
-port (``SWEEP_BASE + index``) and channel prefix. Results go to ``sweep.csv``; the capability map
+port (``SWEEP_BASE + index``) and channel prefix. On Dask the tasks carry the FMU and the simulator
+by content hash and return their run folders (:mod:`orchestration.bundle`): the workers share no
+file system with the client. Results go to ``sweep.csv``; the capability map
 (``capability_map.png``, ``capability.csv``) shows, per (direction, phase), the largest push
 survived, adaptation on against off. Modes:
 

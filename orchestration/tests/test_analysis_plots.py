@@ -116,7 +116,7 @@ def test_bisection_converges_on_each_cells_threshold(tmp_path, monkeypatch):
     thresholds = {(90.0, True): 47.0, (90.0, False): 23.0, (0.0, True): 1000.0, (0.0, False): 5.0}
     seen_ports = []
 
-    def fake_execute(fn, tasks, client=None, progress=True, label="runs"):
+    def fake_execute(fn, tasks, client=None, progress=True, label="runs", args=()):
         seen_ports.extend(t["port"] for t in tasks)
         return [{**{k: t[k] for k in ("index", "force_N", "direction_deg", "phase", "adaptation", "port")},
                  "fell": t["force_N"] > thresholds[(t["direction_deg"], t["adaptation"])], "error": ""} for t in tasks]
@@ -134,6 +134,7 @@ def test_bisection_converges_on_each_cells_threshold(tmp_path, monkeypatch):
     assert cap[(0.0, True)] == 100.0  # survived the bound in round 0: no further runs
     assert cap[(0.0, False)] <= 5.0 < cap[(0.0, False)] + step + 1e-9
     assert (tmp_path / "capability_map.png").exists()
+    assert (tmp_path / "capability_polar.png").stat().st_size > 10_000
 
 
 def read_rows(d):
@@ -143,3 +144,11 @@ def read_rows(d):
         rows.append({"index": int(r["index"]), "force_N": float(r["force_N"]), "direction_deg": float(r["direction_deg"]),
                      "phase": float(r["phase"]), "adaptation": r["adaptation"] == "True", "fell": r["fell"] == "True"})
     return rows
+
+
+def test_polar_capability_plot_rejects_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="no cells"):
+        plots.capability_polar([], tmp_path / "p.png", title="t", duration_s=0.1)
+    cell = {"direction_deg": 90.0, "phase": 0.5, "adaptation": True, "max_survived_N": 40.0, "smallest_fall_N": None}
+    with pytest.raises(ValueError, match="duration"):
+        plots.capability_polar([cell], tmp_path / "p.png", title="t", duration_s=0.0)
