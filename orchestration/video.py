@@ -65,7 +65,7 @@ def render_video(run_dir: Path, out: Path | None = None, fps: int = 10, width: i
     renderer = mujoco.Renderer(model, height, width)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance, cam.azimuth, cam.elevation = 2.5, 215.0, -30.0
+    cam.distance, cam.azimuth, cam.elevation = 2.8, 225.0, -42.0
     s = pb.summary
     title = f"{s['scenario']}  (adaptation {'on' if s.get('adaptation') else 'off'})"
     try:
@@ -82,7 +82,7 @@ def render_video(run_dir: Path, out: Path | None = None, fps: int = 10, width: i
             i = pb.state_index(tf)
             t = float(tf)  # frame time; the robot pose is the logged state nearest to it
             pb.set_state(i)
-            cam.lookat[:] = [pb.base[i][0], pb.base[i][1], 0.45]
+            cam.lookat[:] = [pb.base[i][0], pb.base[i][1], 0.3]
             renderer.update_scene(pb.data, cam)
             sc = renderer.scene
             sc.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
