@@ -250,7 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster here)")
     s.add_argument("--workers", type=_int_at_least(1), default=2, help="LocalCluster workers (default 2)")
     s.add_argument("--base-port", type=_port, default=ports.SWEEP_BASE, help="first LCM port (default 7900)")
-    s.add_argument("--keep-runs", action="store_true", help="keep every run folder (with plots) under OUT/runs")
+    s.add_argument("--keep-runs", action="store_true", help="return whole run folders (also plots, lcm.log) to OUT/runs "
+                   "(default: summary.json, scenario.json, trace.csv, logs)")
     s.add_argument("--path", choices=["straight", "circle"], default="straight", help="walking path (gait.path)")
     add_push(s, sweep=True)
     add_gait(s, path_default=None)

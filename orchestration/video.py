@@ -45,9 +45,10 @@ def _add_arrow(mujoco, scene, tail, head, rgba=(1.0, 0.45, 0.0, 1.0)) -> None:
 
 
 def render_video(run_dir: Path, out: Path | None = None, fps: int = 10, width: int = 640, height: int = 360,
-                 log=None, playback: Playback | None = None) -> Path:
+                 log=None, playback: Playback | None = None, captions: bool = True) -> Path:
     """Writes run_dir/video.mp4 (or `out`) and returns its path. fps: frames per second of simulated time
-    (the video plays in real time). width, height: pixels, even numbers. `playback`: the run already loaded."""
+    (the video plays in real time). width, height: pixels, even numbers. `playback`: the run already loaded.
+    `captions`: draw the title, time, push and fall texts and the legend."""
     if width % 2 or height % 2 or width < 16 or height < 16:
         raise ValueError(f"video size must be even and >= 16 pixels, got {width} x {height}")
     try:
@@ -96,6 +97,10 @@ def render_video(run_dir: Path, out: Path | None = None, fps: int = 10, width: i
                 p = pb.data.xpos[model.body(link).id]
                 _add_arrow(mujoco, sc, p - ARROW_M_PER_N * f, p)
             img = Image.fromarray(renderer.render())
+            if not captions:
+                writer.send(np.ascontiguousarray(np.asarray(img.convert("RGB"))).tobytes())
+                n += 1
+                continue
             d = ImageDraw.Draw(img)
             d.text((8, 6), title, fill=(255, 255, 255), font=font)
             d.text((8, 24), f"t = {t:5.2f} s", fill=(255, 255, 255), font=font)

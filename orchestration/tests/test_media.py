@@ -71,10 +71,10 @@ def test_summary_has_git_commit_and_fmu_sha256_and_the_folder_a_readme(run_dir, 
 
 def test_video_shows_the_push_arrow_only_while_it_acts(run_dir):
     from orchestration.video import render_video
-    mp4 = render_video(run_dir, fps=10, width=320, height=180)
+    mp4 = render_video(run_dir, fps=10, width=320, height=180, captions=False)  # the push caption is orange too
     meta, frames = _frames(mp4, (320, 180))
     assert meta["fps"] == 10 and 14 <= len(frames) <= 16  # 1.5 s at 10 fps
-    orange = [_orange(f[60:]) for f in frames]  # below the caption text (the push caption is orange)
+    orange = [_orange(f) for f in frames]
     during = orange[5:7]   # t = 0.5, 0.6 s: the push acts (0.5 .. 0.7 s)
     before = orange[:4]
     after = orange[-3:]    # t >= 1.2 s: arrow gone (shown at least 0.3 s)
