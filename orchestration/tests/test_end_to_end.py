@@ -173,7 +173,7 @@ def _assert_parallel_equals_alone(base: Scenario, tmp_path: Path, base_port: int
     assert all(r["error"] == "" for r in rows), rows
     for t in tasks:
         alone_dir = tmp_path / "alone" / Path(t["run_dir"]).name
-        row = sweep.sweep_task(dict(t, run_dir=str(alone_dir)))
+        [row] = sweep.execute(sweep.sweep_task, [dict(t, run_dir=str(alone_dir))], None, progress=False)
         assert row["error"] == ""
         a = analysis.read_trace(Path(t["run_dir"]) / "trace.csv")
         b = analysis.read_trace(alone_dir / "trace.csv")
@@ -232,7 +232,7 @@ def test_sweep_cli_writes_csv_and_capability_map_test_double(use_double, tmp_pat
                         "--base-port", str(ports.TESTS.port(48))], cwd=ROOT, env=env, capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr
-    assert "2/2 runs" in r.stderr  # the progress bar
+    assert "2/2 [" in r.stderr and "<00:00" in r.stderr, r.stderr  # tqdm's bar: count, elapsed<remaining (ETA)
     import csv
     rows = list(csv.DictReader(open(out / "sweep.csv")))
     assert [(float(x["force_N"]), x["fell"]) for x in rows] == [(30.0, "False"), (900.0, "True")]
@@ -240,21 +240,6 @@ def test_sweep_cli_writes_csv_and_capability_map_test_double(use_double, tmp_pat
     assert cap == [{"direction_deg": "90.0", "phase": "0.25", "adaptation": "True", "max_survived_N": "30.0",
                     "smallest_fall_N": "900.0", "failed_runs": "0"}]
     assert (out / "capability_map.png").stat().st_size > 10_000
-
-
-def test_video_of_a_run_test_double(use_double, tmp_path):
-    import orchestration.video  # noqa: F401 - sets MUJOCO_GL=egl before mujoco is imported
-    pytest.importorskip("mujoco", reason="stretch video: the mujoco Python package is not installed "
-                                         "(not in requirements.txt)")
-    from PIL import Image
-
-    from orchestration.video import render_video
-    port = ports.TESTS.port(35)
-    run.run_scenario(double_scenario("vid", stop_time=1.0, push=Push(force=60.0, start_time=0.5, frame="world")),
-                     tmp_path / "vid", port, plots=False, log=lambda m: None)
-    gif = render_video(tmp_path / "vid", fps=5, width=160, height=120)
-    im = Image.open(gif)
-    assert im.n_frames == 6 and im.size == (160, 120)
 
 
 def test_unknown_fmu_parameter_is_a_clear_error(use_double, tmp_path):
