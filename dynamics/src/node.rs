@@ -1,40 +1,58 @@
-//! The LCM node around [`Simulator`]: lockstep and real-time modes.
+//! The LCM node around [`Simulator`]: lockstep and real-time modes, sessions, loss recovery.
 //!
 //! Channels (`lcm_types::channels`, each under the configured prefix):
 //! - publishes `ROBOT_STATE` (`walking.robot_state_t`) then `SIM_STATUS` (`walking.sim_status_t`)
 //!   every tick;
 //! - subscribes `TORQUE_COMMAND` (`walking.joint_torque_command_t`), `DISTURBANCE`
-//!   (`walking.disturbance_t`), `SIM_CONTROL` (`walking.sim_control_t`).
+//!   (`walking.disturbance_t`), `SIM_CONTROL` (`walking.sim_control_t`), and `SIM_STATUS` (to
+//!   detect a second simulator on the same URL and prefix).
+//!
+//! Session: a SIM_CONTROL RESET carries a new non-zero session id chosen by its sender; the node
+//! resets and from then on puts that id in every state and status. Commands, disturbances and
+//! other SIM_CONTROL messages must carry it: others are rejected and counted
+//! (`wrong_session_messages`). Before any RESET the node uses a random id of its own. A RESET
+//! with the current session id is a duplicate (the sender re-sends it until it sees tick 0) and
+//! changes nothing. Commands of the session from a second controller (another `sender` than the
+//! first one that answered) are rejected, counted (`foreign_commands`) and reported by name. A
+//! SIM_STATUS from another simulator is reported by name (`fault`, stderr). When MuJoCo diverges
+//! the node resets to the initial posture and starts a session of its own (owner = this
+//! simulator), so the controller sees a clean session change, never a silent tick jump.
 //!
 //! Lockstep (default): the state of tick k is published; the node advances exactly one step
-//! when a command with `tick == k` arrives (then publishes k+1). Commands for another tick are
-//! ignored and counted (`wrong_tick_commands`). A command with a NaN/inf torque or a wrong
-//! size is rejected (`rejected_commands`, `fault`), and the previous valid command is applied
-//! for that step. While waiting, the state of tick k is re-published every
-//! `republish_interval` seconds of wall time (so a controller that starts late gets it).
+//! when a command with `tick == k` arrives (then publishes k+1). Commands for an older tick are
+//! duplicates (re-sends: harmless, counted), for a newer one wrong (counted). A command with a
+//! NaN/inf torque or a wrong size is rejected (`rejected_commands`, `fault`), and the previous
+//! valid command is applied for that step. Loss recovery: while waiting, the state of tick k is
+//! re-published every `republish_interval` (a lost state or a lost command both end in a
+//! re-send; the controller answers a state it already answered again). After
+//! `controller_timeout` without a command the status says `controller_gone` and the node says
+//! "controller gone" on stderr; it keeps waiting (re-publishing at most every 0.1 s).
 //! The simulation depends only on the command stream: bit-identical states for identical commands.
 //!
 //! Real-time: one step per `timestep / realtime_factor` of wall time. The newest valid
 //! command (tick <= k) is held; when none arrived for `command_timeout` seconds, the joints
-//! are damped (tau = -fallback_damping * qdot) and the status says `damping_fallback`.
+//! are damped (tau = -fallback_damping * qdot) and the status says `damping_fallback`; after
+//! `controller_timeout` also `controller_gone` ("controller gone; holding damping").
 //!
 //! Parameters ([`NodeConfig`]):
 //!
-//! | name | unit | default |
-//! |---|---|---|
-//! | `url` | LCM URL | `udpm://239.255.76.67:7667?ttl=0` |
-//! | `prefix` | - | "" |
-//! | `mode` | "lockstep" / "realtime" | lockstep |
-//! | `command_timeout` | s (wall) | 0.05 |
-//! | `fallback_damping` | N m s/rad | 2.0 |
-//! | `realtime_factor` | - | 1.0 |
-//! | `republish_interval` | s (wall) | 0.5 |
-//! | `max_ticks` | ticks | none (run until SHUTDOWN) |
-//! | `sim` | [`SimConfig`] | defaults |
+//! | name | unit | default | range |
+//! |---|---|---|---|
+//! | `url` | LCM URL | `udpm://239.255.76.67:7667?ttl=0` | |
+//! | `prefix` | - | "" | |
+//! | `mode` | "lockstep" / "realtime" | lockstep | |
+//! | `command_timeout` | s (wall) | 0.05 | > 0 |
+//! | `controller_timeout` | s (wall) | 2.0 | > 0 |
+//! | `fallback_damping` | N m s/rad | 2.0 | >= 0 |
+//! | `realtime_factor` | - | 1.0 | > 0 |
+//! | `republish_interval` | s (wall) | 0.004 | > 0 |
+//! | `max_ticks` | ticks | none (run until SHUTDOWN) | |
+//! | `sim` | [`SimConfig`] | defaults | |
 
 use std::time::{Duration, Instant};
 
-use lcm_transport::{Lcm, LcmError, MessageQueue};
+use lcm_transport::session::{node_name, random_session_id};
+use lcm_transport::{Latest, Lcm, LcmError, MessageQueue};
 use lcm_types::channels;
 use lcm_types::walking::{
     Disturbance as DisturbanceMsg, Imu as ImuMsg, JointTorqueCommand, RobotState, SimControl,
@@ -70,6 +88,7 @@ pub struct NodeConfig {
     pub prefix: String,
     pub mode: Mode,
     pub command_timeout: f64,
+    pub controller_timeout: f64,
     pub fallback_damping: f64,
     pub realtime_factor: f64,
     pub republish_interval: f64,
@@ -84,9 +103,10 @@ impl Default for NodeConfig {
             prefix: String::new(),
             mode: Mode::Lockstep,
             command_timeout: 0.05,
+            controller_timeout: 2.0,
             fallback_damping: 2.0,
             realtime_factor: 1.0,
-            republish_interval: 0.5,
+            republish_interval: 0.004,
             max_ticks: None,
             sim: SimConfig::default(),
         }
@@ -127,14 +147,37 @@ pub enum Exit {
     MaxTicks,
 }
 
-/// Counters of the node (also in the status message).
+/// Counters of the node (also in the status message). Never reset (a RESET keeps them).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Counters {
     pub rejected_commands: i32,
     pub wrong_tick_commands: i32,
-    pub undecodable_messages: u64,
+    pub states_sent: i64,
+    pub resent_states: i64,
+    pub commands_lost: i64,
+    pub duplicate_commands: i64,
+    pub wrong_session_messages: i64,
+    pub foreign_commands: i64,
+    pub rejected_disturbances: i64,
+    pub rejected_controls: i64,
+    pub undecodable_messages: i64,
     pub fault: String,
 }
+
+/// Hash of a disturbance message (to drop re-sent duplicates within a session).
+fn disturbance_key(d: &DisturbanceMsg) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    d.session.hash(&mut h);
+    d.link.hash(&mut h);
+    for v in d.force.iter().chain(&d.torque).chain([&d.start_time, &d.duration]) {
+        v.to_bits().hash(&mut h);
+    }
+    h.finish()
+}
+
+/// Disturbances remembered per session to drop re-sent duplicates.
+const DISTURBANCE_MEMORY: usize = 64;
 
 /// The simulator node.
 pub struct Node {
@@ -142,11 +185,14 @@ pub struct Node {
     sim: Simulator,
     config: NodeConfig,
     mode: Mode,
+    name: String,
     ch_state: String,
     ch_status: String,
     commands: MessageQueue<JointTorqueCommand>,
     controls: MessageQueue<SimControl>,
     disturbances: MessageQueue<DisturbanceMsg>,
+    statuses: Latest<SimStatus>,
+    other_status: SimStatus,
     state_msg: RobotState,
     status_msg: SimStatus,
     held: Vec<f64>,
@@ -154,6 +200,18 @@ pub struct Node {
     counters: Counters,
     damping_fallback: bool,
     ticks_run: u64,
+    /// Session: id, owner (RESET sender), the controller answering in it, its last command seq.
+    session: i64,
+    owner: String,
+    controller: String,
+    last_command_seq: Option<i64>,
+    session_disturbances: Vec<u64>,
+    /// Wall time of the last valid command (or of the session start); `controller_gone` latch.
+    last_command: Instant,
+    controller_gone: bool,
+    /// Rate limit of stderr fault lines: start of the current 1 s window, lines in it.
+    log_window: Instant,
+    log_lines: u32,
     /// Real-time mode: wall-clock deadline of the last tick, and arrival of the last valid command.
     rt_deadline: Option<Instant>,
     last_rt_command: Option<Instant>,
@@ -168,7 +226,8 @@ fn sole_msg(w: &SoleWrench) -> SoleWrenchMsg {
 }
 
 /// Writes the state message the node publishes for `s` into `m` (no allocation once `m`'s joint
-/// vectors have the capacity). Also used by in-process closed loops that skip LCM.
+/// vectors have the capacity). Also used by in-process closed loops that skip LCM. Leaves
+/// `session` and `seq` as they are.
 pub fn fill_state_message(s: &SimState, m: &mut RobotState) {
     m.utime = (s.time * 1e6).round() as i64;
     m.tick = s.tick;
@@ -196,6 +255,7 @@ impl Node {
     pub fn new(config: NodeConfig) -> Result<Self, NodeError> {
         for (name, value) in [
             ("command_timeout", config.command_timeout),
+            ("controller_timeout", config.controller_timeout),
             ("realtime_factor", config.realtime_factor),
             ("republish_interval", config.republish_interval),
         ] {
@@ -220,28 +280,37 @@ impl Node {
         let commands = lcm.subscribe_queue(&channels::channel(p, channels::TORQUE_COMMAND), 64)?;
         let controls = lcm.subscribe_queue(&channels::channel(p, channels::SIM_CONTROL), 16)?;
         let disturbances = lcm.subscribe_queue(&channels::channel(p, channels::DISTURBANCE), 64)?;
+        let statuses = lcm.subscribe_latest(&channels::channel(p, channels::SIM_STATUS))?;
         let n = sim.joint_names().len();
+        let session = random_session_id();
+        let name = node_name("icub-dynamics");
         let state_msg = RobotState {
             num_joints: n as i32,
             joint_positions: vec![0.0; n],
             joint_velocities: vec![0.0; n],
+            session,
             ..RobotState::default()
         };
         let status_msg = SimStatus {
             num_joints: n as i32,
             joint_names: sim.joint_names().to_vec(),
+            sender: name.clone(),
             ..SimStatus::default()
         };
+        let now = Instant::now();
         Ok(Node {
             ch_state: channels::channel(p, channels::ROBOT_STATE),
             ch_status: channels::channel(p, channels::SIM_STATUS),
             mode: config.mode,
+            name,
             lcm,
             sim,
             config,
             commands,
             controls,
             disturbances,
+            statuses,
+            other_status: SimStatus::default(),
             state_msg,
             status_msg,
             held: vec![0.0; n],
@@ -249,6 +318,15 @@ impl Node {
             counters: Counters::default(),
             damping_fallback: false,
             ticks_run: 0,
+            session,
+            owner: String::new(),
+            controller: String::new(),
+            last_command_seq: None,
+            session_disturbances: Vec::with_capacity(DISTURBANCE_MEMORY),
+            last_command: now,
+            controller_gone: false,
+            log_window: now,
+            log_lines: 0,
             rt_deadline: None,
             last_rt_command: None,
         })
@@ -263,53 +341,162 @@ impl Node {
     pub fn mode(&self) -> Mode {
         self.mode
     }
+    /// Current session id.
+    pub fn session(&self) -> i64 {
+        self.session
+    }
+    /// This node's name ("icub-dynamics pid N on HOST").
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Messages dropped by this node's full receive queues.
+    pub fn queue_drops(&self) -> i64 {
+        (self.commands.overwritten() + self.controls.overwritten() + self.disturbances.overwritten())
+            as i64
+    }
 
     fn publish(&mut self) -> Result<(), NodeError> {
         let s = self.sim.state();
         fill_state_message(s, &mut self.state_msg);
+        self.state_msg.session = self.session;
+        self.state_msg.seq = self.counters.states_sent;
         self.lcm.publish(&self.ch_state, &self.state_msg)?;
+        self.counters.states_sent += 1;
+        let queue_drops = self.queue_drops();
+        let active = self.sim.active_disturbances() as i32;
         let st = &mut self.status_msg;
         st.utime = self.state_msg.utime;
         st.tick = s.tick;
         st.mode = self.mode.code();
+        st.session = self.session;
+        if st.session_owner != self.owner {
+            st.session_owner.clone_from(&self.owner);
+        }
         let fall = self.sim.fall_status();
         st.fallen = fall.fallen;
         if st.fall_reason != fall.reason {
             st.fall_reason.clone_from(&fall.reason);
         }
         st.damping_fallback = self.damping_fallback;
-        st.rejected_commands = self.counters.rejected_commands;
-        st.wrong_tick_commands = self.counters.wrong_tick_commands;
-        if st.fault != self.counters.fault {
-            st.fault.clone_from(&self.counters.fault);
+        st.controller_gone = self.controller_gone;
+        let c = &self.counters;
+        st.rejected_commands = c.rejected_commands;
+        st.wrong_tick_commands = c.wrong_tick_commands;
+        st.states_sent = c.states_sent;
+        st.resent_states = c.resent_states;
+        st.commands_lost = c.commands_lost;
+        st.duplicate_commands = c.duplicate_commands;
+        st.queue_drops = queue_drops;
+        st.wrong_session_messages = c.wrong_session_messages;
+        st.foreign_commands = c.foreign_commands;
+        st.rejected_disturbances = c.rejected_disturbances;
+        st.rejected_controls = c.rejected_controls;
+        st.undecodable_messages = c.undecodable_messages;
+        st.active_disturbances = active;
+        st.session_disturbances = self.session_disturbances.len() as i32;
+        if st.fault != c.fault {
+            st.fault.clone_from(&c.fault);
         }
         self.lcm.publish(&self.ch_status, &self.status_msg)?;
         Ok(())
     }
 
+    /// Records the last fault; stderr at most 20 lines per second.
     fn set_fault(&mut self, fault: String) {
-        eprintln!("icub-dynamics: {fault}");
+        if self.log_window.elapsed() >= Duration::from_secs(1) {
+            if self.log_lines > 20 {
+                eprintln!(
+                    "icub-dynamics: ({} more faults in the last second)",
+                    self.log_lines - 20
+                );
+            }
+            self.log_window = Instant::now();
+            self.log_lines = 0;
+        }
+        self.log_lines += 1;
+        if self.log_lines <= 20 {
+            eprintln!("icub-dynamics: {fault}");
+        }
         self.counters.fault = fault;
+    }
+
+    /// Starts session `id` owned by `owner` (after the simulator was reset).
+    fn start_session(&mut self, id: i64, owner: &str) {
+        self.session = id;
+        self.owner.clear();
+        self.owner.push_str(owner);
+        self.controller.clear();
+        self.last_command_seq = None;
+        self.session_disturbances.clear();
+        self.held.iter_mut().for_each(|t| *t = 0.0);
+        self.damping_fallback = false;
+        self.controller_gone = false;
+        self.last_command = Instant::now();
+    }
+
+    /// A SIM_STATUS from another simulator on this URL and prefix: reported by name.
+    fn check_other_simulators(&mut self) {
+        if let Some(Ok(())) = self.statuses.take_into(&mut self.other_status) {
+            if self.other_status.sender != self.name {
+                let f = format!(
+                    "another simulator '{}' publishes on {} prefix '{}' (session {}): stop one of them",
+                    self.other_status.sender,
+                    self.config.url,
+                    self.config.prefix,
+                    self.other_status.session
+                );
+                self.set_fault(f);
+            }
+        }
+    }
+
+    fn handle_disturbance(&mut self, d: DisturbanceMsg) {
+        if d.session != self.session {
+            self.counters.wrong_session_messages += 1;
+            let f = format!(
+                "disturbance of session {} rejected (current session {})",
+                d.session, self.session
+            );
+            self.set_fault(f);
+            return;
+        }
+        let key = disturbance_key(&d);
+        if self.session_disturbances.contains(&key) {
+            return; // re-sent duplicate
+        }
+        if self.session_disturbances.len() >= DISTURBANCE_MEMORY {
+            self.counters.rejected_disturbances += 1;
+            self.set_fault(format!(
+                "disturbance rejected: more than {DISTURBANCE_MEMORY} in this session"
+            ));
+            return;
+        }
+        let dist = Disturbance {
+            link: d.link,
+            force: d.force,
+            torque: d.torque,
+            start_time: d.start_time,
+            duration: d.duration,
+        };
+        self.session_disturbances.push(key); // accepted or rejected: a re-send is acknowledged
+        match self.sim.add_disturbance(&dist) {
+            Ok(()) => {}
+            Err(e) => {
+                self.counters.rejected_disturbances += 1;
+                self.set_fault(format!("disturbance rejected: {e}"));
+            }
+        }
     }
 
     /// Handles SIM_CONTROL and DISTURBANCE messages; returns true on SHUTDOWN.
     fn handle_side_channels(&mut self) -> bool {
+        self.check_other_simulators();
         while let Some(msg) = self.disturbances.pop() {
             match msg {
-                Ok(d) => {
-                    let d = Disturbance {
-                        link: d.link,
-                        force: d.force,
-                        torque: d.torque,
-                        start_time: d.start_time,
-                        duration: d.duration,
-                    };
-                    if let Err(e) = self.sim.add_disturbance(&d) {
-                        self.set_fault(format!("disturbance rejected: {e}"));
-                    }
-                }
+                Ok(d) => self.handle_disturbance(d),
                 Err(e) => {
                     self.counters.undecodable_messages += 1;
+                    self.counters.rejected_disturbances += 1;
                     self.set_fault(format!("undecodable disturbance: {e}"));
                 }
             }
@@ -319,23 +506,61 @@ impl Node {
                 Ok(c) => c,
                 Err(e) => {
                     self.counters.undecodable_messages += 1;
+                    self.counters.rejected_controls += 1;
                     self.set_fault(format!("undecodable sim_control: {e}"));
                     continue;
                 }
             };
-            match c.command {
-                SimControl::RESET => {
-                    let posture =
-                        (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
-                    match self.sim.reset(posture) {
-                        Ok(()) => {
-                            self.counters = Counters::default();
-                            self.held.iter_mut().for_each(|t| *t = 0.0);
-                            self.damping_fallback = false;
+            if c.command == SimControl::RESET {
+                if c.session == self.session {
+                    continue; // re-sent RESET of the current session: nothing to do
+                }
+                if c.session == 0 {
+                    self.counters.rejected_controls += 1;
+                    let f = format!("RESET from '{}' rejected: session id 0", c.sender);
+                    self.set_fault(f);
+                    continue;
+                }
+                let posture = (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
+                let bad_count = c.num_joints < 0
+                    || (c.num_joints as usize) != c.initial_joint_positions.len();
+                let result = if bad_count {
+                    Err(format!(
+                        "num_joints {} but {} positions",
+                        c.num_joints,
+                        c.initial_joint_positions.len()
+                    ))
+                } else {
+                    self.sim.reset(posture).map_err(|e| e.to_string())
+                };
+                match result {
+                    Ok(()) => {
+                        if !self.owner.is_empty() && self.owner != c.sender {
+                            let f = format!(
+                                "session {} of '{}' replaced by session {} of '{}'",
+                                self.session, self.owner, c.session, c.sender
+                            );
+                            self.set_fault(f);
                         }
-                        Err(e) => self.set_fault(format!("reset rejected: {e}")),
+                        self.start_session(c.session, &c.sender);
+                    }
+                    Err(e) => {
+                        self.counters.rejected_controls += 1;
+                        self.set_fault(format!("RESET from '{}' rejected: {e}", c.sender));
                     }
                 }
+                continue;
+            }
+            if c.session != self.session {
+                self.counters.wrong_session_messages += 1;
+                let f = format!(
+                    "sim_control {} from '{}' of session {} rejected (current session {})",
+                    c.command, c.sender, c.session, self.session
+                );
+                self.set_fault(f);
+                continue;
+            }
+            match c.command {
                 SimControl::SET_MODE => match c.mode {
                     SimControl::MODE_LOCKSTEP => self.mode = Mode::Lockstep,
                     SimControl::MODE_REALTIME => {
@@ -345,14 +570,51 @@ impl Node {
                         self.last_rt_command = Some(Instant::now());
                     }
                     other => {
+                        self.counters.rejected_controls += 1;
                         self.set_fault(format!("sim_control SET_MODE with unknown mode {other}"))
                     }
                 },
                 SimControl::SHUTDOWN => return true,
-                other => self.set_fault(format!("sim_control with unknown command {other}")),
+                other => {
+                    self.counters.rejected_controls += 1;
+                    self.set_fault(format!("sim_control with unknown command {other}"))
+                }
             }
         }
         false
+    }
+
+    /// Session, sender and sequence checks of a command; `false`: rejected (counted).
+    fn command_of_session(&mut self, cmd: &JointTorqueCommand) -> bool {
+        if cmd.session != self.session {
+            self.counters.wrong_session_messages += 1;
+            let f = format!(
+                "command from '{}' of session {} rejected (current session {})",
+                cmd.sender, cmd.session, self.session
+            );
+            self.set_fault(f);
+            return false;
+        }
+        if self.controller.is_empty() {
+            self.controller.push_str(&cmd.sender);
+        } else if self.controller != cmd.sender {
+            self.counters.foreign_commands += 1;
+            let f = format!(
+                "second controller '{}' on {} prefix '{}' sends commands in the session of '{}': rejected",
+                cmd.sender, self.config.url, self.config.prefix, self.controller
+            );
+            self.set_fault(f);
+            return false;
+        }
+        match self.last_command_seq {
+            Some(l) if cmd.seq > l => {
+                self.counters.commands_lost += cmd.seq - l - 1;
+                self.last_command_seq = Some(cmd.seq);
+            }
+            Some(_) => {}
+            None => self.last_command_seq = Some(cmd.seq),
+        }
+        true
     }
 
     /// Validates a command answering the current tick into `self.held`. Returns false (and
@@ -384,8 +646,43 @@ impl Node {
             }
             None => {
                 self.held.copy_from_slice(&cmd.torques);
+                self.command_arrived();
                 true
             }
+        }
+    }
+
+    fn command_arrived(&mut self) {
+        self.last_command = Instant::now();
+        if self.controller_gone {
+            self.controller_gone = false;
+            let f = format!("controller '{}' answers again", self.controller);
+            self.set_fault(f);
+        }
+    }
+
+    /// Sets `controller_gone` after `controller_timeout` without a valid command.
+    fn check_controller_gone(&mut self) {
+        let waited = self.last_command.elapsed().as_secs_f64();
+        if !self.controller_gone && waited > self.config.controller_timeout {
+            self.controller_gone = true;
+            let who = if self.controller.is_empty() {
+                "no controller has answered in this session".to_string()
+            } else {
+                format!("'{}'", self.controller)
+            };
+            let f = match self.mode {
+                Mode::Lockstep => format!(
+                    "controller gone: no command for tick {} for {waited:.1} s ({who}); state re-sent {} times so far; waiting",
+                    self.sim.state().tick,
+                    self.counters.resent_states
+                ),
+                Mode::Realtime => format!(
+                    "controller gone; holding damping ({} N m s/rad): no command for {waited:.1} s ({who})",
+                    self.config.fallback_damping
+                ),
+            };
+            self.set_fault(f);
         }
     }
 
@@ -400,10 +697,16 @@ impl Node {
         }
         match self.sim.step(&self.tau) {
             Ok(()) => {}
-            Err(SimError::Diverged { .. }) => {
-                // MuJoCo reset its data: put the robot back at its initial posture.
-                self.set_fault("simulation diverged; reset to the initial posture".to_string());
+            Err(SimError::Diverged { time, what }) => {
+                // MuJoCo reset its data: back to the initial posture, in a session of our own
+                // (the controller sees the session change and stops with a clear error).
                 self.sim.reset(None)?;
+                let name = self.name.clone();
+                self.start_session(random_session_id(), &name);
+                self.set_fault(format!(
+                    "simulation diverged at t = {time} s (bad {what}); reset to the initial posture, new session {}",
+                    self.session
+                ));
             }
             Err(e) => return Err(e.into()),
         }
@@ -435,16 +738,22 @@ impl Node {
     /// Waits for the command answering the current tick, steps, publishes.
     fn lockstep_tick(&mut self) -> Result<Option<Exit>, NodeError> {
         let republish = Duration::from_secs_f64(self.config.republish_interval);
+        let slow = republish.max(Duration::from_millis(100));
         let mut last_publish = Instant::now();
         loop {
-            self.lcm.handle_timeout(Duration::from_millis(100))?;
+            let left = republish.saturating_sub(last_publish.elapsed());
+            self.lcm
+                .handle_timeout(left.max(Duration::from_micros(200)))?;
             // drain everything that is already there
             while self.lcm.handle_pending()? > 0 {}
-            let tick_before = self.sim.state().tick;
+            let (tick_before, session_before) = (self.sim.state().tick, self.session);
             if self.handle_side_channels() {
                 return Ok(Some(Exit::Shutdown));
             }
-            if self.sim.state().tick != tick_before || self.mode != Mode::Lockstep {
+            if self.sim.state().tick != tick_before
+                || self.session != session_before
+                || self.mode != Mode::Lockstep
+            {
                 // reset or mode change: publish the new state and let run() dispatch.
                 self.publish()?;
                 return Ok(None);
@@ -461,11 +770,19 @@ impl Node {
                         continue;
                     }
                 };
-                if stepped || cmd.tick != k {
+                if !self.command_of_session(&cmd) {
+                    continue;
+                }
+                if cmd.tick < k || (stepped && cmd.tick == k) {
+                    self.counters.duplicate_commands += 1;
+                    continue;
+                }
+                if cmd.tick > k || stepped {
                     self.counters.wrong_tick_commands += 1;
                     continue;
                 }
                 self.accept(&cmd);
+                self.command_arrived();
                 self.advance(false)?;
                 stepped = true;
             }
@@ -473,7 +790,10 @@ impl Node {
                 self.publish()?;
                 return Ok(None);
             }
-            if last_publish.elapsed() >= republish {
+            self.check_controller_gone();
+            let interval = if self.controller_gone { slow } else { republish };
+            if last_publish.elapsed() >= interval {
+                self.counters.resent_states += 1;
                 self.publish()?;
                 last_publish = Instant::now();
             }
@@ -507,23 +827,27 @@ impl Node {
             }
         }
         while self.lcm.handle_pending()? > 0 {}
-        let tick_before = self.sim.state().tick;
+        let (tick_before, session_before) = (self.sim.state().tick, self.session);
         if self.handle_side_channels() {
             return Ok(Some(Exit::Shutdown));
         }
-        if self.sim.state().tick != tick_before {
+        if self.sim.state().tick != tick_before || self.session != session_before {
             self.publish()?;
             return Ok(None);
         }
         let k = self.sim.state().tick;
         while let Some(msg) = self.commands.pop() {
             match msg {
-                Ok(cmd) if cmd.tick <= k => {
-                    if self.accept(&cmd) {
+                Ok(cmd) => {
+                    if !self.command_of_session(&cmd) {
+                        continue;
+                    }
+                    if cmd.tick > k {
+                        self.counters.wrong_tick_commands += 1;
+                    } else if self.accept(&cmd) {
                         self.last_rt_command = Some(Instant::now());
                     }
                 }
-                Ok(_) => self.counters.wrong_tick_commands += 1,
                 Err(e) => {
                     self.counters.undecodable_messages += 1;
                     self.counters.rejected_commands += 1;
@@ -533,6 +857,7 @@ impl Node {
         }
         let age = self.last_rt_command.map(|t| t.elapsed());
         self.damping_fallback = age.map_or(true, |a| a > timeout);
+        self.check_controller_gone();
         self.advance(self.damping_fallback)?;
         self.publish()?;
         Ok(None)

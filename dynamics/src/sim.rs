@@ -57,8 +57,22 @@ pub enum SimError {
     Diverged { time: f64, what: &'static str },
 }
 
+/// Largest accepted disturbance force, Euclidean norm [N] (the paper's pushes are 50–125 N).
+pub const MAX_DISTURBANCE_FORCE: f64 = 2000.0;
+/// Largest accepted disturbance torque, Euclidean norm [N m].
+pub const MAX_DISTURBANCE_TORQUE: f64 = 500.0;
+/// Longest accepted disturbance duration [s].
+pub const MAX_DISTURBANCE_DURATION: f64 = 60.0;
+/// Largest accepted |start_time| [s].
+pub const MAX_DISTURBANCE_START: f64 = 1e6;
+/// Most disturbances scheduled or running at once (expired ones are pruned every step).
+pub const MAX_ACTIVE_DISTURBANCES: usize = 16;
+
 /// An external wrench on a link, world frame, applied at the link frame's origin during
-/// [start_time, start_time + duration) (rounded to whole timesteps).
+/// [start_time, start_time + duration) (rounded to whole timesteps). Bounds: |force| ≤
+/// [`MAX_DISTURBANCE_FORCE`], |torque| ≤ [`MAX_DISTURBANCE_TORQUE`], 0 < duration ≤
+/// [`MAX_DISTURBANCE_DURATION`], |start_time| ≤ [`MAX_DISTURBANCE_START`], at most
+/// [`MAX_ACTIVE_DISTURBANCES`] not yet expired.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Disturbance {
@@ -262,7 +276,7 @@ impl Simulator {
             fall_geoms,
             acc_adr,
             posture: posture.clone(),
-            disturbances: Vec::with_capacity(16),
+            disturbances: Vec::with_capacity(MAX_ACTIVE_DISTURBANCES),
             state: SimState {
                 joint_positions: vec![0.0; n],
                 joint_velocities: vec![0.0; n],
@@ -425,18 +439,34 @@ impl Simulator {
             .get(&d.link)
             .ok_or_else(|| SimError::UnknownLink {
                 link: d.link.clone(),
-            })?;
+            })?
+            .clone();
         let bad = |reason| SimError::BadDisturbance {
             link: d.link.clone(),
             reason,
         };
-        if !(d.duration.is_finite() && d.duration > 0.0) {
-            return Err(bad("duration must be finite and > 0"));
+        if !(d.duration.is_finite() && d.duration > 0.0 && d.duration <= MAX_DISTURBANCE_DURATION)
+        {
+            return Err(bad("duration must be in (0, 60] s"));
         }
         if !d.start_time.is_finite() || d.force.iter().chain(&d.torque).any(|v| !v.is_finite()) {
             return Err(bad("start time, force and torque must be finite"));
         }
-        let (body, site) = match frame {
+        if d.start_time.abs() > MAX_DISTURBANCE_START {
+            return Err(bad("|start_time| must be <= 1e6 s"));
+        }
+        let norm = |v: &[f64; 3]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm(&d.force) > MAX_DISTURBANCE_FORCE {
+            return Err(bad("|force| must be <= 2000 N"));
+        }
+        if norm(&d.torque) > MAX_DISTURBANCE_TORQUE {
+            return Err(bad("|torque| must be <= 500 N m"));
+        }
+        self.prune_disturbances();
+        if self.disturbances.len() >= MAX_ACTIVE_DISTURBANCES {
+            return Err(bad("16 disturbances are already scheduled or running"));
+        }
+        let (body, site) = match &frame {
             LinkFrame::Body(name) => (self.mj.id(ObjKind::Body, name)?, None),
             LinkFrame::Site(name) => {
                 let s = self.mj.id(ObjKind::Site, name)?;
@@ -476,9 +506,21 @@ impl Simulator {
         self.apply_disturbances();
         self.mj.step()?;
         self.state.tick += 1;
+        self.prune_disturbances();
         self.check_warnings()?;
         self.update_state();
         Ok(())
+    }
+
+    /// Drops the disturbances that ended before the current tick (no allocation).
+    fn prune_disturbances(&mut self) {
+        let k = self.state.tick;
+        self.disturbances.retain(|d| d.end_tick > k);
+    }
+
+    /// Number of disturbances scheduled or running (not yet expired).
+    pub fn active_disturbances(&self) -> usize {
+        self.disturbances.len()
     }
 
     /// Sum of the disturbance forces [N] (world) active during the step from the current tick.

@@ -6,6 +6,7 @@
 //! | `urdf` | path | none | iCub URDF; none: `icub_model::locate_icub_urdf(None)` |
 //! | `lcm.url` | LCM URL | `udpm://239.255.76.67:7667?ttl=0` | network of the node |
 //! | `lcm.prefix` | – | "" | channel prefix |
+//! | `lcm.resend_interval` | s (wall) | 0.004 | (0, 1]: lockstep loss recovery, re-send the last command |
 //! | `gait.step_length` | m | 0.12 | centre-line advance per step (stride = 2×) |
 //! | `gait.step_width` | m | 0.15 | lateral distance of the feet |
 //! | `gait.step_duration` | s | 0.8 | single + double support of one step |
@@ -83,6 +84,9 @@ pub struct LcmConfig {
     pub url: String,
     /// Channel prefix.
     pub prefix: String,
+    /// [s] wall; lockstep: re-send the last command after this long without a new state
+    /// (loss recovery; RESET is re-sent every 25 intervals). Range (0, 1].
+    pub resend_interval: f64,
 }
 
 impl Default for LcmConfig {
@@ -90,6 +94,7 @@ impl Default for LcmConfig {
         Self {
             url: "udpm://239.255.76.67:7667?ttl=0".to_string(),
             prefix: String::new(),
+            resend_interval: 0.004,
         }
     }
 }
@@ -373,6 +378,12 @@ impl ControllerConfig {
                 self.lcm.url
             )));
         }
+        check(
+            "lcm.resend_interval",
+            self.lcm.resend_interval,
+            self.lcm.resend_interval > 0.0 && self.lcm.resend_interval <= 1.0,
+            "(0, 1] s",
+        )?;
         check(
             "control_period",
             self.control_period,

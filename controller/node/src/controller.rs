@@ -351,6 +351,12 @@ impl WalkingController {
         &self.telemetry
     }
 
+    /// The telemetry's LCM link fields (`session`, `states_lost`, …), written by the LCM session;
+    /// `tick` never touches them.
+    pub fn telemetry_mut(&mut self) -> &mut ControllerTelemetry {
+        &mut self.telemetry
+    }
+
     /// Joint posture [rad] the simulator should be reset to (23, WALKING_JOINTS order).
     pub fn initial_posture(&self) -> &[f64] {
         &self.posture

@@ -60,6 +60,71 @@ pub enum NodeError {
         channel: String,
         waited: Duration,
     },
+    /// States came before, then nothing at all (no state, no status) for `waited`.
+    #[error(
+        "simulator stopped answering on {url} prefix '{prefix}': nothing received for {waited:?} after the state \
+         of tick {tick} (command re-sent {resent} times); is `icub-dynamics` still running?"
+    )]
+    SimulatorStopped {
+        url: String,
+        prefix: String,
+        tick: i64,
+        waited: Duration,
+        resent: i64,
+    },
+    /// The simulator is alive (SIM_STATUS or re-sent states arrive) but no new state came.
+    #[error("{detail} on {url} prefix '{prefix}' for {waited:?}")]
+    LinkLoss {
+        url: String,
+        prefix: String,
+        waited: Duration,
+        detail: String,
+    },
+    /// Only rejected states (tick jump, sim_time out of sequence, non-finite) for `waited`.
+    #[error(
+        "{count} robot states rejected in {waited:?} on {url} prefix '{prefix}', none accepted; last: {reason}"
+    )]
+    RejectedStates {
+        url: String,
+        prefix: String,
+        waited: Duration,
+        count: i64,
+        reason: String,
+    },
+    /// The simulator left this controller's session (a reset this controller did not ask for).
+    #[error(
+        "simulator '{simulator}' on {url} prefix '{prefix}' left session {session}: it is in session {new_session} \
+         started by '{owner}' (a reset this controller did not send: another controller on this URL and prefix, \
+         or the simulator reset itself; its last fault: '{fault}')"
+    )]
+    SessionLost {
+        url: String,
+        prefix: String,
+        simulator: String,
+        session: i64,
+        new_session: i64,
+        owner: String,
+        fault: String,
+    },
+    /// Two simulators publish on the same URL and prefix.
+    #[error(
+        "two simulators on {url} prefix '{prefix}': '{first}' and '{second}'; stop one or give each its own prefix"
+    )]
+    SecondSimulator {
+        url: String,
+        prefix: String,
+        first: String,
+        second: String,
+    },
+    /// Another controller sends torque commands on the same URL and prefix.
+    #[error(
+        "another controller '{other}' sends TORQUE_COMMAND on {url} prefix '{prefix}'; stop one or give each its own prefix"
+    )]
+    SecondController {
+        url: String,
+        prefix: String,
+        other: String,
+    },
     #[error("posture has {got} joints, expected {expected}")]
     PostureSize { got: usize, expected: usize },
     #[error(transparent)]

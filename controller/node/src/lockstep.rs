@@ -1,20 +1,38 @@
 //! LCM client side of the lockstep protocol of the dynamics node (`icub-dynamics`), used by the
 //! `walking-controller` binary and by the FMU.
 //!
-//! Channels (under `LcmConfig::prefix`): subscribes `ROBOT_STATE`, `SIM_STATUS`; publishes
-//! `TORQUE_COMMAND` (answering the tick of each state), `TELEMETRY` (every answered tick),
-//! `SIM_CONTROL` (RESET), `DISTURBANCE`.
+//! Channels (under `LcmConfig::prefix`): subscribes `ROBOT_STATE`, `SIM_STATUS` and
+//! `TORQUE_COMMAND` (to detect a second controller); publishes `TORQUE_COMMAND` (answering the
+//! tick of each state), `TELEMETRY` (every answered tick), `SIM_CONTROL` (RESET), `DISTURBANCE`.
 //!
-//! [`LockstepSession::step`] answers each new state exactly once:
-//! * a state with the tick just answered (the simulator re-publishes unanswered states) is ignored;
-//! * a state the controller rejects (NaN, out of sequence) gets no torques computed from it: a
-//!   newer-tick state is answered with the last valid torques (so the lockstep simulator goes
-//!   on), an older-tick one is not answered; both are reported ([`TickReport::fault`], telemetry).
+//! Session: [`LockstepSession::reset_simulator`] sends RESET with a new random session id and
+//! this node's name; every message of this side carries the id, and states and statuses of
+//! another session are rejected and counted (`wrong_session_messages`). Without a reset the
+//! session of the first state is adopted. A status of the session's simulator in another
+//! session (a reset this controller did not send) ends the session with
+//! [`NodeError::SessionLost`]; a status from a second simulator, or a command from a second
+//! controller, with [`NodeError::SecondSimulator`] / [`NodeError::SecondController`].
 //!
-//! It also works against the real-time mode of the simulator (answers the newest state).
+//! Loss recovery ([`LockstepSession::step`]): a state of the tick already answered (the
+//! simulator re-publishes an unanswered state) gets the same command again; without any new
+//! state for `LcmConfig::resend_interval` the last command is re-sent. Duplicates are harmless
+//! on both sides. Disturbances are re-sent until SIM_STATUS acknowledges them
+//! (`session_disturbances`; the simulator drops duplicates).
+//!
+//! Rejected states change nothing: in lockstep mode only tick `last + 1` is accepted (a tick
+//! jump is rejected and counted; if only such states arrive for the timeout, the error says so),
+//! in real-time mode any newer tick; `sim_time` must be finite and increase; NaN in any field,
+//! the IMU included, rejects the state. An in-sequence state with bad content is answered with
+//! the last valid torques (the lockstep simulator goes on), and its `sim_time` is not taken.
+//!
+//! Timeouts name the cause: nothing received ([`NodeError::SimulatorStopped`], or
+//! [`NodeError::SimulatorTimeout`] when no simulator ever answered), answers lost or states lost
+//! while the simulator is alive ([`NodeError::LinkLoss`]), only rejected states
+//! ([`NodeError::RejectedStates`]).
 
 use std::time::{Duration, Instant};
 
+use lcm_transport::session::{node_name, random_session_id};
 use lcm_transport::{Latest, Lcm, LcmError};
 use lcm_types::channels;
 pub use lcm_types::walking::{Disturbance, SimStatus};
@@ -29,7 +47,7 @@ use crate::error::NodeError;
 pub struct TickReport {
     /// Tick of the state handled.
     pub tick: i64,
-    /// Simulation time of that state [s].
+    /// Simulation time of that state [s] (of the last accepted one when its own is invalid).
     pub sim_time: f64,
     /// A torque command was published for it.
     pub answered: bool,
@@ -37,14 +55,46 @@ pub struct TickReport {
     pub accepted: bool,
     /// Why the state was rejected, if it was.
     pub fault: Option<String>,
-    /// The simulator reports a fall (latest SIM_STATUS).
+    /// The simulator reports a fall (latest SIM_STATUS of this session).
     pub fallen: bool,
+}
+
+/// Link counters of a session (also in the telemetry), since [`LockstepSession::connect`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinkCounters {
+    /// Gaps in the ROBOT_STATE seq not explained by queue drops (network loss).
+    pub states_lost: i64,
+    /// Commands re-sent (duplicate state, or no new state for `resend_interval`).
+    pub resent_commands: i64,
+    /// States of a tick already answered (re-sends of the simulator).
+    pub duplicate_states: i64,
+    /// States overwritten before they were taken.
+    pub queue_drops: i64,
+    /// States rejected (undecodable, non-finite, tick or sim_time out of sequence).
+    pub rejected_states: i64,
+    /// ROBOT_STATE / SIM_STATUS of another session.
+    pub wrong_session_messages: i64,
+}
+
+/// Disturbances are re-sent at this interval until acknowledged.
+const DISTURBANCE_RESEND: Duration = Duration::from_millis(25);
+
+/// What arrived while one [`LockstepSession::step`] waited (to name the cause of a timeout).
+#[derive(Default)]
+struct Window {
+    messages: u64,
+    statuses: u64,
+    duplicates: u64,
+    rejected: i64,
+    reason: String,
 }
 
 /// Lockstep client (see the module documentation).
 pub struct LockstepSession {
     lcm: Lcm,
     url: String,
+    prefix: String,
+    name: String,
     ch_state: String,
     ch_command: String,
     ch_telemetry: String,
@@ -52,13 +102,31 @@ pub struct LockstepSession {
     ch_disturbance: String,
     states: Latest<RobotState>,
     status_rx: Latest<SimStatus>,
+    command_rx: Latest<JointTorqueCommand>,
+    rx: RobotState,
     state: RobotState,
     status: SimStatus,
+    status_tmp: SimStatus,
+    command_tmp: JointTorqueCommand,
     has_status: bool,
     pending: bool,
     fresh_reset: bool,
+    /// Session id (0: none yet, the first state's is adopted) and its simulator's name.
+    session: i64,
+    simulator: String,
     last_answered: Option<i64>,
+    last_sim_time: Option<f64>,
+    last_state_seq: Option<i64>,
+    seq_gaps: i64,
+    ever_state: bool,
     command: JointTorqueCommand,
+    has_command: bool,
+    last_command_at: Instant,
+    resend: Duration,
+    disturbances: Vec<Disturbance>,
+    disturbances_sent_at: Instant,
+    counters: LinkCounters,
+    window: Window,
 }
 
 impl LockstepSession {
@@ -72,27 +140,59 @@ impl LockstepSession {
         let l = Lcm::new(&lcm.url).map_err(err)?;
         let p = &lcm.prefix;
         let ch_state = channels::channel(p, channels::ROBOT_STATE);
+        let ch_command = channels::channel(p, channels::TORQUE_COMMAND);
         let states = l.subscribe_latest::<RobotState>(&ch_state).map_err(err)?;
         let status_rx = l
             .subscribe_latest::<SimStatus>(&channels::channel(p, channels::SIM_STATUS))
             .map_err(err)?;
+        let command_rx = l
+            .subscribe_latest::<JointTorqueCommand>(&ch_command)
+            .map_err(err)?;
+        let name = node_name("walking-controller");
+        let resend = if lcm.resend_interval.is_finite() && lcm.resend_interval > 0.0 {
+            Duration::from_secs_f64(lcm.resend_interval.min(1.0))
+        } else {
+            Duration::from_millis(4)
+        };
         Ok(Self {
             lcm: l,
             url,
+            prefix: p.clone(),
             ch_state,
-            ch_command: channels::channel(p, channels::TORQUE_COMMAND),
+            ch_command,
             ch_telemetry: channels::channel(p, channels::TELEMETRY),
             ch_control: channels::channel(p, channels::SIM_CONTROL),
             ch_disturbance: channels::channel(p, channels::DISTURBANCE),
             states,
             status_rx,
+            command_rx,
+            rx: RobotState::default(),
             state: RobotState::default(),
             status: SimStatus::default(),
+            status_tmp: SimStatus::default(),
+            command_tmp: JointTorqueCommand::default(),
             has_status: false,
             pending: false,
             fresh_reset: false,
+            session: 0,
+            simulator: String::new(),
             last_answered: None,
-            command: JointTorqueCommand::default(),
+            last_sim_time: None,
+            last_state_seq: None,
+            seq_gaps: 0,
+            ever_state: false,
+            command: JointTorqueCommand {
+                sender: name.clone(),
+                ..JointTorqueCommand::default()
+            },
+            name,
+            has_command: false,
+            last_command_at: Instant::now(),
+            resend,
+            disturbances: Vec::new(),
+            disturbances_sent_at: Instant::now(),
+            counters: LinkCounters::default(),
+            window: Window::default(),
         })
     }
 
@@ -103,12 +203,76 @@ impl LockstepSession {
         }
     }
 
+    /// Handles what arrived within `wait`; session, second-simulator and second-controller checks.
     fn poll(&mut self, wait: Duration) -> Result<(), NodeError> {
         self.lcm.handle_timeout(wait).map_err(|e| self.lcm_err(e))?;
         while self.lcm.handle_pending().map_err(|e| self.lcm_err(e))? > 0 {}
-        if let Some(Ok(())) = self.status_rx.take_into(&mut self.status) {
-            self.has_status = true;
+        if let Some(Ok(())) = self.command_rx.take_into(&mut self.command_tmp) {
+            if self.command_tmp.sender != self.name {
+                return Err(NodeError::SecondController {
+                    url: self.url.clone(),
+                    prefix: self.prefix.clone(),
+                    other: self.command_tmp.sender.clone(),
+                });
+            }
         }
+        if let Some(Ok(())) = self.status_rx.take_into(&mut self.status_tmp) {
+            self.window.messages += 1;
+            let st = &self.status_tmp;
+            if !self.simulator.is_empty() && st.sender != self.simulator {
+                return Err(NodeError::SecondSimulator {
+                    url: self.url.clone(),
+                    prefix: self.prefix.clone(),
+                    first: self.simulator.clone(),
+                    second: st.sender.clone(),
+                });
+            }
+            if self.session == 0 || st.session != self.session {
+                if self.session != 0 {
+                    self.counters.wrong_session_messages += 1;
+                }
+                if !self.simulator.is_empty() {
+                    return Err(NodeError::SessionLost {
+                        url: self.url.clone(),
+                        prefix: self.prefix.clone(),
+                        simulator: self.simulator.clone(),
+                        session: self.session,
+                        new_session: st.session,
+                        owner: st.session_owner.clone(),
+                        fault: st.fault.clone(),
+                    });
+                }
+            } else {
+                if self.simulator.is_empty() {
+                    self.simulator.clone_from(&st.sender);
+                }
+                std::mem::swap(&mut self.status, &mut self.status_tmp);
+                self.has_status = true;
+                self.window.statuses += 1;
+            }
+        }
+        self.resend_disturbances()?;
+        Ok(())
+    }
+
+    fn resend_disturbances(&mut self) -> Result<(), NodeError> {
+        if self.disturbances.is_empty() {
+            return Ok(());
+        }
+        let acked = self.has_status
+            && self.status.session_disturbances as usize >= self.disturbances.len();
+        if acked || self.disturbances_sent_at.elapsed() < DISTURBANCE_RESEND {
+            return Ok(());
+        }
+        for d in &self.disturbances {
+            self.lcm
+                .publish(&self.ch_disturbance, d)
+                .map_err(|e| NodeError::Lcm {
+                    url: self.url.clone(),
+                    source: e,
+                })?;
+        }
+        self.disturbances_sent_at = Instant::now();
         Ok(())
     }
 
@@ -120,10 +284,59 @@ impl LockstepSession {
         }
     }
 
-    /// Sends SIM_CONTROL RESET with the posture (23 joints [rad]), waits (≤ timeout) for the
-    /// state of tick 0 at that posture. The next [`step`](Self::step) answers it and resets
-    /// the controller's state sequence. Use a timeout above 0.5 s (the simulator's re-publish
-    /// interval when it was already at tick 0).
+    /// The error of a [`step`](Self::step) that waited `waited` in vain, naming the cause.
+    fn step_timeout(&self, waited: Duration) -> NodeError {
+        let w = &self.window;
+        let (url, prefix) = (self.url.clone(), self.prefix.clone());
+        let tick = self.last_answered.unwrap_or(-1);
+        if !self.ever_state && w.messages == 0 {
+            return self.timeout_error(waited);
+        }
+        if w.rejected > 0 && w.duplicates == 0 {
+            return NodeError::RejectedStates {
+                url,
+                prefix,
+                waited,
+                count: w.rejected,
+                reason: w.reason.clone(),
+            };
+        }
+        if w.duplicates > 0 {
+            return NodeError::LinkLoss {
+                url,
+                prefix,
+                waited,
+                detail: format!(
+                    "commands lost: the simulator re-sent the state of tick {tick} {} times, each answered, \
+                     no answer reached it (TORQUE_COMMAND lost or dropped)",
+                    w.duplicates
+                ),
+            };
+        }
+        if w.messages > 0 {
+            return NodeError::LinkLoss {
+                url,
+                prefix,
+                waited,
+                detail: format!(
+                    "state lost, command re-sent {} times: no state after tick {tick} arrived though the \
+                     simulator's SIM_STATUS does",
+                    self.counters.resent_commands
+                ),
+            };
+        }
+        NodeError::SimulatorStopped {
+            url,
+            prefix,
+            tick,
+            waited,
+            resent: self.counters.resent_commands,
+        }
+    }
+
+    /// Sends SIM_CONTROL RESET with the posture (23 joints [rad]) and a new session id, waits
+    /// (≤ timeout) for the state of tick 0 of that session at that posture. The next
+    /// [`step`](Self::step) answers it and resets the controller's state sequence.
     pub fn reset_simulator(&mut self, posture: &[f64], timeout: Duration) -> Result<(), NodeError> {
         if posture.len() != icub_model::WALKING_JOINTS.len() {
             return Err(NodeError::PostureSize {
@@ -131,17 +344,24 @@ impl LockstepSession {
                 expected: icub_model::WALKING_JOINTS.len(),
             });
         }
+        self.session = random_session_id();
+        self.simulator.clear();
+        self.has_status = false;
+        self.last_state_seq = None;
         let msg = SimControl {
             command: SimControl::RESET,
             mode: SimControl::MODE_LOCKSTEP,
+            session: self.session,
+            sender: self.name.clone(),
             num_joints: posture.len() as i32,
             initial_joint_positions: posture.to_vec(),
         };
         let start = Instant::now();
         let mut last_send: Option<Instant> = None;
+        self.window = Window::default();
         loop {
-            // RESET is idempotent: re-send it if the simulator started after us.
-            if last_send.map_or(true, |t| t.elapsed() > Duration::from_millis(700)) {
+            // RESET of one session is idempotent: re-sent until its tick 0 arrives (loss).
+            if last_send.map_or(true, |t| t.elapsed() > self.resend * 25) {
                 self.lcm
                     .publish(&self.ch_control, &msg)
                     .map_err(|e| self.lcm_err(e))?;
@@ -152,8 +372,12 @@ impl LockstepSession {
                 return Err(self.timeout_error(waited));
             }
             self.poll((timeout - waited).min(Duration::from_millis(20)))?;
-            if let Some(Ok(())) = self.states.take_into(&mut self.state) {
-                let s = &self.state;
+            if let Some(Ok(())) = self.states.take_into(&mut self.rx) {
+                self.window.messages += 1;
+                let s = &self.rx;
+                if s.session != self.session {
+                    continue;
+                }
                 let at_posture = s.joint_positions.len() == posture.len()
                     && s.joint_positions
                         .iter()
@@ -161,95 +385,276 @@ impl LockstepSession {
                         .all(|(a, b)| (a - b).abs() < 1e-6)
                     && s.joint_velocities.iter().all(|v| v.abs() < 1e-9);
                 if s.tick == 0 && at_posture {
+                    self.last_state_seq = Some(s.seq);
+                    std::mem::swap(&mut self.state, &mut self.rx);
                     self.pending = true;
                     self.fresh_reset = true;
+                    self.ever_state = true;
                     self.last_answered = None;
+                    self.last_sim_time = None;
+                    self.has_command = false;
                     return Ok(());
                 }
             }
         }
     }
 
+    fn realtime(&self) -> bool {
+        self.has_status && self.status.mode == SimControl::MODE_REALTIME
+    }
+
+    fn publish_command(&mut self) -> Result<(), NodeError> {
+        self.command.seq += 1;
+        self.lcm
+            .publish(&self.ch_command, &self.command)
+            .map_err(|e| self.lcm_err(e))?;
+        self.last_command_at = Instant::now();
+        Ok(())
+    }
+
+    fn resend_command(&mut self) -> Result<(), NodeError> {
+        if self.has_command {
+            self.counters.resent_commands += 1;
+            self.publish_command()?;
+        }
+        Ok(())
+    }
+
+    fn reject(&mut self, reason: String) {
+        self.counters.rejected_states += 1;
+        self.window.rejected += 1;
+        self.window.reason = reason;
+    }
+
+    /// Why the received state `self.rx` (of this session, not a duplicate) cannot be taken
+    /// at all (tick out of sequence): `Some(reason)`, and it changes nothing.
+    fn out_of_sequence(&self) -> Option<String> {
+        let (t, last) = (self.rx.tick, self.last_answered?);
+        let ok = if self.realtime() {
+            t > last
+        } else {
+            t == last + 1
+        };
+        (!ok).then(|| {
+            format!(
+                "state of tick {t} does not follow the last answered tick {last} ({} mode): tick jump",
+                if self.realtime() {
+                    "real-time"
+                } else {
+                    "lockstep"
+                }
+            )
+        })
+    }
+
+    /// Checks the protocol does beyond the controller's own (sim_time, IMU).
+    fn content_fault(&self) -> Option<String> {
+        let s = &self.state;
+        if !s.sim_time.is_finite() {
+            return Some(format!(
+                "robot state of tick {}: sim_time = {} is not finite; state rejected",
+                s.tick, s.sim_time
+            ));
+        }
+        if let Some(last) = self.last_sim_time {
+            if s.sim_time <= last {
+                return Some(format!(
+                    "robot state of tick {}: sim_time {} s does not increase (last {last} s); state rejected",
+                    s.tick, s.sim_time
+                ));
+            }
+        }
+        let imu = &s.imu;
+        let fields: [(&str, &[f64]); 3] = [
+            ("imu.orientation", &imu.orientation),
+            ("imu.angular_velocity", &imu.angular_velocity),
+            ("imu.linear_acceleration", &imu.linear_acceleration),
+        ];
+        for (name, v) in fields {
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Some(format!(
+                    "robot state of tick {}: {name}[{i}] = {} is not finite; state rejected",
+                    s.tick, v[i]
+                ));
+            }
+        }
+        None
+    }
+
     /// Waits (≤ timeout) for the next robot state, runs one controller tick, publishes the torque
-    /// command answering it and the telemetry. A timeout returns [`NodeError::SimulatorTimeout`]
-    /// (its message says which node to start on which URL). Never hangs.
+    /// command answering it and the telemetry; re-sends the last command while waiting (see the
+    /// module documentation). A timeout returns an error naming its cause. Never hangs.
     pub fn step(
         &mut self,
         controller: &mut WalkingController,
         timeout: Duration,
     ) -> Result<TickReport, NodeError> {
         let start = Instant::now();
-        loop {
-            if !self.pending {
-                let waited = start.elapsed();
-                if waited >= timeout {
-                    return Err(self.timeout_error(waited));
-                }
-                self.poll((timeout - waited).min(Duration::from_millis(10)))?;
-                match self.states.take_into(&mut self.state) {
-                    Some(Ok(())) => {}
-                    Some(Err(_)) | None => continue, // undecodable or nothing yet
-                }
-                if Some(self.state.tick) == self.last_answered {
-                    continue; // re-published state already answered
-                }
+        self.window = Window::default();
+        while !self.pending {
+            let waited = start.elapsed();
+            if waited >= timeout {
+                return Err(self.step_timeout(waited));
             }
-            self.pending = false;
-            if self.fresh_reset {
-                controller.reset();
-                self.fresh_reset = false;
+            let until_resend = self.resend.saturating_sub(self.last_command_at.elapsed());
+            let wait = (timeout - waited)
+                .min(until_resend)
+                .max(Duration::from_micros(200));
+            self.poll(wait)?;
+            match self.states.take_into(&mut self.rx) {
+                None => {
+                    if self.last_command_at.elapsed() >= self.resend {
+                        self.resend_command()?;
+                    }
+                    continue;
+                }
+                Some(Err(e)) => {
+                    self.window.messages += 1;
+                    self.reject(format!("undecodable robot state: {e}"));
+                    continue;
+                }
+                Some(Ok(())) => self.window.messages += 1,
             }
-            let result = controller.tick(&self.state);
-            let tick = self.state.tick;
-            let newer = self.last_answered.map_or(true, |l| tick > l);
-            let answered = result.is_ok() || newer;
-            if answered {
-                let c = &mut self.command;
-                c.utime = self.state.utime;
-                c.tick = tick;
-                c.num_joints = controller.torques().len() as i32;
-                c.torques.clear();
-                c.torques.extend_from_slice(controller.torques());
-                self.lcm
-                    .publish(&self.ch_command, &self.command)
-                    .map_err(|e| self.lcm_err(e))?;
-                self.last_answered = Some(tick);
+            if self.session == 0 {
+                self.session = self.rx.session; // no reset: adopt the simulator's session
             }
-            self.lcm
-                .publish(&self.ch_telemetry, controller.telemetry())
-                .map_err(|e| self.lcm_err(e))?;
-            return Ok(TickReport {
-                tick,
-                sim_time: self.state.sim_time,
-                answered,
-                accepted: result.is_ok(),
-                fault: result.err().map(|e| e.to_string()),
-                fallen: self.has_status && self.status.fallen,
-            });
+            if self.rx.session != self.session {
+                self.counters.wrong_session_messages += 1;
+                self.reject(format!(
+                    "robot state of session {} (this session {})",
+                    self.rx.session, self.session
+                ));
+                continue;
+            }
+            match self.last_state_seq {
+                Some(l) if self.rx.seq > l => {
+                    self.seq_gaps += self.rx.seq - l - 1;
+                    self.last_state_seq = Some(self.rx.seq);
+                }
+                Some(_) => {}
+                None => self.last_state_seq = Some(self.rx.seq),
+            }
+            if Some(self.rx.tick) == self.last_answered {
+                self.counters.duplicate_states += 1;
+                self.window.duplicates += 1;
+                self.resend_command()?;
+                continue;
+            }
+            if let Some(reason) = self.out_of_sequence() {
+                self.reject(reason);
+                continue;
+            }
+            std::mem::swap(&mut self.state, &mut self.rx);
+            self.ever_state = true;
+            self.pending = true;
         }
+        self.pending = false;
+        if self.fresh_reset {
+            controller.reset();
+            self.fresh_reset = false;
+        }
+        let content = self.content_fault();
+        let result = match &content {
+            Some(f) => Err(f.clone()),
+            None => controller.tick(&self.state).map_err(|e| e.to_string()),
+        };
+        if result.is_err() {
+            self.counters.rejected_states += 1;
+        }
+        let tick = self.state.tick;
+        let time_ok = self.state.sim_time.is_finite()
+            && self.last_sim_time.map_or(true, |l| self.state.sim_time > l);
+        if time_ok {
+            self.last_sim_time = Some(self.state.sim_time);
+        }
+        // In sequence: answered (with the last valid torques when rejected).
+        let c = &mut self.command;
+        c.utime = self.state.utime;
+        c.tick = tick;
+        c.session = self.session;
+        c.num_joints = controller.torques().len() as i32;
+        c.torques.clear();
+        c.torques.extend_from_slice(controller.torques());
+        self.publish_command()?;
+        self.has_command = true;
+        self.last_answered = Some(tick);
+        self.counters.queue_drops = self.states.overwritten() as i64;
+        self.counters.states_lost = (self.seq_gaps - self.counters.queue_drops).max(0);
+        let k = self.counters;
+        let tm = controller.telemetry_mut();
+        tm.session = self.session;
+        tm.states_lost = k.states_lost;
+        tm.resent_commands = k.resent_commands;
+        tm.duplicate_states = k.duplicate_states;
+        tm.queue_drops = k.queue_drops;
+        tm.rejected_states = k.rejected_states;
+        tm.wrong_session_messages = k.wrong_session_messages;
+        self.lcm
+            .publish(&self.ch_telemetry, controller.telemetry())
+            .map_err(|e| self.lcm_err(e))?;
+        Ok(TickReport {
+            tick,
+            sim_time: self.last_sim_time.unwrap_or(0.0),
+            answered: true,
+            accepted: result.is_ok(),
+            fault: result.err(),
+            fallen: self.has_status && self.status.fallen,
+        })
     }
 
-    /// Latest SIM_STATUS received (fallen etc.).
+    /// Latest SIM_STATUS of this session's simulator (fallen, counters…).
     pub fn last_status(&self) -> Option<&SimStatus> {
         self.has_status.then_some(&self.status)
     }
 
-    /// Publishes a disturbance for the simulator (world-frame wrench on a link).
-    pub fn send_disturbance(&self, d: &Disturbance) -> Result<(), NodeError> {
-        self.lcm
-            .publish(&self.ch_disturbance, d)
-            .map_err(|e| self.lcm_err(e))
+    /// Link counters (loss, re-sends, duplicates, queue drops, rejections).
+    pub fn counters(&self) -> &LinkCounters {
+        &self.counters
     }
 
-    /// Sends SIM_CONTROL SHUTDOWN (the simulator node exits).
+    /// Session id in use (0 before the first reset or state).
+    pub fn session(&self) -> i64 {
+        self.session
+    }
+
+    /// This controller's name in its messages ("walking-controller pid N on HOST").
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Name of the session's simulator ("" until its first SIM_STATUS).
+    pub fn simulator(&self) -> &str {
+        &self.simulator
+    }
+
+    /// Publishes a disturbance for the simulator (world-frame wrench on a link) in this session;
+    /// re-sent until SIM_STATUS acknowledges it (the simulator drops the duplicates).
+    pub fn send_disturbance(&mut self, d: &Disturbance) -> Result<(), NodeError> {
+        let mut d = d.clone();
+        d.session = self.session;
+        self.lcm
+            .publish(&self.ch_disturbance, &d)
+            .map_err(|e| self.lcm_err(e))?;
+        self.disturbances.push(d);
+        self.disturbances_sent_at = Instant::now();
+        Ok(())
+    }
+
+    /// Sends SIM_CONTROL SHUTDOWN in this session (the simulator node exits), five times
+    /// (loss; the copies after the first are never seen).
     pub fn shutdown_simulator(&self) -> Result<(), NodeError> {
         let msg = SimControl {
             command: SimControl::SHUTDOWN,
+            session: self.session,
+            sender: self.name.clone(),
             ..SimControl::default()
         };
-        self.lcm
-            .publish(&self.ch_control, &msg)
-            .map_err(|e| self.lcm_err(e))
+        for _ in 0..5 {
+            self.lcm
+                .publish(&self.ch_control, &msg)
+                .map_err(|e| self.lcm_err(e))?;
+        }
+        Ok(())
     }
 
     /// The URL in use.

@@ -10,13 +10,15 @@ icub-dynamics: MuJoCo simulator of the iCub (floating base, 23 torque-driven joi
 USAGE: icub-dynamics [OPTIONS]
 
 OPTIONS (command-line values override the config file):
-  --config FILE          TOML config (keys: url, prefix, mode, command_timeout, fallback_damping,
-                         realtime_factor, republish_interval, max_ticks, [sim], [sim.model],
+  --config FILE          TOML config (keys: url, prefix, mode, command_timeout, controller_timeout,
+                         fallback_damping, realtime_factor, republish_interval, max_ticks, [sim], [sim.model],
                          [sim.initial_posture], [[sim.disturbances]])
   --url URL              LCM URL (default udpm://239.255.76.67:7667?ttl=0)
   --prefix P             channel prefix (default \"\")
   --mode M               lockstep (default) | realtime
   --timeout S            real-time mode: command timeout before joint damping [s] (default 0.05)
+  --controller-timeout S no command for S [s] wall: report \"controller gone\" (default 2)
+  --republish S          lockstep: re-send an unanswered state every S [s] wall (default 0.004)
   --damping D            fallback joint damping [N m s/rad] (default 2)
   --realtime-factor F    real-time mode: simulated seconds per wall second (default 1)
   --fall-height H        base height below which the robot has fallen [m] (default 0.35)
@@ -94,6 +96,10 @@ fn main() -> Result<()> {
                 }
             }
             "--timeout" => config.command_timeout = floats(value()?, 1, "--timeout")?[0],
+            "--controller-timeout" => {
+                config.controller_timeout = floats(value()?, 1, "--controller-timeout")?[0]
+            }
+            "--republish" => config.republish_interval = floats(value()?, 1, "--republish")?[0],
             "--damping" => config.fallback_damping = floats(value()?, 1, "--damping")?[0],
             "--realtime-factor" => {
                 config.realtime_factor = floats(value()?, 1, "--realtime-factor")?[0]
@@ -131,7 +137,8 @@ fn main() -> Result<()> {
     }
     let mut node = Node::new(config.clone())?;
     eprintln!(
-        "icub-dynamics: {} joints, {:.3} kg, url {}, prefix '{}', mode {:?}",
+        "icub-dynamics: '{}': {} joints, {:.3} kg, url {}, prefix '{}', mode {:?}",
+        node.name(),
         node.simulator().joint_names().len(),
         node.simulator().total_mass(),
         config.url,
@@ -141,10 +148,22 @@ fn main() -> Result<()> {
     let exit = node.run()?;
     let c = node.counters();
     eprintln!(
-        "icub-dynamics: exit {exit:?} at tick {}; rejected {}, wrong tick {}",
+        "icub-dynamics: exit {exit:?} at tick {}; states sent {}, re-sent {}, commands lost {}, \
+         duplicate commands {}, queue drops {}, rejected commands {}, wrong tick {}, wrong session {}, \
+         foreign commands {}, rejected disturbances {}, rejected controls {}, undecodable {}",
         node.simulator().state().tick,
+        c.states_sent,
+        c.resent_states,
+        c.commands_lost,
+        c.duplicate_commands,
+        node.queue_drops(),
         c.rejected_commands,
-        c.wrong_tick_commands
+        c.wrong_tick_commands,
+        c.wrong_session_messages,
+        c.foreign_commands,
+        c.rejected_disturbances,
+        c.rejected_controls,
+        c.undecodable_messages
     );
     Ok(())
 }

@@ -64,6 +64,7 @@
 
 mod ffi;
 mod queue;
+pub mod session;
 
 /// Layout of the FFI `lcm_recv_buf_t` (for the header-comparison test).
 #[doc(hidden)]

@@ -24,6 +24,8 @@ OPTIONS (command-line values override the config file):
   --no-adaptation      switch step adaptation off
   --duration S         stop after S seconds of simulation time (default 20)
   --timeout S          wait at most S seconds (wall) for each simulator state (default 5)
+  --resend S           lockstep: re-send the last command after S seconds (wall) without a new
+                       state (default 0.004, config lcm.resend_interval)
   --no-reset           do not reset the simulator (answer its current states)
   --push FX,FY,FZ:START:DURATION
                        world-frame force [N] on the pelvis (root_link) from START for DURATION [s]
@@ -32,7 +34,8 @@ OPTIONS (command-line values override the config file):
   --print-config       print the effective config as TOML and exit
   -h, --help           this text
 
-Exit status: 0 done, 2 the robot fell, 1 error (e.g. no simulator on the URL).
+Exit status: 0 done, 2 the robot fell, 1 error (e.g. no simulator on the URL, a second simulator
+or controller on the URL and prefix, a reset this controller did not send; the message names it).
 ";
 
 fn parse_push(s: &str) -> Result<Disturbance> {
@@ -63,7 +66,49 @@ fn parse_push(s: &str) -> Result<Disturbance> {
         torque: [0.0; 3],
         start_time: start,
         duration,
+        session: 0, // set by LockstepSession::send_disturbance
     })
+}
+
+/// One line of link counters (loss recovery) and the session.
+fn print_link(session: &LockstepSession) {
+    let c = session.counters();
+    let st = session.last_status();
+    eprintln!(
+        "walking-controller: session {:x} with '{}'; states lost {}, commands re-sent {}, duplicate states {}, \
+         queue drops {}, rejected states {}, wrong session {}; simulator: states re-sent {}, commands lost {}, \
+         duplicate commands {}, queue drops {}",
+        session.session(),
+        session.simulator(),
+        c.states_lost,
+        c.resent_commands,
+        c.duplicate_states,
+        c.queue_drops,
+        c.rejected_states,
+        c.wrong_session_messages,
+        st.map_or(0, |s| s.resent_states),
+        st.map_or(0, |s| s.commands_lost),
+        st.map_or(0, |s| s.duplicate_commands),
+        st.map_or(0, |s| s.queue_drops),
+    );
+}
+
+/// FNV-1a over the bits of the measured CoM, DCM and ZMP of the last tick: equal digests =
+/// the same closed-loop trajectory (the simulation is deterministic in the command stream).
+fn state_digest(controller: &WalkingController) -> u64 {
+    let tm = controller.telemetry();
+    let mut h: u64 = 0xcbf29ce484222325;
+    for v in tm
+        .com_measured
+        .iter()
+        .chain(&tm.dcm_measured)
+        .chain(&tm.zmp_measured)
+    {
+        for b in v.to_bits().to_le_bytes() {
+            h = (h ^ u64::from(b)).wrapping_mul(0x100000001b3);
+        }
+    }
+    h ^ (tm.tick as u64)
 }
 
 fn main() -> Result<()> {
@@ -94,6 +139,9 @@ fn main() -> Result<()> {
             "--no-adaptation" => config.adaptation.enabled = false,
             "--duration" => duration = value()?.parse().context("--duration needs seconds")?,
             "--timeout" => timeout = value()?.parse().context("--timeout needs seconds")?,
+            "--resend" => {
+                config.lcm.resend_interval = value()?.parse().context("--resend needs seconds")?
+            }
             "--no-reset" => reset = false,
             "--push" => pushes.push(parse_push(value()?)?),
             "--shutdown-sim" => shutdown = true,
@@ -136,14 +184,21 @@ fn main() -> Result<()> {
     loop {
         let report = match session.step(&mut controller, timeout) {
             Ok(r) => r,
-            Err(e @ NodeError::SimulatorTimeout { .. }) => {
+            Err(e @ NodeError::Lcm { .. }) | Err(e @ NodeError::Controller(_)) => {
+                return Err(e.into())
+            }
+            Err(e) => {
                 eprintln!("walking-controller: {e}");
+                print_link(&session);
                 std::process::exit(1);
             }
-            Err(e) => return Err(e.into()),
         };
         ticks += 1;
+        // A rejected state's sim_time is never taken (report.sim_time is the last accepted one).
         sim_time = report.sim_time;
+        if !report.accepted && t0.is_none() {
+            continue;
+        }
         let t_start = *t0.get_or_insert(report.sim_time);
         if let Some(f) = &report.fault {
             faults += 1;
@@ -191,6 +246,12 @@ fn main() -> Result<()> {
         com.x,
         com.y,
         com.z
+    );
+    print_link(&session);
+    eprintln!(
+        "walking-controller: final state digest {:016x} (tick {})",
+        state_digest(&controller),
+        controller.telemetry().tick
     );
     if shutdown {
         session.shutdown_simulator()?;
