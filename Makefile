@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer bench fuzz soak clean
 
 all: build
 
@@ -87,6 +87,12 @@ bench: setup
 # Long decode fuzzing (13 million inputs); `make test` runs a short variant.
 fuzz: setup
 	cargo test $(CARGO_FLAGS) -p lcm_types --test fuzz -- --ignored --nocapture
+
+# Lockstep under 5 % random loss for 10 min (tests/python/soak_network.py; root: ip netns, nft).
+# ARGS passes options (e.g. ARGS="--minutes 2 --loss 20").
+soak: setup
+	cargo build $(CARGO_FLAGS) -p icub_dynamics -p walking_controller --bins
+	cd tests/python && PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(CURDIR)/$(PY) soak_network.py $(ARGS)
 
 clean:
 	cargo clean

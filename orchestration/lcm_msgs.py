@@ -48,3 +48,21 @@ def walking():
     if str(GENERATED) not in sys.path:
         sys.path.insert(0, str(GENERATED))
     return importlib.import_module("walking")
+
+
+def current_session(lc, prefix: str, timeout: float = 1.0) -> int:
+    """Session id of the simulator on `lc` + `prefix`, from its next SIM_STATUS (0 if none within
+    `timeout` s). DISTURBANCE and SIM_CONTROL other than RESET must carry it (dynamics/README.md)."""
+    import select
+    import time
+    w = walking()
+    seen: list[int] = []
+    sub = lc.subscribe(prefix + "SIM_STATUS", lambda ch, data: seen.append(w.sim_status_t.decode(data).session))
+    try:
+        deadline = time.monotonic() + timeout
+        while not seen and time.monotonic() < deadline:
+            if select.select([lc.fileno()], [], [], 0.02)[0]:
+                lc.handle()
+    finally:
+        lc.unsubscribe(sub)
+    return seen[-1] if seen else 0

@@ -59,6 +59,7 @@ def run_probe(port: int, ticks: int, push_force_y: float = 0.0, push_start: floa
                 q0 = list(s.joint_positions)
             cmd = w.joint_torque_command_t()
             cmd.utime, cmd.tick, cmd.num_joints = s.utime, s.tick, s.num_joints
+            cmd.session, cmd.seq, cmd.sender = s.session, k, "orchestration probe"
             cmd.torques = [KP * (q0[i] - s.joint_positions[i]) - KD * s.joint_velocities[i] for i in range(s.num_joints)]
             lc.publish(prefix + "TORQUE_COMMAND", cmd.encode())
     finally:

@@ -211,6 +211,8 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
             msg = w.disturbance_t()
             msg.link, msg.force, msg.torque = p.link, list(p.force_W), [0.0, 0.0, 0.0]
             msg.start_time, msg.duration = p.start, p.duration
+            from .lcm_msgs import current_session
+            msg.session = current_session(lc, prefix)
             lc.publish(prefix + "DISTURBANCE", msg.encode())
 
         online = sc.push if (sc.push is not None and cli_push is None) else None
@@ -301,7 +303,10 @@ def _shutdown_simulator(url: str, prefix: str) -> None:
         w = _walking()
         msg = w.sim_control_t()
         msg.command, msg.mode, msg.num_joints, msg.initial_joint_positions = w.sim_control_t.SHUTDOWN, 0, 0, []
-        _lcm_instance(url).publish(prefix + "SIM_CONTROL", msg.encode())
+        from .lcm_msgs import current_session
+        lc = _lcm_instance(url)
+        msg.session, msg.sender = current_session(lc, prefix), "orchestration"
+        lc.publish(prefix + "SIM_CONTROL", msg.encode())
     except Exception:  # noqa: BLE001 - the process is stopped by signal right after anyway
         pass
 

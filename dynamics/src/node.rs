@@ -13,7 +13,8 @@
 //! (`wrong_session_messages`). Before any RESET the node uses a random id of its own. A RESET
 //! with the current session id is a duplicate (the sender re-sends it until it sees tick 0) and
 //! changes nothing. Commands of the session from a second controller (another `sender` than the
-//! first one that answered) are rejected, counted (`foreign_commands`) and reported by name. A
+//! first one that answered) are rejected, counted (`foreign_commands`) and reported by name,
+//! unless that first one is gone (`controller_gone`): then the new one takes over. A
 //! SIM_STATUS from another simulator is reported by name (`fault`, stderr). When MuJoCo diverges
 //! the node resets to the initial posture and starts a session of its own (owner = this
 //! simulator), so the controller sees a clean session change, never a silent tick jump.
@@ -170,7 +171,12 @@ fn disturbance_key(d: &DisturbanceMsg) -> u64 {
     let mut h = std::collections::hash_map::DefaultHasher::new();
     d.session.hash(&mut h);
     d.link.hash(&mut h);
-    for v in d.force.iter().chain(&d.torque).chain([&d.start_time, &d.duration]) {
+    for v in d
+        .force
+        .iter()
+        .chain(&d.torque)
+        .chain([&d.start_time, &d.duration])
+    {
         v.to_bits().hash(&mut h);
     }
     h.finish()
@@ -351,8 +357,9 @@ impl Node {
     }
     /// Messages dropped by this node's full receive queues.
     pub fn queue_drops(&self) -> i64 {
-        (self.commands.overwritten() + self.controls.overwritten() + self.disturbances.overwritten())
-            as i64
+        (self.commands.overwritten()
+            + self.controls.overwritten()
+            + self.disturbances.overwritten()) as i64
     }
 
     fn publish(&mut self) -> Result<(), NodeError> {
@@ -522,8 +529,8 @@ impl Node {
                     continue;
                 }
                 let posture = (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
-                let bad_count = c.num_joints < 0
-                    || (c.num_joints as usize) != c.initial_joint_positions.len();
+                let bad_count =
+                    c.num_joints < 0 || (c.num_joints as usize) != c.initial_joint_positions.len();
                 let result = if bad_count {
                     Err(format!(
                         "num_joints {} but {} positions",
@@ -597,6 +604,14 @@ impl Node {
         }
         if self.controller.is_empty() {
             self.controller.push_str(&cmd.sender);
+        } else if self.controller != cmd.sender && self.controller_gone {
+            let f = format!(
+                "controller '{}' takes over session {} from '{}' (gone)",
+                cmd.sender, self.session, self.controller
+            );
+            self.set_fault(f);
+            self.controller.clone_from(&cmd.sender);
+            self.last_command_seq = None;
         } else if self.controller != cmd.sender {
             self.counters.foreign_commands += 1;
             let f = format!(
@@ -791,7 +806,11 @@ impl Node {
                 return Ok(None);
             }
             self.check_controller_gone();
-            let interval = if self.controller_gone { slow } else { republish };
+            let interval = if self.controller_gone {
+                slow
+            } else {
+                republish
+            };
             if last_publish.elapsed() >= interval {
                 self.counters.resent_states += 1;
                 self.publish()?;

@@ -445,8 +445,7 @@ impl Simulator {
             link: d.link.clone(),
             reason,
         };
-        if !(d.duration.is_finite() && d.duration > 0.0 && d.duration <= MAX_DISTURBANCE_DURATION)
-        {
+        if !(d.duration.is_finite() && d.duration > 0.0 && d.duration <= MAX_DISTURBANCE_DURATION) {
             return Err(bad("duration must be in (0, 60] s"));
         }
         if !d.start_time.is_finite() || d.force.iter().chain(&d.torque).any(|v| !v.is_finite()) {

@@ -23,6 +23,10 @@ struct Client {
     states: MessageQueue<RobotState>,
     statuses: MessageQueue<SimStatus>,
     prefix: String,
+    /// Session of the last state seen (echoed in every message sent).
+    session: std::cell::Cell<i64>,
+    seq: std::cell::Cell<i64>,
+    sender: String,
 }
 
 impl Client {
@@ -39,6 +43,9 @@ impl Client {
             states,
             statuses,
             prefix: prefix.to_string(),
+            session: std::cell::Cell::new(0),
+            seq: std::cell::Cell::new(0),
+            sender: format!("node_lcm test client {prefix}"),
         }
     }
     /// Next state with tick >= `tick` (5 s timeout).
@@ -47,6 +54,7 @@ impl Client {
         loop {
             while let Some(s) = self.states.pop() {
                 let s = s.unwrap();
+                self.session.set(s.session);
                 if s.tick >= tick {
                     return s;
                 }
@@ -71,9 +79,13 @@ impl Client {
         last.unwrap()
     }
     fn send(&self, tick: i64, torques: &[f64]) {
+        self.seq.set(self.seq.get() + 1);
         let cmd = JointTorqueCommand {
             utime: 0,
             tick,
+            session: self.session.get(),
+            seq: self.seq.get(),
+            sender: self.sender.clone(),
             num_joints: torques.len() as i32,
             torques: torques.to_vec(),
         };
@@ -85,6 +97,8 @@ impl Client {
         let c = SimControl {
             command,
             mode,
+            session: self.session.get(),
+            sender: self.sender.clone(),
             num_joints: 0,
             initial_joint_positions: vec![],
         };
@@ -157,6 +171,7 @@ fn bad_commands_are_rejected_or_counted() {
         torque: [0.0; 3],
         start_time: 0.0,
         duration: 0.1,
+        session: c.session.get(),
     };
     c.lcm
         .publish(&channel(prefix, channels::DISTURBANCE), &d)
@@ -183,6 +198,7 @@ fn lcm_push_topples_pd_robot_and_status_says_fallen() {
         torque: [0.0; 3],
         start_time: 0.05,
         duration: 0.1,
+        session: c.session.get(),
     };
     c.lcm
         .publish(&channel(prefix, channels::DISTURBANCE), &d)
@@ -269,6 +285,8 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
     let ctl = SimControl {
         command: SimControl::RESET,
         mode: 0,
+        session: 42,
+        sender: "reset test".into(),
         num_joints: 23,
         initial_joint_positions: posture,
     };
@@ -292,6 +310,8 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
     };
     assert!((s0.joint_positions[14] + 0.3).abs() < 1e-12);
     assert_eq!(s0.sim_time, 0.0);
+    assert_eq!(s0.session, 42, "RESET starts the sender's session");
+    c.session.set(42);
     c.control(SimControl::SHUTDOWN, 0);
     assert_eq!(node.join().unwrap(), Exit::Shutdown);
 }

@@ -177,8 +177,10 @@ fn string_with_nul_is_an_encode_error() {
     ));
 }
 
-/// Byte offset of `sim_status_t.fall_reason`'s length: fingerprint, utime, tick, mode, fallen.
-const FALL_REASON_LEN: usize = 8 + 8 + 8 + 1 + 1;
+/// Byte offset of `sim_status_t.fall_reason`'s length: fingerprint, utime, tick, mode, session,
+/// sender ("icub-dynamics pid 1": length + 19 bytes + NUL), session_owner
+/// ("walking-controller pid 2": length + 24 + NUL), fallen.
+const FALL_REASON_LEN: usize = 8 + 8 + 8 + 1 + 8 + (4 + 20) + (4 + 25) + 1;
 
 #[test]
 fn decode_errors_name_type_and_field() {

@@ -78,6 +78,9 @@ def test_python_client_drives_the_node(tmp_path):
             cmd = walking.joint_torque_command_t()
             cmd.utime = state.utime
             cmd.tick = state.tick
+            cmd.session = state.session  # echo the session of the state answered
+            cmd.seq = k
+            cmd.sender = "python client"
             cmd.num_joints = state.num_joints
             cmd.torques = [200.0 * (q0[i] - state.joint_positions[i]) - 2.0 * state.joint_velocities[i]
                            for i in range(state.num_joints)]
@@ -100,9 +103,11 @@ def test_python_client_drives_the_node(tmp_path):
         assert status.num_joints == 23 and status.joint_names[14] == "l_knee"
         assert not status.fallen and status.rejected_commands == 0 and status.wrong_tick_commands == 0
         assert status.mode == walking.sim_control_t.MODE_LOCKSTEP
+        assert status.session == state.session != 0 and status.sender.startswith("icub-dynamics pid ")
 
         ctl = walking.sim_control_t()
         ctl.command = walking.sim_control_t.SHUTDOWN
+        ctl.session = state.session
         ctl.mode = 0
         ctl.num_joints = 0
         ctl.initial_joint_positions = []

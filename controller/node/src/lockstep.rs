@@ -10,8 +10,10 @@
 //! another session are rejected and counted (`wrong_session_messages`). Without a reset the
 //! session of the first state is adopted. A status of the session's simulator in another
 //! session (a reset this controller did not send) ends the session with
-//! [`NodeError::SessionLost`]; a status from a second simulator, or a command from a second
-//! controller, with [`NodeError::SecondSimulator`] / [`NodeError::SecondController`].
+//! [`NodeError::SessionLost`]; statuses from a second simulator, or commands from a second
+//! controller, with [`NodeError::SecondSimulator`] / [`NodeError::SecondController`] (after 10
+//! such messages: a few stray or spoofed ones are only rejected and counted; a second node
+//! sends hundreds a second).
 //!
 //! Loss recovery ([`LockstepSession::step`]): a state of the tick already answered (the
 //! simulator re-publishes an unanswered state) gets the same command again; without any new
@@ -76,12 +78,19 @@ pub struct LinkCounters {
     pub wrong_session_messages: i64,
 }
 
+/// Messages from another simulator (SIM_STATUS) or controller (TORQUE_COMMAND) before it is
+/// reported as a second node on the URL and prefix (a second node sends hundreds a second; a
+/// few stray or spoofed ones are only rejected and counted).
+const FOREIGN_LIMIT: u32 = 10;
+
 /// Disturbances are re-sent at this interval until acknowledged.
 const DISTURBANCE_RESEND: Duration = Duration::from_millis(25);
 
 /// What arrived while one [`LockstepSession::step`] waited (to name the cause of a timeout).
 #[derive(Default)]
 struct Window {
+    /// Arrival of the last state or status.
+    last_rx: Option<Instant>,
     messages: u64,
     statuses: u64,
     duplicates: u64,
@@ -127,6 +136,8 @@ pub struct LockstepSession {
     disturbances_sent_at: Instant,
     counters: LinkCounters,
     window: Window,
+    foreign_statuses: u32,
+    foreign_commands: u32,
 }
 
 impl LockstepSession {
@@ -193,6 +204,8 @@ impl LockstepSession {
             disturbances_sent_at: Instant::now(),
             counters: LinkCounters::default(),
             window: Window::default(),
+            foreign_statuses: 0,
+            foreign_commands: 0,
         })
     }
 
@@ -209,6 +222,9 @@ impl LockstepSession {
         while self.lcm.handle_pending().map_err(|e| self.lcm_err(e))? > 0 {}
         if let Some(Ok(())) = self.command_rx.take_into(&mut self.command_tmp) {
             if self.command_tmp.sender != self.name {
+                self.foreign_commands += 1;
+            }
+            if self.foreign_commands >= FOREIGN_LIMIT {
                 return Err(NodeError::SecondController {
                     url: self.url.clone(),
                     prefix: self.prefix.clone(),
@@ -218,8 +234,15 @@ impl LockstepSession {
         }
         if let Some(Ok(())) = self.status_rx.take_into(&mut self.status_tmp) {
             self.window.messages += 1;
+            self.window.last_rx = Some(Instant::now());
             let st = &self.status_tmp;
             if !self.simulator.is_empty() && st.sender != self.simulator {
+                // A few may be spoofed: rejected, counted; a second simulator sends hundreds a second.
+                self.counters.wrong_session_messages += 1;
+                self.foreign_statuses += 1;
+                if self.foreign_statuses < FOREIGN_LIMIT {
+                    return Ok(());
+                }
                 return Err(NodeError::SecondSimulator {
                     url: self.url.clone(),
                     prefix: self.prefix.clone(),
@@ -259,8 +282,8 @@ impl LockstepSession {
         if self.disturbances.is_empty() {
             return Ok(());
         }
-        let acked = self.has_status
-            && self.status.session_disturbances as usize >= self.disturbances.len();
+        let acked =
+            self.has_status && self.status.session_disturbances as usize >= self.disturbances.len();
         if acked || self.disturbances_sent_at.elapsed() < DISTURBANCE_RESEND {
             return Ok(());
         }
@@ -291,6 +314,16 @@ impl LockstepSession {
         let tick = self.last_answered.unwrap_or(-1);
         if !self.ever_state && w.messages == 0 {
             return self.timeout_error(waited);
+        }
+        // Silent for the second half of the wait: whatever came before, the simulator stopped.
+        if w.last_rx.map_or(true, |t| t.elapsed() >= waited / 2) {
+            return NodeError::SimulatorStopped {
+                url,
+                prefix,
+                tick,
+                waited,
+                resent: self.counters.resent_commands,
+            };
         }
         if w.rejected > 0 && w.duplicates == 0 {
             return NodeError::RejectedStates {
@@ -513,7 +546,10 @@ impl LockstepSession {
                     self.reject(format!("undecodable robot state: {e}"));
                     continue;
                 }
-                Some(Ok(())) => self.window.messages += 1,
+                Some(Ok(())) => {
+                    self.window.messages += 1;
+                    self.window.last_rx = Some(Instant::now());
+                }
             }
             if self.session == 0 {
                 self.session = self.rx.session; // no reset: adopt the simulator's session

@@ -31,6 +31,7 @@ fn lockstep_session_stands_one_second() {
     let lcm = LcmConfig {
         url: udpm_url(port),
         prefix: String::new(),
+        ..LcmConfig::default()
     };
     let mut ctrl = WalkingController::new(&ControllerConfig {
         lcm: lcm.clone(),
@@ -106,6 +107,7 @@ fn session_timeout_names_url_and_channel() {
     let lcm = LcmConfig {
         url: udpm_url(7703),
         prefix: "nobody/".into(),
+        ..LcmConfig::default()
     };
     let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
     let mut session = LockstepSession::connect(&lcm).unwrap();

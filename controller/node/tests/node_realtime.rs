@@ -22,6 +22,7 @@ fn session_follows_a_realtime_simulator() {
     let lcm = LcmConfig {
         url: udpm_url(port),
         prefix: String::new(),
+        ..LcmConfig::default()
     };
     let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
     let mut session = LockstepSession::connect(&lcm).unwrap();

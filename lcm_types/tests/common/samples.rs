@@ -34,6 +34,8 @@ pub fn imu() -> Imu {
 
 pub fn robot_state() -> RobotState {
     RobotState {
+        session: -7,
+        seq: 123456789,
         utime: 1234567890123,
         tick: -42,
         sim_time: 12.5,
@@ -52,6 +54,9 @@ pub fn robot_state() -> RobotState {
 
 pub fn joint_torque_command() -> JointTorqueCommand {
     JointTorqueCommand {
+        session: 9,
+        seq: -1,
+        sender: "ctrl \u{e9}".to_string(),
         utime: 7,
         tick: 8,
         num_joints: 23,
@@ -61,6 +66,13 @@ pub fn joint_torque_command() -> JointTorqueCommand {
 
 pub fn controller_telemetry() -> ControllerTelemetry {
     ControllerTelemetry {
+        session: 5,
+        states_lost: 6,
+        resent_commands: 7,
+        duplicate_states: 8,
+        queue_drops: 9,
+        rejected_states: 10,
+        wrong_session_messages: 11,
         utime: -1,
         tick: 1 << 40,
         dcm_measured: [0.1, 0.2],
@@ -85,6 +97,7 @@ pub fn controller_telemetry() -> ControllerTelemetry {
 
 pub fn disturbance() -> Disturbance {
     Disturbance {
+        session: 77,
         link: "root_link".into(),
         force: [40.0, -10.0, 0.0],
         torque: [0.0, 0.0, 1.5],
@@ -95,6 +108,8 @@ pub fn disturbance() -> Disturbance {
 
 pub fn sim_control() -> SimControl {
     SimControl {
+        session: -3,
+        sender: "orchestration".to_string(),
         command: SimControl::RESET,
         mode: SimControl::MODE_REALTIME,
         num_joints: 3,
@@ -104,6 +119,22 @@ pub fn sim_control() -> SimControl {
 
 pub fn sim_status() -> SimStatus {
     SimStatus {
+        session: 4,
+        sender: "icub-dynamics pid 1".to_string(),
+        session_owner: "walking-controller pid 2".to_string(),
+        states_sent: 100,
+        resent_states: 3,
+        commands_lost: 2,
+        duplicate_commands: 1,
+        queue_drops: 12,
+        wrong_session_messages: 13,
+        foreign_commands: 14,
+        rejected_disturbances: 15,
+        rejected_controls: 16,
+        undecodable_messages: 17,
+        active_disturbances: 2,
+        session_disturbances: 18,
+        controller_gone: true,
         utime: 99,
         tick: 100,
         mode: 1,

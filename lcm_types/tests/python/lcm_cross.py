@@ -42,7 +42,7 @@ def imu():
 
 
 def robot_state():
-    return new("walking.robot_state_t", utime=1234567890123, tick=-42, sim_time=12.5,
+    return new("walking.robot_state_t", session=-7, seq=123456789, utime=1234567890123, tick=-42, sim_time=12.5,
                base_position=[0.01, -0.02, 0.53], base_orientation=[0.5, 0.5, -0.5, 0.5],
                base_linear_velocity=[1e-3, 2e-3, -3e-3], base_angular_velocity=[-1e300, 1e-300, 5e-324],
                num_joints=23, joint_positions=[0.1 * i - 1.0 for i in range(23)],
@@ -51,12 +51,12 @@ def robot_state():
 
 
 def joint_torque_command():
-    return new("walking.joint_torque_command_t", utime=7, tick=8, num_joints=23,
+    return new("walking.joint_torque_command_t", session=9, seq=-1, sender="ctrl \u00e9", utime=7, tick=8, num_joints=23,
                torques=[1.5 * i - 17.25 for i in range(23)])
 
 
 def controller_telemetry():
-    return new("walking.controller_telemetry_t", utime=-1, tick=2 ** 40, dcm_measured=[0.1, 0.2],
+    return new("walking.controller_telemetry_t", session=5, states_lost=6, resent_commands=7, duplicate_states=8, queue_drops=9, rejected_states=10, wrong_session_messages=11, utime=-1, tick=2 ** 40, dcm_measured=[0.1, 0.2],
                dcm_desired=[0.3, -0.4], zmp_desired=[0.5, 0.6], zmp_measured=[-0.7, 0.8],
                com_measured=[0.01, 0.02, 0.53], com_desired=[0.0, 0.0, 0.5],
                current_footstep=footstep(0), next_footstep_nominal=footstep(1), next_footstep_adapted=footstep(2),
@@ -66,16 +66,16 @@ def controller_telemetry():
 
 
 def disturbance():
-    return new("walking.disturbance_t", link="root_link", force=[40.0, -10.0, 0.0], torque=[0.0, 0.0, 1.5],
+    return new("walking.disturbance_t", session=77, link="root_link", force=[40.0, -10.0, 0.0], torque=[0.0, 0.0, 1.5],
                start_time=2.0, duration=0.1)
 
 
 def sim_control():
-    return new("walking.sim_control_t", command=0, mode=1, num_joints=3, initial_joint_positions=[0.1, -0.2, 0.3])
+    return new("walking.sim_control_t", session=-3, sender="orchestration", command=0, mode=1, num_joints=3, initial_joint_positions=[0.1, -0.2, 0.3])
 
 
 def sim_status():
-    return new("walking.sim_status_t", utime=99, tick=100, mode=1, fallen=True, fall_reason="base below 0.3 m",
+    return new("walking.sim_status_t", session=4, sender="icub-dynamics pid 1", session_owner="walking-controller pid 2", states_sent=100, resent_states=3, commands_lost=2, duplicate_commands=1, queue_drops=12, wrong_session_messages=13, foreign_commands=14, rejected_disturbances=15, rejected_controls=16, undecodable_messages=17, active_disturbances=2, session_disturbances=18, controller_gone=True, utime=99, tick=100, mode=1, fallen=True, fall_reason="base below 0.3 m",
                damping_fallback=False, rejected_commands=2147483647, wrong_tick_commands=-2147483648, fault="",
                num_joints=3, joint_names=["torso_pitch", "l_knee", "r_ankle_roll"])
 

@@ -51,6 +51,8 @@ def imu():
 
 def robot_state():
     m = robot_state_t()
+    m.session = -7
+    m.seq = 123456789
     m.utime = 1700000000123456
     m.tick = 2 ** 40 + 7
     m.sim_time = 12.345
@@ -69,6 +71,9 @@ def robot_state():
 
 def joint_torque_command():
     m = joint_torque_command_t()
+    m.session = 9
+    m.seq = -1
+    m.sender = "ctrl \u00e9"
     m.utime = -5
     m.tick = 2 ** 63 - 1
     m.num_joints = 23
@@ -78,6 +83,13 @@ def joint_torque_command():
 
 def controller_telemetry():
     m = controller_telemetry_t()
+    m.session = 5
+    m.states_lost = 6
+    m.resent_commands = 7
+    m.duplicate_states = 8
+    m.queue_drops = 9
+    m.rejected_states = 10
+    m.wrong_session_messages = 11
     m.utime = 42
     m.tick = -(2 ** 63)
     m.dcm_measured = [0.011, -0.022]
@@ -102,6 +114,7 @@ def controller_telemetry():
 
 def disturbance():
     m = disturbance_t()
+    m.session = 77
     m.link = "root_link"
     m.force = [40.0, -12.5, 0.0]
     m.torque = [0.0, 1e-3, -math.inf]
@@ -112,6 +125,8 @@ def disturbance():
 
 def sim_control():
     m = sim_control_t()
+    m.session = -3
+    m.sender = "orchestration"
     m.command = sim_control_t.SET_MODE
     m.mode = -128
     m.num_joints = 3
@@ -121,6 +136,22 @@ def sim_control():
 
 def sim_status():
     m = sim_status_t()
+    m.session = 4
+    m.sender = "icub-dynamics pid 1"
+    m.session_owner = "walking-controller pid 2"
+    m.states_sent = 100
+    m.resent_states = 3
+    m.commands_lost = 2
+    m.duplicate_commands = 1
+    m.queue_drops = 12
+    m.wrong_session_messages = 13
+    m.foreign_commands = 14
+    m.rejected_disturbances = 15
+    m.rejected_controls = 16
+    m.undecodable_messages = 17
+    m.active_disturbances = 2
+    m.session_disturbances = 18
+    m.controller_gone = True
     m.utime = 7
     m.tick = 8
     m.mode = sim_control_t.MODE_REALTIME

@@ -61,6 +61,8 @@ pub fn imu() -> Imu {
 
 pub fn robot_state() -> RobotState {
     RobotState {
+        session: -7,
+        seq: 123456789,
         utime: 1700000000123456,
         tick: (1i64 << 40) + 7,
         sim_time: 12.345,
@@ -79,6 +81,9 @@ pub fn robot_state() -> RobotState {
 
 pub fn joint_torque_command() -> JointTorqueCommand {
     JointTorqueCommand {
+        session: 9,
+        seq: -1,
+        sender: "ctrl \u{e9}".to_string(),
         utime: -5,
         tick: i64::MAX,
         num_joints: 23,
@@ -88,6 +93,13 @@ pub fn joint_torque_command() -> JointTorqueCommand {
 
 pub fn controller_telemetry() -> ControllerTelemetry {
     ControllerTelemetry {
+        session: 5,
+        states_lost: 6,
+        resent_commands: 7,
+        duplicate_states: 8,
+        queue_drops: 9,
+        rejected_states: 10,
+        wrong_session_messages: 11,
         utime: 42,
         tick: i64::MIN,
         dcm_measured: [0.011, -0.022],
@@ -112,6 +124,7 @@ pub fn controller_telemetry() -> ControllerTelemetry {
 
 pub fn disturbance() -> Disturbance {
     Disturbance {
+        session: 77,
         link: "root_link".to_owned(),
         force: [40.0, -12.5, 0.0],
         torque: [0.0, 1e-3, f64::NEG_INFINITY],
@@ -122,6 +135,8 @@ pub fn disturbance() -> Disturbance {
 
 pub fn sim_control() -> SimControl {
     SimControl {
+        session: -3,
+        sender: "orchestration".to_string(),
         command: SimControl::SET_MODE,
         mode: -128,
         num_joints: 3,
@@ -131,6 +146,22 @@ pub fn sim_control() -> SimControl {
 
 pub fn sim_status() -> SimStatus {
     SimStatus {
+        session: 4,
+        sender: "icub-dynamics pid 1".to_string(),
+        session_owner: "walking-controller pid 2".to_string(),
+        states_sent: 100,
+        resent_states: 3,
+        commands_lost: 2,
+        duplicate_commands: 1,
+        queue_drops: 12,
+        wrong_session_messages: 13,
+        foreign_commands: 14,
+        rejected_disturbances: 15,
+        rejected_controls: 16,
+        undecodable_messages: 17,
+        active_disturbances: 2,
+        session_disturbances: 18,
+        controller_gone: true,
         utime: 7,
         tick: 8,
         mode: SimControl::MODE_REALTIME,
