@@ -120,7 +120,14 @@ fn drive(port: u16, prefix: &str, n: i64) -> Vec<Vec<u8>> {
     let c = Client::new(port, prefix);
     let s0 = c.wait_state(0);
     let q0 = s0.joint_positions.clone();
-    let mut stream = vec![s0.encode().unwrap()];
+    // session ids are random and seq counts re-sends: compare the physics only
+    let physics = |s: &RobotState| {
+        let mut s = s.clone();
+        s.session = 0;
+        s.seq = 0;
+        s.encode().unwrap()
+    };
+    let mut stream = vec![physics(&s0)];
     let mut s = s0;
     for k in 0..n {
         let mut tau = pd(&s, &q0);
@@ -128,7 +135,7 @@ fn drive(port: u16, prefix: &str, n: i64) -> Vec<Vec<u8>> {
         c.send(k, &tau);
         s = c.wait_state(k + 1);
         assert_eq!(s.tick, k + 1);
-        stream.push(s.encode().unwrap());
+        stream.push(physics(&s));
     }
     c.control(SimControl::SHUTDOWN, 0);
     assert_eq!(node.join().unwrap(), Exit::Shutdown);

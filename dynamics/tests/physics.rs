@@ -260,3 +260,47 @@ fn fall_is_detected_by_non_sole_ground_contact() {
     assert!(f.fallen && f.reason.contains("touches the ground"), "{f:?}");
     eprintln!("{}", f.reason);
 }
+
+#[test]
+fn disturbances_are_bounded_and_expired_ones_pruned() {
+    use icub_dynamics::sim::MAX_ACTIVE_DISTURBANCES;
+    let mut sim = Simulator::new(&SimConfig::default()).unwrap();
+    sim.reset(None).unwrap();
+    let push = |f: [f64; 3], start: f64, duration: f64| Disturbance {
+        link: "root_link".into(),
+        force: f,
+        torque: [0.0; 3],
+        start_time: start,
+        duration,
+    };
+    for (d, what) in [
+        (push([1e5, 0.0, 0.0], 0.0, 0.1), "force"),
+        (push([0.0; 3], 0.0, 1e300), "duration"),
+        (push([0.0; 3], 1e300, 0.1), "start"),
+        (push([0.0; 3], 0.0, -1.0), "duration"),
+    ] {
+        let e = sim.add_disturbance(&d).unwrap_err().to_string();
+        assert!(e.contains(what) && e.contains("root_link"), "{e}");
+    }
+    assert_eq!(sim.active_disturbances(), 0, "rejected ones change nothing");
+    for _ in 0..MAX_ACTIVE_DISTURBANCES {
+        sim.add_disturbance(&push([1.0, 0.0, 0.0], 0.0, 0.002))
+            .unwrap();
+    }
+    let e = sim
+        .add_disturbance(&push([1.0, 0.0, 0.0], 0.0, 0.002))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("16"), "{e}");
+    let zero = vec![0.0; sim.joint_names().len()];
+    sim.step(&zero).unwrap();
+    assert_eq!(sim.active_disturbances(), MAX_ACTIVE_DISTURBANCES);
+    sim.step(&zero).unwrap();
+    assert_eq!(
+        sim.active_disturbances(),
+        0,
+        "expired after 2 steps: pruned"
+    );
+    sim.add_disturbance(&push([1.0, 0.0, 0.0], 0.0, 0.1))
+        .unwrap();
+}
