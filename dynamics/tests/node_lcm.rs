@@ -45,7 +45,11 @@ impl Client {
             prefix: prefix.to_string(),
             session: std::cell::Cell::new(0),
             seq: std::cell::Cell::new(0),
-            sender: format!("node_lcm test client {prefix}"),
+            sender: {
+                static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+                let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                format!("node_lcm test client {prefix} #{n}")
+            },
         }
     }
     /// Next state with tick >= `tick` (5 s timeout).
@@ -319,6 +323,81 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
     assert_eq!(s0.sim_time, 0.0);
     assert_eq!(s0.session, 42, "RESET starts the sender's session");
     c.session.set(42);
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+#[test]
+fn sessions_reject_other_sessions_and_second_controllers_and_reset_keeps_counters() {
+    let (port, prefix) = (7657, "sess/");
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let s0 = c.wait_state(0);
+    let own = c.session.get();
+    assert_ne!(own, 0);
+    let q0 = s0.joint_positions.clone();
+    // another session: rejected, counted, no step
+    c.session.set(own + 1);
+    c.send(0, &pd(&s0, &q0));
+    c.session.set(own);
+    std::thread::sleep(Duration::from_millis(50));
+    let st = c.latest_status();
+    assert_eq!(st.tick, 0, "a command of another session must not step");
+    assert_eq!(st.wrong_session_messages, 1, "{st:?}");
+    // the session's controller steps; the same command again is a harmless duplicate
+    c.send(0, &pd(&s0, &q0));
+    c.send(0, &pd(&s0, &q0));
+    let s1 = c.wait_state(1);
+    // a second controller in the session: rejected and named
+    let other = Client::new(port, prefix);
+    other.session.set(own);
+    other.send(1, &pd(&s1, &q0));
+    std::thread::sleep(Duration::from_millis(50));
+    let st = c.latest_status();
+    assert_eq!(st.tick, 1, "{st:?}");
+    assert_eq!(st.duplicate_commands, 1, "{st:?}");
+    assert_eq!(st.foreign_commands, 1, "{st:?}");
+    assert!(
+        st.fault.contains("second controller") && st.fault.contains(&other.sender),
+        "{}",
+        st.fault
+    );
+    // a 1e5 N push: rejected and counted
+    let d = Disturbance {
+        link: "root_link".into(),
+        force: [1e5, 0.0, 0.0],
+        torque: [0.0; 3],
+        start_time: 0.0,
+        duration: 0.1,
+        session: own,
+    };
+    c.lcm
+        .publish(&channel(prefix, channels::DISTURBANCE), &d)
+        .unwrap();
+    // RESET of a new session: tick 0, counters kept; the same RESET again changes nothing
+    let reset = SimControl {
+        command: SimControl::RESET,
+        session: own + 7,
+        sender: "sess test".into(),
+        ..SimControl::default()
+    };
+    for _ in 0..2 {
+        c.lcm
+            .publish(&channel(prefix, channels::SIM_CONTROL), &reset)
+            .unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let st = c.latest_status();
+    assert_eq!((st.session, st.tick), (own + 7, 0), "{st:?}");
+    assert_eq!(st.session_owner, "sess test");
+    assert_eq!(
+        st.wrong_session_messages, 1,
+        "RESET keeps the counters: {st:?}"
+    );
+    assert_eq!(st.foreign_commands, 1, "{st:?}");
+    assert_eq!(st.rejected_disturbances, 1, "{st:?}");
+    assert_eq!(st.active_disturbances, 0);
+    c.session.set(own + 7);
     c.control(SimControl::SHUTDOWN, 0);
     assert_eq!(node.join().unwrap(), Exit::Shutdown);
 }

@@ -49,7 +49,7 @@ use crate::error::NodeError;
 pub struct TickReport {
     /// Tick of the state handled.
     pub tick: i64,
-    /// Simulation time of that state [s] (of the last accepted one when its own is invalid).
+    /// Simulation time [s] of that state if accepted, else of the last accepted one (0 before).
     pub sim_time: f64,
     /// A torque command was published for it.
     pub answered: bool,
@@ -598,10 +598,8 @@ impl LockstepSession {
             self.counters.rejected_states += 1;
         }
         let tick = self.state.tick;
-        let time_ok = self.state.sim_time.is_finite()
-            && self.last_sim_time.map_or(true, |l| self.state.sim_time > l);
-        if time_ok {
-            self.last_sim_time = Some(self.state.sim_time);
+        if result.is_ok() {
+            self.last_sim_time = Some(self.state.sim_time); // a rejected state's time is never taken
         }
         // In sequence: answered (with the last valid torques when rejected).
         let c = &mut self.command;

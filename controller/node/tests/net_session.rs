@@ -1,0 +1,166 @@
+//! Session handshake and hostile messages against the dynamics node (in a thread) over udpm
+//! loopback; ports 7618-7619 (this engineer's range 7610-7649; the network tests with namespaces
+//! are in tests/python/test_network.py).
+use std::time::Duration;
+
+use icub_dynamics::node::{Node, NodeConfig};
+use lcm_transport::{udpm_url, Lcm};
+use lcm_types::channels::{self, channel};
+use lcm_types::walking::{RobotState, SimControl, SimStatus};
+use walking_controller::{
+    ControllerConfig, LcmConfig, LockstepSession, NodeError, WalkingController,
+};
+
+fn start_sim(port: u16, prefix: &str) -> std::thread::JoinHandle<()> {
+    let cfg = NodeConfig {
+        url: udpm_url(port),
+        prefix: prefix.to_string(),
+        ..NodeConfig::default()
+    };
+    let h = std::thread::spawn(move || {
+        Node::new(cfg).unwrap().run().unwrap();
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    h
+}
+
+fn lcm_config(port: u16, prefix: &str) -> LcmConfig {
+    LcmConfig {
+        url: udpm_url(port),
+        prefix: prefix.to_string(),
+        ..LcmConfig::default()
+    }
+}
+
+/// Resets and runs `n` ticks; `inject` is called after tick 100 with the session id.
+fn run(
+    port: u16,
+    prefix: &str,
+    n: i64,
+    inject: impl Fn(&Lcm, i64),
+) -> (WalkingController, LockstepSession) {
+    let sim = start_sim(port, prefix);
+    let lcm = lcm_config(port, prefix);
+    let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
+    let mut s = LockstepSession::connect(&lcm).unwrap();
+    s.reset_simulator(ctrl.initial_posture(), Duration::from_secs(5))
+        .unwrap();
+    let raw = Lcm::new(&udpm_url(port)).unwrap();
+    for k in 0..n {
+        let r = s.step(&mut ctrl, Duration::from_secs(5)).unwrap();
+        assert_eq!(r.tick, k, "consecutive ticks only");
+        assert!(r.accepted && !r.fallen, "{r:?}");
+        if k == 100 {
+            inject(&raw, s.session());
+        }
+    }
+    s.shutdown_simulator().unwrap();
+    sim.join().unwrap();
+    (ctrl, s)
+}
+
+/// Publishes, over 80 ms, ROBOT_STATEs of the session with tick + 100000 and sim_time = inf,
+/// and SIM_STATUS "fallen" of another session from another sender.
+fn spoof(port: u16, id: i64) {
+    let raw = Lcm::new(&udpm_url(port)).unwrap();
+    let st = RobotState {
+        session: id,
+        tick: 100_000,
+        sim_time: f64::INFINITY,
+        num_joints: 23,
+        joint_positions: vec![0.0; 23],
+        joint_velocities: vec![0.0; 23],
+        ..RobotState::default()
+    };
+    let status = SimStatus {
+        session: id + 1,
+        fallen: true,
+        fall_reason: "spoofed".into(),
+        sender: "spoofer".into(),
+        ..SimStatus::default()
+    };
+    for _ in 0..20 {
+        raw.publish(&channel("spoof/", channels::ROBOT_STATE), &st)
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+        raw.publish(&channel("spoof/", channels::SIM_STATUS), &status)
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn spoofed_state_and_status_change_nothing() {
+    let (clean, _) = run(7618, "clean/", 400, |_, _| {});
+    let injector = std::sync::Mutex::new(None);
+    let (hostile, session) = run(7618, "spoof/", 400, |_, id| {
+        *injector.lock().unwrap() = Some(std::thread::spawn(move || spoof(7618, id)));
+    });
+    if let Some(h) = injector.lock().unwrap().take() {
+        h.join().unwrap();
+    }
+    let c = session.counters();
+    assert!(c.rejected_states > 0, "{c:?}");
+    assert!(c.wrong_session_messages > 0, "{c:?}");
+    let (a, b) = (clean.telemetry(), hostile.telemetry());
+    assert_eq!(a.tick, b.tick);
+    assert_eq!(a.com_measured, b.com_measured, "trajectory changed");
+    assert_eq!(a.dcm_measured, b.dcm_measured, "trajectory changed");
+    assert_eq!(b.session, session.session());
+    assert_eq!(b.rejected_states, c.rejected_states);
+}
+
+#[test]
+fn a_reset_by_someone_else_is_a_clear_error_naming_them() {
+    let (port, prefix) = (7619, "intruder/");
+    let sim = start_sim(port, prefix);
+    let lcm = lcm_config(port, prefix);
+    let mut ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
+    let mut s = LockstepSession::connect(&lcm).unwrap();
+    s.reset_simulator(ctrl.initial_posture(), Duration::from_secs(5))
+        .unwrap();
+    for _ in 0..50 {
+        s.step(&mut ctrl, Duration::from_secs(5)).unwrap();
+    }
+    let raw = Lcm::new(&udpm_url(port)).unwrap();
+    let reset = SimControl {
+        command: SimControl::RESET,
+        session: 12345,
+        sender: "intruder node".into(),
+        ..SimControl::default()
+    };
+    raw.publish(&channel(prefix, channels::SIM_CONTROL), &reset)
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let err = loop {
+        match s.step(&mut ctrl, Duration::from_secs(2)) {
+            Ok(_) => assert!(t0.elapsed() < Duration::from_secs(2), "never noticed"),
+            Err(e) => break e,
+        }
+    };
+    assert!(
+        matches!(
+            err,
+            NodeError::SessionLost {
+                new_session: 12345,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    let text = err.to_string();
+    assert!(
+        text.contains("intruder node") && text.contains(prefix),
+        "{text}"
+    );
+    assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
+    // the simulator is in the intruder's session now: shut it down there
+    let stop = SimControl {
+        command: SimControl::SHUTDOWN,
+        session: 12345,
+        ..SimControl::default()
+    };
+    raw.publish(&channel(prefix, channels::SIM_CONTROL), &stop)
+        .unwrap();
+    sim.join().unwrap();
+}
