@@ -7,7 +7,7 @@
 //!
 //! ```
 //! use lcm_types::{walking::JointTorqueCommand, LcmMessage};
-//! let cmd = JointTorqueCommand { utime: 1, tick: 2, num_joints: 2, torques: vec![0.5, -0.5] };
+//! let cmd = JointTorqueCommand { utime: 1, tick: 2, num_joints: 2, torques: vec![0.5, -0.5], ..Default::default() };
 //! let bytes = cmd.encode()?;
 //! assert_eq!(JointTorqueCommand::decode(&bytes)?, cmd);
 //! # Ok::<(), Box<dyn std::error::Error>>(())

@@ -284,7 +284,8 @@ fn decode_errors_name_type_and_field() {
 #[test]
 fn huge_or_negative_array_lengths_are_rejected_before_allocating() {
     let good = samples::joint_torque_command().encode().unwrap();
-    let n_at = 8 + 8 + 8; // fingerprint, utime, tick
+    // fingerprint, utime, tick, session, seq, sender ("ctrl é": length + 7 bytes + NUL)
+    let n_at = 8 + 8 + 8 + 8 + 8 + (4 + 8);
     for n in [-1i32, i32::MIN, i32::MAX, 24, 1 << 28] {
         let mut b = good.clone();
         b[n_at..n_at + 4].copy_from_slice(&n.to_be_bytes());
@@ -307,7 +308,7 @@ fn huge_or_negative_array_lengths_are_rejected_before_allocating() {
     }
     // Booleans: any non-zero byte is true (as liblcm and lcm-gen Python read them).
     let mut b = samples::sim_status().encode().unwrap();
-    b[8 + 8 + 8 + 1] = 7;
+    b[FALL_REASON_LEN - 1] = 7; // `fallen`, just before fall_reason
     assert!(SimStatus::decode(&b).unwrap().fallen);
 }
 

@@ -187,8 +187,7 @@ def test_a_second_simulator_is_reported_by_name_within_one_second():
             sim.kill()
             stop(sim)
     assert rc == 1, err
-    assert f"pid {sim2.pid}" in err or "two simulators" in err, err
-    assert "two simulators" in err, err
+    assert "two simulators" in err and f"icub-dynamics pid {sim2.pid} " in err, err
     # sim2's start (MuJoCo model build) is part of the time: its first SIM_STATUS ends the run.
     print(f"second simulator reported {dt:.2f} s after it was started:\n{err}")
     assert dt < 3.0
@@ -202,9 +201,11 @@ def test_a_second_controller_is_reported_by_name():
         try:
             wait_for(first, "LCM ", 5)
             time.sleep(1.0)
+            t0 = time.monotonic()
             second = controller_popen(ns, u, "twoc/", "--duration", "60")
             try:
                 rc = first.wait(timeout=10)
+                dt = time.monotonic() - t0
                 err = first.stderr.read()
             finally:
                 second.kill()
@@ -215,8 +216,11 @@ def test_a_second_controller_is_reported_by_name():
             sim.kill()
             stop(sim)
     assert rc == 1, err
-    assert f"walking-controller pid {second.pid - 0}" in err or "walking-controller pid" in err, err
+    # the second controller's RESET moves the simulator to its session: the first one names it
+    print(f"second controller reported {dt:.2f} s after it was started:\n{err}")
+    assert f"walking-controller pid {second.pid} " in err, err
     assert "left session" in err or "another controller" in err, err
+    assert dt < 3.0  # includes the second controller's start-up (model, initial posture IK)
 
 
 def test_controller_gone_realtime_simulator_holds_damping_and_says_so():
