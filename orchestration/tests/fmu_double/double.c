@@ -25,7 +25,7 @@ typedef struct {
     char url[256], prefix[128];
     lcm_t *lcm;
     int have_state, fallen;
-    long long tick;
+    long long tick, session, seq;
     double q0[NJ], q[NJ], v[NJ], base[3], sim_time;
     int nj, have_q0;
     double time;
@@ -45,6 +45,7 @@ static void on_state(const lcm_recv_buf_t *rb, const char *ch, const walking_rob
     (void)rb; (void)ch;
     Inst *s = u;
     s->tick = m->tick;
+    s->session = m->session; /* echoed in every command (dynamics/README.md, sessions) */
     s->sim_time = m->sim_time;
     s->nj = m->num_joints < NJ ? m->num_joints : NJ;
     for (int k = 0; k < s->nj; k++) { s->q[k] = m->joint_positions[k]; s->v[k] = m->joint_velocities[k]; }
@@ -135,7 +136,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean nsp) 
     snprintf(ch, sizeof ch, "%sTORQUE_COMMAND", s->prefix);
     for (int k = 0; k < n; k++) {
         for (int j = 0; j < s->nj; j++) tau[j] = 200.0 * (s->q0[j] - s->q[j]) - 2.0 * s->v[j];
-        walking_joint_torque_command_t cmd = {(int64_t)llround(s->sim_time * 1e6), s->tick, s->nj, tau};
+        walking_joint_torque_command_t cmd = {.utime = (int64_t)llround(s->sim_time * 1e6), .tick = s->tick,
+                                              .session = s->session, .seq = ++s->seq, .sender = (char *)"fmu test double",
+                                              .num_joints = s->nj, .torques = tau};
         walking_joint_torque_command_t_publish(s->lcm, ch, &cmd);
         if (wait_tick(s, s->tick + 1)) {
             logf_(s, fmi2Discard, "simulator did not answer within simulator_timeout");
