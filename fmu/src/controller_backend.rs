@@ -149,6 +149,13 @@ fn node_error(e: NodeError, prefix: &str) -> BackendError {
             prefix: prefix.to_owned(),
             waited,
         },
+        // The simulator was there and went silent: the same outcome (Discard) as a timeout.
+        NodeError::SimulatorStopped { url, waited, .. } => BackendError::SimulatorTimeout {
+            url,
+            channel: format!("{prefix}ROBOT_STATE"),
+            prefix: prefix.to_owned(),
+            waited,
+        },
         other => BackendError::Failed(other.to_string()),
     }
 }
@@ -262,10 +269,24 @@ impl CoSimulation for ControllerBackend {
             .running
             .as_mut()
             .ok_or_else(|| BackendError::Failed("backend not initialised".to_owned()))?;
-        let report = r
-            .session
-            .step(&mut r.controller, r.timeout)
-            .map_err(|e| node_error(e, &r.prefix))?;
+        let report = match r.session.step(&mut r.controller, r.timeout) {
+            Ok(report) => report,
+            // The simulator left the session (it reset itself, or another client sent RESET).
+            Err(NodeError::SessionLost { owner, fault, .. }) => {
+                let (last_tick, last_time) = r.last_state.unwrap_or((-1, 0.0));
+                return Err(BackendError::SimulatorReset {
+                    url: r.url.clone(),
+                    last_tick,
+                    last_time,
+                    tick: 0,
+                    time: 0.0,
+                    reason: format!(
+                        ": new session started by '{owner}', its last fault: \"{fault}\""
+                    ),
+                });
+            }
+            Err(e) => return Err(node_error(e, &r.prefix)),
+        };
         if let Some((last_tick, last_time)) = r.last_state {
             if report.tick < last_tick || report.sim_time < last_time {
                 let reason = r
