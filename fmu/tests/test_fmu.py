@@ -173,6 +173,7 @@ def test_a_simulator_reset_ends_the_step_with_discard_naming_the_reset(fmu, tmp_
         msg = w.sim_control_t()
         msg.command, msg.mode = w.sim_control_t.RESET, w.sim_control_t.MODE_LOCKSTEP
         msg.num_joints, msg.initial_joint_positions = 0, []
+        msg.session, msg.sender = 4242, "another client"  # a RESET starts a new session (issue 12)
         lcm.LCM(url(7715)).publish("reset/SIM_CONTROL", msg.encode())
         status = None
         t = 0.2
