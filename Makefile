@@ -8,14 +8,14 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
 # libegl1 libegl-mesa0 libgl1-mesa-dri: offscreen (EGL, software) rendering of the run videos;
-# chromium: the report page's headless-browser test.
+# chromium: the report page's headless-browser test; nftables: the random-loss tests.
 DEB_PACKAGES := liblcm-dev liblcm-bin libmujoco-dev pkg-config iproute2 valgrind util-linux \
-  libegl1 libegl-mesa0 libgl1-mesa-dri chromium
+  libegl1 libegl-mesa0 libgl1-mesa-dri chromium nftables
 LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv orchestration-package lcm-python build fmu lint test test-python experiments sweep test-importer bench fuzz clean
+.PHONY: all setup multicast deps venv orchestration-package lcm-python build fmu lint test test-python experiments sweep test-importer bench fuzz soak clean
 
 all: build
 
@@ -111,6 +111,12 @@ bench: setup
 # Long decode fuzzing (13 million inputs); `make test` runs a short variant.
 fuzz: setup
 	cargo test $(CARGO_FLAGS) -p lcm_types --test fuzz -- --ignored --nocapture
+
+# Lockstep under 5 % random loss for 10 min (tests/python/soak_network.py; root: ip netns, nft).
+# ARGS passes options (e.g. ARGS="--minutes 2 --loss 20").
+soak: setup
+	cargo build $(CARGO_FLAGS) -p icub_dynamics -p walking_controller --bins
+	cd tests/python && PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(CURDIR)/$(PY) soak_network.py $(ARGS)
 
 clean:
 	cargo clean

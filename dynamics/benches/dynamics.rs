@@ -86,6 +86,9 @@ fn bench_lockstep(c: &mut Criterion) {
     let mut cmd = JointTorqueCommand {
         utime: 0,
         tick: 0,
+        session: s.session,
+        seq: 0,
+        sender: "dynamics bench".into(),
         num_joints: 23,
         torques: vec![0.0; 23],
     };
@@ -98,6 +101,8 @@ fn bench_lockstep(c: &mut Criterion) {
         );
         cmd.tick = s.tick;
         cmd.utime = s.utime;
+        cmd.session = s.session;
+        cmd.seq += 1;
         lcm.publish(&ch_cmd, &*cmd).unwrap();
         *s = wait(s.tick + 1);
     };
@@ -119,6 +124,8 @@ fn bench_lockstep(c: &mut Criterion) {
     });
     let ctl = SimControl {
         command: SimControl::SHUTDOWN,
+        session: s.session,
+        sender: "dynamics bench".into(),
         mode: 0,
         num_joints: 0,
         initial_joint_positions: vec![],

@@ -23,6 +23,10 @@ struct Client {
     states: MessageQueue<RobotState>,
     statuses: MessageQueue<SimStatus>,
     prefix: String,
+    /// Session of the last state seen (echoed in every message sent).
+    session: std::cell::Cell<i64>,
+    seq: std::cell::Cell<i64>,
+    sender: String,
 }
 
 impl Client {
@@ -39,6 +43,13 @@ impl Client {
             states,
             statuses,
             prefix: prefix.to_string(),
+            session: std::cell::Cell::new(0),
+            seq: std::cell::Cell::new(0),
+            sender: {
+                static N: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+                let n = N.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                format!("node_lcm test client {prefix} #{n}")
+            },
         }
     }
     /// Next state with tick >= `tick` (5 s timeout).
@@ -47,6 +58,7 @@ impl Client {
         loop {
             while let Some(s) = self.states.pop() {
                 let s = s.unwrap();
+                self.session.set(s.session);
                 if s.tick >= tick {
                     return s;
                 }
@@ -71,9 +83,13 @@ impl Client {
         last.unwrap()
     }
     fn send(&self, tick: i64, torques: &[f64]) {
+        self.seq.set(self.seq.get() + 1);
         let cmd = JointTorqueCommand {
             utime: 0,
             tick,
+            session: self.session.get(),
+            seq: self.seq.get(),
+            sender: self.sender.clone(),
             num_joints: torques.len() as i32,
             torques: torques.to_vec(),
         };
@@ -85,6 +101,8 @@ impl Client {
         let c = SimControl {
             command,
             mode,
+            session: self.session.get(),
+            sender: self.sender.clone(),
             num_joints: 0,
             initial_joint_positions: vec![],
         };
@@ -106,7 +124,14 @@ fn drive(port: u16, prefix: &str, n: i64) -> Vec<Vec<u8>> {
     let c = Client::new(port, prefix);
     let s0 = c.wait_state(0);
     let q0 = s0.joint_positions.clone();
-    let mut stream = vec![s0.encode().unwrap()];
+    // session ids are random and seq counts re-sends: compare the physics only
+    let physics = |s: &RobotState| {
+        let mut s = s.clone();
+        s.session = 0;
+        s.seq = 0;
+        s.encode().unwrap()
+    };
+    let mut stream = vec![physics(&s0)];
     let mut s = s0;
     for k in 0..n {
         let mut tau = pd(&s, &q0);
@@ -114,7 +139,7 @@ fn drive(port: u16, prefix: &str, n: i64) -> Vec<Vec<u8>> {
         c.send(k, &tau);
         s = c.wait_state(k + 1);
         assert_eq!(s.tick, k + 1);
-        stream.push(s.encode().unwrap());
+        stream.push(physics(&s));
     }
     c.control(SimControl::SHUTDOWN, 0);
     assert_eq!(node.join().unwrap(), Exit::Shutdown);
@@ -157,6 +182,7 @@ fn bad_commands_are_rejected_or_counted() {
         torque: [0.0; 3],
         start_time: 0.0,
         duration: 0.1,
+        session: c.session.get(),
     };
     c.lcm
         .publish(&channel(prefix, channels::DISTURBANCE), &d)
@@ -183,6 +209,7 @@ fn lcm_push_topples_pd_robot_and_status_says_fallen() {
         torque: [0.0; 3],
         start_time: 0.05,
         duration: 0.1,
+        session: c.session.get(),
     };
     c.lcm
         .publish(&channel(prefix, channels::DISTURBANCE), &d)
@@ -269,6 +296,8 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
     let ctl = SimControl {
         command: SimControl::RESET,
         mode: 0,
+        session: 42,
+        sender: "reset test".into(),
         num_joints: 23,
         initial_joint_positions: posture,
     };
@@ -292,6 +321,83 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
     };
     assert!((s0.joint_positions[14] + 0.3).abs() < 1e-12);
     assert_eq!(s0.sim_time, 0.0);
+    assert_eq!(s0.session, 42, "RESET starts the sender's session");
+    c.session.set(42);
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+#[test]
+fn sessions_reject_other_sessions_and_second_controllers_and_reset_keeps_counters() {
+    let (port, prefix) = (7657, "sess/");
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let s0 = c.wait_state(0);
+    let own = c.session.get();
+    assert_ne!(own, 0);
+    let q0 = s0.joint_positions.clone();
+    // another session: rejected, counted, no step
+    c.session.set(own + 1);
+    c.send(0, &pd(&s0, &q0));
+    c.session.set(own);
+    std::thread::sleep(Duration::from_millis(50));
+    let st = c.latest_status();
+    assert_eq!(st.tick, 0, "a command of another session must not step");
+    assert_eq!(st.wrong_session_messages, 1, "{st:?}");
+    // the session's controller steps; the same command again is a harmless duplicate
+    c.send(0, &pd(&s0, &q0));
+    c.send(0, &pd(&s0, &q0));
+    let s1 = c.wait_state(1);
+    // a second controller in the session: rejected and named
+    let other = Client::new(port, prefix);
+    other.session.set(own);
+    other.send(1, &pd(&s1, &q0));
+    std::thread::sleep(Duration::from_millis(50));
+    let st = c.latest_status();
+    assert_eq!(st.tick, 1, "{st:?}");
+    assert_eq!(st.duplicate_commands, 1, "{st:?}");
+    assert_eq!(st.foreign_commands, 1, "{st:?}");
+    assert!(
+        st.fault.contains("second controller") && st.fault.contains(&other.sender),
+        "{}",
+        st.fault
+    );
+    // a 1e5 N push: rejected and counted
+    let d = Disturbance {
+        link: "root_link".into(),
+        force: [1e5, 0.0, 0.0],
+        torque: [0.0; 3],
+        start_time: 0.0,
+        duration: 0.1,
+        session: own,
+    };
+    c.lcm
+        .publish(&channel(prefix, channels::DISTURBANCE), &d)
+        .unwrap();
+    // RESET of a new session: tick 0, counters kept; the same RESET again changes nothing
+    let reset = SimControl {
+        command: SimControl::RESET,
+        session: own + 7,
+        sender: "sess test".into(),
+        ..SimControl::default()
+    };
+    for _ in 0..2 {
+        c.lcm
+            .publish(&channel(prefix, channels::SIM_CONTROL), &reset)
+            .unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    let st = c.latest_status();
+    assert_eq!((st.session, st.tick), (own + 7, 0), "{st:?}");
+    assert_eq!(st.session_owner, "sess test");
+    assert_eq!(
+        st.wrong_session_messages, 1,
+        "RESET keeps the counters: {st:?}"
+    );
+    assert_eq!(st.foreign_commands, 1, "{st:?}");
+    assert_eq!(st.rejected_disturbances, 1, "{st:?}");
+    assert_eq!(st.active_disturbances, 0);
+    c.session.set(own + 7);
     c.control(SimControl::SHUTDOWN, 0);
     assert_eq!(node.join().unwrap(), Exit::Shutdown);
 }

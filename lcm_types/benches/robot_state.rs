@@ -11,6 +11,8 @@ fn state() -> RobotState {
     RobotState {
         utime: 1_000_000,
         tick: 1000,
+        session: 7,
+        seq: 1000,
         sim_time: 1.0,
         base_position: [0.0, 0.0, 0.53],
         base_orientation: [1.0, 0.0, 0.0, 0.0],

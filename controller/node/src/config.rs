@@ -54,6 +54,8 @@ pub struct LcmConfig {
     pub url: String,
     /// `lcm.prefix`.
     pub prefix: String,
+    /// `lcm.resend_interval` [s, wall].
+    pub resend_interval: f64,
 }
 
 impl Default for LcmConfig {
@@ -61,6 +63,7 @@ impl Default for LcmConfig {
         Self {
             url: pl::URL.default.unwrap_or_default().to_owned(),
             prefix: pl::PREFIX.default.unwrap_or_default().to_owned(),
+            resend_interval: pl::RESEND_INTERVAL.default,
         }
     }
 }
@@ -455,6 +458,7 @@ impl ControllerConfig {
             Field::Path(&mut self.urdf, &top::URDF),
             Field::Text(&mut self.lcm.url, &pl::URL),
             Field::Text(&mut self.lcm.prefix, &pl::PREFIX),
+            Field::Real(&mut self.lcm.resend_interval, &pl::RESEND_INTERVAL),
             Field::Real(&mut g.step_length, &pg::STEP_LENGTH),
             Field::Real(&mut g.step_width, &pg::STEP_WIDTH),
             Field::Real(&mut g.step_duration, &pg::STEP_DURATION),

@@ -46,6 +46,24 @@ pub enum ControllerError {
 }
 
 /// Errors of the LCM node side ([`crate::lockstep::LockstepSession`]).
+/// [`NodeError::SessionLost`]: the simulator left this controller's session (boxed: the
+/// error stays small on the tick path).
+#[derive(Debug, Error)]
+#[error(
+    "simulator '{simulator}' on {url} prefix '{prefix}' left session {session}: it is in session {new_session} \
+     started by '{owner}' (a reset this controller did not send: another controller on this URL and prefix, \
+     or the simulator reset itself; its last fault: '{fault}')"
+)]
+pub struct SessionLost {
+    pub url: String,
+    pub prefix: String,
+    pub simulator: String,
+    pub session: i64,
+    pub new_session: i64,
+    pub owner: String,
+    pub fault: String,
+}
+
 #[derive(Debug, Error)]
 pub enum NodeError {
     #[error("LCM on '{url}': {source}")]
@@ -61,6 +79,59 @@ pub enum NodeError {
         url: String,
         channel: String,
         waited: Duration,
+    },
+    /// States came before, then nothing at all (no state, no status) for `waited`.
+    #[error(
+        "simulator stopped answering on {url} prefix '{prefix}': nothing received for {waited:?} after the state \
+         of tick {tick} (command re-sent {resent} times); is `icub-dynamics` still running?"
+    )]
+    SimulatorStopped {
+        url: String,
+        prefix: String,
+        tick: i64,
+        waited: Duration,
+        resent: i64,
+    },
+    /// The simulator is alive (SIM_STATUS or re-sent states arrive) but no new state came.
+    #[error("{detail} on {url} prefix '{prefix}' for {waited:?}")]
+    LinkLoss {
+        url: String,
+        prefix: String,
+        waited: Duration,
+        detail: String,
+    },
+    /// Only rejected states (tick jump, sim_time out of sequence, non-finite) for `waited`.
+    #[error(
+        "{count} robot states rejected in {waited:?} on {url} prefix '{prefix}', none accepted; last: {reason}"
+    )]
+    RejectedStates {
+        url: String,
+        prefix: String,
+        waited: Duration,
+        count: i64,
+        reason: String,
+    },
+    /// The simulator left this controller's session (a reset this controller did not ask for).
+    #[error(transparent)]
+    SessionLost(Box<SessionLost>),
+    /// Two simulators publish on the same URL and prefix.
+    #[error(
+        "two simulators on {url} prefix '{prefix}': '{first}' and '{second}'; stop one or give each its own prefix"
+    )]
+    SecondSimulator {
+        url: String,
+        prefix: String,
+        first: String,
+        second: String,
+    },
+    /// Another controller sends torque commands on the same URL and prefix.
+    #[error(
+        "another controller '{other}' sends TORQUE_COMMAND on {url} prefix '{prefix}'; stop one or give each its own prefix"
+    )]
+    SecondController {
+        url: String,
+        prefix: String,
+        other: String,
     },
     #[error("posture has {got} joints, expected {expected}")]
     PostureSize { got: usize, expected: usize },

@@ -24,5 +24,5 @@ pub use config::{
     ParameterValue, PathType, WbcConfig, WbcSolverChoice,
 };
 pub use controller::{TickInfo, WalkingController};
-pub use error::{ControllerError, NodeError};
+pub use error::{ControllerError, NodeError, SessionLost};
 pub use lockstep::{LockstepSession, TickReport};

@@ -381,6 +381,13 @@ pub mod lcm {
         rule: TextRule::Any,
         description: "LCM channel prefix of this run (same as the simulator node's --prefix)",
     };
+    pub const RESEND_INTERVAL: Real = real(
+        "lcm.resend_interval",
+        "s",
+        0.004,
+        closed(0.001, 1.0),
+        "Lockstep loss recovery: wall time without a new state after which the last command is re-sent (RESET every 25 intervals)",
+    );
 }
 
 /// `[gait]`: the nominal walk.
@@ -824,6 +831,7 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Text(&top::URDF),
     Parameter::Text(&lcm::URL),
     Parameter::Text(&lcm::PREFIX),
+    Parameter::Real(&lcm::RESEND_INTERVAL),
     Parameter::Real(&gait::STEP_LENGTH),
     Parameter::Real(&gait::STEP_WIDTH),
     Parameter::Real(&gait::STEP_DURATION),
