@@ -14,9 +14,8 @@ import subprocess
 import time
 from pathlib import Path
 
-import pytest
-
 import netns
+import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM = ROOT / "target" / "release" / "icub-dynamics"
@@ -274,9 +273,6 @@ def test_hostile_messages_change_nothing():
         rc, clean = run_controller(ns, u, "clean/", args)
         stop(sim)
         assert rc == 0, clean
-        import lcm
-        from orchestration.lcm_msgs import walking
-        w = walking()
         sim = start_sim(ns, u, "hostile/")
         ctrl = controller_popen(ns, u, "hostile/", *args)
         try:
