@@ -3,19 +3,34 @@
 mod support;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::Ordering;
 
 use walking_control::{WbcSolver, WbcStatus, WholeBodyQp};
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 static ARMED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+thread_local! {
+    /// Allocations made by this thread: the test harness's own threads (output capture,
+    /// timers) never count.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCS.with(Cell::get)
+}
+
+fn count_one() {
+    // `try_with`: no count during thread teardown.
+    let _ = ALLOCS.try_with(|n| n.set(n.get() + 1));
+}
 
 // SAFETY: every method forwards its arguments unchanged to the system allocator, so the
 // GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         if ARMED.swap(false, Ordering::Relaxed) {
             eprintln!(
                 "ALLOC {} bytes at\n{}",
@@ -31,7 +46,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, s: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.realloc(p, l, s) }
     }
@@ -48,14 +63,14 @@ fn advance_allocation_count() {
     let mut qp = WholeBodyQp::initialise(params).unwrap();
     qp.inputs_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocations();
     if std::env::var_os("TRACE_ALLOC").is_some() {
         ARMED.store(true, Ordering::Relaxed);
     }
     for _ in 0..10 {
         qp.advance().unwrap();
     }
-    let n = ALLOCS.load(Ordering::Relaxed) - before;
+    let n = allocations() - before;
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
     println!("allocations per advance: {}", n as f64 / 10.0);
     // clarabel 0.11 re-creates its timer map in every solve (one allocation); nothing else allocates.
@@ -64,11 +79,11 @@ fn advance_allocation_count() {
     let mut qp = WholeBodyQp::initialise(pb.params).unwrap();
     qp.inputs_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocations();
     for _ in 0..10 {
         qp.advance().unwrap();
     }
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
-    let n = ALLOCS.load(Ordering::Relaxed) - before;
+    let n = allocations() - before;
     assert_eq!(n, 0, "{n} allocations in 10 active-set ticks");
 }

@@ -4,6 +4,7 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use common::{state_msg, ClosedLoop};
@@ -11,7 +12,19 @@ use walking_controller::ControllerConfig;
 
 struct Counting;
 static COUNT: AtomicUsize = AtomicUsize::new(0);
-static ON: AtomicBool = AtomicBool::new(false);
+thread_local! {
+    /// Counting is on for this thread only: the test harness's threads (e.g. its "running for
+    /// over 60 s" notice on a loaded machine) never count.
+    static ON: Cell<bool> = const { Cell::new(false) };
+}
+
+fn counting() -> bool {
+    ON.try_with(Cell::get).unwrap_or(false)
+}
+
+fn set_counting(on: bool) {
+    let _ = ON.try_with(|c| c.set(on));
+}
 /// Print the backtrace of every counted allocation (diagnosis, see ALLOC_TRACE).
 static TRACE: AtomicBool = AtomicBool::new(false);
 
@@ -19,16 +32,16 @@ static TRACE: AtomicBool = AtomicBool::new(false);
 // GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        if ON.load(Ordering::Relaxed) {
+        if counting() {
             COUNT.fetch_add(1, Ordering::Relaxed);
             if TRACE.load(Ordering::Relaxed) {
-                ON.store(false, Ordering::Relaxed);
+                set_counting(false);
                 eprintln!(
                     "ALLOC {} bytes at {}",
                     l.size(),
                     std::backtrace::Backtrace::force_capture()
                 );
-                ON.store(true, Ordering::Relaxed);
+                set_counting(true);
             }
         }
         // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
@@ -39,7 +52,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        if ON.load(Ordering::Relaxed) {
+        if counting() {
             COUNT.fetch_add(1, Ordering::Relaxed);
         }
         // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
@@ -65,9 +78,9 @@ fn tick_does_not_allocate() {
         let count = k > 2; // the first ticks start the stand and the walk (documented to allocate)
         COUNT.store(0, Ordering::Relaxed);
         TRACE.store(trace_tick == Some(k), Ordering::Relaxed);
-        ON.store(count, Ordering::Relaxed);
+        set_counting(count);
         cl.ctrl.tick(&cl.msg).unwrap();
-        ON.store(false, Ordering::Relaxed);
+        set_counting(false);
         TRACE.store(false, Ordering::Relaxed);
         let n = COUNT.load(Ordering::Relaxed);
         if n > 0 {
