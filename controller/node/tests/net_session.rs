@@ -79,12 +79,16 @@ fn spoof(port: u16, id: i64) {
         sender: "spoofer".into(),
         ..SimStatus::default()
     };
-    for _ in 0..20 {
+    // A few spoofed statuses (below the count that reports a second simulator, whatever the
+    // controller's pace) and many spoofed states.
+    for k in 0..20 {
         raw.publish(&channel("spoof/", channels::ROBOT_STATE), &st)
             .unwrap();
         std::thread::sleep(Duration::from_millis(2));
-        raw.publish(&channel("spoof/", channels::SIM_STATUS), &status)
-            .unwrap();
+        if k < 5 {
+            raw.publish(&channel("spoof/", channels::SIM_STATUS), &status)
+                .unwrap();
+        }
         std::thread::sleep(Duration::from_millis(2));
     }
 }
