@@ -105,6 +105,13 @@ FMU_SO := $(FMU_TARGET)/release/libwalking_controller_fmu.so
 CARGO_HOME ?= $(HOME)/.cargo
 FMU_RUSTFLAGS := --remap-path-prefix=$(CURDIR)=/walking_controller --remap-path-prefix=$(CARGO_HOME)=/cargo
 FMU_BUNDLE := $(foreach l,liblcm.so.1 libglib-2.0.so.0 libpcre2-8.so.0,--bundle $(l))
+# The bundled simulator node (resources/icub-dynamics, RPATH $ORIGIN) with MuJoCo and LCM, and
+# the MJCF it generates from the shipped URDF (fmu/README.md, simulator.launch).
+FMU_NODE := $(FMU_TARGET)/release/icub-dynamics
+NODE_LIBS := libmujoco.so.2.2.2 libccd.so.2 liblodepng.so.0 libqhull_r.so.8.0 libtinyxml2.so.9 \
+  liblcm.so.1 libglib-2.0.so.0 libpcre2-8.so.0
+FMU_NODE_ARGS := --node $(FMU_NODE) $(foreach l,$(NODE_LIBS),--node-bundle $(l)) \
+  --resource $(FMU_DIR)/model.mjcf=model.mjcf
 # generationDateAndTime: the last commit's time (reproducible), else now.
 FMU_DATE := $(shell git log -1 --format=%ct 2>/dev/null)
 .PHONY: fmu
@@ -112,14 +119,18 @@ fmu: setup
 	cargo build $(CARGO_FLAGS) -p walking_controller_fmu --bin fmu-model-description
 	CARGO_TARGET_DIR=$(FMU_TARGET) RUSTFLAGS='$(FMU_RUSTFLAGS)' CARGO_PROFILE_RELEASE_DEBUG=false \
 	  CARGO_PROFILE_RELEASE_STRIP=symbols cargo build $(CARGO_FLAGS) -p walking_controller_fmu --lib
+	CARGO_TARGET_DIR=$(FMU_TARGET) RUSTFLAGS='$(FMU_RUSTFLAGS)' CARGO_PROFILE_RELEASE_DEBUG=false \
+	  CARGO_PROFILE_RELEASE_STRIP=symbols cargo rustc $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -- \
+	  -C 'link-arg=-Wl,-rpath,$$ORIGIN' -C link-arg=-Wl,--disable-new-dtags
 	@mkdir -p $(FMU_DIR)
+	$(FMU_NODE) --urdf "$$(target/release/fmu-model-description --urdf)" --print-mjcf > $(FMU_DIR)/model.mjcf
 	SOURCE_DATE_EPOCH=$(FMU_DATE) target/release/fmu-model-description $(FMU_DIR)/modelDescription.xml
 	$(PY) fmu/package_fmu.py --model-description $(FMU_DIR)/modelDescription.xml \
-	  --binary $(FMU_SO) $(FMU_BUNDLE) \
+	  --binary $(FMU_SO) $(FMU_BUNDLE) $(FMU_NODE_ARGS) \
 	  --urdf "$$(target/release/fmu-model-description --urdf)" --out $(FMU)
 	$(VENV)/bin/fmpy validate $(FMU)
 	SOURCE_DATE_EPOCH=$(FMU_DATE) target/release/fmu-model-description --fmi3 $(FMU_DIR)/modelDescription3.xml
 	$(PY) fmu/package_fmu.py --fmi3 --model-description $(FMU_DIR)/modelDescription3.xml \
-	  --binary $(FMU_SO) $(FMU_BUNDLE) \
+	  --binary $(FMU_SO) $(FMU_BUNDLE) $(FMU_NODE_ARGS) \
 	  --urdf "$$(target/release/fmu-model-description --urdf)" --out $(FMU_DIR)/WalkingController3.fmu
 	$(VENV)/bin/fmpy validate $(FMU_DIR)/WalkingController3.fmu

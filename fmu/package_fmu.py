@@ -3,12 +3,15 @@
 
     package_fmu.py --model-description XML --binary SO --urdf URDF --out FMU [--fmi3]
                    [--bundle SONAME]... [--platform-file SRC[=NAME]]... [--resource SRC[=NAME]]...
+                   [--node EXE [--node-bundle SONAME]...]
 
 Layout: modelDescription.xml; binaries/linux64/WalkingController.so (FMI 3.0:
 binaries/x86_64-linux/) with the shared libraries it needs that a base Debian system lacks
 (--bundle SONAME: the file ldd resolves for that soname, copied next to the binary, found
 through the binary's RPATH $ORIGIN); resources/model.urdf. --platform-file adds any other file
 to the platform folder (e.g. a helper executable), --resource any file to resources/.
+--node adds the simulator node executable as resources/icub-dynamics (mode 0755) and
+--node-bundle SONAME the library ldd resolves for it next to it (the node's RPATH is $ORIGIN).
 """
 import argparse
 import re
@@ -45,6 +48,9 @@ def main() -> int:
                    help="bundle the library ldd resolves for SONAME next to the binary")
     p.add_argument("--platform-file", action="append", default=[], metavar="SRC[=NAME]")
     p.add_argument("--resource", action="append", default=[], metavar="SRC[=NAME]")
+    p.add_argument("--node", type=Path, help="simulator node executable, shipped as resources/icub-dynamics")
+    p.add_argument("--node-bundle", action="append", default=[], metavar="SONAME",
+                   help="bundle the library ldd resolves for SONAME of --node into resources/")
     args = p.parse_args()
     platform_files = [pair(f) for f in args.platform_file]
     resources = [(args.urdf, "model.urdf")] + [pair(r) for r in args.resource]
@@ -60,6 +66,18 @@ def main() -> int:
                 print(f"package_fmu.py: {args.binary} does not load {soname} (ldd: {path})", file=sys.stderr)
                 return 1
             platform_files.append((path.resolve(), soname))
+    if args.node is not None:
+        if not args.node.is_file():
+            print(f"package_fmu.py: missing input {args.node}", file=sys.stderr)
+            return 1
+        resources.append((args.node, "icub-dynamics"))
+        resolved = ldd_paths(args.node)
+        for soname in args.node_bundle:
+            path = resolved.get(soname)
+            if path is None or not path.is_file():
+                print(f"package_fmu.py: {args.node} does not load {soname} (ldd: {path})", file=sys.stderr)
+                return 1
+            resources.append((path.resolve(), soname))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_suffix(".fmu.tmp")
     platform = "x86_64-linux" if args.fmi3 else "linux64"
@@ -69,7 +87,11 @@ def main() -> int:
         for src, name in platform_files:
             z.write(src, f"binaries/{platform}/{name}")
         for src, name in resources:
-            z.write(src, f"resources/{name}")
+            info = zipfile.ZipInfo.from_file(src, f"resources/{name}")
+            info.compress_type = zipfile.ZIP_DEFLATED
+            # Executables keep their mode (importers that honour it); the FMU sets it if lost.
+            info.external_attr = (0o100755 if name == "icub-dynamics" else 0o100644) << 16
+            z.writestr(info, src.read_bytes())
     tmp.replace(args.out)
     print(f"wrote {args.out}")
     return 0

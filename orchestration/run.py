@@ -166,6 +166,8 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     prefix = ports.run_prefix(sc.name)
     start_values = dict(user_sv)
     start_values.update({"lcm.url": url, "lcm.prefix": prefix, "simulator_timeout": simulator_timeout})
+    if "simulator.launch" in variables:
+        start_values["simulator.launch"] = 1  # external: the node this run starts (with its pushes, logger)
     outputs = [n for n, v in variables.items() if v.causality == "output" and n != "time"]
     inputs = {n for n, v in variables.items() if v.causality == "input"}
     for needed in ("walk", "adaptation_enable"):

@@ -95,6 +95,43 @@ pub enum ConfigValue {
     String(String),
 }
 
+/// Parameter `simulator.launch`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaunchMode {
+    /// Use the node on `lcm.url` / `lcm.prefix` (started by someone else).
+    External,
+    /// Always start the bundled node (own port and prefix; `lcm.url`/`lcm.prefix` unused).
+    Bundled,
+    /// The node on `lcm.url` / `lcm.prefix` if it answers within [`AUTO_PROBE`], else bundled.
+    Auto,
+}
+
+/// How long `auto` listens for an external node before starting the bundled one. Above the
+/// node's re-publish interval (0.5 s), so an idle lockstep node is seen.
+pub const AUTO_PROBE: Duration = Duration::from_millis(1200);
+
+/// A scheduled push (world-frame force at the link frame origin).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Push {
+    /// URDF link name (e.g. `root_link`, the pelvis).
+    pub link: String,
+    /// Force [N], world frame.
+    pub force: [f64; 3],
+    /// Start [s], simulation time.
+    pub start: f64,
+    /// Duration [s]; 0 = no push.
+    pub duration: f64,
+}
+
+/// Settings of the bundled node (FMU parameters `simulator.*`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeSettings {
+    /// Ground–sole friction coefficient (MuJoCo sliding friction, both geoms).
+    pub friction: f64,
+    /// Pushes with duration > 0.
+    pub pushes: Vec<Push>,
+}
+
 /// Everything a backend needs to initialise, validated by the FMI layer (ranges of the variable
 /// table) before [`CoSimulation::initialise`] is called.
 #[derive(Clone, Debug, PartialEq)]
@@ -118,6 +155,10 @@ pub struct Parameters {
     /// Every parameter that maps to a key of the controller's TOML configuration
     /// (`ControllerConfig::from_toml_str`), in table order: (dotted key, value).
     pub config: Vec<(&'static str, ConfigValue)>,
+    /// Parameter `simulator.launch`.
+    pub launch: LaunchMode,
+    /// Settings of the bundled node (unused by an external one).
+    pub node: NodeSettings,
 }
 
 /// Why a backend call failed. Messages name the bad input and, for a missing node, what to start.
@@ -177,6 +218,10 @@ pub trait CoSimulation: Send {
     fn tick(&mut self) -> Result<(), BackendError>;
     /// The outputs after the last tick (after `initialise`: the initial ones).
     fn outputs(&self) -> &Outputs;
+    /// Which simulator node the backend talks to (for the log), e.g. the bundled one's pid.
+    fn simulator(&self) -> String {
+        "the simulator node".to_owned()
+    }
     /// Stops every thread and releases LCM; returns only when the threads have ended.
     fn shutdown(&mut self);
 }

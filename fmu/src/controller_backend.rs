@@ -21,8 +21,17 @@ use walking_controller::{
 };
 
 use crate::backend::{
-    BackendError, CoSimulation, ConfigValue, Footstep, Inputs, Outputs, Parameters, PathParameter,
+    BackendError, CoSimulation, ConfigValue, Footstep, Inputs, LaunchMode, Outputs, Parameters,
+    PathParameter, AUTO_PROBE,
 };
+use crate::simulator_launch::BundledNode;
+
+/// Longest wait for a freshly started bundled node to answer the reset (MJCF generation and
+/// MuJoCo compilation take ~0.3 s; margin for a loaded machine).
+pub const BUNDLED_STARTUP: Duration = Duration::from_secs(20);
+
+/// One attempt of the reset while waiting for the bundled node (above its 0.5 s re-publish).
+const STARTUP_ATTEMPT: Duration = Duration::from_millis(700);
 
 /// See the module documentation.
 #[derive(Default)]
@@ -43,6 +52,8 @@ struct Running {
     /// Tick and simulation time [s] of the last state handled (reset detection).
     last_state: Option<(i64, f64)>,
     ticks: u64,
+    /// The bundled node, when this instance started one (stopped after the session is dropped).
+    node: Option<BundledNode>,
 }
 
 /// Inserts `value` at the dotted `key` of `table`, creating sub-tables.
@@ -153,6 +164,105 @@ fn node_error(e: NodeError, prefix: &str) -> BackendError {
     }
 }
 
+/// A failure of the session with the bundled node: its exit status and last log lines when it
+/// exited (waits ≤ 0.5 s for a crashing node to be gone), else `e` with its last log lines.
+fn bundled_error(node: &mut BundledNode, e: BackendError) -> BackendError {
+    if let Some(report) = node.exit_report(Duration::from_millis(500)) {
+        return BackendError::Failed(report);
+    }
+    match e {
+        BackendError::SimulatorTimeout { waited, .. } => BackendError::Failed(format!(
+            "the bundled simulator node (pid {}, {} prefix `{}`) is running but did not answer within \
+             {waited:?}; its last log lines: {}",
+            node.pid(),
+            node.url(),
+            node.prefix(),
+            node.last_log_lines()
+        )),
+        other => other,
+    }
+}
+
+/// Starts the bundled node and waits (≤ [`BUNDLED_STARTUP`]) until it answers the reset to
+/// `posture`; a node that exits meanwhile is reported with its status and last log lines.
+fn start_bundled(
+    parameters: &Parameters,
+    config: &ControllerConfig,
+    posture: &[f64],
+) -> Result<(LockstepSession, BundledNode), BackendError> {
+    let resources = parameters
+        .urdf
+        .as_deref()
+        .and_then(|u| u.parent())
+        .ok_or_else(|| BackendError::Failed("no FMU resource location".to_owned()))?;
+    let mut node = BundledNode::start(resources, &parameters.node)
+        .map_err(|e| BackendError::Failed(e.to_string()))?;
+    let mut lcm = config.lcm.clone();
+    lcm.url = node.url().to_owned();
+    lcm.prefix = node.prefix().to_owned();
+    let mut session = match LockstepSession::connect(&lcm) {
+        Ok(s) => s,
+        Err(e) => {
+            let e = node_error(e, node.prefix());
+            return Err(bundled_error(&mut node, e));
+        }
+    };
+    let t0 = std::time::Instant::now();
+    loop {
+        match session.reset_simulator(posture, STARTUP_ATTEMPT) {
+            Ok(()) => {
+                node.forget_config();
+                return Ok((session, node));
+            }
+            Err(NodeError::SimulatorTimeout { .. }) => {
+                if let Some(report) = node.exit_report(Duration::ZERO) {
+                    return Err(BackendError::Failed(report));
+                }
+                if t0.elapsed() >= BUNDLED_STARTUP {
+                    return Err(BackendError::Failed(format!(
+                        "the bundled simulator node (pid {}, {}) did not answer within {:?} of its start; \
+                         its last log lines: {}",
+                        node.pid(),
+                        node.url(),
+                        BUNDLED_STARTUP,
+                        node.last_log_lines()
+                    )));
+                }
+            }
+            Err(e) => {
+                let e = node_error(e, node.prefix());
+                return Err(bundled_error(&mut node, e));
+            }
+        }
+    }
+}
+
+/// The LCM session with the simulator node of `parameters.launch`, reset to `posture`, and the
+/// bundled node when one was started.
+fn connect(
+    parameters: &Parameters,
+    config: &ControllerConfig,
+    posture: &[f64],
+) -> Result<(LockstepSession, Option<BundledNode>), BackendError> {
+    let prefix = &parameters.lcm_prefix;
+    let probe = match parameters.launch {
+        LaunchMode::Bundled => None,
+        LaunchMode::External => Some(parameters.simulator_timeout),
+        LaunchMode::Auto => Some(AUTO_PROBE),
+    };
+    if let Some(wait) = probe {
+        let mut session =
+            LockstepSession::connect(&config.lcm).map_err(|e| node_error(e, prefix))?;
+        match session.reset_simulator(posture, wait) {
+            Ok(()) => return Ok((session, None)),
+            Err(NodeError::SimulatorTimeout { .. }) if parameters.launch == LaunchMode::Auto => {}
+            Err(e) => return Err(node_error(e, prefix)),
+        }
+    }
+    let (session, node) = start_bundled(parameters, config, posture)?;
+    Ok((session, Some(node)))
+}
+
 fn footstep(f: &lcm_types::walking::Footstep) -> Footstep {
     Footstep {
         foot: i32::from(f.foot),
@@ -209,12 +319,11 @@ impl CoSimulation for ControllerBackend {
                 crate::variables::NUM_JOINTS
             )));
         }
-        let prefix = parameters.lcm_prefix.clone();
-        let mut session =
-            LockstepSession::connect(&config.lcm).map_err(|e| node_error(e, &prefix))?;
-        session
-            .reset_simulator(controller.initial_posture(), parameters.simulator_timeout)
-            .map_err(|e| node_error(e, &prefix))?;
+        let (session, node) = connect(parameters, &config, controller.initial_posture())?;
+        let (url, prefix) = match &node {
+            Some(n) => (n.url().to_owned(), n.prefix().to_owned()),
+            None => (parameters.lcm_url.clone(), parameters.lcm_prefix.clone()),
+        };
         let mut controller = controller;
         // Outputs of the first state: the next `step` answers this state again after
         // resetting the controller (LockstepSession resets it after a simulator reset).
@@ -227,13 +336,14 @@ impl CoSimulation for ControllerBackend {
         self.running = Some(Running {
             controller,
             session,
-            url: parameters.lcm_url.clone(),
+            url,
             prefix,
             timeout: parameters.simulator_timeout,
             control_period: parameters.control_period,
             first_sim_time: None,
             last_state: None,
             ticks: 0,
+            node,
         });
         self.outputs = Outputs {
             time: parameters.start_time,
@@ -262,10 +372,16 @@ impl CoSimulation for ControllerBackend {
             .running
             .as_mut()
             .ok_or_else(|| BackendError::Failed("backend not initialised".to_owned()))?;
-        let report = r
-            .session
-            .step(&mut r.controller, r.timeout)
-            .map_err(|e| node_error(e, &r.prefix))?;
+        let report = match r.session.step(&mut r.controller, r.timeout) {
+            Ok(report) => report,
+            Err(e) => {
+                let e = node_error(e, &r.prefix);
+                return Err(match r.node.as_mut() {
+                    Some(node) => bundled_error(node, e),
+                    None => e,
+                });
+            }
+        };
         if let Some((last_tick, last_time)) = r.last_state {
             if report.tick < last_tick || report.sim_time < last_time {
                 let reason = r
@@ -310,9 +426,32 @@ impl CoSimulation for ControllerBackend {
         &self.outputs
     }
 
+    fn simulator(&self) -> String {
+        match &self.running {
+            Some(Running {
+                node: Some(n), url, ..
+            }) => format!(
+                "the bundled simulator node (pid {}) on {url} prefix `{}`",
+                n.pid(),
+                n.prefix()
+            ),
+            Some(r) => format!("the simulator node on {} prefix `{}`", r.url, r.prefix),
+            None => "no simulator node".to_owned(),
+        }
+    }
+
     fn shutdown(&mut self) {
-        // Dropping the session destroys its liblcm instance (lcm_destroy joins liblcm's threads).
-        self.running = None;
+        if let Some(r) = self.running.take() {
+            let Running {
+                session, mut node, ..
+            } = r;
+            // Dropping the session destroys its liblcm instance (lcm_destroy joins liblcm's
+            // threads); then the bundled node is killed and reaped (bounded).
+            drop(session);
+            if let Some(n) = node.as_mut() {
+                n.stop();
+            }
+        }
     }
 }
 

@@ -14,7 +14,8 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use crate::backend::{
-    BackendError, BackendFactory, CoSimulation, ConfigValue, Inputs, Parameters, PathParameter,
+    BackendError, BackendFactory, CoSimulation, ConfigValue, Inputs, LaunchMode, NodeSettings,
+    Parameters, PathParameter, Push,
 };
 use crate::model_description::LOG_CATEGORIES;
 use crate::variables::{
@@ -575,9 +576,32 @@ impl Instance {
                 names::SIMULATOR_TIMEOUT
             ));
         }
+        let mut pushes = Vec::with_capacity(variables::NUM_PUSHES);
+        for names in &variables::PUSH_NAMES {
+            let force = [1, 2, 3].map(|i| self.real_named(names[i]));
+            for (i, f) in force.iter().enumerate() {
+                if !f.is_finite() {
+                    errors.push(format!(
+                        "invalid parameter `{}`: {f} is not finite",
+                        names[i + 1]
+                    ));
+                }
+            }
+            pushes.push(Push {
+                link: self.string_named(names[0]),
+                force,
+                start: self.real_named(names[4]),
+                duration: self.real_named(names[5]),
+            });
+        }
         if !errors.is_empty() {
             return Err(errors.join("; "));
         }
+        let launch = match self.integer_named(names::SIMULATOR_LAUNCH) {
+            variables::LAUNCH_EXTERNAL => LaunchMode::External,
+            variables::LAUNCH_BUNDLED => LaunchMode::Bundled,
+            _ => LaunchMode::Auto,
+        };
         let path = if self.integer_named(names::PATH) == PATH_CIRCLE {
             PathParameter::Circle {
                 radius: self.real_named(names::CIRCLE_RADIUS),
@@ -599,6 +623,11 @@ impl Instance {
                 .map(|r| r.join(crate::URDF_RESOURCE)),
             path,
             config,
+            launch,
+            node: NodeSettings {
+                friction: self.real_named(names::SIMULATOR_FRICTION),
+                pushes,
+            },
         })
     }
 
@@ -626,7 +655,9 @@ impl Instance {
             }
         }
         self.log_event(&format!(
-            "{f}: initialising: LCM {} prefix `{}`, control period {} s, simulator timeout {:?}",
+            "{f}: initialising: simulator.launch {:?}, LCM {} prefix `{}` (external node), control period {} s, \
+             simulator timeout {:?}",
+            parameters.launch,
             parameters.lcm_url,
             parameters.lcm_prefix,
             parameters.control_period,
@@ -646,9 +677,8 @@ impl Instance {
         self.ticks = 0;
         self.terminated = false;
         self.state = State::StepComplete;
-        self.log_event(&format!(
-            "{f}: initialised; in lockstep with the simulator node"
-        ));
+        let simulator = self.backend.simulator();
+        self.log_event(&format!("{f}: initialised; in lockstep with {simulator}"));
         Status::Ok
     }
 

@@ -31,6 +31,8 @@ pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod model_description;
+#[cfg(feature = "controller")]
+pub mod simulator_launch;
 pub mod variables;
 
 /// The URDF's path inside the FMU's `resources/` folder.

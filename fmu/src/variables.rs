@@ -194,8 +194,60 @@ pub static FOOT: Enumeration = Enumeration {
     items: &[("left", 0, "Left foot"), ("right", 1, "Right foot")],
 };
 
+/// Item values of [`SIMULATOR_LAUNCH`].
+pub const LAUNCH_EXTERNAL: i32 = 1;
+pub const LAUNCH_BUNDLED: i32 = 2;
+pub const LAUNCH_AUTO: i32 = 3;
+
+/// `simulator.launch`.
+pub static SIMULATOR_LAUNCH: Enumeration = Enumeration {
+    name: "SimulatorLaunch",
+    description: "Which simulator node the FMU talks to",
+    items: &[
+        (
+            "external",
+            LAUNCH_EXTERNAL,
+            "A node started by someone else on lcm.url / lcm.prefix",
+        ),
+        (
+            "bundled",
+            LAUNCH_BUNDLED,
+            "The node in the FMU's resources/, started and stopped by the FMU (own free port, ttl=0, unique prefix)",
+        ),
+        (
+            "auto",
+            LAUNCH_AUTO,
+            "The node on lcm.url / lcm.prefix if one answers within 1.2 s, else the bundled one",
+        ),
+    ],
+};
+
 /// Every declared enumeration type.
-pub static ENUMERATIONS: [&Enumeration; 2] = [&PATH_TYPE, &FOOT];
+pub static ENUMERATIONS: [&Enumeration; 3] = [&PATH_TYPE, &FOOT, &SIMULATOR_LAUNCH];
+
+/// Number of pushes of the bundled node's schedule (`simulator.push1` ...).
+pub const NUM_PUSHES: usize = 3;
+
+/// Start of the paper's experiment 1 push [s]: touch-down of step 4 (3.961 s, default gait) + 0.4 s
+/// (phase 0.5), as `make experiments` (orchestration: --push-step 4 --push-phase 0.5).
+pub const EXPERIMENT1_PUSH_START: f64 = 4.361;
+
+/// Names of the push parameters of push `i` (0-based): link, force x/y/z, start, duration.
+pub const PUSH_NAMES: [[&str; 6]; NUM_PUSHES] = [push_names!(1), push_names!(2), push_names!(3)];
+
+macro_rules! push_names {
+    ($i:literal) => {
+        [
+            concat!("simulator.push", $i, ".link"),
+            concat!("simulator.push", $i, ".force_x"),
+            concat!("simulator.push", $i, ".force_y"),
+            concat!("simulator.push", $i, ".force_z"),
+            concat!("simulator.push", $i, ".start"),
+            concat!("simulator.push", $i, ".duration"),
+        ]
+    };
+}
+use push_names;
 
 /// Names the FMI layer and the backend look variables up by.
 pub mod names {
@@ -208,6 +260,8 @@ pub mod names {
     pub const TURN_LEFT: &str = "gait.turn_left";
     pub const WALK: &str = "walk";
     pub const ADAPTATION_ENABLE: &str = "adaptation_enable";
+    pub const SIMULATOR_LAUNCH: &str = "simulator.launch";
+    pub const SIMULATOR_FRICTION: &str = "simulator.friction";
 }
 
 const fn var(
@@ -257,7 +311,7 @@ const fn real_out(
 /// `walking_controller::ControllerConfig::default()`'s (feature `controller`), so the FMU's start
 /// values are the controller's defaults by construction; the starts written here are the
 /// fallback of builds without the controller.
-pub static VARIABLES: [Variable; 63] = [
+pub static VARIABLES: [Variable; 83] = [
     // --- parameters: FMU / LCM ---
     var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
         Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
@@ -294,6 +348,47 @@ pub static VARIABLES: [Variable; 63] = [
     real_param("gains.k_dcm", "1", 1.6, Check::Positive, "DCM feedback gain (> 1)"),
     real_param("gains.k_zmp", "1/s", 3.0, Check::NonNegative, "ZMP-CoM controller: integral ZMP feedback gain"),
     real_param("gains.k_com", "1", 0.3, Check::NonNegative, "ZMP-CoM controller: CoM error to ZMP gain"),
+    // --- parameters: the bundled simulator node (simulator.launch = bundled, or auto without a node) ---
+    var(names::SIMULATOR_LAUNCH, "", "Simulator node: external (started by someone else on lcm.url / lcm.prefix), bundled (resources/icub-dynamics, started and stopped by the FMU on its own free port and prefix), auto (external if one answers within 1.2 s, else bundled)",
+        Kind::EnumParameter { ty: &SIMULATOR_LAUNCH, start: LAUNCH_AUTO }),
+    var(names::SIMULATOR_FRICTION, "1", "Bundled simulator: ground-sole sliding friction coefficient (the controller assumes 0.3)",
+        Kind::RealParameter { start: 1.0, check: Check::Positive, config_key: None }),
+    var(PUSH_NAMES[0][0], "", "Bundled simulator: link of push 1 (at its frame origin; root_link = pelvis)",
+        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
+    var(PUSH_NAMES[0][1], "N", "Bundled simulator: push 1 force x, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[0][2], "N", "Bundled simulator: push 1 force y, world frame",
+        Kind::RealParameter { start: 50.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[0][3], "N", "Bundled simulator: push 1 force z, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[0][4], "s", "Bundled simulator: start of push 1, simulation time",
+        Kind::RealParameter { start: EXPERIMENT1_PUSH_START, check: Check::NonNegative, config_key: None }),
+    var(PUSH_NAMES[0][5], "s", "Bundled simulator: duration of push 1 (0 = no push)",
+        Kind::RealParameter { start: 0.1, check: Check::NonNegative, config_key: None }),
+    var(PUSH_NAMES[1][0], "", "Bundled simulator: link of push 2 (at its frame origin; root_link = pelvis)",
+        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
+    var(PUSH_NAMES[1][1], "N", "Bundled simulator: push 2 force x, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[1][2], "N", "Bundled simulator: push 2 force y, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[1][3], "N", "Bundled simulator: push 2 force z, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[1][4], "s", "Bundled simulator: start of push 2, simulation time",
+        Kind::RealParameter { start: 0.0, check: Check::NonNegative, config_key: None }),
+    var(PUSH_NAMES[1][5], "s", "Bundled simulator: duration of push 2 (0 = no push)",
+        Kind::RealParameter { start: 0.0, check: Check::NonNegative, config_key: None }),
+    var(PUSH_NAMES[2][0], "", "Bundled simulator: link of push 3 (at its frame origin; root_link = pelvis)",
+        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
+    var(PUSH_NAMES[2][1], "N", "Bundled simulator: push 3 force x, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[2][2], "N", "Bundled simulator: push 3 force y, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[2][3], "N", "Bundled simulator: push 3 force z, world frame",
+        Kind::RealParameter { start: 0.0, check: Check::Any, config_key: None }),
+    var(PUSH_NAMES[2][4], "s", "Bundled simulator: start of push 3, simulation time",
+        Kind::RealParameter { start: 0.0, check: Check::NonNegative, config_key: None }),
+    var(PUSH_NAMES[2][5], "s", "Bundled simulator: duration of push 3 (0 = no push)",
+        Kind::RealParameter { start: 0.0, check: Check::NonNegative, config_key: None }),
     // --- inputs ---
     var(names::WALK, "", "Walk (true) or stop and stand (false)", Kind::BooleanInput { start: true }),
     var(names::ADAPTATION_ENABLE, "", "Step adaptation allowed at run time (needs adaptation.enabled)",
@@ -414,8 +509,9 @@ pub fn variable(vr: ValueReference) -> Option<&'static Variable> {
 }
 
 /// Unit definitions: (name, SI base-unit exponents as (attribute, exponent)).
-pub static UNITS: [(&str, &[(&str, i32)]); 6] = [
+pub static UNITS: [(&str, &[(&str, i32)]); 7] = [
     ("m", &[("m", 1)]),
+    ("N", &[("kg", 1), ("m", 1), ("s", -2)]),
     ("s", &[("s", 1)]),
     ("rad", &[("rad", 1)]),
     ("1/s", &[("s", -1)]),

@@ -61,7 +61,8 @@ def test_no_simulator_node_fails_fast_and_says_what_to_start(fmu, capsys):
     t0 = time.monotonic()
     with pytest.raises(Exception):
         simulate_fmu(fmu, stop_time=0.1, step_size=0.01,
-                     start_values={"lcm.url": url(7780), "lcm.prefix": "none/", "simulator_timeout": 0.3})
+                     start_values={"lcm.url": url(7780), "lcm.prefix": "none/", "simulator_timeout": 0.3,
+                                   "simulator.launch": 1})  # external
     assert time.monotonic() - t0 < 10.0
     out = capsys.readouterr().out
     assert "icub-dynamics" in out and url(7780) in out, out

@@ -90,6 +90,8 @@ pub fn start_values(port: u16, prefix: &str) -> Vec<(String, Value)> {
         ("lcm.url".into(), Value::String(url(port))),
         ("lcm.prefix".into(), Value::String(prefix.into())),
         ("simulator_timeout".into(), Value::Real(5.0)),
+        // external: these tests start their own node (the bundled one: fmu/tests/test_bundled.py)
+        ("simulator.launch".into(), Value::Integer(1)),
     ]
 }
 
