@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer test-fmu-experiment1 bench fuzz clean
 
 all: build
 
@@ -80,6 +80,13 @@ test-importer: setup fmu
 	@dpkg-query -W -f='$${Status}\n' libclang-dev 2>/dev/null | grep -q '^install ok installed' || \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libclang-dev)
 	cargo test $(CARGO_FLAGS) -p fmu_master --features independent-importer --test independent_importer
+
+# `fmpy simulate` of the FMU with its start values = the paper's experiment 1 on the bundled
+# simulator node (with and without adaptation, 10 s each; ~30 s). Run it in a network namespace
+# without a node on the default URL.
+test-fmu-experiment1: setup fmu
+	FMU_EXPERIMENT1=1 PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m pytest -q fmu/tests/test_bundled.py \
+	  -k experiment_1
 
 bench: setup
 	cargo bench --workspace

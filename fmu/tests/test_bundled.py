@@ -275,3 +275,31 @@ def test_auto_uses_a_node_that_answers(tmp_path):
         assert s.getInteger([vr["tick"]]) == [9]
         s.terminate()
         s.freeInstance()
+
+
+@pytest.mark.skipif(os.environ.get("FMU_EXPERIMENT1") != "1", reason="10 s run: `make test-fmu-experiment1`")
+def test_fmpy_simulate_with_the_start_values_is_experiment_1(tmp_path):
+    """`fmpy simulate WalkingController.fmu` and nothing else: the paper's experiment 1 on the
+    bundled node (no node on the default URL here). With adaptation: no fall and an adapted step;
+    without (adaptation.enabled = false): a fall."""
+    import numpy as np
+    env = {k: v for k, v in os.environ.items() if k != "FMU_EXPERIMENT1"}
+    results = {}
+    for name, extra in (("adaptation", []), ("no_adaptation", ["--start-values", "adaptation.enabled", "false"])):
+        csv_path = tmp_path / f"{name}.csv"
+        out = subprocess.run([str(VENV_PY.parent / "fmpy"), "simulate", str(FMU2), *extra,
+                              "--output-file", str(csv_path)], capture_output=True, text=True, timeout=300, env=env)
+        assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+        import csv
+        with open(csv_path) as f:
+            rows = list(csv.DictReader(f))
+        value = lambda x: {"True": 1.0, "False": 0.0}[x] if x in ("True", "False") else float(x)  # noqa: E731
+        results[name] = {k: np.array([value(row[k]) for row in rows]) for k in rows[0]}
+    r = results["adaptation"]
+    assert r["time"][-1] == pytest.approx(10.0)
+    assert not r["fallen"].any()
+    active = r["adaptation_active"] > 0.5
+    dist = np.hypot(r["footstep.next_adapted.x"] - r["footstep.next_nominal.x"],
+                    r["footstep.next_adapted.y"] - r["footstep.next_nominal.y"])
+    assert active.any() and dist[active].max() > 0.02, dist.max()
+    assert results["no_adaptation"]["fallen"].any()  # falls (at 5.93 s, measured)
