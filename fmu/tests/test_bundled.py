@@ -110,24 +110,44 @@ def test_extracted_fmu_runs_two_seconds_on_its_own_node_with_the_system_librarie
     assert float(com_z) > 0.4 and fallen == "False", out.stdout
 
 
-def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None):
-    """An instantiated, initialised fmpy FMU2Slave of the extracted FMU `d` (stopTime 10 s)."""
+_SINKS: dict[str, list] = {}
+_CALLBACKS = []
+
+
+def _callbacks():
+    """One set of fmi2 callbacks for every slave of these tests, alive for the whole process:
+    fmpy's logger proxy keeps a process-wide pointer to the last callbacks it was given (a later
+    FMU would call freed ones). Messages go to the sink of their instance name and to stdout
+    (as fmpy's default logger, which other tests read)."""
     from ctypes import byref
-    from fmpy import read_model_description
-    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free)
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE, calloc, free)
     from fmpy.logging import addLoggerProxy
+    if not _CALLBACKS:
+        def logger(env, name, status, category, message):
+            text = message.decode()
+            print(f"[{status}] {text}")
+            _SINKS.setdefault(name.decode(), []).append((status, text))
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        _CALLBACKS.append(callbacks)
+    return _CALLBACKS[0]
+
+
+def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None):
+    """An instantiated, initialised fmpy FMU2Slave of the extracted FMU `d` (stopTime 10 s);
+    its log messages are appended to `log` as (status, message)."""
+    from fmpy import read_model_description
+    from fmpy.fmi2 import FMU2Slave
     md = read_model_description(fmu)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     s = FMU2Slave(guid=md.guid, unzipDirectory=str(d), modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName=name)
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(
-        lambda env, n, status, category, message: log.append((status, message.decode())))
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))
-    s._callbacks = callbacks  # keep the ctypes callbacks alive as long as the slave
+    callbacks = _callbacks()
+    _SINKS[name] = log
     s.instantiate(callbacks=callbacks, loggingOn=True)
     s.setupExperiment(startTime=0.0, stopTime=10.0)
     s.enterInitializationMode()
@@ -204,8 +224,12 @@ def test_sigkill_of_the_importer_leaves_no_orphan(fmu, tmp_path):
                                                               fmu=str(fmu))],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        line = p.stdout.readline()
-        assert line.strip() == "stepping", (line, p.stderr.read() if p.poll() is not None else "")
+        lines = []
+        for line in p.stdout:  # the FMU's log, then "stepping" (or EOF if the importer failed)
+            lines.append(line)
+            if line.strip() == "stepping":
+                break
+        assert lines and lines[-1].strip() == "stepping", ("".join(lines[-20:]), p.poll())
         nodes = children(p.pid)
         assert len(nodes) == 1, nodes
         p.send_signal(signal.SIGKILL)
