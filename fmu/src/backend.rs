@@ -130,6 +130,9 @@ pub struct NodeSettings {
     pub friction: f64,
     /// Pushes with duration > 0.
     pub pushes: Vec<Push>,
+    /// Real-time mode (one step per millisecond of wall time, newest command held) after the
+    /// reset; false: lockstep.
+    pub realtime: bool,
 }
 
 /// Everything a backend needs to initialise, validated by the FMI layer (ranges of the variable

@@ -54,6 +54,8 @@ struct Running {
     ticks: u64,
     /// The bundled node, when this instance started one (stopped after the session is dropped).
     node: Option<BundledNode>,
+    /// The bundled node runs in real time (no timestep consistency check).
+    realtime: bool,
 }
 
 /// Inserts `value` at the dotted `key` of `table`, creating sub-tables.
@@ -212,6 +214,15 @@ fn start_bundled(
         match session.reset_simulator(posture, STARTUP_ATTEMPT) {
             Ok(()) => {
                 node.forget_config();
+                if parameters.node.realtime {
+                    // After the reset: the state of tick 0 is the controller's first one.
+                    node.set_realtime().map_err(|e| {
+                        BackendError::Failed(format!(
+                            "cannot switch the bundled simulator node on {} to real time: {e}",
+                            node.url()
+                        ))
+                    })?;
+                }
                 return Ok((session, node));
             }
             Err(NodeError::SimulatorTimeout { .. }) => {
@@ -343,6 +354,7 @@ impl CoSimulation for ControllerBackend {
             first_sim_time: None,
             last_state: None,
             ticks: 0,
+            realtime: node.is_some() && parameters.node.realtime,
             node,
         });
         self.outputs = Outputs {
@@ -404,9 +416,10 @@ impl CoSimulation for ControllerBackend {
         r.last_state = Some((report.tick, report.sim_time));
         let first = *r.first_sim_time.get_or_insert(report.sim_time);
         // Lockstep: state k+1 is one simulator timestep after state k; the FMU counts time in
-        // control periods, so both must agree.
+        // control periods, so both must agree. Real time (bundled node): the simulator runs on
+        // the wall clock, states the controller misses are skipped.
         let expected = r.ticks as f64 * r.control_period;
-        if (report.sim_time - first - expected).abs() > 0.5 * r.control_period {
+        if !r.realtime && (report.sim_time - first - expected).abs() > 0.5 * r.control_period {
             return Err(BackendError::Failed(format!(
                 "simulation time {} s after {} ticks of control_period {} s: the simulator node on {} steps by \
                  another timestep; set control_period to the simulator's timestep",

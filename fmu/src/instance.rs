@@ -627,6 +627,7 @@ impl Instance {
             node: NodeSettings {
                 friction: self.real_named(names::SIMULATOR_FRICTION),
                 pushes,
+                realtime: self.integer_named(names::SIMULATOR_MODE) == variables::MODE_REALTIME,
             },
         })
     }

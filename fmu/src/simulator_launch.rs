@@ -257,6 +257,20 @@ impl BundledNode {
         self.pid
     }
 
+    /// Switches the node to real-time mode (SIM_CONTROL SET_MODE on its URL and prefix).
+    pub fn set_realtime(&self) -> Result<(), String> {
+        use lcm_types::walking::SimControl;
+        let lcm = lcm_transport::Lcm::new(&self.url).map_err(|e| e.to_string())?;
+        let msg = SimControl {
+            command: SimControl::SET_MODE,
+            mode: SimControl::MODE_REALTIME,
+            num_joints: 0,
+            initial_joint_positions: Vec::new(),
+        };
+        let channel = format!("{}{}", self.prefix, lcm_types::channels::SIM_CONTROL);
+        lcm.publish(&channel, &msg).map_err(|e| e.to_string())
+    }
+
     /// Removes the configuration file (the node read it once it answered).
     pub fn forget_config(&mut self) {
         if let Some(c) = self.config.take() {
@@ -389,6 +403,7 @@ mod tests {
     fn config_has_the_pushes_with_duration_only() {
         let s = NodeSettings {
             friction: 0.8,
+            realtime: false,
             pushes: vec![
                 Push {
                     link: "root_link".into(),
@@ -420,6 +435,7 @@ mod tests {
             &NodeSettings {
                 friction: 1.0,
                 pushes: vec![],
+                realtime: false,
             },
         )
         .err()

@@ -222,8 +222,31 @@ pub static SIMULATOR_LAUNCH: Enumeration = Enumeration {
     ],
 };
 
+/// Item values of [`SIMULATOR_MODE`].
+pub const MODE_LOCKSTEP: i32 = 1;
+pub const MODE_REALTIME: i32 = 2;
+
+/// `simulator.mode`.
+pub static SIMULATOR_MODE: Enumeration = Enumeration {
+    name: "SimulatorMode",
+    description: "Stepping of the bundled simulator node",
+    items: &[
+        (
+            "lockstep",
+            MODE_LOCKSTEP,
+            "One physics step per controller answer (deterministic, as fast as both run)",
+        ),
+        (
+            "realtime",
+            MODE_REALTIME,
+            "One physics step per millisecond of wall time, the newest command held (states the controller misses are skipped)",
+        ),
+    ],
+};
+
 /// Every declared enumeration type.
-pub static ENUMERATIONS: [&Enumeration; 3] = [&PATH_TYPE, &FOOT, &SIMULATOR_LAUNCH];
+pub static ENUMERATIONS: [&Enumeration; 4] =
+    [&PATH_TYPE, &FOOT, &SIMULATOR_LAUNCH, &SIMULATOR_MODE];
 
 /// Number of pushes of the bundled node's schedule (`simulator.push1` ...).
 pub const NUM_PUSHES: usize = 3;
@@ -262,6 +285,7 @@ pub mod names {
     pub const ADAPTATION_ENABLE: &str = "adaptation_enable";
     pub const SIMULATOR_LAUNCH: &str = "simulator.launch";
     pub const SIMULATOR_FRICTION: &str = "simulator.friction";
+    pub const SIMULATOR_MODE: &str = "simulator.mode";
 }
 
 const fn var(
@@ -311,7 +335,7 @@ const fn real_out(
 /// `walking_controller::ControllerConfig::default()`'s (feature `controller`), so the FMU's start
 /// values are the controller's defaults by construction; the starts written here are the
 /// fallback of builds without the controller.
-pub static VARIABLES: [Variable; 83] = [
+pub static VARIABLES: [Variable; 84] = [
     // --- parameters: FMU / LCM ---
     var(names::LCM_URL, "", "LCM URL shared with the simulator node (udpm://239.255.76.67:PORT?ttl=0 or memq://)",
         Kind::StringParameter { start: "udpm://239.255.76.67:7667?ttl=0", check: Check::NonEmpty, config_key: Some("lcm.url") }),
@@ -351,6 +375,8 @@ pub static VARIABLES: [Variable; 83] = [
     // --- parameters: the bundled simulator node (simulator.launch = bundled, or auto without a node) ---
     var(names::SIMULATOR_LAUNCH, "", "Simulator node: external (started by someone else on lcm.url / lcm.prefix), bundled (resources/icub-dynamics, started and stopped by the FMU on its own free port and prefix), auto (external if one answers within 1.2 s, else bundled)",
         Kind::EnumParameter { ty: &SIMULATOR_LAUNCH, start: LAUNCH_AUTO }),
+    var(names::SIMULATOR_MODE, "", "Bundled simulator: lockstep (one step per controller answer) or realtime (one step per millisecond of wall time; the FMU's time counts controller ticks, sim_time is the simulator's)",
+        Kind::EnumParameter { ty: &SIMULATOR_MODE, start: MODE_LOCKSTEP }),
     var(names::SIMULATOR_FRICTION, "1", "Bundled simulator: ground-sole sliding friction coefficient (the controller assumes 0.3)",
         Kind::RealParameter { start: 1.0, check: Check::Positive, config_key: None }),
     var(PUSH_NAMES[0][0], "", "Bundled simulator: link of push 1 (at its frame origin; root_link = pelvis)",

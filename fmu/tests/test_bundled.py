@@ -137,7 +137,7 @@ def _callbacks():
     return _CALLBACKS[0]
 
 
-def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None):
+def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None, mode=1):
     """An instantiated, initialised fmpy FMU2Slave of the extracted FMU `d` (stopTime 10 s);
     its log messages are appended to `log` as (status, message)."""
     from fmpy import read_model_description
@@ -151,7 +151,7 @@ def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None):
     s.instantiate(callbacks=callbacks, loggingOn=True)
     s.setupExperiment(startTime=0.0, stopTime=10.0)
     s.enterInitializationMode()
-    s.setInteger([vr["simulator.launch"]], [launch])
+    s.setInteger([vr["simulator.launch"], vr["simulator.mode"]], [launch, mode])
     for k, v in (extra or {}).items():
         s.setReal([vr[k]], [v])
     s.exitInitializationMode()
@@ -276,6 +276,25 @@ def test_a_node_dying_mid_run_is_reported_with_its_status_and_log(tmp_path):
     assert time.monotonic() - t0 < 5.0
     errors = [m for st, m in log if st >= 3]
     assert errors and "exited with signal: 9" in errors[0] and "icub-dynamics:" in errors[0], log[-5:]
+    s.freeInstance()
+
+
+def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
+    """simulator.mode = realtime: the bundled node keeps stepping while the importer pauses (in
+    lockstep the next state would be one control period later)."""
+    d = extract(FMU2, tmp_path / "fmu")
+    s, vr = _slave(d, "rt", [], extra={"simulator.push1.duration": 0.0}, mode=2)
+    t = 0.0
+    for k in range(30):
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=0.01)
+        t += 0.01
+    before = s.getReal([vr["sim_time"], vr["com.measured.z"]])
+    time.sleep(0.5)
+    s.doStep(currentCommunicationPoint=t, communicationStepSize=0.01)
+    after = s.getReal([vr["sim_time"]])
+    assert before[1] > 0.4, before
+    assert after[0] - before[0] > 0.3, (before, after)
+    s.terminate()
     s.freeInstance()
 
 
