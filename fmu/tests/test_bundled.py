@@ -78,7 +78,7 @@ def hidden_shell(script: str) -> list[str]:
 
 
 RUN_TWO_SECONDS = """
-import ctypes, sys
+import ctypes, os, sys
 from fmpy import simulate_fmu
 for lib in {hidden!r}:
     try:
@@ -91,6 +91,9 @@ r = simulate_fmu({fmu!r}, stop_time=2.0, step_size=0.01, output=["sim_time", "co
                  start_values={{"simulator.launch": {launch}, "simulator.push1.duration": 0.0}},
                  debug_logging=True, logger=lambda *a: log.append(a[-1].decode()))
 print([m for m in log if "bundled simulator node" in m][-1])
+sys.path.insert(0, {tests!r})
+from test_bundled import children
+assert children(os.getpid()) == [], "the bundled node outlived Terminate + FreeInstance"
 print(len(r), float(r["time"][-1]), float(r["com.measured.z"][-1]), bool(r["fallen"][-1]))
 """
 
@@ -100,7 +103,7 @@ def test_extracted_fmu_runs_two_seconds_on_its_own_node_with_the_system_librarie
     """No node started by hand; `auto` (nobody answers on the default URL) starts the bundled
     node too. The system's MuJoCo, LCM, GLib, the repository's target/ and URDF are hidden."""
     d = extract(fmu, tmp_path / "fmu")
-    script = RUN_TWO_SECONDS.format(hidden=HIDDEN_LIBS, fmu=str(d), launch=launch)
+    script = RUN_TWO_SECONDS.format(hidden=HIDDEN_LIBS, fmu=str(d), launch=launch, tests=str(Path(__file__).parent))
     out = subprocess.run(hidden_shell(script), capture_output=True, text=True, timeout=180)
     assert out.returncode == 0, f"{out.stdout[-3000:]}\n{out.stderr[-3000:]}"
     *_, banner, result = out.stdout.strip().splitlines()
