@@ -188,7 +188,10 @@ impl BundledNode {
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
-            .env_remove("ICUB_URDF");
+            .env_remove("ICUB_URDF")
+            // Its error, not a backtrace, in the last log lines.
+            .env("RUST_BACKTRACE", "0")
+            .env("RUST_LIB_BACKTRACE", "0");
         let parent = std::process::id();
         // SAFETY: the closure runs in the forked child before exec and calls only
         // async-signal-safe functions (prctl, getppid, _exit); it allocates nothing.

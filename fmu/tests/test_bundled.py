@@ -349,3 +349,18 @@ def test_fmpy_simulate_with_the_start_values_is_experiment_1(tmp_path):
                     r["footstep.next_adapted.y"] - r["footstep.next_nominal.y"])
     assert active.any() and dist[active].max() > 0.02, dist.max()
     assert results["no_adaptation"]["fallen"].any()  # falls (at 5.93 s, measured)
+
+
+def test_a_bad_push_link_is_named_with_the_nodes_error(tmp_path):
+    """The node refuses the configuration (a push on a link the URDF lacks): its own error line
+    and exit status reach the FMU log, within a bounded time."""
+    from fmpy import simulate_fmu
+    log = []
+    t0 = time.monotonic()
+    with pytest.raises(Exception):
+        simulate_fmu(str(FMU2), stop_time=0.1, step_size=0.01,
+                     start_values={"simulator.launch": BUNDLED, "simulator.push1.link": "nolink"},
+                     debug_logging=True, logger=lambda *a: log.append(a[-1].decode()))
+    assert time.monotonic() - t0 < 30
+    err = [m for m in log if "exited with" in m]
+    assert err and "unknown link 'nolink'" in err[0] and "exit status: 1" in err[0], log[-5:]
