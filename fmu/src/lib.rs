@@ -19,6 +19,10 @@
 //! (FMI 2: fmi2Terminated; FMI 3: terminateSimulation) with the last successful time, and logs
 //! what happened (for a timeout: which node to start on which URL).
 //!
+//! The simulator node is either external (on `lcm.url` / `lcm.prefix`) or the FMU's own
+//! `resources/icub-dynamics`, started and stopped by the FMU ([`simulator_launch`], parameter
+//! `simulator.launch`).
+//!
 //! Parameter table (name, unit, default): see [`variables::VARIABLES`] or the generated XML
 //! (defaults: `walking_controller::ControllerConfig::default()`).
 #![deny(unsafe_op_in_unsafe_fn)]
