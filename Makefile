@@ -12,7 +12,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv lcm-python build fmu test test-python experiments sweep test-importer test-fmu-experiment1 bench fuzz clean
+.PHONY: all setup multicast deps venv lcm-python build fmu lint test test-python experiments sweep test-importer test-fmu-experiment1 bench fuzz clean
 
 all: build
 
@@ -51,13 +51,25 @@ $(LCM_PYTHON)/.stamp: $(LCM_FILES) $(BUILD)/.deps-stamp
 build: setup
 	cargo build $(CARGO_FLAGS) --workspace --all-targets
 
-test: setup fmu
+# Lint: rustfmt, clippy (every target, warnings are errors), ruff (ruff.toml) and the SAFETY-comment
+# check of every unsafe block (tests/lint/safety_comments.py). Part of `make test`.
+# Allowed: neg_cmp_op_on_partial_ord, because the input checks are written `!(x > lo)` on purpose
+# (NaN fails them, unlike `x <= lo`).
+CLIPPY_ALLOW := -A clippy::neg_cmp_op_on_partial_ord
+lint: setup
+	cargo fmt --all --check
+	cargo clippy --locked --workspace --all-targets -- -D warnings $(CLIPPY_ALLOW)
+	$(VENV)/bin/ruff check .
+	$(PY) tests/lint/safety_comments.py
+
+test: setup lint fmu
 	cargo test $(CARGO_FLAGS) --workspace
 	$(MAKE) --no-print-directory test-python
 
 # Python tests: tests/python (cross-implementation checks), fmu/tests (fmpy) and orchestration/tests.
 PY_TEST_DIRS := $(wildcard tests/python fmu/tests orchestration/tests)
 test-python: setup fmu
+	cargo build $(CARGO_FLAGS) -p robot_description --bin robot-description
 	@if [ -n "$$(find $(PY_TEST_DIRS) -name 'test_*.py' 2>/dev/null)" ]; then \
 	  PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m pytest -q $(PY_TEST_DIRS); \
 	else echo "test-python: no Python tests yet"; fi
@@ -66,12 +78,12 @@ test-python: setup fmu
 # ARGS passes options to `python -m orchestration experiments` (e.g. ARGS="--video").
 ORCH := PYTHONPATH=$(CURDIR)/$(LCM_PYTHON):$(CURDIR) $(PY) -m orchestration
 experiments: setup fmu
-	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) experiments --no-build $(ARGS)
 
 # Push sweep on Dask (SCHEDULER=ADDRESS uses an existing cluster); long, not part of `make test`.
 sweep: setup fmu
-	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
 
 # The independent FMU importer (rust-fmi, crate `fmi`): reads modelDescription.xml and instantiates

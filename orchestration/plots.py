@@ -4,8 +4,9 @@ capability map."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import matplotlib
 
@@ -14,19 +15,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import FancyArrow, Polygon  # noqa: E402
 
-from . import analysis  # noqa: E402
+from . import analysis, description  # noqa: E402
 
-# Sole support rectangle in the l_sole / r_sole frame [m] (dynamics/README.md, "Contact plane").
-SOLE_X = (-0.0535, 0.1065)
-SOLE_Y = {0: (-0.031, 0.041), 1: (-0.041, 0.031)}  # 0 left, 1 right
 FOOT_COLOURS = {0: "tab:blue", 1: "tab:red"}
 FOOT_NAMES = {0: "left", 1: "right"}
 
 
 def foot_corners(foot: int, x: float, y: float, yaw: float) -> np.ndarray:
-    """4 x 2 corners [m], world frame, of the sole rectangle of a footstep (sole origin x, y, yaw)."""
-    y0, y1 = SOLE_Y.get(foot, SOLE_Y[0])
-    local = np.array([[SOLE_X[0], y0], [SOLE_X[1], y0], [SOLE_X[1], y1], [SOLE_X[0], y1]])
+    """4 x 2 corners [m], world frame, of the sole rectangle of a footstep (sole origin x, y, yaw); the
+    rectangle in the sole frame comes from the robot description (`description.sole_support`)."""
+    (x0, x1), (y0, y1) = description.sole_support(foot if foot in (0, 1) else 0)
+    local = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
     c, s = math.cos(yaw), math.sin(yaw)
     return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
 
@@ -101,7 +100,7 @@ def topview(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, t
 def dcm_zmp(trace: dict[str, np.ndarray], summary: dict[str, Any], path: Path, title: str) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
     t = trace["time"]
-    for ax, axis in zip(axes, ("x", "y")):
+    for ax, axis in zip(axes, ("x", "y"), strict=True):
         for name, style, text in (("dcm.measured", dict(color="tab:purple"), "DCM measured"),
                                   ("dcm.desired", dict(color="tab:purple", ls="--"), "DCM desired"),
                                   ("zmp.measured", dict(color="tab:green", lw=0.8), "ZMP measured"),
@@ -171,7 +170,7 @@ def capability_map(cells: Sequence[dict[str, Any]], path: Path, title: str, max_
     fig, axes = plt.subplots(1, 2, figsize=(11, 0.6 * len(dirs) + 3), sharey=True)
     vmax = max_force or max([c["max_survived_N"] or 0.0 for c in cells] + [1.0])
     im = None
-    for ax, on in zip(axes, (True, False)):
+    for ax, on in zip(axes, (True, False), strict=True):
         grid = np.full((len(dirs), len(phases)), np.nan)
         text = [["—"] * len(phases) for _ in dirs]  # no run in this cell
         for c in cells:

@@ -154,8 +154,8 @@ fn feasible_tasks_are_achieved() {
             com_err < 1e-4 && tor_err < 1e-4,
             "seed {seed}: CoM {com_err} torso {tor_err}"
         );
-        for i in 0..NUM_FEET {
-            if !contact[i] {
+        for (i, &in_contact) in contact.iter().enumerate() {
+            if !in_contact {
                 let f = &inp.feet[i];
                 let acc = &f.jacobian * a;
                 let err = (0..6)
@@ -312,8 +312,8 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
         assert!((out.joint_torques[j] - expect).abs() < 1e-12, "joint {j}");
     }
     // Recovers on the next feasible tick.
-    for i in 0..NUM_FEET {
-        qp.inputs_mut().feet[i].bias_acceleration = bias[i];
+    for (i, b) in bias.iter().enumerate() {
+        qp.inputs_mut().feet[i].bias_acceleration = *b;
     }
     qp.advance().unwrap();
     assert_eq!(qp.outputs().status, WbcStatus::Solved);
@@ -389,6 +389,8 @@ fn null_space_and_full_formulations_agree() {
         let pb = problem(seed, N, contact);
         let mut params = pb.params.clone();
         params.solver_tolerance = 1e-10;
+        let active_set = solve(&pb.inputs, params.clone());
+        params.solver = walking_control::WbcSolver::Clarabel;
         let reduced = solve(&pb.inputs, params.clone());
         params.lazy_torque_limits = false;
         let reduced_all_rows = solve(&pb.inputs, params.clone());
@@ -407,6 +409,12 @@ fn null_space_and_full_formulations_agree() {
         assert!(
             dt < 1e-4 && da < 1e-4,
             "seed {seed}: torque diff {dt}, acceleration diff {da}"
+        );
+        check_physics(&active_set, 1e-6);
+        let ds = (&full.outputs().joint_torques - &active_set.outputs().joint_torques).amax();
+        assert!(
+            ds < 1e-4,
+            "seed {seed}: active set vs full clarabel torque diff {ds}"
         );
         assert_eq!(reduced.solver_problem_size(), (23, 70));
         assert_eq!(full.solver_problem_size(), (41, 88));

@@ -15,6 +15,8 @@ static ON: AtomicBool = AtomicBool::new(false);
 /// Print the backtrace of every counted allocation (diagnosis, see ALLOC_TRACE).
 static TRACE: AtomicBool = AtomicBool::new(false);
 
+// SAFETY: every method forwards its arguments unchanged to the system allocator, so the
+// GlobalAlloc contract holds; the counting only touches atomics or thread-locals.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
         if ON.load(Ordering::Relaxed) {
@@ -29,15 +31,18 @@ unsafe impl GlobalAlloc for Counting {
                 ON.store(true, Ordering::Relaxed);
             }
         }
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
         if ON.load(Ordering::Relaxed) {
             COUNT.fetch_add(1, Ordering::Relaxed);
         }
+        // SAFETY: the caller's arguments, forwarded unchanged (GlobalAlloc contract).
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -78,12 +83,11 @@ fn tick_does_not_allocate() {
         "{} of 4997 ticks allocated, at most {max} allocations in one tick",
         per_phase.len()
     );
-    // Known and not ours: clarabel 0.11 allocates its timer map (clarabel::timers, a HashMap
-    // entry, 404 bytes) once per solve: WholeBodyQp::advance (one solve, two with lazy torque
-    // limits) and the step adaptation QP in single support. Checked with ALLOC_TRACE on the worst
-    // tick: every allocation is in clarabel's start_subtimer. Nothing else in the tick allocates.
+    // With the default solvers (active-set whole-body QP, exact step adaptation) nothing in a
+    // tick allocates. (clarabel 0.11, the configurable reference, allocates its timer map once
+    // per solve.)
     assert!(
-        max <= 3,
+        max == 0,
         "ticks that allocated (tick, allocations, phase): {:?}",
         &per_phase[..per_phase.len().min(20)]
     );

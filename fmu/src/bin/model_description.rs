@@ -2,7 +2,7 @@
 //!
 //! Usage: `fmu-model-description OUT.xml` (or `-` for stdout), `--fmi3 OUT.xml` for the FMI 3.0
 //! description (generationDateAndTime from `SOURCE_DATE_EPOCH`, else now); `--urdf` prints the path of the
-//! iCub URDF to ship in `resources/` (icub_model::locate_icub_urdf).
+//! iCub URDF to ship in `resources/` (robot_description::locate_icub_urdf).
 
 use std::process::ExitCode;
 
@@ -14,7 +14,7 @@ fn date() -> String {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.as_slice() {
-        [flag] if flag == "--urdf" => match icub_model::locate_icub_urdf(None) {
+        [flag] if flag == "--urdf" => match robot_description::locate_icub_urdf(None) {
             Ok(p) => {
                 println!("{}", p.display());
                 ExitCode::SUCCESS
