@@ -5,13 +5,12 @@ is used (the bundled node picks a free one), except 7766 for the `auto` check.""
 import os
 import signal
 import subprocess
-import sys
 import time
 import zipfile
 from pathlib import Path
 
 import pytest
-
+from fmpy.fmi1 import FMICallException
 from fmu_helpers import FMU2, FMU3, ROOT, VENV_PY, Simulator, url
 
 EXTERNAL, BUNDLED, AUTO = 1, 2, 3
@@ -123,8 +122,15 @@ def _callbacks():
     FMU would call freed ones). Messages go to the sink of their instance name and to stdout
     (as fmpy's default logger, which other tests read)."""
     from ctypes import byref
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE, calloc, free)
+
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
     from fmpy.logging import addLoggerProxy
     if not _CALLBACKS:
         def logger(env, name, status, category, message):
@@ -273,7 +279,7 @@ def test_a_node_dying_mid_run_is_reported_with_its_status_and_log(tmp_path):
     s.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
     os.kill(nodes[0], signal.SIGKILL)
     t0 = time.monotonic()
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         for k in range(1, 100):
             s.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
     assert time.monotonic() - t0 < 5.0
@@ -288,7 +294,7 @@ def test_realtime_mode_runs_on_the_wall_clock(tmp_path):
     d = extract(FMU2, tmp_path / "fmu")
     s, vr = _slave(d, "rt", [], extra={"simulator.push1.duration": 0.0}, mode=2)
     t = 0.0
-    for k in range(30):
+    for _ in range(30):
         s.doStep(currentCommunicationPoint=t, communicationStepSize=0.01)
         t += 0.01
     before = s.getReal([vr["sim_time"], vr["com.measured.z"]])
@@ -357,7 +363,7 @@ def test_a_bad_push_link_is_named_with_the_nodes_error(tmp_path):
     from fmpy import simulate_fmu
     log = []
     t0 = time.monotonic()
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException):
         simulate_fmu(str(FMU2), stop_time=0.1, step_size=0.01,
                      start_values={"simulator.launch": BUNDLED, "simulator.push1.link": "nolink"},
                      debug_logging=True, logger=lambda *a: log.append(a[-1].decode()))
