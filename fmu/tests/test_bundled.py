@@ -146,7 +146,7 @@ def _callbacks():
     return _CALLBACKS[0]
 
 
-def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None, mode=1):
+def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None, mode=1, strings=None):
     """An instantiated, initialised fmpy FMU2Slave of the extracted FMU `d` (stopTime 10 s);
     its log messages are appended to `log` as (status, message)."""
     from fmpy import read_model_description
@@ -163,7 +163,13 @@ def _slave(d: Path, name: str, log: list, launch=BUNDLED, fmu=FMU2, extra=None, 
     s.setInteger([vr["simulator.launch"], vr["simulator.mode"]], [launch, mode])
     for k, v in (extra or {}).items():
         s.setReal([vr[k]], [v])
-    s.exitInitializationMode()
+    for k, v in (strings or {}).items():
+        s.setString([vr[k]], [v])
+    try:
+        s.exitInitializationMode()
+    except FMICallException:
+        s.freeInstance()
+        raise
     return s, vr
 
 
@@ -360,13 +366,11 @@ def test_fmpy_simulate_with_the_start_values_is_experiment_1(tmp_path):
 def test_a_bad_push_link_is_named_with_the_nodes_error(tmp_path):
     """The node refuses the configuration (a push on a link the URDF lacks): its own error line
     and exit status reach the FMU log, within a bounded time."""
-    from fmpy import simulate_fmu
+    d = extract(FMU2, tmp_path / "fmu")
     log = []
     t0 = time.monotonic()
     with pytest.raises(FMICallException):
-        simulate_fmu(str(FMU2), stop_time=0.1, step_size=0.01,
-                     start_values={"simulator.launch": BUNDLED, "simulator.push1.link": "nolink"},
-                     debug_logging=True, logger=lambda *a: log.append(a[-1].decode()))
+        _slave(d, "badlink", log, strings={"simulator.push1.link": "nolink"})
     assert time.monotonic() - t0 < 30
-    err = [m for m in log if "exited with" in m]
+    err = [m for _, m in log if "exited with" in m]
     assert err and "unknown link 'nolink'" in err[0] and "exit status: 1" in err[0], log[-5:]
