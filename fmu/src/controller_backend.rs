@@ -23,8 +23,17 @@ use walking_controller::{
 };
 
 use crate::backend::{
-    BackendError, CoSimulation, ConfigValue, Footstep, Inputs, Outputs, Parameters, PathParameter,
+    BackendError, CoSimulation, ConfigValue, Footstep, Inputs, LaunchMode, Outputs, Parameters,
+    PathParameter, AUTO_PROBE,
 };
+use crate::simulator_launch::BundledNode;
+
+/// Longest wait for a freshly started bundled node to answer the reset (MJCF generation and
+/// MuJoCo compilation take ~0.3 s; margin for a loaded machine).
+pub const BUNDLED_STARTUP: Duration = Duration::from_secs(20);
+
+/// One attempt of the reset while waiting for the bundled node (above its 0.5 s re-publish).
+const STARTUP_ATTEMPT: Duration = Duration::from_millis(700);
 
 /// See the module documentation.
 #[derive(Default)]
@@ -45,6 +54,10 @@ struct Running {
     /// Tick and simulation time [s] of the last state handled (reset detection).
     last_state: Option<(i64, f64)>,
     ticks: u64,
+    /// The bundled node, when this instance started one (stopped after the session is dropped).
+    node: Option<BundledNode>,
+    /// The bundled node runs in real time (no timestep consistency check).
+    realtime: bool,
 }
 
 /// The controller configuration of `parameters`, built as typed values
@@ -120,6 +133,114 @@ fn node_error(e: NodeError, prefix: &str) -> BackendError {
     }
 }
 
+/// A failure of the session with the bundled node: its exit status and last log lines when it
+/// exited (waits ≤ 0.5 s for a crashing node to be gone), else `e` with its last log lines.
+fn bundled_error(node: &mut BundledNode, e: BackendError) -> BackendError {
+    if let Some(report) = node.exit_report(Duration::from_millis(500)) {
+        return BackendError::Failed(report);
+    }
+    match e {
+        BackendError::SimulatorTimeout { waited, .. } => BackendError::Failed(format!(
+            "the bundled simulator node (pid {}, {} prefix `{}`) is running but did not answer within \
+             {waited:?}; its last log lines: {}",
+            node.pid(),
+            node.url(),
+            node.prefix(),
+            node.last_log_lines()
+        )),
+        other => other,
+    }
+}
+
+/// Starts the bundled node and waits (≤ [`BUNDLED_STARTUP`]) until it answers the reset to
+/// `posture`; a node that exits meanwhile is reported with its status and last log lines.
+fn start_bundled(
+    parameters: &Parameters,
+    config: &ControllerConfig,
+    posture: &[f64],
+) -> Result<(LockstepSession, BundledNode), BackendError> {
+    let resources = parameters
+        .urdf
+        .as_deref()
+        .and_then(|u| u.parent())
+        .ok_or_else(|| BackendError::Failed("no FMU resource location".to_owned()))?;
+    let mut node = BundledNode::start(resources, &parameters.node)
+        .map_err(|e| BackendError::Failed(e.to_string()))?;
+    let mut lcm = config.lcm.clone();
+    lcm.url = node.url().to_owned();
+    lcm.prefix = node.prefix().to_owned();
+    let mut session = match LockstepSession::connect(&lcm) {
+        Ok(s) => s,
+        Err(e) => {
+            let e = node_error(e, node.prefix());
+            return Err(bundled_error(&mut node, e));
+        }
+    };
+    let t0 = std::time::Instant::now();
+    loop {
+        match session.reset_simulator(posture, STARTUP_ATTEMPT) {
+            Ok(()) => {
+                node.forget_config();
+                if parameters.node.realtime {
+                    // After the reset: the state of tick 0 is the controller's first one.
+                    node.set_realtime(session.session()).map_err(|e| {
+                        BackendError::Failed(format!(
+                            "cannot switch the bundled simulator node on {} to real time: {e}",
+                            node.url()
+                        ))
+                    })?;
+                }
+                return Ok((session, node));
+            }
+            Err(NodeError::SimulatorTimeout { .. }) => {
+                if let Some(report) = node.exit_report(Duration::ZERO) {
+                    return Err(BackendError::Failed(report));
+                }
+                if t0.elapsed() >= BUNDLED_STARTUP {
+                    return Err(BackendError::Failed(format!(
+                        "the bundled simulator node (pid {}, {}) did not answer within {:?} of its start; \
+                         its last log lines: {}",
+                        node.pid(),
+                        node.url(),
+                        BUNDLED_STARTUP,
+                        node.last_log_lines()
+                    )));
+                }
+            }
+            Err(e) => {
+                let e = node_error(e, node.prefix());
+                return Err(bundled_error(&mut node, e));
+            }
+        }
+    }
+}
+
+/// The LCM session with the simulator node of `parameters.launch`, reset to `posture`, and the
+/// bundled node when one was started.
+fn connect(
+    parameters: &Parameters,
+    config: &ControllerConfig,
+    posture: &[f64],
+) -> Result<(LockstepSession, Option<BundledNode>), BackendError> {
+    let prefix = &parameters.lcm_prefix;
+    let probe = match parameters.launch {
+        LaunchMode::Bundled => None,
+        LaunchMode::External => Some(parameters.simulator_timeout),
+        LaunchMode::Auto => Some(AUTO_PROBE),
+    };
+    if let Some(wait) = probe {
+        let mut session =
+            LockstepSession::connect(&config.lcm).map_err(|e| node_error(e, prefix))?;
+        match session.reset_simulator(posture, wait) {
+            Ok(()) => return Ok((session, None)),
+            Err(NodeError::SimulatorTimeout { .. }) if parameters.launch == LaunchMode::Auto => {}
+            Err(e) => return Err(node_error(e, prefix)),
+        }
+    }
+    let (session, node) = start_bundled(parameters, config, posture)?;
+    Ok((session, Some(node)))
+}
+
 fn footstep(f: &lcm_types::walking::Footstep) -> Footstep {
     Footstep {
         foot: i32::from(f.foot),
@@ -176,12 +297,11 @@ impl CoSimulation for ControllerBackend {
                 crate::variables::NUM_JOINTS
             )));
         }
-        let prefix = parameters.lcm_prefix.clone();
-        let mut session =
-            LockstepSession::connect(&config.lcm).map_err(|e| node_error(e, &prefix))?;
-        session
-            .reset_simulator(controller.initial_posture(), parameters.simulator_timeout)
-            .map_err(|e| node_error(e, &prefix))?;
+        let (session, node) = connect(parameters, &config, controller.initial_posture())?;
+        let (url, prefix) = match &node {
+            Some(n) => (n.url().to_owned(), n.prefix().to_owned()),
+            None => (parameters.lcm_url.clone(), parameters.lcm_prefix.clone()),
+        };
         let mut controller = controller;
         // Outputs of the first state: the next `step` answers this state again after
         // resetting the controller (LockstepSession resets it after a simulator reset).
@@ -194,13 +314,15 @@ impl CoSimulation for ControllerBackend {
         self.running = Some(Running {
             controller,
             session,
-            url: parameters.lcm_url.clone(),
+            url,
             prefix,
             timeout: parameters.simulator_timeout,
             control_period: parameters.control_period,
             first_sim_time: None,
             last_state: None,
             ticks: 0,
+            realtime: node.is_some() && parameters.node.realtime,
+            node,
         });
         self.outputs = Outputs {
             time: parameters.start_time,
@@ -246,7 +368,13 @@ impl CoSimulation for ControllerBackend {
                     ),
                 });
             }
-            Err(e) => return Err(node_error(e, &r.prefix)),
+            Err(e) => {
+                let e = node_error(e, &r.prefix);
+                return Err(match r.node.as_mut() {
+                    Some(node) => bundled_error(node, e),
+                    None => e,
+                });
+            }
         };
         if let Some((last_tick, last_time)) = r.last_state {
             if report.tick < last_tick || report.sim_time < last_time {
@@ -270,9 +398,10 @@ impl CoSimulation for ControllerBackend {
         r.last_state = Some((report.tick, report.sim_time));
         let first = *r.first_sim_time.get_or_insert(report.sim_time);
         // Lockstep: state k+1 is one simulator timestep after state k; the FMU counts time in
-        // control periods, so both must agree.
+        // control periods, so both must agree. Real time (bundled node): the simulator runs on
+        // the wall clock, states the controller misses are skipped.
         let expected = r.ticks as f64 * r.control_period;
-        if (report.sim_time - first - expected).abs() > 0.5 * r.control_period {
+        if !r.realtime && (report.sim_time - first - expected).abs() > 0.5 * r.control_period {
             return Err(BackendError::Failed(format!(
                 "simulation time {} s after {} ticks of control_period {} s: the simulator node on {} steps by \
                  another timestep; set control_period to the simulator's timestep",
@@ -292,9 +421,32 @@ impl CoSimulation for ControllerBackend {
         &self.outputs
     }
 
+    fn simulator(&self) -> String {
+        match &self.running {
+            Some(Running {
+                node: Some(n), url, ..
+            }) => format!(
+                "the bundled simulator node (pid {}) on {url} prefix `{}`",
+                n.pid(),
+                n.prefix()
+            ),
+            Some(r) => format!("the simulator node on {} prefix `{}`", r.url, r.prefix),
+            None => "no simulator node".to_owned(),
+        }
+    }
+
     fn shutdown(&mut self) {
-        // Dropping the session destroys its liblcm instance (lcm_destroy joins liblcm's threads).
-        self.running = None;
+        if let Some(r) = self.running.take() {
+            let Running {
+                session, mut node, ..
+            } = r;
+            // Dropping the session destroys its liblcm instance (lcm_destroy joins liblcm's
+            // threads); then the bundled node is killed and reaped (bounded).
+            drop(session);
+            if let Some(n) = node.as_mut() {
+                n.stop();
+            }
+        }
     }
 }
 

@@ -19,6 +19,10 @@
 //! (FMI 2: fmi2Terminated; FMI 3: terminateSimulation) with the last successful time, and logs
 //! what happened (for a timeout: which node to start on which URL).
 //!
+//! The simulator node is either external (on `lcm.url` / `lcm.prefix`) or the FMU's own
+//! `resources/icub-dynamics`, started and stopped by the FMU ([`simulator_launch`], parameter
+//! `simulator.launch`).
+//!
 //! Parameters: entries of the one parameter table `walking_parameters` (name, unit, default,
 //! range), declared in [`variables::VARIABLES`] and the generated XML.
 #![deny(unsafe_op_in_unsafe_fn)]
@@ -31,6 +35,8 @@ pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod model_description;
+#[cfg(feature = "controller")]
+pub mod simulator_launch;
 pub mod variables;
 
 /// The URDF's path inside the FMU's `resources/` folder.

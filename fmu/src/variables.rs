@@ -230,8 +230,83 @@ pub static FOOT: Enumeration = Enumeration {
     items: &[("left", 0, "Left foot"), ("right", 1, "Right foot")],
 };
 
+/// Item values of [`SIMULATOR_LAUNCH`].
+pub const LAUNCH_EXTERNAL: i32 = 1;
+pub const LAUNCH_BUNDLED: i32 = 2;
+pub const LAUNCH_AUTO: i32 = 3;
+
+/// `simulator.launch`.
+pub static SIMULATOR_LAUNCH: Enumeration = Enumeration {
+    name: "SimulatorLaunch",
+    description: "Which simulator node the FMU talks to",
+    items: &[
+        (
+            "external",
+            LAUNCH_EXTERNAL,
+            "A node started by someone else on lcm.url / lcm.prefix",
+        ),
+        (
+            "bundled",
+            LAUNCH_BUNDLED,
+            "The node in the FMU's resources/, started and stopped by the FMU (own free port, ttl=0, unique prefix)",
+        ),
+        (
+            "auto",
+            LAUNCH_AUTO,
+            "The node on lcm.url / lcm.prefix if one answers within 1.2 s, else the bundled one",
+        ),
+    ],
+};
+
+/// Item values of [`SIMULATOR_MODE`].
+pub const MODE_LOCKSTEP: i32 = 1;
+pub const MODE_REALTIME: i32 = 2;
+
+/// `simulator.mode`.
+pub static SIMULATOR_MODE: Enumeration = Enumeration {
+    name: "SimulatorMode",
+    description: "Stepping of the bundled simulator node",
+    items: &[
+        (
+            "lockstep",
+            MODE_LOCKSTEP,
+            "One physics step per controller answer (deterministic, as fast as both run)",
+        ),
+        (
+            "realtime",
+            MODE_REALTIME,
+            "One physics step per millisecond of wall time, the newest command held (states the controller misses are skipped)",
+        ),
+    ],
+};
+
 /// Every declared enumeration type.
-pub static ENUMERATIONS: [&Enumeration; 2] = [&PATH_TYPE, &FOOT];
+pub static ENUMERATIONS: [&Enumeration; 4] =
+    [&PATH_TYPE, &FOOT, &SIMULATOR_LAUNCH, &SIMULATOR_MODE];
+
+/// Number of pushes of the bundled node's schedule (`simulator.push1` ...).
+pub const NUM_PUSHES: usize = 3;
+
+/// Start of the paper's experiment 1 push [s]: touch-down of step 4 (3.961 s, default gait) + 0.4 s
+/// (phase 0.5), as `make experiments` (orchestration: --push-step 4 --push-phase 0.5).
+pub const EXPERIMENT1_PUSH_START: f64 = table::simulator::EXPERIMENT1_PUSH_START;
+
+/// Names of the push parameters of push `i` (0-based): link, force x/y/z, start, duration.
+pub const PUSH_NAMES: [[&str; 6]; NUM_PUSHES] = [push_names!(1), push_names!(2), push_names!(3)];
+
+macro_rules! push_names {
+    ($i:literal) => {
+        [
+            concat!("simulator.push", $i, ".link"),
+            concat!("simulator.push", $i, ".force_x"),
+            concat!("simulator.push", $i, ".force_y"),
+            concat!("simulator.push", $i, ".force_z"),
+            concat!("simulator.push", $i, ".start"),
+            concat!("simulator.push", $i, ".duration"),
+        ]
+    };
+}
+use push_names;
 
 /// Names the FMI layer and the backend look variables up by.
 pub mod names {
@@ -244,6 +319,9 @@ pub mod names {
     pub const TURN_LEFT: &str = "gait.turn_left";
     pub const WALK: &str = "walk";
     pub const ADAPTATION_ENABLE: &str = "adaptation_enable";
+    pub const SIMULATOR_LAUNCH: &str = "simulator.launch";
+    pub const SIMULATOR_FRICTION: &str = "simulator.friction";
+    pub const SIMULATOR_MODE: &str = "simulator.mode";
 }
 
 const fn var(
@@ -330,7 +408,7 @@ const fn real_out(
 
 /// The declared variables, in value-reference order. Parameters: entries of the parameter table
 /// `walking_parameters` (start = shipped default, range, unit, description).
-pub static VARIABLES: [Variable; 63] = [
+pub static VARIABLES: [Variable; 84] = [
     // --- parameters: FMU / LCM ---
     text_param(&table::lcm::URL, Check::NonEmpty),
     text_param(&table::lcm::PREFIX, Check::Any),
@@ -361,6 +439,33 @@ pub static VARIABLES: [Variable; 63] = [
     real_param(&table::gains::K_DCM, true),
     real_param(&table::gains::K_ZMP, true),
     real_param(&table::gains::K_COM, true),
+    // --- parameters: the bundled simulator node (simulator.launch = bundled, or auto without a node) ---
+    var(names::SIMULATOR_LAUNCH, "", "Simulator node: external (started by someone else on lcm.url / lcm.prefix), bundled (resources/icub-dynamics, started and stopped by the FMU on its own free port and prefix), auto (external if one answers within 1.2 s, else bundled)",
+        Kind::EnumParameter { ty: &SIMULATOR_LAUNCH, start: LAUNCH_AUTO }),
+    var(names::SIMULATOR_MODE, "", "Bundled simulator: lockstep (one step per controller answer) or realtime (one step per millisecond of wall time; the FMU's time counts controller ticks, sim_time is the simulator's)",
+        Kind::EnumParameter { ty: &SIMULATOR_MODE, start: MODE_LOCKSTEP }),
+    real_param(&table::simulator::FRICTION, false),
+    var(table::simulator::PUSH1_LINK.name, "", table::simulator::PUSH1_LINK.description,
+        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
+    real_param(&table::simulator::PUSH1_FORCE_X, false),
+    real_param(&table::simulator::PUSH1_FORCE_Y, false),
+    real_param(&table::simulator::PUSH1_FORCE_Z, false),
+    real_param(&table::simulator::PUSH1_START, false),
+    real_param(&table::simulator::PUSH1_DURATION, false),
+    var(table::simulator::PUSH2_LINK.name, "", table::simulator::PUSH2_LINK.description,
+        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
+    real_param(&table::simulator::PUSH2_FORCE_X, false),
+    real_param(&table::simulator::PUSH2_FORCE_Y, false),
+    real_param(&table::simulator::PUSH2_FORCE_Z, false),
+    real_param(&table::simulator::PUSH2_START, false),
+    real_param(&table::simulator::PUSH2_DURATION, false),
+    var(table::simulator::PUSH3_LINK.name, "", table::simulator::PUSH3_LINK.description,
+        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
+    real_param(&table::simulator::PUSH3_FORCE_X, false),
+    real_param(&table::simulator::PUSH3_FORCE_Y, false),
+    real_param(&table::simulator::PUSH3_FORCE_Z, false),
+    real_param(&table::simulator::PUSH3_START, false),
+    real_param(&table::simulator::PUSH3_DURATION, false),
     // --- inputs ---
     var(names::WALK, "", "Walk (true) or stop and stand (false)", Kind::BooleanInput { start: true }),
     var(names::ADAPTATION_ENABLE, "", "Step adaptation allowed at run time (needs adaptation.enabled)",
@@ -429,8 +534,9 @@ pub fn variable(vr: ValueReference) -> Option<&'static Variable> {
 }
 
 /// Unit definitions: (name, SI base-unit exponents as (attribute, exponent)).
-pub static UNITS: [(&str, &[(&str, i32)]); 6] = [
+pub static UNITS: [(&str, &[(&str, i32)]); 7] = [
     ("m", &[("m", 1)]),
+    ("N", &[("kg", 1), ("m", 1), ("s", -2)]),
     ("s", &[("s", 1)]),
     ("rad", &[("rad", 1)]),
     ("1/s", &[("s", -1)]),

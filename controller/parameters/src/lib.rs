@@ -294,7 +294,7 @@ impl Parameter {
     }
 
     pub fn scope(&self) -> Scope {
-        if self.name() == fmu::SIMULATOR_TIMEOUT.name {
+        if self.name() == fmu::SIMULATOR_TIMEOUT.name || self.name().starts_with("simulator.") {
             Scope::Fmu
         } else {
             Scope::Config
@@ -825,6 +825,179 @@ pub mod fmu {
     );
 }
 
+/// The FMU's bundled simulator node (`simulator.launch`, fmu/README.md); FMU only.
+pub mod simulator {
+    use super::*;
+    /// Range of a push force component [N].
+    pub const FORCE_RANGE: Range = closed(-1000.0, 1000.0);
+    /// Range of a push start or duration [s].
+    pub const TIME_RANGE: Range = closed(0.0, 1.0e6);
+    pub const LAUNCH: Choice = Choice {
+        name: "simulator.launch",
+        default: 2,
+        items: &[
+            (
+                "external",
+                "A node started by someone else on lcm.url / lcm.prefix",
+            ),
+            (
+                "bundled",
+                "The FMU's resources/icub-dynamics, started and stopped by the FMU",
+            ),
+            (
+                "auto",
+                "The node on lcm.url / lcm.prefix if one answers within 1.2 s, else bundled",
+            ),
+        ],
+        description: "Simulator node: external, bundled (own free port and prefix) or auto",
+    };
+    pub const MODE: Choice = Choice {
+        name: "simulator.mode",
+        default: 0,
+        items: &[
+            ("lockstep", "One physics step per controller answer"),
+            (
+                "realtime",
+                "One physics step per millisecond of wall time, newest command held",
+            ),
+        ],
+        description: "Bundled simulator: lockstep or realtime",
+    };
+    pub const FRICTION: Real = real(
+        "simulator.friction",
+        "1",
+        1.0,
+        closed(0.01, 10.0),
+        "Bundled simulator: ground-sole sliding friction coefficient (the controller assumes 0.3)",
+    );
+    /// Start of the paper's experiment 1 push [s]: touch-down of step 4 (3.961 s, default gait)
+    /// + 0.4 s (phase 0.5), as `make experiments`.
+    pub const EXPERIMENT1_PUSH_START: f64 = 4.361;
+    pub const PUSH1_LINK: Text = Text {
+        name: "simulator.push1.link",
+        default: Some("root_link"),
+        rule: TextRule::Any,
+        description: "Bundled simulator: link of push 1 (at its frame origin; root_link = pelvis)",
+    };
+    pub const PUSH1_FORCE_X: Real = real(
+        "simulator.push1.force_x",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 1 force x, world frame",
+    );
+    pub const PUSH1_FORCE_Y: Real = real(
+        "simulator.push1.force_y",
+        "N",
+        50.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 1 force y, world frame",
+    );
+    pub const PUSH1_FORCE_Z: Real = real(
+        "simulator.push1.force_z",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 1 force z, world frame",
+    );
+    pub const PUSH1_START: Real = real(
+        "simulator.push1.start",
+        "s",
+        EXPERIMENT1_PUSH_START,
+        TIME_RANGE,
+        "Bundled simulator: start of push 1, simulation time",
+    );
+    pub const PUSH1_DURATION: Real = real(
+        "simulator.push1.duration",
+        "s",
+        0.1,
+        TIME_RANGE,
+        "Bundled simulator: duration of push 1 (0 = no push)",
+    );
+    pub const PUSH2_LINK: Text = Text {
+        name: "simulator.push2.link",
+        default: Some("root_link"),
+        rule: TextRule::Any,
+        description: "Bundled simulator: link of push 2 (at its frame origin; root_link = pelvis)",
+    };
+    pub const PUSH2_FORCE_X: Real = real(
+        "simulator.push2.force_x",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 2 force x, world frame",
+    );
+    pub const PUSH2_FORCE_Y: Real = real(
+        "simulator.push2.force_y",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 2 force y, world frame",
+    );
+    pub const PUSH2_FORCE_Z: Real = real(
+        "simulator.push2.force_z",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 2 force z, world frame",
+    );
+    pub const PUSH2_START: Real = real(
+        "simulator.push2.start",
+        "s",
+        0.0,
+        TIME_RANGE,
+        "Bundled simulator: start of push 2, simulation time",
+    );
+    pub const PUSH2_DURATION: Real = real(
+        "simulator.push2.duration",
+        "s",
+        0.0,
+        TIME_RANGE,
+        "Bundled simulator: duration of push 2 (0 = no push)",
+    );
+    pub const PUSH3_LINK: Text = Text {
+        name: "simulator.push3.link",
+        default: Some("root_link"),
+        rule: TextRule::Any,
+        description: "Bundled simulator: link of push 3 (at its frame origin; root_link = pelvis)",
+    };
+    pub const PUSH3_FORCE_X: Real = real(
+        "simulator.push3.force_x",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 3 force x, world frame",
+    );
+    pub const PUSH3_FORCE_Y: Real = real(
+        "simulator.push3.force_y",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 3 force y, world frame",
+    );
+    pub const PUSH3_FORCE_Z: Real = real(
+        "simulator.push3.force_z",
+        "N",
+        0.0,
+        FORCE_RANGE,
+        "Bundled simulator: push 3 force z, world frame",
+    );
+    pub const PUSH3_START: Real = real(
+        "simulator.push3.start",
+        "s",
+        0.0,
+        TIME_RANGE,
+        "Bundled simulator: start of push 3, simulation time",
+    );
+    pub const PUSH3_DURATION: Real = real(
+        "simulator.push3.duration",
+        "s",
+        0.0,
+        TIME_RANGE,
+        "Bundled simulator: duration of push 3 (0 = no push)",
+    );
+}
+
 /// Every parameter, in the order of `default.toml` (sections in order, FMU-only ones last).
 pub static PARAMETERS: &[Parameter] = &[
     Parameter::Real(&top::CONTROL_PERIOD),
@@ -893,6 +1066,27 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Real(&posture::ELBOW),
     Parameter::Real(&fault::MIN_NORMAL_FORCE),
     Parameter::Real(&fmu::SIMULATOR_TIMEOUT),
+    Parameter::Choice(&simulator::LAUNCH),
+    Parameter::Choice(&simulator::MODE),
+    Parameter::Real(&simulator::FRICTION),
+    Parameter::Text(&simulator::PUSH1_LINK),
+    Parameter::Real(&simulator::PUSH1_FORCE_X),
+    Parameter::Real(&simulator::PUSH1_FORCE_Y),
+    Parameter::Real(&simulator::PUSH1_FORCE_Z),
+    Parameter::Real(&simulator::PUSH1_START),
+    Parameter::Real(&simulator::PUSH1_DURATION),
+    Parameter::Text(&simulator::PUSH2_LINK),
+    Parameter::Real(&simulator::PUSH2_FORCE_X),
+    Parameter::Real(&simulator::PUSH2_FORCE_Y),
+    Parameter::Real(&simulator::PUSH2_FORCE_Z),
+    Parameter::Real(&simulator::PUSH2_START),
+    Parameter::Real(&simulator::PUSH2_DURATION),
+    Parameter::Text(&simulator::PUSH3_LINK),
+    Parameter::Real(&simulator::PUSH3_FORCE_X),
+    Parameter::Real(&simulator::PUSH3_FORCE_Y),
+    Parameter::Real(&simulator::PUSH3_FORCE_Z),
+    Parameter::Real(&simulator::PUSH3_START),
+    Parameter::Real(&simulator::PUSH3_DURATION),
 ];
 
 /// `controller/node/config/default.toml`: every configuration parameter at its default, with
