@@ -111,16 +111,7 @@ impl NullSpace {
             }
         }
         self.x_p.gemv(1.0, &self.e_t, &self.eq_rhs, 0.0);
-        // Householder QR of Eᵀ in place (nalgebra's QR::new kernel, without its allocations).
-        let mut max_diag = 0.0_f64;
-        let mut min_diag = f64::INFINITY;
-        for i in 0..EQ_ROWS {
-            let d = householder::clear_column_unchecked(&mut self.e_t, i, 0, None);
-            self.qr_diag[i] = d;
-            max_diag = max_diag.max(d.abs());
-            min_diag = min_diag.min(d.abs());
-        }
-        if min_diag.is_nan() || min_diag <= 1e-10 * max_diag {
+        if !self.factor_e_t() {
             return false;
         }
         // Z = Q [0; I]: reflections applied in reverse order (as nalgebra's QR::q).
@@ -203,16 +194,7 @@ impl NullSpace {
                 self.e_t[(c, r)] = a_dense[(r, c)];
             }
         }
-        // Householder QR of Eᵀ in place (nalgebra's QR::new kernel, without its allocations).
-        let mut max_diag = 0.0_f64;
-        let mut min_diag = f64::INFINITY;
-        for i in 0..EQ_ROWS {
-            let d = householder::clear_column_unchecked(&mut self.e_t, i, 0, None);
-            self.qr_diag[i] = d;
-            max_diag = max_diag.max(d.abs());
-            min_diag = min_diag.min(d.abs());
-        }
-        if min_diag.is_nan() || min_diag <= 1e-10 * max_diag {
+        if !self.factor_e_t() {
             return false;
         }
         // Eᵀ = Q R ⇒ E x = b ⟺ Rᵀ (Q₁ᵀ x) = b: w = R⁻ᵀ b (forward substitution), x_p = Q [w; 0].
@@ -299,6 +281,21 @@ impl NullSpace {
             &mut self.b_y,
         );
         true
+    }
+
+    /// Householder QR of `e_t` (Eᵀ) in place, nalgebra's `QR::new` kernel without its
+    /// allocations; the diagonal goes to `qr_diag`. False when E is rank-deficient (or NaN).
+    #[inline(always)]
+    fn factor_e_t(&mut self) -> bool {
+        let mut max_diag = 0.0_f64;
+        let mut min_diag = f64::INFINITY;
+        for i in 0..EQ_ROWS {
+            let d = householder::clear_column_unchecked(&mut self.e_t, i, 0, None);
+            self.qr_diag[i] = d;
+            max_diag = max_diag.max(d.abs());
+            min_diag = min_diag.min(d.abs());
+        }
+        !(min_diag.is_nan() || min_diag <= 1e-10 * max_diag)
     }
 
     /// x = x_p + Z y.
