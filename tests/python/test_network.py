@@ -263,10 +263,11 @@ def test_lockstep_simulator_reports_a_lost_controller_and_the_controller_names_a
 
 
 def test_hostile_messages_change_nothing():
-    """During a 3 s walk: a SIM_STATUS 'fallen' of another session, a ROBOT_STATE of the session
+    """During a 13 s walk: a SIM_STATUS 'fallen' of another session, a ROBOT_STATE of the session
     with tick + 1000 and sim_time = inf, a RESET-less SHUTDOWN of another session, a 1e5 N
-    disturbance and 300 garbage TORQUE_COMMANDs: same digest as without them."""
-    args = ["--walk", "--duration", "3", "--shutdown-sim"]
+    disturbance and 300 garbage TORQUE_COMMANDs: same digest as without them. (13 s: the walk
+    lasts about 3 s of wall time even on an idle machine, so the injection lands inside it.)"""
+    args = ["--walk", "--duration", "13", "--shutdown-sim"]
     u = url(7617)
     with netns.namespace() as ns:
         sim = start_sim(ns, u, "clean/")
