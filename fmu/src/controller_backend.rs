@@ -459,8 +459,9 @@ mod tests {
     use std::sync::Arc;
     use walking_controller::ParameterValue;
 
-    fn default_parameters() -> Parameters {
-        let inst = Instance::new(
+    /// A fresh FMI 2 instance on the default backend, no resources, logging off.
+    fn new_instance() -> Instance {
+        Instance::new(
             &crate::fmi2::FMI2,
             "t",
             guid(),
@@ -471,8 +472,11 @@ mod tests {
             Arc::new(crate::default_backend),
         )
         .map_err(|(_, e)| e)
-        .unwrap();
-        inst.parameters().unwrap()
+        .unwrap()
+    }
+
+    fn default_parameters() -> Parameters {
+        new_instance().parameters().unwrap()
     }
 
     /// Every config key of the FMU reaches the controller's configuration, typed, and the FMU's
@@ -587,18 +591,7 @@ mod tests {
                 _ => continue,
             };
             let try_value = |x: &str| -> Result<(), String> {
-                let mut inst = Instance::new(
-                    &crate::fmi2::FMI2,
-                    "t",
-                    guid(),
-                    guid(),
-                    None,
-                    false,
-                    Box::new(|_, _, _| {}),
-                    Arc::new(crate::default_backend),
-                )
-                .map_err(|(_, e)| e)
-                .unwrap();
+                let mut inst = new_instance();
                 let status = match v.kind {
                     Kind::RealParameter { .. } => inst.set(
                         crate::instance::Access::Float64,
