@@ -1,0 +1,259 @@
+//! In-process capability probe: the largest pelvis impulse survived, per push direction and gait
+//! phase, with the push timed exactly as `make capability` / `python -m orchestration` times it
+//! (start = planned touch-down of footstep `step` + `phase · step_duration`; direction in the
+//! stance foot's heading frame when the push starts: 0° forward, 90° left). The same controller
+//! and simulator as the FMU path, without LCM: a quick tool for controller work; the figures of
+//! record come from `make capability`.
+//!
+//! `cargo test --release -p walking_controller --test capability -- --ignored --nocapture`
+//! with (all optional) `WC_CAP_PATH` = straight|circle, `WC_CAP_STEP_LENGTH` [m],
+//! `WC_CAP_DIRECTIONS` [deg, comma list], `WC_CAP_PHASES` (comma list in [0, 1)),
+//! `WC_CAP_MODES` (off,position,timing), `WC_CAP_MAX` [N·s] (default 25), `WC_CAP_ROUNDS`
+//! (default 6), `WC_CAP_STEP` (default 4), `WC_CAP_TRIALS` = `impulse:direction:phase:mode;…`
+//! for single trials instead of bisection.
+mod common;
+
+use common::{state_msg, ClosedLoop};
+use walking_controller::{ControllerConfig, PathType};
+
+/// Push duration [s] (the paper's 0.1 s).
+const PUSH_DURATION: f64 = 0.1;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Off,
+    Position,
+    Timing,
+}
+
+impl Mode {
+    fn parse(s: &str) -> Mode {
+        match s {
+            "off" => Mode::Off,
+            "position" => Mode::Position,
+            "timing" | "position+timing" => Mode::Timing,
+            _ => panic!("WC_CAP_MODES: unknown mode {s:?} (off, position, timing)"),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Case {
+    circle: bool,
+    step_length: Option<f64>,
+    step: usize,
+    direction_deg: f64,
+    phase: f64,
+    mode: Mode,
+}
+
+#[derive(Debug, Clone, Default)]
+struct Outcome {
+    fallen: bool,
+    fall_time: f64,
+    fall_reason: String,
+    push_time: f64,
+    /// Steps the adaptation changed (adapted next footstep ≠ nominal by > 5 mm).
+    adapted_steps: usize,
+}
+
+fn config(case: &Case) -> ControllerConfig {
+    let mut cfg = ControllerConfig::default();
+    cfg.gait.num_steps = case.step + 5;
+    if let Some(l) = case.step_length {
+        cfg.gait.step_length = l;
+    }
+    if case.circle {
+        cfg.gait.path = PathType::Circle;
+        cfg.gait.circle_radius = 1.0;
+        cfg.gait.turn_left = true;
+    }
+    if case.mode == Mode::Position {
+        cfg.adaptation.timing_tolerance = 0.0;
+    }
+    cfg
+}
+
+/// One run: walks, pushes with `impulse` [N·s] over 0.1 s, runs 3 steps past the push.
+fn trial(case: &Case, impulse: f64) -> Outcome {
+    let cfg = config(case);
+    let mut cl = ClosedLoop::new(&cfg);
+    cl.ctrl.set_adaptation_enabled(case.mode != Mode::Off);
+    cl.ctrl.set_walk(true);
+    let g = &cfg.gait;
+    let dt = cl.sim.timestep();
+    let mut touchdowns: Vec<f64> = Vec::new();
+    let mut push_start: Option<f64> = None;
+    let mut pushed = false;
+    let mut out = Outcome::default();
+    let mut last_adapted: Option<[f64; 2]> = None;
+    let trace = std::env::var_os("WC_CAP_TRACE").is_some();
+    let t_max = g.initial_transfer_duration + (case.step as f64 + 4.0) * g.step_duration + 1.0;
+    for _ in 0..(t_max / dt).round() as usize {
+        state_msg(cl.sim.state(), &mut cl.msg);
+        cl.ctrl.tick(&cl.msg).unwrap();
+        assert!(cl.ctrl.torques().iter().all(|t| t.is_finite()));
+        let time = cl.sim.state().time;
+        let tm = cl.ctrl.telemetry();
+        let t_td = tm.next_footstep_nominal.impact_time;
+        let (walking, yaw) = (tm.walking, tm.current_footstep.yaw);
+        let (n, a) = (
+            tm.next_footstep_nominal.position,
+            tm.next_footstep_adapted.position,
+        );
+        if walking
+            && t_td.is_finite()
+            && t_td > 0.0
+            && touchdowns.last().map_or(true, |l| (t_td - l).abs() > 1e-6)
+        {
+            touchdowns.push(t_td);
+        }
+        if push_start.is_none() && touchdowns.len() >= case.step {
+            push_start = Some(touchdowns[case.step - 1] + case.phase * g.step_duration);
+        }
+        if let Some(ts) = push_start {
+            if !pushed && time >= ts - 1e-9 {
+                pushed = true;
+                out.push_time = time;
+                let a = yaw + case.direction_deg.to_radians();
+                let f = impulse / PUSH_DURATION;
+                cl.push([f * a.cos(), f * a.sin(), 0.0], time, PUSH_DURATION);
+            }
+        }
+        if pushed {
+            let d = ((n[0] - a[0]).powi(2) + (n[1] - a[1]).powi(2)).sqrt();
+            if d > 0.005 && last_adapted.map_or(true, |l| l != n) {
+                out.adapted_steps += 1;
+                last_adapted = Some(n);
+            }
+        }
+        if trace && pushed && cl.sim.state().tick % 20 == 0 {
+            let tm = cl.ctrl.telemetry();
+            let st = cl.sim.state();
+            eprintln!(
+                "t {time:.3} stance {} act {} dcm [{:.3} {:.3}] dcm_d [{:.3} {:.3}] zmp_d [{:.3} {:.3}] zmp [{:.3} {:.3}] next_nom [{:.3} {:.3}] next_ad [{:.3} {:.3}] T {:.3}/{:.3} td {:.3} L {} R {}",
+                tm.current_footstep.foot,
+                tm.adaptation_active as u8,
+                tm.dcm_measured[0], tm.dcm_measured[1],
+                tm.dcm_desired[0], tm.dcm_desired[1],
+                tm.zmp_desired[0], tm.zmp_desired[1],
+                tm.zmp_measured[0], tm.zmp_measured[1],
+                n[0], n[1], a[0], a[1],
+                tm.step_duration_nominal, tm.step_duration_adapted,
+                tm.next_footstep_adapted.impact_time,
+                st.left_sole.in_contact as u8, st.right_sole.in_contact as u8,
+            );
+        }
+        cl.sim.step(cl.ctrl.torques()).unwrap();
+        let f = cl.sim.fall_status();
+        if f.fallen {
+            out.fallen = true;
+            out.fall_time = cl.sim.state().time;
+            out.fall_reason = f.reason.clone();
+            return out;
+        }
+        if pushed && time > out.push_time + 3.0 * g.step_duration + 0.5 {
+            break;
+        }
+    }
+    assert!(pushed, "the push was never applied: {case:?}");
+    out
+}
+
+fn env_list<T>(name: &str, default: &str, parse: impl Fn(&str) -> T) -> Vec<T> {
+    std::env::var(name)
+        .unwrap_or_else(|_| default.to_string())
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| parse(s.trim()))
+        .collect()
+}
+
+fn env_f64(name: &str) -> Option<f64> {
+    std::env::var(name).ok().map(|v| {
+        v.parse()
+            .unwrap_or_else(|_| panic!("{name}: not a number: {v:?}"))
+    })
+}
+
+fn base_case() -> Case {
+    Case {
+        circle: std::env::var("WC_CAP_PATH").is_ok_and(|p| p == "circle"),
+        step_length: env_f64("WC_CAP_STEP_LENGTH"),
+        step: env_f64("WC_CAP_STEP").map_or(4, |s| s as usize),
+        direction_deg: 90.0,
+        phase: 0.35,
+        mode: Mode::Timing,
+    }
+}
+
+/// Bisection of the largest survived impulse per (direction, phase, mode); prints a table.
+#[test]
+#[ignore]
+fn capability_probe() {
+    let base = base_case();
+    if let Ok(spec) = std::env::var("WC_CAP_TRIALS") {
+        for t in spec.split(';').filter(|s| !s.trim().is_empty()) {
+            let v: Vec<&str> = t.trim().split(':').collect();
+            assert_eq!(
+                v.len(),
+                4,
+                "WC_CAP_TRIALS entry {t:?}: impulse:direction:phase:mode"
+            );
+            let case = Case {
+                direction_deg: v[1].parse().expect("direction"),
+                phase: v[2].parse().expect("phase"),
+                mode: Mode::parse(v[3]),
+                ..base
+            };
+            let imp: f64 = v[0].parse().expect("impulse");
+            let o = trial(&case, imp);
+            eprintln!("TRIAL {imp} N·s {case:?}: {o:?}");
+        }
+        return;
+    }
+    let dirs = env_list("WC_CAP_DIRECTIONS", "90,-90", |s| s.parse::<f64>().unwrap());
+    let phases = env_list("WC_CAP_PHASES", "0.1,0.35,0.6,0.85", |s| {
+        s.parse::<f64>().unwrap()
+    });
+    let modes = env_list("WC_CAP_MODES", "off,position,timing", Mode::parse);
+    let max = env_f64("WC_CAP_MAX").unwrap_or(25.0);
+    let rounds = env_f64("WC_CAP_ROUNDS").map_or(6, |r| r as usize);
+    eprintln!(
+        "path {} step_length {:?} step {} max {max} N·s rounds {rounds}",
+        if base.circle { "circle" } else { "straight" },
+        base.step_length,
+        base.step
+    );
+    for &d in &dirs {
+        for &p in &phases {
+            let mut line = format!("dir {d:>6.1} phase {p:.2}:");
+            for &m in &modes {
+                let case = Case {
+                    direction_deg: d,
+                    phase: p,
+                    mode: m,
+                    ..base
+                };
+                let (mut lo, mut hi) = (0.0, max);
+                let mut fall_at = f64::NAN;
+                if !trial(&case, hi).fallen {
+                    lo = hi;
+                } else {
+                    for _ in 0..rounds {
+                        let mid = 0.5 * (lo + hi);
+                        let o = trial(&case, mid);
+                        if o.fallen {
+                            hi = mid;
+                            fall_at = o.fall_time - o.push_time;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                }
+                line += &format!("  {m:?} {lo:5.2} (fall {hi:5.2}, +{fall_at:.2}s)");
+            }
+            eprintln!("CAP {line}");
+        }
+    }
+}
