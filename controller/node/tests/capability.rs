@@ -122,7 +122,7 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
         }
         if pushed {
             let d = ((n[0] - a[0]).powi(2) + (n[1] - a[1]).powi(2)).sqrt();
-            if d > 0.005 && last_adapted.map_or(true, |l| l != n) {
+            if d > 0.005 && last_adapted != Some(n) {
                 out.adapted_steps += 1;
                 last_adapted = Some(n);
             }
