@@ -511,16 +511,16 @@ pub mod adaptation {
     pub const WEIGHT_SIGMA: Real = real(
         "adaptation.weight_sigma",
         "1",
-        0.035,
+        0.005,
         closed(1e-6, 1e6),
         "QP weight alpha3 on sigma = exp(omega T) deviation from nominal (step timing)",
     );
     pub const TIMING_TOLERANCE: Real = real(
         "adaptation.timing_tolerance",
         "s",
-        0.12,
+        0.18,
         closed(0.0, 0.5),
-        "Largest change of the landing time, earlier or later than nominal",
+        "Largest change of the landing time, earlier or later than nominal (earliest single support: 0.56 - 0.18 = 0.38 s, what the swing foot and the whole-body controller still track)",
     );
     pub const MIN_REMAINING_TIME: Real = real(
         "adaptation.min_remaining_time",
@@ -546,23 +546,23 @@ pub mod adaptation {
     pub const REGION_FRONT: Real = real(
         "adaptation.region_front",
         "m",
-        0.08,
-        closed(0.0, 0.2),
-        "Step region: forward extent around the nominal landing foot, stance-foot yaw frame",
+        0.20,
+        closed(0.0, 0.4),
+        "Step region: forward extent around the nominal landing foot, stance-foot yaw frame (leg reach: 0.417 m hip-to-sole legs, see trajectory::adaptation)",
     );
     pub const REGION_BACK: Real = real(
         "adaptation.region_back",
         "m",
-        0.05,
-        closed(0.0, 0.2),
+        0.15,
+        closed(0.0, 0.4),
         "Step region: backward extent around the nominal landing foot, stance-foot yaw frame",
     );
     pub const REGION_OUTWARD: Real = real(
         "adaptation.region_outward",
         "m",
-        0.10,
-        closed(0.0, 0.2),
-        "Step region: lateral extent away from the stance foot, stance-foot yaw frame",
+        0.25,
+        closed(0.0, 0.4),
+        "Step region: lateral extent away from the stance foot, stance-foot yaw frame (leg reach: up to 0.40 m between the feet, see trajectory::adaptation)",
     );
     pub const REGION_INWARD: Real = real(
         "adaptation.region_inward",

@@ -18,6 +18,16 @@
 //!   `T_nom` is the nominal remaining time, so both bounds shrink as the step progresses and the
 //!   step cannot end before `T_min` from now. With `tol = 0` σ is pinned to a ±1e-6 band.
 //!
+//! Step region size (table defaults: front 0.20 m, back 0.15 m, outward 0.25 m, inward 0.01 m
+//! with the 0.13 m minimum width). The swing foot's workspace relative to the stance foot is
+//! bounded by both legs' reach from the pelvis: with legs of `L` = 0.417 m hip-roll axis to sole
+//! (URDF iCubGazeboV2_5: hip 0.0144 + 0.1458 m, shank 0.2005 m, ankle to sole 0.0565 m), hips
+//! 0.140 m apart and the hips at height `h`, the feet are at most `0.140 + 2 √(L² − h²)` apart
+//! laterally, e.g. 0.38 m at h = 0.40 m with straight knees; the 0.25 m outward bound around the
+//! 0.15 m nominal width (0.40 m between the feet) is at that limit, the 0.20 m forward bound at
+//! half the 0.15 m-per-leg forward reach plus the 0.12 m nominal stride. The region is not
+//! computed from the model at run time (a box chosen from the capability map).
+//!
 //! `r_T` is the ZMP at the start of the next step, i.e. the heel ZMP point of the landing foot;
 //! the footstep is `p = r_T − W_R_next · heel_offset` ([`crate::dcm::ZmpOffsets::footstep_from_heel`]).
 //!
@@ -36,10 +46,16 @@
 //! clamped to their bounds and `γ_T` is recomputed from (9), so the returned triple satisfies
 //! `ξ(T) = r_T + γ_T` to rounding error and the bounds exactly.
 //!
-//! Weights: with the anchor values (α1 = 1 /m², α2 = 100 /m², α3 = 0.035) and `σ ≈ 20` early in a
-//! step, `∂σ/∂T = σ/b` makes a 0.1 s timing change cost ≈ 3 while a 5 cm step change costs 0.0025:
-//! the step position adapts first, timing mostly late in the step or when the position bound is
-//! active. From the KKT conditions, unconstrained: `Δσ = −(α1/α3) e·Δu` and `Δg = (α1/α2) Δu`.
+//! Weights. With `σ = e^{T_rem/b}`, `∂σ/∂T = σ/b`; the trade between timing and position is
+//! `Δσ = −(α1/α3) e·Δu` (unconstrained KKT conditions, `Δg = (α1/α2) Δu`). With the anchor values
+//! (α1 = 1 /m², α2 = 100 /m², α3 = 0.035) and `σ ≈ 6` at a push detected at 0.1 s into the
+//! single support (T_rem ≈ 0.43 s, b = 0.232 s), landing 0.1 s earlier costs
+//! `α3 Δσ² ≈ 0.035 · 2.2² ≈ 0.17`, the cost of a 0.41 m step change: timing acts only once the
+//! position bound is active. The shipped α3 = 0.005 makes the same 0.1 s cost 0.024, the cost of
+//! a 0.16 m step change: the QP lands earlier instead of stepping to the limit of the region,
+//! which on the capability map (controller/node/tests/capability.rs) raised the lateral
+//! swing-side capability at phases 0.1 and 0.35 (7.0 → 7.4, 7.8 → 8.6 N·s; the bounds are those
+//! of the table: `timing_tolerance` 0.18 s, earliest single support 0.38 s).
 //!
 //! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, entry
 //! `adaptation.<name>`, where unit, range and meaning are; the others as given):

@@ -21,7 +21,12 @@
 //! support (step-nominal), so the problem is the same every cycle of the step.
 //! **Push detection rule**: if `|ξ_meas − ξ_d|` exceeds `push_threshold` in x or in y (world)
 //! for `push_detection_cycles` consecutive control cycles, the adaptation becomes active and stays
-//! active until touch-down. While active, every solved QP is applied: the next footstep becomes
+//! active until touch-down. The rule also runs in every double support (a push at gait phase
+//! < the double-support share lands there, and the DCM error of a recovery step persists there):
+//! a push detected in a double support activates the adaptation of the next single support from
+//! its first tick, so the QP acts before the error has grown for another
+//! `push_detection_cycles` (no QP is solved in double support: the next footstep is already on
+//! the ground; the swing foot of the next step is the one adapted). While active, every solved QP is applied: the next footstep becomes
 //! the adapted one, every later footstep is shifted by the same displacement, every later time by
 //! the landing-time change; the current single support restarts now from the current planned ZMP
 //! over the adapted remaining time; the ZMP/DCM plan is recomputed backwards from rest and the
@@ -277,6 +282,8 @@ pub struct WalkingPlanner {
     gamma_nominal: Vector2<f64>,
     /// Consecutive cycles of single support with the DCM error above `push_threshold`.
     push_cycles: u32,
+    /// A push was detected in the current double support (activates the next step's adaptation).
+    push_pending: bool,
     adaptation_enabled: bool,
     adaptation_active: bool,
     last_qp: Option<AdaptationResult>,
@@ -353,6 +360,7 @@ impl WalkingPlanner {
             current_step: 0,
             gamma_nominal: Vector2::zeros(),
             push_cycles: 0,
+            push_pending: false,
             adaptation_enabled: params.adaptation_enabled,
             adaptation_active: false,
             last_qp: None,
@@ -400,6 +408,7 @@ impl WalkingPlanner {
         self.current_step = 0;
         self.swing = None;
         self.push_cycles = 0;
+        self.push_pending = false;
         self.adaptation_active = false;
         self.last_qp = None;
         self.last_t = None;
@@ -508,11 +517,20 @@ impl WalkingPlanner {
             Mode::Walking => {
                 let j = self.plan.segment_at(t);
                 let kind = self.plan.segments[j].kind;
-                if let SegmentKind::SingleSupport { step } = kind {
-                    if step != self.current_step {
-                        self.start_step(step);
+                match kind {
+                    SegmentKind::SingleSupport { step } => {
+                        if step != self.current_step {
+                            self.start_step(step);
+                        }
+                        self.adapt(step, t)?;
                     }
-                    self.adapt(step, t)?;
+                    SegmentKind::DoubleSupport { .. } if self.adaptation_enabled => {
+                        let xi_d = self.plan.evaluate(t).p_dcm;
+                        if self.detect_push(xi_d) {
+                            self.push_pending = true;
+                        }
+                    }
+                    _ => {}
                 }
                 let phase = match kind {
                     SegmentKind::InitialTransfer => GaitPhase::InitialDoubleSupport,
@@ -537,8 +555,11 @@ impl WalkingPlanner {
         let ss = &self.plan.segments[DcmPlan::ss_index(k)];
         let xi_end = ss.dcm(ss.duration).0;
         self.gamma_nominal = xi_end - self.params.zmp.heel_W(&self.schedule.contacts[k + 1]);
+        // A push detected in the double support before this step activates the adaptation
+        // from the first tick (module doc).
+        self.adaptation_active = self.push_pending && self.adaptation_enabled;
+        self.push_pending = false;
         self.push_cycles = 0;
-        self.adaptation_active = false;
         self.last_qp = None;
         let c = &self.schedule.contacts;
         self.swing = Some(SwingTrajectory::new(
@@ -576,22 +597,29 @@ impl WalkingPlanner {
         };
         let res = self.qp.solve(&pb);
         self.last_qp = Some(res);
-        // Push detection (module doc).
-        let err = self.input_xi - now.p_dcm;
-        let thr = self.params.push_threshold;
-        let finite = self.input_xi.x.is_finite() && self.input_xi.y.is_finite();
-        if finite && (err.x.abs() > thr || err.y.abs() > thr) {
-            self.push_cycles = self.push_cycles.saturating_add(1);
-            if self.push_cycles >= self.params.push_detection_cycles {
-                self.adaptation_active = true;
-            }
-        } else {
-            self.push_cycles = 0;
+        if self.detect_push(now.p_dcm) {
+            self.adaptation_active = true;
         }
         if self.adaptation_active && res.solved() {
             self.apply(k, t, &now, &res)?;
         }
         Ok(())
+    }
+
+    /// Push detection rule (module doc) against the desired DCM `xi_d` (m, world): counts the
+    /// consecutive cycles with `|ξ_meas − ξ_d| > push_threshold` in x or y; true on a cycle above
+    /// the threshold once the count reaches `push_detection_cycles`.
+    fn detect_push(&mut self, xi_d: Vector2<f64>) -> bool {
+        let err = self.input_xi - xi_d;
+        let thr = self.params.push_threshold;
+        let finite = self.input_xi.x.is_finite() && self.input_xi.y.is_finite();
+        if finite && (err.x.abs() > thr || err.y.abs() > thr) {
+            self.push_cycles = self.push_cycles.saturating_add(1);
+            self.push_cycles >= self.params.push_detection_cycles
+        } else {
+            self.push_cycles = 0;
+            false
+        }
     }
 
     /// Re-plans from an adapted (r_T, T_rem, γ_T) at time `t` (module doc). No allocation.

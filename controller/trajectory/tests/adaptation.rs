@@ -488,3 +488,29 @@ fn closed_loop_lateral_push_is_recovered_by_stepping() {
         assert!(err_off > 1.0, "without stepping the LIPM falls: {err_off}");
     }
 }
+
+#[test]
+fn push_detected_in_double_support_activates_the_next_step_from_its_first_tick() {
+    let params = WalkingPlannerParameters::default();
+    // double support after step 2: from the end of its single support for T_ds
+    let t_ds = ss_time(&params, 2, 1.0) + 0.3 * params.double_support_duration();
+    let t_ss3 = ss_time(&params, 3, 0.0);
+    for (err, expect_active) in [(0.025, true), (0.019, false)] {
+        let mut p = planner_with(params, PathShape::Straight);
+        run_nominal(&mut p, t_ds);
+        // error in double support for 10 cycles (> push_detection_cycles), then nominal
+        for i in 0..10 {
+            let t = t_ds + i as f64 * DT;
+            let (out, _, _) = tick(&mut p, t, Vector2::new(0.0, err));
+            assert!(matches!(out.phase, GaitPhase::DoubleSupport { step: 2 }));
+            assert!(!out.adaptation_active);
+        }
+        run_nominal(&mut p, t_ss3 + 0.5 * DT);
+        let (out, _, _) = tick(&mut p, t_ss3 + DT, Vector2::zeros());
+        assert!(matches!(
+            out.phase,
+            GaitPhase::SingleSupport { step: 3, .. }
+        ));
+        assert_eq!(out.adaptation_active, expect_active, "error {err} m");
+    }
+}
