@@ -518,9 +518,9 @@ pub mod adaptation {
     pub const TIMING_TOLERANCE: Real = real(
         "adaptation.timing_tolerance",
         "s",
-        0.18,
+        0.12,
         closed(0.0, 0.5),
-        "Largest change of the landing time, earlier or later than nominal (earliest single support: 0.56 - 0.18 = 0.38 s, what the swing foot and the whole-body controller still track)",
+        "Largest change of the landing time, earlier or later than nominal (earliest single support 0.56 - 0.12 = 0.44 s; 0.18 s falls in the paper experiment 1, the swing foot lands late)",
     );
     pub const MIN_REMAINING_TIME: Real = real(
         "adaptation.min_remaining_time",

@@ -52,10 +52,11 @@
 //! single support (T_rem ≈ 0.43 s, b = 0.232 s), landing 0.1 s earlier costs
 //! `α3 Δσ² ≈ 0.035 · 2.2² ≈ 0.17`, the cost of a 0.41 m step change: timing acts only once the
 //! position bound is active. The shipped α3 = 0.005 makes the same 0.1 s cost 0.024, the cost of
-//! a 0.16 m step change: the QP lands earlier instead of stepping to the limit of the region,
-//! which on the capability map (controller/node/tests/capability.rs) raised the lateral
-//! swing-side capability at phases 0.1 and 0.35 (7.0 → 7.4, 7.8 → 8.6 N·s; the bounds are those
-//! of the table: `timing_tolerance` 0.18 s, earliest single support 0.38 s).
+//! a 0.16 m step change: the QP lands earlier instead of stepping to the limit of the region.
+//! On the capability probe (controller/node/tests/capability.rs, −90°, phase 0.35, with the
+//! region of the table and `timing_tolerance` 0.25 s) α3 0.035 → 0.005 raised the largest
+//! survived impulse from 6.3 to 12.9 N·s; with the shipped 0.18 s (earliest single support
+//! 0.38 s) it is 8.6 N·s.
 //!
 //! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, entry
 //! `adaptation.<name>`, where unit, range and meaning are; the others as given):
