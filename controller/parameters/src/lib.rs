@@ -511,7 +511,7 @@ pub mod adaptation {
     pub const WEIGHT_SIGMA: Real = real(
         "adaptation.weight_sigma",
         "1",
-        0.005,
+        0.035,
         closed(1e-6, 1e6),
         "QP weight alpha3 on sigma = exp(omega T) deviation from nominal (step timing)",
     );

@@ -47,16 +47,15 @@
 //! `ξ(T) = r_T + γ_T` to rounding error and the bounds exactly.
 //!
 //! Weights. With `σ = e^{T_rem/b}`, `∂σ/∂T = σ/b`; the trade between timing and position is
-//! `Δσ = −(α1/α3) e·Δu` (unconstrained KKT conditions, `Δg = (α1/α2) Δu`). With the anchor values
-//! (α1 = 1 /m², α2 = 100 /m², α3 = 0.035) and `σ ≈ 6` at a push detected at 0.1 s into the
+//! `Δσ = −(α1/α3) e·Δu` (unconstrained KKT conditions, `Δg = (α1/α2) Δu`). With the shipped
+//! values (α1 = 1 /m², α2 = 100 /m², α3 = 0.035) and `σ ≈ 6` at a push detected 0.1 s into the
 //! single support (T_rem ≈ 0.43 s, b = 0.232 s), landing 0.1 s earlier costs
-//! `α3 Δσ² ≈ 0.035 · 2.2² ≈ 0.17`, the cost of a 0.41 m step change: timing acts only once the
-//! position bound is active. The shipped α3 = 0.005 makes the same 0.1 s cost 0.024, the cost of
-//! a 0.16 m step change: the QP lands earlier instead of stepping to the limit of the region.
-//! On the capability probe (controller/node/tests/capability.rs, −90°, phase 0.35, with the
-//! region of the table and `timing_tolerance` 0.25 s) α3 0.035 → 0.005 raised the largest
-//! survived impulse from 6.3 to 12.9 N·s; with the shipped 0.18 s (earliest single support
-//! 0.38 s) it is 8.6 N·s.
+//! `α3 Δσ² ≈ 0.035 · 2.2² ≈ 0.17`, the cost of a 0.41 m step change: timing acts mostly once
+//! the position bound is active. α3 = 0.005 (0.1 s ≈ 0.16 m) lands earlier instead; on the
+//! capability probe (controller/node/tests/capability.rs, −90°) it raised phases 0.1 / 0.35 from
+//! 5.5 / 6.6 to 6.6 / 7.8 N·s, but falls in the paper's circle experiment (50 N, phase 0.5, towards
+//! the stance side: the early touch-down is planned, the swing foot lands late), so it is not
+//! the default.
 //!
 //! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, entry
 //! `adaptation.<name>`, where unit, range and meaning are; the others as given):
