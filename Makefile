@@ -15,7 +15,7 @@ LCM_FILES := $(wildcard lcm_types/lcm/*.lcm)
 LCM_PYTHON := $(BUILD)/lcm_python
 CARGO_FLAGS := --release --locked
 
-.PHONY: all setup multicast deps venv orchestration-package lcm-python build fmu lint test test-python experiments sweep test-importer test-fmu-experiment1 bench fuzz soak clean
+.PHONY: all setup multicast deps venv orchestration-package lcm-python build fmu lint test test-python experiments sweep capability test-importer test-fmu-experiment1 bench fuzz soak clean
 
 all: build
 
@@ -97,6 +97,13 @@ experiments: setup fmu
 sweep: setup fmu
 	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
+
+# Capability map of issue 11 on Dask (SCHEDULER=ADDRESS uses an existing cluster): bisection of the pelvis
+# impulse per path x direction x gait phase x adaptation mode, into results/capability/ (~15 min here with
+# 2 workers); ARGS passes options to `python -m orchestration capability`. Not part of `make test`.
+capability: setup fmu
+	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
+	$(ORCH) capability $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
 
 # The independent FMU importer (rust-fmi, crate `fmi`): reads modelDescription.xml and instantiates
 # the FMU. Separate from `make test` because its first build (bindgen, zip) takes ~8 min here.

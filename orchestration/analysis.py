@@ -193,9 +193,19 @@ def max_dcm_error(trace: dict[str, np.ndarray], until: float | None = None) -> f
     return float(e.max()) if e.size else None
 
 
+def after_push(st: list[Step], push_start: float, t_end: float) -> dict[str, Any]:
+    """What the steps `st` say about a push starting at trace time `push_start` [s] in a trace ending at
+    `t_end` [s]: ``swing_foot_at_push`` (0 left, 1 right: the foot of the first planned step not landed
+    before the push; None when there is none) and ``steps_after_push`` (planned steps that touched down
+    after the push start, i.e. whose single support ended before the end of the trace)."""
+    pending = [s for s in st if s.t_end >= push_start]
+    landed = [s for s in pending if s.t_end < t_end - 1e-9]
+    return {"swing_foot_at_push": pending[0].foot if pending else None, "steps_after_push": len(landed)}
+
+
 def summarise(trace: dict[str, np.ndarray], *, scenario: str, adaptation: bool, push: AppliedPush | None,
-              extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """summary.json contents."""
+              extra: dict[str, Any] | None = None, time_offset: float = 0.0) -> dict[str, Any]:
+    """summary.json contents; `time_offset` = trace time - simulation time [s] (the push is in simulation time)."""
     t_fall = fall_time(trace)
     st = steps(trace, until=t_fall)
     s: dict[str, Any] = {
@@ -215,6 +225,8 @@ def summarise(trace: dict[str, np.ndarray], *, scenario: str, adaptation: bool, 
         "end_time_s": float(trace["time"][-1]) if len(trace["time"]) else 0.0,
         "samples": int(len(trace["time"])),
     }
+    if push is not None and len(trace["time"]):
+        s.update(after_push(st, push.start + time_offset, t_fall if t_fall is not None else float(trace["time"][-1])))
     if "qp_solve_time" in trace and len(trace["qp_solve_time"]):
         q = trace["qp_solve_time"]
         s["qp_solve_time_median_s"] = float(np.median(q))

@@ -112,6 +112,24 @@ def _param(s: str) -> tuple[str, Any]:
     return name, v
 
 
+def _choice(options: Sequence[str]):
+    def parse(s: str) -> str:
+        if s not in options:
+            raise argparse.ArgumentTypeError(f"expected one of {', '.join(options)}, got '{s}'")
+        return s
+    parse.__name__ = "choice"
+    return parse
+
+
+def _list_or_none(parse):
+    inner = _list_of(parse)
+
+    def parse_list(s: str) -> list:
+        return [] if s.strip().lower() == "none" else inner(s)
+    parse_list.__name__ = "comma-separated list or none"
+    return parse_list
+
+
 def _name(s: str) -> str:
     if not s or not all(c.isalnum() or c in "_-" for c in s):
         raise argparse.ArgumentTypeError(f"run name must be [A-Za-z0-9_-]+, got '{s}'")
@@ -258,6 +276,55 @@ def build_parser() -> argparse.ArgumentParser:
     add_gait(s, path_default=None)
     s.set_defaults(lcm_log=False)
 
+    k = sub.add_parser("capability", help="the capability map of issue 11: largest impulse survived per path, "
+                                          "direction, gait phase and adaptation mode (bisection on Dask)",
+                       description="Bisection of the pelvis impulse per (path, direction, gait phase, adaptation mode) "
+                                   "through the FMU and the simulator node on Dask, plus the 5 N s check in every "
+                                   "direction and phase. Writes OUT/runs.csv (every run), capability.csv (per cell), "
+                                   "check.csv, summary.json and summary.md (the issue-11 targets, met or not), "
+                                   "capability_polar_PATH.png and capability_ablation_PATH.png. See "
+                                   "orchestration/README.md, *Capability*.",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    k.add_argument("--out", type=Path, default=Path("results/capability"), help="output folder (default results/capability)")
+    k.add_argument("--paths", type=_list_of(_choice(("straight", "circle", "fast"))), default=["straight", "circle"],
+                   help="paths bisected (default straight,circle; fast = straight with --fast-step-length)")
+    k.add_argument("--check-paths", type=_list_or_none(_choice(("straight", "circle", "fast"))),
+                   default=["straight", "circle", "fast"],
+                   help="paths of the --check-impulse check in --check-directions x --phases (default "
+                        "straight,circle,fast; 'none': no check)")
+    k.add_argument("--directions", type=_list_of(_float("any")), default=[0, 45, 90, 135, 180, -135, -90, -45],
+                   help="push directions [deg] of the straight (and fast) bisection, heading frame (default every 45)")
+    k.add_argument("--circle-directions", type=_list_of(_float("any")), default=[90.0, -90.0],
+                   help="push directions [deg] of the circle bisection (default 90,-90)")
+    k.add_argument("--check-directions", type=_list_of(_float("any")), default=[0, 45, 90, 135, 180, -135, -90, -45],
+                   help="push directions [deg] of the check (default every 45)")
+    k.add_argument("--phases", type=_list_of(_float("fraction")), default=[0.1, 0.35, 0.6, 0.85],
+                   help="gait phases of step --push-step (default 0.1,0.35,0.6,0.85)")
+    k.add_argument("--modes", type=_list_of(_choice(("off", "position", "position+timing"))),
+                   default=["off", "position", "position+timing"],
+                   help="adaptation modes bisected on every path (default off,position,position+timing)")
+    k.add_argument("--max-impulse", type=_float("positive"), default=25.0,
+                   help="upper end of the bisection interval [N s] (default 25)")
+    k.add_argument("--rounds", type=_int_at_least(1), default=6,
+                   help="bisection probes per cell: resolution = max-impulse / 2^rounds (default 6: 0.39 N s)")
+    k.add_argument("--check-impulse", type=_float("positive"), default=5.0, help="impulse of the check [N s] (default 5)")
+    k.add_argument("--push-step", type=_int_at_least(1), default=4, help="planned step of the push (default 4)")
+    k.add_argument("--push-duration", type=_float("positive"), default=0.1, help="push duration [s] (default 0.1)")
+    k.add_argument("--window-steps", type=_float("positive"), default=3.0,
+                   help="a run survives when not fallen this many step durations after the push start (default 3)")
+    k.add_argument("--fast-step-length", type=_float("positive"), default=0.16,
+                   help="step length of the 'fast' path [m] (default 0.16: 0.2 m/s with the 0.8 s step)")
+    k.add_argument("--confirm", choices=["lateral", "all", "none"], default="lateral",
+                   help="cells whose largest survived impulse is run again over the whole walk, to see a late fall: "
+                        "lateral (+-90 deg, default), all, none")
+    k.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
+                   help="an FMU parameter for every run (the one parameter set; repeatable)")
+    k.add_argument("--keep-traces", action="store_true", help="also return trace.csv of every run (≈ 0.4 MB each)")
+    k.add_argument("--wall-timeout", type=_float("positive"), default=120.0, help="wall-clock limit of one run [s] (default 120)")
+    k.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (default: a LocalCluster here)")
+    k.add_argument("--workers", type=_int_at_least(1), default=2, help="LocalCluster workers (default 2)")
+    k.add_argument("--base-port", type=_port, default=ports.SWEEP_BASE, help="first LCM port (default 7900)")
+
     v = sub.add_parser("video", help="video.mp4 of run folders, rendered offscreen with MuJoCo from lcm.log")
     v.add_argument("run_dirs", type=Path, nargs="+", help="run folders (with lcm.log, scenario.json, summary.json)")
     v.add_argument("--fps", type=_int_at_least(1), default=10, help="frames per second of simulated time (default 10)")
@@ -381,6 +448,8 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
         if not media_ok:
             print("some videos/recordings were not made (see above)", file=sys.stderr)
         return 0 if media_ok and all(r.get("fell") is not None and not r.get("error") for r in rows) else 4
+    if a.command == "capability":
+        return _capability(ap, a)
     if a.command == "sweep":
         from .sweep import SweepSpec, make_client, run_sweep
         base_push = Push(force=1.0, direction_deg=0.0, frame=a.push_frame, link=a.push_link, duration=a.push_duration,
@@ -409,6 +478,46 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
         return 0 if info["failed_runs"] == 0 else 4
     ap.error(f"unknown command {a.command}")
     return 2
+
+
+def _capability(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
+    from . import capability as cap
+    from .sweep import make_client
+    paths = list(cap.default_paths(a.fast_step_length))
+    modes = tuple(dict.fromkeys(a.modes))
+    phases = tuple(dict.fromkeys(a.phases))
+    bisect = tuple((p, tuple(a.circle_directions if p == "circle" else a.directions), phases, modes)
+                   for p in dict.fromkeys(a.paths))
+    check = tuple((p, tuple(a.check_directions), phases) for p in dict.fromkeys(a.check_paths))
+    used = {b[0] for b in bisect} | {c[0] for c in check}
+    spec = cap.CapabilitySpec(paths=tuple(p for p in paths if p.name in used), bisect=bisect, check=check,
+                              max_impulse=a.max_impulse, rounds=a.rounds, check_impulse=a.check_impulse,
+                              push_duration=a.push_duration, push_step=a.push_step, window_steps=a.window_steps,
+                              confirm=a.confirm, parameters=dict(a.param), base_port=a.base_port,
+                              keep_traces=a.keep_traces, wall_timeout=a.wall_timeout)
+    try:
+        spec.validate()
+    except ValueError as e:
+        ap.error(str(e))
+    components.check_all(build=False, lcm_log=False)
+    from .run import _fmu_variables, check_parameters
+    _, variables = _fmu_variables(components.check_fmu())
+    try:
+        check_parameters({**spec.parameters, **{k: v for m in modes for k, v in cap.MODE_PARAMETERS[m].items()}},
+                         variables)
+    except ValueError as e:
+        ap.error(f"--param / --modes: {e}")
+    client, cluster = make_client(a.scheduler, a.workers)
+    try:
+        workers = len(client.scheduler_info().get("workers", {}))
+        info = cap.run_capability(spec, a.out, client, command=_command_line(), workers=workers)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    print((a.out / "summary.md").read_text())
+    print(f"wall time {info['wall_time_s']:.0f} s; results in {a.out}")
+    return 0 if info["cells_without_result"] == 0 else 4
 
 
 def _command_line() -> str:

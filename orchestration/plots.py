@@ -244,3 +244,81 @@ def capability_polar(cells: Sequence[dict[str, Any]], path: Path, title: str, du
                  y=1.02, fontsize=10)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+MODE_STYLE = {"off": ("tab:red", "no adaptation (off)"), "position": ("tab:orange", "position only"),
+              "position+timing": ("tab:green", "position + timing")}
+PHASE_COLOURS = ("tab:blue", "tab:purple", "tab:olive", "tab:cyan", "tab:brown", "tab:pink")
+DIRECTION_TICKS = ([0, 45, 90, 135, 180, 225, 270, 315],
+                   ["0° fwd", "45°", "90° left", "135°", "180° back", "-135°", "-90° right", "-45°"])
+
+
+def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: str, subtitle: str,
+                           panels: str = "mode", max_impulse: float | None = None,
+                           rings: Sequence[tuple[float, str]] = ((5.0, "5 N s"), (10.0, "10 N s"))) -> None:
+    """Polar capability map of one path from ``capability.csv``-style cells (path, direction_deg, phase, mode,
+    max_survived_Ns, smallest_fall_Ns, no_fall_seen): angle = push direction (heading frame, 0° forward up,
+    +90° left on the left), radius = largest impulse survived [N s]. ``panels="mode"``: one panel per adaptation
+    mode, one curve per gait phase; ``"phase"``: one panel per phase, one curve per mode (the ablation). Hollow
+    markers: no fall up to the largest impulse tried (a lower bound); nothing survived is drawn at 0. With one
+    or two directions the values are drawn as spokes. Grey rings: `rings` (impulse, label)."""
+    if not cells:
+        raise ValueError("capability_polar_modes: no cells to plot")
+    if panels not in ("mode", "phase"):
+        raise ValueError(f"capability_polar_modes: panels must be 'mode' or 'phase', got {panels!r}")
+    modes = [m for m in MODE_STYLE if any(c["mode"] == m for c in cells)]
+    unknown = {c["mode"] for c in cells} - set(MODE_STYLE)
+    if unknown:
+        raise ValueError(f"capability_polar_modes: unknown adaptation mode(s) {sorted(unknown)}")
+    phases = sorted({float(c["phase"]) for c in cells})
+    keys = modes if panels == "mode" else phases
+    curves = phases if panels == "mode" else modes
+    vals = [float(c["max_survived_Ns"]) for c in cells if c.get("max_survived_Ns") not in (None, "")]
+    rmax = max(vals + [r for r, _ in rings] + [1.0]) * 1.12
+    if max_impulse is not None:
+        rmax = min(rmax, max_impulse * 1.05) if vals and max(vals) < max_impulse else rmax
+    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys) + 0.8, 5.4), subplot_kw={"projection": "polar"},
+                             squeeze=False)
+    th_ring = np.linspace(0, 2 * np.pi, 181)
+    for ax, key in zip(axes[0], keys, strict=True):
+        ax.set_theta_zero_location("N")
+        ax.set_theta_direction(1)
+        for r, lab in rings:
+            ax.plot(th_ring, np.full_like(th_ring, r), color="0.55", lw=0.8, ls="--")
+            ax.text(np.radians(200), r, lab, color="0.4", fontsize=7)
+        for k, cv in enumerate(curves):
+            if panels == "mode":
+                sel = [c for c in cells if c["mode"] == key and float(c["phase"]) == cv]
+                colour, label = PHASE_COLOURS[k % len(PHASE_COLOURS)], f"phase {cv:g}"
+            else:
+                sel = [c for c in cells if float(c["phase"]) == key and c["mode"] == cv]
+                colour, label = MODE_STYLE[cv][0], MODE_STYLE[cv][1]
+            sel.sort(key=lambda c: float(c["direction_deg"]) % 360.0)
+            if not sel:
+                continue
+            th = np.radians([float(c["direction_deg"]) for c in sel])
+            r = np.array([float(c["max_survived_Ns"]) if c.get("max_survived_Ns") not in (None, "") else 0.0
+                          for c in sel])
+            lower = np.array([str(c.get("no_fall_seen")) in ("True", "true", "1") for c in sel])
+            if len(sel) > 2:
+                ax.plot(np.append(th, th[0]), np.append(r, r[0]), color=colour, lw=1.6, label=label)
+            else:
+                off = np.radians(7.0 * (k - (len(curves) - 1) / 2))  # spokes side by side
+                for t, v in zip(th + off, r, strict=True):
+                    ax.plot([t, t], [0, v], color=colour, lw=2.2)
+                    ax.annotate(f"{v:.1f}", (t, v), textcoords="offset points", xytext=(0, 4), ha="center",
+                                fontsize=6, color=colour)
+                ax.plot([], [], color=colour, lw=2.2, label=label)
+                th = th + off
+            ax.scatter(th[~lower], r[~lower], color=colour, s=22, zorder=3)
+            ax.scatter(th[lower], r[lower], facecolors="none", edgecolors=colour, s=40, zorder=3)
+        ax.set_rlim(0, rmax)
+        ax.set_title(MODE_STYLE[key][1] if panels == "mode" else f"gait phase {key:g}", pad=14, fontsize=10)
+        ax.set_xticks(np.radians(DIRECTION_TICKS[0]), DIRECTION_TICKS[1], fontsize=7)
+        ax.tick_params(axis="y", labelsize=7)
+        ax.set_rlabel_position(22.5)
+        ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.22), fontsize=7, ncol=2 if len(curves) > 3 else 1)
+    fig.suptitle(f"{title}\nradius: largest impulse survived [N s] (hollow: no fall up to the largest tried); "
+                 f"angle: push direction, heading frame\n{subtitle}", y=1.04, fontsize=9)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

@@ -70,7 +70,8 @@ class _StepMonitor:
     """simulate_fmu's step_finished callback: online push timing, fall stop, partial results."""
 
     def __init__(self, push: Push | None, step_duration: float, send: Callable[[AppliedPush], None],
-                 stop_after_fall: float | None, time_vr: int | None, lead: float = 0.05):
+                 stop_after_fall: float | None, time_vr: int | None, lead: float = 0.05,
+                 run_after_push: float | None = None, applied: AppliedPush | None = None):
         self.push = push
         self.step_duration = step_duration
         self.send = send
@@ -78,7 +79,9 @@ class _StepMonitor:
         self.time_vr = time_vr
         self.lead = lead
         self.touchdowns: list[float] = []
-        self.applied: AppliedPush | None = None
+        self.applied: AppliedPush | None = applied  # a push scheduled on the simulator's command line
+        self.run_after_push = run_after_push
+        self.window_end: float | None = None  # [s] simulation time at which the run_after_push window ended it
         self.start: float | None = push.start_time if push is not None else None
         self.fall_time: float | None = None
         self.recorder = None
@@ -120,6 +123,10 @@ class _StepMonitor:
             self.fall_time = time
         if self.fall_time is not None and self.stop_after_fall is not None:
             return time < self.fall_time + self.stop_after_fall
+        if self.fall_time is None and self.run_after_push is not None and self.applied is not None \
+                and sim_time >= self.applied.start + self.run_after_push - 1e-9:
+            self.window_end = sim_time
+            return False
         return True
 
 
@@ -230,7 +237,8 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
 
         online = sc.push if (sc.push is not None and cli_push is None) else None
         time_vr = variables["time"].valueReference if "time" in variables else None
-        monitor = _StepMonitor(online, step_duration, send, sc.stop_after_fall, time_vr)
+        monitor = _StepMonitor(online, step_duration, send, sc.stop_after_fall, time_vr,
+                               run_after_push=sc.run_after_push, applied=cli_push)
         from fmpy import simulate_fmu
         fmu_log = open(out_dir / "fmu.log", "w")
         fmu_logger = _fmu_logger(fmu_log)
@@ -266,8 +274,10 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     trace.update(analysis.push_columns(trace["time"], applied, monitor.time_offset if monitor else 0.0))
     analysis.write_trace(out_dir / "trace.csv", trace)
 
+    window_end = monitor.window_end if monitor is not None else None
     extra: dict[str, Any] = {"fmu_sha256": meta["fmu_sha256"], **origin, "wall_time_s": wall, "time_offset_s": monitor.time_offset if monitor else 0.0, "stop_time_s": stop_time, "lcm_url": url, "lcm_prefix": prefix,
-                             "completed": bool(error is None and trace["time"][-1] >= stop_time - 1e-6),
+                             "completed": bool(error is None and (trace["time"][-1] >= stop_time - 1e-6
+                                                                  or window_end is not None)),
                              "error": str(error) if error else None,
                              "push_requested": None if sc.push is None else sc.to_json()["push"]}
     t_end = float(trace["time"][-1])
@@ -275,6 +285,8 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
         extra["end_reason"] = "error"
     elif t_end >= stop_time - 1e-6:
         extra["end_reason"] = "stop_time"
+    elif window_end is not None:
+        extra["end_reason"] = "push_window"  # sc.run_after_push after the push start, not fallen
     elif monitor is not None and monitor.fall_time is not None:
         extra["end_reason"] = "fall"
     elif wall_timeout is not None and wall >= wall_timeout:
@@ -294,7 +306,8 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
                 extra["lcm_log_missing_states"] = max(0, extra["sim_last_tick"] + 1 - logged)
         except (OSError, ValueError) as e:
             extra["lcm_log_error"] = str(e)
-    summary = analysis.summarise(trace, scenario=sc.name, adaptation=sc.adaptation, push=applied, extra=extra)
+    summary = analysis.summarise(trace, scenario=sc.name, adaptation=sc.adaptation, push=applied, extra=extra,
+                                 time_offset=monitor.time_offset if monitor else 0.0)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     if plots:
         from . import plots as plotting

@@ -126,6 +126,7 @@ class Scenario:
     output_interval: float = 0.01     # [s] communication step of simulate_fmu and trace sample time
     parameters: dict[str, Any] = field(default_factory=dict)  # further FMU start values by name
     stop_after_fall: float = 0.5      # [s] end the run this long after a fall (None: run to stop_time)
+    run_after_push: float | None = None  # [s] end the run this long after the push started (None: run to stop_time)
 
     def validate(self) -> None:
         if not self.name:
@@ -137,6 +138,11 @@ class Scenario:
             raise ValueError(f"output interval must be > 0 s, got {self.output_interval}")
         if self.stop_time is not None and not (math.isfinite(self.stop_time) and self.stop_time > self.output_interval):
             raise ValueError(f"stop time must be > the output interval ({self.output_interval} s), got {self.stop_time}")
+        if self.run_after_push is not None:
+            if self.push is None:
+                raise ValueError("run_after_push needs a push")
+            if not (math.isfinite(self.run_after_push) and self.run_after_push > 0.0):
+                raise ValueError(f"run_after_push must be > 0 s, got {self.run_after_push}")
         if self.push is not None and self.push.start_time is not None and self.stop_time is not None \
                 and self.push.start_time >= self.stop_time:
             raise ValueError(f"push start {self.push.start_time} s is not before the stop time {self.stop_time} s")

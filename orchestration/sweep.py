@@ -118,7 +118,10 @@ def sweep_task(task: dict, fmu: bytes | None = None, simulator: bytes | None = N
     from .run import run_scenario
     from .scenario import scenario_from_json
     row = {k: task.get(k) for k in ("index", "force_N", "direction_deg", "phase", "step", "adaptation", "port")}
+    row.update(task.get("tags") or {})  # the caller's labels (e.g. capability cell and probe), returned as given
     row["run_dir"] = task.get("run_dir") or ""
+    keys = ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m", "completed", "wall_time_s",
+            *task.get("summary_keys", ()))
     run_dir: Path | None = None
     try:
         comps = None
@@ -129,8 +132,7 @@ def sweep_task(task: dict, fmu: bytes | None = None, simulator: bytes | None = N
         origin = (task.get("bundle") or {}).get("provenance")
         s = run_scenario(sc, run_dir, task["port"], lcm_log=task.get("lcm_log", False), plots=task.get("plots", False),
                          wall_timeout=task.get("wall_timeout"), log=lambda m: None, comps=comps, origin=origin)
-        row.update({k: s.get(k) for k in ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m", "completed",
-                                          "wall_time_s")})
+        row.update({k: s.get(k) for k in keys})
         row["error"] = s.get("error") or ""
         if s.get("push") is None:
             row["error"] = (row["error"] + "; " if row["error"] else "") + "push never applied"
@@ -140,12 +142,11 @@ def sweep_task(task: dict, fmu: bytes | None = None, simulator: bytes | None = N
         if partial is not None and partial.exists():  # a failure after a fall (e.g. the simulator diverged) is a fall
             s = json.loads(partial.read_text())
             if s.get("fell") is True and s.get("push") is not None:
-                row.update({k: s.get(k) for k in ("fell", "fall_time_s", "adapted_steps", "max_dcm_error_m",
-                                                  "wall_time_s")}, completed=False)
+                row.update({k: s.get(k) for k in keys}, completed=False)
     finally:
         if run_dir is not None:
             if task.get("run_dir"):
-                names = None if task.get("keep_all") else RETURNED
+                names = None if task.get("keep_all") else set(task.get("returned") or RETURNED)
                 try:
                     from .bundle import collect
                     row["artefacts"] = collect(run_dir, names)

@@ -1,0 +1,741 @@
+"""``make capability`` (issue 11): the largest pelvis impulse the controller survives, per walking path,
+push direction, gait phase and adaptation mode, measured on Dask through the FMU and the simulator node.
+
+Quantity: the impulse I = F x d [N s] of a horizontal push of duration d (0.1 s) on ``root_link`` (the
+pelvis), started at gait phase ``phase`` of planned step ``push_step`` (orchestration.scenario), direction
+in the heading frame (0 forward, 90 left). Per cell, the impulse is bisected in [0, ``max_impulse``] for
+``rounds`` probes: the bracket ends ``max_impulse / 2**rounds`` wide (the resolution). "Largest survived" =
+the largest survived impulse below the smallest one that fell (the sweep's convention; in a bisection every
+survived probe lies below every fall, so it is the last survived). A cell with no fall up to the largest
+probe reports that probe as a lower bound ("no fall seen").
+
+Survival: the run ends ``window_steps`` step durations after the push started (``Scenario.run_after_push``)
+or ``stop_after_fall`` after the simulator node reports a fall (base below 0.35 m or a non-foot link on the
+ground). Survived = not fallen and the window reached; ``steps_after_push`` (planned steps landed after the
+push) is kept per run. With ``confirm`` (default: the lateral cells), a cell's largest survived impulse is run
+again over the whole walk (the FMU's default stop time) and the summary says whether it still survives.
+
+Adaptation modes (the ablation; nothing else differs between them, :func:`mode_settings`):
+``off`` = FMU parameter ``adaptation.enabled`` false (and input ``adaptation_enable`` false, as in the
+experiments); ``position`` = ``adaptation.timing_tolerance`` 0 (the footstep moves, its time does not);
+``position+timing`` = the shipped defaults.
+
+The check of issue 11 item 2 (``check`` paths): one run per (direction, phase) at ``check_impulse`` (5 N s)
+with ``position+timing``: pass = no fall.
+
+Runs are scheduled per cell as they finish (:func:`run_jobs`): a cell's next probe is submitted as soon as
+its last one returns, so both workers stay busy without waiting for a whole round.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import datetime
+import json
+import math
+import sys
+import time
+from collections import deque
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from . import ports
+from .scenario import Gait, Push, Scenario
+
+MODES = ("off", "position", "position+timing")
+MODE_SLUG = {"off": "off", "position": "pos", "position+timing": "postime"}
+MODE_PARAMETERS = {"off": {"adaptation.enabled": False}, "position": {"adaptation.timing_tolerance": 0.0},
+                   "position+timing": {}}
+# parameters a mode sets: a user parameter set must not contain them (the ablation would be void)
+MODE_OWNED = {"adaptation.enabled"}
+RETURNED = ("summary.json", "scenario.json", "fmu.log", "simulator.log", "README.txt")
+SUMMARY_KEYS = ("push", "end_reason", "steps_after_push", "swing_foot_at_push", "end_time_s", "time_offset_s",
+                "adapted_steps")
+FOOT = {0: "left", 1: "right"}
+CONFIRM = ("lateral", "all", "none")
+RUN_FIELDS = ["index", "path", "kind", "purpose", "round", "direction_deg", "phase", "mode", "impulse_Ns", "force_N",
+              "fell", "fall_time_s", "push_start_s", "fall_after_push_s", "steps_after_push", "swing_foot_at_push",
+              "end_reason", "completed", "adapted_steps", "max_dcm_error_m", "error", "port", "run_dir", "wall_time_s"]
+CELL_FIELDS = ["path", "direction_deg", "phase", "mode", "adaptation", "max_survived_Ns", "smallest_fall_Ns",
+               "bracket_Ns", "no_fall_seen", "max_survived_N", "smallest_fall_N", "runs", "failed_runs",
+               "swing_foot", "min_steps_after_push", "confirmed_full_walk"]
+CHECK_FIELDS = ["path", "direction_deg", "phase", "mode", "impulse_Ns", "fell", "passed", "error"]
+
+
+def mode_settings(mode: str) -> tuple[bool, dict[str, Any]]:
+    """(input ``adaptation_enable``, FMU start values) of an adaptation mode."""
+    if mode not in MODE_PARAMETERS:
+        raise ValueError(f"adaptation mode must be one of {', '.join(MODES)}, got {mode!r}")
+    return mode != "off", dict(MODE_PARAMETERS[mode])
+
+
+@dataclasses.dataclass(frozen=True)
+class PathSpec:
+    """A walking path of the map: `name` labels it (straight, circle, fast), `gait` sets the FMU gait."""
+
+    name: str
+    gait: Gait
+    label: str
+
+
+@dataclasses.dataclass(frozen=True)
+class Cell:
+    path: str
+    direction_deg: float
+    phase: float
+    mode: str
+    kind: str  # "bisect" or "check"
+
+
+@dataclasses.dataclass(frozen=True)
+class CapabilitySpec:
+    """What `make capability` measures. Units: impulses [N s], durations [s]."""
+
+    paths: tuple[PathSpec, ...]
+    bisect: tuple[tuple[str, tuple[float, ...], tuple[float, ...], tuple[str, ...]], ...]  # (path, dirs, phases, modes)
+    check: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...]  # (path, dirs, phases) at check_impulse
+    max_impulse: float = 25.0        # [N s] upper end of the bisection interval (never run itself)
+    rounds: int = 6                  # bisection probes per cell: resolution max_impulse / 2**rounds
+    check_impulse: float = 5.0       # [N s] the item-2 check (50 N x 0.1 s)
+    push_duration: float = 0.1       # [s]
+    push_step: int = 4               # planned step whose cycle the phase refers to
+    push_link: str = "root_link"
+    window_steps: float = 3.0        # run this many step durations after the push start
+    stop_after_fall: float = 0.1     # [s] the fall is latched; the run ends this long after it
+    confirm: str = "lateral"         # cells whose largest survived impulse is rerun over the whole walk:
+                                     # "lateral" (+-90 deg), "all" or "none"
+    retries: int = 1                 # a run that errors is repeated this often before the cell gives up
+    parameters: dict[str, Any] = dataclasses.field(default_factory=dict)  # one FMU parameter set for every run
+    base_port: int = ports.SWEEP_BASE
+    keep_traces: bool = False        # also return trace.csv of every run
+    wall_timeout: float | None = 120.0  # [s] of one run
+
+    def validate(self) -> None:
+        def need(ok: bool, msg: str) -> None:
+            if not ok:
+                raise ValueError(msg)
+        need(math.isfinite(self.max_impulse) and self.max_impulse > 0, f"--max-impulse must be > 0 N s, got {self.max_impulse}")
+        need(1 <= self.rounds <= 20, f"--rounds must be in 1..20, got {self.rounds}")
+        need(math.isfinite(self.check_impulse) and self.check_impulse > 0, f"--check-impulse must be > 0 N s, got {self.check_impulse}")
+        need(math.isfinite(self.push_duration) and self.push_duration > 0, f"--push-duration must be > 0 s, got {self.push_duration}")
+        need(self.push_step >= 1, f"--push-step must be >= 1, got {self.push_step}")
+        need(math.isfinite(self.window_steps) and self.window_steps > 0, f"--window-steps must be > 0, got {self.window_steps}")
+        need(self.retries >= 0, f"retries must be >= 0, got {self.retries}")
+        need(self.confirm in CONFIRM, f"--confirm must be one of {', '.join(CONFIRM)}, got {self.confirm!r}")
+        owned = sorted(MODE_OWNED & set(self.parameters))
+        need(not owned, f"--param {', '.join(owned)}: set by the adaptation mode (--modes), not by the parameter set")
+        names = {p.name for p in self.paths}
+        need(len(names) == len(self.paths), "path names must be unique")
+        for p in self.paths:
+            p.gait.validate()
+        need(bool(self.bisect or self.check), "nothing to measure: no bisection cells and no check cells")
+        for path, dirs, phases, modes in self.bisect:
+            need(path in names, f"unknown path {path!r} (paths: {', '.join(sorted(names))})")
+            need(bool(dirs) and bool(phases) and bool(modes), f"path {path}: empty directions, phases or modes")
+            for m in modes:
+                mode_settings(m)
+            for ph in phases:
+                need(0.0 <= ph < 1.0, f"--phases: a gait phase must be in [0, 1), got {ph}")
+            for d in dirs:
+                need(math.isfinite(d), f"--directions: must be finite, got {d}")
+        for path, dirs, phases in self.check:
+            need(path in names, f"unknown check path {path!r} (paths: {', '.join(sorted(names))})")
+            need(bool(dirs) and bool(phases), f"check path {path}: empty directions or phases")
+            for ph in phases:
+                need(0.0 <= ph < 1.0, f"--phases: a gait phase must be in [0, 1), got {ph}")
+
+    @property
+    def resolution(self) -> float:
+        """[N s] width of a cell's final bracket."""
+        return self.max_impulse / 2 ** self.rounds
+
+    def path(self, name: str) -> PathSpec:
+        return next(p for p in self.paths if p.name == name)
+
+    def cells(self) -> list[Cell]:
+        out = [Cell(p, float(d), float(ph), m, "bisect") for p, dirs, phases, modes in self.bisect
+               for m in modes for ph in phases for d in dirs]
+        out += [Cell(p, float(d), float(ph), "position+timing", "check") for p, dirs, phases in self.check
+                for ph in phases for d in dirs]
+        return out
+
+
+EIGHT = tuple(float(d) for d in (0, 45, 90, 135, 180, -135, -90, -45))
+PHASES = (0.1, 0.35, 0.6, 0.85)
+
+
+def default_paths(step_length_fast: float = 0.16) -> tuple[PathSpec, ...]:
+    """The shipped straight gait, the R = 1 m circle (turning left) and the straight gait with step length
+    `step_length_fast` (0.16 m: 0.2 m/s with the shipped 0.8 s step)."""
+    return (PathSpec("straight", Gait(path="straight"), "straight walk (shipped gait)"),
+            PathSpec("circle", Gait(path="circle", circle_radius=1.0, turn_left=True), "circle R = 1 m, turning left"),
+            PathSpec("fast", Gait(path="straight", step_length=step_length_fast),
+                     f"straight walk, step length {step_length_fast:g} m"))
+
+
+def default_spec(**kw: Any) -> CapabilitySpec:
+    """Issue 11's map: straight 8 directions x 4 phases x 3 modes; circle +-90 deg x 4 phases x 3 modes;
+    the 5 N s check on straight, circle and fast in 8 directions x 4 phases."""
+    return CapabilitySpec(paths=default_paths(),
+                          bisect=(("straight", EIGHT, PHASES, MODES), ("circle", (90.0, -90.0), PHASES, MODES)),
+                          check=(("straight", EIGHT, PHASES), ("circle", EIGHT, PHASES), ("fast", EIGHT, PHASES)), **kw)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# per-cell probe sequence
+
+
+@dataclasses.dataclass
+class Probe:
+    impulse: float  # [N s]
+    purpose: str    # "bisect", "check" or "confirm"
+    round: int      # 1-based probe number of its purpose
+    attempt: int = 0
+
+
+class CellJob:
+    """The probes of one cell: bisection (lo survived, hi fell or the untested upper bound), then the
+    confirmation of the largest survived impulse over the whole walk; or one check probe. A run with no
+    result (``fell`` None) is repeated up to `retries` times, then the cell stops (counted as failed)."""
+
+    def __init__(self, cell: Cell, spec: CapabilitySpec):
+        self.cell = cell
+        self.spec = spec
+        self.lo = 0.0
+        self.hi = spec.max_impulse
+        self.survived_any = False
+        self.probes_done = 0
+        self.failed = 0
+        self.gave_up = False
+        self.confirmed: bool | None = None
+        self._confirm_sent = False
+        self._retry: Probe | None = None
+
+    def next_probe(self) -> Probe | None:
+        if self._retry is not None:
+            p, self._retry = self._retry, None
+            return p
+        if self.gave_up:
+            return None
+        if self.cell.kind == "check":
+            return Probe(self.spec.check_impulse, "check", 1) if self.probes_done == 0 else None
+        if self.probes_done < self.spec.rounds:
+            return Probe(0.5 * (self.lo + self.hi), "bisect", self.probes_done + 1)
+        if self.confirms and self.survived_any and not self._confirm_sent:
+            self._confirm_sent = True
+            return Probe(self.lo, "confirm", 1)
+        return None
+
+    def record(self, probe: Probe, fell: bool | None) -> None:
+        if fell is None:
+            self.failed += 1
+            if probe.attempt < self.spec.retries:
+                self._retry = dataclasses.replace(probe, attempt=probe.attempt + 1)
+            elif probe.purpose != "confirm":
+                self.gave_up = True
+            return
+        if probe.purpose == "confirm":
+            self.confirmed = not fell
+            return
+        self.probes_done += 1
+        if probe.purpose == "bisect":
+            if fell:
+                self.hi = probe.impulse
+            else:
+                self.lo = probe.impulse
+                self.survived_any = True
+
+    def max_probes(self) -> int:
+        if self.cell.kind == "check":
+            return 1
+        return self.spec.rounds + (1 if self.confirms else 0)
+
+    @property
+    def confirms(self) -> bool:
+        """Whether this cell's largest survived impulse is rerun over the whole walk (spec.confirm)."""
+        lateral = abs(abs(((self.cell.direction_deg + 180.0) % 360.0) - 180.0) - 90.0) < 1e-9
+        return self.cell.kind == "bisect" and (self.spec.confirm == "all" or (self.spec.confirm == "lateral" and lateral))
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# tasks and their execution
+
+
+def _gait_defaults(fmu: Path) -> dict[str, float]:
+    from .run import _fmu_variables
+    _, variables = _fmu_variables(fmu)
+    out = {}
+    for name in ("gait.step_length", "gait.step_duration", "gait.step_width", "gait.num_steps",
+                 "gait.double_support_share"):
+        v = variables.get(name)
+        if v is None or v.start is None:
+            raise ValueError(f"the FMU {fmu} has no default for {name}")
+        out[name] = float(v.start)
+    return out
+
+
+def step_duration_of(path: PathSpec, defaults: dict[str, float]) -> float:
+    return path.gait.step_duration if path.gait.step_duration is not None else defaults["gait.step_duration"]
+
+
+def speed_of(path: PathSpec, defaults: dict[str, float]) -> float:
+    """[m/s] = step length / step duration."""
+    sl = path.gait.step_length if path.gait.step_length is not None else defaults["gait.step_length"]
+    return sl / step_duration_of(path, defaults)
+
+
+def scenario_for(spec: CapabilitySpec, cell: Cell, probe: Probe, name: str, step_duration: float) -> Scenario:
+    """The run of one probe: the cell's path, push and mode; the windowed run (or the whole walk to confirm)."""
+    adapt, mode_sv = mode_settings(cell.mode)
+    push = Push(force=probe.impulse / spec.push_duration, direction_deg=cell.direction_deg, frame="heading",
+                link=spec.push_link, duration=spec.push_duration, step=spec.push_step, phase=cell.phase)
+    sc = Scenario(name=name, gait=spec.path(cell.path).gait, push=push, adaptation=adapt,
+                  parameters={**spec.parameters, **mode_sv}, stop_after_fall=spec.stop_after_fall,
+                  run_after_push=None if probe.purpose == "confirm" else spec.window_steps * step_duration)
+    sc.validate()
+    return sc
+
+
+def make_task(spec: CapabilitySpec, index: int, cell: Cell, probe: Probe, out_dir: Path, step_duration: float,
+              bundle_meta: dict | None) -> dict:
+    name = (f"c{index:04d}_{cell.path}_d{cell.direction_deg:g}_p{cell.phase:g}_{MODE_SLUG[cell.mode]}_"
+            f"{probe.purpose}{probe.round}" + (f"r{probe.attempt}" if probe.attempt else ""))
+    sc = scenario_for(spec, cell, probe, name, step_duration)
+    port = spec.base_port + index
+    ports.lcm_url(port)  # range check
+    tags = {"path": cell.path, "kind": cell.kind, "purpose": probe.purpose, "round": probe.round,
+            "mode": cell.mode, "impulse_Ns": probe.impulse}
+    return {"index": index, "force_N": sc.push.force, "direction_deg": cell.direction_deg, "phase": cell.phase,
+            "step": spec.push_step, "adaptation": sc.adaptation, "port": port, "scenario": sc.to_json(),
+            "lcm_log": False, "plots": False, "keep_all": False, "wall_timeout": spec.wall_timeout,
+            "returned": list(RETURNED) + (["trace.csv"] if spec.keep_traces else []), "summary_keys": SUMMARY_KEYS,
+            "run_dir": str(out_dir / "runs" / name), "bundle": bundle_meta, "tags": tags}
+
+
+def run_jobs(jobs: Sequence[CellJob], task_of: Callable[[CellJob, Probe, int], dict], fn: Callable[..., dict],
+             client=None, args: tuple = (), progress: bool = True, first_index: int = 0) -> list[dict]:
+    """Runs every job's probes to the end: each job's next probe is submitted when its previous result is in
+    (on Dask: both workers stay busy; locally, client None: one after the other). Returns the result rows."""
+    from .bundle import write_artefacts
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=sum(j.max_probes() for j in jobs), desc="capability", unit="run", file=sys.stderr,
+                   dynamic_ncols=True, mininterval=1.0)
+    rows: list[dict] = []
+    index = first_index
+
+    def take(job: CellJob) -> tuple[Probe, dict] | None:
+        nonlocal index
+        p = job.next_probe()
+        if p is None:
+            return None
+        t = task_of(job, p, index)
+        index += 1
+        return p, t
+
+    def done(job: CellJob, probe: Probe, task: dict, row: dict) -> None:
+        arts = row.pop("artefacts", None)
+        if arts is not None and task.get("run_dir"):
+            write_artefacts(Path(task["run_dir"]), arts)
+        rows.append(row)
+        job.record(probe, row.get("fell"))
+        if bar is not None:
+            if probe.attempt:
+                bar.total += 1
+            bar.update(1)
+            f = row.get("impulse_Ns")
+            verdict = "error" if row.get("fell") is None else ("fell" if row["fell"] else "ok")
+            bar.set_postfix_str(f"last: {f:.2f} N s {verdict}" if isinstance(f, float) else verdict, refresh=False)
+
+    try:
+        if client is None:
+            queue = deque(jobs)
+            while queue:
+                job = queue.popleft()
+                nxt = take(job)
+                if nxt is None:
+                    continue
+                probe, task = nxt
+                done(job, probe, task, fn(task, *args))
+                queue.append(job)
+            return rows
+        from dask.distributed import as_completed
+        owner: dict[str, tuple[CellJob, Probe, dict]] = {}
+        live: dict[str, Any] = {}
+        ac = as_completed()
+
+        def submit(job: CellJob) -> None:
+            nxt = take(job)
+            if nxt is None:
+                return
+            probe, task = nxt
+            fut = client.submit(fn, task, *args, key=f"capability-{task['index']}-{time.time_ns()}", pure=False,
+                                priority=probe.round if probe.purpose != "confirm" else 100)
+            owner[fut.key] = (job, probe, task)
+            live[fut.key] = fut
+            ac.add(fut)
+
+        for j in jobs:
+            submit(j)
+        try:
+            for fut in ac:
+                job, probe, task = owner.pop(fut.key)
+                live.pop(fut.key, None)
+                done(job, probe, task, fut.result())
+                submit(job)
+        except BaseException:
+            client.cancel(list(live.values()))
+            raise
+        return rows
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _tidy(row: dict) -> dict:
+    """Adds push_start_s and fall_after_push_s from the summary's push; drops nested values."""
+    push = row.pop("push", None)
+    start = push.get("start_s") if isinstance(push, dict) else None
+    row["push_start_s"] = start
+    ft = row.get("fall_time_s")
+    off = row.get("time_offset_s") or 0.0
+    row["fall_after_push_s"] = (ft - off - start) if (ft is not None and start is not None) else None
+    return row
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# results
+
+
+def cell_results(rows: Iterable[dict], resolution: float | None = None) -> list[dict]:
+    """Per bisection cell: largest survived impulse below the smallest fall (bisect probes only), the bracket,
+    failed runs, the swing foot at the push (most runs agree), the fewest steps after the push of a survived
+    run and the confirmation of the largest survived impulse over the whole walk (None: not run)."""
+    by: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r.get("kind") == "bisect":
+            by.setdefault((r["path"], float(r["direction_deg"]), float(r["phase"]), r["mode"]), []).append(r)
+    out = []
+    for (path, d, ph, mode), rs in sorted(by.items(), key=lambda kv: (kv[0][0], MODES.index(kv[0][3]), kv[0][2],
+                                                                        kv[0][1] % 360.0)):
+        bis = [r for r in rs if r.get("purpose") == "bisect"]
+        falls = [float(r["impulse_Ns"]) for r in bis if r.get("fell") is True]
+        limit = min(falls) if falls else math.inf
+        ok = [float(r["impulse_Ns"]) for r in bis if r.get("fell") is False and float(r["impulse_Ns"]) < limit]
+        best = max(ok) if ok else None
+        feet = [r.get("swing_foot_at_push") for r in bis if r.get("swing_foot_at_push") is not None]
+        foot = max(set(feet), key=feet.count) if feet else None
+        steps = [r.get("steps_after_push") for r in bis if r.get("fell") is False and r.get("steps_after_push") is not None]
+        conf = [r for r in rs if r.get("purpose") == "confirm" and r.get("fell") is not None]
+        out.append({"path": path, "direction_deg": d, "phase": ph, "mode": mode, "adaptation": mode != "off",
+                    "max_survived_Ns": best, "smallest_fall_Ns": min(falls) if falls else None,
+                    "bracket_Ns": (min(falls) - (best or 0.0)) if falls else None,
+                    "no_fall_seen": not falls,
+                    "runs": len(rs), "failed_runs": sum(1 for r in rs if r.get("fell") is None),
+                    "swing_foot": FOOT.get(foot) if foot is not None else None,
+                    "min_steps_after_push": min(steps) if steps else None,
+                    "confirmed_full_walk": (not conf[-1]["fell"]) if conf else None})
+    return out
+
+
+def with_forces(cells: list[dict], push_duration: float) -> list[dict]:
+    """max_survived_N / smallest_fall_N = impulse / push duration (for the sweep's plots and the report)."""
+    for c in cells:
+        c["max_survived_N"] = None if c["max_survived_Ns"] is None else c["max_survived_Ns"] / push_duration
+        c["smallest_fall_N"] = None if c["smallest_fall_Ns"] is None else c["smallest_fall_Ns"] / push_duration
+    return cells
+
+
+def check_results(rows: Iterable[dict]) -> list[dict]:
+    """Per check cell: the last run with a result (a failed run is repeated)."""
+    by: dict[tuple, dict] = {}
+    for r in rows:
+        if r.get("kind") == "check":
+            key = (r["path"], float(r["direction_deg"]), float(r["phase"]))
+            if key not in by or r.get("fell") is not None:
+                by[key] = r
+    return [{"path": p, "direction_deg": d, "phase": ph, "mode": r["mode"], "impulse_Ns": float(r["impulse_Ns"]),
+             "fell": r.get("fell"), "passed": None if r.get("fell") is None else not r["fell"],
+             "error": r.get("error") or ""}
+            for (p, d, ph), r in sorted(by.items(), key=lambda kv: (kv[0][0], kv[0][2], kv[0][1] % 360.0))]
+
+
+def _value(c: dict | None) -> float | None:
+    """A cell's largest survived impulse; 0 when nothing survived; None when the cell has no result."""
+    if c is None:
+        return None
+    if c["max_survived_Ns"] is None:
+        return 0.0 if c["smallest_fall_Ns"] is not None else None
+    return float(c["max_survived_Ns"])
+
+
+def evaluate_targets(cells: Sequence[dict], checks: Sequence[dict], phases: Sequence[float] = PHASES,
+                     check_paths: Sequence[str] = ("straight", "circle", "fast")) -> list[dict]:
+    """Issue 11's targets from the measured cells (never from constants other than the thresholds): each
+    {id, target, measured, met} with met None when a needed cell was not measured."""
+    idx = {(c["path"], float(c["direction_deg"]) % 360.0, round(float(c["phase"]), 6), c["mode"]): c for c in cells}
+
+    def get(path, d, ph, mode):
+        return _value(idx.get((path, float(d) % 360.0, round(float(ph), 6), mode)))
+
+    out = []
+
+    def lateral(path: str, mode: str) -> dict[str, float | None]:
+        return {f"{'+90 left' if d > 0 else '-90 right'} @ {ph:g}": get(path, d, ph, mode)
+                for d in (90.0, -90.0) for ph in phases}
+
+    def all_at_least(tid: str, text: str, vals: dict[str, float | None], thr: float, unit: str = " N s") -> dict:
+        known = {k: v for k, v in vals.items() if v is not None}
+        met = None if len(known) < len(vals) else all(v >= thr for v in known.values())
+        worst = min(known.items(), key=lambda kv: kv[1]) if known else None
+        meas = (f"min {worst[1]:.2f}{unit} ({worst[0]}); " if worst else "") + \
+            "; ".join(f"{k}: {'—' if v is None else f'{v:.2f}'}" for k, v in vals.items())
+        return {"id": tid, "target": text, "measured": meas, "values": vals, "met": met}
+
+    out.append(all_at_least("lateral_10", "straight, ±90°, position+timing: ≥ 10 N s at every phase and side",
+                            lateral("straight", "position+timing"), 10.0))
+    # the stepping side: the swing foot's side at the push (the same foot swings at every phase of the step)
+    sides = []
+    for d in (90.0, -90.0):
+        for ph in phases:
+            c = idx.get(("straight", d % 360.0, round(ph, 6), "position+timing"))
+            if c is not None and c.get("swing_foot") == ("left" if d > 0 else "right"):
+                sides.append((f"{'+90 left' if d > 0 else '-90 right'} @ {ph:g}", _value(c)))
+    if sides:
+        best = max(sides, key=lambda kv: kv[1] if kv[1] is not None else -1.0)
+        out.append({"id": "stepping_side_15", "target": "straight, towards the swing-foot side, best phase: ≥ 15 N s",
+                    "measured": f"best {best[1]:.2f} N s ({best[0]}); " + "; ".join(
+                        f"{k}: {'—' if v is None else f'{v:.2f}'}" for k, v in sides),
+                    "values": dict(sides), "met": None if best[1] is None else best[1] >= 15.0})
+    else:
+        out.append({"id": "stepping_side_15", "target": "straight, towards the swing-foot side, best phase: ≥ 15 N s",
+                    "measured": "no lateral push towards the swing foot measured", "values": {}, "met": None})
+    ratios: dict[str, float | None] = {}
+    for d in (90.0, -90.0):
+        for ph in phases:
+            on, off = get("straight", d, ph, "position+timing"), get("straight", d, ph, "off")
+            key = f"{'+90 left' if d > 0 else '-90 right'} @ {ph:g}"
+            ratios[key] = None if on is None or off is None else (math.inf if off == 0 else on / off)
+    out.append(all_at_least("ratio_2x", "straight, ±90°: position+timing ≥ 2 × off at every phase and side",
+                            ratios, 2.0, unit="×"))
+    out.append(all_at_least("circle_8", "circle R = 1 m, ±90°, position+timing: ≥ 8 N s at every phase and side",
+                            lateral("circle", "position+timing"), 8.0))
+    for p in check_paths:
+        cs = [c for c in checks if c["path"] == p]
+        n_ok = sum(1 for c in cs if c["passed"] is True)
+        failed = [f"{c['direction_deg']:g}° @ {c['phase']:g}" for c in cs if c["passed"] is False]
+        unknown = sum(1 for c in cs if c["passed"] is None)
+        imp = cs[0]["impulse_Ns"] if cs else 5.0
+        expected = 8 * len(phases)
+        out.append({"id": f"check_{p}", "target": f"{p}: no fall at {imp:g} N s in 8 directions × {len(phases)} phases "
+                                                  "(position+timing)",
+                    "measured": f"{n_ok}/{len(cs)} survived" + (f"; falls: {', '.join(failed)}" if failed else "")
+                    + (f"; {unknown} without result" if unknown else ""),
+                    "values": {"survived": n_ok, "runs": len(cs)},
+                    "met": None if (len(cs) < expected or unknown) else n_ok == len(cs)})
+    return out
+
+
+def timing_gain(cells: Sequence[dict], path: str = "straight") -> list[dict]:
+    """Per lateral (side, phase): off, position, position+timing and what timing adds (p+t − position)."""
+    idx = {(c["path"], float(c["direction_deg"]) % 360.0, round(float(c["phase"]), 6), c["mode"]): c for c in cells}
+    out = []
+    for d in (90.0, -90.0):
+        for ph in sorted({float(c["phase"]) for c in cells if c["path"] == path}):
+            v = {m: _value(idx.get((path, d % 360.0, round(ph, 6), m))) for m in MODES}
+            if all(x is None for x in v.values()):
+                continue
+            add = None if v["position+timing"] is None or v["position"] is None else v["position+timing"] - v["position"]
+            out.append({"path": path, "direction_deg": d, "phase": ph, **v, "timing_adds_Ns": add})
+    return out
+
+
+def _write_csv(path: Path, fields: Sequence[str], rows: Iterable[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(fields), extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in fields})
+
+
+def _fmt(v: float | None) -> str:
+    return "—" if v is None else f"{v:.2f}"
+
+
+def cell_text(c: dict | None) -> str:
+    """A cell as text: ``x`` largest survived [N s]; ``≥x`` no fall up to x; ``<y`` nothing survived, fell at y;
+    ``—`` no result; ``*`` appended when the whole-walk confirmation fell."""
+    if c is None or (c["max_survived_Ns"] is None and c["smallest_fall_Ns"] is None):
+        return "—"
+    if c["max_survived_Ns"] is None:
+        t = f"<{c['smallest_fall_Ns']:.2f}"
+    else:
+        t = ("≥" if c["no_fall_seen"] else "") + f"{c['max_survived_Ns']:.2f}"
+    return t + ("*" if c.get("confirmed_full_walk") is False else "")
+
+
+def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequence[dict],
+                     targets: Sequence[dict], gains: Sequence[dict]) -> str:
+    """results/capability/summary.md: provenance, definitions, targets, the tables."""
+    L = [f"# Capability map (issue 11) — {info['date']}", "",
+         f"Commit `{info['git_commit']}`{' (uncommitted changes)' if info.get('git_dirty') else ''}, FMU sha256 "
+         f"`{info['fmu_sha256'][:16]}…`; command `{info['command']}`; wall time {info['wall_time_s']:.0f} s "
+         f"({info['runs']} runs, {info['failed_runs']} without result, {info['workers']} Dask workers).", "",
+         f"Impulse = force × {info['push_duration_s']:g} s on `{info['push_link']}` (pelvis), heading frame "
+         f"(0° forward, +90° left), at gait phase φ of planned step {info['push_step']} (φ = 0 touch-down, "
+         f"{info['double_support_share']:g} lift-off). Bisection in [0, {info['max_impulse_Ns']:g}] N s, "
+         f"{info['rounds']} probes per cell: resolution {info['resolution_Ns']:.3f} N s. Largest survived = the "
+         "largest survived impulse below the smallest that fell; `≥x`: no fall up to the largest probe x. A run "
+         f"survives when it has not fallen {info['window_steps']:g} step durations ({info['window_s']:.2f} s) after "
+         "the push start" + (f" (every survived run landed ≥ {info['min_steps_after_push']} planned steps after the "
+                             "push)" if info.get("min_steps_after_push") is not None else "") + ".", "",
+         "Modes (nothing else changes): `off` = `adaptation.enabled` false; `position` = "
+         "`adaptation.timing_tolerance` 0; `position+timing` = the shipped defaults. Parameter set: "
+         + (", ".join(f"`{k}={v}`" for k, v in info["parameters"].items()) or "the FMU defaults") + ".", ""]
+    if info.get("confirm"):
+        n = info["confirm"]
+        which = "every cell's" if n["cells"] == "all" else "every lateral (±90°) cell's"
+        L += [f"Confirmation over the whole walk (to {info['confirm_stop_s']:.1f} s) of {which} largest survived "
+              f"impulse: {n['survived']}/{n['runs']} still survive"
+              + (f"; fell: {', '.join(n['fell'])}" if n["fell"] else "") + ".", ""]
+    L += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
+    for t in targets:
+        met = "—" if t["met"] is None else ("yes" if t["met"] else "**no**")
+        L.append(f"| {t['target']} | {t['measured']} | {met} |")
+    if gains:
+        L += ["", "## Lateral pushes: the ablation (largest survived [N s])", "",
+              "| path | side | phase | off | position | position+timing | timing adds |", "|---|---|---|---|---|---|---|"]
+        for g in gains:
+            L.append(f"| {g['path']} | {'+90° left' if g['direction_deg'] > 0 else '−90° right'} | {g['phase']:g} | "
+                     + " | ".join(_fmt(g[m]) for m in MODES) + f" | {_fmt(g['timing_adds_Ns'])} |")
+    for path in sorted({c["path"] for c in cells}):
+        for mode in MODES:
+            cs = [c for c in cells if c["path"] == path and c["mode"] == mode]
+            if not cs:
+                continue
+            dirs = sorted({c["direction_deg"] for c in cs}, key=lambda d: d % 360.0)
+            phases = sorted({c["phase"] for c in cs})
+            idx = {(c["direction_deg"], c["phase"]): c for c in cs}
+            L += ["", f"## {path}, {mode}: largest survived impulse [N s]", "",
+                  "| direction | " + " | ".join(f"φ {p:g}" for p in phases) + " |", "|---|" + "---|" * len(phases)]
+            for d in dirs:
+                vals = []
+                for p in phases:
+                    vals.append(cell_text(idx.get((d, p))))
+                L.append(f"| {d:g}° | " + " | ".join(vals) + " |")
+    if any(c.get("confirmed_full_walk") is False for c in cells):
+        L += ["", "\\* fell when this impulse was run again over the whole walk (a late fall outside the window)."]
+    for path in sorted({c["path"] for c in checks}):
+        cs = [c for c in checks if c["path"] == path]
+        dirs = sorted({c["direction_deg"] for c in cs}, key=lambda d: d % 360.0)
+        phases = sorted({c["phase"] for c in cs})
+        idx = {(c["direction_deg"], c["phase"]): c for c in cs}
+        L += ["", f"## Check: {path} at {cs[0]['impulse_Ns']:g} N s, position+timing (ok = no fall)", "",
+              "| direction | " + " | ".join(f"φ {p:g}" for p in phases) + " |", "|---|" + "---|" * len(phases)]
+        for d in dirs:
+            L.append(f"| {d:g}° | " + " | ".join(
+                "—" if idx.get((d, p)) is None else {True: "ok", False: "**fell**", None: "error"}[idx[(d, p)]["passed"]]
+                for p in phases) + " |")
+    return "\n".join(L) + "\n"
+
+
+def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: bool = True, ship: bool = True,
+                   command: str = "", workers: int | None = None, fn: Callable[..., dict] | None = None) -> dict[str, Any]:
+    """Measures `spec` into out_dir (runs.csv, capability.csv, check.csv, summary.json, summary.md, the
+    polar maps, runs/NAME/); returns summary.json's contents. `fn(task, *args)` runs one task (default
+    :func:`orchestration.sweep.sweep_task`; tests replace it)."""
+    from . import components, provenance
+    from .sweep import sweep_task
+    fn = fn or sweep_task
+    spec.validate()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    comps = components.check_all(build=False, lcm_log=False)
+    defaults = _gait_defaults(comps.fmu)
+    args: tuple = ()
+    meta = None
+    if ship and client is not None:
+        from . import bundle
+        packed = bundle.pack(client)
+        meta, args = packed.meta, packed.args()
+    jobs = [CellJob(c, spec) for c in spec.cells()]
+    n_max = sum(j.max_probes() * (1 + spec.retries) for j in jobs)
+    if spec.base_port + n_max - 1 > 65535:
+        raise ValueError(f"--base-port {spec.base_port}: up to {n_max} runs would exceed port 65535")
+    sd = {p.name: step_duration_of(p, defaults) for p in spec.paths}
+
+    def task_of(job: CellJob, probe: Probe, index: int) -> dict:
+        return make_task(spec, index, job.cell, probe, out_dir, sd[job.cell.path], meta)
+
+    rows = [_tidy(r) for r in run_jobs(jobs, task_of, fn, client, args, progress)]
+    rows.sort(key=lambda r: r["index"])
+    wall = time.monotonic() - t0
+    cells = with_forces(cell_results(rows), spec.push_duration)
+    checks = check_results(rows)
+    bis_phases = sorted({c.phase for c in spec.cells() if c.kind == "bisect" and c.path == "straight"}) or list(PHASES)
+    targets = evaluate_targets(cells, checks, phases=bis_phases, check_paths=[p for p, _, _ in spec.check])
+    gains = [g for p in sorted({c["path"] for c in cells}) for g in timing_gain(cells, p)]
+    _write_csv(out_dir / "runs.csv", RUN_FIELDS, rows)
+    _write_csv(out_dir / "capability.csv", CELL_FIELDS, cells)
+    _write_csv(out_dir / "check.csv", CHECK_FIELDS, checks)
+    conf = [r for r in rows if r.get("purpose") == "confirm" and r.get("fell") is not None]
+    steps = [r["steps_after_push"] for r in rows if r.get("fell") is False and r.get("purpose") != "confirm"
+             and r.get("steps_after_push") is not None]
+    g = provenance.git_commit(components.ROOT)
+    straight = spec.path("straight") if "straight" in sd else spec.paths[0]
+    info: dict[str, Any] = {
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "git_commit": g["git_commit"], "git_dirty": g["git_dirty"], "fmu_sha256": provenance.sha256_file(comps.fmu),
+        "command": command, "wall_time_s": wall, "workers": workers, "runs": len(rows),
+        "failed_runs": sum(1 for r in rows if r.get("fell") is None),
+        "cells_without_result": sum(1 for j in jobs if j.gave_up),
+        "push_duration_s": spec.push_duration, "push_link": spec.push_link, "push_step": spec.push_step,
+        "double_support_share": defaults["gait.double_support_share"],
+        "max_impulse_Ns": spec.max_impulse, "rounds": spec.rounds, "resolution_Ns": spec.resolution,
+        "window_steps": spec.window_steps, "window_s": spec.window_steps * sd[straight.name],
+        "min_steps_after_push": min(steps) if steps else None,
+        "stop_after_fall_s": spec.stop_after_fall, "parameters": dict(spec.parameters),
+        "mode_parameters": MODE_PARAMETERS,
+        "paths": {p.name: {"label": p.label, "gait": dataclasses.asdict(p.gait), "speed_mps": speed_of(p, defaults),
+                           "step_duration_s": sd[p.name]} for p in spec.paths},
+        "confirm_stop_s": 1.0 + defaults["gait.num_steps"] * sd[straight.name] + 2.0,
+        "confirm": {"runs": len(conf), "survived": sum(1 for r in conf if not r["fell"]),
+                    "cells": spec.confirm,
+                    "fell": [f"{r['path']} {r['direction_deg']:g}° φ {r['phase']:g} {r['mode']} "
+                             f"{r['impulse_Ns']:.2f} N s" for r in conf if r["fell"]]} if spec.confirm != "none" else None,
+        "targets": targets, "timing_gain": gains}
+    (out_dir / "summary.json").write_text(json.dumps(_clean({**info, "cells": cells, "checks": checks}), indent=2,
+                                                     default=str))
+    (out_dir / "summary.md").write_text(summary_markdown(info, cells, checks, targets, gains))
+    from .plots import capability_polar_modes
+    figures = []
+    for p in sorted({c["path"] for c in cells}):
+        cs = [c for c in cells if c["path"] == p]
+        sub = (f"{spec.path(p).label}, {speed_of(spec.path(p), defaults):.3g} m/s; push {spec.push_duration:g} s on "
+               f"{spec.push_link} at step {spec.push_step}; resolution {spec.resolution:.2f} N s; survived = no fall "
+               f"{info['window_s'] if p == straight.name else spec.window_steps * sd[p]:.1f} s after the push; "
+               f"{(g['git_commit'] or 'no commit')[:10]}, {info['date'][:10]}")
+        for by in ("mode", "phase"):
+            f = out_dir / f"capability_{'polar' if by == 'mode' else 'ablation'}_{p}.png"
+            capability_polar_modes(cs, f, title=f"Largest impulse survived — {p}", subtitle=sub, panels=by,
+                                   max_impulse=spec.max_impulse)
+            figures.append(str(f))
+    info["figures"] = figures
+    (out_dir / "summary.json").write_text(json.dumps(_clean({**info, "cells": cells, "checks": checks}), indent=2,
+                                                     default=str))
+    return info
+
+
+def _clean(o: Any) -> Any:
+    """JSON-safe copy: an infinite ratio (nothing survived without adaptation) becomes the string "inf"."""
+    if isinstance(o, float) and not math.isfinite(o):
+        return "inf" if o > 0 else str(o)
+    if isinstance(o, dict):
+        return {str(k): _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    return o
