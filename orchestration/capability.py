@@ -102,8 +102,8 @@ class CapabilitySpec:
     push_duration: float = 0.1       # [s]
     push_step: int = 4               # planned step whose cycle the phase refers to
     push_link: str = "root_link"
-    window_steps: float = 3.0        # run this many step durations after the push start
-    stop_after_fall: float = 0.1     # [s] the fall is latched; the run ends this long after it
+    window_steps: float = 4.0        # run this many step durations after the push start
+    stop_after_fall: float = 0.05    # [s] the fall is latched; the run ends this long after it
     confirm: str = "lateral"         # cells whose largest survived impulse is rerun over the whole walk:
                                      # "lateral" (+-90 deg), "all" or "none"
     retries: int = 1                 # a run that errors is repeated this often before the cell gives up
@@ -176,10 +176,11 @@ def default_paths(step_length_fast: float = 0.16) -> tuple[PathSpec, ...]:
 
 
 def default_spec(**kw: Any) -> CapabilitySpec:
-    """Issue 11's map: straight 8 directions x 4 phases x 3 modes; circle +-90 deg x 4 phases x 3 modes;
-    the 5 N s check on straight, circle and fast in 8 directions x 4 phases."""
+    """Issue 11's map: straight 8 directions x 4 phases x 3 modes; circle +-90 deg x 4 phases x (off,
+    position+timing); the 5 N s check on straight, circle and fast in 8 directions x 4 phases."""
     return CapabilitySpec(paths=default_paths(),
-                          bisect=(("straight", EIGHT, PHASES, MODES), ("circle", (90.0, -90.0), PHASES, MODES)),
+                          bisect=(("straight", EIGHT, PHASES, MODES),
+                                  ("circle", (90.0, -90.0), PHASES, ("off", "position+timing"))),
                           check=(("straight", EIGHT, PHASES), ("circle", EIGHT, PHASES), ("fast", EIGHT, PHASES)), **kw)
 
 
@@ -200,12 +201,12 @@ class CellJob:
     confirmation of the largest survived impulse over the whole walk; or one check probe. A run with no
     result (``fell`` None) is repeated up to `retries` times, then the cell stops (counted as failed)."""
 
-    def __init__(self, cell: Cell, spec: CapabilitySpec):
+    def __init__(self, cell: Cell, spec: CapabilitySpec, lo: float = 0.0, hi: float | None = None):
         self.cell = cell
         self.spec = spec
-        self.lo = 0.0
-        self.hi = spec.max_impulse
-        self.survived_any = False
+        self.lo = lo  # [N s] survived (0: assumed)
+        self.hi = spec.max_impulse if hi is None else hi  # [N s] fell, or the untested upper bound
+        self.survived_any = lo > 0.0
         self.probes_done = 0
         self.failed = 0
         self.gave_up = False

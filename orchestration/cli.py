@@ -239,6 +239,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-recording", dest="recording", action="store_false", help="do not write recording.rrd per run")
     e.add_argument("--media-jobs", type=_int_at_least(1), default=2,
                    help="runs rendered in parallel (video + recording; default 2)")
+    e.add_argument("--no-margin", dest="margin", action="store_false",
+                   help="do not measure each experiment's margin (largest force survived, by bisection on Dask)")
+    e.add_argument("--margin-rounds", type=_int_at_least(1), default=5,
+                   help="bisection probes of each margin after the experiment's own run (default 5)")
+    e.add_argument("--margin-max-force", type=_float("positive"), default=150.0,
+                   help="upper end of the margin bisection [N] (default 150: resolution 3.1 N above a survived "
+                        "50 N push, 1.6 N below a fall)")
     e.add_argument("--circle-push-direction", type=_float("any"), help="push direction of the circular walk [deg] (default: --push-direction)")
     add_push(e)
     add_gait(e, path_default=None)
@@ -302,7 +309,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="gait phases of step --push-step (default 0.1,0.35,0.6,0.85)")
     k.add_argument("--modes", type=_list_of(_choice(("off", "position", "position+timing"))),
                    default=["off", "position", "position+timing"],
-                   help="adaptation modes bisected on every path (default off,position,position+timing)")
+                   help="adaptation modes bisected on the straight (and fast) path (default off,position,position+timing)")
+    k.add_argument("--circle-modes", type=_list_of(_choice(("off", "position", "position+timing"))),
+                   default=["off", "position+timing"], help="adaptation modes bisected on the circle (default off,position+timing)")
     k.add_argument("--max-impulse", type=_float("positive"), default=25.0,
                    help="upper end of the bisection interval [N s] (default 25)")
     k.add_argument("--rounds", type=_int_at_least(1), default=6,
@@ -310,8 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--check-impulse", type=_float("positive"), default=5.0, help="impulse of the check [N s] (default 5)")
     k.add_argument("--push-step", type=_int_at_least(1), default=4, help="planned step of the push (default 4)")
     k.add_argument("--push-duration", type=_float("positive"), default=0.1, help="push duration [s] (default 0.1)")
-    k.add_argument("--window-steps", type=_float("positive"), default=3.0,
-                   help="a run survives when not fallen this many step durations after the push start (default 3)")
+    k.add_argument("--window-steps", type=_float("positive"), default=4.0,
+                   help="a run survives when not fallen this many step durations after the push start (default 4)")
     k.add_argument("--fast-step-length", type=_float("positive"), default=0.16,
                    help="step length of the 'fast' path [m] (default 0.16: 0.2 m/s with the 0.8 s step)")
     k.add_argument("--confirm", choices=["lateral", "all", "none"], default="lateral",
@@ -433,9 +442,48 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
                 sc.validate()
             except ValueError as e:
                 ap.error(str(e))
+        if a.margin and a.base_port == ports.EXPERIMENTS_BASE and len(scs) * (1 + a.margin_rounds) > ports.EXPERIMENTS_SIZE:
+            ap.error(f"--margin-rounds {a.margin_rounds}: {len(scs)} x (1 + rounds) runs exceed the experiments' "
+                     f"{ports.EXPERIMENTS_SIZE} LCM ports (at most {ports.EXPERIMENTS_SIZE // len(scs) - 1})")
         components.check_all(build=a.build, lcm_log=a.lcm_log)  # fail fast, before any run
-        rows = run_experiments(scs, a.out, base_port=a.base_port, build=False, lcm_log=a.lcm_log,
-                               wall_timeout=a.wall_timeout)
+        client = cluster = None
+        starting = None
+        if a.margin:  # the margins' LocalCluster starts (in a thread) while the experiments run
+            from concurrent.futures import ThreadPoolExecutor
+
+            from .sweep import make_client
+            pool = ThreadPoolExecutor(1)
+            starting = pool.submit(make_client, None, 2)
+            pool.shutdown(wait=False)
+        else:
+            (a.out / "margin.csv").unlink(missing_ok=True)  # a previous run's, not this one's
+        ms: list[dict] = []
+        try:
+            rows = run_experiments(scs, a.out, base_port=a.base_port, build=False, lcm_log=a.lcm_log,
+                                   wall_timeout=a.wall_timeout)
+            if starting is not None:
+                client, cluster = starting.result(timeout=120)
+                import time as wallclock
+
+                from .experiments import margin_report, margins
+                t_margin = wallclock.monotonic()
+                # ports after the four experiment runs' (at most 4 x rounds runs: no retries)
+                ms = margins(scs, rows, a.out, client, base_port=a.base_port + len(scs), rounds=a.margin_rounds,
+                             max_force=a.margin_max_force)
+                text = margin_report(ms) + f"  ({sum(m['runs'] for m in ms)} runs in " \
+                    f"{wallclock.monotonic() - t_margin:.1f} s wall, 2 Dask workers)\n"
+            else:
+                from .experiments import margin_report
+                text = margin_report([])
+            with open(a.out / "report.txt", "a") as f:
+                f.write(text)
+            print(text)
+        finally:
+            if starting is not None and client is None and starting.done() and starting.exception() is None:
+                client, cluster = starting.result()
+            if client is not None:
+                client.close()
+                cluster.close()
         run_dirs = [a.out / sc.name for sc in scs]
         media_ok = True
         if a.video or a.recording:
@@ -444,7 +492,7 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
                               recording=a.recording)
             media_ok = all(not r["errors"] for r in res) and len(res) == len(run_dirs)
         from .report_html import write_report
-        print(f"report: {write_report(a.out, run_dirs, commands=['make experiments', _command_line()], sweep_dirs=_sweep_dirs(a.out))}")
+        print(f"report: {write_report(a.out, run_dirs, commands=['make experiments', _command_line()], sweep_dirs=_sweep_dirs(a.out), margins=ms)}")
         if not media_ok:
             print("some videos/recordings were not made (see above)", file=sys.stderr)
         return 0 if media_ok and all(r.get("fell") is not None and not r.get("error") for r in rows) else 4
@@ -485,9 +533,10 @@ def _capability(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
     from .sweep import make_client
     paths = list(cap.default_paths(a.fast_step_length))
     modes = tuple(dict.fromkeys(a.modes))
+    circle_modes = tuple(dict.fromkeys(a.circle_modes))
     phases = tuple(dict.fromkeys(a.phases))
-    bisect = tuple((p, tuple(a.circle_directions if p == "circle" else a.directions), phases, modes)
-                   for p in dict.fromkeys(a.paths))
+    bisect = tuple((p, tuple(a.circle_directions if p == "circle" else a.directions), phases,
+                    circle_modes if p == "circle" else modes) for p in dict.fromkeys(a.paths))
     check = tuple((p, tuple(a.check_directions), phases) for p in dict.fromkeys(a.check_paths))
     used = {b[0] for b in bisect} | {c[0] for c in check}
     spec = cap.CapabilitySpec(paths=tuple(p for p in paths if p.name in used), bisect=bisect, check=check,
@@ -503,7 +552,8 @@ def _capability(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
     from .run import _fmu_variables, check_parameters
     _, variables = _fmu_variables(components.check_fmu())
     try:
-        check_parameters({**spec.parameters, **{k: v for m in modes for k, v in cap.MODE_PARAMETERS[m].items()}},
+        check_parameters({**spec.parameters, **{k: v for m in (*modes, *circle_modes)
+                                                for k, v in cap.MODE_PARAMETERS[m].items()}},
                          variables)
     except ValueError as e:
         ap.error(f"--param / --modes: {e}")

@@ -277,8 +277,9 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
     rmax = max(vals + [r for r, _ in rings] + [1.0]) * 1.12
     if max_impulse is not None:
         rmax = min(rmax, max_impulse * 1.05) if vals and max(vals) < max_impulse else rmax
-    fig, axes = plt.subplots(1, len(keys), figsize=(4.6 * len(keys) + 0.8, 5.4), subplot_kw={"projection": "polar"},
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.3 * len(keys) + 0.8, 5.6), subplot_kw={"projection": "polar"},
                              squeeze=False)
+    fig.subplots_adjust(wspace=0.45)
     th_ring = np.linspace(0, 2 * np.pi, 181)
     for ax, key in zip(axes[0], keys, strict=True):
         ax.set_theta_zero_location("N")

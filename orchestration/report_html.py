@@ -109,20 +109,68 @@ def _run_card(run_dir: Path, base: Path) -> str:
     return "\n".join(parts)
 
 
+def _margins_html(margins: Sequence[dict[str, Any]] | None) -> str:
+    esc = html.escape
+    if not margins:
+        return ("<p>Margins not measured (<code>make experiments</code> measures them unless <code>--no-margin</code>; "
+                "<code>margin.csv</code>).</p>")
+
+    def num(v: Any) -> str:
+        return "—" if v in (None, "") else f"{float(v):.1f}"
+    rows = "".join(
+        f"<tr><td>{esc(str(m['experiment']))}</td><td>{esc(str(m['push_force_N']))}</td>"
+        f"<td>{'fell' if str(m['experiment_fell']) in ('True', 'true') else 'survived'}</td>"
+        f"<td>{'≥ ' if str(m['no_fall_seen']) in ('True', 'true') else ''}{num(m['max_survived_N'])}</td>"
+        f"<td>{num(m['smallest_fall_N'])}</td><td>{num(m['resolution_N'])}</td><td>{esc(str(m['runs']))}</td></tr>"
+        for m in margins)
+    return ("<table><tr><td>experiment</td><td>push [N]</td><td>experiment</td><td>largest survived [N]</td>"
+            "<td>smallest fall [N]</td><td>resolution [N]</td><td>runs</td></tr>" + rows + "</table>"
+            "<p><small>Same push as the experiment (0.1 s); bisection whose first probe is the experiment itself; "
+            "a bisection run survives when not fallen 4 step durations after the push start.</small></p>")
+
+
+def _capability_summary_html(sd: Path, base: Path) -> str:
+    """The targets table of a `make capability` folder (summary.json), with its date, commit and wall time."""
+    sp = sd / "summary.json"
+    if not sp.is_file():
+        return ""
+    try:
+        s = json.loads(sp.read_text())
+    except ValueError:
+        return ""
+    if "targets" not in s:
+        return ""
+    esc = html.escape
+    rows = "".join(f"<tr><td>{esc(t['target'])}</td><td>{esc(t['measured'])}</td>"
+                   f"<td>{'—' if t['met'] is None else ('yes' if t['met'] else '<b>no</b>')}</td></tr>"
+                   for t in s["targets"])
+    return (f"<p>{esc(str(s.get('date')))}, commit <code>{esc(str(s.get('git_commit')))}</code>, "
+            f"{s.get('runs')} runs in {float(s.get('wall_time_s', 0)):.0f} s; resolution "
+            f"{float(s.get('resolution_Ns', 0)):.2f} N s (<a href='{esc(_rel(sd / 'summary.md', base))}'>summary.md</a>)</p>"
+            f"<table><tr><td>target (issue 11)</td><td>measured</td><td>met</td></tr>{rows}</table>")
+
+
 def write_report(out_dir: Path, run_dirs: Sequence[Path], commands: Sequence[str], sweep_dirs: Sequence[Path] = (),
-                 path: Path | None = None) -> Path:
-    """Writes out_dir/report.html (or `path`) for `run_dirs`; the capability figures of every sweep folder
-    in `sweep_dirs` that has them; `commands`: how the results were made."""
+                 path: Path | None = None, margins: Sequence[dict[str, Any]] | None = None) -> Path:
+    """Writes out_dir/report.html (or `path`) for `run_dirs`; each experiment's margin (`margins`, or
+    out_dir/margin.csv); the capability figures of every sweep folder in `sweep_dirs` that has them (and the
+    issue-11 targets of a `make capability` folder); `commands`: how the results were made."""
     out_dir = Path(out_dir)
     path = Path(path) if path else out_dir / "report.html"
     base = path.parent
     esc = html.escape
     cards = "\n".join(_run_card(Path(d), base) for d in run_dirs)
+    if margins is None and (out_dir / "margin.csv").is_file():
+        import csv
+        with open(out_dir / "margin.csv", newline="") as f:
+            margins = list(csv.DictReader(f))
     caps = []
     for sd in sweep_dirs:
-        imgs = [Path(sd) / f for f in CAPABILITY_FILES if (Path(sd) / f).is_file()]
+        sd = Path(sd)
+        names = list(CAPABILITY_FILES) + sorted(p.name for p in sd.glob("capability_*.png") if p.name not in CAPABILITY_FILES)
+        imgs = [sd / f for f in names if (sd / f).is_file()]
         if imgs:
-            caps.append(f"<h3>{esc(_rel(Path(sd), base))}</h3>" + "".join(
+            caps.append(f"<h3>{esc(_rel(sd, base))}</h3>" + _capability_summary_html(sd, base) + "".join(
                 f"<a href='{esc(_rel(i, base))}'><img src='{esc(_rel(i, base))}' alt='{i.name}'></a>" for i in imgs))
     cap_html = ("<div class='cap'>" + "\n".join(caps) + "</div>") if caps else \
         "<p>No capability map yet (run <code>make sweep</code> or <code>make capability</code>).</p>"
@@ -150,6 +198,8 @@ nominal grey, adapted green, landed blue (left) / red (right); the push is the o
 <div class="runs">
 {cards}
 </div>
+<h2>Margins</h2>
+{_margins_html(margins)}
 <h2>Capability</h2>
 {cap_html}
 <h2>How this was made</h2>
