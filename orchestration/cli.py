@@ -567,6 +567,11 @@ def _capability(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
             cluster.close()
     print((a.out / "summary.md").read_text())
     print(f"wall time {info['wall_time_s']:.0f} s; results in {a.out}")
+    parent = a.out.resolve().parent
+    runs = sorted(p.parent for p in parent.glob("*/summary.json"))
+    if runs:  # the experiments' page shows the new map and its targets
+        from .report_html import write_report
+        print(f"report: {write_report(parent, runs, commands=['make experiments (the runs)', _command_line()], sweep_dirs=_sweep_dirs(parent))}")
     return 0 if info["cells_without_result"] == 0 else 4
 
 
