@@ -21,36 +21,6 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-/// out (rows×k, column-major) = A[r0..r0+rows, :] · B, A column-major with leading dimension
-/// `lda` and `inner` columns, B column-major inner×k.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub(crate) fn matmul(
-    out: &mut [f64],
-    a: &[f64],
-    lda: usize,
-    r0: usize,
-    rows: usize,
-    b: &[f64],
-    inner: usize,
-    k: usize,
-) {
-    for j in 0..k {
-        let o = &mut out[j * rows..(j + 1) * rows];
-        o.fill(0.0);
-        for c in 0..inner {
-            let bv = b[j * inner + c];
-            if bv == 0.0 {
-                continue;
-            }
-            let col = &a[c * lda + r0..c * lda + r0 + rows];
-            for (ov, &av) in o.iter_mut().zip(col) {
-                *ov += av * bv;
-            }
-        }
-    }
-}
-
 /// Whether the CPU has AVX2 (detected once, then cached by std).
 #[cfg(target_arch = "x86_64")]
 #[inline]

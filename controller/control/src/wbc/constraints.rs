@@ -5,8 +5,6 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector6};
 
-use crate::kernels::matmul;
-
 use super::io::WbcInputs;
 use super::parameters::WbcParameters;
 use super::{EQ_ROWS, NUM_FEET, WRENCH_ROWS};
@@ -34,7 +32,9 @@ pub(super) struct Constraints {
     /// Foot velocities J ν [m/s, rad/s], world axes.
     pub foot_velocity: [Vector6<f64>; NUM_FEET],
     /// Torque-row scales 1/τ_max,j [1/(N·m)].
-    torque_scale: Vec<f64>,
+    pub torque_scale: Vec<f64>,
+    /// Per foot: rigid-contact rows (weight > `contact_on_threshold`) rather than ŵ = 0.
+    pub contact: [bool; NUM_FEET],
 }
 
 impl Constraints {
@@ -51,6 +51,7 @@ impl Constraints {
             j_contact: [DMatrix::zeros(6, nv), DMatrix::zeros(6, nv)],
             foot_velocity: [Vector6::zeros(); NUM_FEET],
             torque_scale: p.torque_limits.iter().map(|t| 1.0 / t).collect(),
+            contact: [true; NUM_FEET],
         }
     }
 
@@ -112,7 +113,8 @@ impl Constraints {
 
         let a = &mut self.a;
         let b = &mut self.b;
-        a.fill(0.0);
+        // memset (nalgebra's `fill` walks a strided iterator).
+        a.as_mut_slice().fill(0.0);
 
         // Unactuated dynamics rows, scaled by 1/force_scale.
         for r in 0..6 {
@@ -133,6 +135,7 @@ impl Constraints {
             let (r0, fc) = (6 + 6 * i, nv + 6 * i);
             let w0 = EQ_ROWS + WRENCH_ROWS * i;
             let active = f.contact_weight > p.contact_on_threshold;
+            self.contact[i] = active;
             for k in 0..6 {
                 if active {
                     for c in 0..nv {
@@ -178,66 +181,6 @@ impl Constraints {
             }
             b[t0 + j] = (p.torque_limits[j] - h) * s;
             b[t0 + n + j] = (p.torque_limits[j] + h) * s;
-        }
-    }
-
-    /// Inequality rows after the elimination x = x_p + Z y, from the rows' structure: cone rows
-    /// C Z_w per foot (Z_w the foot's 6 wrench rows of Z), torque rows ±(G Z)_j / τ_max,j;
-    /// a_y = A_in Z ((m − EQ_ROWS)×ny), b_y = b_in − A_in x_p. `gz` (n×ny) receives G Z.
-    #[inline(always)]
-    pub fn reduce(
-        &self,
-        z: &DMatrix<f64>,
-        x_p: &DVector<f64>,
-        gz: &mut DMatrix<f64>,
-        a_y: &mut DMatrix<f64>,
-        b_y: &mut DVector<f64>,
-    ) {
-        let (nx, ny) = z.shape();
-        let n = self.g_tau.nrows();
-        let nv = n + 6;
-        for i in 0..NUM_FEET {
-            let fc = nv + 6 * i;
-            for k in 0..WRENCH_ROWS {
-                let r = WRENCH_ROWS * i + k;
-                let mut bx = self.b[EQ_ROWS + r];
-                for j in 0..6 {
-                    bx -= self.cone_rows[(k, j)] * x_p[fc + j];
-                }
-                b_y[r] = bx;
-                for col in 0..ny {
-                    let mut v = 0.0;
-                    for j in 0..6 {
-                        v += self.cone_rows[(k, j)] * z[(fc + j, col)];
-                    }
-                    a_y[(r, col)] = v;
-                }
-            }
-        }
-        matmul(
-            gz.as_mut_slice(),
-            self.g_tau.as_slice(),
-            n,
-            0,
-            n,
-            z.as_slice(),
-            nx,
-            ny,
-        );
-        let t0 = TORQUE_ROW0 - EQ_ROWS;
-        for j in 0..n {
-            let mut gx = 0.0;
-            for c in 0..nx {
-                gx += self.g_tau[(j, c)] * x_p[c];
-            }
-            let scale = self.torque_scale[j];
-            b_y[t0 + j] = self.b[TORQUE_ROW0 + j] - gx * scale;
-            b_y[t0 + n + j] = self.b[TORQUE_ROW0 + n + j] + gx * scale;
-            for col in 0..ny {
-                let v = gz[(j, col)] * scale;
-                a_y[(t0 + j, col)] = v;
-                a_y[(t0 + n + j, col)] = -v;
-            }
         }
     }
 

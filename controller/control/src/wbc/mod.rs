@@ -107,6 +107,7 @@ mod constraints;
 mod fallback;
 mod io;
 mod parameters;
+mod reduction;
 mod solve;
 mod tasks;
 
@@ -122,6 +123,7 @@ use crate::error::ControlError;
 use clarabel::solver::SolverStatus;
 use constraints::Constraints;
 use fallback::Fallback;
+use reduction::Reduction;
 use solve::{ClarabelQp, NullSpace, Solved};
 use tasks::{TaskContext, TaskStack};
 
@@ -155,6 +157,8 @@ pub struct WholeBodyQp {
     p_dense: DMatrix<f64>,
     q_dense: DVector<f64>,
     null_space: NullSpace,
+    /// Structured elimination for the active-set solver.
+    reduction: Reduction,
     clarabel: ClarabelQp,
     /// Active-set solver of the null-space problem (`WbcSolver::ActiveSet`).
     active_set: DenseQp,
@@ -205,7 +209,8 @@ impl WholeBodyQp {
             tasks: TaskStack::new(n, nx),
             p_dense: DMatrix::zeros(nx, nx),
             q_dense: DVector::zeros(nx),
-            null_space: NullSpace::new(nx, m, TaskStack::num_rows(n)),
+            null_space: NullSpace::new(nx, m),
+            reduction: Reduction::new(n, m, TaskStack::num_rows(n)),
             clarabel,
             active_set: DenseQp::new(nx - EQ_ROWS, m - EQ_ROWS),
             x: DVector::zeros(nx),
@@ -285,12 +290,7 @@ impl WholeBodyQp {
         }
         self.assemble();
         if self.params.solver == WbcSolver::ActiveSet {
-            if !self.null_space.eliminate_from_tasks(
-                &self.constraints.a,
-                &self.constraints.b,
-                &self.tasks,
-                &self.constraints,
-            ) {
+            if !self.reduction.eliminate(&self.tasks, &self.constraints) {
                 self.fail(WbcFault::RankDeficientConstraints);
                 return Ok(());
             }
@@ -306,13 +306,14 @@ impl WholeBodyQp {
             return Ok(());
         }
         if self.params.solver == WbcSolver::ActiveSet {
-            let ns = &self.null_space;
+            let ns = &self.reduction;
             let started = std::time::Instant::now();
             let solved = self.active_set.solve(&ns.p_y, &ns.q_y, &ns.a_y, &ns.b_y);
             let time = started.elapsed().as_secs_f64();
             match solved {
                 Ok(stats) => {
-                    ns.recover(self.active_set.solution(), &mut self.x);
+                    self.reduction
+                        .recover(self.active_set.solution(), &mut self.x);
                     let t0 = constraints::TORQUE_ROW0 - EQ_ROWS;
                     let torque_rows_used =
                         (t0..self.m - EQ_ROWS).any(|i| self.active_set.multiplier(i) != 0.0);

@@ -1,18 +1,16 @@
-//! The solve: elimination of the equality rows (null space, [`QpFormulation::NullSpace`]) and the
-//! clarabel problems, set up once and updated every tick.
+//! The clarabel path: elimination of the equality rows by the QR of Eᵀ (null space,
+//! [`QpFormulation::NullSpace`]) and the clarabel problems, set up once and updated every tick.
+//! The active-set path eliminates them with the structure instead (`reduction`).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::linalg::householder;
 use nalgebra::{Cholesky, DMatrix, DVector, Reflection, Unit};
 
-use super::constraints::Constraints;
 use super::io::WbcFault;
 use super::parameters::{QpFormulation, WbcParameters};
-use super::tasks::TaskStack;
 use super::{EQ_ROWS, NUM_FEET, WRENCH_ROWS};
 use crate::error::ControlError;
-use crate::kernels::dot;
 
 /// Null-space elimination workspace: x = x_p + Z y.
 pub(super) struct NullSpace {
@@ -36,21 +34,10 @@ pub(super) struct NullSpace {
     pub a_y: DMatrix<f64>,
     /// Reduced inequality bounds b_in − A_in x_p.
     pub b_y: DVector<f64>,
-    /// T Z, task rows × ny.
-    tz: DMatrix<f64>,
-    /// T x_p − r, task rows.
-    res: DVector<f64>,
-    /// D Z, nx×ny column-major.
-    zd: Vec<f64>,
-    /// T row-major and each row's non-zero column range.
-    t_rm: Vec<f64>,
-    ranges: Vec<(usize, usize)>,
-    /// G Z, n×ny.
-    gz: DMatrix<f64>,
 }
 
 impl NullSpace {
-    pub fn new(nx: usize, m: usize, task_rows: usize) -> Self {
+    pub fn new(nx: usize, m: usize) -> Self {
         let ny = nx - EQ_ROWS;
         let m_in = m - EQ_ROWS;
         Self {
@@ -68,12 +55,6 @@ impl NullSpace {
             a_in_t: DMatrix::zeros(nx, m_in),
             a_y: DMatrix::zeros(m_in, ny),
             b_y: DVector::zeros(m_in),
-            tz: DMatrix::zeros(task_rows, ny),
-            res: DVector::zeros(task_rows),
-            zd: vec![0.0; nx * ny],
-            t_rm: vec![0.0; task_rows * nx],
-            ranges: vec![(0, 0); task_rows],
-            gz: DMatrix::zeros(nx - 6 - 6 * NUM_FEET, ny),
         }
     }
 
@@ -145,144 +126,6 @@ impl NullSpace {
         true
     }
 
-    /// The same elimination without forming P: from the task rows T, r and diagonal D
-    /// (P = TᵀT + D, q = −Tᵀr), P_y = (TZ)ᵀ(TZ) + ZᵀDZ and q_y = (TZ)ᵀ(T x_p − r) + Zᵀ D x_p;
-    /// x_p = Q₁ R⁻ᵀ b_E from the same QR (no normal equations). Column-major loops on slices:
-    /// about a third of the operations of [`NullSpace::eliminate`]. Returns false if E is rank
-    /// deficient.
-    pub fn eliminate_from_tasks(
-        &mut self,
-        a_dense: &DMatrix<f64>,
-        b_vec: &[f64],
-        tasks: &TaskStack,
-        constraints: &Constraints,
-    ) -> bool {
-        #[cfg(target_arch = "x86_64")]
-        if crate::kernels::has_avx2() {
-            // SAFETY: the CPU supports AVX2 (checked at run time just above).
-            return unsafe { self.eliminate_avx2(a_dense, b_vec, tasks, constraints) };
-        }
-        self.eliminate_impl(a_dense, b_vec, tasks, constraints)
-    }
-
-    /// [`NullSpace::eliminate_from_tasks`] compiled for AVX2 (4-wide vectors; the same
-    /// operations in the same order, so the same results as the baseline build).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn eliminate_avx2(
-        &mut self,
-        a_dense: &DMatrix<f64>,
-        b_vec: &[f64],
-        tasks: &TaskStack,
-        constraints: &Constraints,
-    ) -> bool {
-        self.eliminate_impl(a_dense, b_vec, tasks, constraints)
-    }
-
-    #[inline(always)]
-    fn eliminate_impl(
-        &mut self,
-        a_dense: &DMatrix<f64>,
-        b_vec: &[f64],
-        tasks: &TaskStack,
-        constraints: &Constraints,
-    ) -> bool {
-        let nx = a_dense.ncols();
-        let ny = self.ny;
-        for r in 0..EQ_ROWS {
-            for c in 0..nx {
-                self.e_t[(c, r)] = a_dense[(r, c)];
-            }
-        }
-        if !self.factor_e_t() {
-            return false;
-        }
-        // Eᵀ = Q R ⇒ E x = b ⟺ Rᵀ (Q₁ᵀ x) = b: w = R⁻ᵀ b (forward substitution), x_p = Q [w; 0].
-        let et = self.e_t.as_slice();
-        self.x_p.fill(0.0);
-        for i in 0..EQ_ROWS {
-            let mut v = b_vec[i];
-            for j in 0..i {
-                v -= et[i * nx + j] * self.x_p[j];
-            }
-            self.x_p[i] = v / self.qr_diag[i].abs();
-        }
-        apply_q(et, &self.qr_diag, self.x_p.as_mut_slice(), nx);
-        // Z = Q [0; I].
-        self.z.fill(0.0);
-        for k in 0..ny {
-            let col = &mut self.z.as_mut_slice()[k * nx..(k + 1) * nx];
-            col[EQ_ROWS + k] = 1.0;
-            apply_q(et, &self.qr_diag, col, nx);
-        }
-        // TZ over each task row's non-zero column range (T copied row-major), then
-        // P_y = (TZ)ᵀ(TZ) + ZᵀDZ (upper triangle, mirrored).
-        let rows = tasks.t.nrows();
-        for row in 0..rows {
-            let (mut c0, mut c1) = (nx, 0);
-            for c in 0..nx {
-                let v = tasks.t[(row, c)];
-                self.t_rm[row * nx + c] = v;
-                if v != 0.0 {
-                    c0 = c0.min(c);
-                    c1 = c + 1;
-                }
-            }
-            self.ranges[row] = (c0.min(c1), c1);
-        }
-        for k in 0..ny {
-            let zk = &self.z.as_slice()[k * nx..(k + 1) * nx];
-            for row in 0..rows {
-                let (c0, c1) = self.ranges[row];
-                self.tz[(row, k)] = dot(&self.t_rm[row * nx + c0..row * nx + c1], &zk[c0..c1]);
-            }
-        }
-        let d = tasks.d.as_slice();
-        for (zd, zc) in self.zd.chunks_exact_mut(nx).zip(self.z.column_iter()) {
-            for ((v, &w), &zv) in zd.iter_mut().zip(d).zip(zc.iter()) {
-                *v = w * zv;
-            }
-        }
-        let tz = self.tz.as_slice();
-        let z = self.z.as_slice();
-        for k in 0..ny {
-            let ck = &tz[k * rows..(k + 1) * rows];
-            for i in 0..=k {
-                let ci = &tz[i * rows..(i + 1) * rows];
-                let zi = &z[i * nx..(i + 1) * nx];
-                let v = dot(ci, ck) + dot(zi, &self.zd[k * nx..(k + 1) * nx]);
-                self.p_y[(i, k)] = v;
-                self.p_y[(k, i)] = v;
-            }
-        }
-        // q_y = (TZ)ᵀ(T x_p − r) + Zᵀ D x_p.
-        let res = self.res.as_mut_slice();
-        for (row, v) in res.iter_mut().enumerate() {
-            let (c0, c1) = self.ranges[row];
-            *v = dot(
-                &self.t_rm[row * nx + c0..row * nx + c1],
-                &self.x_p.as_slice()[c0..c1],
-            ) - tasks.r[row];
-        }
-        for (c, dx) in self.tmp_x.iter_mut().enumerate() {
-            *dx = d[c] * self.x_p[c];
-        }
-        for k in 0..ny {
-            let ck = &tz[k * rows..(k + 1) * rows];
-            let zk = &z[k * nx..(k + 1) * nx];
-            self.q_y[k] = dot(ck, res) + dot(zk, self.tmp_x.as_slice());
-        }
-        // A_y = A_in Z, b_y = b_in − A_in x_p, from the rows' structure.
-        constraints.reduce(
-            &self.z,
-            &self.x_p,
-            &mut self.gz,
-            &mut self.a_y,
-            &mut self.b_y,
-        );
-        true
-    }
-
     /// Householder QR of `e_t` (Eᵀ) in place, nalgebra's `QR::new` kernel without its
     /// allocations; the diagonal goes to `qr_diag`. False when E is rank-deficient (or NaN).
     #[inline(always)]
@@ -303,21 +146,6 @@ impl NullSpace {
         x.copy_from(&self.x_p);
         for (k, &yk) in y.iter().enumerate() {
             x.axpy(yk, &self.z.column(k), 1.0);
-        }
-    }
-}
-
-/// v ← Q v with Q = H_0 ⋯ H_17 from the Householder vectors stored in `et` (nx×EQ_ROWS,
-/// column-major; as nalgebra's `QR::q`, each reflection with the sign of its diagonal).
-#[inline(always)]
-fn apply_q(et: &[f64], diag: &DVector<f64>, v: &mut [f64], nx: usize) {
-    for i in (0..EQ_ROWS).rev() {
-        let axis = &et[i * nx + i..(i + 1) * nx];
-        let seg = &mut v[i..];
-        let sign = diag[i].signum();
-        let f = -2.0 * sign * dot(axis, seg);
-        for (s, &a) in seg.iter_mut().zip(axis) {
-            *s = sign * *s + f * a;
         }
     }
 }
