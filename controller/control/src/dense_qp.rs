@@ -9,8 +9,9 @@
 //! J = L⁻ᵀ Q (H = LLᵀ) with the active constraints' normals in the triangular R, updated by Givens
 //! rotations: O(n²) per change of the active set.
 //!
-//! Warm start: constraints active at the previous solve are added first (when violated). The
-//! optimum of a strictly convex QP is unique, so this changes the path, not the result.
+//! Warm start: constraints active at the previous solve are added first (when violated; only
+//! their slacks are computed until none of them is violated). The optimum of a strictly convex
+//! QP is unique, so this changes the path, not the result.
 //! All buffers are allocated in [`DenseQp::new`]; [`DenseQp::solve`] allocates nothing.
 
 use nalgebra::{DMatrix, DVector};
@@ -181,10 +182,17 @@ impl DenseQp {
         let max_iter = 10 * (n + m) as u32;
         let mut iterations = 0u32;
         loop {
-            // Step 1: slacks and the constraint to add (warm-start set first).
-            self.slacks(a, b);
-            let Some(p) = self.pick_violated() else {
-                break;
+            // Step 1: the constraint to add: a violated one of the warm-start set (slacks of those
+            // rows only), else the most violated of all (every slack).
+            let p = match self.pick_warm(a, b) {
+                Some(p) => p,
+                None => {
+                    self.slacks(a, b);
+                    let Some(p) = self.pick_violated() else {
+                        break;
+                    };
+                    p
+                }
             };
             self.u[self.q] = 0.0;
             for k in 0..n {
@@ -297,32 +305,51 @@ impl DenseQp {
     #[inline(always)]
     fn slacks(&mut self, a: &DMatrix<f64>, b: &DVector<f64>) {
         self.s.copy_from_slice(b.as_slice());
-        for c in 0..self.n {
+        let m = self.m;
+        for (c, col) in a.as_slice().chunks_exact(m).enumerate() {
             let xc = self.x[c];
-            let col = a.column(c);
-            for (s, &av) in self.s.iter_mut().zip(col.iter()) {
+            for (s, &av) in self.s.iter_mut().zip(col) {
                 *s -= av * xc;
             }
         }
     }
 
-    /// Most violated inactive constraint, among the previously active ones first.
+    /// Most violated inactive constraint of the warm-start set (its slack b_i − A_i x computed
+    /// here, stored in `s`), if any.
+    #[inline(always)]
+    fn pick_warm(&mut self, a: &DMatrix<f64>, b: &DVector<f64>) -> Option<usize> {
+        let (n, m) = (self.n, self.m);
+        let a = a.as_slice();
+        let mut best = None;
+        let mut worst = -FEAS_TOL;
+        for i in 0..m {
+            if self.was_active[i] && !self.is_active[i] {
+                let mut v = b[i];
+                for c in 0..n {
+                    v -= a[c * m + i] * self.x[c];
+                }
+                self.s[i] = v;
+                if v < worst {
+                    worst = v;
+                    best = Some(i);
+                }
+            }
+        }
+        best
+    }
+
+    /// Most violated inactive constraint (after [`DenseQp::slacks`]).
     #[inline(always)]
     fn pick_violated(&self) -> Option<usize> {
         let mut best = None;
         let mut worst = -FEAS_TOL;
-        for pass in [true, false] {
-            for i in 0..self.m {
-                if !self.is_active[i] && self.was_active[i] == pass && self.s[i] < worst {
-                    worst = self.s[i];
-                    best = Some(i);
-                }
-            }
-            if best.is_some() {
-                return best;
+        for i in 0..self.m {
+            if !self.is_active[i] && self.s[i] < worst {
+                worst = self.s[i];
+                best = Some(i);
             }
         }
-        None
+        best
     }
 
     /// d = Jᵀ n_p, z = J₂ d₂ (columns q..n), r = R⁻¹ d₁.

@@ -2,7 +2,8 @@
 //! push at step 4, with adaptation; every 3rd tick): double support, single support, contact
 //! switches (a contact weight strictly between 0 and 1), and the same QPs with torque limits at
 //! 30 % (torque-limit rows active). Both solvers in the same run: the active set (default) and
-//! clarabel (the old path). Prints median and p99 per class; criterion times one pass.
+//! clarabel (the old path). Prints median and p99 per class (and the solver iterations: active-set
+//! changes, or interior-point iterations); criterion times one pass.
 //! `cargo bench -p walking_controller --bench wbc_recorded`
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -42,6 +43,7 @@ fn time_all(
     params: &WbcParameters,
     recorded: &[WbcInputs],
     samples: &mut [Vec<f64>; 4],
+    iterations: &mut [Vec<f64>; 4],
     limited: bool,
 ) {
     let mut qp = WholeBodyQp::initialise(params.clone()).unwrap();
@@ -51,7 +53,9 @@ fn time_all(
         qp.advance().unwrap();
         let us = t.elapsed().as_secs_f64() * 1e6;
         black_box(qp.outputs().joint_torques[0]);
-        samples[if limited { 3 } else { class(inp) }].push(us);
+        let k = if limited { 3 } else { class(inp) };
+        samples[k].push(us);
+        iterations[k].push(f64::from(qp.outputs().solver_iterations));
     }
 }
 
@@ -76,8 +80,9 @@ fn main() {
         let mut weak = p.clone();
         weak.torque_limits.iter_mut().for_each(|t| *t *= 0.3);
         let mut samples: [Vec<f64>; 4] = Default::default();
-        time_all(&p, &recorded, &mut samples, false);
-        time_all(&weak, &recorded, &mut samples, true);
+        let mut iterations: [Vec<f64>; 4] = Default::default();
+        time_all(&p, &recorded, &mut samples, &mut iterations, false);
+        time_all(&weak, &recorded, &mut samples, &mut iterations, true);
         let mut all: Vec<f64> = samples.iter().flatten().copied().collect();
         let (med, p99) = (q(&mut all, 0.5), q(&mut all, 0.99));
         println!(
@@ -86,12 +91,16 @@ fn main() {
         );
         for (k, s) in samples.iter_mut().enumerate() {
             if !s.is_empty() {
+                let it = &mut iterations[k];
+                let mean_it = it.iter().sum::<f64>() / it.len() as f64;
                 println!(
-                    "  {:<20} {:>5} QPs: median {:.1} us, p99 {:.1} us",
+                    "  {:<20} {:>5} QPs: median {:.1} us, p99 {:.1} us; iterations mean {:.1}, p99 {:.0}",
                     CLASSES[k],
                     s.len(),
                     q(s, 0.5),
-                    q(s, 0.99)
+                    q(s, 0.99),
+                    mean_it,
+                    q(it, 0.99)
                 );
             }
         }

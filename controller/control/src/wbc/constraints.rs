@@ -159,26 +159,36 @@ impl Constraints {
             }
         }
 
-        // τ(x) = G x + h_a, G = [M_a, −fs J_C,aᵀ].
-        let g = &mut self.g_tau;
-        for j in 0..n {
-            for c in 0..nv {
-                g[(j, c)] = inp.mass_matrix[(6 + j, c)];
-            }
-            for i in 0..NUM_FEET {
-                for k in 0..6 {
-                    g[(j, nv + 6 * i + k)] = -fs * self.j_contact[i][(k, 6 + j)];
+        // τ(x) = G x + h_a, G = [M_a, −fs J_C,aᵀ] (column sweeps on the column-major slices).
+        let gs = self.g_tau.as_mut_slice();
+        let ms = inp.mass_matrix.as_slice();
+        for c in 0..nv {
+            gs[c * n..(c + 1) * n].copy_from_slice(&ms[c * nv + 6..(c + 1) * nv]);
+        }
+        for i in 0..NUM_FEET {
+            let jc = self.j_contact[i].as_slice();
+            for k in 0..6 {
+                let col = &mut gs[(nv + 6 * i + k) * n..(nv + 6 * i + k + 1) * n];
+                for (j, g) in col.iter_mut().enumerate() {
+                    *g = -fs * jc[6 * (6 + j) + k];
                 }
             }
         }
         let t0 = TORQUE_ROW0;
-        for j in 0..n {
-            let s = 1.0 / p.torque_limits[j];
-            let h = inp.bias_forces[6 + j];
-            for c in 0..nx {
-                a[(t0 + j, c)] = g[(j, c)] * s;
-                a[(t0 + n + j, c)] = -g[(j, c)] * s;
+        let m = self.a.nrows();
+        let a = self.a.as_mut_slice();
+        for c in 0..nx {
+            let g = &gs[c * n..(c + 1) * n];
+            let (up, down) = a[c * m + t0..c * m + t0 + 2 * n].split_at_mut(n);
+            for j in 0..n {
+                let v = g[j] * self.torque_scale[j];
+                up[j] = v;
+                down[j] = -v;
             }
+        }
+        for j in 0..n {
+            let s = self.torque_scale[j];
+            let h = inp.bias_forces[6 + j];
             b[t0 + j] = (p.torque_limits[j] - h) * s;
             b[t0 + n + j] = (p.torque_limits[j] + h) * s;
         }

@@ -204,8 +204,8 @@ impl TaskStack {
 
     /// Fills every task's rows T, r and the diagonal D.
     pub fn fill(&mut self, ctx: &TaskContext) {
-        self.t.fill(0.0);
-        self.d.fill(0.0);
+        self.t.as_mut_slice().fill(0.0);
+        self.d.as_mut_slice().fill(0.0);
         let mut row = 0;
         for task in TASKS.iter() {
             let k = task.rows(ctx.n);
