@@ -50,8 +50,9 @@ pub struct DenseQpStats {
 pub struct DenseQp {
     n: usize,
     m: usize,
-    /// Cholesky factor L of H (lower, row-major n×n).
+    /// Cholesky factor L of H (lower, row-major n×n) and 1/L_ii.
     l: Vec<f64>,
+    inv_diag: Vec<f64>,
     /// J (column-major n×n).
     j: Vec<f64>,
     /// R (upper triangular, column-major n×n; the first `q` columns are used).
@@ -86,6 +87,7 @@ impl DenseQp {
             n,
             m,
             l: vec![0.0; n * n],
+            inv_diag: vec![0.0; n],
             j: vec![0.0; n * n],
             r: vec![0.0; n * n],
             active: vec![0; n],
@@ -169,10 +171,9 @@ impl DenseQp {
             self.d[jc] = dot(col, g.as_slice());
         }
         self.x.fill(0.0);
-        for jc in 0..n {
-            let dj = self.d[jc];
-            for k in 0..n {
-                self.x[k] -= self.j[jc * n + k] * dj;
+        for (col, &dj) in self.j.chunks_exact(n).zip(&self.d) {
+            for (x, &v) in self.x.iter_mut().zip(col) {
+                *x -= v * dj;
             }
         }
         self.q = 0;
@@ -273,17 +274,21 @@ impl DenseQp {
     fn factorise(&mut self, h: &DMatrix<f64>) -> Result<(), DenseQpError> {
         let n = self.n;
         let l = &mut self.l;
+        let inv = &mut self.inv_diag;
+        let hs = h.as_slice();
         l.fill(0.0);
         for r in 0..n {
             for c in 0..=r {
-                let v = h[(r, c)] - dot(&l[r * n..r * n + c], &l[c * n..c * n + c]);
+                let v = hs[c * n + r] - dot(&l[r * n..r * n + c], &l[c * n..c * n + c]);
                 if r == c {
                     if v.is_nan() || v <= 0.0 || v.is_infinite() {
                         return Err(DenseQpError::NotConvex);
                     }
-                    l[r * n + r] = v.sqrt();
+                    let d = v.sqrt();
+                    l[r * n + r] = d;
+                    inv[r] = 1.0 / d;
                 } else {
-                    l[r * n + c] = v / l[c * n + c];
+                    l[r * n + c] = v * inv[c];
                 }
             }
         }
@@ -292,7 +297,7 @@ impl DenseQp {
         for k in 0..n {
             for r in k..n {
                 let delta = if r == k { 1.0 } else { 0.0 };
-                let v = (delta - dot(&l[r * n + k..r * n + r], &m[k..r])) / l[r * n + r];
+                let v = (delta - dot(&l[r * n + k..r * n + r], &m[k..r])) * inv[r];
                 m[r] = v;
                 // J = (L⁻¹)ᵀ: J[k, r] = L⁻¹[r, k], column-major.
                 self.j[r * n + k] = v;

@@ -37,6 +37,8 @@ const RANK_TOL: f64 = 1e-10;
 struct Lu6 {
     a: [[f64; 6]; 6],
     perm: [usize; 6],
+    /// 1/U_ii.
+    inv: [f64; 6],
 }
 
 impl Lu6 {
@@ -44,6 +46,7 @@ impl Lu6 {
         Self {
             a: [[0.0; 6]; 6],
             perm: [0, 1, 2, 3, 4, 5],
+            inv: [0.0; 6],
         }
     }
 
@@ -77,8 +80,9 @@ impl Lu6 {
             self.a.swap(k, p);
             self.perm.swap(k, p);
             let pivot_row = self.a[k];
+            self.inv[k] = 1.0 / pivot_row[k];
             for r in k + 1..6 {
-                let f = self.a[r][k] / pivot_row[k];
+                let f = self.a[r][k] * self.inv[k];
                 self.a[r][k] = f;
                 for c in k + 1..6 {
                     self.a[r][c] -= f * pivot_row[c];
@@ -104,7 +108,7 @@ impl Lu6 {
             for c in r + 1..6 {
                 v -= self.a[r][c] * y[c];
             }
-            y[r] = v / self.a[r][r];
+            y[r] = v * self.inv[r];
         }
         *x = y;
     }
@@ -138,8 +142,11 @@ pub(super) struct Reduction {
     a_j0: Vec<f64>,
     /// Particular solution x_p, nx.
     pub x_p: DVector<f64>,
-    /// Task rows with ≥ 2 non-zeros, and this tick's count.
+    /// Task rows with ≥ 2 non-zeros (this tick), and per task row its number of non-zeros and
+    /// last non-zero column.
     dense: Vec<usize>,
+    nz_count: Vec<usize>,
+    nz_last: Vec<usize>,
     /// Diagonal cost ½ d'_c x_c² + l_c x_c per coordinate (D plus one-entry task rows), nx each.
     diag: Vec<f64>,
     lin: Vec<f64>,
@@ -195,6 +202,8 @@ impl Reduction {
             a_j0: vec![0.0; n],
             x_p: DVector::zeros(nx),
             dense: Vec::with_capacity(task_rows),
+            nz_count: vec![0; task_rows],
+            nz_last: vec![0; task_rows],
             diag: vec![0.0; nx],
             lin: vec![0.0; nx],
             x_rows: vec![0.0; k_max * nx],
@@ -226,7 +235,7 @@ impl Reduction {
         self.eliminate_impl(tasks, constraints)
     }
 
-    /// [`Reduction::eliminate`] compiled for AVX2 and FMA.
+    /// [`Reduction::eliminate`] compiled for AVX2 (4-wide vectors, the same operations).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn eliminate_avx2(&mut self, tasks: &TaskStack, constraints: &Constraints) -> bool {
@@ -444,20 +453,24 @@ impl Reduction {
         self.diag.copy_from_slice(tasks.d.as_slice());
         self.lin.fill(0.0);
         self.dense.clear();
-        for row in 0..rows_t {
-            let (mut count, mut col) = (0, 0);
-            for cc in 0..nx {
-                if t[row + rows_t * cc] != 0.0 {
-                    count += 1;
-                    col = cc;
-                    if count > 1 {
-                        break;
-                    }
-                }
+        // Non-zeros per row (column sweep, branch-free) and the last non-zero column.
+        let count = &mut self.nz_count[..rows_t];
+        let last = &mut self.nz_last[..rows_t];
+        count.fill(0);
+        last.fill(0);
+        for cc in 0..nx {
+            let col = &t[cc * rows_t..(cc + 1) * rows_t];
+            for ((cnt, lst), &v) in count.iter_mut().zip(last.iter_mut()).zip(col) {
+                let nz = usize::from(v != 0.0);
+                *cnt += nz;
+                *lst = if nz == 1 { cc } else { *lst };
             }
-            match count {
+        }
+        for row in 0..rows_t {
+            match count[row] {
                 0 => {}
                 1 => {
+                    let col = last[row];
                     let v = t[row + rows_t * col];
                     self.diag[col] += v * v;
                     self.lin[col] -= v * tasks.r[row];
@@ -504,19 +517,17 @@ impl Reduction {
         let k = self.k();
         let x = &self.x_rows;
         let g1 = &mut self.g1[..k * n];
+        // Rows with a non-zero base (resp. pivot-wrench) entry.
+        let base = nz_range(&x[..6 * k], k);
+        let fc = nv + 6 * self.pivot.unwrap_or(0);
+        let wrench = nz_range(&x[fc * k..(fc + 6) * k], k);
         for j in 0..n {
             let out = &mut g1[j * k..(j + 1) * k];
             out.copy_from_slice(&x[(6 + j) * k..(7 + j) * k]);
-            for i in 0..6 {
-                let f = self.b_map[6 * j + i];
-                axpy(out, f, &x[i * k..(i + 1) * k]);
-            }
-            if let Some(p) = self.pivot {
-                let fc = nv + 6 * p;
-                for i in 0..6 {
-                    let f = self.w_map[6 * j + i];
-                    axpy(out, f, &x[(fc + i) * k..(fc + i + 1) * k]);
-                }
+            axpy6(out, &self.b_map[6 * j..6 * j + 6], &x[..6 * k], k, base);
+            if self.pivot.is_some() {
+                let xw = &x[fc * k..(fc + 6) * k];
+                axpy6(out, &self.w_map[6 * j..6 * j + 6], xw, k, wrench);
             }
         }
         if let (Some(p), Some(o)) = (self.pivot, self.other) {
@@ -668,15 +679,24 @@ impl Reduction {
                 self.b_y[r] = bx;
             }
             if self.pivot == Some(i) {
+                let mut cone = [[0.0; 6]; WRENCH_ROWS];
+                for (kr, row) in cone.iter_mut().enumerate() {
+                    for (j, v) in row.iter_mut().enumerate() {
+                        *v = c.cone_rows[(kr, j)];
+                    }
+                }
+                let ay = self.a_y.as_mut_slice();
                 for col in 0..ny {
                     let yc = y_col(g1, h1, ds, n_u, col, k);
                     let wz = &yc[kt + 6..kt + 12];
-                    for kr in 0..WRENCH_ROWS {
+                    let out =
+                        &mut ay[col * m_y + WRENCH_ROWS * i..col * m_y + WRENCH_ROWS * (i + 1)];
+                    for (o, row) in out.iter_mut().zip(&cone) {
                         let mut v = 0.0;
                         for j in 0..6 {
-                            v += c.cone_rows[(kr, j)] * wz[j];
+                            v += row[j] * wz[j];
                         }
-                        self.a_y.as_mut_slice()[col * m_y + WRENCH_ROWS * i + kr] = v;
+                        *o = v;
                     }
                 }
             } else if self.other == Some(i) {
@@ -738,6 +758,46 @@ fn y_col<'a>(g1: &'a [f64], h1: &'a [f64], ds: bool, n_u: usize, j: usize, k: us
     } else {
         let kk = j - n_u;
         &h1[kk * k..(kk + 1) * k]
+    }
+}
+
+/// First and one past the last row (of k) with a non-zero entry in the column-major block `x`.
+#[inline(always)]
+fn nz_range(x: &[f64], k: usize) -> (usize, usize) {
+    let (mut lo, mut hi) = (k, 0);
+    for col in x.chunks_exact(k) {
+        if let Some(r) = col.iter().position(|&v| v != 0.0) {
+            lo = lo.min(r);
+        }
+        if let Some(r) = col.iter().rposition(|&v| v != 0.0) {
+            hi = hi.max(r + 1);
+        }
+    }
+    (lo.min(hi), hi)
+}
+
+/// out[r] += Σ_i f_i x_i[r] over rows lo..hi, x_i the 6 columns (stride k) of `x`.
+#[inline(always)]
+fn axpy6(out: &mut [f64], f: &[f64], x: &[f64], k: usize, (lo, hi): (usize, usize)) {
+    let (x0, x1, x2) = (&x[lo..hi], &x[k + lo..k + hi], &x[2 * k + lo..2 * k + hi]);
+    let (x3, x4, x5) = (
+        &x[3 * k + lo..3 * k + hi],
+        &x[4 * k + lo..4 * k + hi],
+        &x[5 * k + lo..5 * k + hi],
+    );
+    let out = &mut out[lo..hi];
+    let len = out.len();
+    let (x0, x1, x2, x3, x4, x5) = (
+        &x0[..len],
+        &x1[..len],
+        &x2[..len],
+        &x3[..len],
+        &x4[..len],
+        &x5[..len],
+    );
+    for r in 0..len {
+        out[r] +=
+            f[0] * x0[r] + f[1] * x1[r] + f[2] * x2[r] + f[3] * x3[r] + f[4] * x4[r] + f[5] * x5[r];
     }
 }
 
