@@ -147,6 +147,8 @@ pub(super) struct Reduction {
     dense: Vec<usize>,
     nz_count: Vec<usize>,
     nz_last: Vec<usize>,
+    /// Per G row j: the task row equal to f·G_j and f (f = 0: none).
+    g_task: Vec<(usize, f64)>,
     /// Diagonal cost ½ d'_c x_c² + l_c x_c per coordinate (D plus one-entry task rows), nx each.
     diag: Vec<f64>,
     lin: Vec<f64>,
@@ -204,6 +206,7 @@ impl Reduction {
             dense: Vec::with_capacity(task_rows),
             nz_count: vec![0; task_rows],
             nz_last: vec![0; task_rows],
+            g_task: vec![(0, 0.0); n],
             diag: vec![0.0; nx],
             lin: vec![0.0; nx],
             x_rows: vec![0.0; k_max * nx],
@@ -478,11 +481,26 @@ impl Reduction {
                 _ => self.dense.push(row),
             }
         }
+        // Dense task rows that are exact multiples f·G_j of torque-map rows (the torque task,
+        // in order) reuse the reduced G rows: (row, f) per G row, f = 0 when none.
+        let g = c.g_tau.as_slice();
+        self.g_task.fill((0, 0.0));
+        let mut j = 0;
+        let g_task = &mut self.g_task;
+        self.dense.retain(|&row| {
+            if j < n {
+                if let Some(f) = exact_multiple(t, row, rows_t, g, j, n, nx) {
+                    g_task[j] = (row, f);
+                    j += 1;
+                    return false;
+                }
+            }
+            true
+        });
         let kt = self.dense.len();
         let k = self.k();
         let x = &mut self.x_rows[..k * nx];
         x.fill(0.0);
-        let g = c.g_tau.as_slice();
         for cc in 0..nx {
             let col = &mut x[cc * k..(cc + 1) * k];
             for (dst, &src) in col.iter_mut().zip(&self.dense) {
@@ -562,12 +580,8 @@ impl Reduction {
         let kt = self.dense.len();
         let k = self.k();
         // Rows in the cost: dense task rows (weight 1, gradient T x_p − r), base and pivot-wrench
-        // coordinates (weight d'_c, gradient d'_c x_p,c + l_c).
-        let kw = if self.pivot.is_some() {
-            kt + 12
-        } else {
-            kt + 6
-        };
+        // coordinates (weight d'_c, gradient d'_c x_p,c + l_c), G rows (task rows f·G_j).
+        let kw = k;
         for (r, &src) in self.dense.iter().enumerate() {
             self.weight[r] = 1.0;
             self.grad[r] = self.x_xp[r] - tasks.r[src];
@@ -576,12 +590,27 @@ impl Reduction {
             self.weight[kt + i] = self.diag[i];
             self.grad[kt + i] = self.diag[i] * self.x_p[i] + self.lin[i];
         }
-        if let Some(p) = self.pivot {
-            for i in 0..6 {
-                let c = nv + 6 * p + i;
-                self.weight[kt + 6 + i] = self.diag[c];
-                self.grad[kt + 6 + i] = self.diag[c] * self.x_p[c] + self.lin[c];
-            }
+        for i in 0..6 {
+            let (w, gr) = match self.pivot {
+                Some(p) => {
+                    let c = nv + 6 * p + i;
+                    (self.diag[c], self.diag[c] * self.x_p[c] + self.lin[c])
+                }
+                None => (0.0, 0.0),
+            };
+            self.weight[kt + 6 + i] = w;
+            self.grad[kt + 6 + i] = gr;
+        }
+        // G rows standing for task rows f·G_j: weight f², gradient f (f G_j x_p − r).
+        for j in 0..n {
+            let (row, f) = self.g_task[j];
+            let gk = kt + 12 + j;
+            self.weight[gk] = f * f;
+            self.grad[gk] = if f != 0.0 {
+                f * (f * self.x_xp[gk] - tasks.r[row])
+            } else {
+                0.0
+            };
         }
         let ds = self.other.is_some();
         let (g1, h1) = (&self.g1, &self.h1);
@@ -759,6 +788,29 @@ fn y_col<'a>(g1: &'a [f64], h1: &'a [f64], ds: bool, n_u: usize, j: usize, k: us
         let kk = j - n_u;
         &h1[kk * k..(kk + 1) * k]
     }
+}
+
+/// f if task row `row` of `t` (column-major, `rows_t` rows) equals f·G_j exactly (G = `g`,
+/// column-major n×nx), f ≠ 0 the quotient at the first non-zero of G_j or a neighbouring float.
+#[inline(always)]
+fn exact_multiple(
+    t: &[f64],
+    row: usize,
+    rows_t: usize,
+    g: &[f64],
+    j: usize,
+    n: usize,
+    nx: usize,
+) -> Option<f64> {
+    let c0 = (0..nx).find(|&c| g[c * n + j] != 0.0)?;
+    let f = t[c0 * rows_t + row] / g[c0 * n + j];
+    if !(f != 0.0 && f.is_finite()) {
+        return None;
+    }
+    // The quotient may be one ulp off the factor that produced the row: try its neighbours.
+    [f, f.next_up(), f.next_down()].into_iter().find(|&f| {
+        (0..nx).all(|c| t[c * rows_t + row] == f * g[c * n + j])
+    })
 }
 
 /// First and one past the last row (of k) with a non-zero entry in the column-major block `x`.
