@@ -93,15 +93,19 @@
 //! `ActiveSet` (default): the null-space QP (23 variables, 70 rows) by the dense Goldfarb–Idnani
 //! method of [`crate::dense_qp`], warm-started from the previous tick's active set, every row
 //! included (inactive rows cost one dot product per iteration, so `lazy_torque_limits` does not
-//! apply); its failures are reported with clarabel's status names: infeasible →
-//! `Solver(PrimalInfeasible)`, iteration bound → `Solver(MaxIterations)`, reduced Hessian not
-//! positive definite or non-finite → `Solver(NumericalError)`. `Clarabel`: the interior-point
+//! apply). Its equality rows are eliminated with their structure (module `reduction`: base
+//! accelerations from a foot's 6×6 base block, the pivot foot's wrench from the 6×6 wrench block
+//! of the dynamics, one n×6 QR for the second foot in double support; Z is never formed), not by
+//! the QR of Eᵀ: the same QP optimum. Its failures are reported with clarabel's status names:
+//! infeasible → `Solver(PrimalInfeasible)`, iteration bound → `Solver(MaxIterations)`, reduced
+//! Hessian not positive definite or non-finite → `Solver(NumericalError)`. `Clarabel`: the interior-point
 //! reference, with `formulation` and `lazy_torque_limits` as below.
 //!
 //! # Code layout
 //! `parameters` (parameters and validation), `io` (inputs and outputs), `tasks` (one type per
 //! cost task; adding a task touches only that file), `constraints` (dynamics, contact, wrench-cone
-//! and torque-limit rows), `solve` (equality elimination and the solvers), `fallback`.
+//! and torque-limit rows), `reduction` (structured equality elimination for the active set),
+//! `solve` (QR elimination and the clarabel problems), `fallback`.
 
 mod constraints;
 mod fallback;

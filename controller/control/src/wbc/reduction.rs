@@ -21,6 +21,9 @@
 //! QR (O(n) work, against O(n·18²) for a QR of Eᵀ and O(n²·18) to form Z).
 //! Rank tests: LU pivots and QR diagonal ≤ 1e-10 × the largest entry ⇒ rank deficient.
 
+// Index loops run over several 6-wide blocks at once.
+#![allow(clippy::needless_range_loop)]
+
 use nalgebra::{DMatrix, DVector};
 
 use super::constraints::{Constraints, TORQUE_ROW0};
@@ -74,7 +77,7 @@ impl Lu6 {
                     p = r;
                 }
             }
-            if !(best > RANK_TOL * amax) {
+            if best.is_nan() || best <= RANK_TOL * amax {
                 return false;
             }
             self.a.swap(k, p);
@@ -290,7 +293,7 @@ impl Reduction {
         let eq0 = match self.pivot {
             Some(p) => 6 + 6 * p,
             None => {
-                if !self.lu_base.factor(|r, col| at(r, col)) {
+                if !self.lu_base.factor(at) {
                     return false;
                 }
                 0
@@ -808,9 +811,10 @@ fn exact_multiple(
         return None;
     }
     // The quotient may be one ulp off the factor that produced the row: try its neighbours.
-    [f, f.next_up(), f.next_down()].into_iter().find(|&f| {
-        (0..nx).all(|c| t[c * rows_t + row] == f * g[c * n + j])
-    })
+    let bits = f.to_bits();
+    [f, f64::from_bits(bits + 1), f64::from_bits(bits - 1)]
+        .into_iter()
+        .find(|&f| (0..nx).all(|c| t[c * rows_t + row] == f * g[c * n + j]))
 }
 
 /// First and one past the last row (of k) with a non-zero entry in the column-major block `x`.
