@@ -3,7 +3,9 @@
 //! switches (a contact weight strictly between 0 and 1), and the same QPs with torque limits at
 //! 30 % (torque-limit rows active). Both solvers in the same run: the active set (default) and
 //! clarabel (the old path). Prints median and p99 per class (and the solver iterations: active-set
-//! changes, or interior-point iterations); criterion times one pass.
+//! changes, or interior-point iterations), and for the active set the median and p99 of the least
+//! of three identical passes per QP (drops preemptions on a loaded machine); criterion times one
+//! pass.
 //! `cargo bench -p walking_controller --bench wbc_recorded`
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -74,6 +76,7 @@ fn main() {
         .parameters()
         .clone();
     let mut results = Vec::new();
+    let mut best: [Vec<f64>; 4] = Default::default();
     for solver in [WbcSolver::ActiveSet, WbcSolver::Clarabel] {
         let mut p = base.clone();
         p.solver = solver;
@@ -83,6 +86,26 @@ fn main() {
         let mut iterations: [Vec<f64>; 4] = Default::default();
         time_all(&p, &recorded, &mut samples, &mut iterations, false);
         time_all(&weak, &recorded, &mut samples, &mut iterations, true);
+        if solver == WbcSolver::ActiveSet {
+            // Two more identical passes (same order, so the same warm starts): per QP the least
+            // of the three times, which drops the preemptions of a loaded machine.
+            for _ in 0..2 {
+                let mut again: [Vec<f64>; 4] = Default::default();
+                let mut it: [Vec<f64>; 4] = Default::default();
+                time_all(&p, &recorded, &mut again, &mut it, false);
+                time_all(&weak, &recorded, &mut again, &mut it, true);
+                for (b, a) in best.iter_mut().zip(&again) {
+                    if b.is_empty() {
+                        b.clone_from(a);
+                    } else {
+                        b.iter_mut().zip(a).for_each(|(x, &y)| *x = x.min(y));
+                    }
+                }
+            }
+            for (b, s) in best.iter_mut().zip(&samples) {
+                b.iter_mut().zip(s).for_each(|(x, &y)| *x = x.min(y));
+            }
+        }
         let mut all: Vec<f64> = samples.iter().flatten().copied().collect();
         let (med, p99) = (q(&mut all, 0.5), q(&mut all, 0.99));
         println!(
@@ -105,6 +128,25 @@ fn main() {
             }
         }
         results.push((med, p99));
+        if solver == WbcSolver::ActiveSet {
+            let mut all: Vec<f64> = best.iter().flatten().copied().collect();
+            println!(
+                "  best of 3 passes per QP: median {:.1} us, p99 {:.1} us",
+                q(&mut all, 0.5),
+                q(&mut all, 0.99)
+            );
+            for (k, s) in best.iter_mut().enumerate() {
+                if !s.is_empty() {
+                    println!(
+                        "  {:<20} {:>5} QPs: best of 3: median {:.1} us, p99 {:.1} us",
+                        CLASSES[k],
+                        s.len(),
+                        q(s, 0.5),
+                        q(s, 0.99)
+                    );
+                }
+            }
+        }
     }
     println!(
         "ratio clarabel / active set (same run): median {:.1}x, p99 {:.1}x",
