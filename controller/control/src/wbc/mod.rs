@@ -93,20 +93,25 @@
 //! `ActiveSet` (default): the null-space QP (23 variables, 70 rows) by the dense Goldfarb–Idnani
 //! method of [`crate::dense_qp`], warm-started from the previous tick's active set, every row
 //! included (inactive rows cost one dot product per iteration, so `lazy_torque_limits` does not
-//! apply); its failures are reported with clarabel's status names: infeasible →
-//! `Solver(PrimalInfeasible)`, iteration bound → `Solver(MaxIterations)`, reduced Hessian not
-//! positive definite or non-finite → `Solver(NumericalError)`. `Clarabel`: the interior-point
+//! apply). Its equality rows are eliminated with their structure (module `reduction`: base
+//! accelerations from a foot's 6×6 base block, the pivot foot's wrench from the 6×6 wrench block
+//! of the dynamics, one n×6 QR for the second foot in double support; Z is never formed), not by
+//! the QR of Eᵀ: the same QP optimum. Its failures are reported with clarabel's status names:
+//! infeasible → `Solver(PrimalInfeasible)`, iteration bound → `Solver(MaxIterations)`, reduced
+//! Hessian not positive definite or non-finite → `Solver(NumericalError)`. `Clarabel`: the interior-point
 //! reference, with `formulation` and `lazy_torque_limits` as below.
 //!
 //! # Code layout
 //! `parameters` (parameters and validation), `io` (inputs and outputs), `tasks` (one type per
 //! cost task; adding a task touches only that file), `constraints` (dynamics, contact, wrench-cone
-//! and torque-limit rows), `solve` (equality elimination and the solvers), `fallback`.
+//! and torque-limit rows), `reduction` (structured equality elimination for the active set),
+//! `solve` (QR elimination and the clarabel problems), `fallback`.
 
 mod constraints;
 mod fallback;
 mod io;
 mod parameters;
+mod reduction;
 mod solve;
 mod tasks;
 
@@ -122,6 +127,7 @@ use crate::error::ControlError;
 use clarabel::solver::SolverStatus;
 use constraints::Constraints;
 use fallback::Fallback;
+use reduction::Reduction;
 use solve::{ClarabelQp, NullSpace, Solved};
 use tasks::{TaskContext, TaskStack};
 
@@ -155,6 +161,8 @@ pub struct WholeBodyQp {
     p_dense: DMatrix<f64>,
     q_dense: DVector<f64>,
     null_space: NullSpace,
+    /// Structured elimination for the active-set solver.
+    reduction: Reduction,
     clarabel: ClarabelQp,
     /// Active-set solver of the null-space problem (`WbcSolver::ActiveSet`).
     active_set: DenseQp,
@@ -205,7 +213,8 @@ impl WholeBodyQp {
             tasks: TaskStack::new(n, nx),
             p_dense: DMatrix::zeros(nx, nx),
             q_dense: DVector::zeros(nx),
-            null_space: NullSpace::new(nx, m, TaskStack::num_rows(n)),
+            null_space: NullSpace::new(nx, m),
+            reduction: Reduction::new(n, m, TaskStack::num_rows(n)),
             clarabel,
             active_set: DenseQp::new(nx - EQ_ROWS, m - EQ_ROWS),
             x: DVector::zeros(nx),
@@ -285,12 +294,7 @@ impl WholeBodyQp {
         }
         self.assemble();
         if self.params.solver == WbcSolver::ActiveSet {
-            if !self.null_space.eliminate_from_tasks(
-                &self.constraints.a,
-                &self.constraints.b,
-                &self.tasks,
-                &self.constraints,
-            ) {
+            if !self.reduction.eliminate(&self.tasks, &self.constraints) {
                 self.fail(WbcFault::RankDeficientConstraints);
                 return Ok(());
             }
@@ -306,13 +310,14 @@ impl WholeBodyQp {
             return Ok(());
         }
         if self.params.solver == WbcSolver::ActiveSet {
-            let ns = &self.null_space;
+            let ns = &self.reduction;
             let started = std::time::Instant::now();
             let solved = self.active_set.solve(&ns.p_y, &ns.q_y, &ns.a_y, &ns.b_y);
             let time = started.elapsed().as_secs_f64();
             match solved {
                 Ok(stats) => {
-                    ns.recover(self.active_set.solution(), &mut self.x);
+                    self.reduction
+                        .recover(self.active_set.solution(), &mut self.x);
                     let t0 = constraints::TORQUE_ROW0 - EQ_ROWS;
                     let torque_rows_used =
                         (t0..self.m - EQ_ROWS).any(|i| self.active_set.multiplier(i) != 0.0);
