@@ -9,8 +9,9 @@
 //! J = L⁻ᵀ Q (H = LLᵀ) with the active constraints' normals in the triangular R, updated by Givens
 //! rotations: O(n²) per change of the active set.
 //!
-//! Warm start: constraints active at the previous solve are added first (when violated). The
-//! optimum of a strictly convex QP is unique, so this changes the path, not the result.
+//! Warm start: constraints active at the previous solve are added first (when violated; only
+//! their slacks are computed until none of them is violated). The optimum of a strictly convex
+//! QP is unique, so this changes the path, not the result.
 //! All buffers are allocated in [`DenseQp::new`]; [`DenseQp::solve`] allocates nothing.
 
 use nalgebra::{DMatrix, DVector};
@@ -49,8 +50,9 @@ pub struct DenseQpStats {
 pub struct DenseQp {
     n: usize,
     m: usize,
-    /// Cholesky factor L of H (lower, row-major n×n).
+    /// Cholesky factor L of H (lower, row-major n×n) and 1/L_ii.
     l: Vec<f64>,
+    inv_diag: Vec<f64>,
     /// J (column-major n×n).
     j: Vec<f64>,
     /// R (upper triangular, column-major n×n; the first `q` columns are used).
@@ -85,6 +87,7 @@ impl DenseQp {
             n,
             m,
             l: vec![0.0; n * n],
+            inv_diag: vec![0.0; n],
             j: vec![0.0; n * n],
             r: vec![0.0; n * n],
             active: vec![0; n],
@@ -168,10 +171,9 @@ impl DenseQp {
             self.d[jc] = dot(col, g.as_slice());
         }
         self.x.fill(0.0);
-        for jc in 0..n {
-            let dj = self.d[jc];
-            for k in 0..n {
-                self.x[k] -= self.j[jc * n + k] * dj;
+        for (col, &dj) in self.j.chunks_exact(n).zip(&self.d) {
+            for (x, &v) in self.x.iter_mut().zip(col) {
+                *x -= v * dj;
             }
         }
         self.q = 0;
@@ -181,10 +183,17 @@ impl DenseQp {
         let max_iter = 10 * (n + m) as u32;
         let mut iterations = 0u32;
         loop {
-            // Step 1: slacks and the constraint to add (warm-start set first).
-            self.slacks(a, b);
-            let Some(p) = self.pick_violated() else {
-                break;
+            // Step 1: the constraint to add: a violated one of the warm-start set (slacks of those
+            // rows only), else the most violated of all (every slack).
+            let p = match self.pick_warm(a, b) {
+                Some(p) => p,
+                None => {
+                    self.slacks(a, b);
+                    let Some(p) = self.pick_violated() else {
+                        break;
+                    };
+                    p
+                }
             };
             self.u[self.q] = 0.0;
             for k in 0..n {
@@ -265,17 +274,21 @@ impl DenseQp {
     fn factorise(&mut self, h: &DMatrix<f64>) -> Result<(), DenseQpError> {
         let n = self.n;
         let l = &mut self.l;
+        let inv = &mut self.inv_diag;
+        let hs = h.as_slice();
         l.fill(0.0);
         for r in 0..n {
             for c in 0..=r {
-                let v = h[(r, c)] - dot(&l[r * n..r * n + c], &l[c * n..c * n + c]);
+                let v = hs[c * n + r] - dot(&l[r * n..r * n + c], &l[c * n..c * n + c]);
                 if r == c {
                     if v.is_nan() || v <= 0.0 || v.is_infinite() {
                         return Err(DenseQpError::NotConvex);
                     }
-                    l[r * n + r] = v.sqrt();
+                    let d = v.sqrt();
+                    l[r * n + r] = d;
+                    inv[r] = 1.0 / d;
                 } else {
-                    l[r * n + c] = v / l[c * n + c];
+                    l[r * n + c] = v * inv[c];
                 }
             }
         }
@@ -284,7 +297,7 @@ impl DenseQp {
         for k in 0..n {
             for r in k..n {
                 let delta = if r == k { 1.0 } else { 0.0 };
-                let v = (delta - dot(&l[r * n + k..r * n + r], &m[k..r])) / l[r * n + r];
+                let v = (delta - dot(&l[r * n + k..r * n + r], &m[k..r])) * inv[r];
                 m[r] = v;
                 // J = (L⁻¹)ᵀ: J[k, r] = L⁻¹[r, k], column-major.
                 self.j[r * n + k] = v;
@@ -297,32 +310,51 @@ impl DenseQp {
     #[inline(always)]
     fn slacks(&mut self, a: &DMatrix<f64>, b: &DVector<f64>) {
         self.s.copy_from_slice(b.as_slice());
-        for c in 0..self.n {
+        let m = self.m;
+        for (c, col) in a.as_slice().chunks_exact(m).enumerate() {
             let xc = self.x[c];
-            let col = a.column(c);
-            for (s, &av) in self.s.iter_mut().zip(col.iter()) {
+            for (s, &av) in self.s.iter_mut().zip(col) {
                 *s -= av * xc;
             }
         }
     }
 
-    /// Most violated inactive constraint, among the previously active ones first.
+    /// Most violated inactive constraint of the warm-start set (its slack b_i − A_i x computed
+    /// here, stored in `s`), if any.
+    #[inline(always)]
+    fn pick_warm(&mut self, a: &DMatrix<f64>, b: &DVector<f64>) -> Option<usize> {
+        let (n, m) = (self.n, self.m);
+        let a = a.as_slice();
+        let mut best = None;
+        let mut worst = -FEAS_TOL;
+        for i in 0..m {
+            if self.was_active[i] && !self.is_active[i] {
+                let mut v = b[i];
+                for c in 0..n {
+                    v -= a[c * m + i] * self.x[c];
+                }
+                self.s[i] = v;
+                if v < worst {
+                    worst = v;
+                    best = Some(i);
+                }
+            }
+        }
+        best
+    }
+
+    /// Most violated inactive constraint (after [`DenseQp::slacks`]).
     #[inline(always)]
     fn pick_violated(&self) -> Option<usize> {
         let mut best = None;
         let mut worst = -FEAS_TOL;
-        for pass in [true, false] {
-            for i in 0..self.m {
-                if !self.is_active[i] && self.was_active[i] == pass && self.s[i] < worst {
-                    worst = self.s[i];
-                    best = Some(i);
-                }
-            }
-            if best.is_some() {
-                return best;
+        for i in 0..self.m {
+            if !self.is_active[i] && self.s[i] < worst {
+                worst = self.s[i];
+                best = Some(i);
             }
         }
-        None
+        best
     }
 
     /// d = Jᵀ n_p, z = J₂ d₂ (columns q..n), r = R⁻¹ d₁.
