@@ -10,7 +10,7 @@
 //! - the **support rectangle** of each sole: the box's footprint in the sole frame's xy plane
 //!   (left x ∈ [−0.0535, 0.1065] m, y ∈ [−0.031, 0.041] m; right y ∈ [−0.041, 0.031] m);
 //! - the **common support rectangle**: the part common to both soles (y ∈ [−0.031, 0.031] m),
-//!   one rectangle that serves either foot.
+//!   one rectangle that serves either foot (the controller's CoP limits use each sole's own).
 //!
 //! Every length is rounded to [`GEOMETRY_RESOLUTION`] (1 nm): this removes the URDF's
 //! floating-point noise (`0.003500000000000003`), far below any physical tolerance.

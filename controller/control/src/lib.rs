@@ -21,7 +21,10 @@ pub use dcm::{DcmController, DcmControllerInputs, DcmControllerParameters};
 pub use dense_qp::{DenseQp, DenseQpError, DenseQpStats};
 pub use error::ControlError;
 pub use wbc::{
-    ComInputs, FootInputs, OrientationInputs, QpFormulation, WbcFault, WbcInputs, WbcOutputs,
-    WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
+    ComInputs, CopRectangle, FootInputs, OrientationInputs, QpFormulation, WbcFault, WbcInputs,
+    WbcOutputs, WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
 };
-pub use zmp_com::{ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters};
+pub use zmp_com::{
+    SupportPolygon, ZmpComController, ZmpComControllerInputs, ZmpComControllerParameters,
+    SUPPORT_MAX_POINTS,
+};

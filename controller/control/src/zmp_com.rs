@@ -9,8 +9,17 @@
 //! r_nom = r_d + k_com (x − x_d)                 nominal ZMP: DCM-controller ZMP + CoM-error term
 //! r_cmd = r_nom + u                              u: ZMP offset learnt from the measured ZMP
 //! ẍ_cmd = (x − r_cmd) / b²                       LIP (paper eq. 1): ẍ = (x − r_zmp)/b²
-//! u̇     = k_zmp (r_nom − r_meas),  |u_i| ≤ u_max  integral ZMP feedback with clamp (anti-windup)
+//! u̇     = k_zmp (P(r_nom) − r_meas), |u_i| ≤ u_max integral ZMP feedback with clamp
 //! ```
+//!
+//! Anti-windup: P is the projection onto the support polygon (convex hull of the feet in contact,
+//! [`SupportPolygon`], an input; P = identity when it is empty). While the DCM controller asks for
+//! a ZMP outside the feet, the realised ZMP sits at the polygon's edge; integrating the distance
+//! to the unreachable r_nom would wind u up to its clamp and, once the push is over, hold the ZMP
+//! off its reference for ~u_max / (k_zmp e) seconds. Integrating towards the nearest reachable
+//! point keeps u the model error it is meant to be. The command r_cmd itself is not clamped: the
+//! whole-body QP bounds the CoP and may realise part of the extra CoM acceleration with angular
+//! momentum.
 //!
 //! Why integral ZMP feedback: the measured ZMP reflects the previous command plus the model error d
 //! (r_meas = r_cmd + d). A proportional term r_cmd = r_nom − k (r_meas − r_nom) with a one-tick
@@ -101,6 +110,98 @@ impl ZmpComControllerParameters {
     }
 }
 
+/// Largest number of points [`SupportPolygon::from_points`] takes (two feet × 4 corners).
+pub const SUPPORT_MAX_POINTS: usize = 8;
+
+/// Convex support polygon in the world's horizontal plane [m] (counter-clockwise vertices), fixed
+/// capacity, no allocation. Empty (the default) means "unknown".
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SupportPolygon {
+    vertices: [Vector2<f64>; SUPPORT_MAX_POINTS],
+    len: usize,
+}
+
+fn cross(o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>) -> f64 {
+    (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+}
+
+impl SupportPolygon {
+    /// Convex hull of the first ≤ [`SUPPORT_MAX_POINTS`] points (Andrew's monotone chain).
+    pub fn from_points(points: &[Vector2<f64>]) -> Self {
+        let n = points.len().min(SUPPORT_MAX_POINTS);
+        let mut p = [Vector2::zeros(); SUPPORT_MAX_POINTS];
+        p[..n].copy_from_slice(&points[..n]);
+        let pts = &mut p[..n];
+        pts.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+        let mut hull = [Vector2::zeros(); 2 * SUPPORT_MAX_POINTS];
+        let mut k = 0;
+        for i in 0..n {
+            while k >= 2 && cross(&hull[k - 2], &hull[k - 1], &pts[i]) <= 0.0 {
+                k -= 1;
+            }
+            hull[k] = pts[i];
+            k += 1;
+        }
+        let lower = k + 1;
+        for i in (0..n.saturating_sub(1)).rev() {
+            while k >= lower && cross(&hull[k - 2], &hull[k - 1], &pts[i]) <= 0.0 {
+                k -= 1;
+            }
+            hull[k] = pts[i];
+            k += 1;
+        }
+        let len = if n < 3 { n } else { k - 1 };
+        let mut vertices = [Vector2::zeros(); SUPPORT_MAX_POINTS];
+        let len = len.min(SUPPORT_MAX_POINTS);
+        vertices[..len].copy_from_slice(&hull[..len]);
+        Self { vertices, len }
+    }
+
+    /// The vertices, counter-clockwise.
+    pub fn vertices(&self) -> &[Vector2<f64>] {
+        &self.vertices[..self.len]
+    }
+
+    /// No vertex (unknown support).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// `p` itself if it is inside (or the polygon is empty), else the nearest point of the boundary.
+    pub fn project(&self, p: Vector2<f64>) -> Vector2<f64> {
+        let v = self.vertices();
+        match v.len() {
+            0 => return p,
+            1 => return v[0],
+            _ => {}
+        }
+        let inside =
+            v.len() >= 3 && (0..v.len()).all(|i| cross(&v[i], &v[(i + 1) % v.len()], &p) >= 0.0);
+        if inside {
+            return p;
+        }
+        let mut best = v[0];
+        let mut best_d = f64::INFINITY;
+        for i in 0..v.len() {
+            let (a, b) = (v[i], v[(i + 1) % v.len()]);
+            let ab = b - a;
+            let l2 = ab.norm_squared();
+            let s = if l2 > 0.0 {
+                ((p - a).dot(&ab) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let q = a + ab * s;
+            let d = (p - q).norm_squared();
+            if d < best_d {
+                best_d = d;
+                best = q;
+            }
+        }
+        best
+    }
+}
+
 /// Inputs of [`ZmpComController`]; 2-D, world frame, horizontal components.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ZmpComControllerInputs {
@@ -114,6 +215,8 @@ pub struct ZmpComControllerInputs {
     pub com_position: Vector2<f64>,
     /// Reference CoM position x_d [m].
     pub com_position_desired: Vector2<f64>,
+    /// Support polygon of the feet in contact [m] (empty: unknown, no anti-windup projection).
+    pub support: SupportPolygon,
 }
 
 /// ZMP–CoM controller component: `initialise` / `set_inputs` / `advance` / outputs.
@@ -195,7 +298,8 @@ impl ZmpComController {
         self.com_acceleration = (i.com_position - self.commanded_zmp) / (self.b * self.b);
         if i.measured_zmp_valid {
             let lim = p.zmp_offset_limit;
-            self.zmp_offset += p.dt * p.k_zmp * (r_nom - i.measured_zmp);
+            let r_reachable = i.support.project(r_nom);
+            self.zmp_offset += p.dt * p.k_zmp * (r_reachable - i.measured_zmp);
             self.zmp_offset.apply(|u| *u = u.clamp(-lim, lim));
         }
         Ok(())
@@ -286,6 +390,7 @@ mod tests {
                 measured_zmp_valid: k > 0,
                 com_position: x,
                 com_position_desired: xd,
+                support: SupportPolygon::default(),
             })
             .unwrap();
             zc.advance().unwrap();
@@ -337,6 +442,64 @@ mod tests {
             (e_xi0 - expected).abs() < 0.15 * expected,
             "without k_zmp: {e_xi0} vs {expected}"
         );
+    }
+
+    #[test]
+    fn support_polygon_hull_and_projection() {
+        let v = |x, y| Vector2::new(x, y);
+        // Two feet: unit squares at x 0..1 and 2..3, the second raised by 1.
+        let pts = [
+            v(0.0, 0.0),
+            v(1.0, 0.0),
+            v(1.0, 1.0),
+            v(0.0, 1.0),
+            v(2.0, 1.0),
+            v(3.0, 1.0),
+            v(3.0, 2.0),
+            v(2.0, 2.0),
+        ];
+        let s = SupportPolygon::from_points(&pts);
+        assert_eq!(s.vertices().len(), 6, "{:?}", s.vertices());
+        assert_eq!(s.project(v(1.5, 1.0)), v(1.5, 1.0)); // between the feet: inside the hull
+        assert!((s.project(v(1.5, -1.0)) - v(1.0, 0.0)).norm() < 1e-12);
+        assert!((s.project(v(4.0, 1.5)) - v(3.0, 1.5)).norm() < 1e-12);
+        assert!(SupportPolygon::default().project(v(7.0, 7.0)) == v(7.0, 7.0));
+    }
+
+    /// While the desired ZMP is outside the support, the offset learns only the distance from the
+    /// nearest reachable point (none here: the realised ZMP is there), so it does not wind up.
+    #[test]
+    fn no_windup_while_the_desired_zmp_is_outside_the_support() {
+        let mut zc = ZmpComController::initialise(Default::default()).unwrap();
+        let foot = [
+            Vector2::new(-0.05, -0.03),
+            Vector2::new(0.1, -0.03),
+            Vector2::new(0.1, 0.03),
+            Vector2::new(-0.05, 0.03),
+        ];
+        let inputs = ZmpComControllerInputs {
+            desired_zmp: Vector2::new(0.0, 0.2),
+            measured_zmp: Vector2::new(0.0, 0.03),
+            measured_zmp_valid: true,
+            support: SupportPolygon::from_points(&foot),
+            ..Default::default()
+        };
+        for _ in 0..2000 {
+            zc.set_inputs(&inputs).unwrap();
+            zc.advance().unwrap();
+        }
+        assert!(zc.zmp_offset().norm() < 1e-9, "{}", zc.zmp_offset());
+        // Without the polygon it winds up to the clamp.
+        let mut zc = ZmpComController::initialise(Default::default()).unwrap();
+        for _ in 0..2000 {
+            zc.set_inputs(&ZmpComControllerInputs {
+                support: SupportPolygon::default(),
+                ..inputs
+            })
+            .unwrap();
+            zc.advance().unwrap();
+        }
+        assert!((zc.zmp_offset().y - zc.parameters().zmp_offset_limit).abs() < 1e-12);
     }
 
     #[test]

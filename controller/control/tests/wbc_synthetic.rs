@@ -61,11 +61,11 @@ fn check_physics(qp: &WholeBodyQp, tol_dyn: f64) {
             if fz > 1.0 {
                 let (cx, cy) = (-w[4] / fz, w[3] / fz);
                 assert!(
-                    cx >= p.cop_x_min - 1e-6 && cx <= p.cop_x_max + 1e-6,
+                    cx >= p.cop[i].x_min - 1e-6 && cx <= p.cop[i].x_max + 1e-6,
                     "CoP x {cx}"
                 );
                 assert!(
-                    cy >= p.cop_y_min - 1e-6 && cy <= p.cop_y_max + 1e-6,
+                    cy >= p.cop[i].y_min - 1e-6 && cy <= p.cop[i].y_max + 1e-6,
                     "CoP y {cy}"
                 );
             }
@@ -364,11 +364,11 @@ fn parameters_and_dimensions_are_validated() {
         .to_string()
         .contains("torque_limits"));
     let mut p = WbcParameters::with_torque_limits(vec![10.0; N]);
-    p.cop_x_min = 0.01;
+    p.cop[RIGHT].x_min = 0.01;
     assert!(WholeBodyQp::initialise(p)
         .unwrap_err()
         .to_string()
-        .contains("cop_x_min"));
+        .contains("cop.x_min"));
     let mut qp = WholeBodyQp::initialise(WbcParameters::with_torque_limits(vec![10.0; N])).unwrap();
     qp.inputs_mut().feet[RIGHT].jacobian = nalgebra::DMatrix::zeros(6, 3);
     match qp.advance() {

@@ -35,11 +35,11 @@ use lcm_types::walking::{ControllerTelemetry, Footstep as FootstepMsg, RobotStat
 use nalgebra::{
     DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6,
 };
-use robot_description::{Rectangle, RobotDescription};
+use robot_description::{ContactGeometry, RobotDescription, Sole};
 use walking_control::{
-    DcmController, DcmControllerInputs, DcmControllerParameters, WbcFault, WbcParameters,
-    WbcSolver, WbcStatus, WholeBodyQp, ZmpComController, ZmpComControllerInputs,
-    ZmpComControllerParameters, LEFT, RIGHT,
+    CopRectangle, DcmController, DcmControllerInputs, DcmControllerParameters, SupportPolygon,
+    WbcFault, WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, ZmpComController,
+    ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT, SUPPORT_MAX_POINTS,
 };
 use walking_trajectory::{
     dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase,
@@ -113,6 +113,8 @@ pub struct WalkingController {
     world_T_contact: [Isometry3<f64>; 2],
     /// Height of the sole frames above the contact plane [m] (robot_description).
     sole_to_contact: f64,
+    /// CoP rectangle of each foot in its contact frame [m] (as the whole-body QP has it).
+    cop: [CopRectangle; 2],
 }
 
 fn rot_of(iso: &nalgebra::IsometryMatrix3<f64>) -> Rotation3<f64> {
@@ -159,6 +161,7 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
         },
         swing: SwingParameters {
             step_height: g.step_height,
+            landing_velocity: g.swing_landing_velocity,
             ..SwingParameters::default()
         },
         adaptation: StepAdaptationParameters {
@@ -178,21 +181,24 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
 
 fn wbc_parameters(
     c: &ControllerConfig,
-    support: &Rectangle,
+    contact: &ContactGeometry,
     torque_limits: Vec<f64>,
 ) -> WbcParameters {
     let w = &c.wbc;
     let k = &c.gains;
     let m = w.cop_margin;
-    // `support`: the sole boxes' rectangle common to both feet (robot_description), so one
-    // rectangle serves both.
+    // Each foot's CoP rectangle: its own sole box footprint (robot_description; the sole frames
+    // and the contact frames share x, y) minus the margin.
+    let cop = |sole: &Sole| CopRectangle {
+        x_min: sole.support.x[0] + m,
+        x_max: sole.support.x[1] - m,
+        y_min: sole.support.y[0] + m,
+        y_max: sole.support.y[1] - m,
+    };
     WbcParameters {
         dt: c.control_period,
         friction_coefficient: w.mu,
-        cop_x_min: support.x[0] + m,
-        cop_x_max: support.x[1] - m,
-        cop_y_min: support.y[0] + m,
-        cop_y_max: support.y[1] - m,
+        cop: [cop(&contact.soles[LEFT]), cop(&contact.soles[RIGHT])],
         torsional_friction: w.torsional_friction,
         max_normal_force: w.max_normal_force,
         contact_velocity_gain: w.contact_velocity_gain,
@@ -279,7 +285,8 @@ impl WalkingController {
             dt: config.control_period,
         })?;
         let limits: Vec<f64> = model.joint_limits().iter().map(|l| l.effort).collect();
-        let wbc = WholeBodyQp::initialise(wbc_parameters(config, &contact.common_support, limits))?;
+        let wbc = WholeBodyQp::initialise(wbc_parameters(config, contact, limits))?;
+        let cop = wbc.parameters().cop;
         let path = match config.gait.path {
             PathType::Straight => PathShape::Straight,
             PathType::Circle => PathShape::Circular {
@@ -330,6 +337,7 @@ impl WalkingController {
             p_W_zmp: Vector2::zeros(),
             world_T_contact: [Isometry3::identity(); 2],
             sole_to_contact,
+            cop,
         })
     }
 
@@ -618,12 +626,35 @@ impl WalkingController {
         })?;
         self.dcm.advance()?;
         let zmp_desired = self.dcm.desired_zmp();
+        // Support polygon: the CoP rectangles of the feet the plan has in contact, at their
+        // measured poses.
+        let mut corners = [Vector2::zeros(); SUPPORT_MAX_POINTS];
+        let mut n = 0;
+        for (k, reference) in [(LEFT, &out.left), (RIGHT, &out.right)] {
+            if !reference.in_contact {
+                continue;
+            }
+            let c = &self.cop[k];
+            for (x, y) in [
+                (c.x_min, c.y_min),
+                (c.x_max, c.y_min),
+                (c.x_max, c.y_max),
+                (c.x_min, c.y_max),
+            ] {
+                corners[n] = (self.world_T_contact[k] * nalgebra::Point3::new(x, y, 0.0))
+                    .coords
+                    .xy();
+                n += 1;
+            }
+        }
+        let support = SupportPolygon::from_points(&corners[..n]);
         self.zmp.set_inputs(&ZmpComControllerInputs {
             desired_zmp: zmp_desired,
             measured_zmp: self.p_W_zmp,
             measured_zmp_valid: m.zmp_valid,
             com_position: m.p_com.xy(),
             com_position_desired: out.p_W_com.xy(),
+            support,
         })?;
         self.zmp.advance()?;
         Ok(Simplified {
@@ -650,7 +681,19 @@ impl WalkingController {
         inputs
             .joint_positions_desired
             .copy_from_slice(&self.posture);
+        // Double support: the foot that has just landed (not the trailing stance foot) may take
+        // at least `landing_load_share` of the full normal force at once (the trailing foot
+        // keeps the planned unloading schedule, so lift-off stays smooth).
+        let landing = match out.phase {
+            GaitPhase::DoubleSupport { .. } => Some(match out.stance_footstep.foot {
+                Foot::Left => RIGHT,
+                Foot::Right => LEFT,
+            }),
+            _ => None,
+        };
+        let share = self.config.wbc.landing_load_share;
         for (k, reference) in [(LEFT, &out.left), (RIGHT, &out.right)] {
+            let least_weight = if landing == Some(k) { share } else { 0.0 };
             fill_foot(
                 model,
                 &self.data,
@@ -659,6 +702,7 @@ impl WalkingController {
                 &mut self.j6,
                 &mut inputs.feet[k],
                 reference,
+                least_weight,
             )?;
         }
         let c = &mut inputs.com;
@@ -810,7 +854,8 @@ fn mean_yaw(l: &FootReference, r: &FootReference) -> f64 {
 
 /// Fills one foot of the QP: mixed Jacobian and J̇ν of the contact frame (sole origin moved by
 /// r = W_R_sole (0, 0, −sole_to_contact), sole_to_contact = 0.0105 m): `v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`;
-/// the references likewise from the planner's sole references.
+/// the references likewise from the planner's sole references; the contact weight is at least
+/// `least_weight` while in contact.
 fn fill_foot(
     model: &Model,
     data: &Data,
@@ -819,6 +864,7 @@ fn fill_foot(
     j6: &mut DMatrix<f64>,
     foot: &mut walking_control::FootInputs,
     reference: &FootReference,
+    least_weight: f64,
 ) -> Result<(), ControllerError> {
     let pose = frame_pose(model, data, id)?;
     let rr = pose.rotation;
@@ -843,7 +889,7 @@ fn fill_foot(
     foot.position = pose.translation.vector + r;
     foot.rotation = rr;
     foot.contact_weight = if reference.in_contact {
-        reference.contact_weight.clamp(0.0, 1.0)
+        reference.contact_weight.max(least_weight).clamp(0.0, 1.0)
     } else {
         0.0
     };

@@ -10,11 +10,12 @@
 //! `WC_CAP_DIRECTIONS` [deg, comma list], `WC_CAP_PHASES` (comma list in [0, 1)),
 //! `WC_CAP_MODES` (off,position,timing), `WC_CAP_MAX` [N·s] (default 25), `WC_CAP_ROUNDS`
 //! (default 6), `WC_CAP_STEP` (default 4), `WC_CAP_TRIALS` = `impulse:direction:phase:mode;…`
-//! for single trials instead of bisection.
+//! for single trials instead of bisection, `WC_CAP_SET` = `name=value,…` (real-valued table
+//! parameters, e.g. `wbc.landing_load_share=0`: ablations of one setting on the same map).
 mod common;
 
 use common::{state_msg, ClosedLoop};
-use walking_controller::{ControllerConfig, PathType};
+use walking_controller::{ControllerConfig, ParameterValue, PathType};
 
 /// Push duration [s] (the paper's 0.1 s).
 const PUSH_DURATION: f64 = 0.1;
@@ -55,6 +56,10 @@ struct Outcome {
     push_time: f64,
     /// Steps the adaptation changed (adapted next footstep ≠ nominal by > 5 mm).
     adapted_steps: usize,
+    /// Touch-downs after the push: (horizontal distance of the sole at first contact from the
+    /// target in force just before [m], first contact time − touch-down time in force [s],
+    /// adapted: target or time changed from the step's nominal by > 5 mm / 5 ms).
+    touchdowns: Vec<(f64, f64, bool)>,
 }
 
 fn config(case: &Case) -> ControllerConfig {
@@ -67,6 +72,18 @@ fn config(case: &Case) -> ControllerConfig {
         cfg.gait.path = PathType::Circle;
         cfg.gait.circle_radius = 1.0;
         cfg.gait.turn_left = true;
+    }
+    if let Ok(spec) = std::env::var("WC_CAP_SET") {
+        for kv in spec.split(',').filter(|s| !s.trim().is_empty()) {
+            let (k, v) = kv
+                .split_once('=')
+                .unwrap_or_else(|| panic!("WC_CAP_SET entry {kv:?}: name=value"));
+            let v: f64 = v.trim().parse().expect("WC_CAP_SET: value not a number");
+            cfg.set(k.trim(), ParameterValue::Real(v))
+                .unwrap_or_else(|e| panic!("WC_CAP_SET {kv:?}: {e}"));
+        }
+        cfg.validate()
+            .expect("WC_CAP_SET: configuration out of range");
     }
     if case.mode == Mode::Position {
         cfg.adaptation.timing_tolerance = 0.0;
@@ -87,7 +104,15 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
     let mut pushed = false;
     let mut out = Outcome::default();
     let mut last_adapted: Option<[f64; 2]> = None;
-    let trace = std::env::var_os("WC_CAP_TRACE").is_some();
+    // (swing foot 0 left / 1 right, target [m], touch-down time [s], adapted) of the step in force.
+    let mut target: Option<(usize, [f64; 2], f64, bool)> = None;
+    let mut was_in_contact = [true; 2];
+    // Last time each foot was in contact [s] (a touch-down needs ≥ 0.1 s in the air before).
+    let mut last_contact = [0.0f64; 2];
+    // WC_CAP_TRACE=1: a line every 20 ms after the push; =N (N > 1): every N ticks.
+    let trace_every: Option<i64> = std::env::var("WC_CAP_TRACE")
+        .ok()
+        .map(|v| v.parse::<i64>().ok().filter(|&n| n > 1).unwrap_or(20));
     let t_max = g.initial_transfer_duration + (case.step as f64 + 4.0) * g.step_duration + 1.0;
     for _ in 0..(t_max / dt).round() as usize {
         state_msg(cl.sim.state(), &mut cl.msg);
@@ -101,6 +126,20 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
             tm.next_footstep_nominal.position,
             tm.next_footstep_adapted.position,
         );
+        if walking && tm.next_footstep_adapted.impact_time > 0.0 {
+            let (na, nn) = (&tm.next_footstep_adapted, &tm.next_footstep_nominal);
+            let moved = ((na.position[0] - nn.position[0]).powi(2)
+                + (na.position[1] - nn.position[1]).powi(2))
+            .sqrt()
+                > 0.005
+                || (na.impact_time - nn.impact_time).abs() > 0.005;
+            target = Some((
+                usize::from(na.foot != 0),
+                na.position,
+                na.impact_time,
+                moved,
+            ));
+        }
         if walking
             && t_td.is_finite()
             && t_td > 0.0
@@ -127,11 +166,11 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
                 last_adapted = Some(n);
             }
         }
-        if trace && pushed && cl.sim.state().tick % 20 == 0 {
+        if trace_every.is_some_and(|n| pushed && cl.sim.state().tick % n == 0) {
             let tm = cl.ctrl.telemetry();
             let st = cl.sim.state();
             eprintln!(
-                "t {time:.3} stance {} act {} dcm [{:.3} {:.3}] dcm_d [{:.3} {:.3}] zmp_d [{:.3} {:.3}] zmp [{:.3} {:.3}] next_nom [{:.3} {:.3}] next_ad [{:.3} {:.3}] T {:.3}/{:.3} td {:.3} L {} R {}",
+                "t {time:.3} stance {} act {} dcm [{:.3} {:.3}] dcm_d [{:.3} {:.3}] zmp_d [{:.3} {:.3}] zmp [{:.3} {:.3}] next_nom [{:.3} {:.3}] next_ad [{:.3} {:.3}] T {:.3}/{:.3} td {:.3} L {} R {} zL {:.4} zR {:.4} ref zL {:.4} zR {:.4}",
                 tm.current_footstep.foot,
                 tm.adaptation_active as u8,
                 tm.dcm_measured[0], tm.dcm_measured[1],
@@ -142,9 +181,30 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
                 tm.step_duration_nominal, tm.step_duration_adapted,
                 tm.next_footstep_adapted.impact_time,
                 st.left_sole.in_contact as u8, st.right_sole.in_contact as u8,
+                cl.sim.sole_pose(0).0[2], cl.sim.sole_pose(1).0[2],
+                cl.ctrl.planner().output().left.world_T_sole.translation.z,
+                cl.ctrl.planner().output().right.world_T_sole.translation.z,
             );
         }
         cl.sim.step(cl.ctrl.torques()).unwrap();
+        let st = cl.sim.state();
+        let contact = [st.left_sole.in_contact, st.right_sole.in_contact];
+        if let Some((foot, p, t_td, moved)) = target {
+            if contact[foot] && !was_in_contact[foot] && st.time - last_contact[foot] > 0.1 {
+                let (q, _) = cl.sim.sole_pose(foot);
+                let e = ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2)).sqrt();
+                if pushed {
+                    out.touchdowns.push((e, st.time - t_td, moved));
+                }
+                target = None;
+            }
+        }
+        for k in 0..2 {
+            if was_in_contact[k] {
+                last_contact[k] = st.time;
+            }
+        }
+        was_in_contact = contact;
         let f = cl.sim.fall_status();
         if f.fallen {
             out.fallen = true;
@@ -158,6 +218,21 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
     }
     assert!(pushed, "the push was never applied: {case:?}");
     out
+}
+
+/// Largest touch-down position error [m] and the time error [s] of largest magnitude over the
+/// adapted touch-downs of a trial (NaN when none was adapted).
+fn max_touchdown_error(o: &Outcome) -> (f64, f64) {
+    let adapted = o.touchdowns.iter().filter(|t| t.2);
+    let e = adapted.clone().map(|t| t.0).fold(f64::NAN, f64::max);
+    let dt = adapted.map(|t| t.1).fold(f64::NAN, |a: f64, b| {
+        if a.is_nan() || b.abs() > a.abs() {
+            b
+        } else {
+            a
+        }
+    });
+    (e, dt)
 }
 
 fn env_list<T>(name: &str, default: &str, parse: impl Fn(&str) -> T) -> Vec<T> {
@@ -237,8 +312,11 @@ fn capability_probe() {
                 };
                 let (mut lo, mut hi) = (0.0, max);
                 let mut fall_at = f64::NAN;
-                if !trial(&case, hi).fallen {
+                let mut survived = None;
+                let o = trial(&case, hi);
+                if !o.fallen {
                     lo = hi;
+                    survived = Some(o);
                 } else {
                     for _ in 0..rounds {
                         let mid = 0.5 * (lo + hi);
@@ -248,12 +326,43 @@ fn capability_probe() {
                             fall_at = o.fall_time - o.push_time;
                         } else {
                             lo = mid;
+                            survived = Some(o);
                         }
                     }
                 }
-                line += &format!("  {m:?} {lo:5.2} (fall {hi:5.2}, +{fall_at:.2}s)");
+                let (e, dt) = survived.map_or((f64::NAN, f64::NAN), |o| max_touchdown_error(&o));
+                line += &format!(
+                    "  {m:?} {lo:5.2} (fall {hi:5.2}, +{fall_at:.2}s; td {:.1} mm {:+.0} ms)",
+                    e * 1e3,
+                    dt * 1e3
+                );
             }
             eprintln!("CAP {line}");
         }
+    }
+}
+
+/// A capture step lands where and when the adaptation put it: a 9 N·s push to the right early in
+/// a left stance (the step moves ~10 cm outward and ~0.1 s earlier); every adapted touch-down is
+/// within 1 cm and 10 ms of the target in force just before it.
+#[test]
+fn adapted_touchdowns_land_on_target_on_time() {
+    let case = Case {
+        circle: false,
+        step_length: None,
+        step: 4,
+        direction_deg: -90.0,
+        phase: 0.35,
+        mode: Mode::Timing,
+    };
+    let o = trial(&case, 9.0);
+    assert!(!o.fallen, "fell: {o:?}");
+    let adapted: Vec<_> = o.touchdowns.iter().filter(|t| t.2).collect();
+    assert!(!adapted.is_empty(), "no adapted step: {o:?}");
+    for &&(e, dt, _) in &adapted {
+        assert!(
+            e <= 0.01 && dt.abs() <= 0.010,
+            "touch-down error {e} m, {dt} s: {o:?}"
+        );
     }
 }

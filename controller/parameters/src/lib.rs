@@ -428,6 +428,13 @@ pub mod gait {
         closed(0.0, 0.1),
         "Swing foot apex height",
     );
+    pub const SWING_LANDING_VELOCITY: Real = real(
+        "gait.swing_landing_velocity",
+        "m/s",
+        0.2,
+        closed(0.0, 1.0),
+        "Downward speed of the swing foot reference at the planned touch-down (a lagging foot still lands on time)",
+    );
     pub const INITIAL_TRANSFER_DURATION: Real = real(
         "gait.initial_transfer_duration",
         "s",
@@ -627,11 +634,11 @@ pub mod gains {
     pub const SWING_KP: Real = real(
         "gains.swing_kp",
         "1/s2",
-        400.0,
+        900.0,
         PD,
         "Swing foot pose stiffness",
     );
-    pub const SWING_KD: Real = real("gains.swing_kd", "1/s", 40.0, PD, "Swing foot pose damping");
+    pub const SWING_KD: Real = real("gains.swing_kd", "1/s", 60.0, PD, "Swing foot pose damping");
     pub const TORSO_KP: Real = real(
         "gains.torso_kp",
         "1/s2",
@@ -688,11 +695,18 @@ pub mod wbc {
         closed(1.0, 10000.0),
         "Normal force bound of a fully loaded foot",
     );
+    pub const LANDING_LOAD_SHARE: Real = real(
+        "wbc.landing_load_share",
+        "1",
+        1.0,
+        closed(0.0, 1.0),
+        "Least normal-force bound (share of max_normal_force) of the foot that has just landed, in double support: 1 lets the ZMP go onto it at touch-down, 0 follows the planned load schedule",
+    );
     pub const COM_WEIGHT: Real = real("wbc.com_weight", "1", 100.0, WEIGHT, "CoM task weight");
     pub const SWING_WEIGHT: Real = real(
         "wbc.swing_weight",
         "1",
-        100.0,
+        1000.0,
         WEIGHT,
         "Swing foot task weight (linear and angular)",
     );
@@ -1010,6 +1024,7 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Real(&gait::STEP_DURATION),
     Parameter::Real(&gait::DOUBLE_SUPPORT_SHARE),
     Parameter::Real(&gait::STEP_HEIGHT),
+    Parameter::Real(&gait::SWING_LANDING_VELOCITY),
     Parameter::Real(&gait::INITIAL_TRANSFER_DURATION),
     Parameter::Real(&gait::FINAL_TRANSFER_DURATION),
     Parameter::Real(&gait::ZMP_HEEL_X),
@@ -1048,6 +1063,7 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Real(&wbc::COP_MARGIN),
     Parameter::Real(&wbc::TORSIONAL_FRICTION),
     Parameter::Real(&wbc::MAX_NORMAL_FORCE),
+    Parameter::Real(&wbc::LANDING_LOAD_SHARE),
     Parameter::Real(&wbc::COM_WEIGHT),
     Parameter::Real(&wbc::SWING_WEIGHT),
     Parameter::Real(&wbc::TORSO_WEIGHT),

@@ -1,6 +1,8 @@
 //! Swing-foot trajectory: quintic splines in world x, y, yaw (to the target with zero final
 //! velocity and acceleration) and a two-piece quintic in z through the apex (`step_height` at
-//! `apex_ratio` of the swing, zero vertical velocity there and at lift-off and touch-down).
+//! `apex_ratio` of the swing, zero vertical velocity there and at lift-off; at touch-down the
+//! foot reaches the ground moving down at `landing_velocity`, so a foot that lags its reference
+//! still makes contact at the planned time instead of hovering above the ground).
 //! [`SwingTrajectory::replan`] restarts every spline from the current position, velocity and
 //! acceleration, so a re-plan causes no jump in position, velocity or acceleration.
 //!
@@ -9,6 +11,7 @@
 //! | `step_height` | m | `gait.step_height` of the parameter table (0.025) |
 //! | `apex_ratio` | – | 0.8 |
 //! | `min_replan_time` | s | 0.02 |
+//! | `landing_velocity` | m/s | `gait.swing_landing_velocity` of the parameter table |
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -23,6 +26,8 @@ pub struct SwingParameters {
     pub apex_ratio: f64,
     /// Below this remaining time a re-plan keeps the current splines (avoids huge accelerations).
     pub min_replan_time: f64,
+    /// Downward speed of the sole at touch-down [m/s] (≥ 0).
+    pub landing_velocity: f64,
 }
 
 impl Default for SwingParameters {
@@ -31,6 +36,7 @@ impl Default for SwingParameters {
             step_height: walking_parameters::gait::STEP_HEIGHT.default,
             apex_ratio: 0.8,
             min_replan_time: 0.02,
+            landing_velocity: walking_parameters::gait::SWING_LANDING_VELOCITY.default,
         }
     }
 }
@@ -40,6 +46,7 @@ impl SwingParameters {
         check_range("step_height", self.step_height, 0.0, 0.3)?;
         check_range("apex_ratio", self.apex_ratio, 0.05, 0.95)?;
         check_range("min_replan_time", self.min_replan_time, 0.0, 1.0)?;
+        check_range("landing_velocity", self.landing_velocity, 0.0, 1.0)?;
         Ok(())
     }
 }
@@ -138,16 +145,31 @@ impl SwingTrajectory {
         self.yaw = Quintic::new(st.yaw, st.yaw_rate, st.yaw_acc, yaw_target, 0.0, 0.0, t_rem);
         let t_apex = self.t_lift + self.params.apex_ratio * (t_land - self.t_lift);
         let apex_z = self.ground_z + self.params.step_height;
+        let v_land = -self.params.landing_velocity;
         if t_apex - t > 1e-3 {
             self.t_split = t_apex;
             self.z_first = Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, apex_z, 0.0, 0.0, t_apex - t);
-            self.z_second =
-                Quintic::new(apex_z, 0.0, 0.0, self.ground_z, 0.0, 0.0, t_land - t_apex);
+            self.z_second = Quintic::new(
+                apex_z,
+                0.0,
+                0.0,
+                self.ground_z,
+                v_land,
+                0.0,
+                t_land - t_apex,
+            );
         } else {
             self.t_split = t;
             self.z_first = Quintic::constant(st.p_W.z);
-            self.z_second =
-                Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, self.ground_z, 0.0, 0.0, t_rem);
+            self.z_second = Quintic::new(
+                st.p_W.z,
+                st.v_W.z,
+                st.a_W.z,
+                self.ground_z,
+                v_land,
+                0.0,
+                t_rem,
+            );
         }
     }
 
@@ -212,6 +234,62 @@ mod tests {
         let e = s.evaluate(1.7);
         assert!((e.p_W - Vector3::new(0.2, -0.075, 0.0)).norm() < 1e-12 && e.v_W.norm() < 1e-9);
         assert!((e.yaw - 0.1).abs() < 1e-12);
+        // Just before touch-down: on the ground, moving down at the landing velocity.
+        let l = s.evaluate(1.7 - 1e-9);
+        assert!(l.p_W.z.abs() < 1e-9, "z {}", l.p_W.z);
+        assert!(
+            (l.v_W.z + p.landing_velocity).abs() < 1e-6,
+            "v_z {}",
+            l.v_W.z
+        );
+        assert!(l.v_W.xy().norm() < 1e-6);
+    }
+
+    /// A capture step: the target jumps 10–25 cm sideways and the landing comes 0.1–0.3 s early,
+    /// at any time of the swing; the re-planned foot lands exactly there, then, on the ground
+    /// moving down at the landing velocity, and stays above the ground on the way.
+    #[test]
+    fn replanned_capture_step_lands_on_target_at_the_new_time() {
+        let p = SwingParameters::default();
+        let from = Footstep {
+            foot: Foot::Right,
+            p_W: Vector2::new(0.0, -0.075),
+            yaw: 0.0,
+        };
+        let to = Footstep {
+            foot: Foot::Right,
+            p_W: Vector2::new(0.12, -0.075),
+            yaw: 0.0,
+        };
+        let (t_lift, t_land) = (1.0, 1.56);
+        for jump in [0.10, 0.25] {
+            for early in [0.1, 0.3] {
+                for share in [0.1, 0.3, 0.5] {
+                    let t_re = t_lift + share * (t_land - t_lift);
+                    let new_land = t_land - early;
+                    if new_land - t_re < 0.05 {
+                        continue;
+                    }
+                    let mut s = SwingTrajectory::new(p, &from, &to, t_lift, t_land, 0.0);
+                    let target = Footstep {
+                        p_W: Vector2::new(0.10, -0.075 - jump),
+                        ..to
+                    };
+                    assert!(s.replan(t_re, &target, new_land));
+                    let l = s.evaluate(new_land - 1e-9);
+                    assert!(
+                        (l.p_W.xy() - target.p_W).norm() < 1e-6,
+                        "{jump} {early} {share}"
+                    );
+                    assert!(l.p_W.z.abs() < 1e-6 && (l.v_W.z + p.landing_velocity).abs() < 1e-5);
+                    let n = 200;
+                    for i in 0..n {
+                        let t = t_re + (new_land - t_re) * i as f64 / n as f64;
+                        assert!(s.evaluate(t).p_W.z > -1e-9, "below ground at {t}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -21,8 +21,8 @@ pub(super) const TORQUE_ROW0: usize = EQ_ROWS + WRENCH_ROWS * NUM_FEET;
 
 /// Dense constraint data of one tick and the quantities the tasks share with it.
 pub(super) struct Constraints {
-    /// Constant wrench-cone rows C (12×6), contact frame, on ŵ.
-    pub cone_rows: DMatrix<f64>,
+    /// Constant wrench-cone rows C (12×6) of each foot, contact frame, on ŵ.
+    pub cone_rows: [DMatrix<f64>; NUM_FEET],
     /// A, m×nx.
     pub a: DMatrix<f64>,
     /// b, m.
@@ -44,7 +44,7 @@ impl Constraints {
         let nx = nv + 6 * NUM_FEET;
         let m = num_rows(n);
         Self {
-            cone_rows: cone_rows(p),
+            cone_rows: [cone_rows(p, 0), cone_rows(p, 1)],
             a: DMatrix::zeros(m, nx),
             b: vec![0.0; m],
             g_tau: DMatrix::zeros(n, nx),
@@ -76,7 +76,7 @@ impl Constraints {
             let w0 = EQ_ROWS + WRENCH_ROWS * i;
             for k in 0..WRENCH_ROWS {
                 for j in 0..6 {
-                    if self.cone_rows[(k, j)] != 0.0 {
+                    if self.cone_rows[i][(k, j)] != 0.0 {
                         pattern[(w0 + k, fc + j)] = true;
                     }
                 }
@@ -147,7 +147,7 @@ impl Constraints {
             }
             for k in 0..WRENCH_ROWS {
                 for j in 0..6 {
-                    a[(w0 + k, fc + j)] = self.cone_rows[(k, j)];
+                    a[(w0 + k, fc + j)] = self.cone_rows[i][(k, j)];
                 }
                 b[w0 + k] = if active { 0.0 } else { 1.0 };
             }
@@ -202,13 +202,13 @@ impl Constraints {
                 let r = WRENCH_ROWS * i + k;
                 let mut bx = self.b[EQ_ROWS + r];
                 for j in 0..6 {
-                    bx -= self.cone_rows[(k, j)] * x_p[fc + j];
+                    bx -= self.cone_rows[i][(k, j)] * x_p[fc + j];
                 }
                 b_y[r] = bx;
                 for col in 0..ny {
                     let mut v = 0.0;
                     for j in 0..6 {
-                        v += self.cone_rows[(k, j)] * z[(fc + j, col)];
+                        v += self.cone_rows[i][(k, j)] * z[(fc + j, col)];
                     }
                     a_y[(r, col)] = v;
                 }
@@ -251,8 +251,9 @@ impl Constraints {
     }
 }
 
-/// Wrench-cone rows C ŵ ≤ d in the contact frame, ŵ = [f_x f_y f_z τ_x τ_y τ_z].
-fn cone_rows(p: &WbcParameters) -> DMatrix<f64> {
+/// Wrench-cone rows C ŵ ≤ d of foot `foot` in its contact frame, ŵ = [f_x f_y f_z τ_x τ_y τ_z].
+fn cone_rows(p: &WbcParameters, foot: usize) -> DMatrix<f64> {
+    let c = &p.cop[foot];
     let mu = p.friction_coefficient / std::f64::consts::SQRT_2;
     let g = p.torsional_friction;
     #[rustfmt::skip]
@@ -263,10 +264,10 @@ fn cone_rows(p: &WbcParameters) -> DMatrix<f64> {
         [-1.0, 0.0, -mu, 0.0, 0.0, 0.0],            // −f_x ≤ μ' f_z
         [0.0, 1.0, -mu, 0.0, 0.0, 0.0],             // f_y ≤ μ' f_z
         [0.0, -1.0, -mu, 0.0, 0.0, 0.0],            // −f_y ≤ μ' f_z
-        [0.0, 0.0, -p.cop_x_max, 0.0, -1.0, 0.0],   // CoP_x = −τ_y/f_z ≤ x_max
-        [0.0, 0.0, p.cop_x_min, 0.0, 1.0, 0.0],     // CoP_x ≥ x_min
-        [0.0, 0.0, -p.cop_y_max, 1.0, 0.0, 0.0],    // CoP_y = τ_x/f_z ≤ y_max
-        [0.0, 0.0, p.cop_y_min, -1.0, 0.0, 0.0],    // CoP_y ≥ y_min
+        [0.0, 0.0, -c.x_max, 0.0, -1.0, 0.0],       // CoP_x = −τ_y/f_z ≤ x_max
+        [0.0, 0.0, c.x_min, 0.0, 1.0, 0.0],         // CoP_x ≥ x_min
+        [0.0, 0.0, -c.y_max, 1.0, 0.0, 0.0],        // CoP_y = τ_x/f_z ≤ y_max
+        [0.0, 0.0, c.y_min, -1.0, 0.0, 0.0],        // CoP_y ≥ y_min
         [0.0, 0.0, -g, 0.0, 0.0, 1.0],              // τ_z ≤ γ f_z
         [0.0, 0.0, -g, 0.0, 0.0, -1.0],             // −τ_z ≤ γ f_z
     ];

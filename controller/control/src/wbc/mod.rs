@@ -64,8 +64,8 @@
 //! | `dt`                              | s             | 0.001              |
 //! | `force_scale`                     | N             | 100                |
 //! | `friction_coefficient` μ          | –             | 0.33               |
-//! | `cop_x_min`, `cop_x_max`          | m (contact)   | −0.05, 0.10        |
-//! | `cop_y_min`, `cop_y_max`          | m (contact)   | −0.03, 0.03        |
+//! | `cop[foot]` x min, max (per foot) | m (contact)   | −0.05, 0.10        |
+//! | `cop[foot]` y min, max (per foot) | m (contact)   | −0.03, 0.03        |
 //! | `torsional_friction` γ            | m             | 0.01               |
 //! | `max_normal_force`                | N             | 800                |
 //! | `contact_on_threshold`            | –             | 1e-4               |
@@ -115,7 +115,7 @@ use nalgebra::{DMatrix, DVector, Vector6};
 pub use io::{
     ComInputs, FootInputs, OrientationInputs, WbcFault, WbcInputs, WbcOutputs, WbcStatus,
 };
-pub use parameters::{QpFormulation, WbcParameters, WbcSolver};
+pub use parameters::{CopRectangle, QpFormulation, WbcParameters, WbcSolver};
 
 use crate::dense_qp::{DenseQp, DenseQpError};
 use crate::error::ControlError;

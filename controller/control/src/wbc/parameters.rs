@@ -3,7 +3,27 @@
 
 use nalgebra::Vector3;
 
+use super::NUM_FEET;
 use crate::error::{each, non_negative, positive, ControlError};
+
+/// CoP limits of one foot in its contact frame [m]; must contain the frame origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CopRectangle {
+    pub x_min: f64,
+    pub x_max: f64,
+    pub y_min: f64,
+    pub y_max: f64,
+}
+
+impl CopRectangle {
+    /// The default rectangle of both feet: x (−0.05, 0.10), y (−0.03, 0.03) m.
+    pub const DEFAULT: CopRectangle = CopRectangle {
+        x_min: -0.05,
+        x_max: 0.10,
+        y_min: -0.03,
+        y_max: 0.03,
+    };
+}
 
 /// Parameters of [`WholeBodyQp`]; table with units and defaults in the module documentation.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,14 +36,9 @@ pub struct WbcParameters {
     pub force_scale: f64,
     /// Friction coefficient μ; the pyramid uses μ/√2 (inscribed in the cone).
     pub friction_coefficient: f64,
-    /// CoP rectangle in the contact frame [m].
-    pub cop_x_min: f64,
-    /// See `cop_x_min`.
-    pub cop_x_max: f64,
-    /// See `cop_x_min`.
-    pub cop_y_min: f64,
-    /// See `cop_x_min`.
-    pub cop_y_max: f64,
+    /// CoP rectangle of each foot in its contact frame [m], `[LEFT, RIGHT]` (the soles are not
+    /// symmetric about their frames: each foot has its own).
+    pub cop: [CopRectangle; NUM_FEET],
     /// Yaw torque bound |τ_z| ≤ γ f_z [m].
     pub torsional_friction: f64,
     /// Normal force bound at contact weight 1 [N].
@@ -114,10 +129,7 @@ impl WbcParameters {
             dt: 0.001,
             force_scale: 100.0,
             friction_coefficient: 0.33,
-            cop_x_min: -0.05,
-            cop_x_max: 0.10,
-            cop_y_min: -0.03,
-            cop_y_max: 0.03,
+            cop: [CopRectangle::DEFAULT; NUM_FEET],
             torsional_friction: 0.01,
             max_normal_force: 800.0,
             contact_on_threshold: 1e-4,
@@ -166,43 +178,34 @@ impl WbcParameters {
         positive("dt", self.dt)?;
         positive("force_scale", self.force_scale)?;
         positive("friction_coefficient", self.friction_coefficient)?;
-        for (name, v) in [
-            ("cop_x_min", self.cop_x_min),
-            ("cop_x_max", self.cop_x_max),
-            ("cop_y_min", self.cop_y_min),
-            ("cop_y_max", self.cop_y_max),
-        ] {
-            if !v.is_finite() {
+        for c in &self.cop {
+            for (name, v) in [
+                ("cop.x_min", c.x_min),
+                ("cop.x_max", c.x_max),
+                ("cop.y_min", c.y_min),
+                ("cop.y_max", c.y_max),
+            ] {
+                if !v.is_finite() {
+                    return Err(ControlError::InvalidParameter {
+                        name,
+                        value: v,
+                        reason: "must be finite",
+                    });
+                }
+            }
+            let origin_outside = [
+                ("cop.x_min", c.x_min, c.x_min >= 0.0),
+                ("cop.x_max", c.x_max, c.x_max <= 0.0),
+                ("cop.y_min", c.y_min, c.y_min >= 0.0),
+                ("cop.y_max", c.y_max, c.y_max <= 0.0),
+            ];
+            if let Some(&(name, value, _)) = origin_outside.iter().find(|e| e.2) {
                 return Err(ControlError::InvalidParameter {
                     name,
-                    value: v,
-                    reason: "must be finite",
+                    value,
+                    reason: "the CoP rectangle must contain the contact-frame origin",
                 });
             }
-        }
-        if self.cop_x_min >= 0.0 || self.cop_x_max <= 0.0 {
-            let (name, value) = if self.cop_x_min >= 0.0 {
-                ("cop_x_min", self.cop_x_min)
-            } else {
-                ("cop_x_max", self.cop_x_max)
-            };
-            return Err(ControlError::InvalidParameter {
-                name,
-                value,
-                reason: "the CoP rectangle must contain the contact-frame origin",
-            });
-        }
-        if self.cop_y_min >= 0.0 || self.cop_y_max <= 0.0 {
-            let (name, value) = if self.cop_y_min >= 0.0 {
-                ("cop_y_min", self.cop_y_min)
-            } else {
-                ("cop_y_max", self.cop_y_max)
-            };
-            return Err(ControlError::InvalidParameter {
-                name,
-                value,
-                reason: "the CoP rectangle must contain the contact-frame origin",
-            });
         }
         positive("torsional_friction", self.torsional_friction)?;
         positive("max_normal_force", self.max_normal_force)?;
