@@ -587,7 +587,7 @@ pub mod gains {
     pub const K_DCM: Real = real(
         "gains.k_dcm",
         "1",
-        1.6,
+        2.5,
         Range {
             min: Bound::Exclusive(1.0),
             max: Bound::Inclusive(10.0),
@@ -677,7 +677,7 @@ pub mod wbc {
     pub const COP_MARGIN: Real = real(
         "wbc.cop_margin",
         "m",
-        0.01,
+        0.005,
         closed(0.0, 0.025),
         "Margin inside the sole rectangle",
     );
