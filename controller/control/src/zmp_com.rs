@@ -135,19 +135,19 @@ impl SupportPolygon {
         pts.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
         let mut hull = [Vector2::zeros(); 2 * SUPPORT_MAX_POINTS];
         let mut k = 0;
-        for i in 0..n {
-            while k >= 2 && cross(&hull[k - 2], &hull[k - 1], &pts[i]) <= 0.0 {
+        for &q in pts.iter() {
+            while k >= 2 && cross(&hull[k - 2], &hull[k - 1], &q) <= 0.0 {
                 k -= 1;
             }
-            hull[k] = pts[i];
+            hull[k] = q;
             k += 1;
         }
         let lower = k + 1;
-        for i in (0..n.saturating_sub(1)).rev() {
-            while k >= lower && cross(&hull[k - 2], &hull[k - 1], &pts[i]) <= 0.0 {
+        for &q in pts[..n.saturating_sub(1)].iter().rev() {
+            while k >= lower && cross(&hull[k - 2], &hull[k - 1], &q) <= 0.0 {
                 k -= 1;
             }
-            hull[k] = pts[i];
+            hull[k] = q;
             k += 1;
         }
         let len = if n < 3 { n } else { k - 1 };

@@ -693,7 +693,10 @@ impl WalkingController {
         };
         let share = self.config.wbc.landing_load_share;
         for (k, reference) in [(LEFT, &out.left), (RIGHT, &out.right)] {
-            let least_weight = if landing == Some(k) { share } else { 0.0 };
+            let mut reference = *reference;
+            if landing == Some(k) && reference.in_contact {
+                reference.contact_weight = reference.contact_weight.max(share);
+            }
             fill_foot(
                 model,
                 &self.data,
@@ -701,8 +704,7 @@ impl WalkingController {
                 self.sole_to_contact,
                 &mut self.j6,
                 &mut inputs.feet[k],
-                reference,
-                least_weight,
+                &reference,
             )?;
         }
         let c = &mut inputs.com;
@@ -854,8 +856,7 @@ fn mean_yaw(l: &FootReference, r: &FootReference) -> f64 {
 
 /// Fills one foot of the QP: mixed Jacobian and J̇ν of the contact frame (sole origin moved by
 /// r = W_R_sole (0, 0, −sole_to_contact), sole_to_contact = 0.0105 m): `v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`;
-/// the references likewise from the planner's sole references; the contact weight is at least
-/// `least_weight` while in contact.
+/// the references likewise from the planner's sole references.
 fn fill_foot(
     model: &Model,
     data: &Data,
@@ -864,7 +865,6 @@ fn fill_foot(
     j6: &mut DMatrix<f64>,
     foot: &mut walking_control::FootInputs,
     reference: &FootReference,
-    least_weight: f64,
 ) -> Result<(), ControllerError> {
     let pose = frame_pose(model, data, id)?;
     let rr = pose.rotation;
@@ -889,7 +889,7 @@ fn fill_foot(
     foot.position = pose.translation.vector + r;
     foot.rotation = rr;
     foot.contact_weight = if reference.in_contact {
-        reference.contact_weight.max(least_weight).clamp(0.0, 1.0)
+        reference.contact_weight.clamp(0.0, 1.0)
     } else {
         0.0
     };
