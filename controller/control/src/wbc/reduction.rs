@@ -706,7 +706,7 @@ impl Reduction {
                 let r = WRENCH_ROWS * i + kr;
                 let mut bx = c.b[EQ_ROWS + r];
                 for j in 0..6 {
-                    bx -= c.cone_rows[(kr, j)] * self.x_p[fc + j];
+                    bx -= c.cone_rows[i][(kr, j)] * self.x_p[fc + j];
                 }
                 self.b_y[r] = bx;
             }
@@ -714,7 +714,7 @@ impl Reduction {
                 let mut cone = [[0.0; 6]; WRENCH_ROWS];
                 for (kr, row) in cone.iter_mut().enumerate() {
                     for (j, v) in row.iter_mut().enumerate() {
-                        *v = c.cone_rows[(kr, j)];
+                        *v = c.cone_rows[i][(kr, j)];
                     }
                 }
                 let ay = self.a_y.as_mut_slice();
@@ -734,7 +734,7 @@ impl Reduction {
             } else if self.other == Some(i) {
                 for kk in 0..6 {
                     for kr in 0..WRENCH_ROWS {
-                        self.a_y[(WRENCH_ROWS * i + kr, n_u + kk)] = c.cone_rows[(kr, kk)];
+                        self.a_y[(WRENCH_ROWS * i + kr, n_u + kk)] = c.cone_rows[i][(kr, kk)];
                     }
                 }
             }
