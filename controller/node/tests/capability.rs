@@ -186,7 +186,13 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
                 cl.ctrl.planner().output().right.world_T_sole.translation.z,
             );
         }
-        cl.sim.step(cl.ctrl.torques()).unwrap();
+        if let Err(e) = cl.sim.step(cl.ctrl.torques()) {
+            // MuJoCo diverged (only seen after the robot has gone over): a fall.
+            out.fallen = true;
+            out.fall_time = cl.sim.state().time;
+            out.fall_reason = format!("simulator step failed: {e}");
+            return out;
+        }
         let st = cl.sim.state();
         let contact = [st.left_sole.in_contact, st.right_sole.in_contact];
         if let Some((foot, p, t_td, moved)) = target {
