@@ -447,31 +447,26 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
                      f"{ports.EXPERIMENTS_SIZE} LCM ports (at most {ports.EXPERIMENTS_SIZE // len(scs) - 1})")
         components.check_all(build=a.build, lcm_log=a.lcm_log)  # fail fast, before any run
         client = cluster = None
-        starting = None
-        if a.margin:  # the margins' LocalCluster starts (in a thread) while the experiments run
-            from concurrent.futures import ThreadPoolExecutor
-
-            from .sweep import make_client
-            pool = ThreadPoolExecutor(1)
-            starting = pool.submit(make_client, None, 2)
-            pool.shutdown(wait=False)
-        else:
+        if not a.margin:
             (a.out / "margin.csv").unlink(missing_ok=True)  # a previous run's, not this one's
         ms: list[dict] = []
         try:
             rows = run_experiments(scs, a.out, base_port=a.base_port, build=False, lcm_log=a.lcm_log,
                                    wall_timeout=a.wall_timeout)
-            if starting is not None:
-                client, cluster = starting.result(timeout=120)
+            if a.margin:
+                # The margins' LocalCluster starts only now: started during the experiments, its worker
+                # processes took CPU from the lockstep runs (real-time factor 2.3-3.0 instead of 3.2-4.3).
                 import time as wallclock
 
                 from .experiments import margin_report, margins
+                from .sweep import make_client
                 t_margin = wallclock.monotonic()
+                client, cluster = make_client(None, 2)
                 # ports after the four experiment runs' (at most 4 x rounds runs: no retries)
                 ms = margins(scs, rows, a.out, client, base_port=a.base_port + len(scs), rounds=a.margin_rounds,
                              max_force=a.margin_max_force)
                 text = margin_report(ms) + f"  ({sum(m['runs'] for m in ms)} runs in " \
-                    f"{wallclock.monotonic() - t_margin:.1f} s wall, 2 Dask workers)\n"
+                    f"{wallclock.monotonic() - t_margin:.1f} s wall with the cluster's start, 2 Dask workers)\n"
             else:
                 from .experiments import margin_report
                 text = margin_report([])
@@ -479,8 +474,6 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
                 f.write(text)
             print(text)
         finally:
-            if starting is not None and client is None and starting.done() and starting.exception() is None:
-                client, cluster = starting.result()
             if client is not None:
                 client.close()
                 cluster.close()
