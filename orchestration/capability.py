@@ -578,6 +578,18 @@ def cell_text(c: dict | None) -> str:
     return t + ("*" if c.get("confirmed_full_walk") is False else "")
 
 
+
+def _direction_phase_table(title: str, cs: Sequence[dict], text: Callable[[dict | None], str]) -> list[str]:
+    """A markdown section: one row per push direction, one column per gait phase, `text(cell)` in each
+    (None where the cell is missing)."""
+    dirs = sorted({c["direction_deg"] for c in cs}, key=lambda d: d % 360.0)
+    phases = sorted({c["phase"] for c in cs})
+    idx = {(c["direction_deg"], c["phase"]): c for c in cs}
+    rows = ["", f"## {title}", "", "| direction | " + " | ".join(f"φ {p:g}" for p in phases) + " |",
+            "|---|" + "---|" * len(phases)]
+    rows += [f"| {d:g}° | " + " | ".join(text(idx.get((d, p))) for p in phases) + " |" for d in dirs]
+    return rows
+
 def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequence[dict],
                      targets: Sequence[dict], gains: Sequence[dict]) -> str:
     """results/capability/summary.md: provenance, definitions, targets, the tables."""
@@ -617,29 +629,14 @@ def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequen
             cs = [c for c in cells if c["path"] == path and c["mode"] == mode]
             if not cs:
                 continue
-            dirs = sorted({c["direction_deg"] for c in cs}, key=lambda d: d % 360.0)
-            phases = sorted({c["phase"] for c in cs})
-            idx = {(c["direction_deg"], c["phase"]): c for c in cs}
-            L += ["", f"## {path}, {mode}: largest survived impulse [N s]", "",
-                  "| direction | " + " | ".join(f"φ {p:g}" for p in phases) + " |", "|---|" + "---|" * len(phases)]
-            for d in dirs:
-                vals = []
-                for p in phases:
-                    vals.append(cell_text(idx.get((d, p))))
-                L.append(f"| {d:g}° | " + " | ".join(vals) + " |")
+            L += _direction_phase_table(f"{path}, {mode}: largest survived impulse [N s]", cs, cell_text)
     if any(c.get("confirmed_full_walk") is False for c in cells):
         L += ["", "\\* fell when this impulse was run again over the whole walk (a late fall outside the window)."]
     for path in sorted({c["path"] for c in checks}):
         cs = [c for c in checks if c["path"] == path]
-        dirs = sorted({c["direction_deg"] for c in cs}, key=lambda d: d % 360.0)
-        phases = sorted({c["phase"] for c in cs})
-        idx = {(c["direction_deg"], c["phase"]): c for c in cs}
-        L += ["", f"## Check: {path} at {cs[0]['impulse_Ns']:g} N s, position+timing (ok = no fall)", "",
-              "| direction | " + " | ".join(f"φ {p:g}" for p in phases) + " |", "|---|" + "---|" * len(phases)]
-        for d in dirs:
-            L.append(f"| {d:g}° | " + " | ".join(
-                "—" if idx.get((d, p)) is None else {True: "ok", False: "**fell**", None: "error"}[idx[(d, p)]["passed"]]
-                for p in phases) + " |")
+        L += _direction_phase_table(
+            f"Check: {path} at {cs[0]['impulse_Ns']:g} N s, position+timing (ok = no fall)", cs,
+            lambda c: "—" if c is None else {True: "ok", False: "**fell**", None: "error"}[c["passed"]])
     return "\n".join(L) + "\n"
 
 

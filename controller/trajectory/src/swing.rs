@@ -213,19 +213,20 @@ mod tests {
     use crate::Foot;
     use nalgebra::Vector2;
 
+    /// A footstep of `foot` at (x, y) [m] with `yaw` [rad], world frame.
+    fn step(foot: Foot, x: f64, y: f64, yaw: f64) -> Footstep {
+        Footstep {
+            foot,
+            p_W: Vector2::new(x, y),
+            yaw,
+        }
+    }
+
     #[test]
     fn nominal_swing_boundary_and_apex() {
         let p = SwingParameters::default();
-        let from = Footstep {
-            foot: Foot::Right,
-            p_W: Vector2::new(0.0, -0.075),
-            yaw: 0.0,
-        };
-        let to = Footstep {
-            foot: Foot::Right,
-            p_W: Vector2::new(0.2, -0.075),
-            yaw: 0.1,
-        };
+        let from = step(Foot::Right, 0.0, -0.075, 0.0);
+        let to = step(Foot::Right, 0.2, -0.075, 0.1);
         let s = SwingTrajectory::new(p, &from, &to, 1.0, 1.7, 0.0);
         let a = s.evaluate(1.0);
         assert!((a.p_W - Vector3::new(0.0, -0.075, 0.0)).norm() < 1e-12 && a.v_W.norm() < 1e-12);
@@ -251,16 +252,8 @@ mod tests {
     #[test]
     fn replanned_capture_step_lands_on_target_at_the_new_time() {
         let p = SwingParameters::default();
-        let from = Footstep {
-            foot: Foot::Right,
-            p_W: Vector2::new(0.0, -0.075),
-            yaw: 0.0,
-        };
-        let to = Footstep {
-            foot: Foot::Right,
-            p_W: Vector2::new(0.12, -0.075),
-            yaw: 0.0,
-        };
+        let from = step(Foot::Right, 0.0, -0.075, 0.0);
+        let to = step(Foot::Right, 0.12, -0.075, 0.0);
         let (t_lift, t_land) = (1.0, 1.56);
         for jump in [0.10, 0.25] {
             for early in [0.1, 0.3] {
@@ -295,16 +288,8 @@ mod tests {
     #[test]
     fn replan_is_continuous_in_position_velocity_acceleration() {
         let p = SwingParameters::default();
-        let from = Footstep {
-            foot: Foot::Left,
-            p_W: Vector2::new(0.0, 0.075),
-            yaw: 0.0,
-        };
-        let to = Footstep {
-            foot: Foot::Left,
-            p_W: Vector2::new(0.2, 0.075),
-            yaw: 0.0,
-        };
+        let from = step(Foot::Left, 0.0, 0.075, 0.0);
+        let to = step(Foot::Left, 0.2, 0.075, 0.0);
         for t_re in [1.2, 1.65] {
             let mut s = SwingTrajectory::new(p, &from, &to, 1.0, 1.7, 0.0);
             let before = s.evaluate(t_re);
