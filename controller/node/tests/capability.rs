@@ -9,7 +9,9 @@
 //! with (all optional) `WC_CAP_PATH` = straight|circle, `WC_CAP_STEP_LENGTH` [m],
 //! `WC_CAP_DIRECTIONS` [deg, comma list], `WC_CAP_PHASES` (comma list in [0, 1)),
 //! `WC_CAP_MODES` (off,position,timing), `WC_CAP_MAX` [N·s] (default 25), `WC_CAP_ROUNDS`
-//! (default 6), `WC_CAP_STEP` (default 4), `WC_CAP_TRIALS` = `impulse:direction:phase:mode;…`
+//! (default 6), `WC_CAP_SCAN` = step [N·s]: scan upwards from `step` to the first fall instead of
+//! bisecting (survival is not monotone in the impulse: a bisection can report the top of an island
+//! above a fall), `WC_CAP_STEP` (default 4), `WC_CAP_TRIALS` = `impulse:direction:phase:mode;…`
 //! for single trials instead of bisection, `WC_CAP_SET` = `name=value,…` (real-valued table
 //! parameters, e.g. `wbc.landing_load_share=0`: ablations of one setting on the same map).
 mod common;
@@ -300,6 +302,7 @@ fn capability_probe() {
     let modes = env_list("WC_CAP_MODES", "off,position,timing", Mode::parse);
     let max = env_f64("WC_CAP_MAX").unwrap_or(25.0);
     let rounds = env_f64("WC_CAP_ROUNDS").map_or(6, |r| r as usize);
+    let scan = env_f64("WC_CAP_SCAN");
     eprintln!(
         "path {} step_length {:?} step {} max {max} N·s rounds {rounds}",
         if base.circle { "circle" } else { "straight" },
@@ -319,8 +322,22 @@ fn capability_probe() {
                 let (mut lo, mut hi) = (0.0, max);
                 let mut fall_at = f64::NAN;
                 let mut survived = None;
-                let o = trial(&case, hi);
-                if !o.fallen {
+                if let Some(step) = scan {
+                    // Scan upwards: every impulse up to `lo` survived, `hi` is the first fall.
+                    hi = f64::NAN;
+                    let mut x = step;
+                    while x <= max + 1e-9 {
+                        let o = trial(&case, x);
+                        if o.fallen {
+                            hi = x;
+                            fall_at = o.fall_time - o.push_time;
+                            break;
+                        }
+                        lo = x;
+                        survived = Some(o);
+                        x += step;
+                    }
+                } else if let o @ Outcome { fallen: false, .. } = trial(&case, hi) {
                     lo = hi;
                     survived = Some(o);
                 } else {
