@@ -139,7 +139,10 @@ fn replay() {
 
 /// Agreement of the active-set solver with clarabel (the reference) on one QP pair with the
 /// same inputs: both fall back, or both solve and the torques agree to 1e-6 N·m or the active-set
-/// objective is no worse than clarabel's by 1e-8 (relative) at a feasible point.
+/// objective is no worse than clarabel's by 1e-8 (relative) at a feasible point. Where clarabel's
+/// own point violates the constraints (> 1e-10) while the active set's does not (≤ 1e-12), clarabel's
+/// objective may lie below the feasible optimum: such a QP counts as `reference_inexact` if the
+/// active-set objective is within 1e-7 (relative) of clarabel's, and at most 1 in 1,000 may be.
 #[derive(Debug, Default)]
 struct Agreement {
     qps: usize,
@@ -149,6 +152,8 @@ struct Agreement {
     torque_rows_active: usize,
     /// clarabel failed (e.g. insufficient progress) where the active set solved feasibly.
     reference_failed: usize,
+    /// clarabel's point infeasible by > 1e-10, the active set's feasible, objectives within 1e-7.
+    reference_inexact: usize,
     failures: Vec<String>,
 }
 
@@ -166,6 +171,11 @@ impl Agreement {
                     self.torque_equal += 1;
                 } else if fa <= fc + 1e-8 * fc.abs().max(1.0) && a.constraint_violation() <= 1e-8 {
                     self.objective_no_worse += 1;
+                } else if a.constraint_violation() <= 1e-12
+                    && c.constraint_violation() > 1e-10
+                    && fa <= fc + 1e-7 * fc.abs().max(1.0)
+                {
+                    self.reference_inexact += 1;
                 } else {
                     self.failures.push(format!(
                         "{what}: torques differ by {d:e}, objective {fa:e} vs {fc:e}, violation {:e} vs {:e}",
@@ -274,6 +284,10 @@ fn active_set_agrees_with_clarabel_on_pushed_walks() {
         "{} disagreements, first: {:?}",
         agreement.failures.len(),
         &agreement.failures[..agreement.failures.len().min(5)]
+    );
+    assert!(
+        agreement.reference_inexact * 1000 <= agreement.qps,
+        "{agreement:?}"
     );
     assert!(
         agreement.reference_failed * 1000 <= agreement.qps,
