@@ -153,6 +153,7 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
         adaptation_enabled: a.enabled,
         push_threshold: a.push_threshold,
         push_detection_cycles: a.push_detection_cycles,
+        dcm_replan_max_zmp_shift: a.dcm_replan_max_zmp_shift,
         footsteps: FootstepPlannerParameters {
             step_length: g.step_length,
             step_width: g.step_width,

@@ -550,6 +550,13 @@ pub mod adaptation {
         max: 1000,
         description: "Consecutive control cycles above push_threshold before the adaptation acts",
     };
+    pub const DCM_REPLAN_MAX_ZMP_SHIFT: Real = real(
+        "adaptation.dcm_replan_max_zmp_shift",
+        "m",
+        0.25,
+        closed(0.0, 1.0),
+        "Double support after an adapted step: re-planned with its DCM from the measured one by a ZMP correction of at most this peak (0: no re-plan)",
+    );
     pub const REGION_FRONT: Real = real(
         "adaptation.region_front",
         "m",
@@ -1041,6 +1048,7 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Real(&adaptation::MIN_REMAINING_TIME),
     Parameter::Real(&adaptation::PUSH_THRESHOLD),
     Parameter::Integer(&adaptation::PUSH_DETECTION_CYCLES),
+    Parameter::Real(&adaptation::DCM_REPLAN_MAX_ZMP_SHIFT),
     Parameter::Real(&adaptation::REGION_FRONT),
     Parameter::Real(&adaptation::REGION_BACK),
     Parameter::Real(&adaptation::REGION_OUTWARD),

@@ -206,6 +206,57 @@ impl Segment {
     pub fn t_end(&self) -> f64 {
         self.t0 + self.duration
     }
+
+    /// Re-plans a polynomial segment (`E = 0`, e.g. a double support) so that its DCM starts at
+    /// `xi_start` and still ends at `xi_end` (m, world), by adding the ZMP correction
+    /// `c ψ(τ)`, `ψ(τ) = τ (T − τ)²` (per axis), to its ZMP polynomial. `ψ(0) = 0`,
+    /// `ψ(T) = ψ'(T) = 0`: the ZMP stays continuous at both ends and C¹ at the end (a kink at
+    /// the start only). Derivation: integrating (1) backwards, `ξ(0) = e^{−T/b} ξ(T) +
+    /// (1/b) ∫₀ᵀ e^{−s/b} r(s) ds` (the final-value form (7) with (8), for any ZMP), which is
+    /// affine in `c`: `c = (ξ_start − ξ(0)|_{c=0}) / s_ψ`, `s_ψ = (1/b) ∫₀ᵀ e^{−s/b} ψ(s) ds`
+    /// (> 0), computed exactly from the segment's closed form. The largest ZMP shift is
+    /// `|c| ψ_max`, `ψ_max = ψ(T/3) = 4T³/27`; if it exceeds `max_shift` (m), `c` is scaled
+    /// down to it (the DCM then starts between the old start and `xi_start`). Returns the ZMP
+    /// correction peak `c ψ_max` applied (m, per axis). Does not allocate; `E ≠ 0` segments
+    /// (single support) and infinite ones are left unchanged (returns zero).
+    pub fn absorb_dcm_start(
+        &mut self,
+        xi_start: Vector2<f64>,
+        xi_end: Vector2<f64>,
+        max_shift: f64,
+    ) -> Vector2<f64> {
+        let t = self.duration;
+        if !t.is_finite() || t <= 0.0 || self.zmp_exp != Vector2::zeros() {
+            return Vector2::zeros();
+        }
+        let xi0 = self.set_dcm_end(xi_end);
+        // ψ(τ) = T² τ − 2T τ² + τ³ on both axes.
+        let mut psi = vpoly_zero();
+        psi[1] = Vector2::repeat(t * t);
+        psi[2] = Vector2::repeat(-2.0 * t);
+        psi[3] = Vector2::repeat(1.0);
+        let mut unit = Segment::with_poly(self.kind, self.t0, t, self.b, Vector2::zeros(), psi);
+        let s_psi = unit.set_dcm_end(Vector2::zeros()).x;
+        if !(s_psi.is_finite() && s_psi > 0.0) {
+            return Vector2::zeros();
+        }
+        let psi_max = 4.0 * t * t * t / 27.0;
+        let mut c = (xi_start - xi0) / s_psi;
+        let peak = c.norm() * psi_max;
+        if peak > max_shift {
+            c *= max_shift / peak;
+        }
+        if !(c.x.is_finite() && c.y.is_finite()) {
+            return Vector2::zeros();
+        }
+        let mut p = self.zmp_poly;
+        for (pi, qi) in p.iter_mut().zip(psi.iter()) {
+            *pi += qi.component_mul(&c);
+        }
+        *self = Segment::with_poly(self.kind, self.t0, t, self.b, Vector2::zeros(), p);
+        self.set_dcm_end(xi_end);
+        c * psi_max
+    }
 }
 
 /// `d/dτ [(E/2) e^{−τ/b} + q(τ)]`.
@@ -660,6 +711,68 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// `absorb_dcm_start`: the DCM starts at the given point and still ends where it did, the
+    /// ZMP keeps its start, end and end velocity, (1) holds, the correction is `c ψ(τ)` with
+    /// the predicted peak, and a bounded correction stays within its bound.
+    #[test]
+    fn absorbed_dcm_start_boundary_conditions_and_continuity() {
+        let (ra, va) = (Vector2::new(0.30, -0.065), Vector2::new(0.25, 0.0));
+        let (rb, vb) = (Vector2::new(0.38, 0.335), Vector2::new(0.05, 0.0));
+        let t = 0.24;
+        let kind = SegmentKind::DoubleSupport { step: 5 };
+        let base = Segment::hermite(kind, 1.0, t, B, ra, va, rb, vb);
+        let xi_end = Vector2::new(0.40, 0.313);
+        let xi_start = Vector2::new(0.33, 0.292);
+        let mut s = base;
+        let peak = s.absorb_dcm_start(xi_start, xi_end, 1.0);
+        assert!((s.dcm(0.0).0 - xi_start).norm() < 1e-12);
+        assert!((s.dcm(t).0 - xi_end).norm() < 1e-12);
+        let (z0, z0b) = (s.zmp(0.0), base.zmp(0.0));
+        let (zt, ztb) = (s.zmp(t), base.zmp(t));
+        assert!((z0.0 - z0b.0).norm() < 1e-12);
+        assert!((zt.0 - ztb.0).norm() < 1e-12 && (zt.1 - ztb.1).norm() < 1e-9);
+        // The correction is c ψ(τ), ψ(τ) = τ (T − τ)², largest at T/3 with the returned value.
+        let c = peak / (4.0 * t * t * t / 27.0);
+        let mut largest: f64 = 0.0;
+        for i in 0..=240 {
+            let tau = t * i as f64 / 240.0;
+            let (xi, xid) = s.dcm(tau);
+            let (r, _) = s.zmp(tau);
+            assert!((xid - (xi - r) / B).norm() < 1e-9, "(1) at {tau}");
+            let d = r - base.zmp(tau).0;
+            let psi = tau * (t - tau) * (t - tau);
+            assert!((d - c * psi).norm() < 1e-10, "shape at {tau}");
+            largest = largest.max(d.norm());
+        }
+        assert!((largest - peak.norm()).abs() < 1e-3 * peak.norm());
+        // Backward integration of (1): ξ(0) = e^{−T/b} ξ(T) + (1/b) ∫ e^{−s/b} r(s) ds.
+        let n = 20_000;
+        let h = t / n as f64;
+        let mut integral = Vector2::zeros();
+        for i in 0..n {
+            let tau = (i as f64 + 0.5) * h;
+            integral += s.zmp(tau).0 * ((-tau / B).exp() * h / B);
+        }
+        let xi0 = xi_end * (-t / B).exp() + integral;
+        assert!((xi0 - xi_start).norm() < 1e-7);
+        // Bounded: the peak is the bound, the DCM start moves part of the way, along the same line.
+        let mut lim = base;
+        let bound = 0.5 * peak.norm();
+        let p2 = lim.absorb_dcm_start(xi_start, xi_end, bound);
+        assert!((p2.norm() - bound).abs() < 1e-12);
+        let mut free = base;
+        let xi_free = free.set_dcm_end(xi_end);
+        let moved = lim.dcm(0.0).0 - xi_free;
+        assert!((moved - 0.5 * (xi_start - xi_free)).norm() < 1e-12);
+        assert!((lim.dcm(t).0 - xi_end).norm() < 1e-12);
+        // Single-support (exponential) segments are left unchanged.
+        let mut ss = Segment::single_support(2, 0.0, 0.56, B, ra, rb);
+        ss.set_dcm_end(xi_end);
+        let before = ss;
+        assert_eq!(ss.absorb_dcm_start(xi_start, xi_end, 1.0), Vector2::zeros());
+        assert_eq!(ss, before);
     }
 
     #[test]

@@ -37,6 +37,23 @@
 //! A solver failure or non-finite input keeps the plan in force (nominal, or the last adapted
 //! one) and raises `solver_fault`; no NaN is ever written to the plan.
 //!
+//! **DCM re-plan at an adapted touch-down.** The QP meets (9) with the measured DCM ξ0, so
+//! at the adapted touch-down the DCM is expected at `r_T + γ_T` (QP), while the plan, recomputed
+//! backwards from rest, has `r_T + γ_plan` there: when the footstep is at its bound the two
+//! differ by `γ_T − γ_plan` (9–12 cm in the +90° traces), and the DCM controller
+//! (`r_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d)`, k_dcm = 2.5) answers an error the QP had accepted by
+//! driving the ZMP to the foot edge, overshooting into a lateral slosh. So at the first tick
+//! `t` of the double support after a step in which the adaptation was active, that double
+//! support restarts at `t` from the planned ZMP (position and velocity) to the next single
+//! support's start (ZMP C¹ there, DCM and CoM continuous), with its DCM starting at the
+//! MEASURED DCM and still ending on the plan at the next single support's start: the two
+//! boundary conditions of (6)–(8) are met by adding the ZMP correction `c ψ(τ)`,
+//! `ψ = τ (T − τ)²`, with `c` from the backward integral of (1)
+//! ([`crate::dcm::Segment::absorb_dcm_start`]). The correction's peak is bounded by
+//! `dcm_replan_max_zmp_shift` (the DCM then starts part of the way to the measured one, the
+//! feedback takes the rest). The CoM plan is propagated forward from its current value. The
+//! next single support's adaptation then starts from this plan (its step-nominal).
+//!
 //! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, named
 //! there as in the second column; unit, range and meaning are in that table):
 //!
@@ -54,6 +71,7 @@
 //! | `adaptation_enabled` | `adaptation.enabled` | – |
 //! | `push_threshold` | `adaptation.push_threshold` | m |
 //! | `push_detection_cycles` | `adaptation.push_detection_cycles` | – |
+//! | `dcm_replan_max_zmp_shift` | `adaptation.dcm_replan_max_zmp_shift` | m |
 //! | `footsteps.*` | see [`crate::footsteps`] | |
 //! | `swing.*` | see [`crate::swing`] | |
 //! | `adaptation.*` | see [`crate::adaptation`] | |
@@ -63,11 +81,15 @@ use nalgebra::{Isometry3, Vector2, Vector3};
 use crate::adaptation::{
     AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters,
 };
-use crate::dcm::{DcmPlan, DcmState, Schedule, SegmentKind, ZmpOffsets};
+use crate::dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
 use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
 use crate::swing::{FootState, SwingParameters, SwingTrajectory};
 use crate::{check_range, TrajectoryError};
 use walking_parameters::{adaptation, gait, posture};
+
+/// Shortest double support re-planned from the measured DCM (s): a later start leaves too
+/// little time for the ZMP correction.
+const MIN_REPLAN_DURATION: f64 = 0.05;
 
 /// Planner parameters (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +104,9 @@ pub struct WalkingPlannerParameters {
     pub adaptation_enabled: bool,
     pub push_threshold: f64,
     pub push_detection_cycles: u32,
+    /// Largest ZMP correction of the double-support re-plan after an adapted step (m, ≥ 0; 0:
+    /// no re-plan). Module doc, "DCM re-plan at an adapted touch-down".
+    pub dcm_replan_max_zmp_shift: f64,
     pub footsteps: FootstepPlannerParameters,
     pub swing: SwingParameters,
     pub adaptation: StepAdaptationParameters,
@@ -104,6 +129,7 @@ impl Default for WalkingPlannerParameters {
             adaptation_enabled: adaptation::ENABLED.default,
             push_threshold: adaptation::PUSH_THRESHOLD.default,
             push_detection_cycles: adaptation::PUSH_DETECTION_CYCLES.default.unsigned_abs(),
+            dcm_replan_max_zmp_shift: adaptation::DCM_REPLAN_MAX_ZMP_SHIFT.default,
             footsteps: FootstepPlannerParameters::default(),
             swing: SwingParameters::default(),
             adaptation: StepAdaptationParameters::default(),
@@ -134,6 +160,12 @@ impl WalkingPlannerParameters {
         check_range("zmp.toe_x", self.zmp.toe_x, self.zmp.heel_x + 1e-4, 0.5)?;
         check_range("zmp.inward_y", self.zmp.inward_y, -0.2, 0.2)?;
         check_range("push_threshold", self.push_threshold, 0.0, 1.0)?;
+        check_range(
+            "dcm_replan_max_zmp_shift",
+            self.dcm_replan_max_zmp_shift,
+            0.0,
+            1.0,
+        )?;
         self.footsteps.validate()?;
         self.swing.validate()?;
         self.adaptation.validate()?;
@@ -284,6 +316,8 @@ pub struct WalkingPlanner {
     push_cycles: u32,
     /// A push was detected in the current double support (activates the next step's adaptation).
     push_pending: bool,
+    /// Step whose double support was re-planned from the measured DCM (0: none yet).
+    ds_replanned: usize,
     adaptation_enabled: bool,
     adaptation_active: bool,
     last_qp: Option<AdaptationResult>,
@@ -361,6 +395,7 @@ impl WalkingPlanner {
             gamma_nominal: Vector2::zeros(),
             push_cycles: 0,
             push_pending: false,
+            ds_replanned: 0,
             adaptation_enabled: params.adaptation_enabled,
             adaptation_active: false,
             last_qp: None,
@@ -409,6 +444,7 @@ impl WalkingPlanner {
         self.swing = None;
         self.push_cycles = 0;
         self.push_pending = false;
+        self.ds_replanned = 0;
         self.adaptation_active = false;
         self.last_qp = None;
         self.last_t = None;
@@ -524,7 +560,11 @@ impl WalkingPlanner {
                         }
                         self.adapt(step, t)?;
                     }
-                    SegmentKind::DoubleSupport { .. } if self.adaptation_enabled => {
+                    SegmentKind::DoubleSupport { step } if self.adaptation_enabled => {
+                        if self.adaptation_active && self.ds_replanned != step {
+                            self.ds_replanned = step;
+                            self.replan_double_support(j, t);
+                        }
                         let xi_d = self.plan.evaluate(t).p_dcm;
                         if self.detect_push(xi_d) {
                             self.push_pending = true;
@@ -653,6 +693,31 @@ impl WalkingPlanner {
             sw.replan(t, &self.schedule.contacts[k + 1], t_land);
         }
         Ok(())
+    }
+
+    /// DCM re-plan at an adapted touch-down (module doc): the double support `j` restarts at `t`
+    /// from the planned ZMP, with its DCM from the measured one to the next single support's
+    /// start. No allocation.
+    fn replan_double_support(&mut self, j: usize, t: f64) {
+        let max_shift = self.params.dcm_replan_max_zmp_shift;
+        let xi = self.input_xi;
+        if max_shift <= 0.0 || !(xi.x.is_finite() && xi.y.is_finite()) {
+            return;
+        }
+        let Some(&next) = self.plan.segments.get(j + 1) else {
+            return;
+        };
+        let duration = next.t0 - t;
+        if duration < MIN_REPLAN_DURATION {
+            return;
+        }
+        let now = self.plan.evaluate(t);
+        let (rb, vb) = next.zmp(0.0);
+        let kind = self.plan.segments[j].kind;
+        let mut ds = Segment::hermite(kind, t, duration, self.b, now.p_zmp, now.v_zmp, rb, vb);
+        ds.absorb_dcm_start(xi, next.dcm(0.0).0, max_shift);
+        self.plan.segments[j] = ds;
+        self.plan.propagate_com(j, now.p_com);
     }
 
     fn write_output(&mut self, t: f64, phase: GaitPhase) {
