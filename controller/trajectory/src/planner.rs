@@ -567,6 +567,10 @@ impl WalkingPlanner {
                         }
                         let xi_d = self.plan.evaluate(t).p_dcm;
                         if self.detect_push(xi_d) {
+                            if !self.push_pending && self.ds_replanned != step {
+                                self.ds_replanned = step;
+                                self.replan_double_support(j, t);
+                            }
                             self.push_pending = true;
                         }
                     }
