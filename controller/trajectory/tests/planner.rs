@@ -230,3 +230,69 @@ fn push_recovery_at_100_hz() {
         );
     }
 }
+
+/// DCM re-plan at an adapted touch-down (planner module doc): a push that saturates the step
+/// region; at the first double-support tick after the adapted step the desired DCM is the
+/// measured one (correction within its bound), the plan is continuous (DCM, ZMP, CoM) where
+/// the re-planned double support ends, and the walk still comes to rest. With the re-plan off
+/// (`dcm_replan_max_zmp_shift = 0`) the desired DCM there differs from the measured one.
+#[test]
+fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
+    let dt = 0.001;
+    let mut gaps = Vec::new();
+    for shift in [1.0, 0.0] {
+        let params = WalkingPlannerParameters {
+            dcm_replan_max_zmp_shift: shift,
+            ..WalkingPlannerParameters::default()
+        };
+        let mut p = WalkingPlanner::initialise(params).unwrap();
+        p.start_walking(0.0, &initial_state(), &PathShape::Straight)
+            .unwrap();
+        let t_push = params.initial_transfer_duration + 2.0 * params.step_duration + 0.15;
+        let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
+        let mut sim = lipm_for(&p);
+        let mut t = p.output().time;
+        let mut was_active_ss = false;
+        let mut gap = None;
+        while t < t_end {
+            p.set_input(t, sim.xi);
+            p.advance().unwrap();
+            let out = *p.output();
+            if let GaitPhase::SingleSupport { .. } = out.phase {
+                was_active_ss = out.adaptation_active;
+            } else if let GaitPhase::DoubleSupport { .. } = out.phase {
+                if was_active_ss && gap.is_none() {
+                    gap = Some((out.p_W_dcm - sim.xi).norm());
+                    let plan = p.dcm_plan();
+                    let j = plan.segment_at(t);
+                    let t1 = plan.segments[j].t_end();
+                    let (a, b) = (plan.evaluate(t1 - 1e-9), plan.evaluate(t1 + 1e-9));
+                    for (x, y, what) in [
+                        (a.p_dcm, b.p_dcm, "DCM"),
+                        (a.p_zmp, b.p_zmp, "ZMP"),
+                        (a.p_com, b.p_com, "CoM"),
+                        (a.v_com, b.v_com, "CoM velocity"),
+                    ] {
+                        assert!((x - y).norm() < 1e-6, "{what} jumps at {t1}: {x} {y}");
+                    }
+                }
+                was_active_ss = false;
+            }
+            sim.step(&out, dt);
+            if (t - t_push).abs() < 0.5 * dt {
+                sim.xi.y -= 0.06;
+            }
+            t += dt;
+        }
+        let gap = gap.expect("no adapted step");
+        gaps.push(gap);
+        assert_eq!(p.output().phase, GaitPhase::Finished);
+        assert!((sim.xi - rest_point(&p)).norm() < 1e-3, "comes to rest");
+    }
+    eprintln!(
+        "|ξ_d − ξ| at the adapted touch-down: re-plan {:.2e}, none {:.4}",
+        gaps[0], gaps[1]
+    );
+    assert!(gaps[0] < 1e-9, "{gaps:?}");
+    assert!(gaps[1] > 1e-3, "{gaps:?}");
+}
