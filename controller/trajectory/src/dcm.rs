@@ -209,13 +209,14 @@ impl Segment {
 
     /// Re-plans a polynomial segment (`E = 0`, e.g. a double support) so that its DCM starts at
     /// `xi_start` and still ends at `xi_end` (m, world), by adding the ZMP correction
-    /// `c ψ(τ)`, `ψ(τ) = τ (T − τ)²` (per axis), to its ZMP polynomial. `ψ(0) = 0`,
-    /// `ψ(T) = ψ'(T) = 0`: the ZMP stays continuous at both ends and C¹ at the end (a kink at
-    /// the start only). Derivation: integrating (1) backwards, `ξ(0) = e^{−T/b} ξ(T) +
+    /// `c ψ(τ)`, `ψ(τ) = τ (T − τ)³` (per axis), to its ZMP polynomial. `ψ(0) = 0`,
+    /// `ψ(T) = ψ'(T) = ψ''(T) = 0`: the ZMP stays continuous at both ends and C¹ at the end (a
+    /// kink at the start only); the correction is early in the segment (peak at T/4), while the
+    /// trailing foot still carries the load. Derivation: integrating (1) backwards, `ξ(0) = e^{−T/b} ξ(T) +
     /// (1/b) ∫₀ᵀ e^{−s/b} r(s) ds` (the final-value form (7) with (8), for any ZMP), which is
     /// affine in `c`: `c = (ξ_start − ξ(0)|_{c=0}) / s_ψ`, `s_ψ = (1/b) ∫₀ᵀ e^{−s/b} ψ(s) ds`
     /// (> 0), computed exactly from the segment's closed form. The largest ZMP shift is
-    /// `|c| ψ_max`, `ψ_max = ψ(T/3) = 4T³/27`; if it exceeds `max_shift` (m), `c` is scaled
+    /// `|c| ψ_max`, `ψ_max = ψ(T/4) = 27T⁴/256`; if it exceeds `max_shift` (m), `c` is scaled
     /// down to it (the DCM then starts between the old start and `xi_start`). Returns the ZMP
     /// correction peak `c ψ_max` applied (m, per axis). Does not allocate; `E ≠ 0` segments
     /// (single support) and infinite ones are left unchanged (returns zero).
@@ -230,17 +231,18 @@ impl Segment {
             return Vector2::zeros();
         }
         let xi0 = self.set_dcm_end(xi_end);
-        // ψ(τ) = T² τ − 2T τ² + τ³ on both axes.
+        // ψ(τ) = T³ τ − 3T² τ² + 3T τ³ − τ⁴ on both axes.
         let mut psi = vpoly_zero();
-        psi[1] = Vector2::repeat(t * t);
-        psi[2] = Vector2::repeat(-2.0 * t);
-        psi[3] = Vector2::repeat(1.0);
+        psi[1] = Vector2::repeat(t * t * t);
+        psi[2] = Vector2::repeat(-3.0 * t * t);
+        psi[3] = Vector2::repeat(3.0 * t);
+        psi[4] = Vector2::repeat(-1.0);
         let mut unit = Segment::with_poly(self.kind, self.t0, t, self.b, Vector2::zeros(), psi);
         let s_psi = unit.set_dcm_end(Vector2::zeros()).x;
         if !(s_psi.is_finite() && s_psi > 0.0) {
             return Vector2::zeros();
         }
-        let psi_max = 4.0 * t * t * t / 27.0;
+        let psi_max = 27.0 * t * t * t * t / 256.0;
         let mut c = (xi_start - xi0) / s_psi;
         let peak = c.norm() * psi_max;
         if peak > max_shift {
@@ -733,8 +735,8 @@ mod tests {
         let (zt, ztb) = (s.zmp(t), base.zmp(t));
         assert!((z0.0 - z0b.0).norm() < 1e-12);
         assert!((zt.0 - ztb.0).norm() < 1e-12 && (zt.1 - ztb.1).norm() < 1e-9);
-        // The correction is c ψ(τ), ψ(τ) = τ (T − τ)², largest at T/3 with the returned value.
-        let c = peak / (4.0 * t * t * t / 27.0);
+        // The correction is c ψ(τ), ψ(τ) = τ (T − τ)³, largest at T/4 with the returned value.
+        let c = peak / (27.0 * t * t * t * t / 256.0);
         let mut largest: f64 = 0.0;
         for i in 0..=240 {
             let tau = t * i as f64 / 240.0;
@@ -742,7 +744,7 @@ mod tests {
             let (r, _) = s.zmp(tau);
             assert!((xid - (xi - r) / B).norm() < 1e-9, "(1) at {tau}");
             let d = r - base.zmp(tau).0;
-            let psi = tau * (t - tau) * (t - tau);
+            let psi = tau * (t - tau).powi(3);
             assert!((d - c * psi).norm() < 1e-10, "shape at {tau}");
             largest = largest.max(d.norm());
         }

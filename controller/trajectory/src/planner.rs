@@ -48,7 +48,7 @@
 //! support's start (ZMP C¹ there, DCM and CoM continuous), with its DCM starting at the
 //! MEASURED DCM and still ending on the plan at the next single support's start: the two
 //! boundary conditions of (6)–(8) are met by adding the ZMP correction `c ψ(τ)`,
-//! `ψ = τ (T − τ)²`, with `c` from the backward integral of (1)
+//! `ψ = τ (T − τ)³`, with `c` from the backward integral of (1)
 //! ([`crate::dcm::Segment::absorb_dcm_start`]). The correction's peak is bounded by
 //! `dcm_replan_max_zmp_shift` (the DCM then starts part of the way to the measured one, the
 //! feedback takes the rest). The CoM plan is propagated forward from its current value. The
