@@ -3,17 +3,31 @@ push direction, gait phase and adaptation mode, measured on Dask through the FMU
 
 Quantity: the impulse I = F x d [N s] of a horizontal push of duration d (0.1 s) on ``root_link`` (the
 pelvis), started at gait phase ``phase`` of planned step ``push_step`` (orchestration.scenario), direction
-in the heading frame (0 forward, 90 left). Per cell, the impulse is bisected in [0, ``max_impulse``] for
-``rounds`` probes: the bracket ends ``max_impulse / 2**rounds`` wide (the resolution). "Largest survived" =
-the largest survived impulse below the smallest one that fell (the sweep's convention; in a bisection every
-survived probe lies below every fall, so it is the last survived). A cell with no fall up to the largest
-probe reports that probe as a lower bound ("no fall seen").
+in the heading frame (0 forward, 90 left).
+
+Measure (survival is not monotone in the impulse: a fall can lie below a survived impulse, so a bisection
+can report the top of a survived island above a fall). Per cell, with c = ``scan_step`` (2 N s), f =
+``fine_step`` (0.5 N s, c / f an integer) and M = ``max_impulse`` (25 N s), :class:`ScanJob` runs
+
+1. *coarse*: c, 2c, 3c, ... (at most M) upwards until the first fall F (S = F - c, the last coarse survival;
+   0 when c fell: no push survives by definition);
+2. *fine*: S + f, S + 2f, ..., F - f upwards until the first fall;
+3. *above*: F + c, F + 2c, ... (at most M) until ``above_falls`` (2) consecutive falls: the survived islands
+   above the first fall (not counted in the measure, reported beside it).
+
+**survived_to** X = the largest probed impulse such that every probed impulse <= X survived (None: the
+smallest probe fell). With the scan above, every impulse of the grid {c, 2c, ..., S} U {S + f, ..., X}
+survived and X + f fell (``first_fall``): X is exact to f on that grid, and no claim is made between grid
+points below S. ``no_fall_seen``: every coarse point up to M survived (X is a lower bound).
+**max_survived_any** = the largest survived probe anywhere (>= X; > X when an island above the first fall
+survived); ``islands`` lists the survived probes above the first fall. The same definitions hold for any set
+of probes (:func:`cell_results` computes them from the runs alone).
 
 Survival: the run ends ``window_steps`` step durations after the push started (``Scenario.run_after_push``)
 or ``stop_after_fall`` after the simulator node reports a fall (base below 0.35 m or a non-foot link on the
 ground). Survived = not fallen and the window reached; ``steps_after_push`` (planned steps landed after the
-push) is kept per run. With ``confirm`` (default: the lateral cells), a cell's largest survived impulse is run
-again over the whole walk (the FMU's default stop time) and the summary says whether it still survives.
+push) is kept per run. With ``confirm`` (default: the lateral cells), a cell's X is run again over the whole
+walk (the FMU's default stop time) and the summary says whether it still survives.
 
 Adaptation modes (the ablation; nothing else differs between them, :func:`mode_settings`):
 ``off`` = FMU parameter ``adaptation.enabled`` false (and input ``adaptation_enable`` false, as in the
@@ -24,7 +38,8 @@ The check of issue 11 item 2 (``check`` paths): one run per (direction, phase) a
 with ``position+timing``: pass = no fall.
 
 Runs are scheduled per cell as they finish (:func:`run_jobs`): a cell's next probe is submitted as soon as
-its last one returns, so both workers stay busy without waiting for a whole round.
+its last one returns, so both workers stay busy without waiting for a whole round; a cell's later probes
+have priority (the long cells start early). :class:`CellJob` is the bisection the experiments' margins use.
 """
 
 from __future__ import annotations
@@ -58,9 +73,10 @@ CONFIRM = ("lateral", "all", "none")
 RUN_FIELDS = ["index", "path", "kind", "purpose", "round", "direction_deg", "phase", "mode", "impulse_Ns", "force_N",
               "fell", "fall_time_s", "push_start_s", "fall_after_push_s", "steps_after_push", "swing_foot_at_push",
               "end_reason", "completed", "adapted_steps", "max_dcm_error_m", "error", "port", "run_dir", "wall_time_s"]
-CELL_FIELDS = ["path", "direction_deg", "phase", "mode", "adaptation", "max_survived_Ns", "smallest_fall_Ns",
-               "bracket_Ns", "no_fall_seen", "max_survived_N", "smallest_fall_N", "runs", "failed_runs",
-               "swing_foot", "min_steps_after_push", "confirmed_full_walk"]
+CELL_FIELDS = ["path", "direction_deg", "phase", "mode", "adaptation", "survived_to_Ns", "first_fall_Ns",
+               "bracket_Ns", "no_fall_seen", "max_survived_any_Ns", "islands_Ns", "survived_to_N", "first_fall_N",
+               "runs", "failed_runs", "swing_foot", "min_steps_after_push", "confirmed_full_walk"]
+SCAN_PURPOSES = ("coarse", "fine", "above")
 CHECK_FIELDS = ["path", "direction_deg", "phase", "mode", "impulse_Ns", "fell", "passed", "error"]
 
 
@@ -86,7 +102,7 @@ class Cell:
     direction_deg: float
     phase: float
     mode: str
-    kind: str  # "bisect" or "check"
+    kind: str  # "scan", "check" or "bisect" (the experiments' margins)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,10 +110,15 @@ class CapabilitySpec:
     """What `make capability` measures. Units: impulses [N s], durations [s]."""
 
     paths: tuple[PathSpec, ...]
-    bisect: tuple[tuple[str, tuple[float, ...], tuple[float, ...], tuple[str, ...]], ...]  # (path, dirs, phases, modes)
+    scan: tuple[tuple[str, tuple[float, ...], tuple[float, ...], tuple[str, ...]], ...]  # (path, dirs, phases, modes)
     check: tuple[tuple[str, tuple[float, ...], tuple[float, ...]], ...]  # (path, dirs, phases) at check_impulse
-    max_impulse: float = 25.0        # [N s] upper end of the bisection interval (never run itself)
-    rounds: int = 6                  # bisection probes per cell: resolution max_impulse / 2**rounds
+    max_impulse: float = 25.0        # [N s] top of the scan grid (coarse points k x scan_step <= it); for the
+                                     # bisection (CellJob) the upper end of its interval, never run itself
+    scan_step: float = 2.0           # [N s] coarse grid step c, (0, max_impulse]
+    fine_step: float = 0.5           # [N s] fine grid step f in (0, scan_step], scan_step / fine_step an integer:
+                                     # the resolution of survived_to
+    above_falls: int = 2             # coarse probes above the first fall until this many consecutive falls, 0..20
+    rounds: int = 6                  # probes of the bisection (CellJob, the experiments' margins only)
     check_impulse: float = 5.0       # [N s] the item-2 check (50 N x 0.1 s)
     push_duration: float = 0.1       # [s]
     push_step: int = 4               # planned step whose cycle the phase refers to
@@ -117,7 +138,15 @@ class CapabilitySpec:
             if not ok:
                 raise ValueError(msg)
         need(math.isfinite(self.max_impulse) and self.max_impulse > 0, f"--max-impulse must be > 0 N s, got {self.max_impulse}")
-        need(1 <= self.rounds <= 20, f"--rounds must be in 1..20, got {self.rounds}")
+        need(1 <= self.rounds <= 20, f"rounds must be in 1..20, got {self.rounds}")
+        need(math.isfinite(self.scan_step) and 0 < self.scan_step <= self.max_impulse,
+             f"--scan-step must be in (0, --max-impulse {self.max_impulse:g}] N s, got {self.scan_step}")
+        need(math.isfinite(self.fine_step) and 0 < self.fine_step <= self.scan_step,
+             f"--fine-step must be in (0, --scan-step {self.scan_step:g}] N s, got {self.fine_step}")
+        ratio = self.scan_step / self.fine_step
+        need(abs(ratio - round(ratio)) < 1e-9 * max(1.0, ratio),
+             f"--scan-step {self.scan_step:g} must be an integer multiple of --fine-step {self.fine_step:g}")
+        need(0 <= self.above_falls <= 20, f"--above-falls must be in 0..20, got {self.above_falls}")
         need(math.isfinite(self.check_impulse) and self.check_impulse > 0, f"--check-impulse must be > 0 N s, got {self.check_impulse}")
         need(math.isfinite(self.push_duration) and self.push_duration > 0, f"--push-duration must be > 0 s, got {self.push_duration}")
         need(self.push_step >= 1, f"--push-step must be >= 1, got {self.push_step}")
@@ -130,8 +159,8 @@ class CapabilitySpec:
         need(len(names) == len(self.paths), "path names must be unique")
         for p in self.paths:
             p.gait.validate()
-        need(bool(self.bisect or self.check), "nothing to measure: no bisection cells and no check cells")
-        for path, dirs, phases, modes in self.bisect:
+        need(bool(self.scan or self.check), "nothing to measure: no scan cells and no check cells")
+        for path, dirs, phases, modes in self.scan:
             need(path in names, f"unknown path {path!r} (paths: {', '.join(sorted(names))})")
             need(bool(dirs) and bool(phases) and bool(modes), f"path {path}: empty directions, phases or modes")
             for m in modes:
@@ -148,14 +177,24 @@ class CapabilitySpec:
 
     @property
     def resolution(self) -> float:
-        """[N s] width of a cell's final bracket."""
-        return self.max_impulse / 2 ** self.rounds
+        """[N s] first_fall - survived_to of a scanned cell with a fall: the fine step."""
+        return self.fine_step
+
+    @property
+    def fine_per_coarse(self) -> int:
+        """scan_step / fine_step (an integer, validated)."""
+        return max(1, round(self.scan_step / self.fine_step))
+
+    @property
+    def coarse_points(self) -> int:
+        """Number of coarse grid points k x scan_step <= max_impulse (k >= 1)."""
+        return int(math.floor(self.max_impulse / self.scan_step + 1e-9))
 
     def path(self, name: str) -> PathSpec:
         return next(p for p in self.paths if p.name == name)
 
     def cells(self) -> list[Cell]:
-        out = [Cell(p, float(d), float(ph), m, "bisect") for p, dirs, phases, modes in self.bisect
+        out = [Cell(p, float(d), float(ph), m, "scan") for p, dirs, phases, modes in self.scan
                for m in modes for ph in phases for d in dirs]
         out += [Cell(p, float(d), float(ph), "position+timing", "check") for p, dirs, phases in self.check
                 for ph in phases for d in dirs]
@@ -179,7 +218,7 @@ def default_spec(**kw: Any) -> CapabilitySpec:
     """Issue 11's map: straight 8 directions x 4 phases x 3 modes; circle +-90 deg x 4 phases x (off,
     position+timing); the 5 N s check on straight, circle and fast in 8 directions x 4 phases."""
     return CapabilitySpec(paths=default_paths(),
-                          bisect=(("straight", EIGHT, PHASES, MODES),
+                          scan=(("straight", EIGHT, PHASES, MODES),
                                   ("circle", (90.0, -90.0), PHASES, ("off", "position+timing"))),
                           check=(("straight", EIGHT, PHASES), ("circle", EIGHT, PHASES), ("fast", EIGHT, PHASES)), **kw)
 
@@ -191,7 +230,7 @@ def default_spec(**kw: Any) -> CapabilitySpec:
 @dataclasses.dataclass
 class Probe:
     impulse: float  # [N s]
-    purpose: str    # "bisect", "check" or "confirm"
+    purpose: str    # "coarse", "fine", "above" (ScanJob), "bisect" (CellJob), "check" or "confirm"
     round: int      # 1-based probe number of its purpose
     attempt: int = 0
 
@@ -256,8 +295,105 @@ class CellJob:
     @property
     def confirms(self) -> bool:
         """Whether this cell's largest survived impulse is rerun over the whole walk (spec.confirm)."""
-        lateral = abs(abs(((self.cell.direction_deg + 180.0) % 360.0) - 180.0) - 90.0) < 1e-9
-        return self.cell.kind == "bisect" and (self.spec.confirm == "all" or (self.spec.confirm == "lateral" and lateral))
+        return self.cell.kind == "bisect" and _confirms(self.spec, self.cell)
+
+
+def _confirms(spec: CapabilitySpec, cell: Cell) -> bool:
+    lateral = abs(abs(((cell.direction_deg + 180.0) % 360.0) - 180.0) - 90.0) < 1e-9
+    return spec.confirm == "all" or (spec.confirm == "lateral" and lateral)
+
+
+class ScanJob:
+    """The probes of one cell of ``make capability`` (module doc, *Measure*): the coarse scan upwards to the
+    first fall, the fine scan between the last coarse survival and that fall, the coarse probes above it until
+    ``above_falls`` consecutive falls, then the confirmation of survived_to over the whole walk; or one check
+    probe. Impulses are integer multiples of fine_step (no drift). A run with no result (``fell`` None) is
+    repeated up to ``retries`` times, then the cell stops (counted as failed)."""
+
+    def __init__(self, cell: Cell, spec: CapabilitySpec):
+        self.cell = cell
+        self.spec = spec
+        self.n = spec.fine_per_coarse
+        self.top = spec.coarse_points  # largest coarse index
+        self.stage = "coarse"          # coarse -> fine -> above -> done
+        self.k = 0                     # coarse index of the last coarse survival (0: no push)
+        self.first_fall_k: int | None = None  # coarse index of the first coarse fall
+        self.j = 0                     # fine probes survived above k x scan_step
+        self.m = 0                     # coarse probes run above the first fall
+        self.run_of_falls = 0          # consecutive falls among them
+        self.probes_done = 0
+        self.failed = 0
+        self.gave_up = False
+        self.confirmed: bool | None = None
+        self._confirm_sent = False
+        self._retry: Probe | None = None
+
+    def _impulse(self, fine_units: int) -> float:
+        return round(fine_units * self.spec.fine_step, 9)
+
+    @property
+    def survived_to(self) -> float:
+        """[N s] X so far (0: nothing survived yet)."""
+        return self._impulse(self.k * self.n + self.j)
+
+    def next_probe(self) -> Probe | None:
+        if self._retry is not None:
+            p, self._retry = self._retry, None
+            return p
+        if self.gave_up:
+            return None
+        if self.cell.kind == "check":
+            return Probe(self.spec.check_impulse, "check", 1) if self.probes_done == 0 else None
+        if self.stage == "coarse":
+            if self.k < self.top:
+                return Probe(self._impulse((self.k + 1) * self.n), "coarse", self.k + 1)
+            self.stage = "done"  # no fall up to the top of the grid
+        if self.stage == "fine":
+            if self.j + 1 < self.n:
+                return Probe(self._impulse(self.k * self.n + self.j + 1), "fine", self.j + 1)
+            self.stage = "above"
+        if self.stage == "above":
+            idx = (self.first_fall_k or 0) + self.m + 1
+            if self.run_of_falls < self.spec.above_falls and idx <= self.top:
+                return Probe(self._impulse(idx * self.n), "above", self.m + 1)
+            self.stage = "done"
+        if _confirms(self.spec, self.cell) and self.survived_to > 0 and not self._confirm_sent:
+            self._confirm_sent = True
+            return Probe(self.survived_to, "confirm", 1)
+        return None
+
+    def record(self, probe: Probe, fell: bool | None) -> None:
+        if fell is None:
+            self.failed += 1
+            if probe.attempt < self.spec.retries:
+                self._retry = dataclasses.replace(probe, attempt=probe.attempt + 1)
+            elif probe.purpose != "confirm":
+                self.gave_up = True
+            return
+        if probe.purpose == "confirm":
+            self.confirmed = not fell
+            return
+        self.probes_done += 1
+        if probe.purpose == "coarse":
+            if fell:
+                self.first_fall_k, self.stage = self.k + 1, "fine"
+            else:
+                self.k += 1
+        elif probe.purpose == "fine":
+            if fell:
+                self.stage = "above"
+            else:
+                self.j += 1
+        elif probe.purpose == "above":
+            self.m += 1
+            self.run_of_falls = self.run_of_falls + 1 if fell else 0
+
+    def max_probes(self) -> int:
+        """An upper bound of this cell's runs without retries: every coarse point, the fine points of one
+        coarse step, the confirmation."""
+        if self.cell.kind == "check":
+            return 1
+        return self.top + self.n - 1 + (1 if _confirms(self.spec, self.cell) else 0)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -315,10 +451,11 @@ def make_task(spec: CapabilitySpec, index: int, cell: Cell, probe: Probe, out_di
             "run_dir": str(out_dir / "runs" / name), "bundle": bundle_meta, "tags": tags}
 
 
-def run_jobs(jobs: Sequence[CellJob], task_of: Callable[[CellJob, Probe, int], dict], fn: Callable[..., dict],
+def run_jobs(jobs: Sequence[CellJob | ScanJob], task_of: Callable[[Any, Probe, int], dict], fn: Callable[..., dict],
              client=None, args: tuple = (), progress: bool = True, first_index: int = 0) -> list[dict]:
     """Runs every job's probes to the end: each job's next probe is submitted when its previous result is in
-    (on Dask: both workers stay busy; locally, client None: one after the other). Returns the result rows."""
+    (on Dask: both workers stay busy, a job's later probes first; locally, client None: one after the other).
+    Returns the result rows. The progress bar's total starts at the jobs' upper bounds and drops as jobs end."""
     from .bundle import write_artefacts
     bar = None
     if progress:
@@ -327,17 +464,23 @@ def run_jobs(jobs: Sequence[CellJob], task_of: Callable[[CellJob, Probe, int], d
                    dynamic_ncols=True, mininterval=1.0)
     rows: list[dict] = []
     index = first_index
+    sent = {id(j): 0 for j in jobs}  # first attempts sent per job
 
-    def take(job: CellJob) -> tuple[Probe, dict] | None:
+    def take(job) -> tuple[Probe, dict] | None:
         nonlocal index
         p = job.next_probe()
         if p is None:
+            if bar is not None:  # the job is over: its unused upper bound leaves the total
+                bar.total -= max(0, job.max_probes() - sent[id(job)])
+                bar.refresh()
             return None
+        if not p.attempt:
+            sent[id(job)] += 1
         t = task_of(job, p, index)
         index += 1
         return p, t
 
-    def done(job: CellJob, probe: Probe, task: dict, row: dict) -> None:
+    def done(job, probe: Probe, task: dict, row: dict) -> None:
         arts = row.pop("artefacts", None)
         if arts is not None and task.get("run_dir"):
             write_artefacts(Path(task["run_dir"]), arts)
@@ -364,17 +507,17 @@ def run_jobs(jobs: Sequence[CellJob], task_of: Callable[[CellJob, Probe, int], d
                 queue.append(job)
             return rows
         from dask.distributed import as_completed
-        owner: dict[str, tuple[CellJob, Probe, dict]] = {}
+        owner: dict[str, tuple[Any, Probe, dict]] = {}
         live: dict[str, Any] = {}
         ac = as_completed()
 
-        def submit(job: CellJob) -> None:
+        def submit(job) -> None:
             nxt = take(job)
             if nxt is None:
                 return
             probe, task = nxt
             fut = client.submit(fn, task, *args, key=f"capability-{task['index']}-{time.time_ns()}", pure=False,
-                                priority=probe.round if probe.purpose != "confirm" else 100)
+                                priority=job.probes_done + 1 if probe.purpose != "confirm" else 100)
             owner[fut.key] = (job, probe, task)
             live[fut.key] = fut
             ac.add(fut)
@@ -411,30 +554,37 @@ def _tidy(row: dict) -> dict:
 # results
 
 
-def cell_results(rows: Iterable[dict], resolution: float | None = None) -> list[dict]:
-    """Per bisection cell: largest survived impulse below the smallest fall (bisect probes only), the bracket,
-    failed runs, the swing foot at the push (most runs agree), the fewest steps after the push of a survived
-    run and the confirmation of the largest survived impulse over the whole walk (None: not run)."""
+def cell_results(rows: Iterable[dict]) -> list[dict]:
+    """Per scan cell, from its runs alone (the module doc's *Measure*; any set of probes): survived_to = the
+    largest survived probe below the smallest fall (None: the smallest probe fell), first_fall, the bracket
+    between them, max_survived_any and the islands (survived probes above the first fall, ascending), failed
+    runs, the swing foot at the push (most runs agree), the fewest steps after the push of a survived run and
+    the confirmation of survived_to over the whole walk (None: not run). Rows of kind "bisect" count too."""
     by: dict[tuple, list[dict]] = {}
     for r in rows:
-        if r.get("kind") == "bisect":
+        if r.get("kind") in ("scan", "bisect"):
             by.setdefault((r["path"], float(r["direction_deg"]), float(r["phase"]), r["mode"]), []).append(r)
     out = []
     for (path, d, ph, mode), rs in sorted(by.items(), key=lambda kv: (kv[0][0], MODES.index(kv[0][3]), kv[0][2],
                                                                         kv[0][1] % 360.0)):
-        bis = [r for r in rs if r.get("purpose") == "bisect"]
-        falls = [float(r["impulse_Ns"]) for r in bis if r.get("fell") is True]
+        probes = [r for r in rs if r.get("purpose") != "confirm"]
+        falls = [float(r["impulse_Ns"]) for r in probes if r.get("fell") is True]
+        survived = [float(r["impulse_Ns"]) for r in probes if r.get("fell") is False]
         limit = min(falls) if falls else math.inf
-        ok = [float(r["impulse_Ns"]) for r in bis if r.get("fell") is False and float(r["impulse_Ns"]) < limit]
-        best = max(ok) if ok else None
-        feet = [r.get("swing_foot_at_push") for r in bis if r.get("swing_foot_at_push") is not None]
+        below = [v for v in survived if v < limit]
+        best = max(below) if below else None
+        islands = sorted({v for v in survived if v > limit})
+        feet = [r.get("swing_foot_at_push") for r in probes if r.get("swing_foot_at_push") is not None]
         foot = max(set(feet), key=feet.count) if feet else None
-        steps = [r.get("steps_after_push") for r in bis if r.get("fell") is False and r.get("steps_after_push") is not None]
+        steps = [r.get("steps_after_push") for r in probes
+                 if r.get("fell") is False and r.get("steps_after_push") is not None]
         conf = [r for r in rs if r.get("purpose") == "confirm" and r.get("fell") is not None]
         out.append({"path": path, "direction_deg": d, "phase": ph, "mode": mode, "adaptation": mode != "off",
-                    "max_survived_Ns": best, "smallest_fall_Ns": min(falls) if falls else None,
+                    "survived_to_Ns": best, "first_fall_Ns": min(falls) if falls else None,
                     "bracket_Ns": (min(falls) - (best or 0.0)) if falls else None,
                     "no_fall_seen": not falls,
+                    "max_survived_any_Ns": max(survived) if survived else None,
+                    "islands_Ns": ";".join(f"{v:g}" for v in islands),
                     "runs": len(rs), "failed_runs": sum(1 for r in rs if r.get("fell") is None),
                     "swing_foot": FOOT.get(foot) if foot is not None else None,
                     "min_steps_after_push": min(steps) if steps else None,
@@ -443,10 +593,10 @@ def cell_results(rows: Iterable[dict], resolution: float | None = None) -> list[
 
 
 def with_forces(cells: list[dict], push_duration: float) -> list[dict]:
-    """max_survived_N / smallest_fall_N = impulse / push duration (for the sweep's plots and the report)."""
+    """survived_to_N / first_fall_N = impulse / push duration [N]."""
     for c in cells:
-        c["max_survived_N"] = None if c["max_survived_Ns"] is None else c["max_survived_Ns"] / push_duration
-        c["smallest_fall_N"] = None if c["smallest_fall_Ns"] is None else c["smallest_fall_Ns"] / push_duration
+        c["survived_to_N"] = None if c["survived_to_Ns"] is None else c["survived_to_Ns"] / push_duration
+        c["first_fall_N"] = None if c["first_fall_Ns"] is None else c["first_fall_Ns"] / push_duration
     return cells
 
 
@@ -465,12 +615,12 @@ def check_results(rows: Iterable[dict]) -> list[dict]:
 
 
 def _value(c: dict | None) -> float | None:
-    """A cell's largest survived impulse; 0 when nothing survived; None when the cell has no result."""
+    """A cell's survived_to [N s]; 0 when nothing survived; None when the cell has no result."""
     if c is None:
         return None
-    if c["max_survived_Ns"] is None:
-        return 0.0 if c["smallest_fall_Ns"] is not None else None
-    return float(c["max_survived_Ns"])
+    if c["survived_to_Ns"] is None:
+        return 0.0 if c["first_fall_Ns"] is not None else None
+    return float(c["survived_to_Ns"])
 
 
 def evaluate_targets(cells: Sequence[dict], checks: Sequence[dict], phases: Sequence[float] = PHASES,
@@ -567,16 +717,20 @@ def _fmt(v: float | None) -> str:
 
 
 def cell_text(c: dict | None) -> str:
-    """A cell as text: ``x`` largest survived [N s]; ``≥x`` no fall up to x; ``<y`` nothing survived, fell at y;
-    ``—`` no result; ``*`` appended when the whole-walk confirmation fell."""
-    if c is None or (c["max_survived_Ns"] is None and c["smallest_fall_Ns"] is None):
+    """A cell as text: ``x`` survived_to [N s]; ``≥x`` no fall up to x; ``<y`` nothing survived, fell at y;
+    ``—`` no result; ``*`` appended when the whole-walk confirmation fell; `` (z)`` appended when z, the largest
+    survived impulse anywhere, lies above the first fall (an island, not counted in x)."""
+    if c is None or (c["survived_to_Ns"] is None and c["first_fall_Ns"] is None):
         return "—"
-    if c["max_survived_Ns"] is None:
-        t = f"<{c['smallest_fall_Ns']:.2f}"
+    if c["survived_to_Ns"] is None:
+        t = f"<{c['first_fall_Ns']:.2f}"
     else:
-        t = ("≥" if c["no_fall_seen"] else "") + f"{c['max_survived_Ns']:.2f}"
-    return t + ("*" if c.get("confirmed_full_walk") is False else "")
-
+        t = ("≥" if c["no_fall_seen"] else "") + f"{c['survived_to_Ns']:.2f}"
+    t += "*" if c.get("confirmed_full_walk") is False else ""
+    top = c.get("max_survived_any_Ns")
+    if top is not None and c["first_fall_Ns"] is not None and top > c["first_fall_Ns"]:
+        t += f" ({top:.2f})"
+    return t
 
 
 def _direction_phase_table(title: str, cs: Sequence[dict], text: Callable[[dict | None], str]) -> list[str]:
@@ -599,9 +753,18 @@ def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequen
          f"({info['runs']} runs, {info['failed_runs']} without result, {info['workers']} Dask workers).", "",
          f"Impulse = force × {info['push_duration_s']:g} s on `{info['push_link']}` (pelvis), heading frame "
          f"(0° forward, +90° left), at gait phase φ of planned step {info['push_step']} (φ = 0 touch-down, "
-         f"{info['double_support_share']:g} lift-off). Bisection in [0, {info['max_impulse_Ns']:g}] N s, "
-         f"{info['rounds']} probes per cell: resolution {info['resolution_Ns']:.3f} N s. Largest survived = the "
-         "largest survived impulse below the smallest that fell; `≥x`: no fall up to the largest probe x. A run "
+         f"{info['double_support_share']:g} lift-off).", "",
+         "**Measure** (survival is not monotone in the impulse, so no bisection): per cell a *coarse* scan "
+         f"{info['scan_step_Ns']:g}, {2 * info['scan_step_Ns']:g}, … N s (at most {info['max_impulse_Ns']:g}) "
+         "upwards to the first fall F, a *fine* scan S + f, S + 2f, … (S = F − "
+         f"{info['scan_step_Ns']:g}, f = {info['fine_step_Ns']:g} N s) to the first fall, and coarse probes above "
+         f"F until {info['above_falls']} consecutive falls. **Survived to** X = the largest probed impulse such "
+         f"that every probed impulse ≤ X survived: every point of the {info['scan_step_Ns']:g} N s grid up to S "
+         f"and of the {info['fine_step_Ns']:g} N s grid from S to X survived, X + {info['fine_step_Ns']:g} N s "
+         "fell (resolution " f"{info['resolution_Ns']:g} N s); `≥x`: no fall up to the top of the grid; `<y`: "
+         "the smallest probe y fell. `(z)` after a value: z, the largest impulse survived anywhere, lies above the "
+         f"first fall (an island; not counted): {info['cells_with_islands']} of {info['scan_cells']} cells have "
+         "one. Targets, ablation, tables and the polar maps use X. A run "
          f"survives when it has not fallen {info['window_steps']:g} step durations ({info['window_s']:.2f} s) after "
          "the push start" + (f" (every survived run landed ≥ {info['min_steps_after_push']} planned steps after the "
                              "push)" if info.get("min_steps_after_push") is not None else "") + ".", "",
@@ -611,15 +774,15 @@ def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequen
     if info.get("confirm"):
         n = info["confirm"]
         which = "every cell's" if n["cells"] == "all" else "every lateral (±90°) cell's"
-        L += [f"Confirmation over the whole walk (to {info['confirm_stop_s']:.1f} s) of {which} largest survived "
-              f"impulse: {n['survived']}/{n['runs']} still survive"
+        L += [f"Confirmation over the whole walk (to {info['confirm_stop_s']:.1f} s) of {which} X: "
+              f"{n['survived']}/{n['runs']} still survive"
               + (f"; fell: {', '.join(n['fell'])}" if n["fell"] else "") + ".", ""]
     L += ["## Targets", "", "| target | measured | met |", "|---|---|---|"]
     for t in targets:
         met = "—" if t["met"] is None else ("yes" if t["met"] else "**no**")
         L.append(f"| {t['target']} | {t['measured']} | {met} |")
     if gains:
-        L += ["", "## Lateral pushes: the ablation (largest survived [N s])", "",
+        L += ["", "## Lateral pushes: the ablation (survived to X [N s])", "",
               "| path | side | phase | off | position | position+timing | timing adds |", "|---|---|---|---|---|---|---|"]
         for g in gains:
             L.append(f"| {g['path']} | {'+90° left' if g['direction_deg'] > 0 else '−90° right'} | {g['phase']:g} | "
@@ -629,7 +792,8 @@ def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequen
             cs = [c for c in cells if c["path"] == path and c["mode"] == mode]
             if not cs:
                 continue
-            L += _direction_phase_table(f"{path}, {mode}: largest survived impulse [N s]", cs, cell_text)
+            L += _direction_phase_table(f"{path}, {mode}: survived to X [N s] (largest survived anywhere)", cs,
+                                        cell_text)
     if any(c.get("confirmed_full_walk") is False for c in cells):
         L += ["", "\\* fell when this impulse was run again over the whole walk (a late fall outside the window)."]
     for path in sorted({c["path"] for c in checks}):
@@ -660,13 +824,13 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
         from . import bundle
         packed = bundle.pack(client)
         meta, args = packed.meta, packed.args()
-    jobs = [CellJob(c, spec) for c in spec.cells()]
+    jobs = [ScanJob(c, spec) for c in spec.cells()]
     n_max = sum(j.max_probes() * (1 + spec.retries) for j in jobs)
     if spec.base_port + n_max - 1 > 65535:
         raise ValueError(f"--base-port {spec.base_port}: up to {n_max} runs would exceed port 65535")
     sd = {p.name: step_duration_of(p, defaults) for p in spec.paths}
 
-    def task_of(job: CellJob, probe: Probe, index: int) -> dict:
+    def task_of(job: ScanJob, probe: Probe, index: int) -> dict:
         return make_task(spec, index, job.cell, probe, out_dir, sd[job.cell.path], meta)
 
     rows = [_tidy(r) for r in run_jobs(jobs, task_of, fn, client, args, progress)]
@@ -674,8 +838,8 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
     wall = time.monotonic() - t0
     cells = with_forces(cell_results(rows), spec.push_duration)
     checks = check_results(rows)
-    bis_phases = sorted({c.phase for c in spec.cells() if c.kind == "bisect" and c.path == "straight"}) or list(PHASES)
-    targets = evaluate_targets(cells, checks, phases=bis_phases, check_paths=[p for p, _, _ in spec.check])
+    scan_phases = sorted({c.phase for c in spec.cells() if c.kind == "scan" and c.path == "straight"}) or list(PHASES)
+    targets = evaluate_targets(cells, checks, phases=scan_phases, check_paths=[p for p, _, _ in spec.check])
     gains = [g for p in sorted({c["path"] for c in cells}) for g in timing_gain(cells, p)]
     _write_csv(out_dir / "runs.csv", RUN_FIELDS, rows)
     _write_csv(out_dir / "capability.csv", CELL_FIELDS, cells)
@@ -693,7 +857,9 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
         "cells_without_result": sum(1 for j in jobs if j.gave_up),
         "push_duration_s": spec.push_duration, "push_link": spec.push_link, "push_step": spec.push_step,
         "double_support_share": defaults["gait.double_support_share"],
-        "max_impulse_Ns": spec.max_impulse, "rounds": spec.rounds, "resolution_Ns": spec.resolution,
+        "max_impulse_Ns": spec.max_impulse, "scan_step_Ns": spec.scan_step, "fine_step_Ns": spec.fine_step,
+        "above_falls": spec.above_falls, "resolution_Ns": spec.resolution, "scan_cells": len(cells),
+        "cells_with_islands": sum(1 for c in cells if c["islands_Ns"]),
         "window_steps": spec.window_steps, "window_s": spec.window_steps * sd[straight.name],
         "min_steps_after_push": min(steps) if steps else None,
         "stop_after_fall_s": spec.stop_after_fall, "parameters": dict(spec.parameters),
@@ -714,12 +880,14 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
     for p in sorted({c["path"] for c in cells}):
         cs = [c for c in cells if c["path"] == p]
         sub = (f"{spec.path(p).label}, {speed_of(spec.path(p), defaults):.3g} m/s; push {spec.push_duration:g} s on "
-               f"{spec.push_link} at step {spec.push_step}; resolution {spec.resolution:.2f} N s; survived = no fall "
+               f"{spec.push_link} at step {spec.push_step}; scan {spec.scan_step:g} N s, refined to "
+               f"{spec.fine_step:g} N s; survived = no fall "
                f"{info['window_s'] if p == straight.name else spec.window_steps * sd[p]:.1f} s after the push; "
                f"{(g['git_commit'] or 'no commit')[:10]}, {info['date'][:10]}")
         for by in ("mode", "phase"):
             f = out_dir / f"capability_{'polar' if by == 'mode' else 'ablation'}_{p}.png"
-            capability_polar_modes(cs, f, title=f"Largest impulse survived — {p}", subtitle=sub, panels=by,
+            capability_polar_modes(cs, f, title=f"Survived to X (every impulse probed up to X survived) — {p}",
+                                   subtitle=sub, panels=by,
                                    max_impulse=spec.max_impulse)
             figures.append(str(f))
     info["figures"] = figures

@@ -284,8 +284,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(lcm_log=False)
 
     k = sub.add_parser("capability", help="the capability map of issue 11: largest impulse survived per path, "
-                                          "direction, gait phase and adaptation mode (bisection on Dask)",
-                       description="Bisection of the pelvis impulse per (path, direction, gait phase, adaptation mode) "
+                                          "direction, gait phase and adaptation mode (upward scan on Dask)",
+                       description="Upward scan of the pelvis impulse per (path, direction, gait phase, adaptation "
+                                   "mode) to the first fall, refined below it (survived to X = every impulse probed up "
+                                   "to X survived; islands above the first fall are reported, not counted), "
                                    "through the FMU and the simulator node on Dask, plus the 5 N s check in every "
                                    "direction and phase. Writes OUT/runs.csv (every run), capability.csv (per cell), "
                                    "check.csv, summary.json and summary.md (the issue-11 targets, met or not), "
@@ -294,28 +296,34 @@ def build_parser() -> argparse.ArgumentParser:
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     k.add_argument("--out", type=Path, default=Path("results/capability"), help="output folder (default results/capability)")
     k.add_argument("--paths", type=_list_of(_choice(("straight", "circle", "fast"))), default=["straight", "circle"],
-                   help="paths bisected (default straight,circle; fast = straight with --fast-step-length)")
+                   help="paths scanned (default straight,circle; fast = straight with --fast-step-length)")
     k.add_argument("--check-paths", type=_list_or_none(_choice(("straight", "circle", "fast"))),
                    default=["straight", "circle", "fast"],
                    help="paths of the --check-impulse check in --check-directions x --phases (default "
                         "straight,circle,fast; 'none': no check)")
     k.add_argument("--directions", type=_list_of(_float("any")), default=[0, 45, 90, 135, 180, -135, -90, -45],
-                   help="push directions [deg] of the straight (and fast) bisection, heading frame (default every 45)")
+                   help="push directions [deg] of the straight (and fast) scan, heading frame (default every 45)")
     k.add_argument("--circle-directions", type=_list_of(_float("any")), default=[90.0, -90.0],
-                   help="push directions [deg] of the circle bisection (default 90,-90)")
+                   help="push directions [deg] of the circle scan (default 90,-90)")
     k.add_argument("--check-directions", type=_list_of(_float("any")), default=[0, 45, 90, 135, 180, -135, -90, -45],
                    help="push directions [deg] of the check (default every 45)")
     k.add_argument("--phases", type=_list_of(_float("fraction")), default=[0.1, 0.35, 0.6, 0.85],
                    help="gait phases of step --push-step (default 0.1,0.35,0.6,0.85)")
     k.add_argument("--modes", type=_list_of(_choice(("off", "position", "position+timing"))),
                    default=["off", "position", "position+timing"],
-                   help="adaptation modes bisected on the straight (and fast) path (default off,position,position+timing)")
+                   help="adaptation modes scanned on the straight (and fast) path (default off,position,position+timing)")
     k.add_argument("--circle-modes", type=_list_of(_choice(("off", "position", "position+timing"))),
-                   default=["off", "position+timing"], help="adaptation modes bisected on the circle (default off,position+timing)")
+                   default=["off", "position+timing"], help="adaptation modes scanned on the circle (default off,position+timing)")
     k.add_argument("--max-impulse", type=_float("positive"), default=25.0,
-                   help="upper end of the bisection interval [N s] (default 25)")
-    k.add_argument("--rounds", type=_int_at_least(1), default=6,
-                   help="bisection probes per cell: resolution = max-impulse / 2^rounds (default 6: 0.39 N s)")
+                   help="top of the scan grid [N s] (default 25: coarse points up to 24)")
+    k.add_argument("--scan-step", type=_float("positive"), default=2.0,
+                   help="coarse grid step of the upward scan [N s] (default 2)")
+    k.add_argument("--fine-step", type=_float("positive"), default=0.5,
+                   help="fine grid step between the last coarse survival and the first fall [N s]; divides "
+                        "--scan-step; the resolution (default 0.5)")
+    k.add_argument("--above-falls", type=_int_at_least(0), default=2,
+                   help="coarse probes above the first fall continue until this many consecutive falls, to see "
+                        "survived islands (default 2; 0: none)")
     k.add_argument("--check-impulse", type=_float("positive"), default=5.0, help="impulse of the check [N s] (default 5)")
     k.add_argument("--push-step", type=_int_at_least(1), default=4, help="planned step of the push (default 4)")
     k.add_argument("--push-duration", type=_float("positive"), default=0.1, help="push duration [s] (default 0.1)")
@@ -324,7 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--fast-step-length", type=_float("positive"), default=0.16,
                    help="step length of the 'fast' path [m] (default 0.16: 0.2 m/s with the 0.8 s step)")
     k.add_argument("--confirm", choices=["lateral", "all", "none"], default="lateral",
-                   help="cells whose largest survived impulse is run again over the whole walk, to see a late fall: "
+                   help="cells whose survived-to impulse is run again over the whole walk, to see a late fall: "
                         "lateral (+-90 deg, default), all, none")
     k.add_argument("--param", type=_param, action="append", default=[], metavar="NAME=VALUE",
                    help="an FMU parameter for every run (the one parameter set; repeatable)")
@@ -528,12 +536,13 @@ def _capability(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
     modes = tuple(dict.fromkeys(a.modes))
     circle_modes = tuple(dict.fromkeys(a.circle_modes))
     phases = tuple(dict.fromkeys(a.phases))
-    bisect = tuple((p, tuple(a.circle_directions if p == "circle" else a.directions), phases,
-                    circle_modes if p == "circle" else modes) for p in dict.fromkeys(a.paths))
+    scan = tuple((p, tuple(a.circle_directions if p == "circle" else a.directions), phases,
+                  circle_modes if p == "circle" else modes) for p in dict.fromkeys(a.paths))
     check = tuple((p, tuple(a.check_directions), phases) for p in dict.fromkeys(a.check_paths))
-    used = {b[0] for b in bisect} | {c[0] for c in check}
-    spec = cap.CapabilitySpec(paths=tuple(p for p in paths if p.name in used), bisect=bisect, check=check,
-                              max_impulse=a.max_impulse, rounds=a.rounds, check_impulse=a.check_impulse,
+    used = {b[0] for b in scan} | {c[0] for c in check}
+    spec = cap.CapabilitySpec(paths=tuple(p for p in paths if p.name in used), scan=scan, check=check,
+                              max_impulse=a.max_impulse, scan_step=a.scan_step, fine_step=a.fine_step,
+                              above_falls=a.above_falls, check_impulse=a.check_impulse,
                               push_duration=a.push_duration, push_step=a.push_step, window_steps=a.window_steps,
                               confirm=a.confirm, parameters=dict(a.param), base_port=a.base_port,
                               keep_traces=a.keep_traces, wall_timeout=a.wall_timeout)

@@ -120,7 +120,7 @@ def margins(scenarios: list[Scenario], rows: list[dict[str, Any]], out_dir: Path
         if sc.push is None or r.get("fell") is None or r.get("error"):
             continue
         d = sc.push.duration
-        spec = CapabilitySpec(paths=(PathSpec(sc.name, sc.gait, sc.name),), bisect=(), check=(),
+        spec = CapabilitySpec(paths=(PathSpec(sc.name, sc.gait, sc.name),), scan=(), check=(),
                               max_impulse=max_force * d, rounds=rounds, push_duration=d, confirm="none", retries=0)
         f0 = sc.push.force
         cell = Cell(sc.name, sc.push.direction_deg, sc.push.phase or 0.0, "position+timing" if sc.adaptation else "off",

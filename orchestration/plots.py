@@ -257,11 +257,13 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
                            panels: str = "mode", max_impulse: float | None = None,
                            rings: Sequence[tuple[float, str]] = ((5.0, "5 N s"), (10.0, "10 N s"))) -> None:
     """Polar capability map of one path from ``capability.csv``-style cells (path, direction_deg, phase, mode,
-    max_survived_Ns, smallest_fall_Ns, no_fall_seen): angle = push direction (heading frame, 0° forward up,
-    +90° left on the left), radius = largest impulse survived [N s]. ``panels="mode"``: one panel per adaptation
-    mode, one curve per gait phase; ``"phase"``: one panel per phase, one curve per mode (the ablation). Hollow
-    markers: no fall up to the largest impulse tried (a lower bound); nothing survived is drawn at 0. With one
-    or two directions the values are drawn as spokes. Grey rings: `rings` (impulse, label)."""
+    survived_to_Ns, first_fall_Ns, no_fall_seen, optional max_survived_any_Ns): angle = push direction (heading
+    frame, 0° forward up, +90° left on the left), radius = survived_to [N s] (every impulse probed up to it
+    survived; orchestration.capability). ``panels="mode"``: one panel per adaptation mode, one curve per gait
+    phase; ``"phase"``: one panel per phase, one curve per mode (the ablation). Hollow markers: no fall up to the
+    largest impulse tried (a lower bound); nothing survived is drawn at 0; small crosses: the largest impulse
+    survived above the first fall (an island, not part of the curve). With one or two directions the values
+    are drawn as spokes. Grey rings: `rings` (impulse, label)."""
     if not cells:
         raise ValueError("capability_polar_modes: no cells to plot")
     if panels not in ("mode", "phase"):
@@ -273,7 +275,16 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
     phases = sorted({float(c["phase"]) for c in cells})
     keys = modes if panels == "mode" else phases
     curves = phases if panels == "mode" else modes
-    vals = [float(c["max_survived_Ns"]) for c in cells if c.get("max_survived_Ns") not in (None, "")]
+    def num(c: dict[str, Any], key: str) -> float | None:
+        v = c.get(key)
+        return None if v in (None, "") else float(v)
+
+    def island(c: dict[str, Any]) -> float:
+        """The largest survived impulse when it lies above the first fall, else NaN."""
+        top, fall = num(c, "max_survived_any_Ns"), num(c, "first_fall_Ns")
+        return top if top is not None and fall is not None and top > fall else float("nan")
+
+    vals = [v for c in cells for v in (num(c, "survived_to_Ns"), island(c)) if v is not None and np.isfinite(v)]
     rmax = max(vals + [r for r, _ in rings] + [1.0]) * 1.12
     if max_impulse is not None:
         rmax = min(rmax, max_impulse * 1.05) if vals and max(vals) < max_impulse else rmax
@@ -298,8 +309,8 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
             if not sel:
                 continue
             th = np.radians([float(c["direction_deg"]) for c in sel])
-            r = np.array([float(c["max_survived_Ns"]) if c.get("max_survived_Ns") not in (None, "") else 0.0
-                          for c in sel])
+            r = np.array([num(c, "survived_to_Ns") or 0.0 for c in sel])
+            isl = np.array([island(c) for c in sel])
             lower = np.array([str(c.get("no_fall_seen")) in ("True", "true", "1") for c in sel])
             if len(sel) > 2:
                 ax.plot(np.append(th, th[0]), np.append(r, r[0]), color=colour, lw=1.6, label=label)
@@ -311,6 +322,7 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
                                 fontsize=6, color=colour)
                 ax.plot([], [], color=colour, lw=2.2, label=label)
                 th = th + off
+            ax.scatter(th, isl, color=colour, marker="x", s=18, lw=1.0, alpha=0.8, zorder=3)
             ax.scatter(th[~lower], r[~lower], color=colour, s=22, zorder=3)
             ax.scatter(th[lower], r[lower], facecolors="none", edgecolors=colour, s=40, zorder=3)
         ax.set_rlim(0, rmax)
@@ -319,7 +331,8 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
         ax.tick_params(axis="y", labelsize=7)
         ax.set_rlabel_position(22.5)
         ax.legend(loc="lower left", bbox_to_anchor=(-0.12, -0.22), fontsize=7, ncol=2 if len(curves) > 3 else 1)
-    fig.suptitle(f"{title}\nradius: largest impulse survived [N s] (hollow: no fall up to the largest tried); "
+    fig.suptitle(f"{title}\nradius: survived to [N s] (hollow: no fall up to the largest tried; ×: survived "
+                 "above the first fall, not counted); "
                  f"angle: push direction, heading frame\n{subtitle}", y=1.04, fontsize=9)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
