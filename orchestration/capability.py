@@ -76,7 +76,6 @@ RUN_FIELDS = ["index", "path", "kind", "purpose", "round", "direction_deg", "pha
 CELL_FIELDS = ["path", "direction_deg", "phase", "mode", "adaptation", "survived_to_Ns", "first_fall_Ns",
                "bracket_Ns", "no_fall_seen", "max_survived_any_Ns", "islands_Ns", "survived_to_N", "first_fall_N",
                "runs", "failed_runs", "swing_foot", "min_steps_after_push", "confirmed_full_walk"]
-SCAN_PURPOSES = ("coarse", "fine", "above")
 CHECK_FIELDS = ["path", "direction_deg", "phase", "mode", "impulse_Ns", "fell", "passed", "error"]
 
 
