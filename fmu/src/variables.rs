@@ -408,7 +408,7 @@ const fn real_out(
 
 /// The declared variables, in value-reference order. Parameters: entries of the parameter table
 /// `walking_parameters` (start = shipped default, range, unit, description).
-pub static VARIABLES: [Variable; 84] = [
+pub static VARIABLES: [Variable; 87] = [
     // --- parameters: FMU / LCM ---
     text_param(&table::lcm::URL, Check::NonEmpty),
     text_param(&table::lcm::PREFIX, Check::Any),
@@ -435,6 +435,9 @@ pub static VARIABLES: [Variable; 84] = [
     real_param(&table::adaptation::REGION_BACK, true),
     real_param(&table::adaptation::REGION_OUTWARD, true),
     real_param(&table::adaptation::REGION_INWARD, true),
+    real_param(&table::adaptation::MIN_DOUBLE_SUPPORT, true),
+    real_param(&table::adaptation::SUPPORT_HALF_WIDTH, true),
+    real_param(&table::adaptation::MAX_SWING_SPEED, true),
     // --- parameters: gains ---
     real_param(&table::gains::K_DCM, true),
     real_param(&table::gains::K_ZMP, true),
@@ -534,8 +537,9 @@ pub fn variable(vr: ValueReference) -> Option<&'static Variable> {
 }
 
 /// Unit definitions: (name, SI base-unit exponents as (attribute, exponent)).
-pub static UNITS: [(&str, &[(&str, i32)]); 7] = [
+pub static UNITS: [(&str, &[(&str, i32)]); 8] = [
     ("m", &[("m", 1)]),
+    ("m/s", &[("m", 1), ("s", -1)]),
     ("N", &[("kg", 1), ("m", 1), ("s", -2)]),
     ("s", &[("s", 1)]),
     ("rad", &[("rad", 1)]),

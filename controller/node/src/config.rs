@@ -191,6 +191,9 @@ pub struct AdaptationConfig {
     pub region_back: f64,
     pub region_outward: f64,
     pub region_inward: f64,
+    pub min_double_support: f64,
+    pub support_half_width: f64,
+    pub max_swing_speed: f64,
 }
 
 impl Default for AdaptationConfig {
@@ -208,6 +211,9 @@ impl Default for AdaptationConfig {
             region_back: pa::REGION_BACK.default,
             region_outward: pa::REGION_OUTWARD.default,
             region_inward: pa::REGION_INWARD.default,
+            min_double_support: pa::MIN_DOUBLE_SUPPORT.default,
+            support_half_width: pa::SUPPORT_HALF_WIDTH.default,
+            max_swing_speed: pa::MAX_SWING_SPEED.default,
         }
     }
 }
@@ -492,6 +498,9 @@ impl ControllerConfig {
             Field::Real(&mut a.region_back, &pa::REGION_BACK),
             Field::Real(&mut a.region_outward, &pa::REGION_OUTWARD),
             Field::Real(&mut a.region_inward, &pa::REGION_INWARD),
+            Field::Real(&mut a.min_double_support, &pa::MIN_DOUBLE_SUPPORT),
+            Field::Real(&mut a.support_half_width, &pa::SUPPORT_HALF_WIDTH),
+            Field::Real(&mut a.max_swing_speed, &pa::MAX_SWING_SPEED),
             Field::Real(&mut k.k_dcm, &pk::K_DCM),
             Field::Real(&mut k.k_zmp, &pk::K_ZMP),
             Field::Real(&mut k.k_com, &pk::K_COM),

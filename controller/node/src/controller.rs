@@ -174,6 +174,9 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
             region_back: a.region_back,
             region_outward: a.region_outward,
             region_inward: a.region_inward,
+            min_double_support: a.min_double_support,
+            support_half_width: a.support_half_width,
+            max_swing_speed: a.max_swing_speed,
             ..defaults.adaptation
         },
     }

@@ -578,6 +578,27 @@ pub mod adaptation {
         closed(0.0, 0.2),
         "Step region: lateral extent towards the stance foot (a 0.13 m minimum step width also holds)",
     );
+    pub const MIN_DOUBLE_SUPPORT: Real = real(
+        "adaptation.min_double_support",
+        "s",
+        0.1,
+        closed(0.02, 0.6),
+        "Double support after an adapted step whose predicted touch-down DCM lies laterally outside both soles (push recovery: the next step starts and lands earlier); the nominal one if shorter",
+    );
+    pub const SUPPORT_HALF_WIDTH: Real = real(
+        "adaptation.support_half_width",
+        "m",
+        0.03,
+        closed(0.0, 0.1),
+        "Lateral half width of a sole's ZMP region, for the double-support hull test of adaptation.min_double_support",
+    );
+    pub const MAX_SWING_SPEED: Real = real(
+        "adaptation.max_swing_speed",
+        "m/s",
+        1.0,
+        closed(0.05, 5.0),
+        "Earliest adapted touch-down: the swing foot's horizontal distance to its target over this mean speed from now",
+    );
 }
 
 /// `[gains]`.
@@ -1045,6 +1066,9 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Real(&adaptation::REGION_BACK),
     Parameter::Real(&adaptation::REGION_OUTWARD),
     Parameter::Real(&adaptation::REGION_INWARD),
+    Parameter::Real(&adaptation::MIN_DOUBLE_SUPPORT),
+    Parameter::Real(&adaptation::SUPPORT_HALF_WIDTH),
+    Parameter::Real(&adaptation::MAX_SWING_SPEED),
     Parameter::Real(&gains::K_DCM),
     Parameter::Real(&gains::K_ZMP),
     Parameter::Real(&gains::K_COM),

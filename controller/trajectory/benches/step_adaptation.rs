@@ -34,6 +34,7 @@ fn problem() -> AdaptationProblem {
         gamma_nominal_W: Vector2::new(-0.02, 0.1),
         t_remaining_nominal: 0.4,
         heel_offset_next_W: Vector2::new(-0.02, -0.003),
+        swing_distance: 0.12,
     }
 }
 

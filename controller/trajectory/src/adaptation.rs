@@ -99,6 +99,12 @@ pub struct StepAdaptationParameters {
     pub min_step_width: f64,
     pub timing_tolerance: f64,
     pub min_remaining_time: f64,
+    /// Mean horizontal swing-foot speed bounding the earliest touch-down (m/s, module doc).
+    pub max_swing_speed: f64,
+    /// Double support after an adapted step (s, [`crate::planner`]; not used by the QP).
+    pub min_double_support: f64,
+    /// Lateral half width of a sole's ZMP region (m, [`crate::planner`]; not used by the QP).
+    pub support_half_width: f64,
     /// clarabel iteration limit (`solver = Clarabel` only).
     pub max_iterations: u32,
     /// Which solver [`StepAdaptation::solve`] uses.
@@ -128,6 +134,9 @@ impl Default for StepAdaptationParameters {
             min_step_width: 0.13,
             timing_tolerance: adaptation::TIMING_TOLERANCE.default,
             min_remaining_time: adaptation::MIN_REMAINING_TIME.default,
+            max_swing_speed: adaptation::MAX_SWING_SPEED.default,
+            min_double_support: adaptation::MIN_DOUBLE_SUPPORT.default,
+            support_half_width: adaptation::SUPPORT_HALF_WIDTH.default,
             max_iterations: 50,
             solver: AdaptationSolver::Exact,
         }
@@ -146,6 +155,9 @@ impl StepAdaptationParameters {
         check_range("min_step_width", self.min_step_width, 0.0, 1.0)?;
         check_range("timing_tolerance", self.timing_tolerance, 0.0, 2.0)?;
         check_range("min_remaining_time", self.min_remaining_time, 1e-3, 1.0)?;
+        check_range("max_swing_speed", self.max_swing_speed, 0.05, 5.0)?;
+        check_range("min_double_support", self.min_double_support, 0.02, 0.6)?;
+        check_range("support_half_width", self.support_half_width, 0.0, 0.1)?;
         if self.max_iterations == 0 {
             return Err(TrajectoryError::InvalidParameter {
                 name: "max_iterations",
@@ -178,6 +190,9 @@ pub struct AdaptationProblem {
     pub t_remaining_nominal: f64,
     /// Heel ZMP offset of the landing foot (m, expressed in world), `r_T − p_next`.
     pub heel_offset_next_W: Vector2<f64>,
+    /// Horizontal distance of the swing foot (its reference now) from the target in force (m,
+    /// ≥ 0): the touch-down cannot come sooner than `swing_distance / max_swing_speed`.
+    pub swing_distance: f64,
 }
 
 /// Solver outcome.
@@ -467,10 +482,20 @@ impl StepAdaptation {
         &self.params
     }
 
-    /// `[σ_min, σ_max]` for a nominal remaining time (see module doc).
-    pub fn sigma_bounds(&self, t_remaining_nominal: f64) -> [f64; 2] {
+    /// `[σ_min, σ_max]` for a nominal remaining time (s) and the swing foot's distance from its
+    /// target (m) (see module doc: the earliest touch-down is also bounded by the swing reach
+    /// `swing_distance / max_swing_speed`).
+    pub fn sigma_bounds(&self, t_remaining_nominal: f64, swing_distance: f64) -> [f64; 2] {
         let tol = self.params.timing_tolerance;
-        let t_lo = (t_remaining_nominal - tol).max(self.params.min_remaining_time);
+        // Timing off (tol = 0, position-only adaptation): the step keeps its nominal time.
+        let t_reach = if tol > 0.0 {
+            swing_distance.max(0.0) / self.params.max_swing_speed
+        } else {
+            0.0
+        };
+        let t_lo = (t_remaining_nominal - tol)
+            .max(self.params.min_remaining_time)
+            .max(t_reach);
         let t_hi = (t_remaining_nominal + tol).max(t_lo);
         let (mut lo, mut hi) = ((t_lo / self.b).exp(), (t_hi / self.b).exp());
         if hi - lo < 1e-6 * lo {
@@ -520,7 +545,7 @@ impl StepAdaptation {
             sigma: (t / self.b).exp(),
             t_remaining: t,
             gamma_W: pb.gamma_nominal_W,
-            sigma_bounds: self.sigma_bounds(t),
+            sigma_bounds: self.sigma_bounds(t, pb.swing_distance),
             iterations: 0,
         }
     }
@@ -577,7 +602,8 @@ impl StepAdaptation {
         .iter()
         .all(finite2)
             && pb.stance.yaw.is_finite()
-            && pb.t_remaining_nominal.is_finite();
+            && pb.t_remaining_nominal.is_finite()
+            && pb.swing_distance.is_finite();
         if !ok {
             return None;
         }
@@ -591,7 +617,7 @@ impl StepAdaptation {
             u_nom,
             g_nom: s_R_w * pb.gamma_nominal_W,
             sigma_nom: (pb.t_remaining_nominal.max(0.0) / self.b).exp(),
-            sb: self.sigma_bounds(pb.t_remaining_nominal),
+            sb: self.sigma_bounds(pb.t_remaining_nominal, pb.swing_distance),
             ub: self.u_box(pb, &s_R_w, m, u_nom),
         })
     }
@@ -672,5 +698,40 @@ impl StepAdaptation {
         }
         let (u, sigma, it) = (Vector2::new(sol.x[0], sol.x[1]), sol.x[2], sol.iterations);
         self.result(pb, &d, u, sigma, it)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn qp(tol: f64) -> StepAdaptation {
+        let params = StepAdaptationParameters {
+            timing_tolerance: tol,
+            ..StepAdaptationParameters::default()
+        };
+        StepAdaptation::new(params, 0.2324).unwrap()
+    }
+
+    #[test]
+    fn earliest_touch_down_is_bounded_by_the_swing_reach() {
+        let a = qp(0.12);
+        let b = 0.2324;
+        let v = a.parameters().max_swing_speed;
+        // near target: the tolerance bounds
+        let [lo, hi] = a.sigma_bounds(0.4, 0.01);
+        assert!((b * lo.ln() - 0.28).abs() < 1e-12 && (b * hi.ln() - 0.52).abs() < 1e-12);
+        // far target: T_rem >= d / v_max
+        let d = 0.35 * v;
+        let [lo, hi] = a.sigma_bounds(0.4, d);
+        assert!((b * lo.ln() - 0.35).abs() < 1e-12, "{}", b * lo.ln());
+        assert!((b * hi.ln() - 0.52).abs() < 1e-12);
+        // beyond the late bound: pinned at the reach time
+        let [lo, hi] = a.sigma_bounds(0.2, 0.6 * v);
+        assert!((b * lo.ln() - 0.6).abs() < 1e-5 && (hi / lo - 1.0) < 3e-6);
+        // timing off: pinned to the nominal (the reach bound never delays a position-only step)
+        let a0 = qp(0.0);
+        let [lo, hi] = a0.sigma_bounds(0.4, 1.0);
+        assert!((b * lo.ln() - 0.4).abs() < 1e-5 && (b * hi.ln() - 0.4).abs() < 1e-5);
     }
 }

@@ -303,6 +303,25 @@ fn footstep_of(foot: Foot, iso: &Isometry3<f64>) -> Footstep {
     }
 }
 
+/// Whether the DCM `xi_W` (m, world) lies laterally outside the double-support hull of the
+/// soles `stance` and `landing`: in the stance foot's yaw frame, outside
+/// `[min(y_s, y_l) − w, max(y_s, y_l) + w]` (`w = half_width`, m). Then no ZMP of the double
+/// support stops it: with the ZMP at the nearest edge `e`, eq. (1) gives
+/// `ξ − e = (ξ0 − e) e^{t/b}`, growing for as long as the double support lasts; inside, the ZMP
+/// can be placed beyond the DCM and the error shrinks, so the nominal double support is kept.
+pub fn outside_double_support(
+    stance: &Footstep,
+    landing: &Footstep,
+    xi_W: Vector2<f64>,
+    half_width: f64,
+) -> bool {
+    let s_R_w = stance.rotation().inverse();
+    let ys = (s_R_w * stance.p_W).y;
+    let yl = (s_R_w * landing.p_W).y;
+    let y = (s_R_w * xi_W).y;
+    y < ys.min(yl) - half_width || y > ys.max(yl) + half_width
+}
+
 fn smoothstep(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
@@ -594,6 +613,9 @@ impl WalkingPlanner {
             gamma_nominal_W: self.gamma_nominal,
             t_remaining_nominal: self.nominal.ss_end(k) - t,
             heel_offset_next_W: r_next_nom - next_nom.p_W,
+            swing_distance: self.swing.as_ref().map_or(0.0, |sw| {
+                (sw.evaluate(t).p_W.xy() - self.schedule.contacts[k + 1].p_W).norm()
+            }),
         };
         let res = self.qp.solve(&pb);
         self.last_qp = Some(res);
@@ -635,13 +657,29 @@ impl WalkingPlanner {
         let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
         let delta = next.p_W - next_nom.p_W;
         let t_land = t + res.t_remaining;
-        let dt_land = t_land - self.nominal.ss_end(k);
         let kk = self.schedule.steps();
+        // Two-step timing (module doc): the double support after an adapted step lasts at most
+        // `min_double_support`, so the next step starts (and lands) earlier by the cut.
+        let xi_td = res.r_T_W + res.gamma_W;
+        let ds_cut = if k < kk
+            && self.params.adaptation.timing_tolerance > 0.0
+            && outside_double_support(
+                &self.schedule.contacts[k],
+                &next,
+                xi_td,
+                self.params.adaptation.support_half_width,
+            ) {
+            let ds_nom = self.nominal.ss_t0[k + 1] - self.nominal.ss_end(k);
+            (ds_nom - self.params.adaptation.min_double_support).max(0.0)
+        } else {
+            0.0
+        };
+        let dt_land = t_land - self.nominal.ss_end(k);
         for j in (k + 1)..self.schedule.contacts.len() {
             self.schedule.contacts[j].p_W = self.nominal.contacts[j].p_W + delta;
         }
         for j in (k + 1)..=kk {
-            self.schedule.ss_t0[j] = self.nominal.ss_t0[j] + dt_land;
+            self.schedule.ss_t0[j] = self.nominal.ss_t0[j] + dt_land - ds_cut;
             self.schedule.ss_zmp_start[j] = z.heel_W(&self.schedule.contacts[j]);
         }
         self.schedule.ss_t0[k] = t;
@@ -734,6 +772,45 @@ impl WalkingPlanner {
                 .last_qp
                 .filter(|r| r.solved())
                 .map_or(self.gamma_nominal, |r| r.gamma_W);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn double_support_hull_is_lateral_in_the_stance_frame() {
+        let yaw = 0.3_f64;
+        let rot = nalgebra::Rotation2::new(yaw);
+        let at = |y: f64| rot * Vector2::new(0.1, y);
+        let stance = Footstep {
+            foot: Foot::Left,
+            p_W: at(0.075),
+            yaw,
+        };
+        let landing = Footstep {
+            foot: Foot::Right,
+            p_W: at(-0.065),
+            yaw: yaw + 0.2,
+        };
+        let w = 0.03;
+        for (y, outside) in [
+            (0.0, false),
+            (0.104, false),
+            (0.106, true),
+            (-0.094, false),
+            (-0.096, true),
+            (0.3, true),
+        ] {
+            // forward offsets do not matter
+            let xi = at(y) + rot * Vector2::new(0.5, 0.0);
+            assert_eq!(
+                outside_double_support(&stance, &landing, xi, w),
+                outside,
+                "y {y}"
+            );
         }
     }
 }

@@ -230,3 +230,140 @@ fn push_recovery_at_100_hz() {
         );
     }
 }
+
+/// LIPM of [`common::Lipm`] with the double support's ZMP also bounded: laterally (in the
+/// trailing foot's yaw frame) within the two soles ± 0.035 m, so a DCM outside both soles
+/// diverges in double support as in the robot (eq. 1).
+fn lipm_step_hull(sim: &mut common::Lipm, out: &walking_trajectory::PlannerOutput, dt: f64) {
+    let r_d = out.p_W_zmp + (1.0 + sim.k * sim.b) * (sim.xi - out.p_W_dcm);
+    let mut r = r_d;
+    if let GaitPhase::DoubleSupport { .. } = out.phase {
+        let rot = out.stance_footstep.rotation();
+        let (yl, yr) = (
+            (rot.inverse() * out.left.world_T_sole.translation.vector.xy()).y,
+            (rot.inverse() * out.right.world_T_sole.translation.vector.xy()).y,
+        );
+        let mut rel = rot.inverse() * r;
+        rel.y = rel.y.clamp(yl.min(yr) - 0.035, yl.max(yr) + 0.035);
+        r = rot * rel;
+        sim.xi = r + (sim.xi - r) * (dt / sim.b).exp();
+    } else {
+        sim.step(out, dt);
+    }
+}
+
+/// Runs the LIPM push test of [`push_recovery_at_100_hz`] at 1 kHz (ZMP bounded in double
+/// support too, [`lipm_step_hull`]) with a DCM jump `dy` (m) 0.2 s into the left single support
+/// of step 3; returns (max |ξ − ξ_d|, final |ξ − rest|, double support after step 3 and after
+/// step 4 in the final plan (s)).
+fn lipm_push(params: WalkingPlannerParameters, dy: f64) -> (f64, f64, f64, f64) {
+    let dt = 0.001;
+    let mut p = WalkingPlanner::initialise(params).unwrap();
+    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
+        .unwrap();
+    let t_push = params.initial_transfer_duration + 2.0 * params.step_duration + 0.2;
+    let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
+    let mut sim = lipm_for(&p);
+    let mut t = p.output().time;
+    let mut err: f64 = 0.0;
+    while t < t_end && err < 1.0 {
+        p.set_input(t, sim.xi);
+        p.advance().unwrap();
+        let out = *p.output();
+        err = err.max((sim.xi - out.p_W_dcm).norm());
+        lipm_step_hull(&mut sim, &out, dt);
+        if (t - t_push).abs() < 0.5 * dt {
+            sim.xi.y += dy;
+        }
+        t += dt;
+    }
+    let segs = &p.dcm_plan().segments;
+    (
+        err,
+        (sim.xi - rest_point(&p)).norm(),
+        segs[6].duration,
+        segs[8].duration,
+    )
+}
+
+#[test]
+fn two_step_timing_shortens_the_double_support_only_when_it_cannot_hold_the_dcm() {
+    let d = WalkingPlannerParameters::default();
+    let ds_nom = d.double_support_duration();
+    let ds_min = d.adaptation.min_double_support;
+    assert!(ds_min < ds_nom - 0.05);
+    // 1 cm towards the stance side: the DCM at touch-down stays between the soles, the nominal
+    // double supports are kept
+    let (err, rest, ds3, ds4) = lipm_push(d, 0.01);
+    assert!(err < 0.05 && rest < 1e-3, "{err} {rest}");
+    assert!((ds3 - ds_nom).abs() < 1e-9 && (ds4 - ds_nom).abs() < 1e-9);
+    // 4.5 cm: the capture step of step 4 (the left foot to the outward bound) is predicted to
+    // land with the DCM outside both soles: its double support is cut to min_double_support
+    let (_, _, ds3, ds4) = lipm_push(d, 0.045);
+    assert!((ds3 - ds_nom).abs() < 1e-9, "{ds3}");
+    assert!((ds4 - ds_min).abs() < 1e-9, "{ds4}");
+    // position-only adaptation (timing_tolerance 0) never changes the timing
+    let mut pos = d;
+    pos.adaptation.timing_tolerance = 0.0;
+    let (_, _, ds3, ds4) = lipm_push(pos, 0.045);
+    assert!((ds3 - ds_nom).abs() < 1e-9 && (ds4 - ds_nom).abs() < 1e-9);
+}
+
+#[test]
+fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
+    // the plan in force right after the cut: DCM and CoM continuous at every boundary, the
+    // short double support satisfies ξ̇ = (ξ − r)/b (eq. 1) and joins the ZMP C¹
+    let d = WalkingPlannerParameters::default();
+    let dt = 0.001;
+    let mut p = WalkingPlanner::initialise(d).unwrap();
+    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
+        .unwrap();
+    let t_push = d.initial_transfer_duration + 2.0 * d.step_duration + 0.2;
+    let mut sim = lipm_for(&p);
+    let mut t = p.output().time;
+    let mut checked = false;
+    while t < t_push + 1.2 && !checked {
+        p.set_input(t, sim.xi);
+        p.advance().unwrap();
+        let out = *p.output();
+        lipm_step_hull(&mut sim, &out, dt);
+        if (t - t_push).abs() < 0.5 * dt {
+            sim.xi.y += 0.045;
+        }
+        let segs = &p.dcm_plan().segments;
+        if (segs[8].duration - d.adaptation.min_double_support).abs() < 1e-9 {
+            checked = true;
+            let j0 = p.dcm_plan().segment_at(t);
+            for j in j0..segs.len() - 1 {
+                let (a, b) = (&segs[j], &segs[j + 1]);
+                assert!((a.t_end() - b.t0).abs() < 1e-9, "segment {j} end");
+                assert!(
+                    (a.dcm(a.duration).0 - b.dcm(0.0).0).norm() < 1e-9,
+                    "DCM at {j}"
+                );
+                assert!(
+                    (a.com(a.duration).0 - b.com(0.0).0).norm() < 1e-9,
+                    "CoM at {j}"
+                );
+                assert!(
+                    (a.zmp(a.duration).0 - b.zmp(0.0).0).norm() < 1e-9,
+                    "ZMP at {j}"
+                );
+            }
+            let ds = &segs[8];
+            let (_, v_in) = segs[7].zmp(segs[7].duration);
+            assert!((ds.zmp(0.0).1 - v_in).norm() < 1e-9);
+            for i in 0..=50 {
+                let tau = ds.duration * i as f64 / 50.0;
+                let (xi, xid) = ds.dcm(tau);
+                let (r, _) = ds.zmp(tau);
+                assert!(
+                    (xid - (xi - r) / ds.b).norm() < 1e-9,
+                    "ODE residual at {tau}"
+                );
+            }
+        }
+        t += dt;
+    }
+    assert!(checked, "the double support after step 4 was never cut");
+}
