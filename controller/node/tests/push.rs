@@ -3,7 +3,7 @@
 mod common;
 
 use common::{state_msg, ClosedLoop};
-use walking_controller::{ControllerConfig, PathType};
+use walking_controller::{ControllerConfig, ParameterValue, PathType};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Path {
@@ -36,6 +36,20 @@ fn config(path: Path) -> ControllerConfig {
         .and_then(|v| v.parse().ok())
     {
         cfg.adaptation.region_outward = v;
+    }
+    // experiments only: WC_PUSH_SET = name=value,... (real-valued table parameters)
+    if let Ok(spec) = std::env::var("WC_PUSH_SET") {
+        for kv in spec.split(',').filter(|s| !s.trim().is_empty()) {
+            let (k, v) = kv
+                .split_once('=')
+                .unwrap_or_else(|| panic!("WC_PUSH_SET: {kv:?} is not name=value"));
+            let v: f64 = v
+                .trim()
+                .parse()
+                .unwrap_or_else(|e| panic!("WC_PUSH_SET {kv:?}: {e}"));
+            cfg.set(k.trim(), ParameterValue::Real(v))
+                .unwrap_or_else(|e| panic!("WC_PUSH_SET {kv:?}: {e}"));
+        }
     }
     cfg.gait.num_steps = 8;
     if path == Path::Circle {

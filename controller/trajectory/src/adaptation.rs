@@ -17,6 +17,11 @@
 //!   `σ_min = e^{max(T_nom − tol, T_min)/b} <= σ <= σ_max = e^{max(T_nom + tol, ·)/b}`, where
 //!   `T_nom` is the nominal remaining time, so both bounds shrink as the step progresses and the
 //!   step cannot end before `T_min` from now. With `tol = 0` σ is pinned to a ±1e-6 band.
+//!   **Swing reach:** the touch-down can come no sooner than the swing foot can get there:
+//!   `T_lo = max(T_nom − tol, T_min, d / v_max)`, `d` the horizontal distance of the swing-foot
+//!   reference now from the target in force (the last solution's, one cycle old: the bound stays
+//!   a box, so the QP stays exact), `v_max` = `max_swing_speed` (a mean speed: the quintic swing
+//!   peaks at 1.875 × its mean). Not applied with `tol = 0` (position only keeps the nominal time).
 //!
 //! Step region size (table defaults: front 0.20 m, back 0.15 m, outward 0.25 m, inward 0.01 m
 //! with the 0.13 m minimum width). The swing foot's workspace relative to the stance foot is
@@ -69,6 +74,8 @@
 //! | `min_step_width` | m | 0.13 (the footstep planner's) |
 //! | `timing_tolerance` | s | table |
 //! | `min_remaining_time` | s | table |
+//! | `max_swing_speed` | m/s | table |
+//! | `min_double_support`, `support_half_width` (used by the planner) | s, m | table |
 //! | `max_iterations` | – | 50 |
 //! | `solver` | – | `Exact` (`Clarabel`: the reference) |
 

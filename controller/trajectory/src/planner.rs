@@ -34,6 +34,16 @@
 //! consistent with the adapted plan, i.e. next to the measured one); the swing foot is re-planned
 //! from its current position, velocity and acceleration. The double support after the step uses
 //! the adapted footstep and timing. At touch-down the adapted plan becomes the nominal.
+//! **Two-step timing.** If the DCM predicted at the adapted touch-down, `ξ_T = r_T + γ_T` (eq. 9),
+//! lies laterally outside both soles ([`outside_double_support`]), no ZMP of the double support
+//! can stop it (with the ZMP at the nearest sole edge `e`, eq. (1) gives
+//! `ξ − e = (ξ_T − e) e^{t/b}`: every 0.1 s multiplies the excess by e^{0.1/b} ≈ 1.54); the double
+//! support after the step is then cut to `adaptation.min_double_support`, so the next step (whose
+//! swing foot is the one that can step under the DCM) starts and lands earlier by the cut; every
+//! later time moves with it. Inside the soles the nominal double support is kept (there the ZMP
+//! can be put beyond the DCM and the error shrinks). The next step's adaptation is active from
+//! its first tick when the push detection fires in the double support (above). Timing off
+//! (`timing_tolerance` 0) never cuts.
 //! A solver failure or non-finite input keeps the plan in force (nominal, or the last adapted
 //! one) and raises `solver_fault`; no NaN is ever written to the plan.
 //!
