@@ -127,7 +127,12 @@ pub fn trial(path: Path, adaptation: bool, force: f64) -> Trial {
             }
             out.adaptation_active |= tm.adaptation_active;
         }
-        cl.sim.step(cl.ctrl.torques()).unwrap();
+        // MuJoCo diverging under a large push is a fall (bisection trials far above the limit)
+        if let Err(e) = cl.sim.step(cl.ctrl.torques()) {
+            out.fallen = true;
+            out.fall_reason = format!("simulator diverged: {e:?}");
+            return out;
+        }
         if cl.sim.fall_status().fallen {
             out.fallen = true;
             out.fall_reason = cl.sim.fall_status().reason.clone();
