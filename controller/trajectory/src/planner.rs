@@ -794,7 +794,16 @@ impl WalkingPlanner {
         );
         let gz = self.ground_z;
         let seg = &self.plan.segments[s.segment];
-        let x = ((t - seg.t0) / seg.duration).clamp(0.0, 1.0);
+        // Progress through the segment's phase. A double support re-planned at `t` (module doc)
+        // starts later than its phase: its share of the load runs from the previous single
+        // support's end, so the re-plan does not move the load back to the trailing foot.
+        let phase_t0 = match seg.kind {
+            SegmentKind::DoubleSupport { .. } if s.segment > 0 => {
+                self.plan.segments[s.segment - 1].t_end()
+            }
+            _ => seg.t0,
+        };
+        let x = ((t - phase_t0) / (seg.t_end() - phase_t0).max(1e-9)).clamp(0.0, 1.0);
         if self.mode == Mode::Standing {
             let [l, r] = self.initial_feet;
             o.left = FootReference::from_state(&FootState::at_rest(&l, gz), true, 0.5);

@@ -295,6 +295,14 @@ fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
     );
     assert!(gaps[0] < 1e-9, "{gaps:?}");
     assert!(gaps[1] > 1e-3, "{gaps:?}");
+}
+
+/// Duration [s] of the double-support phase of segment `i`: from the previous single support's
+/// end to its own end (a segment re-planned at a later tick, planner module doc, keeps only its
+/// remainder: its `t0` is the re-plan's time, not the phase's start).
+fn ds_phase_duration(segs: &[walking_trajectory::dcm::Segment], i: usize) -> f64 {
+    segs[i].t_end() - segs[i - 1].t_end()
+}
 
 /// LIPM of [`common::Lipm`] with the double support's ZMP also bounded: laterally (in the
 /// trailing foot's yaw frame) within the two soles ± 0.035 m, so a DCM outside both soles
@@ -346,8 +354,8 @@ fn lipm_push(params: WalkingPlannerParameters, dy: f64) -> (f64, f64, f64, f64) 
     (
         err,
         (sim.xi - rest_point(&p)).norm(),
-        segs[6].duration,
-        segs[8].duration,
+        ds_phase_duration(segs, 6),
+        ds_phase_duration(segs, 8),
     )
 }
 
@@ -396,7 +404,7 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
             sim.xi.y += 0.045;
         }
         let segs = &p.dcm_plan().segments;
-        if (segs[8].duration - d.adaptation.min_double_support).abs() < 1e-9 {
+        if (ds_phase_duration(segs, 8) - d.adaptation.min_double_support).abs() < 1e-9 {
             checked = true;
             let j0 = p.dcm_plan().segment_at(t);
             for j in j0..segs.len() - 1 {
@@ -431,4 +439,59 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
         t += dt;
     }
     assert!(checked, "the double support after step 4 was never cut");
+}
+
+/// A push detected in a double support re-plans its remainder (planner module doc); the feet's
+/// load shares keep running over the whole double-support phase: no jump at the re-plan (the
+/// share changes by less than its nominal 1 kHz slope bound, smoothstep over the shortest
+/// double support, anywhere in the walk).
+#[test]
+fn a_double_support_replanned_after_a_push_keeps_the_load_share_continuous() {
+    let dt = 0.001;
+    let d = WalkingPlannerParameters::default();
+    let mut p = WalkingPlanner::initialise(d).unwrap();
+    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
+        .unwrap();
+    // 0.1 s into the double support after step 3
+    let t_push =
+        d.initial_transfer_duration + 2.0 * d.step_duration + d.single_support_duration() + 0.1;
+    let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
+    let mut sim = lipm_for(&p);
+    let mut t = p.output().time;
+    let mut last: Option<(f64, f64)> = None;
+    let mut max_jump: f64 = 0.0;
+    let mut replanned_in_ds = false;
+    while t < t_end {
+        p.set_input(t, sim.xi);
+        p.advance().unwrap();
+        let out = *p.output();
+        if let GaitPhase::DoubleSupport { step: 3 } = out.phase {
+            let seg = p.dcm_plan().segments[p.dcm_plan().segment_at(t)];
+            replanned_in_ds |= seg.t0 > t_push;
+        }
+        let w = (out.left.contact_weight, out.right.contact_weight);
+        if let Some((l, r)) = last {
+            max_jump = max_jump.max((w.0 - l).abs()).max((w.1 - r).abs());
+        }
+        last = Some(w);
+        lipm_step_hull(&mut sim, &out, dt);
+        if (t - t_push).abs() < 0.5 * dt {
+            sim.xi.y -= 0.03;
+        }
+        t += dt;
+    }
+    assert!(
+        replanned_in_ds,
+        "the push in the double support did not re-plan it"
+    );
+    let bound = 1.5 * dt
+        / d.adaptation
+            .min_double_support
+            .min(d.double_support_duration())
+        + 1e-9;
+    assert!(
+        max_jump <= bound,
+        "load share jumps by {max_jump} (bound {bound})"
+    );
+    assert_eq!(p.output().phase, GaitPhase::Finished);
 }
