@@ -794,16 +794,20 @@ impl WalkingPlanner {
         );
         let gz = self.ground_z;
         let seg = &self.plan.segments[s.segment];
-        // Progress through the segment's phase. A double support re-planned at `t` (module doc)
-        // starts later than its phase: its share of the load runs from the previous single
-        // support's end, so the re-plan does not move the load back to the trailing foot.
-        let phase_t0 = match seg.kind {
+        // Progress through the segment (`x`) and through its phase (`x_phase`). A double support
+        // re-planned at a later tick (module doc) keeps only its remainder as the segment: the
+        // leading foot's load share runs over the whole phase (from the single support's end, so
+        // it never drops), the trailing foot's over the remainder (a push in the double support
+        // gives it its full normal-force bound back, then unloads it again by the re-planned end).
+        // Both are upper bounds of the normal forces (wbc): neither tightens abruptly.
+        let x = ((t - seg.t0) / seg.duration).clamp(0.0, 1.0);
+        let x_phase = match seg.kind {
             SegmentKind::DoubleSupport { .. } if s.segment > 0 => {
-                self.plan.segments[s.segment - 1].t_end()
+                let t0 = self.plan.segments[s.segment - 1].t_end();
+                ((t - t0) / (seg.t_end() - t0).max(1e-9)).clamp(0.0, 1.0)
             }
-            _ => seg.t0,
+            _ => x,
         };
-        let x = ((t - phase_t0) / (seg.t_end() - phase_t0).max(1e-9)).clamp(0.0, 1.0);
         if self.mode == Mode::Standing {
             let [l, r] = self.initial_feet;
             o.left = FootReference::from_state(&FootState::at_rest(&l, gz), true, 0.5);
@@ -815,20 +819,32 @@ impl WalkingPlanner {
         }
         let c = &self.schedule.contacts;
         let kk = self.schedule.steps();
-        // (trailing contact, leading contact, weight of the leading one, swing?)
-        let (a, bidx, w_lead, swinging) = match seg.kind {
-            SegmentKind::InitialTransfer => (0, 1, 0.5 + 0.5 * smoothstep(x), false),
-            SegmentKind::SingleSupport { step } => (step - 1, step, 1.0, true),
-            SegmentKind::DoubleSupport { step } => (step, step + 1, smoothstep(x), false),
-            SegmentKind::FinalTransfer => (kk, kk + 1, 0.5 * smoothstep(x), false),
-            SegmentKind::Hold => (kk, kk + 1, 0.5, false),
+        // (trailing contact, leading contact, weight of the trailing one, of the leading one, swing?)
+        let (a, bidx, w_trail, w_lead, swinging) = match seg.kind {
+            SegmentKind::InitialTransfer => {
+                let w = 0.5 + 0.5 * smoothstep(x);
+                (0, 1, 1.0 - w, w, false)
+            }
+            SegmentKind::SingleSupport { step } => (step - 1, step, 0.0, 1.0, true),
+            SegmentKind::DoubleSupport { step } => (
+                step,
+                step + 1,
+                1.0 - smoothstep(x),
+                smoothstep(x_phase),
+                false,
+            ),
+            SegmentKind::FinalTransfer => {
+                let w = 0.5 * smoothstep(x);
+                (kk, kk + 1, 1.0 - w, w, false)
+            }
+            SegmentKind::Hold => (kk, kk + 1, 0.5, 0.5, false),
         };
         let (fa, fb) = (c[a], c[bidx]);
         let sa = match (swinging, self.swing.as_ref()) {
             (true, Some(sw)) => sw.evaluate(t),
             _ => FootState::at_rest(&fa, gz),
         };
-        let ra = FootReference::from_state(&sa, !swinging, 1.0 - w_lead);
+        let ra = FootReference::from_state(&sa, !swinging, w_trail);
         let rb = FootReference::from_state(&FootState::at_rest(&fb, gz), true, w_lead);
         if fa.foot == Foot::Left {
             o.left = ra;

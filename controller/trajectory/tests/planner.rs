@@ -441,12 +441,12 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
     assert!(checked, "the double support after step 4 was never cut");
 }
 
-/// A push detected in a double support re-plans its remainder (planner module doc); the feet's
-/// load shares keep running over the whole double-support phase: no jump at the re-plan (the
-/// share changes by less than its nominal 1 kHz slope bound, smoothstep over the shortest
-/// double support, anywhere in the walk).
+/// A push detected in a double support re-plans its remainder (planner module doc). The feet's
+/// load shares (upper bounds of their normal forces in the whole-body QP) never drop abruptly:
+/// anywhere in the walk, a share falls by less than its nominal 1 kHz slope bound (smoothstep over
+/// the shortest double support); the push gives the trailing foot its full share back.
 #[test]
-fn a_double_support_replanned_after_a_push_keeps_the_load_share_continuous() {
+fn a_double_support_replanned_after_a_push_never_drops_a_load_share() {
     let dt = 0.001;
     let d = WalkingPlannerParameters::default();
     let mut p = WalkingPlanner::initialise(d).unwrap();
@@ -459,7 +459,7 @@ fn a_double_support_replanned_after_a_push_keeps_the_load_share_continuous() {
     let mut sim = lipm_for(&p);
     let mut t = p.output().time;
     let mut last: Option<(f64, f64)> = None;
-    let mut max_jump: f64 = 0.0;
+    let (mut max_drop, mut max_rise): (f64, f64) = (0.0, 0.0);
     let mut replanned_in_ds = false;
     while t < t_end {
         p.set_input(t, sim.xi);
@@ -471,7 +471,10 @@ fn a_double_support_replanned_after_a_push_keeps_the_load_share_continuous() {
         }
         let w = (out.left.contact_weight, out.right.contact_weight);
         if let Some((l, r)) = last {
-            max_jump = max_jump.max((w.0 - l).abs()).max((w.1 - r).abs());
+            for dw in [w.0 - l, w.1 - r] {
+                max_drop = max_drop.max(-dw);
+                max_rise = max_rise.max(dw);
+            }
         }
         last = Some(w);
         lipm_step_hull(&mut sim, &out, dt);
@@ -490,8 +493,12 @@ fn a_double_support_replanned_after_a_push_keeps_the_load_share_continuous() {
             .min(d.double_support_duration())
         + 1e-9;
     assert!(
-        max_jump <= bound,
-        "load share jumps by {max_jump} (bound {bound})"
+        max_drop <= bound,
+        "a load share drops by {max_drop} in one tick (bound {bound})"
+    );
+    assert!(
+        max_rise > 0.1,
+        "the trailing foot's share did not come back ({max_rise})"
     );
     assert_eq!(p.output().phase, GaitPhase::Finished);
 }
