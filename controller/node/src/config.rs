@@ -187,10 +187,14 @@ pub struct AdaptationConfig {
     pub min_remaining_time: f64,
     pub push_threshold: f64,
     pub push_detection_cycles: u32,
+    pub dcm_replan_max_zmp_shift: f64,
     pub region_front: f64,
     pub region_back: f64,
     pub region_outward: f64,
     pub region_inward: f64,
+    pub min_double_support: f64,
+    pub support_half_width: f64,
+    pub max_swing_speed: f64,
 }
 
 impl Default for AdaptationConfig {
@@ -204,10 +208,14 @@ impl Default for AdaptationConfig {
             min_remaining_time: pa::MIN_REMAINING_TIME.default,
             push_threshold: pa::PUSH_THRESHOLD.default,
             push_detection_cycles: pa::PUSH_DETECTION_CYCLES.default.unsigned_abs(),
+            dcm_replan_max_zmp_shift: pa::DCM_REPLAN_MAX_ZMP_SHIFT.default,
             region_front: pa::REGION_FRONT.default,
             region_back: pa::REGION_BACK.default,
             region_outward: pa::REGION_OUTWARD.default,
             region_inward: pa::REGION_INWARD.default,
+            min_double_support: pa::MIN_DOUBLE_SUPPORT.default,
+            support_half_width: pa::SUPPORT_HALF_WIDTH.default,
+            max_swing_speed: pa::MAX_SWING_SPEED.default,
         }
     }
 }
@@ -488,10 +496,17 @@ impl ControllerConfig {
             Field::Real(&mut a.min_remaining_time, &pa::MIN_REMAINING_TIME),
             Field::Real(&mut a.push_threshold, &pa::PUSH_THRESHOLD),
             Field::Count(&mut a.push_detection_cycles, &pa::PUSH_DETECTION_CYCLES),
+            Field::Real(
+                &mut a.dcm_replan_max_zmp_shift,
+                &pa::DCM_REPLAN_MAX_ZMP_SHIFT,
+            ),
             Field::Real(&mut a.region_front, &pa::REGION_FRONT),
             Field::Real(&mut a.region_back, &pa::REGION_BACK),
             Field::Real(&mut a.region_outward, &pa::REGION_OUTWARD),
             Field::Real(&mut a.region_inward, &pa::REGION_INWARD),
+            Field::Real(&mut a.min_double_support, &pa::MIN_DOUBLE_SUPPORT),
+            Field::Real(&mut a.support_half_width, &pa::SUPPORT_HALF_WIDTH),
+            Field::Real(&mut a.max_swing_speed, &pa::MAX_SWING_SPEED),
             Field::Real(&mut k.k_dcm, &pk::K_DCM),
             Field::Real(&mut k.k_zmp, &pk::K_ZMP),
             Field::Real(&mut k.k_com, &pk::K_COM),

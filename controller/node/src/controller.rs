@@ -153,6 +153,7 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
         adaptation_enabled: a.enabled,
         push_threshold: a.push_threshold,
         push_detection_cycles: a.push_detection_cycles,
+        dcm_replan_max_zmp_shift: a.dcm_replan_max_zmp_shift,
         footsteps: FootstepPlannerParameters {
             step_length: g.step_length,
             step_width: g.step_width,
@@ -174,6 +175,9 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
             region_back: a.region_back,
             region_outward: a.region_outward,
             region_inward: a.region_inward,
+            min_double_support: a.min_double_support,
+            support_half_width: a.support_half_width,
+            max_swing_speed: a.max_swing_speed,
             ..defaults.adaptation
         },
     }

@@ -34,8 +34,35 @@
 //! consistent with the adapted plan, i.e. next to the measured one); the swing foot is re-planned
 //! from its current position, velocity and acceleration. The double support after the step uses
 //! the adapted footstep and timing. At touch-down the adapted plan becomes the nominal.
+//! **Two-step timing.** If the DCM predicted at the adapted touch-down, `ξ_T = r_T + γ_T` (eq. 9),
+//! lies laterally outside both soles ([`outside_double_support`]), no ZMP of the double support
+//! can stop it (with the ZMP at the nearest sole edge `e`, eq. (1) gives
+//! `ξ − e = (ξ_T − e) e^{t/b}`: every 0.1 s multiplies the excess by e^{0.1/b} ≈ 1.54); the double
+//! support after the step is then cut to `adaptation.min_double_support`, so the next step (whose
+//! swing foot is the one that can step under the DCM) starts and lands earlier by the cut; every
+//! later time moves with it. Inside the soles the nominal double support is kept (there the ZMP
+//! can be put beyond the DCM and the error shrinks). The next step's adaptation is active from
+//! its first tick when the push detection fires in the double support (above). Timing off
+//! (`timing_tolerance` 0) never cuts.
 //! A solver failure or non-finite input keeps the plan in force (nominal, or the last adapted
 //! one) and raises `solver_fault`; no NaN is ever written to the plan.
+//!
+//! **DCM re-plan at an adapted touch-down.** The QP meets (9) with the measured DCM ξ0, so
+//! at the adapted touch-down the DCM is expected at `r_T + γ_T` (QP), while the plan, recomputed
+//! backwards from rest, has `r_T + γ_plan` there: when the footstep is at its bound the two
+//! differ by `γ_T − γ_plan` (9–12 cm in the +90° traces), and the DCM controller
+//! (`r_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d)`, k_dcm = 2.5) answers an error the QP had accepted by
+//! driving the ZMP to the foot edge, overshooting into a lateral slosh. So at the first tick
+//! `t` of the double support after a step in which the adaptation was active, that double
+//! support restarts at `t` from the planned ZMP (position and velocity) to the next single
+//! support's start (ZMP C¹ there, DCM and CoM continuous), with its DCM starting at the
+//! MEASURED DCM and still ending on the plan at the next single support's start: the two
+//! boundary conditions of (6)–(8) are met by adding the ZMP correction `c ψ(τ)`,
+//! `ψ = τ (T − τ)³`, with `c` from the backward integral of (1)
+//! ([`crate::dcm::Segment::absorb_dcm_start`]). The correction's peak is bounded by
+//! `dcm_replan_max_zmp_shift` (the DCM then starts part of the way to the measured one, the
+//! feedback takes the rest). The CoM plan is propagated forward from its current value. The
+//! next single support's adaptation then starts from this plan (its step-nominal).
 //!
 //! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, named
 //! there as in the second column; unit, range and meaning are in that table):
@@ -54,6 +81,7 @@
 //! | `adaptation_enabled` | `adaptation.enabled` | – |
 //! | `push_threshold` | `adaptation.push_threshold` | m |
 //! | `push_detection_cycles` | `adaptation.push_detection_cycles` | – |
+//! | `dcm_replan_max_zmp_shift` | `adaptation.dcm_replan_max_zmp_shift` | m |
 //! | `footsteps.*` | see [`crate::footsteps`] | |
 //! | `swing.*` | see [`crate::swing`] | |
 //! | `adaptation.*` | see [`crate::adaptation`] | |
@@ -63,11 +91,15 @@ use nalgebra::{Isometry3, Vector2, Vector3};
 use crate::adaptation::{
     AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters,
 };
-use crate::dcm::{DcmPlan, DcmState, Schedule, SegmentKind, ZmpOffsets};
+use crate::dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
 use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
 use crate::swing::{FootState, SwingParameters, SwingTrajectory};
 use crate::{check_range, TrajectoryError};
 use walking_parameters::{adaptation, gait, posture};
+
+/// Shortest double support re-planned from the measured DCM (s): a later start leaves too
+/// little time for the ZMP correction.
+const MIN_REPLAN_DURATION: f64 = 0.05;
 
 /// Planner parameters (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +114,9 @@ pub struct WalkingPlannerParameters {
     pub adaptation_enabled: bool,
     pub push_threshold: f64,
     pub push_detection_cycles: u32,
+    /// Largest ZMP correction of the double-support re-plan after an adapted step (m, ≥ 0; 0:
+    /// no re-plan). Module doc, "DCM re-plan at an adapted touch-down".
+    pub dcm_replan_max_zmp_shift: f64,
     pub footsteps: FootstepPlannerParameters,
     pub swing: SwingParameters,
     pub adaptation: StepAdaptationParameters,
@@ -104,6 +139,7 @@ impl Default for WalkingPlannerParameters {
             adaptation_enabled: adaptation::ENABLED.default,
             push_threshold: adaptation::PUSH_THRESHOLD.default,
             push_detection_cycles: adaptation::PUSH_DETECTION_CYCLES.default.unsigned_abs(),
+            dcm_replan_max_zmp_shift: adaptation::DCM_REPLAN_MAX_ZMP_SHIFT.default,
             footsteps: FootstepPlannerParameters::default(),
             swing: SwingParameters::default(),
             adaptation: StepAdaptationParameters::default(),
@@ -134,6 +170,12 @@ impl WalkingPlannerParameters {
         check_range("zmp.toe_x", self.zmp.toe_x, self.zmp.heel_x + 1e-4, 0.5)?;
         check_range("zmp.inward_y", self.zmp.inward_y, -0.2, 0.2)?;
         check_range("push_threshold", self.push_threshold, 0.0, 1.0)?;
+        check_range(
+            "dcm_replan_max_zmp_shift",
+            self.dcm_replan_max_zmp_shift,
+            0.0,
+            1.0,
+        )?;
         self.footsteps.validate()?;
         self.swing.validate()?;
         self.adaptation.validate()?;
@@ -284,6 +326,8 @@ pub struct WalkingPlanner {
     push_cycles: u32,
     /// A push was detected in the current double support (activates the next step's adaptation).
     push_pending: bool,
+    /// Step whose double support was re-planned from the measured DCM (0: none yet).
+    ds_replanned: usize,
     adaptation_enabled: bool,
     adaptation_active: bool,
     last_qp: Option<AdaptationResult>,
@@ -301,6 +345,25 @@ fn footstep_of(foot: Foot, iso: &Isometry3<f64>) -> Footstep {
         p_W: iso.translation.vector.xy(),
         yaw: iso.rotation.euler_angles().2,
     }
+}
+
+/// Whether the DCM `xi_W` (m, world) lies laterally outside the double-support hull of the
+/// soles `stance` and `landing`: in the stance foot's yaw frame, outside
+/// `[min(y_s, y_l) − w, max(y_s, y_l) + w]` (`w = half_width`, m). Then no ZMP of the double
+/// support stops it: with the ZMP at the nearest edge `e`, eq. (1) gives
+/// `ξ − e = (ξ0 − e) e^{t/b}`, growing for as long as the double support lasts; inside, the ZMP
+/// can be placed beyond the DCM and the error shrinks, so the nominal double support is kept.
+pub fn outside_double_support(
+    stance: &Footstep,
+    landing: &Footstep,
+    xi_W: Vector2<f64>,
+    half_width: f64,
+) -> bool {
+    let s_R_w = stance.rotation().inverse();
+    let ys = (s_R_w * stance.p_W).y;
+    let yl = (s_R_w * landing.p_W).y;
+    let y = (s_R_w * xi_W).y;
+    y < ys.min(yl) - half_width || y > ys.max(yl) + half_width
 }
 
 fn smoothstep(x: f64) -> f64 {
@@ -361,6 +424,7 @@ impl WalkingPlanner {
             gamma_nominal: Vector2::zeros(),
             push_cycles: 0,
             push_pending: false,
+            ds_replanned: 0,
             adaptation_enabled: params.adaptation_enabled,
             adaptation_active: false,
             last_qp: None,
@@ -409,6 +473,7 @@ impl WalkingPlanner {
         self.swing = None;
         self.push_cycles = 0;
         self.push_pending = false;
+        self.ds_replanned = 0;
         self.adaptation_active = false;
         self.last_qp = None;
         self.last_t = None;
@@ -524,9 +589,17 @@ impl WalkingPlanner {
                         }
                         self.adapt(step, t)?;
                     }
-                    SegmentKind::DoubleSupport { .. } if self.adaptation_enabled => {
+                    SegmentKind::DoubleSupport { step } if self.adaptation_enabled => {
+                        if self.adaptation_active && self.ds_replanned != step {
+                            self.ds_replanned = step;
+                            self.replan_double_support(j, t);
+                        }
                         let xi_d = self.plan.evaluate(t).p_dcm;
                         if self.detect_push(xi_d) {
+                            if !self.push_pending && self.ds_replanned != step {
+                                self.ds_replanned = step;
+                                self.replan_double_support(j, t);
+                            }
                             self.push_pending = true;
                         }
                     }
@@ -594,6 +667,9 @@ impl WalkingPlanner {
             gamma_nominal_W: self.gamma_nominal,
             t_remaining_nominal: self.nominal.ss_end(k) - t,
             heel_offset_next_W: r_next_nom - next_nom.p_W,
+            swing_distance: self.swing.as_ref().map_or(0.0, |sw| {
+                (sw.evaluate(t).p_W.xy() - self.schedule.contacts[k + 1].p_W).norm()
+            }),
         };
         let res = self.qp.solve(&pb);
         self.last_qp = Some(res);
@@ -635,13 +711,29 @@ impl WalkingPlanner {
         let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
         let delta = next.p_W - next_nom.p_W;
         let t_land = t + res.t_remaining;
-        let dt_land = t_land - self.nominal.ss_end(k);
         let kk = self.schedule.steps();
+        // Two-step timing (module doc): the double support after an adapted step lasts at most
+        // `min_double_support`, so the next step starts (and lands) earlier by the cut.
+        let xi_td = res.r_T_W + res.gamma_W;
+        let ds_cut = if k < kk
+            && self.params.adaptation.timing_tolerance > 0.0
+            && outside_double_support(
+                &self.schedule.contacts[k],
+                &next,
+                xi_td,
+                self.params.adaptation.support_half_width,
+            ) {
+            let ds_nom = self.nominal.ss_t0[k + 1] - self.nominal.ss_end(k);
+            (ds_nom - self.params.adaptation.min_double_support).max(0.0)
+        } else {
+            0.0
+        };
+        let dt_land = t_land - self.nominal.ss_end(k);
         for j in (k + 1)..self.schedule.contacts.len() {
             self.schedule.contacts[j].p_W = self.nominal.contacts[j].p_W + delta;
         }
         for j in (k + 1)..=kk {
-            self.schedule.ss_t0[j] = self.nominal.ss_t0[j] + dt_land;
+            self.schedule.ss_t0[j] = self.nominal.ss_t0[j] + dt_land - ds_cut;
             self.schedule.ss_zmp_start[j] = z.heel_W(&self.schedule.contacts[j]);
         }
         self.schedule.ss_t0[k] = t;
@@ -653,6 +745,31 @@ impl WalkingPlanner {
             sw.replan(t, &self.schedule.contacts[k + 1], t_land);
         }
         Ok(())
+    }
+
+    /// DCM re-plan at an adapted touch-down (module doc): the double support `j` restarts at `t`
+    /// from the planned ZMP, with its DCM from the measured one to the next single support's
+    /// start. No allocation.
+    fn replan_double_support(&mut self, j: usize, t: f64) {
+        let max_shift = self.params.dcm_replan_max_zmp_shift;
+        let xi = self.input_xi;
+        if max_shift <= 0.0 || !(xi.x.is_finite() && xi.y.is_finite()) {
+            return;
+        }
+        let Some(&next) = self.plan.segments.get(j + 1) else {
+            return;
+        };
+        let duration = next.t0 - t;
+        if duration < MIN_REPLAN_DURATION {
+            return;
+        }
+        let now = self.plan.evaluate(t);
+        let (rb, vb) = next.zmp(0.0);
+        let kind = self.plan.segments[j].kind;
+        let mut ds = Segment::hermite(kind, t, duration, self.b, now.p_zmp, now.v_zmp, rb, vb);
+        ds.absorb_dcm_start(xi, next.dcm(0.0).0, max_shift);
+        self.plan.segments[j] = ds;
+        self.plan.propagate_com(j, now.p_com);
     }
 
     fn write_output(&mut self, t: f64, phase: GaitPhase) {
@@ -677,7 +794,20 @@ impl WalkingPlanner {
         );
         let gz = self.ground_z;
         let seg = &self.plan.segments[s.segment];
+        // Progress through the segment (`x`) and through its phase (`x_phase`). A double support
+        // re-planned at a later tick (module doc) keeps only its remainder as the segment: the
+        // leading foot's load share runs over the whole phase (from the single support's end, so
+        // it never drops), the trailing foot's over the remainder (a push in the double support
+        // gives it its full normal-force bound back, then unloads it again by the re-planned end).
+        // Both are upper bounds of the normal forces (wbc): neither tightens abruptly.
         let x = ((t - seg.t0) / seg.duration).clamp(0.0, 1.0);
+        let x_phase = match seg.kind {
+            SegmentKind::DoubleSupport { .. } if s.segment > 0 => {
+                let t0 = self.plan.segments[s.segment - 1].t_end();
+                ((t - t0) / (seg.t_end() - t0).max(1e-9)).clamp(0.0, 1.0)
+            }
+            _ => x,
+        };
         if self.mode == Mode::Standing {
             let [l, r] = self.initial_feet;
             o.left = FootReference::from_state(&FootState::at_rest(&l, gz), true, 0.5);
@@ -689,20 +819,32 @@ impl WalkingPlanner {
         }
         let c = &self.schedule.contacts;
         let kk = self.schedule.steps();
-        // (trailing contact, leading contact, weight of the leading one, swing?)
-        let (a, bidx, w_lead, swinging) = match seg.kind {
-            SegmentKind::InitialTransfer => (0, 1, 0.5 + 0.5 * smoothstep(x), false),
-            SegmentKind::SingleSupport { step } => (step - 1, step, 1.0, true),
-            SegmentKind::DoubleSupport { step } => (step, step + 1, smoothstep(x), false),
-            SegmentKind::FinalTransfer => (kk, kk + 1, 0.5 * smoothstep(x), false),
-            SegmentKind::Hold => (kk, kk + 1, 0.5, false),
+        // (trailing contact, leading contact, weight of the trailing one, of the leading one, swing?)
+        let (a, bidx, w_trail, w_lead, swinging) = match seg.kind {
+            SegmentKind::InitialTransfer => {
+                let w = 0.5 + 0.5 * smoothstep(x);
+                (0, 1, 1.0 - w, w, false)
+            }
+            SegmentKind::SingleSupport { step } => (step - 1, step, 0.0, 1.0, true),
+            SegmentKind::DoubleSupport { step } => (
+                step,
+                step + 1,
+                1.0 - smoothstep(x),
+                smoothstep(x_phase),
+                false,
+            ),
+            SegmentKind::FinalTransfer => {
+                let w = 0.5 * smoothstep(x);
+                (kk, kk + 1, 1.0 - w, w, false)
+            }
+            SegmentKind::Hold => (kk, kk + 1, 0.5, 0.5, false),
         };
         let (fa, fb) = (c[a], c[bidx]);
         let sa = match (swinging, self.swing.as_ref()) {
             (true, Some(sw)) => sw.evaluate(t),
             _ => FootState::at_rest(&fa, gz),
         };
-        let ra = FootReference::from_state(&sa, !swinging, 1.0 - w_lead);
+        let ra = FootReference::from_state(&sa, !swinging, w_trail);
         let rb = FootReference::from_state(&FootState::at_rest(&fb, gz), true, w_lead);
         if fa.foot == Foot::Left {
             o.left = ra;
@@ -734,6 +876,45 @@ impl WalkingPlanner {
                 .last_qp
                 .filter(|r| r.solved())
                 .map_or(self.gamma_nominal, |r| r.gamma_W);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn double_support_hull_is_lateral_in_the_stance_frame() {
+        let yaw = 0.3_f64;
+        let rot = nalgebra::Rotation2::new(yaw);
+        let at = |y: f64| rot * Vector2::new(0.1, y);
+        let stance = Footstep {
+            foot: Foot::Left,
+            p_W: at(0.075),
+            yaw,
+        };
+        let landing = Footstep {
+            foot: Foot::Right,
+            p_W: at(-0.065),
+            yaw: yaw + 0.2,
+        };
+        let w = 0.03;
+        for (y, outside) in [
+            (0.0, false),
+            (0.104, false),
+            (0.106, true),
+            (-0.094, false),
+            (-0.096, true),
+            (0.3, true),
+        ] {
+            // forward offsets do not matter
+            let xi = at(y) + rot * Vector2::new(0.5, 0.0);
+            assert_eq!(
+                outside_double_support(&stance, &landing, xi, w),
+                outside,
+                "y {y}"
+            );
         }
     }
 }
