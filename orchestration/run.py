@@ -34,9 +34,17 @@ def _lcm_instance(url: str):
     return lcm.LCM(url)
 
 
+# SIM_STATUS every this many ticks (and on every change of its content: a fall, a fault, a counter):
+# each message wakes every LCM receiver of the run (FMU, lcm-logger, the simulator itself), and one
+# per tick cost the lockstep about a quarter of its context switches. The FMU's output interval is
+# 10 ticks; a fall is still reported at its tick.
+SIM_STATUS_INTERVAL = 10
+
+
 def simulator_argv(comps: components.Components, url: str, prefix: str, push: AppliedPush | None,
                    max_ticks: int | None) -> list[str]:
-    argv = [str(comps.simulator), "--url", url, "--prefix", prefix, "--mode", "lockstep", "--urdf", str(comps.urdf)]
+    argv = [str(comps.simulator), "--url", url, "--prefix", prefix, "--mode", "lockstep", "--urdf", str(comps.urdf),
+            "--status-interval", str(SIM_STATUS_INTERVAL)]
     if push is not None:
         fx, fy, fz = push.force_W
         argv += ["--push", f"{push.link}:{fx!r},{fy!r},{fz!r}:0,0,0:{push.start!r}:{push.duration!r}"]
@@ -49,8 +57,9 @@ def start_lcm_logger(exe: Path, url: str, prefix: str, log_file: Path, output: P
                      timeout: float = 10.0) -> processes.Child:
     """lcm-logger on `url` (channels `prefix*`) writing `log_file`; returns once it records.
 
-    Readiness: a marker message on `prefix + "ORCHESTRATION"` is re-sent every 50 ms until the log
-    file holds data (lcm-logger flushes every 20 ms here), so the run's first messages are logged."""
+    Readiness: a marker message on `prefix + "ORCHESTRATION"` is re-sent every 5 ms until the log
+    file holds data (lcm-logger flushes every 20 ms here), so the run's first messages are logged.
+    (This wait is inside the run's wall time: at 50 ms it took about 0.1 s.)"""
     child = processes.Child("lcm-logger", [str(exe), "-q", "-f", "--flush-interval=20", f"--lcm-url={url}",
                                            f"--channel={prefix}.*", str(log_file)], output, stop_signal=2)
     lc = _lcm_instance(url)
@@ -62,7 +71,7 @@ def start_lcm_logger(exe: Path, url: str, prefix: str, log_file: Path, output: P
             child.stop()
             raise RunError(f"lcm-logger on {url} recorded nothing within {timeout} s")
         lc.publish(prefix + "ORCHESTRATION", note.encode())
-        wallclock.sleep(0.05)
+        wallclock.sleep(0.005)
     return child
 
 
@@ -130,6 +139,28 @@ class _StepMonitor:
         return True
 
 
+_EXTRACTED: dict[tuple[str, str], Path] = {}
+
+
+def _extracted_fmu(fmu_path: Path, sha256: str) -> Path:
+    """The FMU's binaries and resources extracted once per process and FMU content (sha256), removed
+    at exit. fmpy would unzip the 4 MB FMU (11 MB extracted) into a new folder in every run's wall
+    time (0.1-0.2 s); the runs of one `make experiments` or one sweep worker share one folder (the
+    FMU writes nothing into it). The first run of a process still extracts inside its wall time."""
+    key = (str(Path(fmu_path).resolve()), sha256)
+    d = _EXTRACTED.get(key)
+    if d is None or not (d / "modelDescription.xml").is_file():
+        import atexit
+        import shutil
+
+        from fmpy import extract
+        d = Path(extract(str(fmu_path), include=lambda n: n.startswith(("resources", "binaries/"))
+                         or n == "modelDescription.xml"))
+        atexit.register(shutil.rmtree, d, ignore_errors=True)
+        _EXTRACTED[key] = d
+    return d
+
+
 def _fmu_variables(fmu_path: Path):
     from fmpy import read_model_description
     md = read_model_description(str(fmu_path))
@@ -184,6 +215,11 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
     prefix = ports.run_prefix(sc.name)
     start_values = dict(user_sv)
     start_values.update({"lcm.url": url, "lcm.prefix": prefix, "simulator_timeout": simulator_timeout})
+    if "lcm.telemetry_interval" in variables and "lcm.telemetry_interval" not in user_sv:
+        # TELEMETRY at the output interval: the FMU's outputs (trace.csv) carry it every tick anyway, and
+        # every LCM message wakes each receiver of the run (see SIM_STATUS_INTERVAL)
+        period = float(user_sv.get("control_period", _default_of(variables, "control_period", 0.001)))
+        start_values["lcm.telemetry_interval"] = max(1, round(sc.output_interval / period))
     if "simulator.launch" in variables:
         start_values["simulator.launch"] = 1  # external: the node this run starts (with its pushes, logger)
     outputs = [n for n, v in variables.items() if v.causality == "output" and n != "time"]
@@ -224,16 +260,19 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
         sim = processes.Child("icub-dynamics", simulator_argv(comps, url, prefix, cli_push, max_ticks),
                               out_dir / "simulator.log")
         children.append(sim)
-        lc = _lcm_instance(url)
         w = _walking()
 
         def send(p: AppliedPush) -> None:
+            # An LCM instance of its own, dropped after the publish: once it has subscribed, liblcm's
+            # receive thread wakes for every message of the run (4 per tick), on the lockstep's cores.
+            lc = _lcm_instance(url)
             msg = w.disturbance_t()
             msg.link, msg.force, msg.torque = p.link, list(p.force_W), [0.0, 0.0, 0.0]
             msg.start_time, msg.duration = p.start, p.duration
             from .lcm_msgs import current_session
             msg.session = current_session(lc, prefix)
             lc.publish(prefix + "DISTURBANCE", msg.encode())
+            del lc
 
         online = sc.push if (sc.push is not None and cli_push is None) else None
         time_vr = variables["time"].valueReference if "time" in variables else None
@@ -243,7 +282,7 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
         fmu_log = open(out_dir / "fmu.log", "w")
         fmu_logger = _fmu_logger(fmu_log)
         log(f"[{sc.name}] simulating to {stop_time:.2f} s on {url} (prefix {prefix}) ...")
-        result = simulate_fmu(str(comps.fmu), fmi_type="CoSimulation", start_time=0.0, stop_time=stop_time,
+        result = simulate_fmu(str(_extracted_fmu(comps.fmu, meta["fmu_sha256"])), fmi_type="CoSimulation", start_time=0.0, stop_time=stop_time,
                               output_interval=sc.output_interval, start_values=start_values, input=signals,
                               output=outputs, step_finished=monitor, timeout=wall_timeout,
                               model_description=md, logger=fmu_logger, debug_logging=False)

@@ -55,13 +55,20 @@ fn bench_step(c: &mut Criterion) {
     });
 }
 
+/// The lockstep round trip with a PD client, SIM_STATUS every tick (the default) and every 10
+/// ticks (`make experiments`; each status wakes every receiver of the URL, this node included).
 fn bench_lockstep(c: &mut Criterion) {
-    let port = 7690;
+    lockstep(c, 7690, 1, "lockstep_round_trip_udpm");
+    lockstep(c, 7961, 10, "lockstep_round_trip_udpm_status_every_10");
+}
+
+fn lockstep(c: &mut Criterion, port: u16, status_interval: u64, name: &str) {
     let prefix = "bench/";
     let cfg = NodeConfig {
         url: udpm_url(port),
         prefix: prefix.to_string(),
         republish_interval: 0.05,
+        status_interval,
         ..Default::default()
     };
     let node = std::thread::spawn(move || Node::new(cfg).unwrap().run().unwrap());
@@ -117,11 +124,10 @@ fn bench_lockstep(c: &mut Criterion) {
     let rate = n as f64 / t_all.elapsed().as_secs_f64();
     let (m, p) = percentiles(samples);
     println!(
-        "lockstep round trip (PD client, udpm loopback): median {m:.1} us, p99 {p:.1} us, {rate:.0} ticks/s over {n} ticks"
+        "{name} (PD client, udpm loopback, SIM_STATUS every {status_interval} ticks): median {m:.1} us, \
+         p99 {p:.1} us, {rate:.0} ticks/s over {n} ticks"
     );
-    c.bench_function("lockstep_round_trip_udpm", |b| {
-        b.iter(|| tick(&mut s, &mut cmd))
-    });
+    c.bench_function(name, |b| b.iter(|| tick(&mut s, &mut cmd)));
     let ctl = SimControl {
         command: SimControl::SHUTDOWN,
         session: s.session,

@@ -1,8 +1,10 @@
 //! The LCM node around [`Simulator`]: lockstep and real-time modes, sessions, loss recovery.
 //!
 //! Channels (`lcm_types::channels`, each under the configured prefix):
-//! - publishes `ROBOT_STATE` (`walking.robot_state_t`) then `SIM_STATUS` (`walking.sim_status_t`)
-//!   every tick;
+//! - publishes `ROBOT_STATE` (`walking.robot_state_t`) every tick, then `SIM_STATUS`
+//!   (`walking.sim_status_t`) every `status_interval` ticks and whenever its content other than
+//!   `utime`, `tick` and `states_sent` changed (a fall, a fault, a session, a mode, a counter,
+//!   a re-sent state), and once more when the node stops (final counters);
 //! - subscribes `TORQUE_COMMAND` (`walking.joint_torque_command_t`), `DISTURBANCE`
 //!   (`walking.disturbance_t`), `SIM_CONTROL` (`walking.sim_control_t`), and `SIM_STATUS` (to
 //!   detect a second simulator on the same URL and prefix).
@@ -47,6 +49,7 @@
 //! | `fallback_damping` | N m s/rad | 2.0 | >= 0 |
 //! | `realtime_factor` | - | 1.0 | > 0 |
 //! | `republish_interval` | s (wall) | 0.004 | > 0 |
+//! | `status_interval` | ticks | 1 (every tick) | 1..=100000 |
 //! | `max_ticks` | ticks | none (run until SHUTDOWN) | |
 //! | `sim` | [`SimConfig`] | defaults | |
 
@@ -93,6 +96,9 @@ pub struct NodeConfig {
     pub fallback_damping: f64,
     pub realtime_factor: f64,
     pub republish_interval: f64,
+    /// SIM_STATUS at least every this many ticks, and on every change (module documentation).
+    /// Each status wakes every LCM receiver on the URL (controller, logger, this node itself).
+    pub status_interval: u64,
     pub max_ticks: Option<u64>,
     pub sim: SimConfig,
 }
@@ -108,6 +114,7 @@ impl Default for NodeConfig {
             fallback_damping: 2.0,
             realtime_factor: 1.0,
             republish_interval: 0.004,
+            status_interval: 1,
             max_ticks: None,
             sim: SimConfig::default(),
         }
@@ -123,6 +130,8 @@ pub enum NodeError {
     Lcm(#[from] LcmError),
     #[error("config file '{path}': {message}")]
     Config { path: String, message: String },
+    #[error("invalid node parameter status_interval = {0}: must be 1..=100000 ticks")]
+    StatusInterval(u64),
     #[error("invalid node parameter {name} = {value}: {reason}")]
     Parameter {
         name: &'static str,
@@ -201,6 +210,8 @@ pub struct Node {
     other_status: SimStatus,
     state_msg: RobotState,
     status_msg: SimStatus,
+    /// The last SIM_STATUS published (change detection); None before the first.
+    last_status: Option<SimStatus>,
     held: Vec<f64>,
     tau: Vec<f64>,
     counters: Counters,
@@ -221,6 +232,34 @@ pub struct Node {
     /// Real-time mode: wall-clock deadline of the last tick, and arrival of the last valid command.
     rt_deadline: Option<Instant>,
     last_rt_command: Option<Instant>,
+}
+
+/// `b` differs from the published `a` in more than `utime`, `tick` and `states_sent` (the
+/// fields that change every tick): it is published even between two `status_interval` ticks.
+fn status_changed(a: &SimStatus, b: &SimStatus) -> bool {
+    a.mode != b.mode
+        || a.session != b.session
+        || a.session_owner != b.session_owner
+        || a.fallen != b.fallen
+        || a.fall_reason != b.fall_reason
+        || a.damping_fallback != b.damping_fallback
+        || a.rejected_commands != b.rejected_commands
+        || a.wrong_tick_commands != b.wrong_tick_commands
+        || a.resent_states != b.resent_states
+        || a.commands_lost != b.commands_lost
+        || a.duplicate_commands != b.duplicate_commands
+        || a.queue_drops != b.queue_drops
+        || a.wrong_session_messages != b.wrong_session_messages
+        || a.foreign_commands != b.foreign_commands
+        || a.rejected_disturbances != b.rejected_disturbances
+        || a.rejected_controls != b.rejected_controls
+        || a.undecodable_messages != b.undecodable_messages
+        || a.active_disturbances != b.active_disturbances
+        || a.session_disturbances != b.session_disturbances
+        || a.controller_gone != b.controller_gone
+        || a.fault != b.fault
+        || a.sender != b.sender
+        || a.joint_names != b.joint_names
 }
 
 fn sole_msg(w: &SoleWrench) -> SoleWrenchMsg {
@@ -280,6 +319,9 @@ impl Node {
                 reason: "must be finite and >= 0",
             });
         }
+        if !(1..=100_000).contains(&config.status_interval) {
+            return Err(NodeError::StatusInterval(config.status_interval));
+        }
         let sim = Simulator::new(&config.sim)?;
         let lcm = Lcm::new(&config.url)?;
         let p = &config.prefix;
@@ -319,6 +361,7 @@ impl Node {
             other_status: SimStatus::default(),
             state_msg,
             status_msg,
+            last_status: None,
             held: vec![0.0; n],
             tau: vec![0.0; n],
             counters: Counters::default(),
@@ -404,7 +447,38 @@ impl Node {
         if st.fault != c.fault {
             st.fault.clone_from(&c.fault);
         }
+        let due = self.config.status_interval <= 1
+            || s.tick.rem_euclid(self.config.status_interval as i64) == 0
+            || self
+                .last_status
+                .as_ref()
+                .map_or(true, |last| status_changed(last, st));
+        if due {
+            self.publish_status()?;
+        }
+        Ok(())
+    }
+
+    /// Publishes `status_msg` as it is and remembers it (no allocation once `last_status` holds
+    /// strings of the same capacity).
+    fn publish_status(&mut self) -> Result<(), NodeError> {
         self.lcm.publish(&self.ch_status, &self.status_msg)?;
+        match &mut self.last_status {
+            Some(last) => last.clone_from(&self.status_msg),
+            None => self.last_status = Some(self.status_msg.clone()),
+        }
+        Ok(())
+    }
+
+    /// The last status again unless it was already published as it is (the final counters when
+    /// the node stops with `status_interval` > 1).
+    fn publish_final_status(&mut self) -> Result<(), NodeError> {
+        let published = self.last_status.as_ref().is_some_and(|last| {
+            last.tick == self.status_msg.tick && last.states_sent == self.status_msg.states_sent
+        });
+        if !published {
+            self.publish_status()?;
+        }
         Ok(())
     }
 
@@ -733,11 +807,12 @@ impl Node {
         self.config.max_ticks.is_some_and(|m| self.ticks_run >= m)
     }
 
-    /// Runs until SHUTDOWN or `max_ticks`.
+    /// Runs until SHUTDOWN or `max_ticks`; the last status is published before it returns.
     pub fn run(&mut self) -> Result<Exit, NodeError> {
         self.publish()?;
         loop {
             if self.done() {
+                self.publish_final_status()?;
                 return Ok(Exit::MaxTicks);
             }
             let exit = match self.mode {
@@ -745,6 +820,7 @@ impl Node {
                 Mode::Realtime => self.realtime_tick()?,
             };
             if let Some(e) = exit {
+                self.publish_final_status()?;
                 return Ok(e);
             }
         }

@@ -1,4 +1,5 @@
-//! Node-level tests over udpm loopback (ports 7650-7699 belong to this crate).
+//! Node-level tests over udpm loopback (ports 7650-7699 belong to this crate; 7960 the status
+//! interval test).
 #![allow(clippy::field_reassign_with_default)]
 
 use std::time::{Duration, Instant};
@@ -400,4 +401,89 @@ fn sessions_reject_other_sessions_and_second_controllers_and_reset_keeps_counter
     c.session.set(own + 7);
     c.control(SimControl::SHUTDOWN, 0);
     assert_eq!(node.join().unwrap(), Exit::Shutdown);
+}
+
+/// Drives a PD robot pushed over at 0.05 s with SIM_STATUS every `interval` ticks, until 20
+/// ticks after the first fallen status; returns (tick, fallen) of every status, the last tick
+/// driven, and the states received.
+fn pushed_statuses(port: u16, prefix: &str, interval: u64) -> (Vec<(i64, bool)>, i64, usize) {
+    let mut cfg = NodeConfig::default();
+    cfg.url = udpm_url(port);
+    cfg.prefix = prefix.to_string();
+    cfg.republish_interval = 0.05;
+    cfg.status_interval = interval;
+    let node = std::thread::spawn(move || Node::new(cfg).unwrap().run().unwrap());
+    let c = Client::new(port, prefix);
+    let mut s = c.wait_state(0);
+    let q0 = s.joint_positions.clone();
+    let d = Disturbance {
+        link: "root_link".into(),
+        force: [0.0, 400.0, 0.0],
+        torque: [0.0; 3],
+        start_time: 0.05,
+        duration: 0.1,
+        session: c.session.get(),
+    };
+    c.lcm
+        .publish(&channel(prefix, channels::DISTURBANCE), &d)
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    let mut statuses = Vec::new();
+    let mut fallen_at = None;
+    let mut last = 0;
+    let mut states = 1;
+    for k in 0..2000 {
+        c.send(k, &pd(&s, &q0));
+        s = c.wait_state(k + 1);
+        states += 1;
+        last = k + 1;
+        while let Some(st) = c.statuses.pop() {
+            let st = st.unwrap();
+            statuses.push((st.tick, st.fallen));
+            if st.fallen && fallen_at.is_none() {
+                fallen_at = Some(k);
+            }
+        }
+        if fallen_at.is_some_and(|f| k >= f + 20) {
+            break;
+        }
+    }
+    c.control(SimControl::SHUTDOWN, 0);
+    assert_eq!(node.join().unwrap(), Exit::Shutdown);
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_millis(200) {
+        c.lcm.handle_timeout(Duration::from_millis(10)).unwrap();
+    }
+    while let Some(st) = c.statuses.pop() {
+        let st = st.unwrap();
+        statuses.push((st.tick, st.fallen));
+    }
+    (statuses, last, states)
+}
+
+#[test]
+fn status_interval_keeps_the_fall_tick_and_the_final_status() {
+    let (every, last_every, _) = pushed_statuses(7960, "status1/", 1);
+    let (sparse, last_sparse, states) = pushed_statuses(7960, "status10/", 10);
+    let first_fall = |v: &[(i64, bool)]| v.iter().find(|s| s.1).map(|s| s.0);
+    let fall = first_fall(&every).expect("never reported fallen");
+    // Same command stream, same physics: the fall is reported at the same tick.
+    assert_eq!(first_fall(&sparse), Some(fall), "statuses {sparse:?}");
+    assert_eq!(last_every, last_sparse);
+    // Every tick with interval 1; with 10: the multiples of 10, the changes (disturbance
+    // received, the push's start and end, the fall), the final status.
+    assert!(every.len() as i64 > last_every, "{} statuses", every.len());
+    let ticks = last_sparse + 1;
+    assert!(
+        (sparse.len() as i64) < ticks / 10 + 15,
+        "{} statuses for {ticks} ticks ({states} states)",
+        sparse.len()
+    );
+    let off_grid = sparse.iter().filter(|s| s.0 % 10 != 0).count();
+    assert!(
+        off_grid <= 12,
+        "{off_grid} statuses off the 10-tick grid: {sparse:?}"
+    );
+    // The node's last status (published at SHUTDOWN) has the last tick.
+    assert_eq!(sparse.last().map(|s| s.0), Some(last_sparse), "{sparse:?}");
 }

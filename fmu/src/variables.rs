@@ -408,7 +408,7 @@ const fn real_out(
 
 /// The declared variables, in value-reference order. Parameters: entries of the parameter table
 /// `walking_parameters` (start = shipped default, range, unit, description).
-pub static VARIABLES: [Variable; 84] = [
+pub static VARIABLES: [Variable; 85] = [
     // --- parameters: FMU / LCM ---
     text_param(&table::lcm::URL, Check::NonEmpty),
     text_param(&table::lcm::PREFIX, Check::Any),
@@ -509,6 +509,8 @@ pub static VARIABLES: [Variable; 84] = [
     var("fault_count", "", "Faults the controller has seen since the start", Kind::IntegerOutput(|o| o.fault_count)),
     var("num_joints", "", "Actuated joints of the reduced iCub model (robot_description::WALKING_JOINTS)",
         Kind::IntegerConstant(NUM_JOINTS)),
+    // --- parameters added later (at the end: the value references above stay) ---
+    int_param(&table::lcm::TELEMETRY_INTERVAL),
 ];
 
 /// Number of actuated joints (`robot_description::WALKING_JOINTS.len()`).

@@ -56,6 +56,8 @@ pub struct LcmConfig {
     pub prefix: String,
     /// `lcm.resend_interval` [s, wall].
     pub resend_interval: f64,
+    /// `lcm.telemetry_interval` [ticks].
+    pub telemetry_interval: usize,
 }
 
 impl Default for LcmConfig {
@@ -64,6 +66,7 @@ impl Default for LcmConfig {
             url: pl::URL.default.unwrap_or_default().to_owned(),
             prefix: pl::PREFIX.default.unwrap_or_default().to_owned(),
             resend_interval: pl::RESEND_INTERVAL.default,
+            telemetry_interval: pl::TELEMETRY_INTERVAL.default.unsigned_abs() as usize,
         }
     }
 }
@@ -463,6 +466,7 @@ impl ControllerConfig {
             Field::Text(&mut self.lcm.url, &pl::URL),
             Field::Text(&mut self.lcm.prefix, &pl::PREFIX),
             Field::Real(&mut self.lcm.resend_interval, &pl::RESEND_INTERVAL),
+            Field::Size(&mut self.lcm.telemetry_interval, &pl::TELEMETRY_INTERVAL),
             Field::Real(&mut g.step_length, &pg::STEP_LENGTH),
             Field::Real(&mut g.step_width, &pg::STEP_WIDTH),
             Field::Real(&mut g.step_duration, &pg::STEP_DURATION),

@@ -3,7 +3,8 @@
 //!
 //! Channels (under `LcmConfig::prefix`): subscribes `ROBOT_STATE`, `SIM_STATUS` and
 //! `TORQUE_COMMAND` (to detect a second controller); publishes `TORQUE_COMMAND` (answering the
-//! tick of each state), `TELEMETRY` (every answered tick), `SIM_CONTROL` (RESET), `DISTURBANCE`.
+//! tick of each state), `TELEMETRY` (every `lcm.telemetry_interval`-th answered tick and every rejected
+//! state), `SIM_CONTROL` (RESET), `DISTURBANCE`.
 //!
 //! Session: [`LockstepSession::reset_simulator`] sends RESET with a new random session id and
 //! this node's name; every message of this side carries the id, and states and statuses of
@@ -132,6 +133,8 @@ pub struct LockstepSession {
     has_command: bool,
     last_command_at: Instant,
     resend: Duration,
+    /// TELEMETRY every this many ticks (>= 1) and for every rejected state.
+    telemetry_interval: i64,
     disturbances: Vec<Disturbance>,
     disturbances_sent_at: Instant,
     counters: LinkCounters,
@@ -200,6 +203,7 @@ impl LockstepSession {
             has_command: false,
             last_command_at: Instant::now(),
             resend,
+            telemetry_interval: lcm.telemetry_interval.clamp(1, 1000) as i64,
             disturbances: Vec::new(),
             disturbances_sent_at: Instant::now(),
             counters: LinkCounters::default(),
@@ -623,9 +627,11 @@ impl LockstepSession {
         tm.queue_drops = k.queue_drops;
         tm.rejected_states = k.rejected_states;
         tm.wrong_session_messages = k.wrong_session_messages;
-        self.lcm
-            .publish(&self.ch_telemetry, controller.telemetry())
-            .map_err(|e| self.lcm_err(e))?;
+        if result.is_err() || tick.rem_euclid(self.telemetry_interval) == 0 {
+            self.lcm
+                .publish(&self.ch_telemetry, controller.telemetry())
+                .map_err(|e| self.lcm_err(e))?;
+        }
         Ok(TickReport {
             tick,
             sim_time: self.last_sim_time.unwrap_or(0.0),

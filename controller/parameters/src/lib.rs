@@ -388,6 +388,13 @@ pub mod lcm {
         closed(0.001, 1.0),
         "Lockstep loss recovery: wall time without a new state after which the last command is re-sent (RESET every 25 intervals)",
     );
+    pub const TELEMETRY_INTERVAL: Integer = Integer {
+        name: "lcm.telemetry_interval",
+        default: 1,
+        min: 1,
+        max: 1000,
+        description: "TELEMETRY on LCM every this many ticks (and for every rejected state); each message wakes every LCM receiver of the URL",
+    };
 }
 
 /// `[gait]`: the nominal walk.
@@ -1019,6 +1026,7 @@ pub static PARAMETERS: &[Parameter] = &[
     Parameter::Text(&lcm::URL),
     Parameter::Text(&lcm::PREFIX),
     Parameter::Real(&lcm::RESEND_INTERVAL),
+    Parameter::Integer(&lcm::TELEMETRY_INTERVAL),
     Parameter::Real(&gait::STEP_LENGTH),
     Parameter::Real(&gait::STEP_WIDTH),
     Parameter::Real(&gait::STEP_DURATION),

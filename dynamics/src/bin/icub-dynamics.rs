@@ -11,7 +11,8 @@ USAGE: icub-dynamics [OPTIONS]
 
 OPTIONS (command-line values override the config file):
   --config FILE          TOML config (keys: url, prefix, mode, command_timeout, controller_timeout,
-                         fallback_damping, realtime_factor, republish_interval, max_ticks, [sim], [sim.model],
+                         fallback_damping, realtime_factor, republish_interval, status_interval, max_ticks,
+                         [sim], [sim.model],
                          [sim.initial_posture], [[sim.disturbances]])
   --url URL              LCM URL (default udpm://239.255.76.67:7667?ttl=0)
   --prefix P             channel prefix (default \"\")
@@ -19,6 +20,7 @@ OPTIONS (command-line values override the config file):
   --timeout S            real-time mode: command timeout before joint damping [s] (default 0.05)
   --controller-timeout S no command for S [s] wall: report \"controller gone\" (default 2)
   --republish S          lockstep: re-send an unanswered state every S [s] wall (default 0.004)
+  --status-interval N    SIM_STATUS every N ticks and on every change of its content (default 1)
   --damping D            fallback joint damping [N m s/rad] (default 2)
   --realtime-factor F    real-time mode: simulated seconds per wall second (default 1)
   --fall-height H        base height below which the robot has fallen [m] (default 0.35)
@@ -100,6 +102,12 @@ fn main() -> Result<()> {
                 config.controller_timeout = floats(value()?, 1, "--controller-timeout")?[0]
             }
             "--republish" => config.republish_interval = floats(value()?, 1, "--republish")?[0],
+            "--status-interval" => {
+                let v = value()?;
+                config.status_interval = v
+                    .parse()
+                    .with_context(|| format!("--status-interval '{v}': expected ticks >= 1"))?;
+            }
             "--damping" => config.fallback_damping = floats(value()?, 1, "--damping")?[0],
             "--realtime-factor" => {
                 config.realtime_factor = floats(value()?, 1, "--realtime-factor")?[0]
