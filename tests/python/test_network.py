@@ -119,7 +119,8 @@ def test_two_hosts_veth_ttl1_walk_and_loggers_on_both_sides(tmp_path):
         loggers = []
         for ns in (a, b):
             logs[ns] = tmp_path / f"{ns}.lcmlog"
-            loggers.append(netns.popen_in(ns, ["lcm-logger", "--quiet", f"--lcm-url={u}", str(logs[ns])],
+            loggers.append(netns.popen_in(ns, ["lcm-logger", "--quiet", f"--lcm-url={u}",
+                                               str(logs[ns])],
                                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
         time.sleep(0.3)
         sim = start_sim(a, u, "hosts/")
@@ -140,7 +141,10 @@ def test_two_hosts_veth_ttl1_walk_and_loggers_on_both_sides(tmp_path):
         for ch in ("hosts/ROBOT_STATE", "hosts/SIM_STATUS", "hosts/TORQUE_COMMAND", "hosts/TELEMETRY",
                    "hosts/SIM_CONTROL", "hosts/DISTURBANCE"):
             assert channels.get(ch, 0) > 0, (ns, channels)
-        assert channels["hosts/ROBOT_STATE"] >= 13000, (ns, channels)
+        # every state crossed the veth (the controller answered all 13002 ticks); a passive logger
+        # drops datagrams when it falls behind the lockstep's ~4x real-time traffic (12846-12971 of
+        # 13002 states logged in 2026-12-15 runs, idle and at load 10)
+        assert channels["hosts/ROBOT_STATE"] >= 0.98 * 13002, (ns, channels)
 
 
 def wait_for(proc: subprocess.Popen, pattern: str, timeout: float) -> tuple[float, str]:
