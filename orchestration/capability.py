@@ -234,17 +234,14 @@ class Probe:
     attempt: int = 0
 
 
-class CellJob:
-    """The probes of one cell: bisection (lo survived, hi fell or the untested upper bound), then the
-    confirmation of the largest survived impulse over the whole walk; or one check probe. A run with no
-    result (``fell`` None) is repeated up to `retries` times, then the cell stops (counted as failed)."""
+class _ProbeJob:
+    """What CellJob and ScanJob share: the retries of runs without a result, the check probe, the confirmation.
+    A run with no result (``fell`` None) is repeated up to ``retries`` times, then the cell stops (counted as
+    failed)."""
 
-    def __init__(self, cell: Cell, spec: CapabilitySpec, lo: float = 0.0, hi: float | None = None):
+    def __init__(self, cell: Cell, spec: CapabilitySpec):
         self.cell = cell
         self.spec = spec
-        self.lo = lo  # [N s] survived (0: assumed)
-        self.hi = spec.max_impulse if hi is None else hi  # [N s] fell, or the untested upper bound
-        self.survived_any = lo > 0.0
         self.probes_done = 0
         self.failed = 0
         self.gave_up = False
@@ -252,33 +249,62 @@ class CellJob:
         self._confirm_sent = False
         self._retry: Probe | None = None
 
-    def next_probe(self) -> Probe | None:
+    def _first_probe(self) -> tuple[bool, Probe | None]:
+        """(decided, probe): a retry, nothing after giving up, or the check probe; else (False, None)."""
         if self._retry is not None:
             p, self._retry = self._retry, None
-            return p
+            return True, p
         if self.gave_up:
-            return None
+            return True, None
         if self.cell.kind == "check":
-            return Probe(self.spec.check_impulse, "check", 1) if self.probes_done == 0 else None
-        if self.probes_done < self.spec.rounds:
-            return Probe(0.5 * (self.lo + self.hi), "bisect", self.probes_done + 1)
-        if self.confirms and self.survived_any and not self._confirm_sent:
+            return True, (Probe(self.spec.check_impulse, "check", 1) if self.probes_done == 0 else None)
+        return False, None
+
+    def _confirmation(self, impulse: float, wanted: bool) -> Probe | None:
+        """The whole-walk confirmation of `impulse`, once, if `wanted`."""
+        if wanted and not self._confirm_sent:
             self._confirm_sent = True
-            return Probe(self.lo, "confirm", 1)
+            return Probe(impulse, "confirm", 1)
         return None
 
-    def record(self, probe: Probe, fell: bool | None) -> None:
+    def _record_common(self, probe: Probe, fell: bool | None) -> bool:
+        """Records a run without result or a confirmation (True: nothing left to record); else counts it."""
         if fell is None:
             self.failed += 1
             if probe.attempt < self.spec.retries:
                 self._retry = dataclasses.replace(probe, attempt=probe.attempt + 1)
             elif probe.purpose != "confirm":
                 self.gave_up = True
-            return
+            return True
         if probe.purpose == "confirm":
             self.confirmed = not fell
-            return
+            return True
         self.probes_done += 1
+        return False
+
+
+class CellJob(_ProbeJob):
+    """The probes of one cell: bisection (lo survived, hi fell or the untested upper bound), then the
+    confirmation of the largest survived impulse over the whole walk; or one check probe (retries:
+    :class:`_ProbeJob`)."""
+
+    def __init__(self, cell: Cell, spec: CapabilitySpec, lo: float = 0.0, hi: float | None = None):
+        super().__init__(cell, spec)
+        self.lo = lo  # [N s] survived (0: assumed)
+        self.hi = spec.max_impulse if hi is None else hi  # [N s] fell, or the untested upper bound
+        self.survived_any = lo > 0.0
+
+    def next_probe(self) -> Probe | None:
+        decided, p = self._first_probe()
+        if decided:
+            return p
+        if self.probes_done < self.spec.rounds:
+            return Probe(0.5 * (self.lo + self.hi), "bisect", self.probes_done + 1)
+        return self._confirmation(self.lo, self.confirms and self.survived_any)
+
+    def record(self, probe: Probe, fell: bool | None) -> None:
+        if self._record_common(probe, fell):
+            return
         if probe.purpose == "bisect":
             if fell:
                 self.hi = probe.impulse
@@ -302,7 +328,7 @@ def _confirms(spec: CapabilitySpec, cell: Cell) -> bool:
     return spec.confirm == "all" or (spec.confirm == "lateral" and lateral)
 
 
-class ScanJob:
+class ScanJob(_ProbeJob):
     """The probes of one cell of ``make capability`` (module doc, *Measure*): the coarse scan upwards to the
     first fall, the fine scan between the last coarse survival and that fall, the coarse probes above it until
     ``above_falls`` consecutive falls, then the confirmation of survived_to over the whole walk; or one check
@@ -310,8 +336,7 @@ class ScanJob:
     repeated up to ``retries`` times, then the cell stops (counted as failed)."""
 
     def __init__(self, cell: Cell, spec: CapabilitySpec):
-        self.cell = cell
-        self.spec = spec
+        super().__init__(cell, spec)
         self.n = spec.fine_per_coarse
         self.top = spec.coarse_points  # largest coarse index
         self.stage = "coarse"          # coarse -> fine -> above -> done
@@ -320,12 +345,6 @@ class ScanJob:
         self.j = 0                     # fine probes survived above k x scan_step
         self.m = 0                     # coarse probes run above the first fall
         self.run_of_falls = 0          # consecutive falls among them
-        self.probes_done = 0
-        self.failed = 0
-        self.gave_up = False
-        self.confirmed: bool | None = None
-        self._confirm_sent = False
-        self._retry: Probe | None = None
 
     def _impulse(self, fine_units: int) -> float:
         return round(fine_units * self.spec.fine_step, 9)
@@ -336,13 +355,9 @@ class ScanJob:
         return self._impulse(self.k * self.n + self.j)
 
     def next_probe(self) -> Probe | None:
-        if self._retry is not None:
-            p, self._retry = self._retry, None
+        decided, p = self._first_probe()
+        if decided:
             return p
-        if self.gave_up:
-            return None
-        if self.cell.kind == "check":
-            return Probe(self.spec.check_impulse, "check", 1) if self.probes_done == 0 else None
         if self.stage == "coarse":
             if self.k < self.top:
                 return Probe(self._impulse((self.k + 1) * self.n), "coarse", self.k + 1)
@@ -356,23 +371,11 @@ class ScanJob:
             if self.run_of_falls < self.spec.above_falls and idx <= self.top:
                 return Probe(self._impulse(idx * self.n), "above", self.m + 1)
             self.stage = "done"
-        if _confirms(self.spec, self.cell) and self.survived_to > 0 and not self._confirm_sent:
-            self._confirm_sent = True
-            return Probe(self.survived_to, "confirm", 1)
-        return None
+        return self._confirmation(self.survived_to, _confirms(self.spec, self.cell) and self.survived_to > 0)
 
     def record(self, probe: Probe, fell: bool | None) -> None:
-        if fell is None:
-            self.failed += 1
-            if probe.attempt < self.spec.retries:
-                self._retry = dataclasses.replace(probe, attempt=probe.attempt + 1)
-            elif probe.purpose != "confirm":
-                self.gave_up = True
+        if self._record_common(probe, fell):
             return
-        if probe.purpose == "confirm":
-            self.confirmed = not fell
-            return
-        self.probes_done += 1
         if probe.purpose == "coarse":
             if fell:
                 self.first_fall_k, self.stage = self.k + 1, "fine"
