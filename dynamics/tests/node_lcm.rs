@@ -197,13 +197,9 @@ fn bad_commands_are_rejected_or_counted() {
     assert_eq!(node.join().unwrap(), Exit::Shutdown);
 }
 
-#[test]
-fn lcm_push_topples_pd_robot_and_status_says_fallen() {
-    let (port, prefix) = (7653, "push/");
-    let node = start_node(port, prefix, Mode::Lockstep);
-    let c = Client::new(port, prefix);
-    let mut s = c.wait_state(0);
-    let q0 = s.joint_positions.clone();
+/// Sends a 400 N lateral push on the pelvis from 0.05 s for 0.1 s (it topples the PD robot) and
+/// gives the node 50 ms to take it.
+fn push_pelvis_sideways(c: &Client, prefix: &str) {
     let d = Disturbance {
         link: "root_link".into(),
         force: [0.0, 400.0, 0.0],
@@ -216,6 +212,16 @@ fn lcm_push_topples_pd_robot_and_status_says_fallen() {
         .publish(&channel(prefix, channels::DISTURBANCE), &d)
         .unwrap();
     std::thread::sleep(Duration::from_millis(50));
+}
+
+#[test]
+fn lcm_push_topples_pd_robot_and_status_says_fallen() {
+    let (port, prefix) = (7653, "push/");
+    let node = start_node(port, prefix, Mode::Lockstep);
+    let c = Client::new(port, prefix);
+    let mut s = c.wait_state(0);
+    let q0 = s.joint_positions.clone();
+    push_pelvis_sideways(&c, prefix);
     let mut fallen = false;
     for k in 0..2000 {
         c.send(k, &pd(&s, &q0));
@@ -416,18 +422,7 @@ fn pushed_statuses(port: u16, prefix: &str, interval: u64) -> (Vec<(i64, bool)>,
     let c = Client::new(port, prefix);
     let mut s = c.wait_state(0);
     let q0 = s.joint_positions.clone();
-    let d = Disturbance {
-        link: "root_link".into(),
-        force: [0.0, 400.0, 0.0],
-        torque: [0.0; 3],
-        start_time: 0.05,
-        duration: 0.1,
-        session: c.session.get(),
-    };
-    c.lcm
-        .publish(&channel(prefix, channels::DISTURBANCE), &d)
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(50));
+    push_pelvis_sideways(&c, prefix);
     let mut statuses = Vec::new();
     let mut fallen_at = None;
     let mut last = 0;

@@ -231,6 +231,18 @@ fn push_recovery_at_100_hz() {
     }
 }
 
+/// A planner walking the straight path with `params`, a LIPM at its initial DCM, its first time,
+/// and the time 2 s after its final transfer starts (s).
+fn start_straight(params: WalkingPlannerParameters) -> (WalkingPlanner, common::Lipm, f64, f64) {
+    let mut p = WalkingPlanner::initialise(params).unwrap();
+    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
+        .unwrap();
+    let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
+    let sim = lipm_for(&p);
+    let t = p.output().time;
+    (p, sim, t, t_end)
+}
+
 /// DCM re-plan at an adapted touch-down (planner module doc): a push that saturates the step
 /// region; at the first double-support tick after the adapted step the desired DCM is the
 /// measured one (correction within its bound), the plan is continuous (DCM, ZMP, CoM) where
@@ -245,13 +257,8 @@ fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
             dcm_replan_max_zmp_shift: shift,
             ..WalkingPlannerParameters::default()
         };
-        let mut p = WalkingPlanner::initialise(params).unwrap();
-        p.start_walking(0.0, &initial_state(), &PathShape::Straight)
-            .unwrap();
         let t_push = params.initial_transfer_duration + 2.0 * params.step_duration + 0.15;
-        let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
-        let mut sim = lipm_for(&p);
-        let mut t = p.output().time;
+        let (mut p, mut sim, mut t, t_end) = start_straight(params);
         let mut was_active_ss = false;
         let mut gap = None;
         while t < t_end {
@@ -331,13 +338,8 @@ fn lipm_step_hull(sim: &mut common::Lipm, out: &walking_trajectory::PlannerOutpu
 /// step 4 in the final plan (s)).
 fn lipm_push(params: WalkingPlannerParameters, dy: f64) -> (f64, f64, f64, f64) {
     let dt = 0.001;
-    let mut p = WalkingPlanner::initialise(params).unwrap();
-    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
-        .unwrap();
     let t_push = params.initial_transfer_duration + 2.0 * params.step_duration + 0.2;
-    let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
-    let mut sim = lipm_for(&p);
-    let mut t = p.output().time;
+    let (mut p, mut sim, mut t, t_end) = start_straight(params);
     let mut err: f64 = 0.0;
     while t < t_end && err < 1.0 {
         p.set_input(t, sim.xi);
@@ -388,12 +390,8 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
     // short double support satisfies ξ̇ = (ξ − r)/b (eq. 1) and joins the ZMP C¹
     let d = WalkingPlannerParameters::default();
     let dt = 0.001;
-    let mut p = WalkingPlanner::initialise(d).unwrap();
-    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
-        .unwrap();
     let t_push = d.initial_transfer_duration + 2.0 * d.step_duration + 0.2;
-    let mut sim = lipm_for(&p);
-    let mut t = p.output().time;
+    let (mut p, mut sim, mut t, _) = start_straight(d);
     let mut checked = false;
     while t < t_push + 1.2 && !checked {
         p.set_input(t, sim.xi);
@@ -449,15 +447,10 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
 fn a_double_support_replanned_after_a_push_never_drops_a_load_share() {
     let dt = 0.001;
     let d = WalkingPlannerParameters::default();
-    let mut p = WalkingPlanner::initialise(d).unwrap();
-    p.start_walking(0.0, &initial_state(), &PathShape::Straight)
-        .unwrap();
     // 0.1 s into the double support after step 3
     let t_push =
         d.initial_transfer_duration + 2.0 * d.step_duration + d.single_support_duration() + 0.1;
-    let t_end = p.dcm_plan().segments.last().unwrap().t0 + 2.0;
-    let mut sim = lipm_for(&p);
-    let mut t = p.output().time;
+    let (mut p, mut sim, mut t, t_end) = start_straight(d);
     let mut last: Option<(f64, f64)> = None;
     let (mut max_drop, mut max_rise): (f64, f64) = (0.0, 0.0);
     let mut replanned_in_ds = false;
