@@ -459,8 +459,8 @@ impl Node {
         Ok(())
     }
 
-    /// Publishes `status_msg` as it is and remembers it (no allocation once `last_status` holds
-    /// strings of the same capacity).
+    /// Publishes `status_msg` as it is and remembers it (the generated types' derived `Clone`
+    /// copies its strings: one allocation per published status, none between two).
     fn publish_status(&mut self) -> Result<(), NodeError> {
         self.lcm.publish(&self.ch_status, &self.status_msg)?;
         match &mut self.last_status {
