@@ -62,7 +62,10 @@
 //! ([`crate::dcm::Segment::absorb_dcm_start`]). The correction's peak is bounded by
 //! `dcm_replan_max_zmp_shift` (the DCM then starts part of the way to the measured one, the
 //! feedback takes the rest). The CoM plan is propagated forward from its current value. The
-//! next single support's adaptation then starts from this plan (its step-nominal).
+//! next single support's adaptation then starts from this plan (its step-nominal). The load
+//! shares of the feet never drop abruptly at a re-plan: the leading foot's runs over the whole
+//! double-support phase, the trailing foot's over the re-planned remainder (a push in double
+//! support gives the trailing foot its full share back, then unloads it by the phase's end).
 //!
 //! Parameters (defaults: the shipped values of the parameter table `walking_parameters`, named
 //! there as in the second column; unit, range and meaning are in that table):
@@ -237,7 +240,9 @@ pub enum GaitPhase {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FootReference {
     pub in_contact: bool,
-    /// Smooth share of the vertical load in [0, 1] (sums to 1 over both feet).
+    /// Smooth share of the vertical load in [0, 1]: the foot's normal-force bound in the
+    /// whole-body QP, as a share of its largest. The two feet's sum to 1, except after a double
+    /// support re-planned mid-phase (module doc), where the sum may exceed 1.
     pub contact_weight: f64,
     pub world_T_sole: Isometry3<f64>,
     /// Linear velocity (m/s) and angular velocity (rad/s), world frame.
