@@ -1,5 +1,4 @@
-//! Node-level tests over udpm loopback (ports 7650-7699 belong to this crate; 7960 the status
-//! interval test).
+//! Node-level tests over udpm loopback (ports 7650-7699 belong to this crate).
 #![allow(clippy::field_reassign_with_default)]
 
 use std::time::{Duration, Instant};
@@ -458,8 +457,8 @@ fn pushed_statuses(port: u16, prefix: &str, interval: u64) -> (Vec<(i64, bool)>,
 
 #[test]
 fn status_interval_keeps_the_fall_tick_and_the_final_status() {
-    let (every, last_every, _) = pushed_statuses(7960, "status1/", 1);
-    let (sparse, last_sparse, states) = pushed_statuses(7960, "status10/", 10);
+    let (every, last_every, _) = pushed_statuses(7658, "status1/", 1);
+    let (sparse, last_sparse, states) = pushed_statuses(7659, "status10/", 10);
     let first_fall = |v: &[(i64, bool)]| v.iter().find(|s| s.1).map(|s| s.0);
     let fall = first_fall(&every).expect("never reported fallen");
     // Same command stream, same physics: the fall is reported at the same tick.
