@@ -622,12 +622,12 @@ pub mod gains {
     pub const K_DCM: Real = real(
         "gains.k_dcm",
         "1",
-        2.5,
+        4.0,
         Range {
             min: Bound::Exclusive(1.0),
             max: Bound::Inclusive(10.0),
         },
-        "DCM feedback gain; 1 is exclusive (the DCM error decays iff k_dcm > 1)",
+        "DCM feedback gain; 1 is exclusive (the DCM error decays iff k_dcm > 1); 4.0 from the lateral capability map (README, Capability map; 2.5 before)",
     );
     pub const K_ZMP: Real = real(
         "gains.k_zmp",

@@ -51,7 +51,7 @@
 //! at the adapted touch-down the DCM is expected at `r_T + γ_T` (QP), while the plan, recomputed
 //! backwards from rest, has `r_T + γ_plan` there: when the footstep is at its bound the two
 //! differ by `γ_T − γ_plan` (9–12 cm in the +90° traces), and the DCM controller
-//! (`r_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d)`, k_dcm = 2.5) answers an error the QP had accepted by
+//! (`r_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d)`, k_dcm = 2.5 then) answers an error the QP had accepted by
 //! driving the ZMP to the foot edge, overshooting into a lateral slosh. So at the first tick
 //! `t` of the double support after a step in which the adaptation was active, that double
 //! support restarts at `t` from the planned ZMP (position and velocity) to the next single
