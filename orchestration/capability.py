@@ -37,6 +37,12 @@ experiments); ``position`` = ``adaptation.timing_tolerance`` 0 (the footstep mov
 The check of issue 11 item 2 (``check`` paths): one run per (direction, phase) at ``check_impulse`` (5 N s)
 with ``position+timing``: pass = no fall.
 
+LIPM capture bound (:func:`capture_bounds`, orchestration.capture_bound): beside every lateral (±90°)
+position+timing cell, the largest impulse any stepping strategy within the controller's stepping limits
+(``controller_limits``) or faster steps (``fast_stepping``) can capture in a lateral LIPM, at the cell's side
+(stance or swing foot, from ``swing_foot``) and phase, and survived_to / the controller-limits bound. The
+circle uses the straight walk's bound (its step geometry differs little at R = 1 m).
+
 Runs are scheduled per cell as they finish (:func:`run_jobs`): a cell's next probe is submitted as soon as
 its last one returns, so both workers stay busy without waiting for a whole round; a cell's later probes
 have priority (the long cells start early). :class:`CellJob` is the bisection the experiments' margins use.
@@ -56,7 +62,7 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from . import ports
+from . import capture_bound, ports
 from .scenario import Gait, Push, Scenario
 
 MODES = ("off", "position", "position+timing")
@@ -323,9 +329,13 @@ class CellJob(_ProbeJob):
         return self.cell.kind == "bisect" and _confirms(self.spec, self.cell)
 
 
+def _lateral(direction_deg: float) -> bool:
+    """+-90 deg (any multiple of 360 apart)."""
+    return abs(abs(((direction_deg + 180.0) % 360.0) - 180.0) - 90.0) < 1e-9
+
+
 def _confirms(spec: CapabilitySpec, cell: Cell) -> bool:
-    lateral = abs(abs(((cell.direction_deg + 180.0) % 360.0) - 180.0) - 90.0) < 1e-9
-    return spec.confirm == "all" or (spec.confirm == "lateral" and lateral)
+    return spec.confirm == "all" or (spec.confirm == "lateral" and _lateral(cell.direction_deg))
 
 
 class ScanJob(_ProbeJob):
@@ -706,6 +716,75 @@ def timing_gain(cells: Sequence[dict], path: str = "straight") -> list[dict]:
     return out
 
 
+BOUND_PRESETS = {"controller": capture_bound.controller_limits, "fast": capture_bound.fast_stepping}
+
+
+def bound_limits(spec: CapabilitySpec, values: dict[str, float]) -> dict[str, dict[str, capture_bound.StepLimits]]:
+    """Per path name, the capture bound's presets (``controller``, ``fast``) from the FMU's parameter values
+    `values` (capture_bound.fmu_values), the spec's parameter set and the path's gait (step width, duration,
+    double-support share) and the spec's push duration. Every path is modelled as a straight walk."""
+    out = {}
+    for p in spec.paths:
+        v = {**values, **{k: float(x) for k, x in spec.parameters.items() if k in capture_bound.FMU_PARAMETERS}}
+        for attr in ("step_width", "step_duration", "double_support_share"):
+            if getattr(p.gait, attr) is not None:
+                v[f"gait.{attr}"] = float(getattr(p.gait, attr))
+        out[p.name] = {k: f(v, push_duration=spec.push_duration) for k, f in BOUND_PRESETS.items()}
+    return out
+
+
+def capture_bounds(cells: Sequence[dict], limits: dict[str, dict[str, capture_bound.StepLimits]]) -> list[dict]:
+    """Per lateral (±90°) position+timing cell of a path in `limits` (:func:`bound_limits`): the push side
+    (``stance`` / ``swing``, from the cell's ``swing_foot``; +90° is towards the left foot), the LIPM capture
+    bounds [N s] of both presets with their best strategy, and survived_to / the controller-limits bound. Also
+    written into the cells (``push_side``, ``capture_bound_controller_Ns``, ``capture_bound_fast_Ns``,
+    ``survived_to_bound_ratio``). Cells without a swing foot get no bound."""
+    memo: dict[tuple, dict] = {}
+
+    def bound(lim: capture_bound.StepLimits, side: str, phase: float) -> dict:
+        key = (lim, side, round(phase, 6))
+        if key not in memo:
+            memo[key] = capture_bound.lateral_bound(side, phase, lim)
+        return memo[key]
+
+    rows = []
+    for c in cells:
+        d = float(c["direction_deg"])
+        if c.get("mode") != "position+timing" or c["path"] not in limits or not _lateral(d):
+            continue
+        side = capture_bound.side_of(d, c.get("swing_foot"))
+        row: dict[str, Any] = {"path": c["path"], "direction_deg": d, "phase": float(c["phase"]),
+                               "swing_foot": c.get("swing_foot"), "side": side, "survived_to_Ns": _value(c)}
+        for key, lim in limits[c["path"]].items():
+            b = bound(lim, side, float(c["phase"])) if side is not None else None
+            row[f"bound_{key}_Ns"] = None if b is None else b["bound_Ns"]
+            row[f"strategy_{key}"] = None if b is None else b["strategy"]
+        bc = row.get("bound_controller_Ns")
+        v = row["survived_to_Ns"]
+        row["ratio_to_controller_bound"] = None if v is None or not bc else v / bc
+        c.update(push_side=side, capture_bound_controller_Ns=bc, capture_bound_fast_Ns=row.get("bound_fast_Ns"),
+                 survived_to_bound_ratio=row["ratio_to_controller_bound"])
+        rows.append(row)
+    return rows
+
+
+def capture_bound_info(limits: dict[str, dict[str, capture_bound.StepLimits]], rows: Sequence[dict]) -> dict:
+    """summary.json's ``capture_bound``: the presets' parameters per path, the cells' rows (:func:`capture_bounds`)
+    and what the bound is."""
+    return {"what": "LIPM capture bound (orchestration/capture_bound.py): the largest lateral impulse any stepping "
+                    "strategy within the stepping limits can capture in a lateral linear inverted pendulum (no "
+                    "angular momentum, instantaneous weight transfer, lateral only): optimistic within the LIPM; "
+                    "the circle uses the straight walk's bound",
+            "limits": {p: {k: dataclasses.asdict(v) for k, v in ps.items()} for p, ps in limits.items()},
+            "cells": list(rows)}
+
+
+def polar_bounds(rows: Sequence[dict], path: str) -> dict[tuple[float, float], float]:
+    """{(direction_deg, phase): controller-limits bound [N s]} of a path, for the polar maps."""
+    return {(r["direction_deg"], r["phase"]): r["bound_controller_Ns"] for r in rows
+            if r["path"] == path and r.get("bound_controller_Ns") is not None}
+
+
 def _write_csv(path: Path, fields: Sequence[str], rows: Iterable[dict]) -> None:
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(fields), extrasaction="ignore")
@@ -789,6 +868,7 @@ def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequen
         for g in gains:
             L.append(f"| {g['path']} | {'+90° left' if g['direction_deg'] > 0 else '−90° right'} | {g['phase']:g} | "
                      + " | ".join(_fmt(g[m]) for m in MODES) + f" | {_fmt(g['timing_adds_Ns'])} |")
+    L += capture_bound_markdown(info.get("capture_bound"))
     for path in sorted({c["path"] for c in cells}):
         for mode in MODES:
             cs = [c for c in cells if c["path"] == path and c["mode"] == mode]
@@ -804,6 +884,41 @@ def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequen
             f"Check: {path} at {cs[0]['impulse_Ns']:g} N s, position+timing (ok = no fall)", cs,
             lambda c: "—" if c is None else {True: "ok", False: "**fell**", None: "error"}[c["passed"]])
     return "\n".join(L) + "\n"
+
+
+def capture_bound_markdown(cb: dict | None) -> list[str]:
+    """summary.md's section on the LIPM capture bound (summary.json ``capture_bound``; none without rows)."""
+    rows = (cb or {}).get("cells") or []
+    if not rows:
+        return []
+    lim = next(iter(cb["limits"].values()))
+    c, f = lim["controller"], lim["fast"]
+    L = ["", "## Lateral pushes: survived to X against the LIPM capture bound (position+timing)", "",
+         "Bound = the largest impulse any stepping strategy within the stepping limits can capture in a lateral "
+         "linear inverted pendulum (`orchestration/capture_bound.py`: no angular momentum, instantaneous weight "
+         "transfer, ZMP anywhere in the soles, lateral only; optimistic within the LIPM, a measured X above it "
+         "means the robot uses something the LIPM lacks). *Controller limits*: swing ≥ "
+         f"{c['swing_min']:.2f} s, first landing ≥ nominal − {c['nominal_advance']:g} s and ≥ "
+         f"{c['min_reaction']:g} s after the push, double support ≥ {c['ds_min']:g} s; *fast stepping*: swing ≥ "
+         f"{f['swing_min']:.2f} s, double support ≥ {f['ds_min']:g} s, no nominal-time bound; both: widths "
+         f"{c['w_min']:g}–{c['w_max']:g} m, swing foot ≤ {c['v_swing']:g} m/s, sole ZMP half width "
+         f"{c['half_width']:g} m ({c['sole_offset'] * 1000:g} mm outward), m = {c['mass']:g} kg, z = "
+         f"{c['com_height']:g} m. Side: towards the stance foot or the swing foot at the push. The circle uses "
+         "the straight walk's bound. Strategies: `ankle` no step (balance within the support), `step_T` one "
+         "step of the swing foot, `two_steps` swing foot inwards then stance foot outwards.", "",
+         "| path | direction | side | phase | survived to X | bound, controller limits | bound, fast stepping "
+         "| X / bound (controller) |", "|---|---|---|---|---|---|---|---|"]
+
+    def bound(r: dict, key: str) -> str:
+        v = r.get(f"bound_{key}_Ns")
+        return "—" if v is None else f"{v:.2f} ({r.get(f'strategy_{key}')})"
+
+    for r in sorted(rows, key=lambda r: (r["path"], -r["direction_deg"], r["phase"])):
+        ratio = r.get("ratio_to_controller_bound")
+        L.append(f"| {r['path']} | {'+90° left' if r['direction_deg'] > 0 else '−90° right'} | {r['side'] or '—'} | "
+                 f"{r['phase']:g} | {_fmt(r['survived_to_Ns'])} | {bound(r, 'controller')} | {bound(r, 'fast')} | "
+                 f"{'—' if ratio is None else f'{ratio:.2f}'} |")
+    return L
 
 
 def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: bool = True, ship: bool = True,
@@ -843,6 +958,8 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
     scan_phases = sorted({c.phase for c in spec.cells() if c.kind == "scan" and c.path == "straight"}) or list(PHASES)
     targets = evaluate_targets(cells, checks, phases=scan_phases, check_paths=[p for p, _, _ in spec.check])
     gains = [g for p in sorted({c["path"] for c in cells}) for g in timing_gain(cells, p)]
+    limits = bound_limits(spec, capture_bound.fmu_values(comps.fmu))
+    bounds = capture_bounds(cells, limits)
     _write_csv(out_dir / "runs.csv", RUN_FIELDS, rows)
     _write_csv(out_dir / "capability.csv", CELL_FIELDS, cells)
     _write_csv(out_dir / "check.csv", CHECK_FIELDS, checks)
@@ -873,7 +990,7 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
                     "cells": spec.confirm,
                     "fell": [f"{r['path']} {r['direction_deg']:g}° φ {r['phase']:g} {r['mode']} "
                              f"{r['impulse_Ns']:.2f} N s" for r in conf if r["fell"]]} if spec.confirm != "none" else None,
-        "targets": targets, "timing_gain": gains}
+        "targets": targets, "timing_gain": gains, "capture_bound": capture_bound_info(limits, bounds)}
     (out_dir / "summary.json").write_text(json.dumps(_clean({**info, "cells": cells, "checks": checks}), indent=2,
                                                      default=str))
     (out_dir / "summary.md").write_text(summary_markdown(info, cells, checks, targets, gains))
@@ -889,8 +1006,8 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
         for by in ("mode", "phase"):
             f = out_dir / f"capability_{'polar' if by == 'mode' else 'ablation'}_{p}.png"
             capability_polar_modes(cs, f, title=f"Survived to X (every impulse probed up to X survived) — {p}",
-                                   subtitle=sub, panels=by,
-                                   max_impulse=spec.max_impulse)
+                                   subtitle=sub, panels=by, max_impulse=spec.max_impulse,
+                                   bounds=polar_bounds(bounds, p))
             figures.append(str(f))
     info["figures"] = figures
     (out_dir / "summary.json").write_text(json.dumps(_clean({**info, "cells": cells, "checks": checks}), indent=2,
