@@ -541,7 +541,7 @@ pub mod adaptation {
         "s",
         0.1,
         closed(0.001, 0.15),
-        "The adapted step cannot end sooner than this from now; no adaptation closer than this to touch-down",
+        "The adapted step cannot end sooner than this from now; no adaptation closer than this to touch-down, except one that only delays the step for a push first detected there (timing on)",
     );
     pub const PUSH_THRESHOLD: Real = real(
         "adaptation.push_threshold",

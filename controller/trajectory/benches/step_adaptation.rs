@@ -35,6 +35,7 @@ fn problem() -> AdaptationProblem {
         t_remaining_nominal: 0.4,
         heel_offset_next_W: Vector2::new(-0.02, -0.003),
         swing_distance: 0.12,
+        earliest_remaining: 0.0,
     }
 }
 

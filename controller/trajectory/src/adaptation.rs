@@ -18,7 +18,8 @@
 //!   `T_nom` is the nominal remaining time, so both bounds shrink as the step progresses and the
 //!   step cannot end before `T_min` from now. With `tol = 0` σ is pinned to a ±1e-6 band.
 //!   **Swing reach:** the touch-down can come no sooner than the swing foot can get there:
-//!   `T_lo = max(T_nom − tol, T_min, d / v_max)`, `d` the horizontal distance of the swing-foot
+//!   `T_lo = max(T_nom − tol, T_min, d / v_max, T_earliest)` (`T_earliest`: the problem's
+//!   `earliest_remaining`, 0 except in the planner's late adaptation), `d` the horizontal distance of the swing-foot
 //!   reference now from the target in force (the last solution's, one cycle old: the bound stays
 //!   a box, so the QP stays exact), `v_max` = `max_swing_speed` (a mean speed: the quintic swing
 //!   peaks at 1.875 × its mean). Not applied with `tol = 0` (position only keeps the nominal time).
@@ -200,6 +201,10 @@ pub struct AdaptationProblem {
     /// Horizontal distance of the swing foot (its reference now) from the target in force (m,
     /// ≥ 0): the touch-down cannot come sooner than `swing_distance / max_swing_speed`.
     pub swing_distance: f64,
+    /// The touch-down cannot come sooner than this from now (s, ≥ 0; 0: no such bound). The
+    /// planner's late adaptation ([`crate::planner`]) passes the remaining time of the plan in
+    /// force, so a push detected in the last `min_remaining_time` only delays the touch-down.
+    pub earliest_remaining: f64,
 }
 
 /// Solver outcome.
@@ -489,10 +494,15 @@ impl StepAdaptation {
         &self.params
     }
 
-    /// `[σ_min, σ_max]` for a nominal remaining time (s) and the swing foot's distance from its
-    /// target (m) (see module doc: the earliest touch-down is also bounded by the swing reach
-    /// `swing_distance / max_swing_speed`).
-    pub fn sigma_bounds(&self, t_remaining_nominal: f64, swing_distance: f64) -> [f64; 2] {
+    /// `[σ_min, σ_max]` for a nominal remaining time (s), the swing foot's distance from its
+    /// target (m) and the earliest remaining time (s) (see module doc: the earliest touch-down is
+    /// also bounded by the swing reach `swing_distance / max_swing_speed`).
+    pub fn sigma_bounds(
+        &self,
+        t_remaining_nominal: f64,
+        swing_distance: f64,
+        earliest_remaining: f64,
+    ) -> [f64; 2] {
         let tol = self.params.timing_tolerance;
         // Timing off (tol = 0, position-only adaptation): the step keeps its nominal time.
         let t_reach = if tol > 0.0 {
@@ -502,7 +512,8 @@ impl StepAdaptation {
         };
         let t_lo = (t_remaining_nominal - tol)
             .max(self.params.min_remaining_time)
-            .max(t_reach);
+            .max(t_reach)
+            .max(earliest_remaining.max(0.0));
         let t_hi = (t_remaining_nominal + tol).max(t_lo);
         let (mut lo, mut hi) = ((t_lo / self.b).exp(), (t_hi / self.b).exp());
         if hi - lo < 1e-6 * lo {
@@ -552,7 +563,7 @@ impl StepAdaptation {
             sigma: (t / self.b).exp(),
             t_remaining: t,
             gamma_W: pb.gamma_nominal_W,
-            sigma_bounds: self.sigma_bounds(t, pb.swing_distance),
+            sigma_bounds: self.sigma_bounds(t, pb.swing_distance, pb.earliest_remaining),
             iterations: 0,
         }
     }
@@ -624,7 +635,11 @@ impl StepAdaptation {
             u_nom,
             g_nom: s_R_w * pb.gamma_nominal_W,
             sigma_nom: (pb.t_remaining_nominal.max(0.0) / self.b).exp(),
-            sb: self.sigma_bounds(pb.t_remaining_nominal, pb.swing_distance),
+            sb: self.sigma_bounds(
+                pb.t_remaining_nominal,
+                pb.swing_distance,
+                pb.earliest_remaining,
+            ),
             ub: self.u_box(pb, &s_R_w, m, u_nom),
         })
     }
@@ -726,19 +741,19 @@ mod tests {
         let b = 0.2324;
         let v = a.parameters().max_swing_speed;
         // near target: the tolerance bounds
-        let [lo, hi] = a.sigma_bounds(0.4, 0.01);
+        let [lo, hi] = a.sigma_bounds(0.4, 0.01, 0.0);
         assert!((b * lo.ln() - 0.28).abs() < 1e-12 && (b * hi.ln() - 0.52).abs() < 1e-12);
         // far target: T_rem >= d / v_max
         let d = 0.35 * v;
-        let [lo, hi] = a.sigma_bounds(0.4, d);
+        let [lo, hi] = a.sigma_bounds(0.4, d, 0.0);
         assert!((b * lo.ln() - 0.35).abs() < 1e-12, "{}", b * lo.ln());
         assert!((b * hi.ln() - 0.52).abs() < 1e-12);
         // beyond the late bound: pinned at the reach time
-        let [lo, hi] = a.sigma_bounds(0.2, 0.6 * v);
+        let [lo, hi] = a.sigma_bounds(0.2, 0.6 * v, 0.0);
         assert!((b * lo.ln() - 0.6).abs() < 1e-5 && (hi / lo - 1.0) < 3e-6);
         // timing off: pinned to the nominal (the reach bound never delays a position-only step)
         let a0 = qp(0.0);
-        let [lo, hi] = a0.sigma_bounds(0.4, 1.0);
+        let [lo, hi] = a0.sigma_bounds(0.4, 1.0, 0.0);
         assert!((b * lo.ln() - 0.4).abs() < 1e-5 && (b * hi.ln() - 0.4).abs() < 1e-5);
     }
 }

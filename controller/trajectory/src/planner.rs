@@ -44,6 +44,14 @@
 //! can be put beyond the DCM and the error shrinks). The next step's adaptation is active from
 //! its first tick when the push detection fires in the double support (above). Timing off
 //! (`timing_tolerance` 0) never cuts.
+//! **Late adaptation.** A push first detected in the last `min_remaining_time` of a single
+//! support (no adaptation active yet) is answered by one solve whose touch-down comes no sooner
+//! than the one in force (`earliest_remaining`, so at least `min_remaining_time` from now: the
+//! step can only be delayed and moved), with the swing reach bound iterated
+//! (`LATE_REACH_ITERATIONS`) on the new target; the step is then frozen until its touch-down.
+//! Before, such a push (gait phase ≥ 0.85 at the shipped timing: 0.12 s left, detected after
+//! 5 ms) landed the nominal footstep and only the next step adapted. Timing off never adapts
+//! late (it would have to delay the step).
 //! A solver failure or non-finite input keeps the plan in force (nominal, or the last adapted
 //! one) and raises `solver_fault`; no NaN is ever written to the plan.
 //!
@@ -103,6 +111,9 @@ use walking_parameters::{adaptation, gait, posture};
 /// Shortest double support re-planned from the measured DCM (s): a later start leaves too
 /// little time for the ZMP correction.
 const MIN_REPLAN_DURATION: f64 = 0.05;
+
+/// Solves of a late adaptation that update the swing reach bound from the last solution.
+const LATE_REACH_ITERATIONS: usize = 3;
 
 /// Planner parameters (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -335,6 +346,8 @@ pub struct WalkingPlanner {
     ds_replanned: usize,
     adaptation_enabled: bool,
     adaptation_active: bool,
+    /// The current step was adapted late (in its last `min_remaining_time`): frozen since.
+    late_adapted: bool,
     last_qp: Option<AdaptationResult>,
     ground_z: f64,
     initial_feet: [Footstep; 2],
@@ -432,6 +445,7 @@ impl WalkingPlanner {
             ds_replanned: 0,
             adaptation_enabled: params.adaptation_enabled,
             adaptation_active: false,
+            late_adapted: false,
             last_qp: None,
             ground_z: 0.0,
             initial_feet: [idle_foot, idle_foot],
@@ -478,6 +492,7 @@ impl WalkingPlanner {
         self.swing = None;
         self.push_cycles = 0;
         self.push_pending = false;
+        self.late_adapted = false;
         self.ds_replanned = 0;
         self.adaptation_active = false;
         self.last_qp = None;
@@ -636,6 +651,7 @@ impl WalkingPlanner {
         // A push detected in the double support before this step activates the adaptation
         // from the first tick (module doc).
         self.adaptation_active = self.push_pending && self.adaptation_enabled;
+        self.late_adapted = false;
         self.push_pending = false;
         self.push_cycles = 0;
         self.last_qp = None;
@@ -655,10 +671,21 @@ impl WalkingPlanner {
             self.last_qp = None;
             return Ok(());
         }
-        if self.schedule.ss_end(k) - t < self.params.adaptation.min_remaining_time {
-            return Ok(()); // frozen: too close to touch-down; the last solution stays in force
+        let remaining = self.schedule.ss_end(k) - t;
+        let late = remaining < self.params.adaptation.min_remaining_time;
+        if (late || self.late_adapted) && self.adaptation_active {
+            // frozen: too close to touch-down, or adapted late; the last solution stays in force
+            return Ok(());
         }
         let now = self.plan.evaluate(t);
+        if late {
+            // Late push (module doc): detected in the last `min_remaining_time`, adapted once
+            // (timing on only: it delays the touch-down).
+            if self.params.adaptation.timing_tolerance <= 0.0 || !self.detect_push(now.p_dcm) {
+                return Ok(());
+            }
+            return self.adapt_late(k, t, remaining, &now);
+        }
         let z = self.params.zmp;
         let next_nom = self.nominal.contacts[k + 1];
         let r_next_nom = z.heel_W(&next_nom);
@@ -675,6 +702,7 @@ impl WalkingPlanner {
             swing_distance: self.swing.as_ref().map_or(0.0, |sw| {
                 (sw.evaluate(t).p_W.xy() - self.schedule.contacts[k + 1].p_W).norm()
             }),
+            earliest_remaining: 0.0,
         };
         let res = self.qp.solve(&pb);
         self.last_qp = Some(res);
@@ -683,6 +711,52 @@ impl WalkingPlanner {
         }
         if self.adaptation_active && res.solved() {
             self.apply(k, t, &now, &res)?;
+        }
+        Ok(())
+    }
+
+    /// Late adaptation (module doc): one solve, `remaining` (s) before the touch-down in force,
+    /// that lands no sooner than that; the swing reach bound is iterated to its fixed point
+    /// (the target moves in this one solve, not over later cycles). No allocation.
+    fn adapt_late(
+        &mut self,
+        k: usize,
+        t: f64,
+        remaining: f64,
+        now: &DcmState,
+    ) -> Result<(), TrajectoryError> {
+        self.adaptation_active = true;
+        self.late_adapted = true;
+        let z = self.params.zmp;
+        let next_nom = self.nominal.contacts[k + 1];
+        let r_next_nom = z.heel_W(&next_nom);
+        let p_swing = self.swing.as_ref().map(|sw| sw.evaluate(t).p_W.xy());
+        let mut pb = AdaptationProblem {
+            xi0_W: self.input_xi,
+            r_zmp_now_W: now.p_zmp,
+            r_toe_W: z.toe_W(&self.schedule.contacts[k]),
+            stance: self.schedule.contacts[k],
+            next_nominal: next_nom,
+            r_next_nominal_W: r_next_nom,
+            gamma_nominal_W: self.gamma_nominal,
+            t_remaining_nominal: self.nominal.ss_end(k) - t,
+            heel_offset_next_W: r_next_nom - next_nom.p_W,
+            swing_distance: p_swing.map_or(0.0, |p| (p - self.schedule.contacts[k + 1].p_W).norm()),
+            earliest_remaining: remaining.max(0.0),
+        };
+        let mut res = self.qp.solve(&pb);
+        for _ in 0..LATE_REACH_ITERATIONS {
+            if !res.solved() {
+                break;
+            }
+            let Some(p) = p_swing else { break };
+            let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
+            pb.swing_distance = (p - next.p_W).norm();
+            res = self.qp.solve(&pb);
+        }
+        self.last_qp = Some(res);
+        if res.solved() {
+            self.apply(k, t, now, &res)?;
         }
         Ok(())
     }

@@ -122,7 +122,8 @@ impl SwingTrajectory {
             t_lift,
             t_land,
             t_from: t_lift,
-            t_split: t_lift,
+            // no apex passed yet (plan_from goes up to the apex only before the last one)
+            t_split: f64::INFINITY,
             x: Quintic::constant(start.p_W.x),
             y: Quintic::constant(start.p_W.y),
             yaw: Quintic::constant(start.yaw),
@@ -146,7 +147,9 @@ impl SwingTrajectory {
         let t_apex = self.t_lift + self.params.apex_ratio * (t_land - self.t_lift);
         let apex_z = self.ground_z + self.params.step_height;
         let v_land = -self.params.landing_velocity;
-        if t_apex - t > 1e-3 {
+        // Up to the apex unless the foot has passed the last planned one: a re-plan that delays
+        // the touch-down never lifts a descending foot again.
+        if t_apex - t > 1e-3 && t < self.t_split {
             self.t_split = t_apex;
             self.z_first = Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, apex_z, 0.0, 0.0, t_apex - t);
             self.z_second = Quintic::new(
@@ -220,6 +223,41 @@ mod tests {
             p_W: Vector2::new(x, y),
             yaw,
         }
+    }
+
+    /// A re-plan after the apex that delays the touch-down keeps the foot low (never above its
+    /// height at the re-plan, never more than 3 mm above its lowest point since), and still lands
+    /// on the new target at the new time; before, it went back up to a later apex (25 mm).
+    #[test]
+    fn a_delaying_replan_after_the_apex_never_lifts_the_foot() {
+        let p = SwingParameters::default();
+        let from = step(Foot::Right, 0.0, -0.075, 0.0);
+        let to = step(Foot::Right, 0.2, -0.075, 0.0);
+        let mut s = SwingTrajectory::new(p, &from, &to, 1.0, 1.56, 0.0);
+        let t = 1.0 + 0.9 * 0.56; // past the apex (0.8)
+        let z0 = s.evaluate(t).p_W.z;
+        assert!(s.evaluate(t).v_W.z < 0.0);
+        let to2 = step(Foot::Right, 0.25, -0.2, 0.0);
+        assert!(s.replan(t, &to2, 1.66));
+        // (the stretched quintic dips and rises again by 1.9 mm here: bounded by 3 mm)
+        let mut z_min = z0;
+        for k in 1..=200 {
+            let tk = t + (1.66 - t) * f64::from(k) / 200.0;
+            let z = s.evaluate(tk).p_W.z;
+            assert!(
+                z <= z0 + 1e-12,
+                "above the re-plan height at {tk}: {z0} -> {z}"
+            );
+            assert!(z <= z_min + 3e-3, "rises at {tk}: {z_min} -> {z}");
+            z_min = z_min.min(z);
+        }
+        let e = s.evaluate(1.66);
+        assert!((e.p_W - Vector3::new(0.25, -0.2, 0.0)).norm() < 1e-12);
+        // before the apex a delaying re-plan still goes up to the (later) apex
+        let mut s = SwingTrajectory::new(p, &from, &to, 1.0, 1.56, 0.0);
+        assert!(s.replan(1.2, &to2, 1.66));
+        let apex = s.evaluate(1.0 + 0.8 * 0.66);
+        assert!((apex.p_W.z - p.step_height).abs() < 1e-12);
     }
 
     #[test]

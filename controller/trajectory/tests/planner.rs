@@ -495,3 +495,95 @@ fn a_double_support_replanned_after_a_push_never_drops_a_load_share() {
     );
     assert_eq!(p.output().phase, GaitPhase::Finished);
 }
+
+/// Late adaptation (planner module doc): a push towards the swing foot's side detected in the
+/// last `min_remaining_time` of a single support is answered once: the touch-down moves no
+/// sooner than `min_remaining_time` from the detection (later than planned), the footstep moves
+/// outwards, and the plan stays frozen until the touch-down; the walk comes to rest. With timing
+/// off (`timing_tolerance` 0) the step keeps its nominal footstep and time.
+#[test]
+fn a_push_in_the_last_min_remaining_time_delays_the_touch_down_once() {
+    let dt = 0.001;
+    for tol in [
+        WalkingPlannerParameters::default()
+            .adaptation
+            .timing_tolerance,
+        0.0,
+    ] {
+        let mut params = WalkingPlannerParameters::default();
+        params.adaptation.timing_tolerance = tol;
+        let mrt = params.adaptation.min_remaining_time;
+        let (mut p, mut sim, mut t, t_end) = start_straight(params);
+        // 0.06 s before the nominal touch-down that ends the third single support
+        let t_ss_end = params.initial_transfer_duration + 3.0 * params.step_duration
+            - params.double_support_share * params.step_duration;
+        let t_push = t_ss_end - 0.06;
+        let mut pushed_step = None;
+        let mut first_adapted: Option<(f64, Vector2<f64>, f64)> = None;
+        let mut nominal = None;
+        while t < t_end {
+            p.set_input(t, sim.xi);
+            p.advance().unwrap();
+            let out = *p.output();
+            if let (Some((step, _)), GaitPhase::SingleSupport { step: s, .. }) =
+                (pushed_step, out.phase)
+            {
+                if s == step {
+                    let next = out.next_footstep_adapted.expect("next footstep");
+                    nominal = out
+                        .next_footstep_nominal
+                        .map(|n| (n.p_W, out.landing_time_nominal));
+                    if out.adaptation_active {
+                        let now = (t, next.p_W, out.landing_time_adapted);
+                        match first_adapted {
+                            None => first_adapted = Some(now),
+                            Some(f) => assert!(
+                                (f.1 - now.1).norm() < 1e-12 && f.2 == now.2,
+                                "re-adapted at {t}: {f:?} -> {now:?}"
+                            ),
+                        }
+                    }
+                }
+            }
+            sim.step(&out, dt);
+            if (t - t_push).abs() < 0.5 * dt {
+                let GaitPhase::SingleSupport { step, stance } = out.phase else {
+                    panic!(
+                        "the push at {t} is not in a single support: {:?}",
+                        out.phase
+                    );
+                };
+                // towards the swing foot: right of a left stance foot, and vice versa
+                let dy = if stance == Foot::Left { -0.05 } else { 0.05 };
+                sim.xi.y += dy;
+                pushed_step = Some((step, dy));
+            }
+            t += dt;
+        }
+        let (_, dy) = pushed_step.expect("pushed");
+        let (p_nom, t_nom) = nominal.expect("nominal next footstep");
+        if tol > 0.0 {
+            let (t_act, p_ad, t_land) = first_adapted.expect("no late adaptation");
+            assert!(
+                t_act > t_ss_end - mrt,
+                "adapted at {t_act}, before the late window"
+            );
+            assert!(
+                t_land >= t_act + mrt - 1e-9,
+                "lands at {t_land}, adapted at {t_act}"
+            );
+            assert!(t_land > t_nom + 1e-3, "lands at {t_land}, nominal {t_nom}");
+            assert!((p_ad.y - p_nom.y) * dy.signum() > 0.01, "{p_ad} vs {p_nom}");
+        } else {
+            assert!(
+                first_adapted.is_none(),
+                "timing off adapted late: {first_adapted:?}"
+            );
+        }
+        assert_eq!(p.output().phase, GaitPhase::Finished);
+        assert!(
+            (sim.xi - rest_point(&p)).norm() < 1e-3,
+            "comes to rest (tol {tol})"
+        );
+    }
+}
