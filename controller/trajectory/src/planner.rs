@@ -686,10 +686,31 @@ impl WalkingPlanner {
             }
             return self.adapt_late(k, t, remaining, &now);
         }
+        let pb = self.adaptation_problem(k, t, &now, 0.0);
+        let res = self.qp.solve(&pb);
+        self.last_qp = Some(res);
+        if self.detect_push(now.p_dcm) {
+            self.adaptation_active = true;
+        }
+        if self.adaptation_active && res.solved() {
+            self.apply(k, t, &now, &res)?;
+        }
+        Ok(())
+    }
+
+    /// The adaptation QP of step `k` at time `t` (s) from the measured DCM and the plan `now`;
+    /// the touch-down no sooner than `earliest_remaining` (s) from now.
+    fn adaptation_problem(
+        &self,
+        k: usize,
+        t: f64,
+        now: &DcmState,
+        earliest_remaining: f64,
+    ) -> AdaptationProblem {
         let z = self.params.zmp;
         let next_nom = self.nominal.contacts[k + 1];
         let r_next_nom = z.heel_W(&next_nom);
-        let pb = AdaptationProblem {
+        AdaptationProblem {
             xi0_W: self.input_xi,
             r_zmp_now_W: now.p_zmp,
             r_toe_W: z.toe_W(&self.schedule.contacts[k]),
@@ -702,17 +723,8 @@ impl WalkingPlanner {
             swing_distance: self.swing.as_ref().map_or(0.0, |sw| {
                 (sw.evaluate(t).p_W.xy() - self.schedule.contacts[k + 1].p_W).norm()
             }),
-            earliest_remaining: 0.0,
-        };
-        let res = self.qp.solve(&pb);
-        self.last_qp = Some(res);
-        if self.detect_push(now.p_dcm) {
-            self.adaptation_active = true;
+            earliest_remaining,
         }
-        if self.adaptation_active && res.solved() {
-            self.apply(k, t, &now, &res)?;
-        }
-        Ok(())
     }
 
     /// Late adaptation (module doc): one solve, `remaining` (s) before the touch-down in force,
@@ -729,21 +741,8 @@ impl WalkingPlanner {
         self.late_adapted = true;
         let z = self.params.zmp;
         let next_nom = self.nominal.contacts[k + 1];
-        let r_next_nom = z.heel_W(&next_nom);
         let p_swing = self.swing.as_ref().map(|sw| sw.evaluate(t).p_W.xy());
-        let mut pb = AdaptationProblem {
-            xi0_W: self.input_xi,
-            r_zmp_now_W: now.p_zmp,
-            r_toe_W: z.toe_W(&self.schedule.contacts[k]),
-            stance: self.schedule.contacts[k],
-            next_nominal: next_nom,
-            r_next_nominal_W: r_next_nom,
-            gamma_nominal_W: self.gamma_nominal,
-            t_remaining_nominal: self.nominal.ss_end(k) - t,
-            heel_offset_next_W: r_next_nom - next_nom.p_W,
-            swing_distance: p_swing.map_or(0.0, |p| (p - self.schedule.contacts[k + 1].p_W).norm()),
-            earliest_remaining: remaining.max(0.0),
-        };
+        let mut pb = self.adaptation_problem(k, t, now, remaining.max(0.0));
         let mut res = self.qp.solve(&pb);
         for _ in 0..LATE_REACH_ITERATIONS {
             if !res.solved() {
