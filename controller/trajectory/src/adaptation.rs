@@ -19,8 +19,8 @@
 //!   step cannot end before `T_min` from now. With `tol = 0` σ is pinned to a ±1e-6 band.
 //!   **Swing reach:** the touch-down can come no sooner than the swing foot can get there:
 //!   `T_lo = max(T_nom − tol, T_min, d / v_max, T_earliest)` (`T_earliest`: the problem's
-//!   `earliest_remaining`, 0 except in the planner's late adaptation), `d` the horizontal distance of the swing-foot
-//!   reference now from the target in force (the last solution's, one cycle old: the bound stays
+//!   `earliest_remaining`, 0 except in the planner's late adaptation), `d` the horizontal
+//!   distance of the swing-foot reference now from the target in force (the last solution's, one cycle old: the bound stays
 //!   a box, so the QP stays exact), `v_max` = `max_swing_speed` (a mean speed: the quintic swing
 //!   peaks at 1.875 × its mean). Not applied with `tol = 0` (position only keeps the nominal time).
 //!
@@ -621,7 +621,8 @@ impl StepAdaptation {
         .all(finite2)
             && pb.stance.yaw.is_finite()
             && pb.t_remaining_nominal.is_finite()
-            && pb.swing_distance.is_finite();
+            && pb.swing_distance.is_finite()
+            && pb.earliest_remaining.is_finite();
         if !ok {
             return None;
         }
@@ -755,5 +756,11 @@ mod tests {
         let a0 = qp(0.0);
         let [lo, hi] = a0.sigma_bounds(0.4, 1.0, 0.0);
         assert!((b * lo.ln() - 0.4).abs() < 1e-5 && (b * hi.ln() - 0.4).abs() < 1e-5);
+        // earliest remaining time (the planner's late adaptation): only ever raises the lower
+        // bound; 0.05 s nominal left, 0.08 s in force: T in [0.1 (min_remaining_time), 0.17]
+        let [lo, hi] = a.sigma_bounds(0.05, 0.01, 0.08);
+        assert!((b * lo.ln() - 0.1).abs() < 1e-12 && (b * hi.ln() - 0.17).abs() < 1e-12);
+        let [lo, _] = a.sigma_bounds(0.05, 0.01, 0.15);
+        assert!((b * lo.ln() - 0.15).abs() < 1e-12);
     }
 }

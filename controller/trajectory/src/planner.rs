@@ -727,9 +727,10 @@ impl WalkingPlanner {
         }
     }
 
-    /// Late adaptation (module doc): one solve, `remaining` (s) before the touch-down in force,
-    /// that lands no sooner than that; the swing reach bound is iterated to its fixed point
-    /// (the target moves in this one solve, not over later cycles). No allocation.
+    /// Late adaptation (module doc), `remaining` (s) before the touch-down in force: a solve that
+    /// lands no sooner than that, re-solved `LATE_REACH_ITERATIONS` times with the swing reach
+    /// bound from the last solution's target (the target moves in this one tick, not over later
+    /// cycles as in the regular adaptation). No allocation.
     fn adapt_late(
         &mut self,
         k: usize,
