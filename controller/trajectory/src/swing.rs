@@ -148,7 +148,7 @@ impl SwingTrajectory {
         let apex_z = self.ground_z + self.params.step_height;
         let v_land = -self.params.landing_velocity;
         // Up to the apex unless the foot has passed the last planned one: a re-plan that delays
-        // the touch-down never lifts a descending foot again.
+        // the touch-down never sends a descending foot back up to a later apex.
         if t_apex - t > 1e-3 && t < self.t_split {
             self.t_split = t_apex;
             self.z_first = Quintic::new(st.p_W.z, st.v_W.z, st.a_W.z, apex_z, 0.0, 0.0, t_apex - t);
@@ -229,7 +229,7 @@ mod tests {
     /// height at the re-plan, never more than 3 mm above its lowest point since), and still lands
     /// on the new target at the new time; before, it went back up to a later apex (25 mm).
     #[test]
-    fn a_delaying_replan_after_the_apex_never_lifts_the_foot() {
+    fn a_delaying_replan_after_the_apex_does_not_go_back_up_to_the_apex() {
         let p = SwingParameters::default();
         let from = step(Foot::Right, 0.0, -0.075, 0.0);
         let to = step(Foot::Right, 0.2, -0.075, 0.0);
