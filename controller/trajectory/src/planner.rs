@@ -44,6 +44,12 @@
 //! can be put beyond the DCM and the error shrinks). The next step's adaptation is active from
 //! its first tick when the push detection fires in the double support (above). Timing off
 //! (`timing_tolerance` 0) never cuts.
+//! **Towards the stance foot's side** (the lateral DCM error, stance yaw frame, beyond
+//! `push_threshold` on the stance foot's outer side): the touch-down is never earlier than the
+//! one in force (`earliest_remaining`). No step helps there: the capture bound is balancing on
+//! the stance foot with the ZMP at its outer edge (orchestration/capture_bound.py), and an
+//! earlier touch-down advanced every later step, so the stance foot lifted before the DCM was
+//! back over the other foot.
 //! **Late adaptation.** A push first detected in the last `min_remaining_time` of a single
 //! support (no adaptation active yet) is answered by one solve whose touch-down comes no sooner
 //! than the one in force (`earliest_remaining`, so at least `min_remaining_time` from now: the
@@ -686,7 +692,19 @@ impl WalkingPlanner {
             }
             return self.adapt_late(k, t, remaining, &now);
         }
-        let pb = self.adaptation_problem(k, t, &now, 0.0);
+        // Towards the stance foot's side (module doc): never earlier than the plan in force.
+        let stance = &self.schedule.contacts[k];
+        let err_lat = (stance.rotation().inverse() * (self.input_xi - now.p_dcm)).y;
+        let towards_stance = match stance.foot {
+            Foot::Left => err_lat > 0.0,
+            Foot::Right => err_lat < 0.0,
+        };
+        let earliest = if towards_stance && err_lat.abs() > self.params.push_threshold {
+            remaining
+        } else {
+            0.0
+        };
+        let pb = self.adaptation_problem(k, t, &now, earliest);
         let res = self.qp.solve(&pb);
         self.last_qp = Some(res);
         if self.detect_push(now.p_dcm) {

@@ -372,10 +372,15 @@ fn two_step_timing_shortens_the_double_support_only_when_it_cannot_hold_the_dcm(
     let (err, rest, ds3, ds4) = lipm_push(d, 0.01);
     assert!(err < 0.05 && rest < 1e-3, "{err} {rest}");
     assert!((ds3 - ds_nom).abs() < 1e-9 && (ds4 - ds_nom).abs() < 1e-9);
-    // 4.5 cm: the capture step of step 4 (the left foot to the outward bound) is predicted to
+    // 4.5 cm: the touch-down is not brought forward (towards the stance side, planner module
+    // doc), the DCM stays between the soles, the nominal double supports are kept and the LIPM
+    // comes to rest (before that rule this push was cut at step 4 and the LIPM diverged)
+    let (err, rest, ds3, ds4) = lipm_push(d, 0.045);
+    assert!(err < 0.1 && rest < 1e-3, "{err} {rest}");
+    assert!((ds3 - ds_nom).abs() < 1e-9 && (ds4 - ds_nom).abs() < 1e-9, "{ds3} {ds4}");
+    // 5 cm: the capture step of step 4 (the left foot to the outward bound) is predicted to
     // land with the DCM outside both soles: its double support is cut to min_double_support
-    let (_, _, ds3, ds4) = lipm_push(d, 0.045);
-    assert!((ds3 - ds_nom).abs() < 1e-9, "{ds3}");
+    let (_, _, _, ds4) = lipm_push(d, 0.05);
     assert!((ds4 - ds_min).abs() < 1e-9, "{ds4}");
     // position-only adaptation (timing_tolerance 0) never changes the timing
     let mut pos = d;
@@ -584,6 +589,64 @@ fn a_push_in_the_last_min_remaining_time_delays_the_touch_down_once() {
         assert!(
             (sim.xi - rest_point(&p)).norm() < 1e-3,
             "comes to rest (tol {tol})"
+        );
+    }
+}
+
+/// A push towards the stance foot's side (planner module doc) never brings the touch-down
+/// forward: in every tick of the pushed single support the touch-down in force is no earlier
+/// than the nominal one, while the footstep still moves (inwards); a push of the same size
+/// towards the swing foot's side lands earlier. Both walks come to rest.
+#[test]
+fn a_push_towards_the_stance_side_never_brings_the_touch_down_forward() {
+    let d = WalkingPlannerParameters::default();
+    let dt = 0.001;
+    // 0.2 s into the left single support of step 3 (lipm_push's push)
+    let t_push = d.initial_transfer_duration + 2.0 * d.step_duration + 0.2;
+    for dy in [0.03, -0.03] {
+        let (mut p, mut sim, mut t, t_end) = start_straight(d);
+        let mut pushed_step = None;
+        let (mut earliest_shift, mut moved) = (f64::INFINITY, 0.0_f64);
+        while t < t_end {
+            p.set_input(t, sim.xi);
+            p.advance().unwrap();
+            let out = *p.output();
+            if let (Some(step), GaitPhase::SingleSupport { step: s, .. }) = (pushed_step, out.phase)
+            {
+                if s == step && out.adaptation_active {
+                    earliest_shift =
+                        earliest_shift.min(out.landing_time_adapted - out.landing_time_nominal);
+                    let (a, n) = (
+                        out.next_footstep_adapted.expect("adapted"),
+                        out.next_footstep_nominal.expect("nominal"),
+                    );
+                    moved = moved.max((a.p_W - n.p_W).norm());
+                }
+            }
+            lipm_step_hull(&mut sim, &out, dt);
+            if (t - t_push).abs() < 0.5 * dt {
+                let GaitPhase::SingleSupport { step, stance } = out.phase else {
+                    panic!("no single support at the push: {:?}", out.phase);
+                };
+                assert_eq!(stance, Foot::Left);
+                sim.xi.y += dy;
+                pushed_step = Some(step);
+            }
+            t += dt;
+        }
+        assert!(moved > 1e-3, "dy {dy}: the footstep did not move");
+        if dy > 0.0 {
+            assert!(
+                earliest_shift >= -1e-9,
+                "stance side landed earlier by {earliest_shift}"
+            );
+        } else {
+            assert!(earliest_shift < -0.01, "swing side: {earliest_shift}");
+        }
+        assert_eq!(p.output().phase, GaitPhase::Finished);
+        assert!(
+            (sim.xi - rest_point(&p)).norm() < 1e-3,
+            "dy {dy}: comes to rest"
         );
     }
 }
