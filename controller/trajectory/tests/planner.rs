@@ -377,7 +377,10 @@ fn two_step_timing_shortens_the_double_support_only_when_it_cannot_hold_the_dcm(
     // comes to rest (before that rule this push was cut at step 4 and the LIPM diverged)
     let (err, rest, ds3, ds4) = lipm_push(d, 0.045);
     assert!(err < 0.1 && rest < 1e-3, "{err} {rest}");
-    assert!((ds3 - ds_nom).abs() < 1e-9 && (ds4 - ds_nom).abs() < 1e-9, "{ds3} {ds4}");
+    assert!(
+        (ds3 - ds_nom).abs() < 1e-9 && (ds4 - ds_nom).abs() < 1e-9,
+        "{ds3} {ds4}"
+    );
     // 5 cm: the capture step of step 4 (the left foot to the outward bound) is predicted to
     // land with the DCM outside both soles: its double support is cut to min_double_support
     let (_, _, _, ds4) = lipm_push(d, 0.05);
