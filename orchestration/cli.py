@@ -343,14 +343,18 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--base-port", type=_port, default=ports.SWEEP_BASE, help="first LCM port (default 7900)")
 
     v = sub.add_parser("video", help="video.mp4 of run folders, rendered offscreen with MuJoCo from lcm.log")
-    v.add_argument("run_dirs", type=Path, nargs="+", help="run folders (with lcm.log, scenario.json, summary.json)")
+    v.add_argument("run_dirs", type=Path, nargs="+", help="run folders (with lcm.log, scenario.json, summary.json), "
+                                                          "or lcm-logger logs (see --prefix)")
+    _log_options(v)
     v.add_argument("--fps", type=_int_at_least(1), default=10, help="frames per second of simulated time (default 10)")
     v.add_argument("--size", default="640x360", help="WIDTHxHEIGHT in pixels, even numbers (default 640x360)")
 
     w = sub.add_parser("view", help="open a run's 3D recording (recording.rrd, written when missing) in the rerun "
                                     "viewer; with no display, write it and print the viewer command")
-    w.add_argument("run_dir", type=Path, help="run folder (with lcm.log, scenario.json, summary.json, trace.csv)")
+    w.add_argument("run_dir", type=Path, help="run folder (with lcm.log, scenario.json, summary.json, trace.csv), "
+                                               "or an lcm-logger log of the nodes (see --prefix)")
     w.add_argument("--rebuild", action="store_true", help="rewrite recording.rrd even when it exists")
+    _log_options(w)
 
     h = sub.add_parser("report", help="(re)write OUT/report.html from the run folders under OUT")
     h.add_argument("--out", type=Path, default=Path("results"), help="results folder (default results/)")
@@ -358,9 +362,33 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="report which components are present; probe the simulator over LCM")
     c.add_argument("--port", type=_port, default=ports.EXPERIMENTS_BASE + 49, help="LCM port of the probe (default 7849)")
 
-    p = sub.add_parser("replot", help="redraw a run folder's figures from trace.csv and summary.json")
+    p = sub.add_parser("replot", help="redraw a run folder's figures from trace.csv and summary.json (or an "
+                                      "lcm-logger log's, see --prefix)")
     p.add_argument("run_dir", type=Path)
+    _log_options(p)
     return ap
+
+
+def _log_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--prefix", default=None, help="with an lcm-logger log: the channel prefix of the run in it "
+                                                  "(default: the only one with ROBOT_STATE)")
+    p.add_argument("--out", type=Path, default=None, dest="log_out",
+                   help="with an lcm-logger log: the run folder made of it (default: LOG without suffix + '_run', "
+                        "next to it); its lcm.log links to LOG")
+
+
+def _run_folder(path: Path, a: argparse.Namespace) -> Path:
+    """`path` itself when a run folder; the run folder holding it when it is a run's lcm.log; else the run folder
+    made from the lcm-logger log `path` (lcmlog.run_folder_from_log)."""
+    if path.is_dir():
+        return path
+    if not path.is_file():
+        raise ValueError(f"{path}: no such run folder or log file")
+    if path.name == "lcm.log" and (path.parent / "summary.json").is_file() and (path.parent / "trace.csv").is_file():
+        return path.parent
+    from .lcmlog import run_folder_from_log
+    out = a.log_out if a.log_out is not None else path.with_name(path.stem + "_run")
+    return run_folder_from_log(path, out, a.prefix)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -388,9 +416,10 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
         return _check(a)
     if a.command == "replot":
         from . import analysis, plots
-        trace = analysis.read_trace(a.run_dir / "trace.csv")
-        summary = json.loads((a.run_dir / "summary.json").read_text())
-        for path in plots.run_figures(trace, summary, a.run_dir, title=summary.get("scenario", a.run_dir.name)):
+        run_dir = _run_folder(a.run_dir, a)
+        trace = analysis.read_trace(run_dir / "trace.csv")
+        summary = json.loads((run_dir / "summary.json").read_text())
+        for path in plots.run_figures(trace, summary, run_dir, title=summary.get("scenario", run_dir.name)):
             print(path)
         return 0
     if a.command == "video":
@@ -401,14 +430,14 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
             ap.error(f"--size must be WIDTHxHEIGHT, got '{a.size}'")
         for d in a.run_dirs:
             try:
-                print(render_video(d, fps=a.fps, width=width, height=height, log=print))
+                print(render_video(_run_folder(d, a), fps=a.fps, width=width, height=height, log=print))
             except ValueError as e:
                 ap.error(str(e))
         return 0
     if a.command == "view":
         from .recording import open_or_print
         try:
-            open_or_print(a.run_dir, rebuild=a.rebuild)
+            open_or_print(_run_folder(a.run_dir, a), rebuild=a.rebuild)
         except ValueError as e:
             ap.error(str(e))
         return 0

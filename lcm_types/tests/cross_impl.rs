@@ -38,6 +38,92 @@ fn fingerprints_equal_lcm_gen() {
     assert_eq!(rust, py, "fingerprints differ from lcm-gen's");
 }
 
+/// Runs `argv`, panics with its output unless it succeeds; returns its stdout.
+fn run_ok(argv: &[&str]) -> String {
+    let out = std::process::Command::new(argv[0])
+        .args(&argv[1..])
+        .output()
+        .unwrap_or_else(|e| panic!("{}: {e}", argv[0]));
+    assert!(
+        out.status.success(),
+        "{argv:?}: {}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// "name hex" lines -> map.
+fn hash_lines(out: &str) -> BTreeMap<String, u64> {
+    out.lines()
+        .map(|l| {
+            let (n, h) = l.split_once(' ').unwrap();
+            (n.to_string(), u64::from_str_radix(h.trim(), 16).unwrap())
+        })
+        .collect()
+}
+
+#[test]
+fn fingerprints_equal_lcm_gen_c_and_java() {
+    // lcm-gen's C and Java outputs as `make setup` makes them (lcm_types/lcm-gen.sh: C compiled into
+    // a static library; Java compiled into the jar), asked for each project type's fingerprint.
+    // Needs cc, javac, java and /usr/share/java/lcm.jar (Debian liblcm-java).
+    let tmp = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("lcm_gen_c_java_{}", std::process::id()));
+    let script = common::manifest_dir().join("lcm-gen.sh");
+    let (c_dir, java_dir) = (tmp.join("c"), tmp.join("java"));
+    let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
+    run_ok(&["bash", &s(&script), "c", &s(&c_dir)]);
+    run_ok(&["bash", &s(&script), "java", &s(&java_dir)]);
+    let rust: BTreeMap<String, u64> = lcm_types::MESSAGE_TYPES
+        .iter()
+        .map(|(n, h)| (n.to_string(), *h))
+        .collect();
+    assert_eq!(rust.len(), 9);
+
+    let mut c_src = String::from("#include <inttypes.h>\n#include <stdio.h>\n");
+    let mut c_main = String::from("int main(void) {\n");
+    for n in rust.keys() {
+        let c_name = n.replace('.', "_");
+        c_src.push_str(&format!("#include \"{c_name}.h\"\n"));
+        c_main.push_str(&format!(
+            "    printf(\"{n} %016\" PRIx64 \"\\n\", (uint64_t)__{c_name}_get_hash());\n"
+        ));
+    }
+    let c_file = tmp.join("fingerprints.c");
+    std::fs::write(&c_file, format!("{c_src}{c_main}    return 0;\n}}\n")).unwrap();
+    let c_exe = tmp.join("fingerprints");
+    run_ok(&[
+        "cc",
+        "-o",
+        &s(&c_exe),
+        &format!("-I{}", s(&c_dir)),
+        &s(&c_file),
+        &s(&c_dir.join("libwalking_lcmtypes.a")),
+        "-llcm",
+    ]);
+    assert_eq!(hash_lines(&run_ok(&[&s(&c_exe)])), rust, "C fingerprints");
+
+    let java_file = tmp.join("Fingerprints.java");
+    std::fs::write(
+        &java_file,
+        "public class Fingerprints { public static void main(String[] a) throws Exception {\n\
+         for (String n : a) System.out.println(n + \" \" + Long.toHexString(\n\
+         Class.forName(n).getField(\"LCM_FINGERPRINT\").getLong(null))); } }\n",
+    )
+    .unwrap();
+    let cp = format!(
+        "{}:/usr/share/java/lcm.jar",
+        s(&java_dir.join("walking_lcmtypes.jar"))
+    );
+    let mut argv = vec!["java", "-cp", &cp];
+    let java_src = s(&java_file);
+    argv.push(&java_src);
+    argv.extend(rust.keys().map(String::as_str));
+    assert_eq!(hash_lines(&run_ok(&argv)), rust, "Java fingerprints");
+    let _ = std::fs::remove_dir_all(&tmp);
+}
+
 #[test]
 fn fingerprint_constants_match_the_type_table() {
     // The table and the trait constant come from the same generator; the test above checks
