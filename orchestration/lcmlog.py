@@ -152,9 +152,10 @@ def run_folder_from_log(log_path: Path, out_dir: Path, prefix: str | None = None
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     link = out_dir / "lcm.log"
-    if link.is_symlink() or link.exists():
-        if link.resolve() != log_path:
-            link.unlink()
+    if link.exists() and not link.is_symlink() and not link.samefile(log_path):
+        raise ValueError(f"{out_dir} holds another run's lcm.log: choose another folder (--out)")
+    if link.is_symlink() and link.resolve() != log_path:
+        link.unlink()
     if not link.exists():
         try:
             link.symlink_to(log_path)

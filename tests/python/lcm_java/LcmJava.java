@@ -3,15 +3,15 @@
 //
 //   java -cp CP LcmJava.java --lcm-url=URL     (as `make spy SPY_MAIN=...LcmJava.java`)
 //     starts lcm-spy (lcm.spy.Spy) in this JVM and, through LCM's Java API on the same URL, decodes
-//     the first LCM_JAVA_PER_CHANNEL messages of every channel with the jar's classes. Once every
-//     channel of LCM_JAVA_CHANNELS has that many (or LCM_JAVA_TIMEOUT s passed) it double-clicks
+//     the first LCM_JAVA_PER_CHANNEL messages of every channel with the jar's classes. A second after
+//     every channel of LCM_JAVA_CHANNELS had one (or after LCM_JAVA_TIMEOUT s) it double-clicks
 //     (java.awt.Robot, i.e. X input) the spy's row of LCM_JAVA_OPEN to open its decoded view, writes
 //     a PNG of the whole screen to LCM_JAVA_SCREENSHOT and exits.
-//   java -cp CP LcmJava.java --log=FILE        the same decoding on an lcm-logger file (lcm.logging.Log)
 //
 // Output, one JSON object per line: {"ready": true} once subscribed; {"channel", "type", "hex",
-// "reencoded_equal", "fields"} per decoded message; {"spy_row": {column: value}} per row of the spy's
-// channel table; {"screenshot": path}; {"done": true}.
+// "reencoded_equal", "fields"} per decoded message; {"spy_row_before_open": {column: value}} per row
+// of the spy's channel table before the double-click, {"spy_row": ...} at the screenshot;
+// {"screenshot": path, "opened": bool}; {"done": true}.
 import java.awt.*;
 import java.awt.event.InputEvent;
 import java.io.*;
@@ -102,8 +102,8 @@ public class LcmJava {
         }
     }
 
-    static synchronized boolean enough(List<String> channels) {
-        for (String c : channels) if (DECODED.getOrDefault(c, 0) < perChannel) return false;
+    static synchronized boolean seen(List<String> channels) {
+        for (String c : channels) if (DECODED.getOrDefault(c, 0) < 1) return false;
         return true;
     }
 
@@ -131,28 +131,29 @@ public class LcmJava {
         return -1;
     }
 
+    /** One line {tag: {column: value}} per row of the spy's channel table. */
+    static void rows(String tag) throws Exception {
+        SwingUtilities.invokeAndWait(() -> {
+            TableModel m = spyTable().getModel();
+            for (int r = 0; r < m.getRowCount(); r++) {
+                StringBuilder b = new StringBuilder("{" + quote(tag) + ":{");
+                for (int c = 0; c < m.getColumnCount(); c++) {
+                    b.append(c > 0 ? "," : "").append(quote(m.getColumnName(c))).append(':')
+                        .append(quote(String.valueOf(m.getValueAt(r, c)).trim()));
+                }
+                System.out.println(b.append("}}"));
+            }
+        });
+    }
+
     public static void main(String[] args) throws Exception {
         loadTypes();
         perChannel = Integer.parseInt(env("LCM_JAVA_PER_CHANNEL", "3"));
-        String url = null, log = null;
+        String url = null;
         for (String a : args) {
             if (a.startsWith("--lcm-url=")) url = a.substring(10);
-            if (a.startsWith("--log=")) log = a.substring(6);
         }
-        if (log != null) {
-            lcm.logging.Log in = new lcm.logging.Log(log, "r");
-            try {
-                while (true) {
-                    lcm.logging.Log.Event ev = in.readNext();
-                    decode(ev.channel, ev.data);
-                }
-            } catch (EOFException end) {
-                in.close();
-            }
-            System.out.println("{\"done\":true}");
-            return;
-        }
-        if (url == null) throw new IllegalArgumentException("usage: LcmJava.java --lcm-url=URL | --log=FILE");
+        if (url == null) throw new IllegalArgumentException("usage: LcmJava.java --lcm-url=URL");
         lcm.spy.Spy.main(new String[] {"--lcm-url=" + url});
         LCM lc = new LCM(url);
         lc.subscribeAll((LCM l, String channel, LCMDataInputStream ins) -> {
@@ -168,9 +169,10 @@ public class LcmJava {
         System.out.flush();
         List<String> channels = Arrays.asList(env("LCM_JAVA_CHANNELS", "").split(","));
         long deadline = System.currentTimeMillis() + 1000L * Long.parseLong(env("LCM_JAVA_TIMEOUT", "60"));
-        while (!enough(channels) && System.currentTimeMillis() < deadline) Thread.sleep(100);
-        Thread.sleep(1000); // the spy's rates settle (it updates them every second)
+        while (!seen(channels) && System.currentTimeMillis() < deadline) Thread.sleep(50);
+        Thread.sleep(1000); // more messages of the busy channels; the spy's rates (updated every second)
 
+        rows("spy_row_before_open");
         // the spy's row of LCM_JAVA_OPEN, double-clicked with real (XTest) mouse events
         String open = env("LCM_JAVA_OPEN", "ROBOT_STATE");
         Robot robot = new Robot();
@@ -208,17 +210,7 @@ public class LcmJava {
             });
             Thread.sleep(1500);
         }
-        SwingUtilities.invokeAndWait(() -> {
-            TableModel m = spyTable().getModel();
-            for (int r = 0; r < m.getRowCount(); r++) {
-                StringBuilder b = new StringBuilder("{\"spy_row\":{");
-                for (int c = 0; c < m.getColumnCount(); c++) {
-                    b.append(c > 0 ? "," : "").append(quote(m.getColumnName(c))).append(':')
-                        .append(quote(String.valueOf(m.getValueAt(r, c)).trim()));
-                }
-                System.out.println(b.append("}}"));
-            }
-        });
+        rows("spy_row");
         String shot = env("LCM_JAVA_SCREENSHOT", "spy.png");
         Rectangle screen = new Rectangle(Toolkit.getDefaultToolkit().getScreenSize());
         ImageIO.write(robot.createScreenCapture(screen), "png", new File(shot));
