@@ -153,7 +153,9 @@ def run_folder_from_log(log_path: Path, out_dir: Path, prefix: str | None = None
     out_dir.mkdir(parents=True, exist_ok=True)
     link = out_dir / "lcm.log"
     if link.exists() and not link.is_symlink() and not link.samefile(log_path):
-        raise ValueError(f"{out_dir} holds another run's lcm.log: choose another folder (--out)")
+        made = out_dir / "scenario.json"
+        if not (made.is_file() and json.loads(made.read_text()).get("source_log") == str(log_path)):
+            raise ValueError(f"{out_dir} holds another run's lcm.log: choose another folder (--out)")
     if link.is_symlink() and link.resolve() != log_path:
         link.unlink()
     if not link.exists():

@@ -229,6 +229,14 @@ def test_view_and_replot_read_an_lcm_logger_log(logged_walk, tmp_path):
         m = tel[round(tr["sim_time"][k] * 1e6)]
         assert tr["com.measured.z"][k] == m.com_measured[2] and tr["footstep.next_adapted.y"][k] == \
             m.next_footstep_adapted.position[1]
+    # a folder holding another run's lcm.log is not overwritten
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "lcm.log").write_bytes(b"not this log")
+    from orchestration.lcmlog import run_folder_from_log
+    with pytest.raises(ValueError, match="holds another run's lcm.log"):
+        run_folder_from_log(logged_walk["log"], other)
+    assert (other / "lcm.log").read_bytes() == b"not this log"
     # an unknown prefix is an error naming it
     r = subprocess.run([sys.executable, "-m", "orchestration", "replot", str(logged_walk["log"]), "--out",
                         str(tmp_path / "bad"), "--prefix", "nosuch/"], cwd=ROOT, env=env, capture_output=True, text=True,
