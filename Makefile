@@ -63,14 +63,15 @@ $(LCM_PYTHON)/.stamp: $(LCM_FILES) $(BUILD)/.deps-stamp
 build: setup
 	cargo build $(CARGO_FLAGS) --workspace --all-targets
 
-# Lint: rustfmt, clippy (every target, warnings are errors), ruff (ruff.toml) and the SAFETY-comment
-# check of every unsafe block (tests/lint/safety_comments.py). Part of `make test`.
-# Allowed: neg_cmp_op_on_partial_ord, because the input checks are written `!(x > lo)` on purpose
-# (NaN fails them, unlike `x <= lo`).
-CLIPPY_ALLOW := -A clippy::neg_cmp_op_on_partial_ord
+# Lint: rustfmt, clippy with the workspace lints ([workspace.lints] in Cargo.toml, clippy.toml;
+# warnings are errors), ruff (ruff.toml) and the SAFETY-comment check of every unsafe block
+# (tests/lint/safety_comments.py). Part of `make test`. Library and binary code may not unwrap,
+# expect or exceed the function length; tests and benches may (second clippy run).
+CLIPPY_TEST_ALLOW := -A clippy::unwrap_used -A clippy::expect_used -A clippy::too_many_lines
 lint: setup
 	cargo fmt --all --check
-	cargo clippy --locked --workspace --all-targets -- -D warnings $(CLIPPY_ALLOW)
+	cargo clippy --locked --workspace --lib --bins -- -D warnings
+	cargo clippy --locked --workspace --all-targets -- -D warnings $(CLIPPY_TEST_ALLOW)
 	$(VENV)/bin/ruff check .
 	$(PY) tests/lint/safety_comments.py
 

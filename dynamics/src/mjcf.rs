@@ -275,7 +275,30 @@ impl<'a> Gen<'a> {
 
     fn body(&mut self, out: &mut String, link_index: usize, depth: usize) -> Result<(), MjcfError> {
         let ind = "  ".repeat(depth + 1);
-        let link = &self.robot.links[link_index];
+        let robot = self.robot;
+        let link = &robot.links[link_index];
+        self.inertial(out, &ind, link);
+        if let Some(k) = self
+            .sole_links
+            .iter()
+            .position(|s| *s == link.name.as_str())
+        {
+            self.sole_geom(out, &ind, link, k)?;
+        }
+        let tree = self.tree;
+        for &Child {
+            joint,
+            link: child_index,
+        } in tree.children(link_index)
+        {
+            self.child(out, &ind, joint, child_index, depth)?;
+        }
+        Ok(())
+    }
+
+    /// The `<inertial>` of `link` (principal axes) and its fall-detection sphere; nothing for a
+    /// massless link.
+    fn inertial(&self, out: &mut String, ind: &str, link: &urdf_rs::Link) {
         let link_name = link.name.as_str();
         let m = link.inertial.mass.value;
         if m > 0.0 {
@@ -319,106 +342,120 @@ impl<'a> Gen<'a> {
                 );
             }
         }
-        if let Some(k) = self.sole_links.iter().position(|s| *s == link_name) {
-            // robot_description found this box (the first box collision of the sole link).
-            let boxed = link.collision.iter().find_map(|c| match &c.geometry {
-                urdf_rs::Geometry::Box { size } => Some((c, size.0)),
-                _ => None,
-            });
-            let Some((c, size)) = boxed else {
-                return Err(MjcfError::Description(
-                    robot_description::DescriptionError::NoSoleBox(SOLE_FRAMES[k].to_string()),
-                ));
-            };
-            let (p, q) = pose_of(&c.origin);
-            let _ = writeln!(
-                out,
-                "{ind}<geom name=\"{}\" type=\"box\" size=\"{:?} {:?} {:?}\" pos=\"{}\" quat=\"{}\" contype=\"1\" conaffinity=\"1\"/>",
-                SOLE_GEOMS[k],
-                size[0] / 2.0,
-                size[1] / 2.0,
-                size[2] / 2.0,
-                fmt3(&p),
-                fmtq(&q)
-            );
+    }
+
+    /// The sole box `k` (0 left, 1 right) of `link` as a contact geom.
+    fn sole_geom(
+        &self,
+        out: &mut String,
+        ind: &str,
+        link: &urdf_rs::Link,
+        k: usize,
+    ) -> Result<(), MjcfError> {
+        // robot_description found this box (the first box collision of the sole link).
+        let boxed = link.collision.iter().find_map(|c| match &c.geometry {
+            urdf_rs::Geometry::Box { size } => Some((c, size.0)),
+            _ => None,
+        });
+        let Some((c, size)) = boxed else {
+            return Err(MjcfError::Description(
+                robot_description::DescriptionError::NoSoleBox(SOLE_FRAMES[k].to_string()),
+            ));
+        };
+        let (p, q) = pose_of(&c.origin);
+        let _ = writeln!(
+            out,
+            "{ind}<geom name=\"{}\" type=\"box\" size=\"{:?} {:?} {:?}\" pos=\"{}\" quat=\"{}\" contype=\"1\" conaffinity=\"1\"/>",
+            SOLE_GEOMS[k],
+            size[0] / 2.0,
+            size[1] / 2.0,
+            size[2] / 2.0,
+            fmt3(&p),
+            fmtq(&q)
+        );
+        Ok(())
+    }
+
+    /// The child of `joint` (index into the URDF's joints): a site, or a body with its joint
+    /// (actuated) or welded at its configured position, and its subtree.
+    fn child(
+        &mut self,
+        out: &mut String,
+        ind: &str,
+        joint: usize,
+        child_index: usize,
+        depth: usize,
+    ) -> Result<(), MjcfError> {
+        let joint = &self.robot.joints[joint];
+        let child = self.robot.links[child_index].name.as_str();
+        let (p, mut q) = pose_of(&joint.origin);
+        let axis = Vector3::new(
+            joint.axis.xyz.0[0],
+            joint.axis.xyz.0[1],
+            joint.axis.xyz.0[2],
+        );
+        let actuated = self.actuated.iter().any(|a| a == &joint.name);
+        let mut p = p;
+        if !actuated && is_movable(&joint.joint_type) {
+            let pos = self
+                .config
+                .welded_positions
+                .get(&joint.name)
+                .copied()
+                .unwrap_or(0.0);
+            if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
+                p += q * (axis * pos);
+            } else if let Some(unit) = nalgebra::Unit::try_new(axis, 1e-12) {
+                q *= UnitQuaternion::from_axis_angle(&unit, pos);
+            }
         }
-        let tree = self.tree;
-        for &Child {
-            joint,
-            link: child_index,
-        } in tree.children(link_index)
-        {
-            let joint = &self.robot.joints[joint];
-            let child = self.robot.links[child_index].name.as_str();
-            let (p, mut q) = pose_of(&joint.origin);
-            let axis = Vector3::new(
-                joint.axis.xyz.0[0],
-                joint.axis.xyz.0[1],
-                joint.axis.xyz.0[2],
-            );
-            let actuated = self.actuated.iter().any(|a| a == &joint.name);
-            let mut p = p;
-            if !actuated && is_movable(&joint.joint_type) {
-                let pos = self
-                    .config
-                    .welded_positions
-                    .get(&joint.name)
-                    .copied()
-                    .unwrap_or(0.0);
-                if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
-                    p += q * (axis * pos);
-                } else if let Some(unit) = nalgebra::Unit::try_new(axis, 1e-12) {
-                    q *= UnitQuaternion::from_axis_angle(&unit, pos);
-                }
-            }
-            if !actuated && self.is_site(child_index) {
-                let _ = writeln!(
-                    out,
-                    "{ind}<site name=\"{}\" pos=\"{}\" quat=\"{}\"/>",
-                    xml_escape(child),
-                    fmt3(&p),
-                    fmtq(&q)
-                );
-                self.frames
-                    .insert(child.to_string(), LinkFrame::Site(child.to_string()));
-                continue;
-            }
+        if !actuated && self.is_site(child_index) {
             let _ = writeln!(
                 out,
-                "{ind}<body name=\"{}\" pos=\"{}\" quat=\"{}\">",
+                "{ind}<site name=\"{}\" pos=\"{}\" quat=\"{}\"/>",
                 xml_escape(child),
                 fmt3(&p),
                 fmtq(&q)
             );
             self.frames
-                .insert(child.to_string(), LinkFrame::Body(child.to_string()));
-            if actuated {
-                let kind = if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
-                    "slide"
-                } else {
-                    "hinge"
-                };
-                let limited = !matches!(joint.joint_type, urdf_rs::JointType::Continuous);
-                let range = if limited {
-                    format!(
-                        " limited=\"true\" range=\"{:?} {:?}\"",
-                        joint.limit.lower, joint.limit.upper
-                    )
-                } else {
-                    " limited=\"false\"".to_string()
-                };
-                let _ = writeln!(
-                    out,
-                    "{ind}  <joint name=\"{}\" type=\"{kind}\" axis=\"{}\"{range} armature=\"{:?}\" damping=\"{:?}\"/>",
-                    xml_escape(&joint.name),
-                    fmt3(&axis),
-                    self.config.armature,
-                    self.config.damping
-                );
-            }
-            self.body(out, child_index, depth + 1)?;
-            let _ = writeln!(out, "{ind}</body>");
+                .insert(child.to_string(), LinkFrame::Site(child.to_string()));
+            return Ok(());
         }
+        let _ = writeln!(
+            out,
+            "{ind}<body name=\"{}\" pos=\"{}\" quat=\"{}\">",
+            xml_escape(child),
+            fmt3(&p),
+            fmtq(&q)
+        );
+        self.frames
+            .insert(child.to_string(), LinkFrame::Body(child.to_string()));
+        if actuated {
+            let kind = if matches!(joint.joint_type, urdf_rs::JointType::Prismatic) {
+                "slide"
+            } else {
+                "hinge"
+            };
+            let limited = !matches!(joint.joint_type, urdf_rs::JointType::Continuous);
+            let range = if limited {
+                format!(
+                    " limited=\"true\" range=\"{:?} {:?}\"",
+                    joint.limit.lower, joint.limit.upper
+                )
+            } else {
+                " limited=\"false\"".to_string()
+            };
+            let _ = writeln!(
+                out,
+                "{ind}  <joint name=\"{}\" type=\"{kind}\" axis=\"{}\"{range} armature=\"{:?}\" damping=\"{:?}\"/>",
+                xml_escape(&joint.name),
+                fmt3(&axis),
+                self.config.armature,
+                self.config.damping
+            );
+        }
+        self.body(out, child_index, depth + 1)?;
+        let _ = writeln!(out, "{ind}</body>");
         Ok(())
     }
 }

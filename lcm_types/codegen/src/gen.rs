@@ -372,7 +372,13 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
         }
         let _ = writeln!(out, "{indent}        }}\n{indent}    }}\n{indent}}}\n");
     }
+    gen_constants(s, &name, out, indent);
+    gen_codec(&ctx, &name, &full, out, indent);
+    gen_message_impl(rt, &name, &full, fp, out, indent);
+}
 
+/// The `impl` block of the struct's LCM constants (none when it has none).
+fn gen_constants(s: &Struct, name: &str, out: &mut String, indent: &str) {
     if !s.constants.is_empty() {
         let _ = writeln!(
             out,
@@ -401,8 +407,12 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
         }
         let _ = writeln!(out, "{indent}}}\n");
     }
+}
 
-    // Payload codec.
+/// `impl Codec`: the payload's minimum size, length, encoder and decoder.
+fn gen_codec(ctx: &Ctx<'_>, name: &str, full: &str, out: &mut String, indent: &str) {
+    let rt = ctx.rt;
+    let s = ctx.s;
     let mut min_const = 0usize;
     let mut min_terms = Vec::new();
     for m in &s.members {
@@ -412,6 +422,10 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
     }
     let mut min = vec![min_const.to_string()];
     min.extend(min_terms);
+    let _ = writeln!(
+        out,
+        "{indent}#[allow(clippy::too_many_lines, reason = \"generated: one block per LCM member\")]"
+    );
     let _ = writeln!(out, "{indent}impl {rt}::wire::Codec for {name} {{");
     let _ = writeln!(
         out,
@@ -469,8 +483,10 @@ fn gen_struct(schema: &Schema, s: &Struct, opts: &GenOptions, out: &mut String, 
     let _ = writeln!(out, "{i2}Ok(())");
     let _ = writeln!(out, "{indent}    }}");
     let _ = writeln!(out, "{indent}}}\n");
+}
 
-    // Message.
+/// `impl LcmMessage`: type name, fingerprint, whole-message encode and decode.
+fn gen_message_impl(rt: &str, name: &str, full: &str, fp: u64, out: &mut String, indent: &str) {
     let _ = writeln!(out, "{indent}impl {rt}::LcmMessage for {name} {{");
     let _ = writeln!(
         out,

@@ -127,131 +127,9 @@ impl Schema {
     /// Validates `structs` (unique names, known member types, no by-value recursion, Rust
     /// names representable and unique) and computes every fingerprint.
     pub fn new(structs: Vec<Struct>) -> Result<Self, CodegenError> {
-        let sem = |s: &Struct, line: usize, message: String| CodegenError::Semantic {
-            file: s.file.clone(),
-            line,
-            message,
-        };
-        let mut index = HashMap::new();
-        let mut rust_names: HashMap<(String, String), usize> = HashMap::new();
-        for (i, s) in structs.iter().enumerate() {
-            if let Some(&j) = index.get(&s.name) {
-                let o: &Struct = &structs[j];
-                return Err(sem(
-                    s,
-                    s.line,
-                    format!(
-                        "duplicate type {} (first declared at {}:{})",
-                        s.name.full(),
-                        o.file,
-                        o.line
-                    ),
-                ));
-            }
-            index.insert(s.name.clone(), i);
-            let rn = rust_struct_name(&s.name.name);
-            if rn == "Self" {
-                return Err(sem(
-                    s,
-                    s.line,
-                    format!("type name {} maps to the Rust keyword Self", s.name.full()),
-                ));
-            }
-            if let Some(&j) = rust_names.get(&(s.name.package.clone(), rn.clone())) {
-                return Err(sem(
-                    s,
-                    s.line,
-                    format!(
-                        "types {} and {} both map to Rust name {rn}",
-                        structs[j].name.full(),
-                        s.name.full()
-                    ),
-                ));
-            }
-            rust_names.insert((s.name.package.clone(), rn), i);
-            for seg in s.name.package.split('.').filter(|p| !p.is_empty()) {
-                if rust_ident(seg).is_none() {
-                    return Err(sem(
-                        s,
-                        s.line,
-                        format!("package segment '{seg}' cannot be a Rust module name"),
-                    ));
-                }
-            }
-            for m in &s.members {
-                if rust_ident(&m.name).is_none() {
-                    return Err(sem(
-                        s,
-                        m.line,
-                        format!("member name '{}' cannot be a Rust field name", m.name),
-                    ));
-                }
-            }
-            for c in &s.constants {
-                if rust_ident(&c.name).is_none() {
-                    return Err(sem(
-                        s,
-                        c.line,
-                        format!("constant name '{}' cannot be a Rust constant name", c.name),
-                    ));
-                }
-            }
-        }
-        for s in &structs {
-            for m in &s.members {
-                if let TypeRef::Struct(q) = &m.ty {
-                    if !index.contains_key(q) {
-                        return Err(sem(
-                            s,
-                            m.line,
-                            format!(
-                                "unknown type {} of member {}.{}",
-                                q.full(),
-                                s.name.full(),
-                                m.name
-                            ),
-                        ));
-                    }
-                }
-            }
-        }
-        // By-value recursion (not through a variable-length array) would be an infinite type.
-        fn by_value_cycle(
-            structs: &[Struct],
-            index: &HashMap<QualifiedName, usize>,
-            i: usize,
-            path: &mut Vec<usize>,
-        ) -> Option<Vec<usize>> {
-            if let Some(p) = path.iter().position(|&x| x == i) {
-                return Some(path[p..].to_vec());
-            }
-            path.push(i);
-            for m in &structs[i].members {
-                if let (TypeRef::Struct(q), false) =
-                    (&m.ty, m.dims.iter().any(|d| matches!(d, Dim::Var(_))))
-                {
-                    if let Some(c) = by_value_cycle(structs, index, index[q], path) {
-                        return Some(c);
-                    }
-                }
-            }
-            path.pop();
-            None
-        }
-        for i in 0..structs.len() {
-            if let Some(cycle) = by_value_cycle(&structs, &index, i, &mut Vec::new()) {
-                let names: Vec<String> = cycle.iter().map(|&j| structs[j].name.full()).collect();
-                let s = &structs[i];
-                return Err(sem(
-                    s,
-                    s.line,
-                    format!(
-                        "types contain each other by value (infinite size): {}",
-                        names.join(" -> ")
-                    ),
-                ));
-            }
-        }
+        let index = index_names(&structs)?;
+        check_member_types(&structs, &index)?;
+        check_by_value_cycles(&structs, &index)?;
         let resolve = |t: &TypeRef| match t {
             TypeRef::Struct(q) => index.get(q).copied(),
             TypeRef::Primitive(_) => None,
@@ -312,6 +190,156 @@ impl Schema {
 /// Parses, validates and generates Rust for the given `.lcm` files.
 pub fn generate<P: AsRef<Path>>(paths: &[P], opts: &GenOptions) -> Result<String, CodegenError> {
     Ok(Schema::from_files(paths)?.generate_rust(opts))
+}
+
+/// A semantic error of `s` at `line`.
+fn sem(s: &Struct, line: usize, message: String) -> CodegenError {
+    CodegenError::Semantic {
+        file: s.file.clone(),
+        line,
+        message,
+    }
+}
+
+/// Unique type names, Rust names representable and unique: the index of each type.
+fn index_names(structs: &[Struct]) -> Result<HashMap<QualifiedName, usize>, CodegenError> {
+    let mut index = HashMap::new();
+    let mut rust_names: HashMap<(String, String), usize> = HashMap::new();
+    for (i, s) in structs.iter().enumerate() {
+        if let Some(&j) = index.get(&s.name) {
+            let o: &Struct = &structs[j];
+            return Err(sem(
+                s,
+                s.line,
+                format!(
+                    "duplicate type {} (first declared at {}:{})",
+                    s.name.full(),
+                    o.file,
+                    o.line
+                ),
+            ));
+        }
+        index.insert(s.name.clone(), i);
+        let rn = rust_struct_name(&s.name.name);
+        if rn == "Self" {
+            return Err(sem(
+                s,
+                s.line,
+                format!("type name {} maps to the Rust keyword Self", s.name.full()),
+            ));
+        }
+        if let Some(&j) = rust_names.get(&(s.name.package.clone(), rn.clone())) {
+            return Err(sem(
+                s,
+                s.line,
+                format!(
+                    "types {} and {} both map to Rust name {rn}",
+                    structs[j].name.full(),
+                    s.name.full()
+                ),
+            ));
+        }
+        rust_names.insert((s.name.package.clone(), rn), i);
+        for seg in s.name.package.split('.').filter(|p| !p.is_empty()) {
+            if rust_ident(seg).is_none() {
+                return Err(sem(
+                    s,
+                    s.line,
+                    format!("package segment '{seg}' cannot be a Rust module name"),
+                ));
+            }
+        }
+        for m in &s.members {
+            if rust_ident(&m.name).is_none() {
+                return Err(sem(
+                    s,
+                    m.line,
+                    format!("member name '{}' cannot be a Rust field name", m.name),
+                ));
+            }
+        }
+        for c in &s.constants {
+            if rust_ident(&c.name).is_none() {
+                return Err(sem(
+                    s,
+                    c.line,
+                    format!("constant name '{}' cannot be a Rust constant name", c.name),
+                ));
+            }
+        }
+    }
+    Ok(index)
+}
+
+/// Every member's struct type is declared.
+fn check_member_types(
+    structs: &[Struct],
+    index: &HashMap<QualifiedName, usize>,
+) -> Result<(), CodegenError> {
+    for s in structs {
+        for m in &s.members {
+            if let TypeRef::Struct(q) = &m.ty {
+                if !index.contains_key(q) {
+                    return Err(sem(
+                        s,
+                        m.line,
+                        format!(
+                            "unknown type {} of member {}.{}",
+                            q.full(),
+                            s.name.full(),
+                            m.name
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// No type contains itself by value (not through a variable-length array): an infinite type.
+fn check_by_value_cycles(
+    structs: &[Struct],
+    index: &HashMap<QualifiedName, usize>,
+) -> Result<(), CodegenError> {
+    // By-value recursion (not through a variable-length array) would be an infinite type.
+    fn by_value_cycle(
+        structs: &[Struct],
+        index: &HashMap<QualifiedName, usize>,
+        i: usize,
+        path: &mut Vec<usize>,
+    ) -> Option<Vec<usize>> {
+        if let Some(p) = path.iter().position(|&x| x == i) {
+            return Some(path[p..].to_vec());
+        }
+        path.push(i);
+        for m in &structs[i].members {
+            if let (TypeRef::Struct(q), false) =
+                (&m.ty, m.dims.iter().any(|d| matches!(d, Dim::Var(_))))
+            {
+                if let Some(c) = by_value_cycle(structs, index, index[q], path) {
+                    return Some(c);
+                }
+            }
+        }
+        path.pop();
+        None
+    }
+    for i in 0..structs.len() {
+        if let Some(cycle) = by_value_cycle(structs, index, i, &mut Vec::new()) {
+            let names: Vec<String> = cycle.iter().map(|&j| structs[j].name.full()).collect();
+            let s = &structs[i];
+            return Err(sem(
+                s,
+                s.line,
+                format!(
+                    "types contain each other by value (infinite size): {}",
+                    names.join(" -> ")
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -436,15 +436,14 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn parse_member(
-        &mut self,
-        s: &mut Struct,
+    /// The type of a member declared as `tyname` in `package`: a primitive or a struct.
+    fn member_type(
+        &self,
         tyname: &str,
         line: usize,
         package: &str,
-        doc: Vec<String>,
-    ) -> Result<(), CodegenError> {
-        let ty = match Primitive::from_lcm(tyname) {
+    ) -> Result<TypeRef, CodegenError> {
+        Ok(match Primitive::from_lcm(tyname) {
             Some(p) => TypeRef::Primitive(p),
             None => {
                 if !is_type_name(tyname) {
@@ -464,7 +463,66 @@ impl<'a> Parser<'a> {
                     }),
                 }
             }
-        };
+        })
+    }
+
+    /// One array dimension after its `[`: a positive literal size, or an earlier integer member.
+    fn parse_dim(&mut self, s: &Struct, name: &str) -> Result<Dim, CodegenError> {
+        let (size, dl) = self.word("array size")?;
+        if size.starts_with(|c: char| c.is_ascii_digit()) {
+            let n = parse_c_integer(&size)
+                .ok_or_else(|| self.err(dl, format!("invalid array size '{size}' of {name}")))?;
+            if n <= 0 || n > i32::MAX as i64 {
+                return Err(self.err(
+                    dl,
+                    format!("array size of {name} must be in 1..=2^31-1, found {size}"),
+                ));
+            }
+            Ok(Dim::Fixed {
+                size: n as usize,
+                text: size,
+            })
+        } else {
+            if !is_identifier(&size) {
+                return Err(self.err(dl, format!("invalid array size '{size}' of {name}")));
+            }
+            match s.members.iter().find(|m| m.name == size) {
+                Some(m) if !m.dims.is_empty() => {
+                    return Err(self.err(
+                        dl,
+                        format!("array dimension '{size}' of {name} must not be an array"),
+                    ));
+                }
+                Some(Member {
+                    ty: TypeRef::Primitive(p),
+                    ..
+                }) if p.is_integer() => {}
+                Some(_) => {
+                    return Err(self.err(
+                        dl,
+                        format!("array dimension '{size}' of {name} must be an integer type"),
+                    ));
+                }
+                None => {
+                    return Err(self.err(
+                        dl,
+                        format!("unknown array size '{size}' of {name}: size members must be declared before the array"),
+                    ));
+                }
+            }
+            Ok(Dim::Var(size))
+        }
+    }
+
+    fn parse_member(
+        &mut self,
+        s: &mut Struct,
+        tyname: &str,
+        line: usize,
+        package: &str,
+        doc: Vec<String>,
+    ) -> Result<(), CodegenError> {
+        let ty = self.member_type(tyname, line, package)?;
         let first = s.members.len();
         let mut doc = Some(doc);
         loop {
@@ -473,53 +531,7 @@ impl<'a> Parser<'a> {
             let mut dims = Vec::new();
             while self.peek_punct('[', None) {
                 self.pos += 1;
-                let (size, dl) = self.word("array size")?;
-                if size.starts_with(|c: char| c.is_ascii_digit()) {
-                    let n = parse_c_integer(&size).ok_or_else(|| {
-                        self.err(dl, format!("invalid array size '{size}' of {name}"))
-                    })?;
-                    if n <= 0 || n > i32::MAX as i64 {
-                        return Err(self.err(
-                            dl,
-                            format!("array size of {name} must be in 1..=2^31-1, found {size}"),
-                        ));
-                    }
-                    dims.push(Dim::Fixed {
-                        size: n as usize,
-                        text: size,
-                    });
-                } else {
-                    if !is_identifier(&size) {
-                        return Err(self.err(dl, format!("invalid array size '{size}' of {name}")));
-                    }
-                    match s.members.iter().find(|m| m.name == size) {
-                        Some(m) if !m.dims.is_empty() => {
-                            return Err(self.err(
-                                dl,
-                                format!("array dimension '{size}' of {name} must not be an array"),
-                            ));
-                        }
-                        Some(Member {
-                            ty: TypeRef::Primitive(p),
-                            ..
-                        }) if p.is_integer() => {}
-                        Some(_) => {
-                            return Err(self.err(
-                                dl,
-                                format!(
-                                    "array dimension '{size}' of {name} must be an integer type"
-                                ),
-                            ));
-                        }
-                        None => {
-                            return Err(self.err(
-                                dl,
-                                format!("unknown array size '{size}' of {name}: size members must be declared before the array"),
-                            ));
-                        }
-                    }
-                    dims.push(Dim::Var(size));
-                }
+                dims.push(self.parse_dim(s, &name)?);
                 self.expect(']')?;
             }
             s.members.push(Member {
