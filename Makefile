@@ -99,7 +99,7 @@ sweep: setup fmu
 	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
 
-# Capability map of issue 11 on Dask (SCHEDULER=ADDRESS uses an existing cluster): bisection of the pelvis
+# Capability map on Dask (SCHEDULER=ADDRESS uses an existing cluster): bisection of the pelvis
 # impulse per path x direction x gait phase x adaptation mode, into results/capability/ (~15 min here with
 # 2 workers); ARGS passes options to `python -m orchestration capability`. Not part of `make test`.
 capability: setup fmu

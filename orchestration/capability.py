@@ -1,4 +1,4 @@
-"""``make capability`` (issue 11): the largest pelvis impulse the controller survives, per walking path,
+"""``make capability``: the largest pelvis impulse the controller survives, per walking path,
 push direction, gait phase and adaptation mode, measured on Dask through the FMU and the simulator node.
 
 Quantity: the impulse I = F x d [N s] of a horizontal push of duration d (0.1 s) on ``root_link`` (the
@@ -34,7 +34,7 @@ Adaptation modes (the ablation; nothing else differs between them, :func:`mode_s
 experiments); ``position`` = ``adaptation.timing_tolerance`` 0 (the footstep moves, its time does not);
 ``position+timing`` = the shipped defaults.
 
-The check of issue 11 item 2 (``check`` paths): one run per (direction, phase) at ``check_impulse`` (5 N s)
+The fixed-push check (``check`` paths): one run per (direction, phase) at ``check_impulse`` (5 N s)
 with ``position+timing``: pass = no fall.
 
 LIPM capture bound (:func:`capture_bounds`, orchestration.capture_bound): beside every lateral (±90°)
@@ -220,7 +220,7 @@ def default_paths(step_length_fast: float = 0.16) -> tuple[PathSpec, ...]:
 
 
 def default_spec(**kw: Any) -> CapabilitySpec:
-    """Issue 11's map: straight 8 directions x 4 phases x 3 modes; circle +-90 deg x 4 phases x (off,
+    """The map: straight 8 directions x 4 phases x 3 modes; circle +-90 deg x 4 phases x (off,
     position+timing); the 5 N s check on straight, circle and fast in 8 directions x 4 phases."""
     return CapabilitySpec(paths=default_paths(),
                           scan=(("straight", EIGHT, PHASES, MODES),
@@ -637,7 +637,7 @@ def _value(c: dict | None) -> float | None:
 
 def evaluate_targets(cells: Sequence[dict], checks: Sequence[dict], phases: Sequence[float] = PHASES,
                      check_paths: Sequence[str] = ("straight", "circle", "fast")) -> list[dict]:
-    """Issue 11's targets from the measured cells (never from constants other than the thresholds): each
+    """The targets from the measured cells (never from constants other than the thresholds): each
     {id, target, measured, met} with met None when a needed cell was not measured."""
     idx = {(c["path"], float(c["direction_deg"]) % 360.0, round(float(c["phase"]), 6), c["mode"]): c for c in cells}
 
@@ -828,7 +828,7 @@ def _direction_phase_table(title: str, cs: Sequence[dict], text: Callable[[dict 
 def summary_markdown(info: dict[str, Any], cells: Sequence[dict], checks: Sequence[dict],
                      targets: Sequence[dict], gains: Sequence[dict]) -> str:
     """results/capability/summary.md: provenance, definitions, targets, the tables."""
-    L = [f"# Capability map (issue 11) — {info['date']}", "",
+    L = [f"# Capability map — {info['date']}", "",
          f"Commit `{info['git_commit']}`{' (uncommitted changes)' if info.get('git_dirty') else ''}, FMU sha256 "
          f"`{info['fmu_sha256'][:16]}…`; command `{info['command']}`; wall time {info['wall_time_s']:.0f} s "
          f"({info['runs']} runs, {info['failed_runs']} without result, {info['workers']} Dask workers).", "",

@@ -283,14 +283,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_gait(s, path_default=None)
     s.set_defaults(lcm_log=False)
 
-    k = sub.add_parser("capability", help="the capability map of issue 11: largest impulse survived per path, "
+    k = sub.add_parser("capability", help="the capability map: largest impulse survived per path, "
                                           "direction, gait phase and adaptation mode (upward scan on Dask)",
                        description="Upward scan of the pelvis impulse per (path, direction, gait phase, adaptation "
                                    "mode) to the first fall, refined below it (survived to X = every impulse probed up "
                                    "to X survived; islands above the first fall are reported, not counted), "
                                    "through the FMU and the simulator node on Dask, plus the 5 N s check in every "
                                    "direction and phase. Writes OUT/runs.csv (every run), capability.csv (per cell), "
-                                   "check.csv, summary.json and summary.md (the issue-11 targets, met or not), "
+                                   "check.csv, summary.json and summary.md (the targets, met or not), "
                                    "capability_polar_PATH.png and capability_ablation_PATH.png. See "
                                    "orchestration/README.md, *Capability*.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -147,14 +147,14 @@ def _capability_summary_html(sd: Path, base: Path) -> str:
     return (f"<p>{esc(str(s.get('date')))}, commit <code>{esc(str(s.get('git_commit')))}</code>, "
             f"{s.get('runs')} runs in {float(s.get('wall_time_s', 0)):.0f} s; resolution "
             f"{float(s.get('resolution_Ns', 0)):.2f} N s (<a href='{esc(_rel(sd / 'summary.md', base))}'>summary.md</a>)</p>"
-            f"<table><tr><td>target (issue 11)</td><td>measured</td><td>met</td></tr>{rows}</table>")
+            f"<table><tr><td>target</td><td>measured</td><td>met</td></tr>{rows}</table>")
 
 
 def write_report(out_dir: Path, run_dirs: Sequence[Path], commands: Sequence[str], sweep_dirs: Sequence[Path] = (),
                  path: Path | None = None, margins: Sequence[dict[str, Any]] | None = None) -> Path:
     """Writes out_dir/report.html (or `path`) for `run_dirs`; each experiment's margin (`margins`, or
     out_dir/margin.csv); the capability figures of every sweep folder in `sweep_dirs` that has them (and the
-    issue-11 targets of a `make capability` folder); `commands`: how the results were made."""
+    targets of a `make capability` folder); `commands`: how the results were made."""
     out_dir = Path(out_dir)
     path = Path(path) if path else out_dir / "report.html"
     base = path.parent

@@ -1,4 +1,4 @@
-//! MuJoCo simulator of the iCub for the walking controller (issue 4).
+//! MuJoCo simulator of the iCub for the walking controller.
 //!
 //! - [`mjcf`]: MJCF generated from the URDF with exact inertias (contact model documented there);
 //! - [`ffi`]: the safe owner of MuJoCo's model and data (through the C shim in `csrc/`);

@@ -1,4 +1,4 @@
-"""The bundled simulator node (issue 17, parameter simulator.launch): the FMU starts
+"""The bundled simulator node (parameter simulator.launch): the FMU starts
 resources/icub-dynamics itself, on its own free port and prefix, and stops it at Terminate /
 FreeInstance and when the importer dies. No node is started by hand here and no fixed udpm port
 is used (the bundled node picks a free one), except 7766 for the `auto` check."""

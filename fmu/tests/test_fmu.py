@@ -143,7 +143,7 @@ def _slave(fmu, port, prefix, tmp_path, log):
 
 
 def test_outputs_after_initialisation_are_those_of_the_first_state(fmu, tmp_path):
-    """Item 2 of issue 14: exitInitializationMode already computed every output from the first
+    """exitInitializationMode already computed every output from the first
     state; the first DoStep (one control tick) answers that same state: the same values."""
     from fmu_helpers import Simulator
     with Simulator(7714, "first/"):
@@ -167,7 +167,7 @@ def test_outputs_after_initialisation_are_those_of_the_first_state(fmu, tmp_path
 
 
 def test_a_simulator_reset_ends_the_step_with_discard_naming_the_reset(fmu, tmp_path):
-    """Issue 11: when the simulator node resets itself (here: a RESET from another client, as
+    """When the simulator node resets itself (here: a RESET from another client, as
     after MuJoCo diverges) the FMU says so and stops with fmi2Discard + fmi2Terminated."""
     import lcm
     from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
@@ -183,7 +183,7 @@ def test_a_simulator_reset_ends_the_step_with_discard_naming_the_reset(fmu, tmp_
         msg = w.sim_control_t()
         msg.command, msg.mode = w.sim_control_t.RESET, w.sim_control_t.MODE_LOCKSTEP
         msg.num_joints, msg.initial_joint_positions = 0, []
-        msg.session, msg.sender = 4242, "another client"  # a RESET starts a new session (issue 12)
+        msg.session, msg.sender = 4242, "another client"  # a RESET starts a new session
         lcm.LCM(url(7715)).publish("reset/SIM_CONTROL", msg.encode())
         status = None
         t = 0.2

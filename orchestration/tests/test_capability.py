@@ -1,5 +1,5 @@
 """`make capability` (orchestration.capability): the upward scan's bookkeeping (monotone and non-monotone fake
-survival), adaptation modes, the issue-11 target
+survival), adaptation modes, the targets
 evaluation on synthetic tables, the polar map, the experiments' margin report; and one tiny real capability
 run through a Dask LocalCluster, the FMU and the simulator node (LCM ports 21000-21099, in the sweep's way:
 base port + run index)."""
@@ -145,8 +145,8 @@ def test_the_scan_finds_each_cells_threshold_on_the_grid_and_confirms_lateral_ce
 
 
 def islands(task, impulse):
-    """Survival as measured in-process (straight, -90 deg, phase 0.35, position+timing, before issue 11's
-    controller work): 5-8 N s survive, 9-11 fall, 12 and 14 survive, 16 falls, 18 survives, above falls."""
+    """Survival as measured in-process (straight, -90 deg, phase 0.35, position+timing, before the balance
+    work of commit c8bff5c): 5-8 N s survive, 9-11 fall, 12 and 14 survive, 16 falls, 18 survives, above falls."""
     return impulse <= 8.7 or 12.0 <= impulse <= 14.2 or 17.9 <= impulse <= 18.6
 
 

@@ -1,5 +1,5 @@
-"""The LCM deployment on a lossy network, with stray and hostile messages, and on two "hosts"
-(issue 12). Needs root (ip netns, nft): each test makes its own namespaces (tests/python/netns.py),
+"""The LCM deployment on a lossy network, with stray and hostile messages, and on two "hosts".
+Needs root (ip netns, nft): each test makes its own namespaces (tests/python/netns.py),
 deleted at the end, so the udpm ports 7610-7649 of these tests never meet other traffic.
 
 Figures: a 13 s walk with a 50 N push, digest of the final measured CoM/DCM/ZMP printed by

@@ -84,7 +84,7 @@ fn scenario3_circle_walk() {
     assert!(stats.walk_finished, "walk did not finish");
 }
 
-/// Issue 11: at the longest step (0.16 m, 0.2 m/s) the path ends and, `walk` still true, the
+/// At the longest step (0.16 m, 0.2 m/s) the path ends and, `walk` still true, the
 /// walk starts again from the measured feet. Before the reachability tolerance the planner
 /// refused that path on every tick ("forward step length = 0.1601 violates limit 0.1600") and
 /// the CoM sagged; now every tick succeeds, nothing faults and the robot walks on upright.
