@@ -451,38 +451,51 @@ fn gen_codec(ctx: &Ctx<'_>, name: &str, full: &str, out: &mut String, indent: &s
         let _ = writeln!(out, "{indent}            + {e}");
     }
     let _ = writeln!(out, "{indent}    }}");
-    let i2 = format!("{indent}        ");
-    let _ = writeln!(out, "{indent}    #[inline]");
-    let _ = writeln!(
+    let encode = format!("fn encode_payload(&self, buf: &mut ::std::vec::Vec<u8>, _type_name: &'static str, _field: &'static str) -> ::core::result::Result<(), {rt}::EncodeError>");
+    gen_payload_fn(
         out,
-        "{indent}    fn encode_payload(&self, buf: &mut ::std::vec::Vec<u8>, _type_name: &'static str, _field: &'static str) -> ::core::result::Result<(), {rt}::EncodeError> {{"
+        indent,
+        &encode,
+        full,
+        "buf",
+        &s.members,
+        |out, m, i| {
+            let _ = writeln!(out, "{i}let v0 = &self.{};", ident(&m.name));
+            ctx.encode_stmts(out, m, &m.dims, "v0", 0, i);
+        },
     );
-    let _ = writeln!(out, "{i2}const TYPE: &str = \"{full}\";");
-    let _ = writeln!(out, "{i2}let _ = (&buf, TYPE);");
-    for m in &s.members {
-        let _ = writeln!(out, "{i2}{{");
-        let _ = writeln!(out, "{i2}    let v0 = &self.{};", ident(&m.name));
-        ctx.encode_stmts(out, m, &m.dims, "v0", 0, &format!("{i2}    "));
-        let _ = writeln!(out, "{i2}}}");
-    }
-    let _ = writeln!(out, "{i2}Ok(())");
-    let _ = writeln!(out, "{indent}    }}");
-    let _ = writeln!(out, "{indent}    #[inline]");
-    let _ = writeln!(
-        out,
-        "{indent}    fn decode_payload_into(&mut self, r: &mut {rt}::wire::Reader<'_>, _type_name: &'static str, _field: &'static str) -> ::core::result::Result<(), {rt}::DecodeError> {{"
-    );
-    let _ = writeln!(out, "{i2}const TYPE: &str = \"{full}\";");
-    let _ = writeln!(out, "{i2}let _ = (&r, TYPE);");
-    for m in &s.members {
-        let _ = writeln!(out, "{i2}{{");
-        let _ = writeln!(out, "{i2}    let v0 = &mut self.{};", ident(&m.name));
-        ctx.decode_stmts(out, m, &m.dims, "v0", 0, &format!("{i2}    "));
-        let _ = writeln!(out, "{i2}}}");
-    }
-    let _ = writeln!(out, "{i2}Ok(())");
-    let _ = writeln!(out, "{indent}    }}");
+    let decode = format!("fn decode_payload_into(&mut self, r: &mut {rt}::wire::Reader<'_>, _type_name: &'static str, _field: &'static str) -> ::core::result::Result<(), {rt}::DecodeError>");
+    gen_payload_fn(out, indent, &decode, full, "r", &s.members, |out, m, i| {
+        let _ = writeln!(out, "{i}let v0 = &mut self.{};", ident(&m.name));
+        ctx.decode_stmts(out, m, &m.dims, "v0", 0, i);
+    });
     let _ = writeln!(out, "{indent}}}\n");
+}
+
+/// One payload function of `impl Codec`: `signature`, then a block per member written by
+/// `member(out, member, indent)`, then `Ok(())`; `io` is the buffer or reader argument.
+fn gen_payload_fn(
+    out: &mut String,
+    indent: &str,
+    signature: &str,
+    full: &str,
+    io: &str,
+    members: &[Member],
+    mut member: impl FnMut(&mut String, &Member, &str),
+) {
+    let i2 = format!("{indent}        ");
+    let i3 = format!("{i2}    ");
+    let _ = writeln!(out, "{indent}    #[inline]");
+    let _ = writeln!(out, "{indent}    {signature} {{");
+    let _ = writeln!(out, "{i2}const TYPE: &str = \"{full}\";");
+    let _ = writeln!(out, "{i2}let _ = (&{io}, TYPE);");
+    for m in members {
+        let _ = writeln!(out, "{i2}{{");
+        member(out, m, &i3);
+        let _ = writeln!(out, "{i2}}}");
+    }
+    let _ = writeln!(out, "{i2}Ok(())");
+    let _ = writeln!(out, "{indent}    }}");
 }
 
 /// `impl LcmMessage`: type name, fingerprint, whole-message encode and decode.
