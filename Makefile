@@ -89,14 +89,15 @@ spy: lcm-java
 build: setup
 	cargo build $(CARGO_FLAGS) --workspace --all-targets
 
-# Lint: rustfmt, clippy (every target, warnings are errors), ruff (ruff.toml) and the SAFETY-comment
-# check of every unsafe block (tests/lint/safety_comments.py). Part of `make test`.
-# Allowed: neg_cmp_op_on_partial_ord, because the input checks are written `!(x > lo)` on purpose
-# (NaN fails them, unlike `x <= lo`).
-CLIPPY_ALLOW := -A clippy::neg_cmp_op_on_partial_ord
+# Lint: rustfmt, clippy with the workspace lints ([workspace.lints] in Cargo.toml, clippy.toml;
+# warnings are errors), ruff (ruff.toml) and the SAFETY-comment check of every unsafe block
+# (tests/lint/safety_comments.py). Part of `make test`. Library and binary code may not unwrap,
+# expect or exceed the function length; tests and benches may (second clippy run).
+CLIPPY_TEST_ALLOW := -A clippy::unwrap_used -A clippy::expect_used -A clippy::too_many_lines
 lint: setup
 	cargo fmt --all --check
-	cargo clippy --locked --workspace --all-targets -- -D warnings $(CLIPPY_ALLOW)
+	cargo clippy --locked --workspace --lib --bins -- -D warnings
+	cargo clippy --locked --workspace --all-targets -- -D warnings $(CLIPPY_TEST_ALLOW)
 	$(VENV)/bin/ruff check .
 	$(PY) tests/lint/safety_comments.py
 
@@ -124,7 +125,7 @@ sweep: setup fmu
 	cargo build $(CARGO_FLAGS) -p icub_dynamics --bin icub-dynamics -p robot_description --bin robot-description
 	$(ORCH) sweep $(if $(SCHEDULER),--scheduler $(SCHEDULER)) $(ARGS)
 
-# Capability map of issue 11 on Dask (SCHEDULER=ADDRESS uses an existing cluster): bisection of the pelvis
+# Capability map on Dask (SCHEDULER=ADDRESS uses an existing cluster): bisection of the pelvis
 # impulse per path x direction x gait phase x adaptation mode, into results/capability/ (~15 min here with
 # 2 workers); ARGS passes options to `python -m orchestration capability`. Not part of `make test`.
 capability: setup fmu
