@@ -3,7 +3,7 @@
 #   lcm_types/lcm-gen.sh python OUT   OUT/walking/*.py (package `walking`)
 #   lcm_types/lcm-gen.sh c OUT        OUT/walking_*.{h,c} (with typeinfo) and OUT/libwalking_lcmtypes.a
 #   lcm_types/lcm-gen.sh java OUT     OUT/src/walking/*.java, OUT/classes, OUT/walking_lcmtypes.jar
-# OUT is emptied first. C and Java are compiled (cc; javac and jar with /usr/share/java/lcm.jar,
+# OUT is emptied first (CC, CFLAGS: the C compiler and its flags, default cc -O2). C and Java are compiled (cc; javac and jar with /usr/share/java/lcm.jar,
 # Debian liblcm-java), so a broken output fails here, not in a user's build.
 set -euo pipefail
 
@@ -22,7 +22,7 @@ case "$lang" in
   c)
     lcm-gen -c --c-typeinfo --c-cpath "$out" --c-hpath "$out" "${files[@]}"
     for f in "$out"/*.c; do
-      ${CC:-cc} -O2 -fPIC -Wall -c -I"$out" -o "${f%.c}.o" "$f"
+      ${CC:-cc} ${CFLAGS:--O2} -fPIC -Wall -c -I"$out" -o "${f%.c}.o" "$f"
     done
     ar rcs "$out/libwalking_lcmtypes.a" "$out"/*.o
     rm -f "$out"/*.o

@@ -73,8 +73,23 @@ fn fingerprints_equal_lcm_gen_c_and_java() {
     let script = common::manifest_dir().join("lcm-gen.sh");
     let (c_dir, java_dir) = (tmp.join("c"), tmp.join("java"));
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    run_ok(&["bash", &s(&script), "c", &s(&c_dir)]);
+    // both at once (javac's start-up dominates); the C library unoptimised (only its hashes are used)
+    let c_gen = std::process::Command::new("bash")
+        .arg(&script)
+        .arg("c")
+        .arg(&c_dir)
+        .env("CFLAGS", "-O0")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     run_ok(&["bash", &s(&script), "java", &s(&java_dir)]);
+    let c_gen = c_gen.wait_with_output().unwrap();
+    assert!(
+        c_gen.status.success(),
+        "lcm-gen.sh c: {}",
+        String::from_utf8_lossy(&c_gen.stderr)
+    );
     let rust: BTreeMap<String, u64> = lcm_types::MESSAGE_TYPES
         .iter()
         .map(|(n, h)| (n.to_string(), *h))
