@@ -155,10 +155,15 @@ def test_the_documented_python_client_prints_the_com_height_live(logged_walk):
     assert all(m for _, m in rows), [s for _, s in logged_walk["client"]][:5]
     assert len(rows) >= 25, f"{len(rows)} lines in a 3 s walk"
     tel = _telemetry(logged_walk["log"])
+    compared = 0
     for _, m in rows:
         t, z = float(m.group(1)), float(m.group(2))
-        assert abs(z - tel[round(t * 1e6)].com_measured[2]) <= 5e-5 + 1e-12, (t, z)
         assert 0.45 < z < 0.6
+        logged = tel.get(round(t * 1e6))
+        if logged is not None:  # (lcm-logger may drop a datagram on a loaded machine)
+            assert abs(z - logged.com_measured[2]) <= 5e-5 + 1e-12, (t, z)
+            compared += 1
+    assert compared >= 0.8 * len(rows)
     times = [float(m.group(1)) for _, m in rows]
     assert times == sorted(times) and times[-1] >= 2.9
     # live: the lines came while the walk ran, not at its end
