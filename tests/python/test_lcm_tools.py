@@ -270,7 +270,7 @@ def test_lcm_spy_decodes_every_channel_and_the_jar_through_the_java_api(tmp_path
         assert display.isdigit(), "Xvfb gave no display number"
         shot = tmp_path / "lcm-spy.png"
         env = dict(_plain_env(), DISPLAY=f":{display}", LCM_JAVA_CHANNELS=",".join(CHANNEL_TYPES),
-                   LCM_JAVA_SCREENSHOT=str(shot), LCM_JAVA_TIMEOUT="90", LCM_JAVA_OPEN="ROBOT_STATE")
+                   LCM_JAVA_SCREENSHOT=str(shot), LCM_JAVA_TIMEOUT="40", LCM_JAVA_OPEN="ROBOT_STATE")
         spy = Lines(subprocess.Popen(["make", "--no-print-directory", "-s", "spy", f"PORT={PORT_SPY}",
                                       f"SPY_MAIN={LCM_JAVA.relative_to(ROOT)}"], cwd=ROOT, env=env, text=True,
                                      stdout=subprocess.PIPE, stderr=subprocess.DEVNULL))
