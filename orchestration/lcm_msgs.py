@@ -1,6 +1,7 @@
 """The lcm-gen Python classes of lcm_types/lcm/*.lcm (package `walking`).
 
-Imported from PYTHONPATH (``make lcm-python`` writes them to build/lcm_python); when absent they
+Imported as installed with this package (setup.py generates them into the wheel) or from PYTHONPATH
+(``make lcm-python`` writes them to build/lcm_python); when absent they
 are generated with ``lcm-gen -p`` into a temp cache keyed by the .lcm contents (never written by
 hand). A cluster worker, which has no repository, gets the .lcm texts from its task
 (:func:`walking` with `definitions`)."""
