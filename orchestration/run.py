@@ -44,7 +44,8 @@ SIM_STATUS_INTERVAL = 10
 def simulator_argv(comps: components.Components, url: str, prefix: str, push: AppliedPush | None,
                    max_ticks: int | None) -> list[str]:
     argv = [str(comps.simulator), "--url", url, "--prefix", prefix, "--mode", "lockstep", "--urdf", str(comps.urdf),
-            "--status-interval", str(SIM_STATUS_INTERVAL)]
+            "--status-interval", str(SIM_STATUS_INTERVAL),
+            "--allow-foreign-control"]  # the run's end sends SHUTDOWN as "orchestration", not the FMU
     if push is not None:
         fx, fy, fz = push.force_W
         argv += ["--push", f"{push.link}:{fx!r},{fy!r},{fz!r}:0,0,0:{push.start!r}:{push.duration!r}"]

@@ -14,7 +14,10 @@
 //! other SIM_CONTROL messages must carry it: others are rejected and counted
 //! (`wrong_session_messages`). Before any RESET the node uses a random id of its own. A RESET
 //! with the current session id is a duplicate (the sender re-sends it until it sees tick 0) and
-//! changes nothing. Commands of the session from a second controller (another `sender` than the
+//! changes nothing. SET_MODE and SHUTDOWN of a session started by a RESET are accepted from its
+//! owner (the RESET's sender) only, unless `allow_foreign_control`; others are rejected, counted
+//! (`rejected_controls`) and named in `fault` (a session the node started itself has no owner:
+//! any sender of the session may). Commands of the session from a second controller (another `sender` than the
 //! first one that answered) are rejected, counted (`foreign_commands`) and reported by name,
 //! unless that first one is gone (`controller_gone`): then the new one takes over. A
 //! SIM_STATUS from another simulator is reported by name (`fault`, stderr). When MuJoCo diverges
@@ -31,6 +34,13 @@
 //! `controller_timeout` without a command the status says `controller_gone` and the node says
 //! "controller gone" on stderr; it keeps waiting (re-publishing at most every 0.1 s).
 //! The simulation depends only on the command stream: bit-identical states for identical commands.
+//!
+//! Inputs one message cannot poison (`docs/security.md`): a command's `seq` counts only once the
+//! command is used (`commands_lost` = gaps net of commands received in them, absurd gaps are
+//! anomalies, not loss); senders longer than `lcm_transport::input::MAX_NAME_LEN` and link names
+//! longer than `MAX_LINK_LEN` are rejected, and every published text is at most `MAX_TEXT_LEN`
+//! bytes; a disturbance that fails validation uses none of the session's 64 slots;
+//! `undecodable_messages` counts decode failures on every subscribed channel on arrival.
 //!
 //! Real-time: one step per `timestep / realtime_factor` of wall time. The newest valid
 //! command (tick <= k) is held; when none arrived for `command_timeout` seconds, the joints
@@ -51,10 +61,14 @@
 //! | `republish_interval` | s (wall) | 0.004 | > 0 |
 //! | `status_interval` | ticks | 1 (every tick) | 1..=100000 |
 //! | `max_ticks` | ticks | none (run until SHUTDOWN) | |
+//! | `allow_foreign_control` | bool | false (SET_MODE / SHUTDOWN from the session owner only) | |
 //! | `sim` | [`SimConfig`] | defaults | |
 
 use std::time::{Duration, Instant};
 
+use lcm_transport::input::{
+    bound_in_place, bounded, SeqEvent, SeqTracker, MAX_LINK_LEN, MAX_NAME_LEN, MAX_TEXT_LEN,
+};
 use lcm_transport::session::{node_name, random_session_id};
 use lcm_transport::{Latest, Lcm, LcmError, MessageQueue};
 use lcm_types::channels;
@@ -100,6 +114,9 @@ pub struct NodeConfig {
     /// Each status wakes every LCM receiver on the URL (controller, logger, this node itself).
     pub status_interval: u64,
     pub max_ticks: Option<u64>,
+    /// Accept SHUTDOWN and SET_MODE of a session from any sender, not only from its owner (an
+    /// operator's tool that stops the node).
+    pub allow_foreign_control: bool,
     pub sim: SimConfig,
 }
 
@@ -116,6 +133,7 @@ impl Default for NodeConfig {
             republish_interval: 0.004,
             status_interval: 1,
             max_ticks: None,
+            allow_foreign_control: false,
             sim: SimConfig::default(),
         }
     }
@@ -171,6 +189,9 @@ pub struct Counters {
     pub rejected_disturbances: i64,
     pub rejected_controls: i64,
     pub undecodable_messages: i64,
+    /// Accepted commands whose `seq` went back or jumped by more than
+    /// [`lcm_transport::input::MAX_SEQ_GAP`] (not counted in `commands_lost`).
+    pub seq_anomalies: i64,
     pub fault: String,
 }
 
@@ -191,8 +212,11 @@ fn disturbance_key(d: &DisturbanceMsg) -> u64 {
     h.finish()
 }
 
-/// Disturbances remembered per session to drop re-sent duplicates.
+/// Accepted disturbances per session (slots; a rejected one uses none).
 const DISTURBANCE_MEMORY: usize = 64;
+
+/// Distinct rejected disturbances remembered (ring) to acknowledge their re-sends.
+const REJECTED_MEMORY: usize = 64;
 
 /// The simulator node.
 pub struct Node {
@@ -217,12 +241,16 @@ pub struct Node {
     counters: Counters,
     damping_fallback: bool,
     ticks_run: u64,
-    /// Session: id, owner (RESET sender), the controller answering in it, its last command seq.
+    /// Session: id, owner (RESET sender), the controller answering in it, its command sequence.
     session: i64,
     owner: String,
     controller: String,
-    last_command_seq: Option<i64>,
+    command_seq: SeqTracker,
+    /// Keys of the session's accepted disturbances (its slots) and of the last rejected ones.
     session_disturbances: Vec<u64>,
+    rejected_disturbance_keys: [u64; REJECTED_MEMORY],
+    /// Distinct rejected disturbances of the session (acknowledged, no slot used).
+    session_rejected_disturbances: i32,
     /// Wall time of the last valid command (or of the session start); `controller_gone` latch.
     last_command: Instant,
     controller_gone: bool,
@@ -370,8 +398,10 @@ impl Node {
             session,
             owner: String::new(),
             controller: String::new(),
-            last_command_seq: None,
+            command_seq: SeqTracker::new(),
             session_disturbances: Vec::with_capacity(DISTURBANCE_MEMORY),
+            rejected_disturbance_keys: [0; REJECTED_MEMORY],
+            session_rejected_disturbances: 0,
             last_command: now,
             controller_gone: false,
             log_window: now,
@@ -405,6 +435,15 @@ impl Node {
             + self.disturbances.overwritten()) as i64
     }
 
+    /// Payloads that failed to decode on any subscribed channel (SIM_STATUS included), counted
+    /// on arrival.
+    fn undecodable(&self) -> i64 {
+        (self.commands.decode_errors()
+            + self.controls.decode_errors()
+            + self.disturbances.decode_errors()
+            + self.statuses.decode_errors()) as i64
+    }
+
     fn publish(&mut self) -> Result<(), NodeError> {
         let s = self.sim.state();
         fill_state_message(s, &mut self.state_msg);
@@ -413,6 +452,7 @@ impl Node {
         self.lcm.publish(&self.ch_state, &self.state_msg)?;
         self.counters.states_sent += 1;
         let queue_drops = self.queue_drops();
+        self.counters.undecodable_messages = self.undecodable();
         let active = self.sim.active_disturbances() as i32;
         let st = &mut self.status_msg;
         st.utime = self.state_msg.utime;
@@ -424,8 +464,9 @@ impl Node {
         }
         let fall = self.sim.fall_status();
         st.fallen = fall.fallen;
-        if st.fall_reason != fall.reason {
+        if bounded(&fall.reason, MAX_TEXT_LEN) != st.fall_reason {
             st.fall_reason.clone_from(&fall.reason);
+            bound_in_place(&mut st.fall_reason, MAX_TEXT_LEN);
         }
         st.damping_fallback = self.damping_fallback;
         st.controller_gone = self.controller_gone;
@@ -443,7 +484,8 @@ impl Node {
         st.rejected_controls = c.rejected_controls;
         st.undecodable_messages = c.undecodable_messages;
         st.active_disturbances = active;
-        st.session_disturbances = self.session_disturbances.len() as i32;
+        st.session_disturbances = (self.session_disturbances.len() as i32)
+            .saturating_add(self.session_rejected_disturbances);
         if st.fault != c.fault {
             st.fault.clone_from(&c.fault);
         }
@@ -482,8 +524,9 @@ impl Node {
         Ok(())
     }
 
-    /// Records the last fault; stderr at most 20 lines per second.
-    fn set_fault(&mut self, fault: String) {
+    /// Records the last fault (cut to `MAX_TEXT_LEN` bytes); stderr at most 20 lines per second.
+    fn set_fault(&mut self, mut fault: String) {
+        bound_in_place(&mut fault, MAX_TEXT_LEN);
         if self.log_window.elapsed() >= Duration::from_secs(1) {
             if self.log_lines > 20 {
                 eprintln!(
@@ -507,8 +550,9 @@ impl Node {
         self.owner.clear();
         self.owner.push_str(owner);
         self.controller.clear();
-        self.last_command_seq = None;
+        self.command_seq.restart();
         self.session_disturbances.clear();
+        self.session_rejected_disturbances = 0;
         self.held.iter_mut().for_each(|t| *t = 0.0);
         self.damping_fallback = false;
         self.controller_gone = false;
@@ -517,18 +561,31 @@ impl Node {
 
     /// A SIM_STATUS from another simulator on this URL and prefix: reported by name.
     fn check_other_simulators(&mut self) {
-        if let Some(Ok(())) = self.statuses.take_into(&mut self.other_status) {
-            if self.other_status.sender != self.name {
-                let f = format!(
-                    "another simulator '{}' publishes on {} prefix '{}' (session {}): stop one of them",
-                    self.other_status.sender,
-                    self.config.url,
-                    self.config.prefix,
-                    self.other_status.session
-                );
-                self.set_fault(f);
-            }
+        match self.statuses.take_into(&mut self.other_status) {
+            Some(Ok(())) => {}
+            Some(Err(e)) => return self.set_fault(format!("undecodable sim_status: {e}")),
+            None => return,
         }
+        if self.other_status.sender != self.name {
+            let f = format!(
+                "another simulator '{}' publishes on {} prefix '{}' (session {}): stop one of them",
+                bounded(&self.other_status.sender, MAX_NAME_LEN),
+                self.config.url,
+                self.config.prefix,
+                self.other_status.session
+            );
+            self.set_fault(f);
+        }
+    }
+
+    /// A disturbance of the session that fails validation: counted, remembered (its re-sends are
+    /// acknowledged), and it uses none of the session's slots.
+    fn reject_disturbance(&mut self, key: u64, fault: String) {
+        let i = self.session_rejected_disturbances.unsigned_abs() as usize % REJECTED_MEMORY;
+        self.rejected_disturbance_keys[i] = key;
+        self.session_rejected_disturbances = self.session_rejected_disturbances.saturating_add(1);
+        self.counters.rejected_disturbances += 1;
+        self.set_fault(fault);
     }
 
     fn handle_disturbance(&mut self, d: DisturbanceMsg) {
@@ -542,15 +599,25 @@ impl Node {
             return;
         }
         let key = disturbance_key(&d);
-        if self.session_disturbances.contains(&key) {
+        let remembered =
+            (self.session_rejected_disturbances.unsigned_abs() as usize).min(REJECTED_MEMORY);
+        if self.session_disturbances.contains(&key)
+            || self.rejected_disturbance_keys[..remembered].contains(&key)
+        {
             return; // re-sent duplicate
         }
+        if d.link.len() > MAX_LINK_LEN {
+            let f = format!(
+                "disturbance rejected: link name '{}' longer than {MAX_LINK_LEN} bytes",
+                bounded(&d.link, MAX_LINK_LEN)
+            );
+            return self.reject_disturbance(key, f);
+        }
         if self.session_disturbances.len() >= DISTURBANCE_MEMORY {
-            self.counters.rejected_disturbances += 1;
-            self.set_fault(format!(
-                "disturbance rejected: more than {DISTURBANCE_MEMORY} in this session"
-            ));
-            return;
+            let f = format!(
+                "disturbance rejected: {DISTURBANCE_MEMORY} already accepted in this session"
+            );
+            return self.reject_disturbance(key, f);
         }
         let dist = Disturbance {
             link: d.link,
@@ -559,14 +626,26 @@ impl Node {
             start_time: d.start_time,
             duration: d.duration,
         };
-        self.session_disturbances.push(key); // accepted or rejected: a re-send is acknowledged
         match self.sim.add_disturbance(&dist) {
-            Ok(()) => {}
-            Err(e) => {
-                self.counters.rejected_disturbances += 1;
-                self.set_fault(format!("disturbance rejected: {e}"));
-            }
+            Ok(()) => self.session_disturbances.push(key),
+            Err(e) => self.reject_disturbance(key, format!("disturbance rejected: {e}")),
         }
+    }
+
+    /// Why SIM_CONTROL `c` (SET_MODE or SHUTDOWN of the current session) is refused: a session
+    /// started by a RESET is controlled by its owner only, unless `allow_foreign_control`.
+    fn foreign_control(&self, c: &SimControl) -> Option<String> {
+        let owned = !self.owner.is_empty() && self.owner != self.name;
+        (owned && c.sender != self.owner && !self.config.allow_foreign_control).then(|| {
+            format!(
+                "sim_control {} from '{}' rejected: session {} is owned by '{}' (only its owner may \
+                 stop the node or change its mode; icub-dynamics --allow-foreign-control lifts this)",
+                c.command,
+                bounded(&c.sender, MAX_NAME_LEN),
+                self.session,
+                self.owner
+            )
+        })
     }
 
     /// Handles SIM_CONTROL and DISTURBANCE messages; returns true on SHUTDOWN.
@@ -576,7 +655,6 @@ impl Node {
             match msg {
                 Ok(d) => self.handle_disturbance(d),
                 Err(e) => {
-                    self.counters.undecodable_messages += 1;
                     self.counters.rejected_disturbances += 1;
                     self.set_fault(format!("undecodable disturbance: {e}"));
                 }
@@ -586,12 +664,21 @@ impl Node {
             let c = match msg {
                 Ok(c) => c,
                 Err(e) => {
-                    self.counters.undecodable_messages += 1;
                     self.counters.rejected_controls += 1;
                     self.set_fault(format!("undecodable sim_control: {e}"));
                     continue;
                 }
             };
+            if c.sender.len() > MAX_NAME_LEN {
+                self.counters.rejected_controls += 1;
+                let f = format!(
+                    "sim_control {} rejected: sender '{}' longer than {MAX_NAME_LEN} bytes",
+                    c.command,
+                    bounded(&c.sender, MAX_NAME_LEN)
+                );
+                self.set_fault(f);
+                continue;
+            }
             if c.command == SimControl::RESET {
                 if c.session == self.session {
                     continue; // re-sent RESET of the current session: nothing to do
@@ -641,6 +728,11 @@ impl Node {
                 self.set_fault(f);
                 continue;
             }
+            if let Some(f) = self.foreign_control(&c) {
+                self.counters.rejected_controls += 1;
+                self.set_fault(f);
+                continue;
+            }
             match c.command {
                 SimControl::SET_MODE => match c.mode {
                     SimControl::MODE_LOCKSTEP => self.mode = Mode::Lockstep,
@@ -665,13 +757,25 @@ impl Node {
         false
     }
 
-    /// Session, sender and sequence checks of a command; `false`: rejected (counted).
+    /// Session and sender checks of a command; `false`: rejected (counted). Its `seq` is
+    /// accounted by the caller once the command is used or not ([`Self::count_seq`]).
     fn command_of_session(&mut self, cmd: &JointTorqueCommand) -> bool {
         if cmd.session != self.session {
             self.counters.wrong_session_messages += 1;
             let f = format!(
                 "command from '{}' of session {} rejected (current session {})",
-                cmd.sender, cmd.session, self.session
+                bounded(&cmd.sender, MAX_NAME_LEN),
+                cmd.session,
+                self.session
+            );
+            self.set_fault(f);
+            return false;
+        }
+        if cmd.sender.len() > MAX_NAME_LEN {
+            self.counters.foreign_commands += 1;
+            let f = format!(
+                "command rejected: sender '{}' longer than {MAX_NAME_LEN} bytes",
+                bounded(&cmd.sender, MAX_NAME_LEN)
             );
             self.set_fault(f);
             return false;
@@ -685,7 +789,7 @@ impl Node {
             );
             self.set_fault(f);
             self.controller.clone_from(&cmd.sender);
-            self.last_command_seq = None;
+            self.command_seq.restart();
         } else if self.controller != cmd.sender {
             self.counters.foreign_commands += 1;
             let f = format!(
@@ -695,15 +799,25 @@ impl Node {
             self.set_fault(f);
             return false;
         }
-        match self.last_command_seq {
-            Some(l) if cmd.seq > l => {
-                self.counters.commands_lost += cmd.seq - l - 1;
-                self.last_command_seq = Some(cmd.seq);
-            }
-            Some(_) => {}
-            None => self.last_command_seq = Some(cmd.seq),
-        }
         true
+    }
+
+    /// Sequence accounting of a command of the session's controller: `used` (it stepped the
+    /// simulation or is held) advances the sequence, others only fill its gaps.
+    fn count_seq(&mut self, cmd: &JointTorqueCommand, used: bool) {
+        if !used {
+            self.command_seq.received();
+            return;
+        }
+        if let SeqEvent::Anomaly { last, seq } = self.command_seq.accept(cmd.seq) {
+            self.counters.seq_anomalies += 1;
+            let f = format!(
+                "command seq of '{}' went from {last} to {seq}: counter forged or restarted, not counted as loss",
+                self.controller
+            );
+            self.set_fault(f);
+        }
+        self.counters.commands_lost = self.command_seq.lost();
     }
 
     /// Validates a command answering the current tick into `self.held`. Returns false (and
@@ -855,7 +969,6 @@ impl Node {
                 let cmd = match msg {
                     Ok(c) => c,
                     Err(e) => {
-                        self.counters.undecodable_messages += 1;
                         self.counters.rejected_commands += 1;
                         self.set_fault(format!("undecodable torque command: {e}"));
                         continue;
@@ -866,13 +979,16 @@ impl Node {
                 }
                 if cmd.tick < k || (stepped && cmd.tick == k) {
                     self.counters.duplicate_commands += 1;
+                    self.count_seq(&cmd, false);
                     continue;
                 }
                 if cmd.tick > k || stepped {
                     self.counters.wrong_tick_commands += 1;
+                    self.count_seq(&cmd, false);
                     continue;
                 }
-                self.accept(&cmd);
+                let valid = self.accept(&cmd);
+                self.count_seq(&cmd, valid);
                 self.command_arrived();
                 self.advance(false)?;
                 stepped = true;
@@ -939,12 +1055,15 @@ impl Node {
                     }
                     if cmd.tick > k {
                         self.counters.wrong_tick_commands += 1;
+                        self.count_seq(&cmd, false);
                     } else if self.accept(&cmd) {
+                        self.count_seq(&cmd, true);
                         self.last_rt_command = Some(Instant::now());
+                    } else {
+                        self.count_seq(&cmd, false);
                     }
                 }
                 Err(e) => {
-                    self.counters.undecodable_messages += 1;
                     self.counters.rejected_commands += 1;
                     self.set_fault(format!("undecodable torque command: {e}"));
                 }
@@ -962,6 +1081,296 @@ impl Node {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use lcm_transport::input::MAX_TEXT_LEN;
+    use lcm_types::LcmMessage;
+
+    /// A node on `memq://` (in-process: messages published on its own LCM instance reach its
+    /// subscriptions) and a queue of the statuses it publishes.
+    fn memq_node(allow_foreign_control: bool) -> (Node, MessageQueue<SimStatus>) {
+        let config = NodeConfig {
+            url: "memq://".into(),
+            allow_foreign_control,
+            ..NodeConfig::default()
+        };
+        let node = Node::new(config).unwrap();
+        let statuses = node
+            .lcm
+            .subscribe_queue(&channels::channel("", channels::SIM_STATUS), 4096)
+            .unwrap();
+        (node, statuses)
+    }
+
+    fn send<M: LcmMessage>(node: &Node, channel: &str, msg: &M) {
+        node.lcm
+            .publish(&channels::channel("", channel), msg)
+            .unwrap();
+    }
+
+    fn command(node: &Node, tick: i64, seq: i64, sender: &str) -> JointTorqueCommand {
+        JointTorqueCommand {
+            tick,
+            session: node.session(),
+            seq,
+            sender: sender.into(),
+            num_joints: node.held.len() as i32,
+            torques: vec![0.0; node.held.len()],
+            ..JointTorqueCommand::default()
+        }
+    }
+
+    fn control(command: i8, mode: i8, session: i64, sender: &str) -> SimControl {
+        SimControl {
+            command,
+            mode,
+            session,
+            sender: sender.into(),
+            num_joints: 0,
+            initial_joint_positions: vec![],
+        }
+    }
+
+    /// Publishes `before`, then the command of the current tick (seq `seq`), and runs the
+    /// lockstep tick that steps with it.
+    fn step(node: &mut Node, before: &[JointTorqueCommand], seq: i64) {
+        for c in before {
+            send(node, channels::TORQUE_COMMAND, c);
+        }
+        let k = node.sim.state().tick;
+        send(
+            node,
+            channels::TORQUE_COMMAND,
+            &command(node, k, seq, "ctl"),
+        );
+        node.lockstep_tick().unwrap();
+        assert_eq!(node.sim.state().tick, k + 1);
+    }
+
+    /// Handles the SIM_CONTROL / DISTURBANCE messages sent so far; true on SHUTDOWN.
+    fn side(node: &mut Node) -> bool {
+        node.lcm.handle_pending().unwrap();
+        node.handle_side_channels()
+    }
+
+    #[test]
+    fn a_stale_command_with_an_extreme_seq_does_not_poison_commands_lost() {
+        let (mut node, _) = memq_node(false);
+        step(&mut node, &[], 1);
+        // stale tick, right session and sender, seq = i64::MAX: a duplicate, not used
+        let stale = command(&node, 0, i64::MAX, "ctl");
+        step(&mut node, &[stale], 2);
+        assert_eq!(node.counters.commands_lost, 0);
+        step(&mut node, &[], 4); // seq 3 lost
+        assert_eq!(
+            node.counters.commands_lost, 1,
+            "later real gaps are counted"
+        );
+        assert_eq!(node.counters.duplicate_commands, 1);
+
+        // A new session; its first used command has seq = i64::MIN, the next one 1.
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::RESET, 0, 77, "ctl"),
+        );
+        assert!(!side(&mut node));
+        step(&mut node, &[], i64::MIN);
+        step(&mut node, &[], 1);
+        step(&mut node, &[], 2);
+        assert_eq!(node.counters.commands_lost, 1, "{:?}", node.counters);
+        assert_eq!(node.counters.seq_anomalies, 1);
+        assert!(
+            node.counters.fault.contains("not counted as loss"),
+            "{}",
+            node.counters.fault
+        );
+        // an absurd forward gap of a used command is an anomaly too
+        step(&mut node, &[], 2 + 10 * lcm_transport::input::MAX_SEQ_GAP);
+        assert_eq!(
+            (node.counters.commands_lost, node.counters.seq_anomalies),
+            (1, 2)
+        );
+    }
+
+    /// Every string that reaches SIM_STATUS is bounded: 60,000-character link names, senders
+    /// of foreign commands and of a RESET leave the status under 2 kB.
+    #[test]
+    fn echoed_strings_are_bounded_and_the_status_stays_small() {
+        let (mut node, statuses) = memq_node(false);
+        let long = "x".repeat(60_000);
+        node.publish().unwrap();
+        node.lcm.handle_pending().unwrap();
+        let base = statuses.pop().unwrap().unwrap().encode().unwrap().len();
+        step(&mut node, &[], 1);
+        let dist = DisturbanceMsg {
+            session: node.session(),
+            link: long.clone(),
+            force: [0.0, 10.0, 0.0],
+            duration: 0.1,
+            ..DisturbanceMsg::default()
+        };
+        send(&node, channels::DISTURBANCE, &dist);
+        assert!(!side(&mut node));
+        assert_eq!(node.counters.rejected_disturbances, 1);
+        let foreign = command(&node, 1, 1, &long);
+        step(&mut node, &[foreign], 2);
+        assert_eq!(node.counters.foreign_commands, 1);
+        let name = "n".repeat(MAX_NAME_LEN);
+        let reset = control(SimControl::RESET, 0, 5, &long);
+        send(&node, channels::SIM_CONTROL, &reset);
+        assert!(!side(&mut node));
+        assert_eq!(
+            (node.counters.rejected_controls, node.session() != 5),
+            (1, true)
+        );
+        // the longest accepted owner, then a foreign SHUTDOWN naming it
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::RESET, 0, 6, &name),
+        );
+        assert!(!side(&mut node));
+        assert_eq!(node.session(), 6);
+        let shutdown = control(SimControl::SHUTDOWN, 0, 6, &format!("{long}!"));
+        send(&node, channels::SIM_CONTROL, &shutdown);
+        assert!(!side(&mut node));
+        step(&mut node, &[], 1);
+        node.publish().unwrap();
+        node.lcm.handle_pending().unwrap();
+        let mut largest = 0;
+        while let Some(st) = statuses.pop() {
+            let st = st.unwrap();
+            assert!(st.fault.len() <= MAX_TEXT_LEN && st.session_owner.len() <= MAX_NAME_LEN);
+            largest = largest.max(st.encode().unwrap().len());
+        }
+        println!("SIM_STATUS: {base} bytes at start, at most {largest} bytes after the 60,000-byte inputs");
+        assert!(largest <= 2048, "{largest} bytes");
+        assert_eq!(node.status_msg.session_owner, name);
+    }
+
+    #[test]
+    fn only_the_session_owner_stops_the_node_or_changes_its_mode() {
+        let (mut node, _) = memq_node(false);
+        // A session the node started itself has no owner: any sender of the session may stop it.
+        let id = node.session();
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::SHUTDOWN, 0, id, "anyone"),
+        );
+        assert!(side(&mut node));
+
+        let (mut node, _) = memq_node(false);
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::RESET, 0, 9, "owner"),
+        );
+        assert!(!side(&mut node));
+        let mode = control(
+            SimControl::SET_MODE,
+            SimControl::MODE_REALTIME,
+            9,
+            "intruder",
+        );
+        send(&node, channels::SIM_CONTROL, &mode);
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::SHUTDOWN, 0, 9, "intruder"),
+        );
+        assert!(!side(&mut node), "a foreign SHUTDOWN is rejected");
+        assert_eq!(
+            node.mode(),
+            Mode::Lockstep,
+            "a foreign SET_MODE is rejected"
+        );
+        assert_eq!(node.counters.rejected_controls, 2);
+        let f = &node.counters.fault;
+        assert!(
+            f.contains("'intruder'") && f.contains("owned by 'owner'"),
+            "{f}"
+        );
+        node.publish().unwrap();
+        assert_eq!(node.status_msg.rejected_controls, 2);
+        assert!(node.status_msg.fault.contains("intruder"));
+        let mode = control(SimControl::SET_MODE, SimControl::MODE_REALTIME, 9, "owner");
+        send(&node, channels::SIM_CONTROL, &mode);
+        assert!(!side(&mut node));
+        assert_eq!(node.mode(), Mode::Realtime);
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::SHUTDOWN, 0, 9, "owner"),
+        );
+        assert!(side(&mut node));
+
+        // Started with the operator flag: any sender of the session may.
+        let (mut node, _) = memq_node(true);
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::RESET, 0, 9, "owner"),
+        );
+        assert!(!side(&mut node));
+        send(
+            &node,
+            channels::SIM_CONTROL,
+            &control(SimControl::SHUTDOWN, 0, 9, "operator"),
+        );
+        assert!(side(&mut node));
+    }
+
+    #[test]
+    fn undecodable_messages_are_counted_on_every_channel() {
+        let (mut node, _) = memq_node(false);
+        for ch in [
+            channels::SIM_STATUS,
+            channels::SIM_CONTROL,
+            channels::DISTURBANCE,
+            channels::TORQUE_COMMAND,
+        ] {
+            node.lcm
+                .publish_raw(&channels::channel("", ch), b"not an LCM message")
+                .unwrap();
+        }
+        // a valid status of this node right after: the undecodable one is replaced, still counted
+        node.publish().unwrap();
+        assert!(!side(&mut node));
+        step(&mut node, &[], 1);
+        node.publish().unwrap();
+        assert_eq!(node.counters.undecodable_messages, 4, "{:?}", node.counters);
+        assert_eq!(node.status_msg.undecodable_messages, 4);
+    }
+
+    #[test]
+    fn invalid_disturbances_use_no_slot() {
+        let (mut node, _) = memq_node(false);
+        let session = node.session();
+        let dist = |force: f64, start: f64| DisturbanceMsg {
+            session,
+            link: "root_link".into(),
+            force: [0.0, force, 0.0],
+            start_time: start,
+            duration: 0.1,
+            ..DisturbanceMsg::default()
+        };
+        let bad: Vec<_> = (0..DISTURBANCE_MEMORY + 6)
+            .map(|i| dist(1e5, i as f64))
+            .collect();
+        for batch in bad.chunks(10) {
+            for d in batch {
+                send(&node, channels::DISTURBANCE, d);
+            }
+            assert!(!side(&mut node));
+        }
+        send(&node, channels::DISTURBANCE, &bad[DISTURBANCE_MEMORY + 5]); // a re-send
+        send(&node, channels::DISTURBANCE, &dist(50.0, 0.0));
+        assert!(!side(&mut node));
+        assert_eq!(node.sim.active_disturbances(), 1, "{}", node.counters.fault);
+        assert_eq!(node.counters.rejected_disturbances, bad.len() as i64);
+        node.publish().unwrap();
+        assert_eq!(node.status_msg.session_disturbances, bad.len() as i32 + 1);
+    }
 
     #[test]
     fn example_config_parses() {

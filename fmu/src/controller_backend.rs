@@ -183,12 +183,13 @@ fn start_bundled(
                 node.forget_config();
                 if parameters.node.realtime {
                     // After the reset: the state of tick 0 is the controller's first one.
-                    node.set_realtime(session.session()).map_err(|e| {
-                        BackendError::Failed(format!(
-                            "cannot switch the bundled simulator node on {} to real time: {e}",
-                            node.url()
-                        ))
-                    })?;
+                    node.set_realtime(session.session(), session.name())
+                        .map_err(|e| {
+                            BackendError::Failed(format!(
+                                "cannot switch the bundled simulator node on {} to real time: {e}",
+                                node.url()
+                            ))
+                        })?;
                 }
                 return Ok((session, node));
             }

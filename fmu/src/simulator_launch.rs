@@ -261,15 +261,16 @@ impl BundledNode {
     }
 
     /// Switches the node to real-time mode (SIM_CONTROL SET_MODE on its URL and prefix).
-    /// `session`: the lockstep session's id (the node accepts SIM_CONTROL of its session only).
-    pub fn set_realtime(&self, session: i64) -> Result<(), String> {
+    /// `session`, `sender`: the lockstep session's id and name (the node accepts SET_MODE of its
+    /// session from the session's owner only).
+    pub fn set_realtime(&self, session: i64, sender: &str) -> Result<(), String> {
         use lcm_types::walking::SimControl;
         let lcm = lcm_transport::Lcm::new(&self.url).map_err(|e| e.to_string())?;
         let msg = SimControl {
             command: SimControl::SET_MODE,
             mode: SimControl::MODE_REALTIME,
             session,
-            sender: format!("walking-controller-fmu-{}", std::process::id()),
+            sender: sender.to_owned(),
             num_joints: 0,
             initial_joint_positions: Vec::new(),
         };

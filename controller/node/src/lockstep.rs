@@ -24,9 +24,17 @@
 //!
 //! Rejected states change nothing: in lockstep mode only tick `last + 1` is accepted (a tick
 //! jump is rejected and counted; if only such states arrive for the timeout, the error says so),
-//! in real-time mode any newer tick; `sim_time` must be finite and increase; NaN in any field,
-//! the IMU included, rejects the state. An in-sequence state with bad content is answered with
-//! the last valid torques (the lockstep simulator goes on), and its `sim_time` is not taken.
+//! in real-time mode a newer tick at most 1000 + 20 × (wall time since the last answered state
+//! / control_period) ahead; `sim_time` must equal tick × `control_period` within half a period
+//! (else it is a time jump: rejected, counted, never taken), be finite and increase; NaN in any
+//! field, the IMU included, rejects the state. An in-sequence state with bad content is answered
+//! with the last valid torques (the lockstep simulator goes on), and its `sim_time` is not taken.
+//!
+//! Input guards (`docs/security.md`): a state's `seq` counts only once the state is accepted
+//! (`states_lost` = gaps net of states received in them and of queue drops; an absurd gap is
+//! counted in `seq_anomalies`, not as loss); the strings of a received SIM_STATUS and the
+//! sender of a received TORQUE_COMMAND are cut to `lcm_transport::input` lengths before they are
+//! compared or put in an error; `undecodable_messages` counts decode failures on every channel.
 //!
 //! Timeouts name the cause: nothing received ([`NodeError::SimulatorStopped`], or
 //! [`NodeError::SimulatorTimeout`] when no simulator ever answered), answers lost or states lost
@@ -35,6 +43,7 @@
 
 use std::time::{Duration, Instant};
 
+use lcm_transport::input::{bound_in_place, SeqEvent, SeqTracker, MAX_NAME_LEN, MAX_TEXT_LEN};
 use lcm_transport::session::{node_name, random_session_id};
 use lcm_transport::{Latest, Lcm, LcmError};
 use lcm_types::channels;
@@ -77,12 +86,25 @@ pub struct LinkCounters {
     pub rejected_states: i64,
     /// ROBOT_STATE / SIM_STATUS of another session.
     pub wrong_session_messages: i64,
+    /// Payloads that failed to decode on ROBOT_STATE, SIM_STATUS or TORQUE_COMMAND.
+    pub undecodable_messages: i64,
+    /// Accepted states whose `seq` went back or jumped by more than
+    /// [`lcm_transport::input::MAX_SEQ_GAP`] (not counted in `states_lost`).
+    pub seq_anomalies: i64,
 }
 
 /// Messages from another simulator (SIM_STATUS) or controller (TORQUE_COMMAND) before it is
 /// reported as a second node on the URL and prefix (a second node sends hundreds a second; a
 /// few stray or spoofed ones are only rejected and counted).
 const FOREIGN_LIMIT: u32 = 10;
+
+/// Largest |sim_time − tick × control_period| of an accepted state, in control periods.
+const TIME_TOLERANCE: f64 = 0.5;
+
+/// Real-time mode: the largest forward tick jump accepted is this many ticks plus this many
+/// times the ticks of wall time since the last answered state (a real-time factor up to 20).
+const REALTIME_SKIP: i64 = 1000;
+const REALTIME_SKIP_FACTOR: f64 = 20.0;
 
 /// Disturbances are re-sent at this interval until acknowledged.
 const DISTURBANCE_RESEND: Duration = Duration::from_millis(25);
@@ -125,9 +147,10 @@ pub struct LockstepSession {
     session: i64,
     simulator: String,
     last_answered: Option<i64>,
+    /// Wall time of the last answered state (real-time tick-jump bound).
+    last_answered_at: Instant,
     last_sim_time: Option<f64>,
-    last_state_seq: Option<i64>,
-    seq_gaps: i64,
+    state_seq: SeqTracker,
     ever_state: bool,
     command: JointTorqueCommand,
     has_command: bool,
@@ -191,9 +214,9 @@ impl LockstepSession {
             session: 0,
             simulator: String::new(),
             last_answered: None,
+            last_answered_at: Instant::now(),
             last_sim_time: None,
-            last_state_seq: None,
-            seq_gaps: 0,
+            state_seq: SeqTracker::new(),
             ever_state: false,
             command: JointTorqueCommand {
                 sender: name.clone(),
@@ -225,6 +248,7 @@ impl LockstepSession {
         self.lcm.handle_timeout(wait).map_err(|e| self.lcm_err(e))?;
         while self.lcm.handle_pending().map_err(|e| self.lcm_err(e))? > 0 {}
         if let Some(Ok(())) = self.command_rx.take_into(&mut self.command_tmp) {
+            bound_in_place(&mut self.command_tmp.sender, MAX_NAME_LEN);
             if self.command_tmp.sender != self.name {
                 self.foreign_commands += 1;
             }
@@ -236,9 +260,18 @@ impl LockstepSession {
                 });
             }
         }
+        self.counters.undecodable_messages = (self.states.decode_errors()
+            + self.status_rx.decode_errors()
+            + self.command_rx.decode_errors()) as i64;
         if let Some(Ok(())) = self.status_rx.take_into(&mut self.status_tmp) {
             self.window.messages += 1;
             self.window.last_rx = Some(Instant::now());
+            // Echoed in errors and reports: bounded as the simulator bounds its own.
+            let st = &mut self.status_tmp;
+            bound_in_place(&mut st.sender, MAX_NAME_LEN);
+            bound_in_place(&mut st.session_owner, MAX_NAME_LEN);
+            bound_in_place(&mut st.fault, MAX_TEXT_LEN);
+            bound_in_place(&mut st.fall_reason, MAX_TEXT_LEN);
             let st = &self.status_tmp;
             if !self.simulator.is_empty() && st.sender != self.simulator {
                 // A few may be spoofed: rejected, counted; a second simulator sends hundreds a second.
@@ -384,7 +417,7 @@ impl LockstepSession {
         self.session = random_session_id();
         self.simulator.clear();
         self.has_status = false;
-        self.last_state_seq = None;
+        self.state_seq.restart();
         let msg = SimControl {
             command: SimControl::RESET,
             mode: SimControl::MODE_LOCKSTEP,
@@ -422,12 +455,13 @@ impl LockstepSession {
                         .all(|(a, b)| (a - b).abs() < 1e-6)
                     && s.joint_velocities.iter().all(|v| v.abs() < 1e-9);
                 if s.tick == 0 && at_posture {
-                    self.last_state_seq = Some(s.seq);
+                    self.state_seq.restart(); // the step answering it accepts its seq
                     std::mem::swap(&mut self.state, &mut self.rx);
                     self.pending = true;
                     self.fresh_reset = true;
                     self.ever_state = true;
                     self.last_answered = None;
+                    self.last_answered_at = Instant::now();
                     self.last_sim_time = None;
                     self.has_command = false;
                     return Ok(());
@@ -464,13 +498,25 @@ impl LockstepSession {
     }
 
     /// Why the received state `self.rx` (of this session, not a duplicate) cannot be taken
-    /// at all (tick out of sequence): `Some(reason)`, and it changes nothing.
-    fn out_of_sequence(&self) -> Option<String> {
-        let (t, last) = (self.rx.tick, self.last_answered?);
+    /// at all (tick out of sequence, or `sim_time` not tick × `dt` [s]): `Some(reason)`, and
+    /// it changes nothing.
+    fn out_of_sequence(&self, dt: f64) -> Option<String> {
+        let (t, time) = (self.rx.tick, self.rx.sim_time);
+        let expected = t as f64 * dt;
+        if !((time - expected).abs() <= TIME_TOLERANCE * dt) {
+            return Some(format!(
+                "state of tick {t}: sim_time {time} s disagrees with tick × control_period = {expected} s \
+                 (tolerance {} s): time jump, or the simulator steps by another timestep",
+                TIME_TOLERANCE * dt
+            ));
+        }
+        let last = self.last_answered?;
         let ok = if self.realtime() {
-            t > last
+            let wall_ticks = self.last_answered_at.elapsed().as_secs_f64() / dt;
+            let skip = REALTIME_SKIP as f64 + REALTIME_SKIP_FACTOR * wall_ticks;
+            t > last && (t.saturating_sub(last) as f64) <= skip
         } else {
-            t == last + 1
+            t == last.saturating_add(1)
         };
         (!ok).then(|| {
             format!(
@@ -566,21 +612,15 @@ impl LockstepSession {
                 ));
                 continue;
             }
-            match self.last_state_seq {
-                Some(l) if self.rx.seq > l => {
-                    self.seq_gaps += self.rx.seq - l - 1;
-                    self.last_state_seq = Some(self.rx.seq);
-                }
-                Some(_) => {}
-                None => self.last_state_seq = Some(self.rx.seq),
-            }
             if Some(self.rx.tick) == self.last_answered {
                 self.counters.duplicate_states += 1;
                 self.window.duplicates += 1;
+                self.state_seq.received();
                 self.resend_command()?;
                 continue;
             }
-            if let Some(reason) = self.out_of_sequence() {
+            if let Some(reason) = self.out_of_sequence(controller.config().control_period) {
+                self.state_seq.received();
                 self.reject(reason);
                 continue;
             }
@@ -600,6 +640,9 @@ impl LockstepSession {
         };
         if result.is_err() {
             self.counters.rejected_states += 1;
+            self.state_seq.received();
+        } else if let SeqEvent::Anomaly { .. } = self.state_seq.accept(self.state.seq) {
+            self.counters.seq_anomalies += 1;
         }
         let tick = self.state.tick;
         if result.is_ok() {
@@ -616,8 +659,9 @@ impl LockstepSession {
         self.publish_command()?;
         self.has_command = true;
         self.last_answered = Some(tick);
+        self.last_answered_at = Instant::now();
         self.counters.queue_drops = self.states.overwritten() as i64;
-        self.counters.states_lost = (self.seq_gaps - self.counters.queue_drops).max(0);
+        self.counters.states_lost = (self.state_seq.lost() - self.counters.queue_drops).max(0);
         let k = self.counters;
         let tm = controller.telemetry_mut();
         tm.session = self.session;

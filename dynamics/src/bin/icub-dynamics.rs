@@ -12,6 +12,7 @@ USAGE: icub-dynamics [OPTIONS]
 OPTIONS (command-line values override the config file):
   --config FILE          TOML config (keys: url, prefix, mode, command_timeout, controller_timeout,
                          fallback_damping, realtime_factor, republish_interval, status_interval, max_ticks,
+                         allow_foreign_control,
                          [sim], [sim.model],
                          [sim.initial_posture], [[sim.disturbances]])
   --url URL              LCM URL (default udpm://239.255.76.67:7667?ttl=0)
@@ -30,6 +31,9 @@ OPTIONS (command-line values override the config file):
                          scheduled world-frame wrench [N, N m] on LINK at its frame origin
                          from START for DURATION [s]; repeatable
   --max-ticks N          stop after N steps
+  --allow-foreign-control
+                         accept SET_MODE and SHUTDOWN of a session from any sender, not only from
+                         the sender of its RESET (for an operator's tool)
   --print-mjcf           print the generated MJCF and exit
   --print-config         print the effective config as TOML and exit
   -h, --help             this text
@@ -130,6 +134,7 @@ fn main() -> Result<()> {
                 let v = value()?;
                 config.max_ticks = Some(v.parse().with_context(|| format!("--max-ticks '{v}'"))?);
             }
+            "--allow-foreign-control" => config.allow_foreign_control = true,
             "--print-mjcf" => print_mjcf = true,
             "--print-config" => print_config = true,
             other => bail!("unknown option '{other}' (see --help)"),

@@ -63,6 +63,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 mod ffi;
+pub mod input;
 mod queue;
 pub mod session;
 

@@ -12,6 +12,7 @@ pub(crate) struct State<M> {
     capacity: usize,
     received: u64,
     overwritten: u64,
+    decode_errors: u64,
 }
 
 type Shared<M> = Arc<Mutex<State<M>>>;
@@ -33,6 +34,7 @@ pub(crate) fn new_shared<M: LcmMessage + Send + 'static>(
         capacity,
         received: 0,
         overwritten: 0,
+        decode_errors: 0,
     }));
     let writer = Arc::clone(&shared);
     let push = move |msg: &RawMessage<'_>| {
@@ -42,6 +44,7 @@ pub(crate) fn new_shared<M: LcmMessage + Send + 'static>(
             state.items.pop_front();
             state.overwritten += 1;
         }
+        state.decode_errors += u64::from(decoded.is_err());
         state.items.push_back(decoded);
         state.received += 1;
     };
@@ -103,6 +106,11 @@ impl<M> MessageQueue<M> {
         lock(&self.shared).overwritten
     }
 
+    /// Messages that failed to decode since subscribing (counted on arrival, taken or not).
+    pub fn decode_errors(&self) -> u64 {
+        lock(&self.shared).decode_errors
+    }
+
     /// The underlying subscription (e.g. for [`crate::Lcm::set_queue_capacity`]).
     pub fn subscription(&self) -> &Subscription {
         &self.subscription
@@ -133,6 +141,7 @@ pub(crate) struct LatestState<M> {
     fresh: Option<Result<(), DecodeError>>,
     received: u64,
     overwritten: u64,
+    decode_errors: u64,
 }
 
 /// The shared slot and the handler that decodes into it in place ([`LcmMessage::decode_into`]).
@@ -145,6 +154,7 @@ pub(crate) fn new_latest<M: LcmMessage + Default + Send + 'static>() -> (
         fresh: None,
         received: 0,
         overwritten: 0,
+        decode_errors: 0,
     }));
     let writer = Arc::clone(&shared);
     let push = move |msg: &RawMessage<'_>| {
@@ -156,6 +166,7 @@ pub(crate) fn new_latest<M: LcmMessage + Default + Send + 'static>() -> (
         if state.fresh.is_some() {
             state.overwritten += 1;
         }
+        state.decode_errors += u64::from(outcome.is_err());
         state.fresh = Some(outcome);
         state.received += 1;
     };
@@ -210,6 +221,12 @@ impl<M> Latest<M> {
     /// Messages replaced by a newer one before being taken.
     pub fn overwritten(&self) -> u64 {
         self.state().overwritten
+    }
+
+    /// Messages that failed to decode since subscribing (counted on arrival, even when a newer
+    /// message replaced them before [`take_into`](Self::take_into)).
+    pub fn decode_errors(&self) -> u64 {
+        self.state().decode_errors
     }
 
     /// The underlying subscription.

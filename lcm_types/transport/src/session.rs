@@ -18,12 +18,15 @@ pub fn random_session_id() -> i64 {
     }
 }
 
-/// "PROGRAM pid N on HOST": names a node in messages and errors.
+/// "PROGRAM pid N on HOST": names a node in messages and errors; at most
+/// [`MAX_NAME_LEN`](crate::input::MAX_NAME_LEN) bytes (the length other nodes accept).
 pub fn node_name(program: &str) -> String {
     let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|h| h.trim().to_string())
         .unwrap_or_else(|_| "?".to_string());
-    format!("{program} pid {} on {host}", std::process::id())
+    let mut name = format!("{program} pid {} on {host}", std::process::id());
+    crate::input::bound_in_place(&mut name, crate::input::MAX_NAME_LEN);
+    name
 }
 
 #[cfg(test)]

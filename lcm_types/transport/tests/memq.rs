@@ -293,6 +293,36 @@ fn queue_keeps_the_newest_entries() {
     assert!(q.is_empty());
 }
 
+/// A payload that fails to decode is counted on arrival, also when a later message replaces
+/// it before the loop looks (a node's undecodable counter sees every one).
+#[test]
+fn decode_errors_are_counted_even_when_replaced() {
+    let lcm = Lcm::new("memq://").unwrap();
+    use lcm_types::walking::RobotState;
+    let q = lcm.subscribe_queue::<Ping>("D", 1).unwrap();
+    let latest = lcm.subscribe_latest::<RobotState>("D2").unwrap();
+    let state = RobotState {
+        tick: 7,
+        ..RobotState::default()
+    };
+    for (channel, good) in [
+        ("D", ping(1).encode().unwrap()),
+        ("D2", state.encode().unwrap()),
+    ] {
+        lcm.publish_raw(channel, b"short").unwrap();
+        lcm.publish_raw(channel, &good).unwrap();
+        lcm.publish_raw(channel, &[0xff; 12]).unwrap();
+        lcm.publish_raw(channel, &good).unwrap();
+    }
+    assert_eq!(lcm.handle_pending().unwrap(), 8);
+    assert_eq!((q.decode_errors(), q.overwritten()), (2, 3));
+    assert_eq!((latest.decode_errors(), latest.overwritten()), (2, 3));
+    let mut out = RobotState::default();
+    assert_eq!(latest.take_into(&mut out), Some(Ok(())));
+    assert_eq!(out.tick, 7);
+    assert_eq!(q.pop(), Some(Ok(ping(1))));
+}
+
 #[test]
 fn drop_while_subscribed_is_clean() {
     let lcm = Lcm::new("memq://").unwrap();

@@ -76,8 +76,8 @@ fn print_link(session: &LockstepSession) {
     let st = session.last_status();
     eprintln!(
         "walking-controller: session {:x} with '{}'; states lost {}, commands re-sent {}, duplicate states {}, \
-         queue drops {}, rejected states {}, wrong session {}; simulator: states re-sent {}, commands lost {}, \
-         duplicate commands {}, queue drops {}",
+         queue drops {}, rejected states {}, wrong session {}, undecodable {}, seq anomalies {}; simulator: \
+         states re-sent {}, commands lost {}, duplicate commands {}, queue drops {}",
         session.session(),
         session.simulator(),
         c.states_lost,
@@ -86,6 +86,8 @@ fn print_link(session: &LockstepSession) {
         c.queue_drops,
         c.rejected_states,
         c.wrong_session_messages,
+        c.undecodable_messages,
+        c.seq_anomalies,
         st.map_or(0, |s| s.resent_states),
         st.map_or(0, |s| s.commands_lost),
         st.map_or(0, |s| s.duplicate_commands),
@@ -177,6 +179,9 @@ fn main() -> Result<()> {
     controller.set_walk(walk);
     let wall = Instant::now();
     let (mut ticks, mut faults, mut started) = (0u64, 0u64, false);
+    // The run's own clock: ticks of accepted states since the first one × control_period (each
+    // accepted state's sim_time equals its tick × control_period; a forged time is rejected).
+    let dt = config.control_period;
     let mut t0 = None;
     let mut sim_time;
     let mut fallen = false;
@@ -199,7 +204,7 @@ fn main() -> Result<()> {
         if !report.accepted && t0.is_none() {
             continue;
         }
-        let t_start = *t0.get_or_insert(report.sim_time);
+        let tick_start = *t0.get_or_insert(report.tick);
         if let Some(f) = &report.fault {
             faults += 1;
             if faults <= 10 || faults % 1000 == 0 {
@@ -232,7 +237,7 @@ fn main() -> Result<()> {
             );
             break;
         }
-        if report.sim_time - t_start >= duration {
+        if report.tick.saturating_sub(tick_start) as f64 * dt >= duration {
             break;
         }
     }
