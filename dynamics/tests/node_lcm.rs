@@ -303,7 +303,7 @@ fn reset_over_sim_control_restarts_at_tick_zero() {
         command: SimControl::RESET,
         mode: 0,
         session: 42,
-        sender: "reset test".into(),
+        sender: c.sender.clone(),
         num_joints: 23,
         initial_joint_positions: posture,
     };
@@ -384,7 +384,7 @@ fn sessions_reject_other_sessions_and_second_controllers_and_reset_keeps_counter
     let reset = SimControl {
         command: SimControl::RESET,
         session: own + 7,
-        sender: "sess test".into(),
+        sender: c.sender.clone(),
         ..SimControl::default()
     };
     for _ in 0..2 {
@@ -395,7 +395,7 @@ fn sessions_reject_other_sessions_and_second_controllers_and_reset_keeps_counter
     std::thread::sleep(Duration::from_millis(100));
     let st = c.latest_status();
     assert_eq!((st.session, st.tick), (own + 7, 0), "{st:?}");
-    assert_eq!(st.session_owner, "sess test");
+    assert_eq!(st.session_owner, c.sender);
     assert_eq!(
         st.wrong_session_messages, 1,
         "RESET keeps the counters: {st:?}"

@@ -752,3 +752,183 @@ impl LockstepSession {
         &self.url
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{ControllerConfig, LcmConfig};
+    use icub_dynamics::node::fill_state_message;
+    use icub_dynamics::sim::{SimConfig, Simulator};
+
+    const SESSION: i64 = 42;
+    const WAIT: Duration = Duration::from_millis(30);
+
+    /// A lockstep session on `memq://` (messages published on its own LCM instance reach its
+    /// subscriptions), fed with the states of an in-process simulator.
+    struct Rig {
+        sim: Simulator,
+        ctrl: WalkingController,
+        session: LockstepSession,
+        msg: RobotState,
+    }
+
+    impl Rig {
+        fn new() -> Self {
+            let ctrl = WalkingController::new(&ControllerConfig::default()).unwrap();
+            let mut sim = Simulator::new(&SimConfig::default()).unwrap();
+            sim.reset(Some(ctrl.initial_posture())).unwrap();
+            let lcm = LcmConfig {
+                url: "memq://".into(),
+                ..LcmConfig::default()
+            };
+            let session = LockstepSession::connect(&lcm).unwrap();
+            Rig {
+                sim,
+                ctrl,
+                session,
+                msg: RobotState::default(),
+            }
+        }
+        /// The simulator's current state as the node would publish it, with `seq`.
+        fn state(&mut self, seq: i64) -> RobotState {
+            fill_state_message(self.sim.state(), &mut self.msg);
+            self.msg.session = SESSION;
+            self.msg.seq = seq;
+            self.msg.clone()
+        }
+        fn send<M: LcmMessage>(&self, channel: &str, m: &M) {
+            let ch = channels::channel("", channel);
+            self.session.lcm.publish(&ch, m).unwrap();
+        }
+        fn step(&mut self, m: &RobotState) -> Result<TickReport, NodeError> {
+            self.send(channels::ROBOT_STATE, m);
+            self.session.step(&mut self.ctrl, WAIT)
+        }
+        /// Sends the current state (seq `seq`), expects it accepted, steps the simulator.
+        fn good(&mut self, seq: i64) -> TickReport {
+            let m = self.state(seq);
+            let r = self.step(&m).unwrap();
+            assert!(r.accepted && r.tick == m.tick, "{r:?}");
+            self.sim.step(self.ctrl.torques()).unwrap();
+            r
+        }
+        fn status(&self, session: i64, mode: i8, owner: &str, fault: &str) {
+            let st = SimStatus {
+                session,
+                mode,
+                sender: "sim".into(),
+                session_owner: owner.into(),
+                fault: fault.into(),
+                ..SimStatus::default()
+            };
+            self.send(channels::SIM_STATUS, &st);
+        }
+    }
+
+    use lcm_types::LcmMessage;
+
+    #[test]
+    fn a_rejected_state_with_an_extreme_seq_does_not_poison_states_lost() {
+        let mut r = Rig::new();
+        r.good(0);
+        // a duplicate of tick 0 with seq = i64::MAX: rejected, seq not taken
+        let mut stale = r.msg.clone();
+        stale.seq = i64::MAX;
+        assert!(r.step(&stale).is_err());
+        // a tick jump with seq = i64::MAX - 1: rejected too
+        let mut jump = r.state(i64::MAX - 1);
+        jump.tick += 5;
+        jump.sim_time += 5.0 * 0.001;
+        assert!(r.step(&jump).is_err());
+        assert_eq!(r.session.counters().duplicate_states, 1);
+        r.good(3);
+        assert_eq!(
+            r.session.counters().states_lost,
+            0,
+            "{:?}",
+            r.session.counters()
+        );
+        r.good(5); // seq 4 lost
+        assert_eq!(
+            r.session.counters().states_lost,
+            1,
+            "later real gaps are counted"
+        );
+        assert_eq!(r.session.counters().seq_anomalies, 0);
+    }
+
+    #[test]
+    fn a_state_whose_sim_time_disagrees_with_its_tick_is_rejected() {
+        let mut r = Rig::new();
+        r.good(0);
+        let real = r.state(1);
+        for time in [real.sim_time + 100.0, 1e9, 1e300, f64::INFINITY, f64::NAN] {
+            let mut forged = real.clone();
+            forged.sim_time = time;
+            assert!(r.step(&forged).is_err(), "sim_time {time} accepted");
+            let reason = &r.session.window.reason;
+            assert!(reason.contains("disagrees with tick"), "{reason}");
+        }
+        assert_eq!(r.session.counters().rejected_states, 5);
+        // the real state of that tick is still taken, and the clock is its own
+        let rep = r.good(1);
+        assert!((rep.sim_time - 0.001).abs() < 1e-12, "{rep:?}");
+        let rep = r.good(2);
+        assert!((rep.sim_time - 0.002).abs() < 1e-12, "{rep:?}");
+    }
+
+    #[test]
+    fn a_real_time_tick_jump_beyond_the_wall_clock_is_rejected() {
+        let mut r = Rig::new();
+        r.good(0);
+        r.status(SESSION, SimControl::MODE_REALTIME, "", "");
+        r.good(1);
+        assert!(r.session.realtime());
+        let mut far = r.state(2);
+        far.tick = 1_000_000_000;
+        far.sim_time = far.tick as f64 * 0.001;
+        assert!(r.step(&far).is_err());
+        assert!(r.session.window.reason.contains("tick jump"));
+        for _ in 0..3 {
+            r.sim.step(r.ctrl.torques()).unwrap(); // states the controller missed
+        }
+        let rep = r.good(3);
+        assert_eq!(rep.tick, 5);
+    }
+
+    #[test]
+    fn status_strings_in_errors_are_bounded() {
+        let mut r = Rig::new();
+        r.good(0);
+        r.status(SESSION, SimControl::MODE_LOCKSTEP, "owner", "");
+        r.good(1);
+        assert_eq!(r.session.simulator(), "sim");
+        let long = "x".repeat(60_000);
+        r.status(SESSION + 1, SimControl::MODE_LOCKSTEP, &long, &long);
+        let m = r.state(2);
+        let e = r.step(&m).unwrap_err().to_string();
+        assert!(
+            e.contains("left session") && e.len() < 2048,
+            "{} bytes",
+            e.len()
+        );
+    }
+
+    #[test]
+    fn undecodable_messages_are_counted_on_every_channel() {
+        let mut r = Rig::new();
+        for ch in [
+            channels::ROBOT_STATE,
+            channels::SIM_STATUS,
+            channels::TORQUE_COMMAND,
+        ] {
+            let ch = channels::channel("", ch);
+            r.session
+                .lcm
+                .publish_raw(&ch, b"not an LCM message")
+                .unwrap();
+        }
+        r.good(0);
+        assert_eq!(r.session.counters().undecodable_messages, 3);
+    }
+}

@@ -152,10 +152,11 @@ fn a_reset_by_someone_else_is_a_clear_error_naming_them() {
         "{text}"
     );
     assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
-    // the simulator is in the intruder's session now: shut it down there
+    // the simulator is in the intruder's session now: only its owner may shut it down
     let stop = SimControl {
         command: SimControl::SHUTDOWN,
         session: 12345,
+        sender: "intruder node".into(),
         ..SimControl::default()
     };
     raw.publish(&channel(prefix, channels::SIM_CONTROL), &stop)
