@@ -17,11 +17,11 @@
 //! changes nothing. SET_MODE and SHUTDOWN of a session started by a RESET are accepted from its
 //! owner (the RESET's sender) only, unless `allow_foreign_control`; others are rejected, counted
 //! (`rejected_controls`) and named in `fault` (a session the node started itself has no owner:
-//! any sender of the session may). Commands of the session from a second controller (another `sender` than the
-//! first one that answered) are rejected, counted (`foreign_commands`) and reported by name,
-//! unless that first one is gone (`controller_gone`): then the new one takes over. A
-//! SIM_STATUS from another simulator is reported by name (`fault`, stderr). When MuJoCo diverges
-//! the node resets to the initial posture and starts a session of its own (owner = this
+//! any sender of the session may). Commands of the session from a second controller (another
+//! `sender` than the first one that answered) are rejected, counted (`foreign_commands`) and
+//! reported by name, unless that first one is gone (`controller_gone`): then the new one takes
+//! over. A SIM_STATUS from another simulator is reported by name (`fault`, stderr). When MuJoCo
+//! diverges the node resets to the initial posture and starts a session of its own (owner = this
 //! simulator), so the controller sees a clean session change, never a silent tick jump.
 //!
 //! Lockstep (default): the state of tick k is published; the node advances exactly one step
@@ -67,7 +67,8 @@
 use std::time::{Duration, Instant};
 
 use lcm_transport::input::{
-    bound_in_place, bounded, SeqEvent, SeqTracker, MAX_LINK_LEN, MAX_NAME_LEN, MAX_TEXT_LEN,
+    bound_in_place, bounded, is_bound_of, SeqEvent, SeqTracker, MAX_LINK_LEN, MAX_NAME_LEN,
+    MAX_TEXT_LEN,
 };
 use lcm_transport::session::{node_name, random_session_id};
 use lcm_transport::{Latest, Lcm, LcmError, MessageQueue};
@@ -464,7 +465,7 @@ impl Node {
         }
         let fall = self.sim.fall_status();
         st.fallen = fall.fallen;
-        if bounded(&fall.reason, MAX_TEXT_LEN) != st.fall_reason {
+        if !is_bound_of(&st.fall_reason, &fall.reason, MAX_TEXT_LEN) {
             st.fall_reason.clone_from(&fall.reason);
             bound_in_place(&mut st.fall_reason, MAX_TEXT_LEN);
         }
@@ -638,9 +639,13 @@ impl Node {
         let owned = !self.owner.is_empty() && self.owner != self.name;
         (owned && c.sender != self.owner && !self.config.allow_foreign_control).then(|| {
             format!(
-                "sim_control {} from '{}' rejected: session {} is owned by '{}' (only its owner may \
-                 stop the node or change its mode; icub-dynamics --allow-foreign-control lifts this)",
-                c.command,
+                "{} from '{}' rejected: session {} is owned by '{}' (only its owner may stop the \
+                 node or change its mode; icub-dynamics --allow-foreign-control lifts this)",
+                if c.command == SimControl::SHUTDOWN {
+                    "SHUTDOWN"
+                } else {
+                    "SET_MODE"
+                },
                 bounded(&c.sender, MAX_NAME_LEN),
                 self.session,
                 self.owner

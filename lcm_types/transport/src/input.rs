@@ -44,6 +44,15 @@ pub fn bound_in_place(s: &mut String, max: usize) {
     s.push_str(CUT_MARK);
 }
 
+/// `cut` is `full` as [`bound_in_place`] cuts it to `max` bytes (no allocation).
+pub fn is_bound_of(cut: &str, full: &str, max: usize) -> bool {
+    if full.len() <= max {
+        return cut == full;
+    }
+    let end = prefix_at_boundary(full, max.saturating_sub(CUT_MARK.len()));
+    cut.len() == end + CUT_MARK.len() && cut.starts_with(&full[..end]) && cut.ends_with(CUT_MARK)
+}
+
 /// `s` cut to at most `max` bytes for a message text: the part that fits and, when cut, the
 /// byte count (`"abc... (60000 bytes)"`). Allocates only when `s` is too long.
 pub fn bounded(s: &str, max: usize) -> std::borrow::Cow<'_, str> {
@@ -218,5 +227,10 @@ mod tests {
         let mut s = "short".to_string();
         bound_in_place(&mut s, 5);
         assert_eq!(s, "short");
+        let mut cut = long.clone();
+        bound_in_place(&mut cut, MAX_TEXT_LEN);
+        assert!(is_bound_of(&cut, &long, MAX_TEXT_LEN) && is_bound_of("ab", "ab", MAX_TEXT_LEN));
+        assert!(!is_bound_of(&cut, &"e".repeat(60_000), MAX_TEXT_LEN));
+        assert!(!is_bound_of("ab", "abc", MAX_TEXT_LEN));
     }
 }
