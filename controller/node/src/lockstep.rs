@@ -454,7 +454,8 @@ impl LockstepSession {
                         .zip(posture)
                         .all(|(a, b)| (a - b).abs() < 1e-6)
                     && s.joint_velocities.iter().all(|v| v.abs() < 1e-9);
-                if s.tick == 0 && at_posture {
+                // tick 0 of a reset is at time 0 (a forged time is not taken)
+                if s.tick == 0 && s.sim_time == 0.0 && at_posture {
                     self.state_seq.restart(); // the step answering it accepts its seq
                     std::mem::swap(&mut self.state, &mut self.rx);
                     self.pending = true;
