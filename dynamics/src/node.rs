@@ -1123,15 +1123,17 @@ mod tests {
         }
     }
 
-    fn control(command: i8, mode: i8, session: i64, sender: &str) -> SimControl {
-        SimControl {
+    /// Sends a SIM_CONTROL without a posture.
+    fn control(node: &Node, command: i8, mode: i8, session: i64, sender: &str) {
+        let c = SimControl {
             command,
             mode,
             session,
             sender: sender.into(),
             num_joints: 0,
             initial_joint_positions: vec![],
-        }
+        };
+        send(node, channels::SIM_CONTROL, &c);
     }
 
     /// Publishes `before`, then the command of the current tick (seq `seq`), and runs the
@@ -1172,11 +1174,7 @@ mod tests {
         assert_eq!(node.counters.duplicate_commands, 1);
 
         // A new session; its first used command has seq = i64::MIN, the next one 1.
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::RESET, 0, 77, "ctl"),
-        );
+        control(&node, SimControl::RESET, 0, 77, "ctl");
         assert!(!side(&mut node));
         step(&mut node, &[], i64::MIN);
         step(&mut node, &[], 1);
@@ -1220,23 +1218,17 @@ mod tests {
         step(&mut node, &[foreign], 2);
         assert_eq!(node.counters.foreign_commands, 1);
         let name = "n".repeat(MAX_NAME_LEN);
-        let reset = control(SimControl::RESET, 0, 5, &long);
-        send(&node, channels::SIM_CONTROL, &reset);
+        control(&node, SimControl::RESET, 0, 5, &long);
         assert!(!side(&mut node));
         assert_eq!(
             (node.counters.rejected_controls, node.session() != 5),
             (1, true)
         );
         // the longest accepted owner, then a foreign SHUTDOWN naming it
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::RESET, 0, 6, &name),
-        );
+        control(&node, SimControl::RESET, 0, 6, &name);
         assert!(!side(&mut node));
         assert_eq!(node.session(), 6);
-        let shutdown = control(SimControl::SHUTDOWN, 0, 6, &format!("{long}!"));
-        send(&node, channels::SIM_CONTROL, &shutdown);
+        control(&node, SimControl::SHUTDOWN, 0, 6, &format!("{long}!"));
         assert!(!side(&mut node));
         step(&mut node, &[], 1);
         node.publish().unwrap();
@@ -1257,32 +1249,20 @@ mod tests {
         let (mut node, _) = memq_node(false);
         // A session the node started itself has no owner: any sender of the session may stop it.
         let id = node.session();
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::SHUTDOWN, 0, id, "anyone"),
-        );
+        control(&node, SimControl::SHUTDOWN, 0, id, "anyone");
         assert!(side(&mut node));
 
         let (mut node, _) = memq_node(false);
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::RESET, 0, 9, "owner"),
-        );
+        control(&node, SimControl::RESET, 0, 9, "owner");
         assert!(!side(&mut node));
-        let mode = control(
+        control(
+            &node,
             SimControl::SET_MODE,
             SimControl::MODE_REALTIME,
             9,
             "intruder",
         );
-        send(&node, channels::SIM_CONTROL, &mode);
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::SHUTDOWN, 0, 9, "intruder"),
-        );
+        control(&node, SimControl::SHUTDOWN, 0, 9, "intruder");
         assert!(!side(&mut node), "a foreign SHUTDOWN is rejected");
         assert_eq!(
             node.mode(),
@@ -1298,30 +1278,23 @@ mod tests {
         node.publish().unwrap();
         assert_eq!(node.status_msg.rejected_controls, 2);
         assert!(node.status_msg.fault.contains("intruder"));
-        let mode = control(SimControl::SET_MODE, SimControl::MODE_REALTIME, 9, "owner");
-        send(&node, channels::SIM_CONTROL, &mode);
+        control(
+            &node,
+            SimControl::SET_MODE,
+            SimControl::MODE_REALTIME,
+            9,
+            "owner",
+        );
         assert!(!side(&mut node));
         assert_eq!(node.mode(), Mode::Realtime);
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::SHUTDOWN, 0, 9, "owner"),
-        );
+        control(&node, SimControl::SHUTDOWN, 0, 9, "owner");
         assert!(side(&mut node));
 
         // Started with the operator flag: any sender of the session may.
         let (mut node, _) = memq_node(true);
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::RESET, 0, 9, "owner"),
-        );
+        control(&node, SimControl::RESET, 0, 9, "owner");
         assert!(!side(&mut node));
-        send(
-            &node,
-            channels::SIM_CONTROL,
-            &control(SimControl::SHUTDOWN, 0, 9, "operator"),
-        );
+        control(&node, SimControl::SHUTDOWN, 0, 9, "operator");
         assert!(side(&mut node));
     }
 
