@@ -653,6 +653,48 @@ impl Node {
         })
     }
 
+    /// A RESET (sender already checked): starts the sender's session unless it is a re-send, has
+    /// session id 0 or a bad posture (then counted in `rejected_controls`).
+    fn handle_reset(&mut self, c: &SimControl) {
+        if c.session == self.session {
+            return; // re-sent RESET of the current session: nothing to do
+        }
+        if c.session == 0 {
+            self.counters.rejected_controls += 1;
+            let f = format!("RESET from '{}' rejected: session id 0", c.sender);
+            self.set_fault(f);
+            return;
+        }
+        let posture = (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
+        let bad_count =
+            c.num_joints < 0 || (c.num_joints as usize) != c.initial_joint_positions.len();
+        let result = if bad_count {
+            Err(format!(
+                "num_joints {} but {} positions",
+                c.num_joints,
+                c.initial_joint_positions.len()
+            ))
+        } else {
+            self.sim.reset(posture).map_err(|e| e.to_string())
+        };
+        match result {
+            Ok(()) => {
+                if !self.owner.is_empty() && self.owner != c.sender {
+                    let f = format!(
+                        "session {} of '{}' replaced by session {} of '{}'",
+                        self.session, self.owner, c.session, c.sender
+                    );
+                    self.set_fault(f);
+                }
+                self.start_session(c.session, &c.sender);
+            }
+            Err(e) => {
+                self.counters.rejected_controls += 1;
+                self.set_fault(format!("RESET from '{}' rejected: {e}", c.sender));
+            }
+        }
+    }
+
     /// Handles SIM_CONTROL and DISTURBANCE messages; returns true on SHUTDOWN.
     fn handle_side_channels(&mut self) -> bool {
         self.check_other_simulators();
@@ -685,43 +727,7 @@ impl Node {
                 continue;
             }
             if c.command == SimControl::RESET {
-                if c.session == self.session {
-                    continue; // re-sent RESET of the current session: nothing to do
-                }
-                if c.session == 0 {
-                    self.counters.rejected_controls += 1;
-                    let f = format!("RESET from '{}' rejected: session id 0", c.sender);
-                    self.set_fault(f);
-                    continue;
-                }
-                let posture = (c.num_joints > 0).then_some(c.initial_joint_positions.as_slice());
-                let bad_count =
-                    c.num_joints < 0 || (c.num_joints as usize) != c.initial_joint_positions.len();
-                let result = if bad_count {
-                    Err(format!(
-                        "num_joints {} but {} positions",
-                        c.num_joints,
-                        c.initial_joint_positions.len()
-                    ))
-                } else {
-                    self.sim.reset(posture).map_err(|e| e.to_string())
-                };
-                match result {
-                    Ok(()) => {
-                        if !self.owner.is_empty() && self.owner != c.sender {
-                            let f = format!(
-                                "session {} of '{}' replaced by session {} of '{}'",
-                                self.session, self.owner, c.session, c.sender
-                            );
-                            self.set_fault(f);
-                        }
-                        self.start_session(c.session, &c.sender);
-                    }
-                    Err(e) => {
-                        self.counters.rejected_controls += 1;
-                        self.set_fault(format!("RESET from '{}' rejected: {e}", c.sender));
-                    }
-                }
+                self.handle_reset(&c);
                 continue;
             }
             if c.session != self.session {

@@ -565,6 +565,37 @@ impl LockstepSession {
         None
     }
 
+    /// Session, duplicate, sequence and time checks of the received state `self.rx` (`dt`: the
+    /// control period [s]); a state that passes becomes the pending one.
+    fn take_received(&mut self, dt: f64) -> Result<(), NodeError> {
+        if self.session == 0 {
+            self.session = self.rx.session; // no reset: adopt the simulator's session
+        }
+        if self.rx.session != self.session {
+            self.counters.wrong_session_messages += 1;
+            self.reject(format!(
+                "robot state of session {} (this session {})",
+                self.rx.session, self.session
+            ));
+            return Ok(());
+        }
+        if Some(self.rx.tick) == self.last_answered {
+            self.counters.duplicate_states += 1;
+            self.window.duplicates += 1;
+            self.state_seq.received();
+            return self.resend_command();
+        }
+        if let Some(reason) = self.out_of_sequence(dt) {
+            self.state_seq.received();
+            self.reject(reason);
+            return Ok(());
+        }
+        std::mem::swap(&mut self.state, &mut self.rx);
+        self.ever_state = true;
+        self.pending = true;
+        Ok(())
+    }
+
     /// Waits (≤ timeout) for the next robot state, runs one controller tick, publishes the torque
     /// command answering it and the telemetry; re-sends the last command while waiting (see the
     /// module documentation). A timeout returns an error naming its cause. Never hangs.
@@ -602,32 +633,7 @@ impl LockstepSession {
                     self.window.last_rx = Some(Instant::now());
                 }
             }
-            if self.session == 0 {
-                self.session = self.rx.session; // no reset: adopt the simulator's session
-            }
-            if self.rx.session != self.session {
-                self.counters.wrong_session_messages += 1;
-                self.reject(format!(
-                    "robot state of session {} (this session {})",
-                    self.rx.session, self.session
-                ));
-                continue;
-            }
-            if Some(self.rx.tick) == self.last_answered {
-                self.counters.duplicate_states += 1;
-                self.window.duplicates += 1;
-                self.state_seq.received();
-                self.resend_command()?;
-                continue;
-            }
-            if let Some(reason) = self.out_of_sequence(controller.config().control_period) {
-                self.state_seq.received();
-                self.reject(reason);
-                continue;
-            }
-            std::mem::swap(&mut self.state, &mut self.rx);
-            self.ever_state = true;
-            self.pending = true;
+            self.take_received(controller.config().control_period)?;
         }
         self.pending = false;
         if self.fresh_reset {
