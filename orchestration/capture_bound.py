@@ -84,7 +84,7 @@ from typing import Any
 import numpy as np
 
 SIDES = ("stance", "swing")
-STRATEGIES = ("ankle", "step_T", "two_steps")  # lateral_bound's (stance side: ankle, two_steps; swing: ankle, step_T)
+STRATEGIES = ("ankle", "step_T", "two_steps", "step_T_in")  # lateral_bound's (side_strategies)
 
 # the FMU parameters the bound reads (fmu_values). Not in the shipped FMU (compiled into the controller):
 # posture.com_height (0.53 m), wbc.cop_margin (0.005 m).
@@ -129,7 +129,11 @@ class StepLimits:
     w_max: float = 0.40                # [m] largest lateral distance between the feet: leg reach
                                        # (controller/trajectory/src/adaptation.rs module doc; 0.15 + the
                                        # 0.25 m `adaptation.region_outward`)
-    v_swing: float = 1.0               # [m/s] mean lateral swing-foot speed, `adaptation.max_swing_speed`
+    v_swing: float = 1.0               # [m/s] mean lateral swing-foot speed, `adaptation.max_swing_speed`;
+                                       # with swing_accel set: the peak speed
+    swing_accel: float | None = None   # [m/s^2] peak lateral swing-foot acceleration: the lateral travel is
+                                       # bang-bang (accelerate, cruise at v_swing, decelerate; :meth:`travel`);
+                                       # None: travel at the mean speed v_swing
     min_reaction: float = 0.1          # [s] no touch-down sooner than this after the push starts,
                                        # `adaptation.min_remaining_time`
     swing_min: float = 0.44            # [s] shortest swing from lift-off: T_step (1 - share) - 0.12 s
@@ -151,7 +155,7 @@ class StepLimits:
             if not ok:
                 raise ValueError(f"StepLimits: {msg}")
         for f in ("mass", "gravity", "com_height", "step_width", "step_duration", "push_duration", "half_width",
-                  "w_min", "w_max", "v_swing", "time_step", "width_step", "impulse_tol", "impulse_max"):
+                  "w_max", "v_swing", "time_step", "width_step", "impulse_tol", "impulse_max"):
             v = getattr(self, f)
             need(math.isfinite(v) and v > 0, f"{f} must be > 0, got {v}")
         for f in ("min_reaction", "swing_min", "ds_min", "time_horizon"):
@@ -159,11 +163,13 @@ class StepLimits:
             need(math.isfinite(v) and v >= 0, f"{f} must be >= 0, got {v}")
         need(0.0 <= self.double_support_share < 1.0, f"double_support_share must be in [0, 1), got "
              f"{self.double_support_share}")
-        need(self.w_min <= self.w_max, f"w_min {self.w_min} > w_max {self.w_max}")
+        need(math.isfinite(self.w_min) and self.w_min <= self.w_max, f"w_min {self.w_min} > w_max {self.w_max}")
+        need(self.swing_accel is None or (math.isfinite(self.swing_accel) and self.swing_accel > 0),
+             f"swing_accel must be > 0 or None, got {self.swing_accel}")
         need(math.isfinite(self.sole_offset) and abs(self.sole_offset) < self.half_width,
              f"|sole_offset| must be < half_width, got {self.sole_offset}")
-        need(self.half_width - self.sole_offset < min(self.w_min, self.step_width) / 2,
-             "the soles' ZMP regions overlap (half_width - sole_offset >= min(w_min, step_width) / 2)")
+        need(self.half_width - self.sole_offset < self.step_width / 2,
+             "the soles' ZMP regions overlap at the nominal width (half_width - sole_offset >= step_width / 2)")
         need(self.nominal_advance is None or math.isfinite(self.nominal_advance),
              f"nominal_advance must be finite or None, got {self.nominal_advance}")
 
@@ -171,6 +177,15 @@ class StepLimits:
     def omega(self) -> float:
         """[1/s] sqrt(g / z_c)."""
         return math.sqrt(self.gravity / self.com_height)
+
+    def travel(self, dy: Any) -> Any:
+        """[s] the swing foot's time for a lateral travel |dy| [m] from rest to rest: |dy| / v_swing, or with
+        swing_accel a: 2 sqrt(|dy| / a) below |dy| = v^2 / a, else |dy| / v + v / a (bang-bang, speed <= v)."""
+        d = np.abs(np.asarray(dy, float))
+        if self.swing_accel is None:
+            return d / self.v_swing
+        a, v = self.swing_accel, self.v_swing
+        return np.where(d <= v * v / a, 2.0 * np.sqrt(d / a), d / v + v / a)
 
     @property
     def t_ds(self) -> float:
@@ -323,6 +338,17 @@ class Model:
 # variables, and for the ankle the opposite side's margin (>= 0: that side holds)
 
 
+def _hold_to_push_end(m: Model, xi: np.ndarray, t: Any, edge: Any, impulse: Any) -> np.ndarray:
+    """xi at the push end from xi at a landing at `t` with the ZMP at the new support's pushed-side `edge`;
+    unchanged for a landing after the push. With the ZMP on that edge afterwards, captured iff xi there is
+    inside it."""
+    t_end = m.t_p + m.lim.push_duration
+    t = np.asarray(t, float)
+    if not np.any(t < t_end):
+        return xi
+    return np.where(t < t_end, m.evolve(xi, t, np.maximum(t, t_end), edge, impulse), xi)
+
+
 def _first_landing_floor(lim: StepLimits) -> float:
     return -math.inf if lim.nominal_advance is None else lim.step_duration - lim.nominal_advance
 
@@ -355,10 +381,10 @@ def _step_T(m: Model, xi_p: float, in_ds: bool):
     floor = _first_landing_floor(lim)
     if in_ds:
         t_lift = m.t_p + lim.offsets(m.t_p, m.t_p)[:, None]
-        t_land = np.maximum(t_lift + lim.swing_min + dy / lim.v_swing, max(floor, m.t_p + lim.min_reaction))
+        t_land = np.maximum(t_lift + lim.swing_min + lim.travel(dy), max(floor, m.t_p + lim.min_reaction))
         t_lift = np.broadcast_to(t_lift, t_land.shape)
     else:
-        earliest = np.maximum(m.t_p + np.maximum(lim.min_reaction, dy / lim.v_swing), floor)
+        earliest = np.maximum(m.t_p + np.maximum(lim.min_reaction, lim.travel(dy)), floor)
         t_land = earliest + lim.offsets(float(earliest.min()), m.t_p)[:, None]
         t_lift = np.full_like(t_land, np.nan)  # in the air at the push
     y = np.broadcast_to(y_land, t_land.shape)
@@ -369,7 +395,8 @@ def _step_T(m: Model, xi_p: float, in_ds: bool):
             xi = m.evolve(xi, t_lift, t_land, m.s_sole(half)[0], impulse)    # S's inner edge while T swings
         else:
             xi = m.evolve(xi_p, m.t_p, t_land, m.s_sole(half)[0], impulse)
-        return xi - m.t_sole(y)[0]  # T's outer edge after the landing
+        edge = m.t_sole(y)[0]  # T's outer edge after the landing
+        return _hold_to_push_end(m, xi, t_land, edge, impulse) - edge
 
     return margin, {"t_lift_s": t_lift, "t_land_s": t_land, "width_m": np.broadcast_to(wid, t_land.shape),
                     "y_T_m": y}, None
@@ -386,24 +413,59 @@ def _two_steps(m: Model, xi_p: float, in_ds: bool):
     dy1 = np.abs(y_t + half)
     floor = _first_landing_floor(lim)
     if in_ds:  # T lifts at the push start
-        t1 = np.maximum(m.t_p + lim.swing_min + dy1 / lim.v_swing, max(floor, m.t_p + lim.min_reaction))
+        t1 = np.maximum(m.t_p + lim.swing_min + lim.travel(dy1), max(floor, m.t_p + lim.min_reaction))
     else:
-        t1 = np.maximum(m.t_p + np.maximum(lim.min_reaction, dy1 / lim.v_swing), floor)
+        t1 = np.maximum(m.t_p + np.maximum(lim.min_reaction, lim.travel(dy1)), floor)
     t2_min = t1 + lim.ds_min
     t2 = t2_min + lim.offsets(float(t2_min.min()), m.t_p)[None, :, None]
     y_s = y_t + w2
-    t3 = t2 + lim.swing_min + np.abs(y_s - half) / lim.v_swing
+    t3 = t2 + lim.swing_min + lim.travel(y_s - half)
+    s_out = m.s_sole(half)[1]
+    t_edge = m.t_sole(y_t)[1]  # T's edge towards S (its outer one when T crossed past S)
+    crossed = bool(np.any(t_edge > s_out))
     shape = np.broadcast_shapes(t2.shape, t3.shape)
 
     def margin(impulse):
-        xi = m.evolve(xi_p, m.t_p, t2, m.s_sole(half)[1], impulse)  # S's outer edge until S lifts
-        xi = m.evolve(xi, t2, t3, m.t_sole(y_t)[1], impulse)       # T's edge towards S while S swings
-        return m.s_sole(y_s)[1] - xi                              # S's outer edge after its landing
+        if crossed:  # the +y edge of the support: S's outer edge until T lands, then the hull's
+            xi = m.evolve(xi_p, m.t_p, t1, s_out, impulse)
+            xi = m.evolve(xi, t1, t2, np.maximum(s_out, t_edge), impulse)
+        else:
+            xi = m.evolve(xi_p, m.t_p, t2, s_out, impulse)      # S's outer edge until S lifts
+        xi = m.evolve(xi, t2, t3, t_edge, impulse)               # T's edge towards S while S swings
+        edge = np.maximum(m.s_sole(y_s)[1], t_edge) if crossed else m.s_sole(y_s)[1]  # after S's landing
+        return edge - _hold_to_push_end(m, xi, t3, edge, impulse)
 
     b = np.broadcast_to
     return margin, {"t1_s": b(t1, shape), "t_ds_s": b(t2 - t1, shape), "t2_s": b(t2, shape), "t3_s": b(t3, shape),
                     "width1_m": b(w1, shape), "width2_m": b(w2, shape), "y_T_m": b(y_t, shape),
                     "y_S_m": b(y_s, shape)}, None
+
+
+def _step_T_in(m: Model, xi_p: float, in_ds: bool):
+    """Push towards S, one step of T inwards, possibly crossing past S (w_min < 0: T lands in front of or behind
+    S, the soles clear sagittally): the ZMP at S_out until T lands at y_T' = W/2 - W' (timing as ``step_T``),
+    captured iff xi(t_land) lies below the new support's +y edge max(S_out, T's +y edge). Only with crossing
+    (:func:`side_strategies`): otherwise that edge is S_out and the strategy is the ankle's, checked later."""
+    lim = m.lim
+    half = lim.step_width / 2
+    wid = lim.widths()
+    y_land = half - wid
+    dy = np.abs(y_land + half)
+    floor = _first_landing_floor(lim)
+    s_out = m.s_sole(half)[1]
+    if in_ds:
+        t_lift = m.t_p + lim.offsets(m.t_p, m.t_p)[:, None]
+        t_land = np.maximum(t_lift + lim.swing_min + lim.travel(dy), max(floor, m.t_p + lim.min_reaction))
+    else:
+        earliest = np.maximum(m.t_p + np.maximum(lim.min_reaction, lim.travel(dy)), floor)
+        t_land = earliest + lim.offsets(float(earliest.min()), m.t_p)[:, None]
+    edge = np.maximum(s_out, m.t_sole(y_land)[1])
+
+    def margin(impulse):
+        return edge - _hold_to_push_end(m, m.evolve(xi_p, m.t_p, t_land, s_out, impulse), t_land, edge, impulse)
+
+    return margin, {"t_land_s": t_land, "width_m": np.broadcast_to(wid, t_land.shape),
+                    "y_T_m": np.broadcast_to(y_land, t_land.shape)}, None
 
 
 def _s_first(m: Model, xi_p: float, in_ds: bool):
@@ -416,18 +478,28 @@ def _s_first(m: Model, xi_p: float, in_ds: bool):
     wid = lim.widths()
     y_s = -half + wid
     t_lift = m.t_p + lim.offsets(m.t_p, m.t_p)[:, None]
-    t_land = np.maximum(t_lift + lim.swing_min + np.abs(y_s - half) / lim.v_swing, m.t_p + lim.min_reaction)
+    t_land = np.maximum(t_lift + lim.swing_min + lim.travel(y_s - half), m.t_p + lim.min_reaction)
 
     def margin(impulse):
         xi = m.evolve(xi_p, m.t_p, t_lift, m.s_sole(half)[1], impulse)
         xi = m.evolve(xi, t_lift, t_land, m.t_sole(-half)[1], impulse)
-        return m.s_sole(y_s)[1] - xi
+        edge = m.s_sole(y_s)[1]
+        return edge - _hold_to_push_end(m, xi, t_land, edge, impulse)
 
     return margin, {"t_lift_s": np.broadcast_to(t_lift, t_land.shape), "t_land_s": t_land,
                     "width_m": np.broadcast_to(wid, t_land.shape), "y_S_m": np.broadcast_to(y_s, t_land.shape)}, None
 
 
-BUILDS = {"ankle": _ankle, "step_T": _step_T, "two_steps": _two_steps, "S_first": _s_first}
+BUILDS = {"ankle": _ankle, "step_T": _step_T, "two_steps": _two_steps, "step_T_in": _step_T_in,
+          "S_first": _s_first}
+
+
+def side_strategies(side: str, limits: StepLimits) -> tuple[str, ...]:
+    """The strategies :func:`lateral_bound` takes the best of: towards S ankle, two_steps and, when T may land
+    beyond S's outer edge (w_min < -2 sole_offset: crossing), step_T_in; towards T ankle, step_T."""
+    if side == "swing":
+        return ("ankle", "step_T")
+    return ("ankle", "two_steps") + (("step_T_in",) if limits.w_min < -2 * limits.sole_offset else ())
 
 
 def largest_captured(margin, lim: StepLimits) -> tuple[float | None, bool]:
@@ -536,8 +608,7 @@ def bound_from_state(side: str, t_p: float, xi_p: float, in_ds: bool, limits: St
     if side not in SIDES:
         raise ValueError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     m = Model(limits, t_p, 1.0 if side == "stance" else -1.0)
-    names = ("ankle", "two_steps") if side == "stance" else ("ankle", "step_T")
-    res = {n: evaluate(n, m, xi_p, in_ds) for n in names}
+    res = {n: evaluate(n, m, xi_p, in_ds) for n in side_strategies(side, limits)}
     best = max(res.values(), key=lambda r: -1.0 if r["bound_Ns"] is None else r["bound_Ns"])
     top = best["bound_Ns"]
     return {"side": side, "t_push_s": t_p, "xi_push_m": xi_p, "in_double_support": in_ds, "bound_Ns": top,
@@ -563,6 +634,206 @@ def s_first_bound(phase: float, limits: StepLimits | None = None) -> dict[str, A
     limits = limits or fast_stepping()
     m, xi_p, in_ds = _setup("stance", phase, limits)
     return evaluate("S_first", m, xi_p, True) if in_ds else None
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the robot's physical limits (URDF) and the physical bound
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotLimits:
+    """What the robot has, from the URDF (orchestration.urdf_model) and the project's robot description (sole
+    boxes), at the shipped crouched posture. Lengths [m], masses [kg], inertias [kg m^2], torques [N m]."""
+
+    mass: float                 # whole-body mass (sum of the URDF's <mass>)
+    com_height: float           # CoM above the contact plane at the posture (`posture.com_height`)
+    leg_length: float           # hip-roll axis to the sole frame, all joints 0 (forward kinematics)
+    ankle_to_sole: float        # ankle-roll axis to the sole frame, all joints 0
+    sole_to_contact: float      # the contact plane below the sole frame (robot description `contact_z`)
+    hip_height: float           # hip-roll axis above the contact plane at the posture
+    hip_width: float            # lateral distance between the hip-roll axes at the posture
+    sole_width: float           # lateral size of a sole collision box (robot description)
+    sole_length: float          # sagittal size of a sole collision box
+    sole_offset: float          # the box centre's outward offset from the sole frame
+    collision_width: float      # smallest lateral distance between the sole frames, feet side by side, at which
+                                # the boxes do not intersect (robot description support rectangles)
+    hip_roll_lower: float       # [rad] hip-roll limits (left leg; negative: adduction)
+    hip_roll_upper: float       # [rad]
+    hip_roll_effort: float      # [N m] URDF <limit effort>
+    hip_roll_velocity: float    # [rad/s] URDF <limit velocity>
+    ankle_roll_range: float     # [rad] |ankle-roll limit| (keeps a sole flat under an inclined leg)
+    leg_mass: float             # the leg below the hip roll (hip_2 and its subtree)
+    leg_inertia: float          # the leg's moment of inertia about its hip-roll axis at the posture
+    upper_mass: float           # everything but the stance leg below its hip roll
+    upper_inertia: float        # its moment of inertia about the axis through its CoM parallel to the hip roll
+    hip_hold_torque: float      # [N m] stance hip-roll torque holding the rest against gravity in single support
+    push_height: float          # the push point (root_link origin) above the whole-body CoM at the posture
+    torso_roll_effort: float    # [N m] URDF value (a placeholder in iCubGazeboV2_5: 50000; not used)
+
+    @property
+    def hip_reach(self) -> float:
+        """[m] lateral reach of a straight leg (hip-roll axis to contact plane, all joints 0) from below its hip
+        at the posture's hip height (constant CoM height)."""
+        full = self.leg_length + self.sole_to_contact
+        return math.sqrt(max(0.0, full * full - self.hip_height ** 2))
+
+    @property
+    def w_max(self) -> float:
+        """[m] widest lateral distance between the feet: both straight legs spread (:attr:`hip_reach` each)."""
+        return self.hip_width + 2.0 * self.hip_reach
+
+    @property
+    def w_cross(self) -> float:
+        """[m] narrowest (negative: crossed) lateral distance between the feet: both hips adducted to the hip-roll
+        limit (no more than the ankle roll keeps the soles flat), the pelvis level at the posture's height."""
+        a = min(abs(self.hip_roll_lower), self.ankle_roll_range)
+        return self.hip_width - 2.0 * self.hip_height * math.tan(a)
+
+    @property
+    def swing_accel(self) -> float:
+        """[m/s^2] the swing foot's lateral acceleration at the hip-roll torque limit: hip_height x effort /
+        leg_inertia (gravity about the hip-roll axis left out)."""
+        return self.hip_height * self.hip_roll_effort / self.leg_inertia
+
+    @property
+    def swing_speed(self) -> float:
+        """[m/s] the swing foot's lateral speed at the hip-roll velocity limit."""
+        return self.hip_height * self.hip_roll_velocity
+
+    @property
+    def flywheel_torque(self) -> float:
+        """[N m] hip-roll torque left to turn the upper body beyond holding it (effort - hip_hold_torque)."""
+        return max(0.0, self.hip_roll_effort - self.hip_hold_torque)
+
+
+POSTURE_ARMS = {"shoulder_pitch": 0.0, "shoulder_roll": 0.25, "elbow": 0.5}  # `posture.*` defaults (controller)
+COM_X_IN_SOLE = 0.0265  # [m] `posture.com_x_in_sole` default
+
+
+def robot_limits(urdf: Path | str | None = None, com_height: float = 0.53,
+                 contact: Mapping[str, Any] | None = None) -> RobotLimits:
+    """:class:`RobotLimits` of the URDF `urdf` (default: components.urdf_path()) at the crouched posture of CoM
+    height `com_height` [m]; `contact`: the robot description's ``contact`` (default: the `robot-description`
+    binary's, orchestration.description)."""
+    from . import urdf_model
+    if urdf is None:
+        from .components import urdf_path
+        urdf = urdf_path()
+    if contact is None:
+        from .description import description
+        contact = description(build=False)["contact"]
+    u = urdf_model.load(str(urdf))
+    left, right = contact["soles"][0], contact["soles"][1]
+    to_contact = -float(contact["contact_z"])
+    q = urdf_model.crouched_posture(u, com_height, COM_X_IN_SOLE, to_contact, POSTURE_ARMS)
+    p0, p = u.poses({}), u.poses(q)
+    hip0, _ = u.joint_frame(p0, "l_hip_roll")
+    ankle0, _ = u.joint_frame(p0, "l_ankle_roll")
+    sole0 = p0["l_sole"][:3, 3]
+    hip_l, axis_l = u.joint_frame(p, "l_hip_roll")
+    hip_r, _ = u.joint_frame(p, "r_hip_roll")
+    up = np.array([0.0, 0.0, 1.0])  # the root frame's z is up at the posture (level pelvis)
+    contact_z = float(p["l_sole"][:3, 3] @ up) - to_contact
+    leg = u.subtree(u.joints["l_hip_roll"].child)
+    m_leg, _ = u.com(p, leg)
+    rest = [n for n in u.inertials if n not in leg]
+    m_rest, c_rest = u.com(p, rest)
+    _, c_all = u.com(p)
+    jr, jt, ja = u.joints["l_hip_roll"], u.joints["torso_roll"], u.joints["l_ankle_roll"]
+    lateral = p["l_sole"][:3, :3] @ np.array([0.0, 1.0, 0.0])  # the sole's y (outward for the left foot) in root
+    y_l = [float(v) for v in left["support"]["y"]]
+    y_r = [float(v) for v in right["support"]["y"]]
+    return RobotLimits(
+        mass=u.total_mass, com_height=float(c_all @ up) - contact_z,
+        leg_length=float(np.linalg.norm(sole0 - hip0)), ankle_to_sole=float(np.linalg.norm(sole0 - ankle0)),
+        sole_to_contact=to_contact, hip_height=float(hip_l @ up) - contact_z,
+        hip_width=float(abs((hip_l - hip_r) @ lateral)), sole_width=float(left["box_size"][1]),
+        sole_length=float(left["box_size"][0]), sole_offset=float(left["box_centre"][1]),
+        collision_width=(-y_l[0]) + y_r[1],
+        hip_roll_lower=jr.lower, hip_roll_upper=jr.upper, hip_roll_effort=jr.effort, hip_roll_velocity=jr.velocity,
+        ankle_roll_range=min(abs(ja.lower), abs(ja.upper)), leg_mass=m_leg,
+        leg_inertia=u.inertia_about_axis(p, leg, hip_l, axis_l), upper_mass=m_rest,
+        upper_inertia=u.inertia_about_axis(p, rest, c_rest, axis_l),
+        hip_hold_torque=m_rest * 9.81 * float(abs((c_rest - hip_l) @ lateral)),
+        push_height=float((p["root_link"][:3, 3] - c_all) @ up), torso_roll_effort=jt.effort)
+
+
+def physical_limits(robot: RobotLimits, values: Mapping[str, Any] | None = None, crossing: bool = True,
+                    **overrides: Any) -> StepLimits:
+    """The robot's stepping limits (no controller choice): the full sole (no CoP margin), widths from
+    `robot`.w_cross (crossing, with the swing sole landing at least a sole length ahead of or behind the
+    stance sole; `crossing` False: `robot`.collision_width, side by side) to `robot`.w_max, the lateral swing
+    bang-bang at the hip-roll torque and velocity limits, no reaction delay, no shortest swing or double support
+    (instantaneous lift-off and weight transfer), no nominal-time floor. The gait (width, duration, share) is
+    the walk's (`values`, as :func:`controller_limits`)."""
+    v = _values(values)
+    kw = {**_base(v), "mass": robot.mass, "half_width": robot.sole_width / 2, "sole_offset": robot.sole_offset,
+          "w_min": robot.w_cross if crossing else robot.collision_width, "w_max": robot.w_max,
+          "v_swing": robot.swing_speed, "swing_accel": robot.swing_accel, "min_reaction": 0.0, "swing_min": 0.0,
+          "ds_min": 0.0, "nominal_advance": None,
+          "name": "physical limits" + ("" if crossing else " (no crossing)")}
+    return StepLimits(**{**kw, **overrides})
+
+
+def flywheel_impulse(torque: float, inertia: float, angle: float, limits: StepLimits) -> float:
+    """[N s] the push impulse (of duration limits.push_duration) whose DCM kick an upper-body roll cancels:
+    bang-bang `torque` [N m] on `inertia` [kg m^2] from rest through `angle` [rad] back to rest (accelerate for
+    t1 = sqrt(angle inertia / torque), decelerate for t1) from the push start. The body's rate of angular
+    momentum tau acts on the CoM like a lateral force tau / z_c (ground moment balance about the CoM), so its
+    equivalent impulse at the push start is (tau / (z_c omega)) (1 - e^{-omega t1})^2, and the push's is the
+    impulse times (1 - e^{-omega d}) / (omega d). The body stays turned by `angle` (its return, later, is
+    left out)."""
+    if torque <= 0 or inertia <= 0 or angle <= 0:
+        return 0.0
+    w, d = limits.omega, limits.push_duration
+    t1 = math.sqrt(angle * inertia / torque)
+    at_push_start = torque / (limits.com_height * w) * (1.0 - math.exp(-w * t1)) ** 2
+    return at_push_start * (w * d) / (1.0 - math.exp(-w * d))
+
+
+def push_point_factor(robot: RobotLimits) -> float:
+    """[1] how much harder a pelvis push is than one on the CoM when the ground carries its moment: a force F at
+    push_height above the CoM needs a ZMP shift as for F (1 + push_height / z_c) (zero rate of angular momentum
+    about the CoM)."""
+    return 1.0 + robot.push_height / robot.com_height
+
+
+def physical_bound(side: str, phase: float, robot: RobotLimits, limits: StepLimits | None = None) -> dict[str, Any]:
+    """The physical bound [N s] of a lateral pelvis push: the LIPM bound within `limits` (default
+    :func:`physical_limits`) plus the upper-body roll (:func:`flywheel_impulse`: the stance hip's
+    flywheel_torque on upper_inertia through the hip-roll adduction range), divided by
+    :func:`push_point_factor`: (I_LIPM + I_fly) / (1 + h / z_c). Also lipm_Ns, flywheel_Ns, push_point_factor
+    and the LIPM result (`lipm`)."""
+    limits = limits or physical_limits(robot)
+    r = lateral_bound(side, phase, limits)
+    fly = flywheel_impulse(robot.flywheel_torque, robot.upper_inertia, abs(robot.hip_roll_lower), limits)
+    k = push_point_factor(robot)
+    total = None if r["bound_Ns"] is None else (r["bound_Ns"] + fly) / k
+    return {"side": side, "phase": float(phase), "bound_Ns": total, "lipm_Ns": r["bound_Ns"], "flywheel_Ns": fly,
+            "push_point_factor": k, "strategy": r["strategy"], "lipm": r}
+
+
+def straight_walk_table(robot: RobotLimits, phases=(0.1, 0.35, 0.6, 0.85),
+                        values: Mapping[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Per side and phase of the straight walk: the controller bound (:func:`controller_limits`), the LIPM bound
+    within the physical limits without and with crossing, the physical bound (:func:`physical_bound`) and the
+    ratios physical / controller. [N s]."""
+    ctrl = controller_limits(values)
+    nocross = physical_limits(robot, values, crossing=False)
+    cross = physical_limits(robot, values)
+    rows = []
+    for side in SIDES:
+        for ph in phases:
+            c = lateral_bound(side, float(ph), ctrl)
+            n = lateral_bound(side, float(ph), nocross)
+            p = physical_bound(side, float(ph), robot, cross)
+            rows.append({"side": side, "phase": float(ph), "controller_Ns": c["bound_Ns"],
+                         "controller_strategy": c["strategy"], "lipm_no_crossing_Ns": n["bound_Ns"],
+                         "lipm_no_crossing_strategy": n["strategy"], "lipm_Ns": p["lipm_Ns"],
+                         "lipm_strategy": p["strategy"], "flywheel_Ns": p["flywheel_Ns"],
+                         "push_point_factor": p["push_point_factor"], "physical_Ns": p["bound_Ns"],
+                         "ratio": None if not c["bound_Ns"] or p["bound_Ns"] is None else p["bound_Ns"] / c["bound_Ns"]})
+    return rows
 
 
 def bound_table(phases, presets: Mapping[str, StepLimits]) -> list[dict[str, Any]]:

@@ -110,8 +110,7 @@ def test_the_nominal_dcm_values():
 def test_captured_is_monotone_in_the_impulse_and_the_bisection_finds_the_affine_maximum(preset, side, phase):
     lim = PRESETS[preset]
     m, xi_p, in_ds = cb._setup(side, phase, lim)
-    names = ("ankle", "two_steps") if side == "stance" else ("ankle", "step_T")
-    for name in names:
+    for name in cb.side_strategies(side, lim):
         margin, _, _ = cb.BUILDS[name](m, xi_p, in_ds)
         a, b = margin(0.0), margin(1.0) - margin(0.0)
         assert np.all(b < 0)  # the margin falls with the impulse
