@@ -450,14 +450,16 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
                 sc.validate()
             except ValueError as e:
                 ap.error(str(e))
-        if a.margin and a.base_port == ports.EXPERIMENTS_BASE and len(scs) * (1 + a.margin_rounds) > ports.EXPERIMENTS_SIZE:
-            ap.error(f"--margin-rounds {a.margin_rounds}: {len(scs)} x (1 + rounds) runs exceed the experiments' "
-                     f"{ports.EXPERIMENTS_SIZE} LCM ports (at most {ports.EXPERIMENTS_SIZE // len(scs) - 1})")
+        if a.margin and a.base_port == ports.EXPERIMENTS_BASE and len(scs) * (2 + a.margin_rounds) > ports.EXPERIMENTS_SIZE:
+            ap.error(f"--margin-rounds {a.margin_rounds}: {len(scs)} x (2 + rounds) runs (with the pushes chosen from "
+                     f"the margins) exceed the experiments' {ports.EXPERIMENTS_SIZE} LCM ports (at most "
+                     f"{ports.EXPERIMENTS_SIZE // len(scs) - 2})")
         components.check_all(build=a.build, lcm_log=a.lcm_log)  # fail fast, before any run
         client = cluster = None
         if not a.margin:
             (a.out / "margin.csv").unlink(missing_ok=True)  # a previous run's, not this one's
         ms: list[dict] = []
+        chosen_rows: list[dict] = []
         try:
             rows = run_experiments(scs, a.out, base_port=a.base_port, build=False, lcm_log=a.lcm_log,
                                    wall_timeout=a.wall_timeout)
@@ -475,9 +477,15 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
                              max_force=a.margin_max_force)
                 text = margin_report(ms) + f"  ({sum(m['runs'] for m in ms)} runs in " \
                     f"{wallclock.monotonic() - t_margin:.1f} s wall with the cluster's start, 2 Dask workers)\n"
+                from .experiments import run_chosen
+                # ports after the margins' (the experiments' block holds 4 x (2 + rounds))
+                _, chosen_rows, chosen_text = run_chosen(scs, ms, a.out, base_port=a.base_port + len(scs) * (1 + a.margin_rounds),
+                                                         lcm_log=a.lcm_log, wall_timeout=a.wall_timeout)
+                text += chosen_text
             else:
-                from .experiments import margin_report
-                text = margin_report([])
+                from .experiments import CHOSEN_DIR, chosen_report, margin_report
+                (a.out / CHOSEN_DIR / "chosen.json").unlink(missing_ok=True)  # a previous run's, not this one's
+                text = margin_report([]) + chosen_report([], [])
             with open(a.out / "report.txt", "a") as f:
                 f.write(text)
             print(text)
@@ -485,18 +493,20 @@ def _dispatch(ap: argparse.ArgumentParser, a: argparse.Namespace) -> int:
             if client is not None:
                 client.close()
                 cluster.close()
+        from .experiments import CHOSEN_DIR
+        chosen_dirs = [a.out / CHOSEN_DIR / r["scenario"] for r in chosen_rows if r.get("scenario")]
         run_dirs = [a.out / sc.name for sc in scs]
         media_ok = True
         if a.video or a.recording:
             from .media import render_runs
-            res = render_runs([d for d in run_dirs if (d / "lcm.log").is_file()], jobs=a.media_jobs, video=a.video,
-                              recording=a.recording)
-            media_ok = all(not r["errors"] for r in res) and len(res) == len(run_dirs)
+            res = render_runs([d for d in run_dirs + chosen_dirs if (d / "lcm.log").is_file()], jobs=a.media_jobs,
+                              video=a.video, recording=a.recording)
+            media_ok = all(not r["errors"] for r in res) and len(res) == len(run_dirs) + len(chosen_dirs)
         from .report_html import write_report
-        print(f"report: {write_report(a.out, run_dirs, commands=['make experiments', _command_line()], sweep_dirs=_sweep_dirs(a.out), margins=ms)}")
+        print(f"report: {write_report(a.out, run_dirs, commands=['make experiments', _command_line()], sweep_dirs=_sweep_dirs(a.out), margins=ms, chosen_dirs=chosen_dirs)}")
         if not media_ok:
             print("some videos/recordings were not made (see above)", file=sys.stderr)
-        return 0 if media_ok and all(r.get("fell") is not None and not r.get("error") for r in rows) else 4
+        return 0 if media_ok and all(r.get("fell") is not None and not r.get("error") for r in rows + chosen_rows) else 4
     if a.command == "capability":
         return _capability(ap, a)
     if a.command == "sweep":

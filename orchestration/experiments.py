@@ -1,6 +1,9 @@
 """The paper's experiments (Sec. IV): a straight walk with a 50 N, 0.1 s lateral push on the
 pelvis and a circular walk with a 50 N, 0.1 s push on the pelvis, each with and without step
-adaptation; then a short text report."""
+adaptation; then a short text report. After the margins (:func:`margins`), per path a push chosen from
+them (:func:`chosen_pushes`: between the no-adaptation run's smallest fall and the adaptive run's largest
+survived force), run with and without adaptation into ``<out>/chosen_from_margins/`` (:func:`run_chosen`;
+a subfolder, so tests/compare_experiments.py, which compares the top-level runs, leaves them out)."""
 
 from __future__ import annotations
 
@@ -75,12 +78,16 @@ def _verdict(s: dict[str, Any]) -> str:
     return v
 
 
+def _base_name(name: str) -> str:
+    return name.replace("_no_adaptation", "").replace("_adaptation", "")
+
+
 def report(rows: list[dict[str, Any]]) -> str:
-    """Per scenario: fell or not, with and without adaptation."""
+    """Per scenario: fell or not, with and without adaptation; whether the controller without adaptation
+    survives the push too."""
     by: dict[str, dict[bool, dict]] = {}
     for s in rows:
-        base = s["scenario"].replace("_no_adaptation", "").replace("_adaptation", "")
-        by.setdefault(base, {})[bool(s.get("adaptation"))] = s
+        by.setdefault(_base_name(s["scenario"]), {})[bool(s.get("adaptation"))] = s
     lines = ["Push-recovery experiments (paper Sec. IV)", ""]
     for base, d in by.items():
         lines.append(f"{base}:")
@@ -93,6 +100,12 @@ def report(rows: list[dict[str, Any]]) -> str:
             dcm_s = f", max DCM error {dcm:.3f} m" if isinstance(dcm, (int, float)) else ""
             lines.append(f"  adaptation {'on ' if on else 'off'}: {_verdict(s)}; push {push}; "
                          f"adapted steps {s.get('adapted_steps', '-')}{dcm_s}")
+        off = d.get(False)
+        if off is not None and off.get("fell") is False and not off.get("error"):
+            lines.append(f"  at {off.get('push_force_N', 0):.0f} N the nominal controller (no adaptation) survives "
+                         "too: this push does not show what adaptation adds (see the pushes chosen from the margins)")
+        elif off is not None and off.get("fell") is True:
+            lines.append(f"  at {off.get('push_force_N', 0):.0f} N the nominal controller (no adaptation) falls")
     return "\n".join(lines) + "\n"
 
 
@@ -187,3 +200,115 @@ def margin_report(ms: list[dict[str, Any]], window_steps: float = 4.0) -> str:
                      f"({'fell' if m['experiment_fell'] else 'survived'}); resolution {m['resolution_N']:.1f} N; "
                      f"{m['runs']} runs" + (f", {m['failed_runs']} without result" if m["failed_runs"] else ""))
     return "\n".join(lines) + "\n"
+
+
+CHOSEN_DIR = "chosen_from_margins"
+
+
+def chosen_pushes(ms: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per path (the experiment's name without the adaptation suffix) with both margins (:func:`margins` rows):
+    the push force [N] midway between the no-adaptation margin's smallest fall and the adaptive margin's
+    largest survived force, when the first is below the second (else force_N None and `reason`). Each row:
+    path, force_N, no_adaptation_smallest_fall_N, no_adaptation_max_survived_N, adaptation_max_survived_N,
+    adaptation_smallest_fall_N, reason."""
+    by: dict[str, dict[bool, dict]] = {}
+    for m in ms:
+        by.setdefault(_base_name(str(m["experiment"])), {})[_truthy(m["adaptation"])] = m
+    out = []
+    for path, d in by.items():
+        on, off = d.get(True), d.get(False)
+        if on is None or off is None:
+            continue
+        fall_off, ok_on = _num(off.get("smallest_fall_N")), _num(on.get("max_survived_N"))
+        row = {"path": path, "force_N": None, "no_adaptation_smallest_fall_N": fall_off,
+               "no_adaptation_max_survived_N": _num(off.get("max_survived_N")), "adaptation_max_survived_N": ok_on,
+               "adaptation_smallest_fall_N": _num(on.get("smallest_fall_N")), "reason": ""}
+        if fall_off is None:
+            row["reason"] = "the no-adaptation margin saw no fall (up to the bisection's upper end)"
+        elif ok_on is None:
+            row["reason"] = "the adaptive margin survived nothing"
+        elif not fall_off < ok_on:
+            row["reason"] = (f"the no-adaptation margin's smallest fall ({fall_off:.1f} N) is not below the adaptive "
+                             f"margin ({ok_on:.1f} N): the margins leave no push between them")
+        else:
+            row["force_N"] = round(0.5 * (fall_off + ok_on), 1)
+        out.append(row)
+    return out
+
+
+def _truthy(v: Any) -> bool:
+    return v is True or str(v) in ("True", "true", "1")
+
+
+def _num(v: Any) -> float | None:
+    return None if v in (None, "") else float(v)
+
+
+def chosen_scenarios(scenarios: list[Scenario], choices: list[dict[str, Any]]) -> list[Scenario]:
+    """The experiments' scenarios of each path with a chosen force, the push force replaced, named
+    <path>_chosen_{adaptation,no_adaptation}."""
+    force = {c["path"]: c["force_N"] for c in choices if c["force_N"] is not None}
+    out = []
+    for sc in scenarios:
+        base = _base_name(sc.name)
+        if base in force and sc.push is not None:
+            out.append(dataclasses.replace(sc, name=f"{base}_chosen_{'adaptation' if sc.adaptation else 'no_adaptation'}",
+                                           push=dataclasses.replace(sc.push, force=force[base])))
+    return out
+
+
+def separation(on: dict[str, Any] | None, off: dict[str, Any] | None) -> str:
+    """One line: whether the runs with (`on`) and without (`off`) adaptation differ as intended."""
+    if on is None or off is None or on.get("fell") is None or off.get("fell") is None:
+        return "no verdict (a run has no result)"
+    if off["fell"] and not on["fell"]:
+        return "separates: without adaptation the robot falls, with adaptation it does not"
+    if not off["fell"] and not on["fell"]:
+        return "does NOT separate: both survive"
+    if off["fell"] and on["fell"]:
+        return "does NOT separate: both fall"
+    return "does NOT separate: with adaptation the robot falls, without it does not"
+
+
+def chosen_report(choices: list[dict[str, Any]], rows: list[dict[str, Any]]) -> str:
+    """report.txt's section on the pushes chosen from the margins."""
+    lines = ["", "Pushes chosen from the margins (per path: midway between the no-adaptation margin's smallest fall "
+             "and the adaptive margin's largest survived force; same push otherwise; runs in "
+             f"{CHOSEN_DIR}/):"]
+    if not choices:
+        return "\n".join(lines + ["  none (the margins were not measured)"]) + "\n"
+    by = {(_base_name(r["scenario"]), bool(r.get("adaptation"))): r for r in rows if r.get("scenario")}
+    for c in choices:
+        src = (f"no adaptation: smallest fall {_f(c['no_adaptation_smallest_fall_N'])} N, largest survived "
+               f"{_f(c['no_adaptation_max_survived_N'])} N; adaptation: largest survived "
+               f"{_f(c['adaptation_max_survived_N'])} N")
+        if c["force_N"] is None:
+            lines.append(f"  {c['path']}: no push chosen: {c['reason']} ({src})")
+            continue
+        base = f"{c['path']}_chosen"
+        on, off = by.get((base, True)), by.get((base, False))
+        lines.append(f"  {c['path']}: {c['force_N']:.1f} N chosen from the margins ({src})")
+        for label, s in (("on ", on), ("off", off)):
+            lines.append(f"    adaptation {label}: {'NO RUN' if s is None else _verdict(s)}")
+        lines.append(f"    {separation(on, off)}")
+    return "\n".join(lines) + "\n"
+
+
+def _f(v: float | None) -> str:
+    return "—" if v is None else f"{v:.1f}"
+
+
+def run_chosen(scenarios: list[Scenario], ms: list[dict[str, Any]], out_dir: Path, *, base_port: int,
+               lcm_log: bool = True, wall_timeout: float | None = None,
+               log: Callable[[str], None] = print) -> tuple[list[dict[str, Any]], list[dict[str, Any]], str]:
+    """Chooses a push per path from the margins `ms` (:func:`chosen_pushes`), runs it with and without
+    adaptation into out_dir/chosen_from_margins/ (ports from `base_port`; :func:`run_experiments` there),
+    writes chosen.json there; returns (choices, the runs' summaries, :func:`chosen_report`)."""
+    choices = chosen_pushes(ms)
+    scs = chosen_scenarios(scenarios, choices)
+    d = Path(out_dir) / CHOSEN_DIR
+    rows = run_experiments(scs, d, base_port=base_port, build=False, lcm_log=lcm_log, wall_timeout=wall_timeout,
+                           log=log) if scs else []
+    d.mkdir(parents=True, exist_ok=True)
+    (d / "chosen.json").write_text(json.dumps({"choices": choices, "runs": [s.name for s in scs]}, indent=2))
+    return choices, rows, chosen_report(choices, rows)

@@ -150,16 +150,56 @@ def _capability_summary_html(sd: Path, base: Path) -> str:
             f"<table><tr><td>target (issue 11)</td><td>measured</td><td>met</td></tr>{rows}</table>")
 
 
+def _chosen_html(out_dir: Path, chosen_dirs: Sequence[Path], base: Path) -> str:
+    """The pushes chosen from the margins (out_dir/chosen_from_margins/chosen.json) and their runs' cards."""
+    from .experiments import CHOSEN_DIR, separation
+    esc = html.escape
+    cp = out_dir / CHOSEN_DIR / "chosen.json"
+    if not cp.is_file():
+        return "<p>No pushes chosen from the margins (they need the margins: <code>make experiments</code> without <code>--no-margin</code>).</p>"
+    choices = json.loads(cp.read_text()).get("choices", [])
+
+    def summ(name: str) -> dict[str, Any] | None:
+        sp = out_dir / CHOSEN_DIR / name / "summary.json"
+        return json.loads(sp.read_text()) if sp.is_file() else None
+
+    def num(v: Any) -> str:
+        return "—" if v is None else f"{float(v):.1f}"
+    rows = []
+    for c in choices:
+        if c.get("force_N") is None:
+            verdict = f"no push chosen: {esc(str(c.get('reason')))}"
+        else:
+            on, off = summ(f"{c['path']}_chosen_adaptation"), summ(f"{c['path']}_chosen_no_adaptation")
+            verdict = esc(separation(on, off))
+        rows.append(f"<tr><td>{esc(str(c['path']))}</td><td>{num(c.get('no_adaptation_smallest_fall_N'))}</td>"
+                    f"<td>{num(c.get('adaptation_max_survived_N'))}</td><td><b>{num(c.get('force_N'))}</b></td>"
+                    f"<td>{verdict}</td></tr>")
+    cards = "\n".join(_run_card(Path(d), base) for d in chosen_dirs)
+    return ("<p>Per path, a push <b>chosen from the margins</b>: midway between the no-adaptation margin's smallest "
+            "fall and the adaptive margin's largest survived force (same push otherwise), run with and without "
+            "adaptation.</p><table><tr><td>path</td><td>no adaptation: smallest fall [N]</td><td>adaptation: largest "
+            "survived [N]</td><td>chosen [N]</td><td>verdict</td></tr>" + "".join(rows) + "</table>"
+            + (f"<div class='runs'>{cards}</div>" if cards else ""))
+
+
 def write_report(out_dir: Path, run_dirs: Sequence[Path], commands: Sequence[str], sweep_dirs: Sequence[Path] = (),
-                 path: Path | None = None, margins: Sequence[dict[str, Any]] | None = None) -> Path:
+                 path: Path | None = None, margins: Sequence[dict[str, Any]] | None = None,
+                 chosen_dirs: Sequence[Path] | None = None) -> Path:
     """Writes out_dir/report.html (or `path`) for `run_dirs`; each experiment's margin (`margins`, or
-    out_dir/margin.csv); the capability figures of every sweep folder in `sweep_dirs` that has them (and the
-    issue-11 targets of a `make capability` folder); `commands`: how the results were made."""
+    out_dir/margin.csv); the pushes chosen from the margins (out_dir/chosen_from_margins/chosen.json) and their
+    runs `chosen_dirs` (default: that folder's runs); the capability figures of every sweep folder in
+    `sweep_dirs` that has them (and the issue-11 targets of a `make capability` folder); `commands`: how the
+    results were made."""
     out_dir = Path(out_dir)
     path = Path(path) if path else out_dir / "report.html"
     base = path.parent
     esc = html.escape
     cards = "\n".join(_run_card(Path(d), base) for d in run_dirs)
+    if chosen_dirs is None:
+        from .experiments import CHOSEN_DIR
+        chosen_dirs = sorted(p.parent for p in (out_dir / CHOSEN_DIR).glob("*/summary.json"))
+    chosen_html = _chosen_html(out_dir, chosen_dirs, base)
     if margins is None and (out_dir / "margin.csv").is_file():
         import csv
         with open(out_dir / "margin.csv", newline="") as f:
@@ -200,6 +240,8 @@ nominal grey, adapted green, landed blue (left) / red (right); the push is the o
 </div>
 <h2>Margins</h2>
 {_margins_html(margins)}
+<h2>Pushes chosen from the margins</h2>
+{chosen_html}
 <h2>Capability</h2>
 {cap_html}
 <h2>How this was made</h2>
