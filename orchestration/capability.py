@@ -40,8 +40,10 @@ with ``position+timing``: pass = no fall.
 LIPM capture bound (:func:`capture_bounds`, orchestration.capture_bound): beside every lateral (±90°)
 position+timing cell, the largest impulse any stepping strategy within the controller's stepping limits
 (``controller_limits``) or faster steps (``fast_stepping``) can capture in a lateral LIPM, at the cell's side
-(stance or swing foot, from ``swing_foot``) and phase, and survived_to / the controller-limits bound. The
-circle uses the straight walk's bound (its step geometry differs little at R = 1 m).
+(stance or swing foot, from ``swing_foot``) and phase, and survived_to / the controller-limits bound; beside
+them the physical bound (``physical_bound``: the robot's limits from the URDF, the push point and the upper-body
+roll) and survived_to / it. The circle uses the straight walk's bound (its step geometry differs little at
+R = 1 m).
 
 Runs are scheduled per cell as they finish (:func:`run_jobs`): a cell's next probe is submitted as soon as
 its last one returns, so both workers stay busy without waiting for a whole round; a cell's later probes
@@ -716,13 +718,15 @@ def timing_gain(cells: Sequence[dict], path: str = "straight") -> list[dict]:
     return out
 
 
-BOUND_PRESETS = {"controller": capture_bound.controller_limits, "fast": capture_bound.fast_stepping}
+BOUND_PRESETS = {"controller": capture_bound.controller_limits, "fast": capture_bound.fast_stepping,
+                 "physical": lambda v, **kw: capture_bound.physical_limits(capture_bound.default_robot(), v, **kw)}
 
 
 def bound_limits(spec: CapabilitySpec, values: dict[str, float]) -> dict[str, dict[str, capture_bound.StepLimits]]:
-    """Per path name, the capture bound's presets (``controller``, ``fast``) from the FMU's parameter values
-    `values` (capture_bound.fmu_values), the spec's parameter set and the path's gait (step width, duration,
-    double-support share) and the spec's push duration. Every path is modelled as a straight walk."""
+    """Per path name, the capture bound's presets (``controller``, ``fast``, ``physical``: the URDF's limits,
+    capture_bound.default_robot) from the FMU's parameter values `values` (capture_bound.fmu_values), the spec's
+    parameter set and the path's gait (step width, duration, double-support share) and the spec's push
+    duration. Every path is modelled as a straight walk."""
     out = {}
     for p in spec.paths:
         v = {**values, **{k: float(x) for k, x in spec.parameters.items() if k in capture_bound.FMU_PARAMETERS}}
@@ -736,16 +740,20 @@ def bound_limits(spec: CapabilitySpec, values: dict[str, float]) -> dict[str, di
 def capture_bounds(cells: Sequence[dict], limits: dict[str, dict[str, capture_bound.StepLimits]]) -> list[dict]:
     """Per lateral (±90°) position+timing cell of a path in `limits` (:func:`bound_limits`): the push side
     (``stance`` / ``swing``, from the cell's ``swing_foot``; +90° is towards the left foot), the LIPM capture
-    bounds [N s] of both presets with their best strategy, and survived_to / the controller-limits bound. Also
-    written into the cells (``push_side``, ``capture_bound_controller_Ns``, ``capture_bound_fast_Ns``,
-    ``survived_to_bound_ratio``). Cells without a swing foot get no bound."""
+    bounds [N s] of every preset with its best strategy (``physical``: capture_bound.physical_bound, the LIPM
+    within the URDF's limits with the upper-body roll and the push point; also ``physical_lipm_Ns``,
+    ``physical_flywheel_Ns``, ``physical_push_point_factor``), survived_to / the controller-limits bound and /
+    the physical bound. Also written into the cells (``push_side``, ``capture_bound_controller_Ns``,
+    ``capture_bound_fast_Ns``, ``capture_bound_physical_Ns``, ``survived_to_bound_ratio``,
+    ``survived_to_physical_ratio``). Cells without a swing foot get no bound."""
     memo: dict[tuple, dict] = {}
 
-    def bound(lim: capture_bound.StepLimits, side: str, phase: float) -> dict:
-        key = (lim, side, round(phase, 6))
-        if key not in memo:
-            memo[key] = capture_bound.lateral_bound(side, phase, lim)
-        return memo[key]
+    def bound(key: str, lim: capture_bound.StepLimits, side: str, phase: float) -> dict:
+        mk = (lim, side, round(phase, 6))
+        if mk not in memo:
+            memo[mk] = (capture_bound.physical_bound(side, phase, capture_bound.default_robot(), lim)
+                        if key == "physical" else capture_bound.lateral_bound(side, phase, lim))
+        return memo[mk]
 
     rows = []
     for c in cells:
@@ -756,14 +764,19 @@ def capture_bounds(cells: Sequence[dict], limits: dict[str, dict[str, capture_bo
         row: dict[str, Any] = {"path": c["path"], "direction_deg": d, "phase": float(c["phase"]),
                                "swing_foot": c.get("swing_foot"), "side": side, "survived_to_Ns": _value(c)}
         for key, lim in limits[c["path"]].items():
-            b = bound(lim, side, float(c["phase"])) if side is not None else None
+            b = bound(key, lim, side, float(c["phase"])) if side is not None else None
             row[f"bound_{key}_Ns"] = None if b is None else b["bound_Ns"]
             row[f"strategy_{key}"] = None if b is None else b["strategy"]
-        bc = row.get("bound_controller_Ns")
+            if key == "physical":
+                for k in ("lipm_Ns", "flywheel_Ns", "push_point_factor"):
+                    row[f"physical_{k}"] = None if b is None else b[k]
+        bc, bp = row.get("bound_controller_Ns"), row.get("bound_physical_Ns")
         v = row["survived_to_Ns"]
         row["ratio_to_controller_bound"] = None if v is None or not bc else v / bc
+        row["ratio_to_physical_bound"] = None if v is None or not bp else v / bp
         c.update(push_side=side, capture_bound_controller_Ns=bc, capture_bound_fast_Ns=row.get("bound_fast_Ns"),
-                 survived_to_bound_ratio=row["ratio_to_controller_bound"])
+                 capture_bound_physical_Ns=bp, survived_to_bound_ratio=row["ratio_to_controller_bound"],
+                 survived_to_physical_ratio=row["ratio_to_physical_bound"])
         rows.append(row)
     return rows
 
@@ -771,18 +784,22 @@ def capture_bounds(cells: Sequence[dict], limits: dict[str, dict[str, capture_bo
 def capture_bound_info(limits: dict[str, dict[str, capture_bound.StepLimits]], rows: Sequence[dict]) -> dict:
     """summary.json's ``capture_bound``: the presets' parameters per path, the cells' rows (:func:`capture_bounds`)
     and what the bound is."""
+    robot = capture_bound.default_robot() if any("physical" in ps for ps in limits.values()) else None
     return {"what": "LIPM capture bound (orchestration/capture_bound.py): the largest lateral impulse any stepping "
                     "strategy within the stepping limits can capture in a lateral linear inverted pendulum (no "
                     "angular momentum, instantaneous weight transfer, lateral only): optimistic within the LIPM; "
-                    "the circle uses the straight walk's bound",
+                    "the circle uses the straight walk's bound. physical: the robot's limits (URDF), with the "
+                    "upper-body roll (flywheel) and the pelvis push's moment: (LIPM + flywheel) / push-point "
+                    "factor (docs/capture-bound.md)",
             "limits": {p: {k: dataclasses.asdict(v) for k, v in ps.items()} for p, ps in limits.items()},
+            "robot": None if robot is None else {**dataclasses.asdict(robot), **robot.derived()},
             "cells": list(rows)}
 
 
-def polar_bounds(rows: Sequence[dict], path: str) -> dict[tuple[float, float], float]:
-    """{(direction_deg, phase): controller-limits bound [N s]} of a path, for the polar maps."""
-    return {(r["direction_deg"], r["phase"]): r["bound_controller_Ns"] for r in rows
-            if r["path"] == path and r.get("bound_controller_Ns") is not None}
+def polar_bounds(rows: Sequence[dict], path: str, key: str = "controller") -> dict[tuple[float, float], float]:
+    """{(direction_deg, phase): the `key` bound [N s] (controller, fast, physical)} of a path, for the polar maps."""
+    return {(r["direction_deg"], r["phase"]): r[f"bound_{key}_Ns"] for r in rows
+            if r["path"] == path and r.get(f"bound_{key}_Ns") is not None}
 
 
 def _write_csv(path: Path, fields: Sequence[str], rows: Iterable[dict]) -> None:
@@ -906,8 +923,9 @@ def capture_bound_markdown(cb: dict | None) -> list[str]:
          f"{c['com_height']:g} m. Side: towards the stance foot or the swing foot at the push. The circle uses "
          "the straight walk's bound. Strategies: `ankle` no step (balance within the support), `step_T` one "
          "step of the swing foot, `two_steps` swing foot inwards then stance foot outwards.", "",
+         ] + _physical_text(cb, lim.get("physical")) + ["",
          "| path | direction | side | phase | survived to X | bound, controller limits | bound, fast stepping "
-         "| X / bound (controller) |", "|---|---|---|---|---|---|---|---|"]
+         "| physical bound | X / bound (controller) | X / physical bound |", "|---|---|---|---|---|---|---|---|---|---|"]
 
     def bound(r: dict, key: str) -> str:
         v = r.get(f"bound_{key}_Ns")
@@ -915,10 +933,31 @@ def capture_bound_markdown(cb: dict | None) -> list[str]:
 
     for r in sorted(rows, key=lambda r: (r["path"], -r["direction_deg"], r["phase"])):
         ratio = r.get("ratio_to_controller_bound")
+        rp = r.get("ratio_to_physical_bound")
         L.append(f"| {r['path']} | {'+90° left' if r['direction_deg'] > 0 else '−90° right'} | {r['side'] or '—'} | "
                  f"{r['phase']:g} | {_fmt(r['survived_to_Ns'])} | {bound(r, 'controller')} | {bound(r, 'fast')} | "
-                 f"{'—' if ratio is None else f'{ratio:.2f}'} |")
+                 f"{bound(r, 'physical')} | {'—' if ratio is None else f'{ratio:.2f}'} | "
+                 f"{'—' if rp is None else f'{rp:.2f}'} |")
     return L
+
+
+def _physical_text(cb: dict, p: dict | None) -> list[str]:
+    """The physical bound's paragraph of summary.md (none without the preset)."""
+    rob = cb.get("robot")
+    if p is None or not rob:
+        return []
+    return ["", "*Physical bound* (`capture_bound.physical_bound`, docs/capture-bound.md): the robot's limits from the "
+            f"URDF at the shipped posture: the full sole ({p['half_width'] * 2:g} m, no CoP margin), widths "
+            f"{p['w_min']:.3f}–{p['w_max']:.3f} m (crossing: both hip rolls at {rob['hip_roll_lower']:.3f} rad, the "
+            f"swing sole landing a sole length ({rob['sole_length']:g} m) ahead or behind; side by side the soles "
+            f"touch at {rob['collision_width']:.3f} m), the lateral swing bang-bang at the hip-roll torque "
+            f"{rob['hip_roll_effort']:g} N·m on the leg's {rob['leg_inertia']:.3f} kg·m² ({p['swing_accel']:.1f} m/s², "
+            f"≤ {p['v_swing']:.2f} m/s), no reaction delay, shortest swing or double support, no nominal-time "
+            f"floor; plus the upper-body roll on the stance hip (the torque left beyond holding it, "
+            f"{rob['flywheel_torque']:.1f} N·m, on {rob['upper_inertia']:.3f} kg·m² through "
+            f"{abs(rob['hip_roll_lower']):.3f} rad), divided by the push-point factor (the pelvis push acts "
+            f"{rob['push_height']:.3f} m above the CoM): (LIPM + flywheel) / (1 + h / z). Strategy `step_T_in`: the "
+            "swing foot inwards or crossing past the stance foot."]
 
 
 def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: bool = True, ship: bool = True,
@@ -1007,7 +1046,8 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
             f = out_dir / f"capability_{'polar' if by == 'mode' else 'ablation'}_{p}.png"
             capability_polar_modes(cs, f, title=f"Survived to X (every impulse probed up to X survived) — {p}",
                                    subtitle=sub, panels=by, max_impulse=spec.max_impulse,
-                                   bounds=polar_bounds(bounds, p))
+                                   bounds=polar_bounds(bounds, p),
+                                   physical_bounds=polar_bounds(bounds, p, "physical"))
             figures.append(str(f))
     info["figures"] = figures
     (out_dir / "summary.json").write_text(json.dumps(_clean({**info, "cells": cells, "checks": checks}), indent=2,

@@ -76,6 +76,7 @@ Presets: :func:`controller_limits` (what the shipped controller's step adaptatio
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -669,6 +670,9 @@ class RobotLimits:
     hip_hold_torque: float      # [N m] stance hip-roll torque holding the rest against gravity in single support
     push_height: float          # the push point (root_link origin) above the whole-body CoM at the posture
     torso_roll_effort: float    # [N m] URDF value (a placeholder in iCubGazeboV2_5: 50000; not used)
+    w_cross: float              # narrowest (negative: crossed) lateral distance between the sole frames: both
+                                # hip rolls at the adduction limit, the ankle rolls levelling the soles, the
+                                # rest at the posture (forward kinematics, pelvis level)
 
     @property
     def hip_reach(self) -> float:
@@ -681,13 +685,6 @@ class RobotLimits:
     def w_max(self) -> float:
         """[m] widest lateral distance between the feet: both straight legs spread (:attr:`hip_reach` each)."""
         return self.hip_width + 2.0 * self.hip_reach
-
-    @property
-    def w_cross(self) -> float:
-        """[m] narrowest (negative: crossed) lateral distance between the feet: both hips adducted to the hip-roll
-        limit (no more than the ankle roll keeps the soles flat), the pelvis level at the posture's height."""
-        a = min(abs(self.hip_roll_lower), self.ankle_roll_range)
-        return self.hip_width - 2.0 * self.hip_height * math.tan(a)
 
     @property
     def swing_accel(self) -> float:
@@ -704,6 +701,11 @@ class RobotLimits:
     def flywheel_torque(self) -> float:
         """[N m] hip-roll torque left to turn the upper body beyond holding it (effort - hip_hold_torque)."""
         return max(0.0, self.hip_roll_effort - self.hip_hold_torque)
+
+
+    def derived(self) -> dict[str, float]:
+        """The derived limits by name (hip_reach, w_max, w_cross, swing_accel, swing_speed, flywheel_torque)."""
+        return {k: getattr(self, k) for k in ("hip_reach", "w_max", "swing_accel", "swing_speed", "flywheel_torque")}
 
 
 POSTURE_ARMS = {"shoulder_pitch": 0.0, "shoulder_roll": 0.25, "elbow": 0.5}  # `posture.*` defaults (controller)
@@ -741,6 +743,16 @@ def robot_limits(urdf: Path | str | None = None, com_height: float = 0.53,
     _, c_all = u.com(p)
     jr, jt, ja = u.joints["l_hip_roll"], u.joints["torso_roll"], u.joints["l_ankle_roll"]
     lateral = p["l_sole"][:3, :3] @ np.array([0.0, 1.0, 0.0])  # the sole's y (outward for the left foot) in root
+    # the crossing limit: both hips adducted to the limit, each ankle roll (within its range) levelling its sole
+    a = -min(abs(jr.lower), abs(ja.lower), abs(ja.upper))
+    best: tuple[float, dict[str, float]] | None = None
+    for sign in (1.0, -1.0):
+        qc = {**q, "l_hip_roll": a, "r_hip_roll": a, "l_ankle_roll": sign * a, "r_ankle_roll": sign * a}
+        tilt = float(u.poses(qc)["l_sole"][:3, 2] @ p["l_sole"][:3, 2])  # 1: as level as at the posture
+        if best is None or tilt > best[0]:
+            best = (tilt, qc)
+    pc = u.poses(best[1])
+    w_cross = float((pc["l_sole"][:3, 3] - pc["r_sole"][:3, 3]) @ lateral)
     y_l = [float(v) for v in left["support"]["y"]]
     y_r = [float(v) for v in right["support"]["y"]]
     return RobotLimits(
@@ -755,7 +767,13 @@ def robot_limits(urdf: Path | str | None = None, com_height: float = 0.53,
         leg_inertia=u.inertia_about_axis(p, leg, hip_l, axis_l), upper_mass=m_rest,
         upper_inertia=u.inertia_about_axis(p, rest, c_rest, axis_l),
         hip_hold_torque=m_rest * 9.81 * float(abs((c_rest - hip_l) @ lateral)),
-        push_height=float((p["root_link"][:3, 3] - c_all) @ up), torso_roll_effort=jt.effort)
+        push_height=float((p["root_link"][:3, 3] - c_all) @ up), torso_roll_effort=jt.effort, w_cross=w_cross)
+
+
+@functools.lru_cache(maxsize=1)
+def default_robot() -> RobotLimits:
+    """:func:`robot_limits` of the project's URDF and robot description at the shipped posture (cached)."""
+    return robot_limits()
 
 
 def physical_limits(robot: RobotLimits, values: Mapping[str, Any] | None = None, crossing: bool = True,
@@ -860,7 +878,7 @@ def side_of(direction_deg: float, swing_foot: str | None) -> str | None:
     return "swing" if towards == swing_foot else "stance"
 
 
-def _main() -> None:  # pragma: no cover - a table on stdout
+def _main() -> None:  # pragma: no cover - tables on stdout
     import sys
     phases = [float(x) for x in sys.argv[1:]] or [0.1, 0.35, 0.6, 0.85]
     presets = {"controller": controller_limits(), "fast": fast_stepping()}
@@ -868,6 +886,18 @@ def _main() -> None:  # pragma: no cover - a table on stdout
     for r in bound_table(phases, presets):
         print(f"{r['side']:7s} {r['phase']:5.2f}  {r['controller_Ns']!s:>8} ({r['controller_strategy']})"
               f"   {r['fast_Ns']!s:>8} ({r['fast_strategy']})")
+    robot = default_robot()
+    print("\nrobot limits (URDF, shipped posture):")
+    for k, v in {**dataclasses.asdict(robot), **robot.derived()}.items():
+        print(f"  {k:18s} {v:.4f}")
+    print("\nstraight walk, 0.1 s pelvis push [N s]: controller bound; LIPM within the physical limits without / with "
+          "crossing (strategy); flywheel; push-point factor; physical bound = (LIPM + flywheel) / factor; physical / "
+          "controller")
+    print("side    phase  controller  no-cross  LIPM (strategy)        flywheel  factor  physical  ratio")
+    for r in straight_walk_table(robot, phases):
+        print(f"{r['side']:7s} {r['phase']:5.2f}  {r['controller_Ns']:10.2f}  {r['lipm_no_crossing_Ns']:8.2f}  "
+              f"{r['lipm_Ns']:6.2f} ({r['lipm_strategy']:9s})  {r['flywheel_Ns']:8.2f}  {r['push_point_factor']:6.3f}  "
+              f"{r['physical_Ns']:8.2f}  {r['ratio']:5.2f}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -250,6 +250,7 @@ MODE_STYLE = {"off": ("tab:red", "no adaptation (off)"), "position": ("tab:orang
               "position+timing": ("tab:green", "position + timing")}
 PHASE_COLOURS = ("tab:blue", "tab:purple", "tab:olive", "tab:cyan", "tab:brown", "tab:pink")
 BOUND_DASH = (0, (3.0, 1.5))  # the capture bound's arcs (the impulse rings: "--")
+PHYSICAL_DASH = (0, (8.0, 2.0, 1.5, 2.0))  # the physical bound's arcs (dash-dot)
 DIRECTION_TICKS = ([0, 45, 90, 135, 180, 225, 270, 315],
                    ["0° fwd", "45°", "90° left", "135°", "180° back", "-135°", "-90° right", "-45°"])
 
@@ -258,7 +259,9 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
                            panels: str = "mode", max_impulse: float | None = None,
                            rings: Sequence[tuple[float, str]] = ((5.0, "5 N s"), (10.0, "10 N s")),
                            bounds: Mapping[tuple[float, float], float | None] | None = None,
-                           bound_label: str = "LIPM capture bound, controller limits") -> None:
+                           bound_label: str = "LIPM capture bound, controller limits",
+                           physical_bounds: Mapping[tuple[float, float], float | None] | None = None,
+                           physical_label: str = "physical bound (URDF limits)") -> None:
     """Polar capability map of one path from ``capability.csv``-style cells (path, direction_deg, phase, mode,
     survived_to_Ns, first_fall_Ns, no_fall_seen, optional max_survived_any_Ns): angle = push direction (heading
     frame, 0° forward up, +90° left on the left), radius = survived_to [N s] (every impulse probed up to it
@@ -268,7 +271,8 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
     survived above the first fall (an island, not part of the curve). With one or two directions the values
     are drawn as spokes. Grey rings: `rings` (impulse, label). `bounds` {(direction_deg, phase): impulse [N s]}
     (orchestration.capture_bound): a thin dashed arc at that radius across the direction (±10°, ±3° on a spoke),
-    in the phase's colour (``panels="mode"``) or dark grey (``"phase"``), labelled `bound_label` once."""
+    in the phase's colour (``panels="mode"``) or dark grey (``"phase"``), labelled `bound_label` once;
+    `physical_bounds` likewise with a longer dash (:data:`PHYSICAL_DASH`), labelled `physical_label`."""
     if not cells:
         raise ValueError("capability_polar_modes: no cells to plot")
     if panels not in ("mode", "phase"):
@@ -293,10 +297,13 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
     rmax = max(vals + [r for r, _ in rings] + [1.0]) * 1.12
     if max_impulse is not None:
         rmax = min(rmax, max_impulse * 1.05) if vals and max(vals) < max_impulse else rmax
-    bounds = {(float(d) % 360.0, round(float(ph), 6)): float(v) for (d, ph), v in (bounds or {}).items()
-              if v is not None and np.isfinite(v)}
-    if bounds:
-        rmax = max(rmax, max(bounds.values()) * 1.08)
+    def clean(b: Mapping[tuple[float, float], float | None] | None) -> dict[tuple[float, float], float]:
+        return {(float(d) % 360.0, round(float(ph), 6)): float(v) for (d, ph), v in (b or {}).items()
+                if v is not None and np.isfinite(v)}
+    arcs = [(a, lab, dash) for a, lab, dash in ((clean(bounds), bound_label, BOUND_DASH),
+                                                (clean(physical_bounds), physical_label, PHYSICAL_DASH)) if a]
+    for a, _, _ in arcs:
+        rmax = max(rmax, max(a.values()) * 1.08)
     fig, axes = plt.subplots(1, len(keys), figsize=(5.3 * len(keys) + 0.8, 5.6), subplot_kw={"projection": "polar"},
                              squeeze=False)
     fig.subplots_adjust(wspace=0.45)
@@ -307,7 +314,7 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
         for r, lab in rings:
             ax.plot(th_ring, np.full_like(th_ring, r), color="0.55", lw=0.8, ls="--")
             ax.text(np.radians(200), r, lab, color="0.4", fontsize=7)
-        bound_drawn = False
+        drawn: set[int] = set()
         for k, cv in enumerate(curves):
             if panels == "mode":
                 sel = [c for c in cells if c["mode"] == key and float(c["phase"]) == cv]
@@ -319,11 +326,13 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
             if not sel:
                 continue
             # the bound of this curve's phase (panels "mode"), or of the panel's phase once ("phase")
-            if bounds and (panels == "mode" or k == 0):
+            for i, (arc_b, _, dash) in enumerate(arcs):
+                if not (panels == "mode" or k == 0):
+                    break
                 ph = round(float(cv if panels == "mode" else key), 6)
                 spoke = len(sel) <= 2
                 for d in sorted({float(c["direction_deg"]) for c in sel}):
-                    v = bounds.get((d % 360.0, ph))
+                    v = arc_b.get((d % 360.0, ph))
                     if v is None:
                         continue
                     centre = np.radians(d) + (np.radians(7.0 * (k - (len(curves) - 1) / 2))
@@ -331,8 +340,8 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
                     half = np.radians(3.0 if spoke and panels == "mode" else 10.0)
                     arc = np.linspace(centre - half, centre + half, 15)
                     ax.plot(arc, np.full_like(arc, v), color=colour if panels == "mode" else "0.25", lw=0.9,
-                            ls=BOUND_DASH, zorder=2)
-                    bound_drawn = True
+                            ls=dash, zorder=2)
+                    drawn.add(i)
             th = np.radians([float(c["direction_deg"]) for c in sel])
             r = np.array([num(c, "survived_to_Ns") or 0.0 for c in sel])
             isl = np.array([island(c) for c in sel])
@@ -350,8 +359,8 @@ def capability_polar_modes(cells: Sequence[dict[str, Any]], path: Path, title: s
             ax.scatter(th, isl, color=colour, marker="x", s=18, lw=1.0, alpha=0.8, zorder=3)
             ax.scatter(th[~lower], r[~lower], color=colour, s=22, zorder=3)
             ax.scatter(th[lower], r[lower], facecolors="none", edgecolors=colour, s=40, zorder=3)
-        if bound_drawn:  # one legend entry for every phase's arcs (each in its phase's colour)
-            ax.plot([], [], color="0.25", lw=0.9, ls=BOUND_DASH, label=bound_label)
+        for i in sorted(drawn):  # one legend entry per bound for every phase's arcs (each in its phase's colour)
+            ax.plot([], [], color="0.25", lw=0.9, ls=arcs[i][2], label=arcs[i][1])
         ax.set_rlim(0, rmax)
         ax.set_title(MODE_STYLE[key][1] if panels == "mode" else f"gait phase {key:g}", pad=14, fontsize=10)
         ax.set_xticks(np.radians(DIRECTION_TICKS[0]), DIRECTION_TICKS[1], fontsize=7)

@@ -317,3 +317,229 @@ def test_run_capability_writes_the_bound_with_a_fake_runner(tmp_path):
     assert cell["capture_bound_controller_Ns"] == stance["bound_controller_Ns"] and cell["push_side"] == "stance"
     assert "against the LIPM capture bound" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "capability_polar_straight.png").stat().st_size > 30_000 and info["figures"]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the physical limits (URDF) and the physical bound
+
+TODAY = {("stance", 0.1): 11.859375, ("stance", 0.35): 7.9921875, ("stance", 0.6): 10.296875,
+         ("stance", 0.85): 15.765625, ("swing", 0.1): 26.984375, ("swing", 0.35): 15.6875,
+         ("swing", 0.6): 27.1953125, ("swing", 0.85): 24.671875}  # controller limits before the physical bound
+
+
+def test_the_controller_figures_are_unchanged_by_the_physical_bound():
+    """Bit for bit what capture_bound gave before the physical limits (crossing, bang-bang swing, landing within
+    the push) were added: the controller preset takes none of them."""
+    for (side, ph), v in TODAY.items():
+        assert cb.lateral_bound(side, ph, PRESETS["controller"])["bound_Ns"] == v, (side, ph)
+    assert cb.side_strategies("stance", PRESETS["controller"]) == ("ankle", "two_steps")
+
+
+URDF_TOY = """<robot name="toy">
+  <link name="base"><inertial><origin xyz="0 0 0.1"/><mass value="2.0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial></link>
+  <joint name="hinge" type="revolute"><origin xyz="0 0.1 0" rpy="0 0 0"/><axis xyz="1 0 0"/>
+    <parent link="base"/><child link="arm"/><limit effort="5" lower="-1" upper="1" velocity="3"/></joint>
+  <link name="arm"><inertial><origin xyz="0 0 -0.5"/><mass value="1.0"/>
+    <inertia ixx="0.04" ixy="0" ixz="0" iyy="0.04" iyz="0" izz="0.001"/></inertial></link>
+  <joint name="tip_fixed" type="fixed"><origin xyz="0 0 -1.0" rpy="3.141592653589793 0 0"/>
+    <parent link="arm"/><child link="tip"/></joint>
+  <link name="tip"/>
+</robot>"""
+
+
+def test_urdf_model_forward_kinematics_com_and_inertia_on_a_known_tree(tmp_path):
+    from orchestration import urdf_model
+    p = tmp_path / "toy.urdf"
+    p.write_text(URDF_TOY)
+    u = urdf_model.Urdf(p)
+    assert u.root == "base" and u.total_mass == 3.0 and u.joints["hinge"].effort == 5.0
+    q = 0.3
+    poses = u.poses({"hinge": q})
+    # the tip: 1 m down the arm, the arm rotated by q about x at (0, 0.1, 0): y = 0.1 + sin q, z = -cos q
+    assert poses["tip"][:3, 3] == pytest.approx([0.0, 0.1 + math.sin(q), -math.cos(q)], abs=1e-12)
+    assert poses["tip"][:3, 2] == pytest.approx([0.0, math.sin(q), -math.cos(q)], abs=1e-12)  # flipped z
+    m, c = u.com(poses)
+    assert m == 3.0 and c == pytest.approx([0, (2 * 0 + 1 * (0.1 + 0.5 * math.sin(q))) / 3,
+                                             (2 * 0.1 - 0.5 * math.cos(q)) / 3], abs=1e-12)
+    point, axis = u.joint_frame(poses, "hinge")
+    # the arm about the hinge axis: its own ixx + m d^2 (parallel axis), whatever q
+    assert u.inertia_about_axis(poses, ["arm"], point, axis) == pytest.approx(0.04 + 1.0 * 0.5 ** 2, abs=1e-12)
+    assert u.subtree("arm") == ["arm", "tip"]
+
+
+@pytest.fixture(scope="module")
+def robot():
+    try:
+        return cb.default_robot()
+    except Exception as e:  # noqa: BLE001 - the robot-description binary or the URDF missing
+        pytest.skip(f"needs the URDF and target/release/robot-description: {e}")
+
+
+def test_robot_limits_from_the_urdf(robot):
+    """The leg by forward kinematics (the issue's 0.4995 m hip roll to sole with the F/T offset, 0.0645 m ankle to
+    sole), the crouched posture meets the controller's CoM height, the joint limits and the leg's inertia as in
+    the URDF, the crossing limit from forward kinematics."""
+    assert robot.leg_length == pytest.approx(0.4995, abs=5e-4)
+    assert robot.ankle_to_sole == pytest.approx(0.0645, abs=5e-4)
+    assert robot.com_height == pytest.approx(0.53, abs=1e-8) and robot.mass == pytest.approx(33.0617, abs=1e-4)
+    assert robot.hip_height < robot.leg_length + robot.sole_to_contact  # crouched
+    assert (robot.hip_roll_lower, robot.hip_roll_effort, robot.hip_roll_velocity) == \
+        pytest.approx((-0.3490658503988659, 37.0, 7.64))
+    assert robot.torso_roll_effort == 50000.0  # the URDF's placeholder, not used
+    assert robot.leg_inertia == pytest.approx(0.442, abs=2e-3) and robot.leg_mass == pytest.approx(5.15, abs=0.01)
+    assert robot.collision_width == pytest.approx(0.062) and robot.sole_width == 0.072 and robot.sole_offset == 0.005
+    assert robot.push_height == pytest.approx(0.0707, abs=5e-4)
+    # crossing: between the hip-width formula keeping the leg length (sin) and keeping the height (tan)
+    a = abs(robot.hip_roll_lower)
+    assert robot.hip_width - 2 * robot.hip_height * math.tan(a) - 0.03 < robot.w_cross < 0
+    assert -0.13 < robot.w_cross < -0.09  # the swing sole 0.09-0.12 m past the stance sole
+    assert robot.w_max > 0.40 > robot.collision_width  # wider than the controller's reach
+    assert 0 < robot.flywheel_torque < robot.hip_roll_effort
+
+
+def test_the_bang_bang_swing_against_a_numerical_integration():
+    """travel(dy): rest to rest with |acc| <= a, |v| <= v_max, time optimal; against an explicit integration of
+    that control; continuous at the cruise threshold v^2 / a; monotone; the mean-speed rule without swing_accel."""
+    lim = cb.controller_limits(swing_accel=40.0, v_swing=3.6)
+    a, v = 40.0, 3.6
+
+    def integrate(dy, h=1e-5):
+        x = s = t = 0.0
+        while x < dy:  # accelerate while the rest of the way still allows stopping, else brake
+            if s * s / (2 * a) < dy - x:
+                s = min(v, s + a * h)
+            else:
+                s = max(0.0, s - a * h)
+                if s == 0.0:
+                    break
+            x += s * h
+            t += h
+        return t
+
+    for dy in (0.02, 0.1, 0.25, 0.3, 0.5):
+        assert float(lim.travel(dy)) == pytest.approx(integrate(dy), abs=3e-3), dy
+    thr = v * v / a
+    assert float(lim.travel(thr - 1e-9)) == pytest.approx(float(lim.travel(thr + 1e-9)), abs=1e-6)
+    d = np.linspace(0, 0.6, 200)
+    assert np.all(np.diff(lim.travel(d)) > 0) and float(lim.travel(-0.1)) == float(lim.travel(0.1))
+    assert float(cb.controller_limits().travel(0.25)) == pytest.approx(0.25)
+
+
+def test_the_hip_roll_swing_of_the_shipped_leg(robot):
+    """0.25 m of lateral travel at the hip-roll torque limit on the leg's inertia: about 0.2 s (the issue's
+    estimate); bang-bang of the leg angle 0.25 / hip_height."""
+    lim = cb.physical_limits(robot)
+    theta = 0.25 / robot.hip_height
+    expect = 2 * math.sqrt(theta * robot.leg_inertia / robot.hip_roll_effort)
+    assert float(lim.travel(0.25)) == pytest.approx(expect, rel=1e-12)
+    assert 0.15 < expect < 0.25
+
+
+def test_the_flywheel_against_the_integrated_pendulum():
+    """An upper-body roll of rate tau acts like a lateral force tau / z_c: pushing with flywheel_impulse's impulse
+    and rolling bang-bang at the same time leaves the DCM on a fixed ZMP where it was (RK4), while the push alone
+    moves it; zero torque, inertia or angle give 0."""
+    lim = cb.controller_limits()
+    tau, inertia, angle = 14.0, 1.6, 0.35
+    i_fly = cb.flywheel_impulse(tau, inertia, angle, lim)
+    t1 = math.sqrt(angle * inertia / tau)
+    d = lim.push_duration
+
+    def force(t, with_fly):
+        f = i_fly / d if t < d else 0.0
+        if with_fly:
+            f -= tau / lim.com_height if t < t1 else (-tau / lim.com_height if t < 2 * t1 else 0.0)
+        return f
+
+    xi = {}
+    for with_fly in (True, False):
+        y, yd = rk4_lipm(0.0, 0.0, 0.0, 2 * t1 + 0.05, lambda t: 0.0, lambda t, w=with_fly: force(t, w), lim, n=60000)
+        xi[with_fly] = y + yd / lim.omega
+    assert xi[False] > 0.005 and abs(xi[True]) < 1e-3 * xi[False]  # RK4 across the force steps: O(h)
+    assert cb.flywheel_impulse(0.0, inertia, angle, lim) == 0.0 == cb.flywheel_impulse(tau, inertia, 0.0, lim)
+
+
+def test_the_push_point_factor_is_the_moment_balance():
+    """Zero rate of angular momentum about the CoM with a force F at h above it: yddot = omega^2 (y - z) + F (1 +
+    h / z_c) / m, i.e. the ZMP has to go as far as for a push (1 + h / z_c) F on the CoM. From the moment balance
+    (ground force f_y = m yddot - F, vertical m g): (z - y) m g + z_c f_y - h F = 0."""
+    robot = dataclasses.replace(cb.RobotLimits(**{f.name: 1.0 for f in dataclasses.fields(cb.RobotLimits)}),
+                                push_height=0.07, com_height=0.53)
+    m, g, zc, h, F, y, z = 33.0, 9.81, 0.53, 0.07, 120.0, 0.02, 0.05
+    yddot = ((y - z) * m * g + zc * F + h * F) / (zc * m)  # solved from the balance
+    assert yddot == pytest.approx(g / zc * (y - z) + F * cb.push_point_factor(robot) / m, rel=1e-12)
+    assert cb.push_point_factor(dataclasses.replace(robot, push_height=0.0)) == 1.0
+
+
+def fine(lim):  # a coarser grid for the slow checks
+    return dataclasses.replace(lim, width_step=0.03, time_step=0.01)
+
+
+def test_a_landing_within_the_push_holds_the_new_support_to_the_push_end():
+    """step_T with the landing 40 ms into the push: the margin equals RK4 of the pendulum with the ZMP at S's
+    inner edge until the landing and at T's outer edge after, the push force across the landing."""
+    lim = cb.fast_stepping(min_reaction=0.0, swing_min=0.0, v_swing=1e6, w_min=0.3, w_max=0.3, time_step=0.04,
+                           time_horizon=0.04)
+    t_p = 0.4
+    m = cb.Model(lim, t_p=t_p, sign=-1.0)
+    half = lim.step_width / 2
+    xi_p = float(m.nominal_dcm(t_p))
+    margin, grid, _ = cb._step_T(m, xi_p, False)
+    t_land = float(grid["t_land_s"].ravel()[1])
+    assert t_p < t_land < t_p + lim.push_duration
+    impulse = 6.0
+    s_in, t_out = m.s_sole(half)[0], float(m.t_sole(half - 0.3)[0])
+    y, yd = rk4_lipm(xi_p, 0.0, t_p, t_p + lim.push_duration, lambda t: s_in if t < t_land else t_out,
+                     lambda t: -impulse / lim.push_duration, lim, n=40000)
+    assert float(margin(impulse).ravel()[1]) == pytest.approx(y + yd / lim.omega - t_out, abs=1e-4)
+
+
+def test_physical_limits_and_monotonicity(robot):
+    lim = cb.physical_limits(robot)
+    assert lim.half_width == 0.036 and lim.w_min == robot.w_cross and lim.w_max == robot.w_max
+    assert (lim.min_reaction, lim.swing_min, lim.ds_min, lim.nominal_advance) == (0.0, 0.0, 0.0, None)
+    assert cb.physical_limits(robot, crossing=False).w_min == robot.collision_width
+    assert "step_T_in" in cb.side_strategies("stance", lim)
+    lim = fine(lim)
+    for side in cb.SIDES:
+        for phase in (0.1, 0.6):
+            m, xi_p, in_ds = cb._setup(side, phase, lim)
+            for name in cb.side_strategies(side, lim):
+                margin, _, _ = cb.BUILDS[name](m, xi_p, in_ds)
+                a, b = margin(0.0), margin(1.0) - margin(0.0)
+                assert np.all(b <= 0) and np.allclose(margin(9.3), a + 9.3 * b, atol=1e-9)  # affine, falling
+                caps = [bool(np.any(margin(i) >= 0)) for i in np.arange(0.0, 60.0, 1.0)]
+                assert caps == sorted(caps, reverse=True), (side, phase, name)
+
+
+def test_physical_bound_is_above_the_controller_bound_in_every_cell(robot):
+    """physical >= controller in every cell of the straight walk, for the LIPM part without and with crossing and
+    for the physical bound with the push point and the flywheel; crossing never lowers the bound; the swing
+    side does not cross; the physical bound's parts combine as (LIPM + flywheel) / factor."""
+    rows = cb.straight_walk_table(robot)
+    assert len(rows) == 8
+    for r in rows:
+        assert r["controller_Ns"] == TODAY[(r["side"], r["phase"])]
+        assert r["physical_Ns"] > r["controller_Ns"], r
+        assert r["lipm_Ns"] >= r["lipm_no_crossing_Ns"] - 1e-9 >= r["controller_Ns"], r
+        assert r["physical_Ns"] == pytest.approx((r["lipm_Ns"] + r["flywheel_Ns"]) / r["push_point_factor"])
+        assert r["ratio"] == pytest.approx(r["physical_Ns"] / r["controller_Ns"])
+        if r["side"] == "swing":
+            assert r["lipm_Ns"] == r["lipm_no_crossing_Ns"]
+    assert 1.1 < rows[0]["push_point_factor"] < 1.2 and 1.0 < rows[0]["flywheel_Ns"] < 4.0
+
+
+def test_the_physical_bound_limit_cases(robot):
+    """Without flywheel and push point it is the LIPM bound; the full sole alone (the controller's timing) adds
+    m omega 2 cop_margin omega d / (1 - e^{-omega d}) towards S (the ankle's closed form: 0.87 N s)."""
+    flat = dataclasses.replace(robot, push_height=0.0, hip_roll_effort=robot.hip_hold_torque)
+    r = cb.physical_bound("stance", 0.35, flat, fine(cb.physical_limits(robot)))
+    assert r["flywheel_Ns"] == 0.0 and r["bound_Ns"] == r["lipm_Ns"]
+    lim = cb.controller_limits()
+    full = cb.controller_limits(half_width=0.036)
+    wd = lim.omega * lim.push_duration
+    gain = lim.mass * lim.omega * 0.005 * wd / (1 - math.exp(-wd))
+    assert gain == pytest.approx(0.87, abs=0.01)
+    assert cb.lateral_bound("stance", 0.35, full)["bound_Ns"] - cb.lateral_bound("stance", 0.35, lim)["bound_Ns"] == \
+        pytest.approx(gain, abs=2 * lim.impulse_tol)
