@@ -57,6 +57,7 @@ import dataclasses
 import datetime
 import json
 import math
+import re
 import sys
 import time
 from collections import deque
@@ -923,7 +924,7 @@ def capture_bound_markdown(cb: dict | None) -> list[str]:
          f"{c['com_height']:g} m. Side: towards the stance foot or the swing foot at the push. The circle uses "
          "the straight walk's bound. Strategies: `ankle` no step (balance within the support), `step_T` one "
          "step of the swing foot, `two_steps` swing foot inwards then stance foot outwards.", "",
-         ] + _physical_text(cb, lim.get("physical")) + ["",
+         ] + _physical_text(cb, lim.get("physical")) + [
          "| path | direction | side | phase | survived to X | bound, controller limits | bound, fast stepping "
          "| physical bound | X / bound (controller) | X / physical bound |", "|---|---|---|---|---|---|---|---|---|---|"]
 
@@ -946,7 +947,7 @@ def _physical_text(cb: dict, p: dict | None) -> list[str]:
     rob = cb.get("robot")
     if p is None or not rob:
         return []
-    return ["", "*Physical bound* (`capture_bound.physical_bound`, docs/capture-bound.md): the robot's limits from the "
+    return ["*Physical bound* (`capture_bound.physical_bound`, docs/capture-bound.md): the robot's limits from the "
             f"URDF at the shipped posture: the full sole ({p['half_width'] * 2:g} m, no CoP margin), widths "
             f"{p['w_min']:.3f}–{p['w_max']:.3f} m (crossing: both hip rolls at {rob['hip_roll_lower']:.3f} rad, the "
             f"swing sole landing a sole length ({rob['sole_length']:g} m) ahead or behind; side by side the soles "
@@ -957,7 +958,41 @@ def _physical_text(cb: dict, p: dict | None) -> list[str]:
             f"{rob['flywheel_torque']:.1f} N·m, on {rob['upper_inertia']:.3f} kg·m² through "
             f"{abs(rob['hip_roll_lower']):.3f} rad), divided by the push-point factor (the pelvis push acts "
             f"{rob['push_height']:.3f} m above the CoM): (LIPM + flywheel) / (1 + h / z). Strategy `step_T_in`: the "
-            "swing foot inwards or crossing past the stance foot."]
+            "swing foot inwards or crossing past the stance foot.", ""]
+
+
+BOUND_HEADING = "## Lateral pushes: survived to X against the LIPM capture bound (position+timing)"
+
+
+def rebound_summary_md(path: Path | str, spec: CapabilitySpec | None = None) -> str:
+    """Rewrites the capture-bound section of a summary.md (:func:`capture_bound_markdown`) with today's bounds,
+    from the survived-to values in that section's own table (no runs; `spec`: the map's paths, default
+    :func:`default_spec`, FMU defaults). Returns the new section."""
+    p = Path(path)
+    text = p.read_text()
+    start = text.index(BOUND_HEADING)
+    nxt = text.find("\n## ", start + len(BOUND_HEADING))
+    end = len(text) if nxt < 0 else nxt
+    row = re.compile(r"\| (\w+) \| ([+−-]90)° (left|right) \| (stance|swing) \| ([0-9.]+) \| ([0-9.]+|—) \|")
+    cells = []
+    for line in text[start:end].splitlines():
+        m = row.match(line)
+        if not m:
+            continue
+        d = 90.0 if m.group(2) == "+90" else -90.0
+        side = m.group(4)
+        towards = "left" if d > 0 else "right"
+        cells.append({"path": m.group(1), "direction_deg": d, "phase": float(m.group(5)), "mode": "position+timing",
+                      "swing_foot": towards if side == "swing" else ("right" if towards == "left" else "left"),
+                      "survived_to_Ns": None if m.group(6) == "—" else float(m.group(6))})
+    if not cells:
+        raise ValueError(f"{p}: no rows in its capture-bound table")
+    spec = spec or default_spec()
+    limits = bound_limits(spec, {})
+    rows = capture_bounds(cells, {k: v for k, v in limits.items() if any(c["path"] == k for c in cells)})
+    section = "\n".join(capture_bound_markdown(capture_bound_info(limits, rows))).lstrip("\n") + "\n"
+    p.write_text(text[:start] + section + text[end:])
+    return section
 
 
 def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: bool = True, ship: bool = True,

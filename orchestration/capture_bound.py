@@ -149,6 +149,8 @@ class StepLimits:
                                        # after the push start: the same absolute end for every preset
     impulse_tol: float = 0.01          # [N s] bisection tolerance
     impulse_max: float = 500.0         # [N s] the search stops here (reported as reached)
+    bisect: bool = True                # bound_Ns by bisection (to impulse_tol); False: the grid's exact affine
+                                       # maximum (faster: two margin evaluations)
     name: str = "controller limits"
 
     def __post_init__(self) -> None:
@@ -538,8 +540,12 @@ def evaluate(name: str, m: Model, xi_p: float, in_ds: bool) -> dict[str, Any]:
     step time], widths and landing positions [m]); the ankle's captured_from_Ns (the smallest captured
     impulse: in SS the nominal DCM may lie beside S)."""
     margin, grid, other = BUILDS[name](m, xi_p, in_ds)
-    best, capped = largest_captured(margin, m.lim)
     pts = per_point_bound(margin)
+    if m.lim.bisect:
+        best, capped = largest_captured(margin, m.lim)
+    else:  # the affine solution (the bisection agrees to impulse_tol; tested)
+        top = float(np.max(pts))
+        best, capped = (None, False) if top == -math.inf else (min(top, m.lim.impulse_max), top >= m.lim.impulse_max)
     out: dict[str, Any] = {"strategy": name, "bound_Ns": best, "reached_impulse_max": capped,
                            "exact_Ns": float(np.max(pts)) if best is not None else None}
     if best is not None:
@@ -788,7 +794,7 @@ def physical_limits(robot: RobotLimits, values: Mapping[str, Any] | None = None,
     kw = {**_base(v), "mass": robot.mass, "half_width": robot.sole_width / 2, "sole_offset": robot.sole_offset,
           "w_min": robot.w_cross if crossing else robot.collision_width, "w_max": robot.w_max,
           "v_swing": robot.swing_speed, "swing_accel": robot.swing_accel, "min_reaction": 0.0, "swing_min": 0.0,
-          "ds_min": 0.0, "nominal_advance": None,
+          "ds_min": 0.0, "nominal_advance": None, "bisect": False,
           "name": "physical limits" + ("" if crossing else " (no crossing)")}
     return StepLimits(**{**kw, **overrides})
 

@@ -284,6 +284,17 @@ def test_summary_and_polar_maps_carry_the_bound(tmp_path):
     assert "## Lateral pushes: survived to X against the LIPM capture bound (position+timing)" in md
     assert f"| straight | +90° left | stance | 0.35 | 11.00 | {r['bound_controller_Ns']:.2f} (ankle) | " in md
     assert "swing ≥ 0.44 s, first landing ≥ nominal − 0.12 s" in md and "swing ≥ 0.25 s" in md
+    # the physical bound beside the controller's: its own column, ratio and paragraph
+    assert r["bound_physical_Ns"] > r["bound_controller_Ns"] and r["strategy_physical"] == "two_steps"
+    assert r["bound_physical_Ns"] == pytest.approx(
+        (r["physical_lipm_Ns"] + r["physical_flywheel_Ns"]) / r["physical_push_point_factor"])
+    assert r["ratio_to_physical_bound"] == pytest.approx(11.0 / r["bound_physical_Ns"])
+    assert c["capture_bound_physical_Ns"] == r["bound_physical_Ns"]
+    assert "| physical bound | X / bound (controller) | X / physical bound |" in md
+    assert f"{r['bound_physical_Ns']:.2f} (two_steps) | {11.0 / r['bound_controller_Ns']:.2f} | " \
+        f"{11.0 / r['bound_physical_Ns']:.2f} |" in md
+    assert "*Physical bound*" in md and "37 N·m" in md
+    assert cap.polar_bounds(rows, "straight", "physical")[(90.0, 0.35)] == r["bound_physical_Ns"]
     json.dumps(cap._clean(info))  # JSON-safe (nominal_advance None, the fast preset)
     assert "LIPM capture bound" not in cap.summary_markdown({**info, "capture_bound": None}, cells, [], [], [])
     for panels in ("mode", "phase"):
@@ -291,7 +302,8 @@ def test_summary_and_polar_maps_carry_the_bound(tmp_path):
             p = tmp_path / f"{path}_{panels}.png"
             cs = [c for c in cells if c["path"] == path]
             plots.capability_polar_modes(cs, p, title="t", subtitle="s", panels=panels, max_impulse=25.0,
-                                         bounds=cap.polar_bounds(rows, path))
+                                         bounds=cap.polar_bounds(rows, path),
+                                         physical_bounds=cap.polar_bounds(rows, path, "physical"))
             assert p.stat().st_size > n
     assert cap.polar_bounds(rows, "straight")[(90.0, 0.35)] == r["bound_controller_Ns"]
 
@@ -500,7 +512,7 @@ def test_physical_limits_and_monotonicity(robot):
     assert lim.half_width == 0.036 and lim.w_min == robot.w_cross and lim.w_max == robot.w_max
     assert (lim.min_reaction, lim.swing_min, lim.ds_min, lim.nominal_advance) == (0.0, 0.0, 0.0, None)
     assert cb.physical_limits(robot, crossing=False).w_min == robot.collision_width
-    assert "step_T_in" in cb.side_strategies("stance", lim)
+    assert "step_T_in" in cb.side_strategies("stance", lim) and not lim.bisect
     lim = fine(lim)
     for side in cb.SIDES:
         for phase in (0.1, 0.6):
@@ -511,6 +523,11 @@ def test_physical_limits_and_monotonicity(robot):
                 assert np.all(b <= 0) and np.allclose(margin(9.3), a + 9.3 * b, atol=1e-9)  # affine, falling
                 caps = [bool(np.any(margin(i) >= 0)) for i in np.arange(0.0, 60.0, 1.0)]
                 assert caps == sorted(caps, reverse=True), (side, phase, name)
+                exact = cb.evaluate(name, m, xi_p, in_ds)["bound_Ns"]  # the affine maximum, as bisect=False gives
+                bis = cb.evaluate(name, cb.Model(dataclasses.replace(lim, bisect=True), m.t_p, m.sign), xi_p, in_ds)
+                assert (exact is None) == (bis["bound_Ns"] is None)
+                if exact is not None:
+                    assert bis["bound_Ns"] <= exact <= bis["bound_Ns"] + lim.impulse_tol
 
 
 def test_physical_bound_is_above_the_controller_bound_in_every_cell(robot):
@@ -522,11 +539,11 @@ def test_physical_bound_is_above_the_controller_bound_in_every_cell(robot):
     for r in rows:
         assert r["controller_Ns"] == TODAY[(r["side"], r["phase"])]
         assert r["physical_Ns"] > r["controller_Ns"], r
-        assert r["lipm_Ns"] >= r["lipm_no_crossing_Ns"] - 1e-9 >= r["controller_Ns"], r
+        assert r["lipm_Ns"] >= r["lipm_no_crossing_Ns"] - 0.02 and r["lipm_no_crossing_Ns"] >= r["controller_Ns"], r
         assert r["physical_Ns"] == pytest.approx((r["lipm_Ns"] + r["flywheel_Ns"]) / r["push_point_factor"])
         assert r["ratio"] == pytest.approx(r["physical_Ns"] / r["controller_Ns"])
         if r["side"] == "swing":
-            assert r["lipm_Ns"] == r["lipm_no_crossing_Ns"]
+            assert r["lipm_Ns"] == pytest.approx(r["lipm_no_crossing_Ns"], abs=0.02)
     assert 1.1 < rows[0]["push_point_factor"] < 1.2 and 1.0 < rows[0]["flywheel_Ns"] < 4.0
 
 
@@ -543,3 +560,22 @@ def test_the_physical_bound_limit_cases(robot):
     assert gain == pytest.approx(0.87, abs=0.01)
     assert cb.lateral_bound("stance", 0.35, full)["bound_Ns"] - cb.lateral_bound("stance", 0.35, lim)["bound_Ns"] == \
         pytest.approx(gain, abs=2 * lim.impulse_tol)
+
+
+def test_rebound_summary_md_rewrites_only_the_bound_section(tmp_path):
+    """A summary.md's bound section rebuilt from its own survived-to values: the physical columns added, X and
+    the controller bound kept, the rest of the file untouched."""
+    rows = ["| straight | +90° left | stance | 0.35 | 7.50 | 7.99 (ankle) | 7.99 (ankle) | 0.94 |",
+            "| straight | −90° right | swing | 0.6 | 22.00 | 27.20 (step_T) | 30.13 (step_T) | 0.81 |"]
+    before, after = "# map\n\nintro\n\n", "\n## circle, off: survived to X\n\n| a |\n"
+    p = tmp_path / "summary.md"
+    p.write_text(before + cap.BOUND_HEADING + "\n\nold text\n\n| path | ... |\n|---|\n" + "\n".join(rows) + "\n" + after)
+    section = cap.rebound_summary_md(p)
+    text = p.read_text()
+    assert text.startswith(before + cap.BOUND_HEADING) and text.endswith(after) and "old text" not in text
+    assert "| straight | +90° left | stance | 0.35 | 7.50 | 7.99 (ankle) | 7.99 (ankle) | 30.98 (two_steps) | 0.94 | " \
+        "0.24 |" in section
+    assert "| straight | −90° right | swing | 0.6 | 22.00 | 27.20 (step_T) | 30.13 (step_T) | 38.24 (step_T) |" in section
+    p.write_text("# nothing\n" + cap.BOUND_HEADING + "\n\nno table\n")
+    with pytest.raises(ValueError, match="no rows"):
+        cap.rebound_summary_md(p)
