@@ -65,12 +65,27 @@ both presets. Its closed form (SS, ZMP at S_out): I <= m omega (S_out - xi_p) om
 
 Only the pushed-side condition is checked for the stepping strategies: at the bound xi reaches the pushed-side
 edge, inside the other one by the support's width; ``all_below_captured`` says whether the strategies'
-impulse ranges leave no gap below the bound. Not in :func:`lateral_bound`: one inward step of T for a
-stance-side push (the ZMP of ``ankle``, checked later), stepping S first in DS for a stance-side push (the
-controller never swaps the step order; :func:`s_first_bound`), leg crossing (w_min > 0).
+impulse ranges leave no gap below the bound. Not in :func:`lateral_bound`: stepping S first in DS for a
+stance-side push (the controller never swaps the step order; :func:`s_first_bound`); one inward step of T for
+a stance-side push only when T may cross past S (``step_T_in``, w_min < -2 sole_offset; otherwise it is the
+ZMP of ``ankle``, checked later).
 
-Presets: :func:`controller_limits` (what the shipped controller's step adaptation allows) and
-:func:`fast_stepping` (faster recovery steps); :func:`fmu_values` reads the parameters the FMU carries.
+A landing before the push ends (possible only with min_reaction < push_duration) holds the new support's
+pushed-side edge until the push end and is checked there. With ``swing_accel`` the lateral swing is
+bang-bang (:meth:`StepLimits.travel`) instead of the mean speed. With ``bisect`` False the bound is the grid's
+exact affine maximum instead of the bisection.
+
+Presets (controller choices): :func:`controller_limits` (what the shipped controller's step adaptation allows)
+and :func:`fast_stepping` (faster recovery steps); :func:`fmu_values` reads the parameters the FMU carries.
+
+The robot's limits: :class:`RobotLimits` (:func:`robot_limits`: the URDF by forward kinematics at the shipped
+crouched posture, orchestration.urdf_model, and the robot description's soles); :func:`physical_limits`: the
+stepping limits they allow (the full sole, crossing down to the hip-roll adduction limit, the widest spread of
+straight legs, the lateral swing at the hip-roll torque and velocity limits on the leg's inertia, no reaction
+delay, no shortest swing or double support, no nominal-time floor); :func:`physical_bound`: the LIPM bound
+within them plus an upper-body roll (:func:`flywheel_impulse`) over the push point's factor
+(:func:`push_point_factor`: the pelvis push acts above the CoM). docs/capture-bound.md has the figures and the
+sources. ``python -m orchestration.capture_bound`` prints the tables.
 """
 
 from __future__ import annotations

@@ -39,8 +39,10 @@ def paper_scenarios(push: Push, circle_radius: float = 1.0, circle_direction_deg
 
 def run_experiments(scenarios: list[Scenario], out_dir: Path, *, base_port: int = ports.EXPERIMENTS_BASE,
                     build: bool = True, lcm_log: bool = True, wall_timeout: float | None = None,
-                    log: Callable[[str], None] = print) -> list[dict[str, Any]]:
-    """Runs each scenario in out_dir/<name> on port base_port + i; writes summary.csv and report.txt."""
+                    log: Callable[[str], None] = print, title: str = "Push-recovery experiments (paper Sec. IV)"
+                    ) -> list[dict[str, Any]]:
+    """Runs each scenario in out_dir/<name> on port base_port + i; writes summary.csv and report.txt
+    (headed `title`)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     alloc = ports.PortAllocator(base_port, ports.EXPERIMENTS_SIZE if base_port == ports.EXPERIMENTS_BASE else 10_000)
@@ -61,7 +63,7 @@ def run_experiments(scenarios: list[Scenario], out_dir: Path, *, base_port: int 
         w.writeheader()
         for s in rows:
             w.writerow({k: s.get(k) for k in REPORT_FIELDS})
-    text = report(rows)
+    text = report(rows, title)
     (out_dir / "report.txt").write_text(text)
     log(text)
     return rows
@@ -82,30 +84,30 @@ def _base_name(name: str) -> str:
     return name.replace("_no_adaptation", "").replace("_adaptation", "")
 
 
-def report(rows: list[dict[str, Any]]) -> str:
+def report(rows: list[dict[str, Any]], title: str = "Push-recovery experiments (paper Sec. IV)") -> str:
     """Per scenario: fell or not, with and without adaptation; whether the controller without adaptation
     survives the push too."""
     by: dict[str, dict[bool, dict]] = {}
     for s in rows:
         by.setdefault(_base_name(s["scenario"]), {})[bool(s.get("adaptation"))] = s
-    lines = ["Push-recovery experiments (paper Sec. IV)", ""]
+    lines = [title, ""]
     for base, d in by.items():
         lines.append(f"{base}:")
         for on in (True, False):
             s = d.get(on)
             if s is None:
                 continue
-            push = f"{s.get('push_force_N', 0):.0f} N for {s.get('push_duration_s', 0):.2f} s"
+            push = f"{s.get('push_force_N', 0):.4g} N for {s.get('push_duration_s', 0):.2f} s"
             dcm = s.get("max_dcm_error_m")
             dcm_s = f", max DCM error {dcm:.3f} m" if isinstance(dcm, (int, float)) else ""
             lines.append(f"  adaptation {'on ' if on else 'off'}: {_verdict(s)}; push {push}; "
                          f"adapted steps {s.get('adapted_steps', '-')}{dcm_s}")
         off = d.get(False)
         if off is not None and off.get("fell") is False and not off.get("error"):
-            lines.append(f"  at {off.get('push_force_N', 0):.0f} N the nominal controller (no adaptation) survives "
+            lines.append(f"  at {off.get('push_force_N', 0):.4g} N the nominal controller (no adaptation) survives "
                          "too: this push does not show what adaptation adds (see the pushes chosen from the margins)")
         elif off is not None and off.get("fell") is True:
-            lines.append(f"  at {off.get('push_force_N', 0):.0f} N the nominal controller (no adaptation) falls")
+            lines.append(f"  at {off.get('push_force_N', 0):.4g} N the nominal controller (no adaptation) falls")
     return "\n".join(lines) + "\n"
 
 
@@ -308,7 +310,7 @@ def run_chosen(scenarios: list[Scenario], ms: list[dict[str, Any]], out_dir: Pat
     scs = chosen_scenarios(scenarios, choices)
     d = Path(out_dir) / CHOSEN_DIR
     rows = run_experiments(scs, d, base_port=base_port, build=False, lcm_log=lcm_log, wall_timeout=wall_timeout,
-                           log=log) if scs else []
+                           log=log, title="Pushes chosen from the margins (make experiments)") if scs else []
     d.mkdir(parents=True, exist_ok=True)
     (d / "chosen.json").write_text(json.dumps({"choices": choices, "runs": [s.name for s in scs]}, indent=2))
     return choices, rows, chosen_report(choices, rows)

@@ -150,6 +150,23 @@ def _capability_summary_html(sd: Path, base: Path) -> str:
             f"<table><tr><td>target (issue 11)</td><td>measured</td><td>met</td></tr>{rows}</table>")
 
 
+def _nominal_survives_html(run_dirs: Sequence[Path]) -> str:
+    """One sentence per push force at which a run without adaptation did not fall (the nominal controller
+    survives the experiment's push too); empty when none did."""
+    esc = html.escape
+    by: dict[float, list[str]] = {}
+    for d in run_dirs:
+        sp = Path(d) / "summary.json"
+        if not sp.is_file():
+            continue
+        s = json.loads(sp.read_text())
+        if s.get("adaptation") is False and s.get("fell") is False and not s.get("error"):
+            by.setdefault(float(s.get("push_force_N") or 0.0), []).append(str(s.get("scenario", Path(d).name)))
+    return "".join(f"<p><b>At {f:g} N the nominal controller (no adaptation) survives too</b> ({esc(', '.join(n))}): "
+                   "this push does not show what adaptation adds; the pushes chosen from the margins below do.</p>"
+                   for f, n in sorted(by.items()))
+
+
 def _chosen_html(out_dir: Path, chosen_dirs: Sequence[Path], base: Path) -> str:
     """The pushes chosen from the margins (out_dir/chosen_from_margins/chosen.json) and their runs' cards."""
     from .experiments import CHOSEN_DIR, separation
@@ -200,6 +217,7 @@ def write_report(out_dir: Path, run_dirs: Sequence[Path], commands: Sequence[str
         from .experiments import CHOSEN_DIR
         chosen_dirs = sorted(p.parent for p in (out_dir / CHOSEN_DIR).glob("*/summary.json"))
     chosen_html = _chosen_html(out_dir, chosen_dirs, base)
+    nominal_html = _nominal_survives_html(run_dirs)
     if margins is None and (out_dir / "margin.csv").is_file():
         import csv
         with open(out_dir / "margin.csv", newline="") as f:
@@ -235,6 +253,7 @@ def write_report(out_dir: Path, run_dirs: Sequence[Path], commands: Sequence[str
 <p>The paper's experiments (Sec. IV): walks with a pelvis push, with and without step adaptation. Videos: footsteps
 nominal grey, adapted green, landed blue (left) / red (right); the push is the orange arrow.</p>
 <h2>Runs</h2>
+{nominal_html}
 <div class="runs">
 {cards}
 </div>

@@ -94,8 +94,15 @@ def test_run_chosen_runs_both_settings_and_reports(tmp_path, monkeypatch):
     page = report_html.write_report(tmp_path, [], commands=["x"]).read_text()
     assert "<h2>Pushes chosen from the margins</h2>" in page and "<b>74.5</b>" in page and "separates" in page
     assert page.count("<div class='run'>") == 2
+    assert (d / "report.txt").read_text().startswith("Pushes chosen from the margins")
+    # the page says when the nominal controller survives the experiment's push (here: a 50 N run without it)
+    paper = tmp_path / "straight_lateral_push_no_adaptation"
+    fake_run(PAPER[1], paper, 7801)
+    page = report_html.write_report(tmp_path, [paper], commands=["x"]).read_text()
+    assert "At 50 N the nominal controller (no adaptation) survives too</b> (straight_lateral_push_no_adaptation)" in page
+    assert "survives too" not in report_html.write_report(tmp_path, [], commands=["x"]).read_text()
     # the chosen runs sit in a subfolder: the comparison script's top-level listing does not see them
-    assert not any((p / "summary.json").is_file() for p in tmp_path.iterdir())
+    assert not any((p / "summary.json").is_file() for p in tmp_path.iterdir() if p.name != paper.name)
     (tmp_path / "empty").mkdir()
     assert "No pushes chosen" in report_html.write_report(tmp_path / "empty", [], commands=["x"]).read_text()
 
