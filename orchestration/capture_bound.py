@@ -389,8 +389,9 @@ def _ankle(m: Model, xi_p: float, in_ds: bool):
     return margin, {"t_end_s": np.array([t_end]), "zmp_m": np.array([edge])}, other
 
 
-def _step_T(m: Model, xi_p: float, in_ds: bool):
-    """Push towards T: one step of T (module doc). Axes (k, W')."""
+def _t_landings(m: Model, in_ds: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One step of T to y_T' = W/2 - W' (module doc, ``step_T``): (the widths W', y_T', T's lift-off times (NaN:
+    in the air at the push), the landing times), axes (k, W')."""
     lim = m.lim
     half = lim.step_width / 2
     wid = lim.widths()
@@ -405,6 +406,13 @@ def _step_T(m: Model, xi_p: float, in_ds: bool):
         earliest = np.maximum(m.t_p + np.maximum(lim.min_reaction, lim.travel(dy)), floor)
         t_land = earliest + lim.offsets(float(earliest.min()), m.t_p)[:, None]
         t_lift = np.full_like(t_land, np.nan)  # in the air at the push
+    return wid, y_land, t_lift, t_land
+
+
+def _step_T(m: Model, xi_p: float, in_ds: bool):
+    """Push towards T: one step of T (module doc). Axes (k, W')."""
+    half = m.lim.step_width / 2
+    wid, y_land, t_lift, t_land = _t_landings(m, in_ds)
     y = np.broadcast_to(y_land, t_land.shape)
 
     def margin(impulse):
@@ -464,19 +472,8 @@ def _step_T_in(m: Model, xi_p: float, in_ds: bool):
     S, the soles clear sagittally): the ZMP at S_out until T lands at y_T' = W/2 - W' (timing as ``step_T``),
     captured iff xi(t_land) lies below the new support's +y edge max(S_out, T's +y edge). Only with crossing
     (:func:`side_strategies`): otherwise that edge is S_out and the strategy is the ankle's, checked later."""
-    lim = m.lim
-    half = lim.step_width / 2
-    wid = lim.widths()
-    y_land = half - wid
-    dy = np.abs(y_land + half)
-    floor = _first_landing_floor(lim)
-    s_out = m.s_sole(half)[1]
-    if in_ds:
-        t_lift = m.t_p + lim.offsets(m.t_p, m.t_p)[:, None]
-        t_land = np.maximum(t_lift + lim.swing_min + lim.travel(dy), max(floor, m.t_p + lim.min_reaction))
-    else:
-        earliest = np.maximum(m.t_p + np.maximum(lim.min_reaction, lim.travel(dy)), floor)
-        t_land = earliest + lim.offsets(float(earliest.min()), m.t_p)[:, None]
+    s_out = m.s_sole(m.lim.step_width / 2)[1]
+    wid, y_land, _, t_land = _t_landings(m, in_ds)
     edge = np.maximum(s_out, m.t_sole(y_land)[1])
 
     def margin(impulse):
