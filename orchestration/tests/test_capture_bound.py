@@ -389,7 +389,7 @@ def robot():
 
 
 def test_robot_limits_from_the_urdf(robot):
-    """The leg by forward kinematics (the issue's 0.4995 m hip roll to sole with the F/T offset, 0.0645 m ankle to
+    """The leg by forward kinematics (0.4995 m hip roll to sole with the F/T offset, 0.0645 m ankle to
     sole), the crouched posture meets the controller's CoM height, the joint limits and the leg's inertia as in
     the URDF, the crossing limit from forward kinematics."""
     assert robot.leg_length == pytest.approx(0.4995, abs=5e-4)
@@ -439,8 +439,8 @@ def test_the_bang_bang_swing_against_a_numerical_integration():
 
 
 def test_the_hip_roll_swing_of_the_shipped_leg(robot):
-    """0.25 m of lateral travel at the hip-roll torque limit on the leg's inertia: about 0.2 s (the issue's
-    estimate); bang-bang of the leg angle 0.25 / hip_height."""
+    """0.25 m of lateral travel at the hip-roll torque limit on the leg's inertia: about 0.2 s (a
+    rough estimate); bang-bang of the leg angle 0.25 / hip_height."""
     lim = cb.physical_limits(robot)
     theta = 0.25 / robot.hip_height
     expect = 2 * math.sqrt(theta * robot.leg_inertia / robot.hip_roll_effort)
