@@ -1008,6 +1008,7 @@ def run_capability(spec: CapabilitySpec, out_dir: Path, client=None, progress: b
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     comps = components.check_all(build=False, lcm_log=False)
+    capture_bound.default_robot()  # fail fast: the physical bound needs the URDF and robot-description
     defaults = _gait_defaults(comps.fmu)
     args: tuple = ()
     meta = None
