@@ -112,7 +112,7 @@ def test_view_without_a_display_writes_the_recording_and_prints_the_command(run_
     assert "no display" in r.stdout and f"rerun {run_dir / 'recording.rrd'}" in r.stdout
     bad = subprocess.run([sys.executable, "-m", "orchestration", "view", str(run_dir / "nope")], cwd=ROOT, env=env,
                          capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and "no scenario.json" in bad.stderr
+    assert bad.returncode == 2 and "nope: no such run folder or log file" in bad.stderr
 
 
 def test_version(tmp_path):
