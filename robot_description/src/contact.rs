@@ -115,6 +115,26 @@ impl ContactGeometry {
     }
 }
 
+impl Sole {
+    /// The contact frame in the sole frame: the sole origin moved to the contact plane, same
+    /// axes (translation (0, 0, `contact_z`)).
+    pub fn sole_T_contact(&self) -> IsometryMatrix3<f64> {
+        IsometryMatrix3::translation(0.0, 0.0, self.contact_z)
+    }
+
+    /// The heel point in the sole frame: middle of the box's back lower edge
+    /// (x = `support.x[0]`, y = box centre, z = `contact_z`), same axes.
+    pub fn sole_T_heel(&self) -> IsometryMatrix3<f64> {
+        IsometryMatrix3::translation(self.support.x[0], self.box_centre[1], self.contact_z)
+    }
+
+    /// The toe point in the sole frame: middle of the box's front lower edge
+    /// (x = `support.x[1]`, y = box centre, z = `contact_z`), same axes.
+    pub fn sole_T_toe(&self) -> IsometryMatrix3<f64> {
+        IsometryMatrix3::translation(self.support.x[1], self.box_centre[1], self.contact_z)
+    }
+}
+
 fn sole(robot: &urdf_rs::Robot, tree: &UrdfTree, frame: &str) -> Result<Sole, DescriptionError> {
     let frame_link = tree
         .link(frame)

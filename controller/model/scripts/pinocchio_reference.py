@@ -2,7 +2,10 @@
 
 Reads a JSON request on stdin:
   {"urdf": path, "joints": [names], "locked": [[name, value], ...],
-   "frames": [names], "configs": [{"q": [...], "v": [...]}, ...]}
+   "frames": [names], "configs": [{"q": [...], "v": [...]}, ...],
+   "added_frames": [{"name": n, "parent": frame name, "translation": [3], "rotation": [9, row-major]}]}
+("added_frames" optional: frames added on the reduced model with addFrame, placement relative to
+the parent frame, as icub_model's Model::add_frame)
 with q, v in the icub_model convention (q = [p_W_base, quat (x,y,z,w), joints in `joints` order],
 v = [v_base, w_base in the BASE frame, joint rates]; identical to pinocchio's free-flyer except
 for the joint order). Builds the same reduced model (buildModelFromUrdf + JointModelFreeFlyer,
@@ -35,6 +38,12 @@ def build(req):
             else:  # continuous: (cos, sin)
                 q_ref[j.idx_q], q_ref[j.idx_q + 1] = np.cos(locked[name]), np.sin(locked[name])
     model = pin.buildReducedModel(full, lock_ids, q_ref)
+    for f in req.get("added_frames", []):
+        pid = model.getFrameId(f["parent"])
+        assert pid < len(model.frames), f["parent"]
+        parent = model.frames[pid]
+        placement = pin.SE3(np.array(f["rotation"]).reshape(3, 3), np.array(f["translation"]))
+        model.addFrame(pin.Frame(f["name"], parent.parentJoint, pid, parent.placement * placement, pin.FrameType.OP_FRAME))
     idx_q, nq_j, idx_v = [], [], []
     for name in joints:
         j = model.joints[model.getJointId(name)]

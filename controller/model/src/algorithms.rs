@@ -128,6 +128,12 @@ fn check_data(model: &Model, data: &Data) -> Result<(), ModelError> {
             model_bodies: model.n_bodies(),
         });
     }
+    if data.frame_poses.len() != model.frames.len() {
+        return Err(ModelError::FrameCountMismatch {
+            data_frames: data.frame_poses.len(),
+            model_frames: model.frames.len(),
+        });
+    }
     Ok(())
 }
 

@@ -45,7 +45,9 @@ pub use algorithms::{
     frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, gravity, nonlinear_effects,
     update_frame_placements, Data, ReferenceFrame,
 };
-pub use model::{Frame, FrameId, JointKind, JointLimits, Model, ModelError, ReducedModelOptions};
+pub use model::{
+    FootFrames, Frame, FrameId, JointKind, JointLimits, Model, ModelError, ReducedModelOptions,
+};
 /// The URDF lookup (re-exported from [`robot_description`], its one home).
 pub use robot_description::{locate_icub_urdf, LocateError, URDF_ENV_VAR, URDF_IN_PREFIX};
 

@@ -7,7 +7,8 @@ use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Unit, Vector3}
 
 use robot_description::tree::pose_of;
 use robot_description::{
-    locate_icub_urdf, Child, LocateError, RobotDescription, TreeError, UrdfTree,
+    frames, locate_icub_urdf, Child, ContactGeometry, LocateError, RobotDescription, TreeError,
+    UrdfTree,
 };
 
 use crate::WALKING_JOINTS;
@@ -67,6 +68,17 @@ pub enum ModelError {
     },
     #[error("forward_kinematics must be called before {0}")]
     KinematicsNotComputed(&'static str),
+    #[error("frame '{0}' is not in the model")]
+    UnknownFrame(String),
+    #[error("frame '{0}' already exists in the model")]
+    DuplicateFrame(String),
+    #[error("placement of frame '{frame}' is not a finite rigid transform")]
+    BadPlacement { frame: String },
+    #[error("Data was created for a model with {data_frames} frames, the model has {model_frames} (create Data after adding frames)")]
+    FrameCountMismatch {
+        data_frames: usize,
+        model_frames: usize,
+    },
 }
 
 /// Options of the reduced model.
@@ -127,7 +139,8 @@ pub enum JointKind {
     Prismatic,
 }
 
-/// An operational frame: a URDF link rigidly attached to a body of the reduced model.
+/// An operational frame rigidly attached to a body of the reduced model: a URDF link, or a
+/// frame added on another frame with [`Model::add_frame`] (pinocchio's `addFrame`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
     pub name: String,
@@ -135,6 +148,23 @@ pub struct Frame {
     pub body: usize,
     /// Placement of the frame in its body's frame.
     pub body_T_frame: IsometryMatrix3<f64>,
+    /// The frame it was added on (`None` for a URDF link).
+    pub parent_frame: Option<FrameId>,
+    /// Placement of the frame in its parent frame (in its body's frame for a URDF link).
+    pub parent_T_frame: IsometryMatrix3<f64>,
+}
+
+/// The contact frames of one foot, added by [`Model::add_contact_frames`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FootFrames {
+    /// The sole frame (URDF link, x forward, z up).
+    pub sole: FrameId,
+    /// The sole frame moved to the contact plane.
+    pub contact: FrameId,
+    /// Middle of the sole box's back lower edge.
+    pub heel: FrameId,
+    /// Middle of the sole box's front lower edge.
+    pub toe: FrameId,
 }
 
 /// Limits of an actuated joint as given in the URDF (±∞ for continuous joints).
@@ -365,6 +395,8 @@ impl Model {
                 name: l.name.clone(),
                 body,
                 body_T_frame: body_T_link,
+                parent_frame: None,
+                parent_T_frame: body_T_link,
             });
             // Fold the link's inertia into its body (body coordinates, about the body origin).
             let m = l.inertial.mass.value;
@@ -519,6 +551,86 @@ impl Model {
     pub fn frame_id(&self, name: &str) -> Option<FrameId> {
         self.frame_by_name.get(name).map(|&i| FrameId(i))
     }
+    /// Adds frame `name` rigidly attached to frame `parent` at the placement `parent_T_frame`
+    /// (pinocchio's `addFrame`): it moves with `parent`'s body, and every frame algorithm
+    /// ([`crate::frame_pose`], [`crate::frame_jacobian`], [`crate::frame_jdot_v`], …) serves it.
+    /// Create [`crate::Data`] after adding frames.
+    pub fn add_frame(
+        &mut self,
+        name: &str,
+        parent: FrameId,
+        parent_T_frame: IsometryMatrix3<f64>,
+    ) -> Result<FrameId, ModelError> {
+        let count = self.frames.len();
+        let p = self
+            .frames
+            .get(parent.0)
+            .ok_or(ModelError::InvalidFrameId {
+                id: parent.0,
+                count,
+            })?;
+        if self.frame_by_name.contains_key(name) {
+            return Err(ModelError::DuplicateFrame(name.to_string()));
+        }
+        let r = parent_T_frame.rotation.matrix();
+        let rigid = parent_T_frame
+            .translation
+            .vector
+            .iter()
+            .all(|x| x.is_finite())
+            && r.iter().all(|x| x.is_finite())
+            && (r.transpose() * r - Matrix3::identity()).norm() < 1e-9
+            && r.determinant() > 0.0;
+        if !rigid {
+            return Err(ModelError::BadPlacement {
+                frame: name.to_string(),
+            });
+        }
+        let frame = Frame {
+            name: name.to_string(),
+            body: p.body,
+            body_T_frame: p.body_T_frame * parent_T_frame,
+            parent_frame: Some(parent),
+            parent_T_frame,
+        };
+        self.frames.push(frame);
+        self.frame_by_name.insert(name.to_string(), count);
+        Ok(FrameId(count))
+    }
+
+    /// Adds the contact frames of both feet ([`frames::SOLE_CONTACT_FRAMES`],
+    /// [`frames::HEEL_FRAMES`], [`frames::TOE_FRAMES`]) on the sole frames, at the placements
+    /// the sole boxes give ([`robot_description::Sole::sole_T_contact`], `sole_T_heel`,
+    /// `sole_T_toe`); returns them `[left, right]`.
+    pub fn add_contact_frames(
+        &mut self,
+        contact: &ContactGeometry,
+    ) -> Result<[FootFrames; 2], ModelError> {
+        let mut feet = [FootFrames {
+            sole: FrameId(0),
+            contact: FrameId(0),
+            heel: FrameId(0),
+            toe: FrameId(0),
+        }; 2];
+        for (k, foot) in feet.iter_mut().enumerate() {
+            let s = &contact.soles[k];
+            let sole = self
+                .frame_id(&s.frame)
+                .ok_or_else(|| ModelError::UnknownFrame(s.frame.clone()))?;
+            *foot = FootFrames {
+                sole,
+                contact: self.add_frame(
+                    frames::SOLE_CONTACT_FRAMES[k],
+                    sole,
+                    s.sole_T_contact(),
+                )?,
+                heel: self.add_frame(frames::HEEL_FRAMES[k], sole, s.sole_T_heel())?,
+                toe: self.add_frame(frames::TOE_FRAMES[k], sole, s.sole_T_toe())?,
+            };
+        }
+        Ok(feet)
+    }
+
     /// Neutral configuration: base at the world origin, identity orientation, joints at 0.
     pub fn neutral_configuration(&self) -> nalgebra::DVector<f64> {
         let mut q = nalgebra::DVector::zeros(self.nq);

@@ -9,7 +9,26 @@ use icub_model::*;
 use nalgebra::{DMatrix, DVector};
 
 const TOL: f64 = 1e-9;
-const FRAMES: [&str; 4] = ["l_sole", "r_sole", "root_link", "chest"];
+/// URDF links, then the contact frames the model adds on the soles (pinocchio: `addFrame`).
+const FRAMES: [&str; 10] = [
+    "l_sole",
+    "r_sole",
+    "root_link",
+    "chest",
+    frames::L_SOLE_CONTACT,
+    frames::R_SOLE_CONTACT,
+    frames::L_HEEL,
+    frames::R_HEEL,
+    frames::L_TOE,
+    frames::R_TOE,
+];
+
+/// The model with the contact frames of the iCub sole boxes added.
+fn with_contact_frames(mut model: Model) -> Model {
+    let description = robot_description::RobotDescription::load(None).unwrap();
+    model.add_contact_frames(description.contact()).unwrap();
+    model
+}
 
 fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
     m.transpose().as_slice().to_vec()
@@ -39,7 +58,14 @@ fn compare(
     let configs: Vec<(DVector<f64>, DVector<f64>)> = (0..n_configs)
         .map(|_| (random_q(model, &mut rng), random_v(model, &mut rng)))
         .collect();
-    let req = request(urdf, model.joint_names(), locked, &FRAMES, &configs);
+    let req = request_with_frames(
+        urdf,
+        model.joint_names(),
+        locked,
+        &FRAMES,
+        &configs,
+        &added_frames(model),
+    );
     let (header, blocks) = parse_blocks(&run_script("pinocchio_reference.py", &req));
     assert_eq!(blocks.len(), n_configs);
     let mut worst = 0.0f64;
@@ -179,7 +205,7 @@ fn compare(
 #[test]
 fn walking_model_matches_pinocchio_at_120_random_states() {
     let urdf = locate_icub_urdf(None).unwrap();
-    let model = Model::icub_walking(Some(&urdf)).unwrap();
+    let model = with_contact_frames(Model::icub_walking(Some(&urdf)).unwrap());
     compare(&model, &urdf, &[], 120, 1);
 }
 
@@ -220,7 +246,7 @@ fn custom_joint_list_and_locked_positions_match_pinocchio() {
         locked_positions: locked.clone(),
         ..ReducedModelOptions::walking()
     };
-    let model = Model::from_urdf_file(&urdf, &options).unwrap();
+    let model = with_contact_frames(Model::from_urdf_file(&urdf, &options).unwrap());
     assert_eq!(model.nv(), 6 + 16);
     compare(&model, &urdf, &locked, 30, 2);
 }
@@ -274,15 +300,36 @@ fn urdf_with_every_supported_joint_type_matches_pinocchio() {
         locked_positions: locked.clone(),
         ..ReducedModelOptions::walking()
     };
-    let model = Model::from_urdf_file(&path, &options).unwrap();
+    let mut model = Model::from_urdf_file(&path, &options).unwrap();
     assert_eq!((model.nq(), model.nv(), model.n_bodies()), (10, 9, 4));
+    // A rotated, offset frame on a fixed-joint link, and a frame on that added frame.
+    let tool = model.frame_id("tool").unwrap();
+    let tip = nalgebra::IsometryMatrix3::new(
+        nalgebra::Vector3::new(0.03, -0.02, 0.07),
+        nalgebra::Vector3::new(0.4, -0.3, 0.9),
+    );
+    let tip = model.add_frame("tool_tip", tool, tip).unwrap();
+    model
+        .add_frame(
+            "tool_tip_side",
+            tip,
+            nalgebra::IsometryMatrix3::translation(0.0, 0.05, 0.0),
+        )
+        .unwrap();
     // compare() looks these frames up: map them onto this model's links.
     let mut rng = Rng::new(3);
     let configs: Vec<(DVector<f64>, DVector<f64>)> = (0..50)
         .map(|_| (random_q(&model, &mut rng), random_v(&model, &mut rng)))
         .collect();
-    let frames = ["tool", "sensor", "base", "b"];
-    let req = request(&path, model.joint_names(), &locked, &frames, &configs);
+    let frames = ["tool", "sensor", "base", "b", "tool_tip", "tool_tip_side"];
+    let req = request_with_frames(
+        &path,
+        model.joint_names(),
+        &locked,
+        &frames,
+        &configs,
+        &added_frames(&model),
+    );
     let (header, blocks) = parse_blocks(&run_script("pinocchio_reference.py", &req));
     let _ = std::fs::remove_file(&path);
     let mut worst = 0.0;

@@ -1,6 +1,7 @@
 //! Property tests on the iCub walking model, independent of pinocchio: mass-matrix symmetry and
 //! positive definiteness, finite differences of kinematics against the Jacobians and J̇ν,
 //! the RNEA/CRBA consistency (Ṁ − 2C skew-symmetric), momentum, total mass, bad input.
+#![allow(non_snake_case)] // frame notation: W_T_sole
 
 mod common;
 
@@ -11,10 +12,16 @@ use icub_model::state::integrate;
 use icub_model::*;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 use proptest::prelude::*;
+use robot_description::{LEFT, RIGHT};
 
 fn model() -> &'static Model {
     static MODEL: OnceLock<Model> = OnceLock::new();
-    MODEL.get_or_init(|| Model::icub_walking(None).unwrap())
+    MODEL.get_or_init(|| {
+        let mut m = Model::icub_walking(None).unwrap();
+        let description = robot_description::RobotDescription::load(None).unwrap();
+        m.add_contact_frames(description.contact()).unwrap();
+        m
+    })
 }
 
 fn state(seed: u64) -> (DVector<f64>, DVector<f64>) {
@@ -39,7 +46,15 @@ fn small_rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     ) * 0.5
 }
 
-const FRAMES: [&str; 4] = ["l_sole", "r_sole", "chest", "root_link"];
+const FRAMES: [&str; 7] = [
+    "l_sole",
+    "r_sole",
+    "chest",
+    "root_link",
+    frames::L_SOLE_CONTACT,
+    frames::R_HEEL,
+    frames::L_TOE,
+];
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
@@ -436,4 +451,118 @@ fn locked_position_moves_the_carried_mass() {
     assert!((c0 - c1).norm() < 1e-12, "{c0} vs {c1}");
     forward_kinematics_position(&base, &mut d0, &base.neutral_configuration()).unwrap();
     assert!((com(&base, &mut d0).unwrap() - c1).norm() > 1e-4);
+}
+
+/// The contact frames are the sole frames moved to the sole boxes' lower faces: their poses,
+/// Jacobians and J̇ν equal the sole frame's moved rigidly by the URDF placements
+/// (`v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`, `r = W_R_sole p_sole_c`).
+#[test]
+fn contact_frames_are_the_sole_frames_moved_rigidly() {
+    let m = model();
+    let description = robot_description::RobotDescription::load(None).unwrap();
+    let contact = description.contact();
+    let mut data = Data::new(m);
+    let mut j_s = DMatrix::zeros(6, m.nv());
+    let mut j_c = DMatrix::zeros(6, m.nv());
+    for seed in 0..8 {
+        let (q, v) = state(seed);
+        forward_kinematics(m, &mut data, &q, &v).unwrap();
+        for k in [LEFT, RIGHT] {
+            let sole_frame = &contact.soles[k];
+            let sole = m.frame_id(frames::SOLE_FRAMES[k]).unwrap();
+            let W_T_sole = frame_pose(m, &data, sole).unwrap();
+            let rf = ReferenceFrame::LocalWorldAligned;
+            frame_jacobian(m, &data, sole, rf, &mut j_s).unwrap();
+            let a_s = frame_jdot_v(m, &data, sole, rf).unwrap();
+            let w = (&j_s * &v).fixed_rows::<3>(3).into_owned();
+            for (name, sole_T_point) in [
+                (frames::SOLE_CONTACT_FRAMES[k], sole_frame.sole_T_contact()),
+                (frames::HEEL_FRAMES[k], sole_frame.sole_T_heel()),
+                (frames::TOE_FRAMES[k], sole_frame.sole_T_toe()),
+            ] {
+                let id = m.frame_id(name).unwrap();
+                let W_T_point = frame_pose(m, &data, id).unwrap();
+                let expected = W_T_sole * sole_T_point;
+                assert!(
+                    (W_T_point.to_homogeneous() - expected.to_homogeneous())
+                        .abs()
+                        .max()
+                        < 1e-14,
+                    "{name}"
+                );
+                let r = W_T_sole.rotation * sole_T_point.translation.vector;
+                frame_jacobian(m, &data, id, rf, &mut j_c).unwrap();
+                for col in 0..m.nv() {
+                    let ang = Vector3::new(j_s[(3, col)], j_s[(4, col)], j_s[(5, col)]);
+                    let lin =
+                        Vector3::new(j_s[(0, col)], j_s[(1, col)], j_s[(2, col)]) + ang.cross(&r);
+                    for i in 0..3 {
+                        assert!(
+                            (j_c[(i, col)] - lin[i]).abs() < 1e-13,
+                            "{name} J[{i},{col}]"
+                        );
+                        assert_eq!(j_c[(3 + i, col)], j_s[(3 + i, col)], "{name}");
+                    }
+                }
+                let alpha = a_s.fixed_rows::<3>(3).into_owned();
+                let a_lin = a_s.fixed_rows::<3>(0) + alpha.cross(&r) + w.cross(&w.cross(&r));
+                let a_c = frame_jdot_v(m, &data, id, rf).unwrap();
+                assert!(
+                    (a_c.fixed_rows::<3>(0) - a_lin).abs().max() < 1e-11,
+                    "{name} J̇ν"
+                );
+                assert!(
+                    (a_c.fixed_rows::<3>(3) - alpha).abs().max() < 1e-13,
+                    "{name} J̇ν"
+                );
+            }
+        }
+    }
+    // A standing sole: the contact frame is on the ground 10.5 mm below it, heel behind, toe ahead.
+    let c = contact.soles[LEFT].sole_T_contact().translation.vector;
+    assert_eq!(c, Vector3::new(0.0, 0.0, -0.0105));
+    assert_eq!(contact.soles[LEFT].sole_T_heel().translation.x, -0.0535);
+    assert_eq!(contact.soles[LEFT].sole_T_toe().translation.x, 0.1065);
+}
+
+#[test]
+fn add_frame_rejects_bad_frames() {
+    let mut m = Model::icub_walking(None).unwrap();
+    let sole = m.frame_id("l_sole").unwrap();
+    let one = nalgebra::IsometryMatrix3::translation(0.0, 0.0, 0.1);
+    assert_eq!(
+        m.add_frame("l_foot", sole, one).unwrap_err(),
+        ModelError::DuplicateFrame("l_foot".into())
+    );
+    let count = m.frames().len();
+    assert!(matches!(
+        m.add_frame(
+            "x",
+            FrameId::default_root(),
+            nalgebra::IsometryMatrix3::translation(f64::NAN, 0.0, 0.0)
+        ),
+        Err(ModelError::BadPlacement { .. })
+    ));
+    let stale = Data::new(&m);
+    let id = m.add_frame("x", sole, one).unwrap();
+    assert_eq!((id.index(), m.frames().len()), (count, count + 1));
+    assert_eq!(m.frames()[id.index()].parent_frame, Some(sole));
+    // A Data created before the frame was added is refused.
+    let mut stale = stale;
+    let q = m.neutral_configuration();
+    assert!(matches!(
+        forward_kinematics_position(&m, &mut stale, &q),
+        Err(ModelError::FrameCountMismatch { .. })
+    ));
+    let mut data = Data::new(&m);
+    forward_kinematics_position(&m, &mut data, &q).unwrap();
+    let p = frame_pose(&m, &data, id).unwrap();
+    let s = frame_pose(&m, &data, sole).unwrap();
+    assert!(
+        (p.translation.vector - (s * nalgebra::Point3::new(0.0, 0.0, 0.1)).coords).norm() < 1e-15
+    );
+    assert_eq!(
+        update_frame_placements(&m, &mut data).unwrap()[id.index()],
+        p
+    );
 }

@@ -103,6 +103,37 @@ pub fn request(
     frames: &[&str],
     configs: &[(DVector<f64>, DVector<f64>)],
 ) -> String {
+    request_with_frames(urdf, joints, locked, frames, configs, &[])
+}
+
+/// JSON of the frames `model` added on other frames (`Model::add_frame`), for the reference script.
+pub fn added_frames(model: &Model) -> Vec<String> {
+    model
+        .frames()
+        .iter()
+        .filter_map(|f| {
+            let parent = &model.frames()[f.parent_frame?.index()];
+            let r = f.parent_T_frame.rotation.matrix();
+            Some(format!(
+                "{{\"name\":\"{}\",\"parent\":\"{}\",\"translation\":{},\"rotation\":{}}}",
+                f.name,
+                parent.name,
+                json_list(f.parent_T_frame.translation.vector.iter().copied()),
+                json_list(r.transpose().iter().copied())
+            ))
+        })
+        .collect()
+}
+
+/// [`request`] with frames added on the reduced model (JSON objects from [`added_frames`]).
+pub fn request_with_frames(
+    urdf: &std::path::Path,
+    joints: &[String],
+    locked: &[(String, f64)],
+    frames: &[&str],
+    configs: &[(DVector<f64>, DVector<f64>)],
+    added: &[String],
+) -> String {
     let locked: Vec<String> = locked
         .iter()
         .map(|(n, v)| format!("[\"{n}\",{v:?}]"))
@@ -118,12 +149,13 @@ pub fn request(
         })
         .collect();
     format!(
-        "{{\"urdf\":\"{}\",\"joints\":{},\"locked\":[{}],\"frames\":{},\"configs\":[{}]}}",
+        "{{\"urdf\":\"{}\",\"joints\":{},\"locked\":[{}],\"frames\":{},\"configs\":[{}],\"added_frames\":[{}]}}",
         urdf.display(),
         json_strings(joints.iter().map(|s| s.as_str())),
         locked.join(","),
         json_strings(frames.iter().copied()),
-        cfgs.join(",")
+        cfgs.join(","),
+        added.join(",")
     )
 }
 
