@@ -466,6 +466,45 @@ pub fn frame_jdot_v(
     }
 }
 
+/// Pose, velocity and acceleration of a frame, all along the world axes at the frame's origin
+/// (LOCAL_WORLD_ALIGNED), e.g. a reference trajectory of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameMotion {
+    /// `W_T_frame`.
+    pub pose: IsometryMatrix3<f64>,
+    /// `[ṗ_W_frame; ω_W]` [m/s, rad/s].
+    pub velocity: Vector6<f64>,
+    /// Classical acceleration `[p̈_W_frame; ω̇_W]` [m/s², rad/s²].
+    pub acceleration: Vector6<f64>,
+}
+
+/// Motion of frame `id` when its parent frame (the frame it was added on, [`Model::add_frame`])
+/// moves with `parent`: `W_T_frame = W_T_parent parent_T_frame`, and with
+/// `r = W_R_parent p_parent_frame`: `v = v_parent + ω × r`, `a = a_parent + α × r + ω × (ω × r)`,
+/// ω and α unchanged. Serves references given for a parent frame (e.g. a planned sole
+/// trajectory) as references of a frame on it. Error if `id` is not an added frame.
+pub fn attached_frame_motion(
+    model: &Model,
+    id: FrameId,
+    parent: &FrameMotion,
+) -> Result<FrameMotion, ModelError> {
+    let frame = frame_of(model, id)?;
+    if frame.parent_frame.is_none() {
+        return Err(ModelError::NotAnAddedFrame(frame.name.clone()));
+    }
+    let placement = &frame.parent_T_frame;
+    let r = parent.pose.rotation * placement.translation.vector;
+    let w = parent.velocity.fixed_rows::<3>(3).into_owned();
+    let alpha = parent.acceleration.fixed_rows::<3>(3).into_owned();
+    let v = parent.velocity.fixed_rows::<3>(0) + w.cross(&r);
+    let a = parent.acceleration.fixed_rows::<3>(0) + alpha.cross(&r) + w.cross(&w.cross(&r));
+    Ok(FrameMotion {
+        pose: parent.pose * placement,
+        velocity: Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z),
+        acceleration: Vector6::new(a.x, a.y, a.z, alpha.x, alpha.y, alpha.z),
+    })
+}
+
 /// Centre of mass `p_W_com` [m], world frame.
 pub fn com(model: &Model, data: &mut Data) -> Result<Vector3<f64>, ModelError> {
     check_ready(model, data, "com")?;

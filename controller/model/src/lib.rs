@@ -40,10 +40,11 @@ mod spatial;
 pub mod state;
 
 pub use algorithms::{
-    centroidal_momentum, centroidal_momentum_bias, centroidal_momentum_matrix, com, com_jacobian,
-    com_velocity, compute_all_terms, crba, forward_kinematics, forward_kinematics_position,
-    frame_jacobian, frame_jdot_v, frame_pose, frame_velocity, gravity, nonlinear_effects,
-    update_frame_placements, Data, ReferenceFrame,
+    attached_frame_motion, centroidal_momentum, centroidal_momentum_bias,
+    centroidal_momentum_matrix, com, com_jacobian, com_velocity, compute_all_terms, crba,
+    forward_kinematics, forward_kinematics_position, frame_jacobian, frame_jdot_v, frame_pose,
+    frame_velocity, gravity, nonlinear_effects, update_frame_placements, Data, FrameMotion,
+    ReferenceFrame,
 };
 pub use model::{
     FootFrames, Frame, FrameId, JointKind, JointLimits, Model, ModelError, ReducedModelOptions,

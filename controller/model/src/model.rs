@@ -70,6 +70,8 @@ pub enum ModelError {
     KinematicsNotComputed(&'static str),
     #[error("frame '{0}' is not in the model")]
     UnknownFrame(String),
+    #[error("frame '{0}' is a URDF link, not a frame added on another frame")]
+    NotAnAddedFrame(String),
     #[error("frame '{0}' already exists in the model")]
     DuplicateFrame(String),
     #[error("placement of frame '{frame}' is not a finite rigid transform")]

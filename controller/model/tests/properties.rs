@@ -515,6 +515,28 @@ fn contact_frames_are_the_sole_frames_moved_rigidly() {
                     (a_c.fixed_rows::<3>(3) - alpha).abs().max() < 1e-13,
                     "{name} J̇ν"
                 );
+                // The same motion from the sole's through attached_frame_motion.
+                let sole_motion = FrameMotion {
+                    pose: W_T_sole,
+                    velocity: frame_velocity(m, &data, sole, rf).unwrap(),
+                    acceleration: a_s,
+                };
+                let moved = attached_frame_motion(m, id, &sole_motion).unwrap();
+                let v_c = frame_velocity(m, &data, id, rf).unwrap();
+                assert!(
+                    (moved.pose.to_homogeneous() - W_T_point.to_homogeneous())
+                        .abs()
+                        .max()
+                        < 1e-14
+                );
+                assert!(
+                    (moved.velocity - v_c).abs().max() < 1e-12,
+                    "{name} velocity"
+                );
+                assert!(
+                    (moved.acceleration - a_c).abs().max() < 1e-11,
+                    "{name} acceleration"
+                );
             }
         }
     }

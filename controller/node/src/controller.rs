@@ -3,9 +3,9 @@
 //! Per tick ([`WalkingController::tick`]):
 //! 1. validate the `walking.robot_state_t` (sizes, finiteness, strictly increasing tick);
 //! 2. model update on the controller's own model: `q`, `ν` (`icub_model::state`), M, h, CoM,
-//!    mixed Jacobians and J̇ν of the two *contact frames* (sole frame translated to the contact
-//!    plane, (0, 0, −0.0105) m in the sole frame: the sole surface; `robot_description`) and of
-//!    the pelvis;
+//!    mixed Jacobians and J̇ν of the two *contact frames* `l_sole_contact`/`r_sole_contact` (the
+//!    sole frames moved to the soles' lower faces, frames of the model placed from the URDF's
+//!    sole boxes, [`Model::add_contact_frames`]) and of the pelvis;
 //! 3. measured DCM ξ = x + b ẋ (b = sqrt(z_lip / g), z_lip = CoM height above the ground of the
 //!    initial posture) and measured ZMP from the two sole wrenches (taken about the sole origins);
 //! 4. planner ([`walking_trajectory::WalkingPlanner`]): DCM/ZMP/CoM references, footsteps, swing
@@ -28,14 +28,16 @@
 use std::time::Instant;
 
 use icub_model::{
-    centroidal_momentum_bias, compute_all_terms, frame_jacobian, frame_jdot_v, frame_pose,
-    frame_velocity, frames, state, Data, FrameId, Model, ReducedModelOptions, ReferenceFrame,
+    attached_frame_motion, centroidal_momentum_bias, compute_all_terms, frame_jacobian,
+    frame_jdot_v, frame_pose, frames, state, Data, FootFrames, FrameId, FrameMotion, Model,
+    ReducedModelOptions, ReferenceFrame,
 };
 use lcm_types::walking::{ControllerTelemetry, Footstep as FootstepMsg, RobotState};
 use nalgebra::{
-    DMatrix, DVector, Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector2, Vector3, Vector6,
+    DMatrix, DVector, Isometry3, IsometryMatrix3, Rotation3, UnitQuaternion, Vector2, Vector3,
+    Vector6,
 };
-use robot_description::{ContactGeometry, RobotDescription, Sole};
+use robot_description::{RobotDescription, Sole};
 use walking_control::{
     CopRectangle, DcmController, DcmControllerInputs, DcmControllerParameters, SupportPolygon,
     WbcFault, WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, ZmpComController,
@@ -79,7 +81,8 @@ pub struct WalkingController {
     config: ControllerConfig,
     model: Model,
     data: Data,
-    id_sole: [FrameId; 2],
+    /// Sole, contact, heel and toe frames of each foot, [LEFT, RIGHT].
+    feet: [FootFrames; 2],
     id_base: FrameId,
     n: usize,
     q: DVector<f64>,
@@ -111,14 +114,9 @@ pub struct WalkingController {
     p_W_dcm: Vector2<f64>,
     p_W_zmp: Vector2<f64>,
     world_T_contact: [Isometry3<f64>; 2],
-    /// Height of the sole frames above the contact plane [m] (robot_description).
-    sole_to_contact: f64,
+    world_T_sole: [IsometryMatrix3<f64>; 2],
     /// CoP rectangle of each foot in its contact frame [m] (as the whole-body QP has it).
     cop: [CopRectangle; 2],
-}
-
-fn rot_of(iso: &nalgebra::IsometryMatrix3<f64>) -> Rotation3<f64> {
-    iso.rotation
 }
 
 fn footstep_msg(f: &Footstep, impact_time: f64) -> FootstepMsg {
@@ -183,26 +181,36 @@ fn planner_parameters(c: &ControllerConfig, z_lip: f64) -> WalkingPlannerParamet
     }
 }
 
+/// CoP rectangle of one foot in its contact frame, `margin` inside the sole: along x from the
+/// heel to the toe frame, along y the sole box's footprint ([`Sole::support`]).
+fn cop_rectangle(model: &Model, foot: &FootFrames, sole: &Sole, margin: f64) -> CopRectangle {
+    let frames = model.frames();
+    // Heel and toe are placed on the sole frame, as the contact frame is.
+    let sole_T_contact = frames[foot.contact.index()].parent_T_frame;
+    let x_in_contact = |id: FrameId| {
+        (sole_T_contact.inverse() * frames[id.index()].parent_T_frame)
+            .translation
+            .x
+    };
+    CopRectangle {
+        x_min: x_in_contact(foot.heel) + margin,
+        x_max: x_in_contact(foot.toe) - margin,
+        y_min: sole.support.y[0] + margin,
+        y_max: sole.support.y[1] - margin,
+    }
+}
+
 fn wbc_parameters(
     c: &ControllerConfig,
-    contact: &ContactGeometry,
+    cop: [CopRectangle; 2],
     torque_limits: Vec<f64>,
 ) -> WbcParameters {
     let w = &c.wbc;
     let k = &c.gains;
-    let m = w.cop_margin;
-    // Each foot's CoP rectangle: its own sole box footprint (robot_description; the sole frames
-    // and the contact frames share x, y) minus the margin.
-    let cop = |sole: &Sole| CopRectangle {
-        x_min: sole.support.x[0] + m,
-        x_max: sole.support.x[1] - m,
-        y_min: sole.support.y[0] + m,
-        y_max: sole.support.y[1] - m,
-    };
     WbcParameters {
         dt: c.control_period,
         friction_coefficient: w.mu,
-        cop: [cop(&contact.soles[LEFT]), cop(&contact.soles[RIGHT])],
+        cop,
         torsional_friction: w.torsional_friction,
         max_normal_force: w.max_normal_force,
         contact_velocity_gain: w.contact_velocity_gain,
@@ -232,10 +240,6 @@ fn wbc_parameters(
     }
 }
 
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
 fn check_finite(tick: i64, field: &'static str, x: &[f64]) -> Result<(), ControllerError> {
     match x.iter().position(|v| !v.is_finite()) {
         Some(index) => Err(ControllerError::NonFiniteState {
@@ -253,24 +257,25 @@ impl WalkingController {
     pub fn new(config: &ControllerConfig) -> Result<Self, ControllerError> {
         config.validate()?;
         let description = RobotDescription::load(config.urdf.as_deref())?;
-        let model = Model::from_description(&description, &ReducedModelOptions::walking())?;
+        let mut model = Model::from_description(&description, &ReducedModelOptions::walking())?;
         let contact = description.contact();
-        let sole_to_contact = contact.sole_to_contact();
+        let feet = model.add_contact_frames(contact)?;
         let n = model.n_joints();
         let frame = |name: &str| {
             model.frame_id(name).ok_or_else(|| {
                 ControllerError::Posture(format!("frame '{name}' missing in the model"))
             })
         };
-        let id_sole = [frame(frames::L_SOLE)?, frame(frames::R_SOLE)?];
         let id_base = frame(frames::ROOT_LINK)?;
-        let posture = solve_crouched_posture(&model, &config.posture, sole_to_contact)?;
+        let posture = solve_crouched_posture(&model, &config.posture, &feet[LEFT])?;
         // Orientation of the base when the left sole is flat along world x (as the simulator resets).
         let mut data = Data::new(&model);
         let mut q = model.neutral_configuration();
         q.rows_mut(7, n).copy_from_slice(&posture);
         icub_model::forward_kinematics_position(&model, &mut data, &q)?;
-        let world_R_base0 = frame_pose(&model, &data, id_sole[LEFT])?.rotation.inverse();
+        let world_R_base0 = frame_pose(&model, &data, feet[LEFT].sole)?
+            .rotation
+            .inverse();
         let z_lip = config.posture.com_height;
         let b = (z_lip / GRAVITY).sqrt();
         let planner = WalkingPlanner::initialise(planner_parameters(config, z_lip))?;
@@ -289,7 +294,9 @@ impl WalkingController {
             dt: config.control_period,
         })?;
         let limits: Vec<f64> = model.joint_limits().iter().map(|l| l.effort).collect();
-        let wbc = WholeBodyQp::initialise(wbc_parameters(config, contact, limits))?;
+        let m = config.wbc.cop_margin;
+        let cop = [LEFT, RIGHT].map(|k| cop_rectangle(&model, &feet[k], &contact.soles[k], m));
+        let wbc = WholeBodyQp::initialise(wbc_parameters(config, cop, limits))?;
         let cop = wbc.parameters().cop;
         let path = match config.gait.path {
             PathType::Straight => PathShape::Straight,
@@ -309,7 +316,7 @@ impl WalkingController {
             q: model.neutral_configuration(),
             nu: DVector::zeros(nv),
             j6: DMatrix::zeros(6, nv),
-            id_sole,
+            feet,
             id_base,
             n,
             model,
@@ -340,7 +347,7 @@ impl WalkingController {
             p_W_dcm: Vector2::zeros(),
             p_W_zmp: Vector2::zeros(),
             world_T_contact: [Isometry3::identity(); 2],
-            sole_to_contact,
+            world_T_sole: [IsometryMatrix3::identity(); 2],
             cop,
         })
     }
@@ -479,12 +486,10 @@ impl WalkingController {
 
     fn initial_state(&self) -> InitialState {
         let iso = |k: usize| {
-            let c = &self.world_T_contact[k];
-            // sole frame = contact frame raised by sole_to_contact along its z
-            let p =
-                c.translation.vector + c.rotation * Vector3::new(0.0, 0.0, self.sole_to_contact);
+            let s = &self.world_T_sole[k];
+            let p = s.translation.vector;
             // keep the yaw only (flat ground)
-            let yaw = c.rotation.euler_angles().2;
+            let yaw = s.rotation.euler_angles().2;
             Isometry3::from_parts(
                 p.into(),
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
@@ -559,12 +564,14 @@ impl WalkingController {
         let mut f_tot = Vector3::zeros();
         let wrenches = [&s.left_sole, &s.right_sole];
         for k in [LEFT, RIGHT] {
-            let pose = frame_pose(model, &self.data, self.id_sole[k])?;
-            let r = rot_of(&pose);
-            let r_off = r * Vector3::new(0.0, 0.0, -self.sole_to_contact);
-            let p_c = pose.translation.vector + r_off;
-            self.world_T_contact[k] =
-                Isometry3::from_parts(p_c.into(), UnitQuaternion::from_rotation_matrix(&r));
+            let pose = frame_pose(model, &self.data, self.feet[k].sole)?;
+            let c = frame_pose(model, &self.data, self.feet[k].contact)?;
+            self.world_T_contact[k] = Isometry3::from_parts(
+                c.translation,
+                UnitQuaternion::from_rotation_matrix(&c.rotation),
+            );
+            self.world_T_sole[k] = pose;
+            let r = pose.rotation;
             let f_w = r * Vector3::from(wrenches[k].force);
             let t_w = r * Vector3::from(wrenches[k].torque);
             tau_o += pose.translation.vector.cross(&f_w) + t_w;
@@ -704,9 +711,7 @@ impl WalkingController {
             fill_foot(
                 model,
                 &self.data,
-                self.id_sole[k],
-                self.sole_to_contact,
-                &mut self.j6,
+                &self.feet[k],
                 &mut inputs.feet[k],
                 &reference,
             )?;
@@ -858,60 +863,46 @@ fn mean_yaw(l: &FootReference, r: &FootReference) -> f64 {
     (yl.sin() + yr.sin()).atan2(yl.cos() + yr.cos())
 }
 
-/// Fills one foot of the QP: mixed Jacobian and J̇ν of the contact frame (sole origin moved by
-/// r = W_R_sole (0, 0, −sole_to_contact), sole_to_contact = 0.0105 m): `v_c = v_s + ω × r`, `a_c = a_s + α × r + ω × (ω × r)`;
-/// the references likewise from the planner's sole references.
+/// Fills one foot of the QP: mixed Jacobian, J̇ν and pose of the contact frame; the swing
+/// reference is the planner's sole reference moved to the contact frame
+/// ([`attached_frame_motion`]).
 fn fill_foot(
     model: &Model,
     data: &Data,
-    id: FrameId,
-    sole_to_contact: f64,
-    j6: &mut DMatrix<f64>,
+    feet: &FootFrames,
     foot: &mut walking_control::FootInputs,
     reference: &FootReference,
 ) -> Result<(), ControllerError> {
-    let pose = frame_pose(model, data, id)?;
-    let rr = pose.rotation;
-    let r = rr * Vector3::new(0.0, 0.0, -sole_to_contact);
-    frame_jacobian(model, data, id, ReferenceFrame::LocalWorldAligned, j6)?;
-    let jdv = frame_jdot_v(model, data, id, ReferenceFrame::LocalWorldAligned)?;
-    let vel = frame_velocity(model, data, id, ReferenceFrame::LocalWorldAligned)?;
-    let w = vel.fixed_rows::<3>(3).into_owned();
-    let sk = skew(&r);
-    foot.jacobian.copy_from(j6);
-    // J_lin -= skew(r) J_ang (ω × r = −r × ω)
-    for col in 0..j6.ncols() {
-        let ja = Vector3::new(j6[(3, col)], j6[(4, col)], j6[(5, col)]);
-        let d = sk * ja;
-        foot.jacobian[(0, col)] -= d.x;
-        foot.jacobian[(1, col)] -= d.y;
-        foot.jacobian[(2, col)] -= d.z;
-    }
-    let alpha = jdv.fixed_rows::<3>(3).into_owned();
-    let a_lin = jdv.fixed_rows::<3>(0) + alpha.cross(&r) + w.cross(&w.cross(&r));
-    foot.bias_acceleration = Vector6::new(a_lin.x, a_lin.y, a_lin.z, alpha.x, alpha.y, alpha.z);
-    foot.position = pose.translation.vector + r;
-    foot.rotation = rr;
+    let rf = ReferenceFrame::LocalWorldAligned;
+    let W_T_contact = frame_pose(model, data, feet.contact)?;
+    frame_jacobian(model, data, feet.contact, rf, &mut foot.jacobian)?;
+    foot.bias_acceleration = frame_jdot_v(model, data, feet.contact, rf)?;
+    foot.position = W_T_contact.translation.vector;
+    foot.rotation = W_T_contact.rotation;
     foot.contact_weight = if reference.in_contact {
         reference.contact_weight.clamp(0.0, 1.0)
     } else {
         0.0
     };
-    let rd = reference.world_T_sole.rotation.to_rotation_matrix();
-    let r_d = rd * Vector3::new(0.0, 0.0, -sole_to_contact);
-    foot.position_desired = reference.world_T_sole.translation.vector + r_d;
-    foot.rotation_desired = rd;
-    let wd = reference.omega_W;
-    let v_d = reference.v_W + wd.cross(&r_d);
-    let a_d = reference.a_W + reference.alpha_W.cross(&r_d) + wd.cross(&wd.cross(&r_d));
-    foot.velocity_desired = Vector6::new(v_d.x, v_d.y, v_d.z, wd.x, wd.y, wd.z);
-    foot.acceleration_desired = Vector6::new(
-        a_d.x,
-        a_d.y,
-        a_d.z,
-        reference.alpha_W.x,
-        reference.alpha_W.y,
-        reference.alpha_W.z,
-    );
+    let sole_desired = FrameMotion {
+        pose: IsometryMatrix3::from_parts(
+            reference.world_T_sole.translation,
+            reference.world_T_sole.rotation.to_rotation_matrix(),
+        ),
+        velocity: stack(&reference.v_W, &reference.omega_W),
+        acceleration: stack(&reference.a_W, &reference.alpha_W),
+    };
+    let desired = attached_frame_motion(model, feet.contact, &sole_desired)?;
+    foot.position_desired = desired.pose.translation.vector;
+    foot.rotation_desired = desired.pose.rotation;
+    foot.velocity_desired = desired.velocity;
+    foot.acceleration_desired = desired.acceleration;
     Ok(())
+}
+
+/// `[linear; angular]`.
+fn stack(linear: &Vector3<f64>, angular: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(
+        linear.x, linear.y, linear.z, angular.x, angular.y, angular.z,
+    )
 }

@@ -6,13 +6,13 @@
 //! 1. sole pitch relative to the level pelvis: the `y` component of `log(base_R_sole_0ᵀ base_R_sole)`,
 //!    base_R_sole_0 = the all-zero orientation (Rz(π)), so the pelvis is level when the sole is flat;
 //! 2. CoM `x` in the sole frame minus `com_x_in_sole` (CoM over the support centre);
-//! 3. CoM height above the contact plane (`sole_to_contact` = 0.0105 m below the sole frame,
-//!    from `robot_description::ContactGeometry`) minus `com_height`.
+//! 3. CoM height above the contact plane (the left contact frame `l_sole_contact`, on the sole
+//!    box's lower face) minus `com_height`.
 //!
 //! Jacobian by central differences (h = 1e-6 rad), at most 30 iterations, converged when
 //! ‖residual‖ < 1e-9. Runs once at start-up (allocates).
 
-use icub_model::{com, forward_kinematics_position, frame_pose, frames, Model};
+use icub_model::{com, forward_kinematics_position, frame_pose, FootFrames, Model};
 use nalgebra::{DVector, Matrix3, Rotation3, Vector3};
 
 use crate::config::PostureConfig;
@@ -25,12 +25,11 @@ fn joint(model: &Model, name: &str) -> Result<usize, ControllerError> {
 }
 
 /// Solves the crouched posture; returns the 23 joint positions [rad] (model joint order).
-/// `sole_to_contact`: height of the sole frame above the contact plane [m]
-/// (`robot_description::ContactGeometry::sole_to_contact`).
+/// `left`: the left foot's frames ([`Model::add_contact_frames`]).
 pub fn solve_crouched_posture(
     model: &Model,
     cfg: &PostureConfig,
-    sole_to_contact: f64,
+    left: &FootFrames,
 ) -> Result<Vec<f64>, ControllerError> {
     let mut data = icub_model::Data::new(model);
     let n = model.n_joints();
@@ -52,9 +51,6 @@ pub fn solve_crouched_posture(
             joint(model, "r_ankle_pitch")?,
         ],
     ];
-    let sole = model
-        .frame_id(frames::L_SOLE)
-        .ok_or_else(|| ControllerError::Posture("frame l_sole missing in the model".to_string()))?;
     let mut q = model.neutral_configuration();
     let r0 = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
     let mut residual = |x: &Vector3<f64>,
@@ -68,14 +64,17 @@ pub fn solve_crouched_posture(
         }
         q.rows_mut(7, n).copy_from_slice(s);
         forward_kinematics_position(model, &mut data, q)?;
-        let base_T_sole = frame_pose(model, &data, sole)?;
+        let base_T_sole = frame_pose(model, &data, left.sole)?;
+        let base_T_contact = frame_pose(model, &data, left.contact)?;
         let c = com(model, &mut data)?;
-        let c_sole = base_T_sole.rotation.inverse() * (c - base_T_sole.translation.vector);
+        let p_sole_com = base_T_sole.rotation.inverse() * (c - base_T_sole.translation.vector);
+        let p_contact_com =
+            base_T_contact.rotation.inverse() * (c - base_T_contact.translation.vector);
         let e_rot = (r0.inverse() * base_T_sole.rotation).scaled_axis();
         Ok(Vector3::new(
             e_rot.y,
-            c_sole.x - cfg.com_x_in_sole,
-            c_sole.z + sole_to_contact - cfg.com_height,
+            p_sole_com.x - cfg.com_x_in_sole,
+            p_contact_com.z - cfg.com_height,
         ))
     };
     let mut x = Vector3::new(0.4, -0.8, -0.4);
@@ -124,10 +123,11 @@ mod tests {
     #[test]
     fn crouched_posture_meets_its_targets() {
         let description = robot_description::RobotDescription::load(None).unwrap();
-        let model = Model::from_description(&description, &Default::default()).unwrap();
+        let mut model = Model::from_description(&description, &Default::default()).unwrap();
+        let feet = model.add_contact_frames(description.contact()).unwrap();
         let h = description.contact().sole_to_contact();
         let cfg = PostureConfig::default();
-        let s = solve_crouched_posture(&model, &cfg, h).unwrap();
+        let s = solve_crouched_posture(&model, &cfg, &feet[0]).unwrap();
         let k = model.joint_index("l_knee").unwrap();
         assert!(s[k] < -0.3, "knee must be bent: {}", s[k]);
         // Independent check: with the left sole flat on the ground the CoM is at the target height.
