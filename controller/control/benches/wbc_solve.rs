@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, Criterion};
-use walking_control::{QpFormulation, WbcSolver, WbcStatus, WholeBodyQp};
+use walking_control::{Advanceable, QpFormulation, WbcSolver, WbcStatus, WholeBodyQp};
 
 const N: usize = 23;
 fn sample_count() -> usize {
@@ -29,9 +29,9 @@ fn setup(seed: u8, contact: [bool; 2], formulation: Option<QpFormulation>) -> Wh
         params.formulation = f;
     }
     let mut qp = WholeBodyQp::initialise(params).unwrap();
-    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.input_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
-    assert_eq!(qp.outputs().status, WbcStatus::Solved);
+    assert_eq!(qp.output().status, WbcStatus::Solved);
     qp
 }
 
@@ -40,35 +40,35 @@ fn bench(c: &mut Criterion) {
     c.bench_function("wbc_tick_icub_double_support_active_set", |b| {
         b.iter(|| {
             qp.advance().unwrap();
-            black_box(qp.outputs().joint_torques[0])
+            black_box(qp.output().joint_torques[0])
         })
     });
     let mut qp = setup(2, [true, false], None);
     c.bench_function("wbc_tick_icub_single_support_active_set", |b| {
         b.iter(|| {
             qp.advance().unwrap();
-            black_box(qp.outputs().joint_torques[0])
+            black_box(qp.output().joint_torques[0])
         })
     });
     let mut qp = setup(1, [true, true], Some(QpFormulation::NullSpace));
     c.bench_function("wbc_tick_icub_double_support", |b| {
         b.iter(|| {
             qp.advance().unwrap();
-            black_box(qp.outputs().joint_torques[0])
+            black_box(qp.output().joint_torques[0])
         })
     });
     let mut qp = setup(2, [true, false], Some(QpFormulation::NullSpace));
     c.bench_function("wbc_tick_icub_single_support", |b| {
         b.iter(|| {
             qp.advance().unwrap();
-            black_box(qp.outputs().joint_torques[0])
+            black_box(qp.output().joint_torques[0])
         })
     });
     let mut qp = setup(1, [true, true], Some(QpFormulation::Full));
     c.bench_function("wbc_tick_icub_double_support_full_formulation", |b| {
         b.iter(|| {
             qp.advance().unwrap();
-            black_box(qp.outputs().joint_torques[0])
+            black_box(qp.output().joint_torques[0])
         })
     });
 }
@@ -85,10 +85,10 @@ fn percentiles(formulation: Option<QpFormulation>) {
             let t = Instant::now();
             qp.advance().unwrap();
             samples.push(t.elapsed().as_secs_f64() * 1e6);
-            iters.push(qp.outputs().solver_iterations);
-            solver.push(qp.outputs().solver_time * 1e6);
-            second_stage += usize::from(qp.outputs().torque_rows_used);
-            assert_eq!(qp.outputs().status, WbcStatus::Solved);
+            iters.push(qp.output().solver_iterations);
+            solver.push(qp.output().solver_time * 1e6);
+            second_stage += usize::from(qp.output().torque_rows_used);
+            assert_eq!(qp.output().status, WbcStatus::Solved);
         }
     }
     samples.sort_by(f64::total_cmp);

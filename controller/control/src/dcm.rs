@@ -9,7 +9,7 @@
 //!
 //! Derivation of the sign: with e = ξ − ξ_d and the ZMP realised (r_zmp = r_zmp_d),
 //! ė = (ξ − r_zmp_d)/b − ξ̇_d = (1 − k_dcm) e / b, so the error decays as exp(−(k_dcm − 1) t / b)
-//! iff k_dcm > 1; k_dcm ≤ 1 is rejected by [`DcmController::initialise`].
+//! iff k_dcm > 1; k_dcm ≤ 1 is rejected by [`Advanceable::initialise`].
 //!
 //! | parameter    | unit   | default | meaning                                   |
 //! |--------------|--------|---------|-------------------------------------------|
@@ -21,6 +21,7 @@
 //! `gains.k_dcm`).
 
 use nalgebra::Vector2;
+use walking_component::Advanceable;
 use walking_parameters::{gains, posture};
 
 use crate::error::{positive, ControlError};
@@ -71,35 +72,30 @@ impl DcmControllerParameters {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DcmControllerInputs {
     /// Measured DCM ξ = x + b ẋ [m].
-    pub dcm: Vector2<f64>,
+    pub p_W_dcm: Vector2<f64>,
     /// Reference DCM ξ_d [m].
-    pub dcm_desired: Vector2<f64>,
+    pub p_W_dcm_desired: Vector2<f64>,
     /// Reference DCM velocity ξ̇_d [m/s].
-    pub dcm_velocity_desired: Vector2<f64>,
+    pub v_W_dcm_desired: Vector2<f64>,
 }
 
-/// DCM controller component: `initialise` / `set_inputs` / `advance` / `desired_zmp`.
+/// Output of [`DcmController`]: world frame, horizontal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DcmControllerOutput {
+    /// Desired ZMP r_zmp_d [m].
+    pub p_W_zmp_desired: Vector2<f64>,
+}
+
+/// DCM controller component ([`Advanceable`]).
 #[derive(Debug, Clone)]
 pub struct DcmController {
     params: DcmControllerParameters,
     b: f64,
-    inputs: Option<DcmControllerInputs>,
-    desired_zmp: Vector2<f64>,
+    input: Option<DcmControllerInputs>,
+    output: DcmControllerOutput,
 }
 
 impl DcmController {
-    /// Creates the controller from validated parameters.
-    pub fn initialise(params: DcmControllerParameters) -> Result<Self, ControlError> {
-        params.validate()?;
-        let b = params.time_constant();
-        Ok(Self {
-            params,
-            b,
-            inputs: None,
-            desired_zmp: Vector2::zeros(),
-        })
-    }
-
     /// Parameters in use.
     pub fn parameters(&self) -> &DcmControllerParameters {
         &self.params
@@ -113,37 +109,54 @@ impl DcmController {
         self.params = p;
         Ok(())
     }
+}
 
-    /// Sets the inputs of the next `advance`; rejects non-finite values.
-    pub fn set_inputs(&mut self, inputs: &DcmControllerInputs) -> Result<(), ControlError> {
-        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
-        if !finite(&inputs.dcm) {
-            return Err(ControlError::NonFiniteInput("dcm"));
-        }
-        if !finite(&inputs.dcm_desired) {
-            return Err(ControlError::NonFiniteInput("dcm_desired"));
-        }
-        if !finite(&inputs.dcm_velocity_desired) {
-            return Err(ControlError::NonFiniteInput("dcm_velocity_desired"));
-        }
-        self.inputs = Some(*inputs);
-        Ok(())
+impl Advanceable for DcmController {
+    type Parameters = DcmControllerParameters;
+    type Input = DcmControllerInputs;
+    type Output = DcmControllerOutput;
+    type Error = ControlError;
+
+    /// Creates the controller from validated parameters.
+    fn initialise(params: DcmControllerParameters) -> Result<Self, ControlError> {
+        params.validate()?;
+        let b = params.time_constant();
+        Ok(Self {
+            params,
+            b,
+            input: None,
+            output: DcmControllerOutput::default(),
+        })
     }
 
-    /// Computes r_zmp_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d).
-    pub fn advance(&mut self) -> Result<(), ControlError> {
+    fn input_mut(&mut self) -> &mut DcmControllerInputs {
+        self.input.get_or_insert_with(Default::default)
+    }
+
+    /// Rejects non-finite inputs, then computes r_zmp_d = ξ_d − b ξ̇_d + k_dcm (ξ − ξ_d).
+    fn advance(&mut self) -> Result<(), ControlError> {
         let i = self
-            .inputs
+            .input
             .as_ref()
             .ok_or(ControlError::InputNotSet("DcmControllerInputs"))?;
-        self.desired_zmp = i.dcm_desired - self.b * i.dcm_velocity_desired
-            + self.params.k_dcm * (i.dcm - i.dcm_desired);
+        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
+        if !finite(&i.p_W_dcm) {
+            return Err(ControlError::NonFiniteInput("p_W_dcm"));
+        }
+        if !finite(&i.p_W_dcm_desired) {
+            return Err(ControlError::NonFiniteInput("p_W_dcm_desired"));
+        }
+        if !finite(&i.v_W_dcm_desired) {
+            return Err(ControlError::NonFiniteInput("v_W_dcm_desired"));
+        }
+        self.output.p_W_zmp_desired = i.p_W_dcm_desired - self.b * i.v_W_dcm_desired
+            + self.params.k_dcm * (i.p_W_dcm - i.p_W_dcm_desired);
         Ok(())
     }
 
     /// Desired ZMP r_zmp_d [m], world frame, horizontal plane.
-    pub fn desired_zmp(&self) -> Vector2<f64> {
-        self.desired_zmp
+    fn output(&self) -> &DcmControllerOutput {
+        &self.output
     }
 }
 
@@ -176,11 +189,11 @@ mod tests {
             c.advance(),
             Err(ControlError::InputNotSet("DcmControllerInputs"))
         );
-        let bad = DcmControllerInputs {
-            dcm: Vector2::new(f64::NAN, 0.0),
+        c.set_input(DcmControllerInputs {
+            p_W_dcm: Vector2::new(f64::NAN, 0.0),
             ..Default::default()
-        };
-        assert_eq!(c.set_inputs(&bad), Err(ControlError::NonFiniteInput("dcm")));
+        });
+        assert_eq!(c.advance(), Err(ControlError::NonFiniteInput("p_W_dcm")));
     }
 
     /// LIP with the ZMP realised as commanded: the DCM error decays as exp(−(k−1)t/b)
@@ -203,14 +216,13 @@ mod tests {
         for k in 0..steps {
             let t = k as f64 * dt;
             let xi_d = v * t + b * v;
-            c.set_inputs(&DcmControllerInputs {
-                dcm: xi,
-                dcm_desired: xi_d,
-                dcm_velocity_desired: v,
-            })
-            .unwrap();
+            c.set_input(DcmControllerInputs {
+                p_W_dcm: xi,
+                p_W_dcm_desired: xi_d,
+                v_W_dcm_desired: v,
+            });
             c.advance().unwrap();
-            let r = c.desired_zmp();
+            let r = c.output().p_W_zmp_desired;
             // Exact step of ξ̇ = (ξ − r)/b with r held over dt.
             let a = (dt / b).exp();
             xi = r + (xi - r) * a;

@@ -45,6 +45,7 @@
 //! | `dt`                | s    | table   | control period (integration step of u)              |
 
 use nalgebra::Vector2;
+use walking_component::Advanceable;
 use walking_parameters::{gains, posture, top};
 
 use crate::error::{non_negative, positive, ControlError};
@@ -206,45 +207,40 @@ impl SupportPolygon {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ZmpComControllerInputs {
     /// Desired ZMP r_d from the DCM controller [m].
-    pub desired_zmp: Vector2<f64>,
+    pub p_W_zmp_desired: Vector2<f64>,
     /// Measured ZMP r_meas (from the contact wrenches) [m].
-    pub measured_zmp: Vector2<f64>,
+    pub p_W_zmp: Vector2<f64>,
     /// `false` freezes the ZMP integrator (e.g. no valid contact-force measurement).
-    pub measured_zmp_valid: bool,
+    pub zmp_valid: bool,
     /// Measured CoM position x [m].
-    pub com_position: Vector2<f64>,
+    pub p_W_com: Vector2<f64>,
     /// Reference CoM position x_d [m].
-    pub com_position_desired: Vector2<f64>,
+    pub p_W_com_desired: Vector2<f64>,
     /// Support polygon of the feet in contact [m] (empty: unknown, no anti-windup projection).
     pub support: SupportPolygon,
 }
 
-/// ZMP–CoM controller component: `initialise` / `set_inputs` / `advance` / outputs.
+/// Outputs of [`ZmpComController`]; 2-D, world frame, horizontal components.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ZmpComControllerOutput {
+    /// Desired horizontal CoM acceleration ẍ_cmd [m/s²].
+    pub a_W_com_desired: Vector2<f64>,
+    /// Commanded ZMP r_cmd = x − b² ẍ_cmd [m].
+    pub p_W_zmp_commanded: Vector2<f64>,
+    /// Learnt ZMP offset u [m] (compensated model error).
+    pub zmp_offset: Vector2<f64>,
+}
+
+/// ZMP–CoM controller component ([`Advanceable`]).
 #[derive(Debug, Clone)]
 pub struct ZmpComController {
     params: ZmpComControllerParameters,
     b: f64,
-    inputs: Option<ZmpComControllerInputs>,
-    zmp_offset: Vector2<f64>,
-    commanded_zmp: Vector2<f64>,
-    com_acceleration: Vector2<f64>,
+    input: Option<ZmpComControllerInputs>,
+    output: ZmpComControllerOutput,
 }
 
 impl ZmpComController {
-    /// Creates the controller from validated parameters; the ZMP offset starts at zero.
-    pub fn initialise(params: ZmpComControllerParameters) -> Result<Self, ControlError> {
-        params.validate()?;
-        let b = params.time_constant();
-        Ok(Self {
-            params,
-            b,
-            inputs: None,
-            zmp_offset: Vector2::zeros(),
-            commanded_zmp: Vector2::zeros(),
-            com_acceleration: Vector2::zeros(),
-        })
-    }
-
     /// Parameters in use.
     pub fn parameters(&self) -> &ZmpComControllerParameters {
         &self.params
@@ -264,60 +260,68 @@ impl ZmpComController {
 
     /// Clears the learnt ZMP offset u.
     pub fn reset(&mut self) {
-        self.zmp_offset = Vector2::zeros();
+        self.output.zmp_offset = Vector2::zeros();
+    }
+}
+
+impl Advanceable for ZmpComController {
+    type Parameters = ZmpComControllerParameters;
+    type Input = ZmpComControllerInputs;
+    type Output = ZmpComControllerOutput;
+    type Error = ControlError;
+
+    /// Creates the controller from validated parameters; the ZMP offset starts at zero.
+    fn initialise(params: ZmpComControllerParameters) -> Result<Self, ControlError> {
+        params.validate()?;
+        let b = params.time_constant();
+        Ok(Self {
+            params,
+            b,
+            input: None,
+            output: ZmpComControllerOutput::default(),
+        })
     }
 
-    /// Sets the inputs of the next `advance`; rejects non-finite values.
-    pub fn set_inputs(&mut self, inputs: &ZmpComControllerInputs) -> Result<(), ControlError> {
-        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
-        if !finite(&inputs.desired_zmp) {
-            return Err(ControlError::NonFiniteInput("desired_zmp"));
-        }
-        if inputs.measured_zmp_valid && !finite(&inputs.measured_zmp) {
-            return Err(ControlError::NonFiniteInput("measured_zmp"));
-        }
-        if !finite(&inputs.com_position) {
-            return Err(ControlError::NonFiniteInput("com_position"));
-        }
-        if !finite(&inputs.com_position_desired) {
-            return Err(ControlError::NonFiniteInput("com_position_desired"));
-        }
-        self.inputs = Some(*inputs);
-        Ok(())
+    fn input_mut(&mut self) -> &mut ZmpComControllerInputs {
+        self.input.get_or_insert_with(Default::default)
     }
 
-    /// Computes the commanded ZMP and CoM acceleration, then integrates the ZMP offset.
-    pub fn advance(&mut self) -> Result<(), ControlError> {
+    /// Rejects non-finite inputs, computes the commanded ZMP and CoM acceleration, then
+    /// integrates the ZMP offset.
+    fn advance(&mut self) -> Result<(), ControlError> {
         let i = self
-            .inputs
+            .input
             .as_ref()
             .ok_or(ControlError::InputNotSet("ZmpComControllerInputs"))?;
+        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
+        if !finite(&i.p_W_zmp_desired) {
+            return Err(ControlError::NonFiniteInput("p_W_zmp_desired"));
+        }
+        if i.zmp_valid && !finite(&i.p_W_zmp) {
+            return Err(ControlError::NonFiniteInput("p_W_zmp"));
+        }
+        if !finite(&i.p_W_com) {
+            return Err(ControlError::NonFiniteInput("p_W_com"));
+        }
+        if !finite(&i.p_W_com_desired) {
+            return Err(ControlError::NonFiniteInput("p_W_com_desired"));
+        }
         let p = &self.params;
-        let r_nom = i.desired_zmp + p.k_com * (i.com_position - i.com_position_desired);
-        self.commanded_zmp = r_nom + self.zmp_offset;
-        self.com_acceleration = (i.com_position - self.commanded_zmp) / (self.b * self.b);
-        if i.measured_zmp_valid {
+        let o = &mut self.output;
+        let r_nom = i.p_W_zmp_desired + p.k_com * (i.p_W_com - i.p_W_com_desired);
+        o.p_W_zmp_commanded = r_nom + o.zmp_offset;
+        o.a_W_com_desired = (i.p_W_com - o.p_W_zmp_commanded) / (self.b * self.b);
+        if i.zmp_valid {
             let lim = p.zmp_offset_limit;
             let r_reachable = i.support.project(r_nom);
-            self.zmp_offset += p.dt * p.k_zmp * (r_reachable - i.measured_zmp);
-            self.zmp_offset.apply(|u| *u = u.clamp(-lim, lim));
+            o.zmp_offset += p.dt * p.k_zmp * (r_reachable - i.p_W_zmp);
+            o.zmp_offset.apply(|u| *u = u.clamp(-lim, lim));
         }
         Ok(())
     }
 
-    /// Desired horizontal CoM acceleration ẍ_cmd [m/s²], world frame.
-    pub fn com_acceleration(&self) -> Vector2<f64> {
-        self.com_acceleration
-    }
-
-    /// Commanded ZMP r_cmd = x − b² ẍ_cmd [m], world frame.
-    pub fn commanded_zmp(&self) -> Vector2<f64> {
-        self.commanded_zmp
-    }
-
-    /// Learnt ZMP offset u [m] (compensated model error), world frame.
-    pub fn zmp_offset(&self) -> Vector2<f64> {
-        self.zmp_offset
+    fn output(&self) -> &ZmpComControllerOutput {
+        &self.output
     }
 }
 
@@ -377,25 +381,23 @@ mod tests {
         for k in 0..steps {
             let t = k as f64 * dt;
             let (xd, _vd, xid, xidd) = reference.at(t);
-            dcm.set_inputs(&DcmControllerInputs {
-                dcm: x + b * v,
-                dcm_desired: xid,
-                dcm_velocity_desired: xidd,
-            })
-            .unwrap();
+            dcm.set_input(DcmControllerInputs {
+                p_W_dcm: x + b * v,
+                p_W_dcm_desired: xid,
+                v_W_dcm_desired: xidd,
+            });
             dcm.advance().unwrap();
-            zc.set_inputs(&ZmpComControllerInputs {
-                desired_zmp: dcm.desired_zmp(),
-                measured_zmp: r_meas,
-                measured_zmp_valid: k > 0,
-                com_position: x,
-                com_position_desired: xd,
+            zc.set_input(ZmpComControllerInputs {
+                p_W_zmp_desired: dcm.output().p_W_zmp_desired,
+                p_W_zmp: r_meas,
+                zmp_valid: k > 0,
+                p_W_com: x,
+                p_W_com_desired: xd,
                 support: SupportPolygon::default(),
-            })
-            .unwrap();
+            });
             zc.advance().unwrap();
             // Plant: realised ZMP = commanded + model error; exact LIP step with r held.
-            let r = x - b * b * zc.com_acceleration() + bias;
+            let r = x - b * b * zc.output().a_W_com_desired + bias;
             let (ch, sh) = ((dt / b).cosh(), (dt / b).sinh());
             let (x_new, v_new) = (r + (x - r) * ch + v * (b * sh), (x - r) * (sh / b) + v * ch);
             x = x_new;
@@ -478,44 +480,47 @@ mod tests {
             Vector2::new(-0.05, 0.03),
         ];
         let inputs = ZmpComControllerInputs {
-            desired_zmp: Vector2::new(0.0, 0.2),
-            measured_zmp: Vector2::new(0.0, 0.03),
-            measured_zmp_valid: true,
+            p_W_zmp_desired: Vector2::new(0.0, 0.2),
+            p_W_zmp: Vector2::new(0.0, 0.03),
+            zmp_valid: true,
             support: SupportPolygon::from_points(&foot),
             ..Default::default()
         };
         for _ in 0..2000 {
-            zc.set_inputs(&inputs).unwrap();
+            zc.set_input(inputs);
             zc.advance().unwrap();
         }
-        assert!(zc.zmp_offset().norm() < 1e-9, "{}", zc.zmp_offset());
+        assert!(
+            zc.output().zmp_offset.norm() < 1e-9,
+            "{}",
+            zc.output().zmp_offset
+        );
         // Without the polygon it winds up to the clamp.
         let mut zc = ZmpComController::initialise(Default::default()).unwrap();
         for _ in 0..2000 {
-            zc.set_inputs(&ZmpComControllerInputs {
+            zc.set_input(ZmpComControllerInputs {
                 support: SupportPolygon::default(),
                 ..inputs
-            })
-            .unwrap();
+            });
             zc.advance().unwrap();
         }
-        assert!((zc.zmp_offset().y - zc.parameters().zmp_offset_limit).abs() < 1e-12);
+        assert!((zc.output().zmp_offset.y - zc.parameters().zmp_offset_limit).abs() < 1e-12);
     }
 
     #[test]
     fn offset_is_clamped_and_parameters_validated() {
         let mut zc = ZmpComController::initialise(Default::default()).unwrap();
         let inputs = ZmpComControllerInputs {
-            measured_zmp: Vector2::new(1.0, -1.0),
-            measured_zmp_valid: true,
+            p_W_zmp: Vector2::new(1.0, -1.0),
+            zmp_valid: true,
             ..Default::default()
         };
         for _ in 0..100_000 {
-            zc.set_inputs(&inputs).unwrap();
+            zc.set_input(inputs);
             zc.advance().unwrap();
         }
         let lim = zc.parameters().zmp_offset_limit;
-        assert!((zc.zmp_offset() - Vector2::new(-lim, lim)).norm() < 1e-12);
+        assert!((zc.output().zmp_offset - Vector2::new(-lim, lim)).norm() < 1e-12);
         let e = ZmpComController::initialise(ZmpComControllerParameters {
             k_zmp: -1.0,
             ..Default::default()

@@ -6,7 +6,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::Ordering;
 
-use walking_control::{WbcSolver, WbcStatus, WholeBodyQp};
+use walking_control::{Advanceable, WbcSolver, WbcStatus, WholeBodyQp};
 
 struct Counting;
 static ARMED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
@@ -61,7 +61,7 @@ fn advance_allocation_count() {
     let mut params = pb.params.clone();
     params.solver = WbcSolver::Clarabel;
     let mut qp = WholeBodyQp::initialise(params).unwrap();
-    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.input_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
     let before = allocations();
     if std::env::var_os("TRACE_ALLOC").is_some() {
@@ -71,19 +71,19 @@ fn advance_allocation_count() {
         qp.advance().unwrap();
     }
     let n = allocations() - before;
-    assert_eq!(qp.outputs().status, WbcStatus::Solved);
+    assert_eq!(qp.output().status, WbcStatus::Solved);
     println!("allocations per advance: {}", n as f64 / 10.0);
     // clarabel 0.11 re-creates its timer map in every solve (one allocation); nothing else allocates.
     assert!(n <= 10, "{n} allocations in 10 ticks");
     // The active-set solver (default) allocates nothing.
     let mut qp = WholeBodyQp::initialise(pb.params).unwrap();
-    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.input_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
     let before = allocations();
     for _ in 0..10 {
         qp.advance().unwrap();
     }
-    assert_eq!(qp.outputs().status, WbcStatus::Solved);
+    assert_eq!(qp.output().status, WbcStatus::Solved);
     let n = allocations() - before;
     assert_eq!(n, 0, "{n} allocations in 10 active-set ticks");
 }

@@ -5,14 +5,15 @@ mod support;
 use nalgebra::{DVector, Vector6};
 use support::{problem, problem_with_load};
 use walking_control::{
-    ControlError, WbcFault, WbcInputs, WbcParameters, WbcStatus, WholeBodyQp, LEFT, NUM_FEET, RIGHT,
+    Advanceable, ControlError, WbcFault, WbcInputs, WbcParameters, WbcStatus, WholeBodyQp, LEFT,
+    NUM_FEET, RIGHT,
 };
 
 const N: usize = 23;
 
 fn solve(inputs: &WbcInputs, params: WbcParameters) -> WholeBodyQp {
     let mut qp = WholeBodyQp::initialise(params).unwrap();
-    qp.inputs_mut().clone_from(inputs);
+    qp.input_mut().clone_from(inputs);
     qp.advance().unwrap();
     qp
 }
@@ -20,7 +21,7 @@ fn solve(inputs: &WbcInputs, params: WbcParameters) -> WholeBodyQp {
 /// Residuals of the QP output: full dynamics (nv rows), contact acceleration, cones, limits.
 fn check_physics(qp: &WholeBodyQp, tol_dyn: f64) {
     let inp = qp.inputs();
-    let out = qp.outputs();
+    let out = qp.output();
     let p = qp.parameters();
     assert_eq!(out.status, WbcStatus::Solved, "fault {:?}", out.fault);
     let nv = inp.bias_forces.len();
@@ -103,7 +104,7 @@ fn torque_limits_are_enforced_when_active() {
     let qp = solve(&pb.inputs, pb.params.clone());
     check_physics(&qp, 1e-6);
     // Tighten the limit of the most loaded upper-body joint (its acceleration is free).
-    let tau = &qp.outputs().joint_torques;
+    let tau = &qp.output().joint_torques;
     let j = (12..N)
         .max_by(|&a, &b| tau[a].abs().total_cmp(&tau[b].abs()))
         .unwrap();
@@ -115,7 +116,7 @@ fn torque_limits_are_enforced_when_active() {
         params.lazy_torque_limits = lazy;
         let qp2 = solve(&pb.inputs, params);
         check_physics(&qp2, 1e-6);
-        let t2 = qp2.outputs().joint_torques[j];
+        let t2 = qp2.output().joint_torques[j];
         assert!(
             (t2.abs() - limit).abs() < 1e-4 * limit,
             "lazy {lazy}, joint {j}: |τ| {} vs limit {limit}",
@@ -135,7 +136,7 @@ fn feasible_tasks_are_achieved() {
         let qp = solve(&pb.inputs, params);
         check_physics(&qp, 1e-6);
         let inp = qp.inputs();
-        let a = &qp.outputs().generalized_acceleration;
+        let a = &qp.output().generalized_acceleration;
         let com = &inp.com.jacobian * a;
         let com_err = (0..3)
             .map(|k| {
@@ -184,10 +185,10 @@ fn contact_ramp(ramp_ticks: usize, touch_down: bool) -> (f64, f64, f64) {
     let mut params = pb.params.clone();
     params.wrench_weight = 1e-4;
     let mut qp = WholeBodyQp::initialise(params.clone()).unwrap();
-    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.input_mut().clone_from(&pb.inputs);
     let v = &pb.inputs.feet[RIGHT].jacobian * &pb.inputs.generalized_velocity;
     {
-        let r = &mut qp.inputs_mut().feet[RIGHT];
+        let r = &mut qp.input_mut().feet[RIGHT];
         r.position_desired = r.position;
         r.rotation_desired = r.rotation;
         r.velocity_desired = Vector6::from_iterator(v.iter().copied());
@@ -205,15 +206,15 @@ fn contact_ramp(ramp_ticks: usize, touch_down: bool) -> (f64, f64, f64) {
             1.0 - (k as f64 / ramp_ticks as f64).min(1.0)
         }
         .min(1.0);
-        qp.inputs_mut().feet[RIGHT].contact_weight = w;
+        qp.input_mut().feet[RIGHT].contact_weight = w;
         qp.advance().unwrap();
         check_physics(&qp, 1e-6);
-        let fz = qp.outputs().contact_wrenches[RIGHT][2];
+        let fz = qp.output().contact_wrenches[RIGHT][2];
         assert!(fz <= w * params.max_normal_force + 1e-4);
         if k == 0 {
             fz0 = fz;
         }
-        let tau = qp.outputs().joint_torques.clone();
+        let tau = qp.output().joint_torques.clone();
         let constrained = w > params.contact_on_threshold;
         if let Some(p) = &prev {
             let d = (&tau - p).amax();
@@ -278,10 +279,10 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
     let mut params = pb.params.clone();
     params.fallback_blend_time = 0.01;
     let mut qp = WholeBodyQp::initialise(params.clone()).unwrap();
-    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.input_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
-    assert_eq!(qp.outputs().status, WbcStatus::Solved);
-    let tau_good = qp.outputs().joint_torques.clone();
+    assert_eq!(qp.output().status, WbcStatus::Solved);
+    let tau_good = qp.output().joint_torques.clone();
     // Infeasible: the rigid contacts ask for ~1e5 m/s² foot accelerations, which the torque
     // limits (60 N·m) and bounded contact forces cannot produce: ‖M ν̇‖ ≤ ‖Sᵀτ + Jᵀw − h‖.
     let bias = [
@@ -289,10 +290,10 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
         pb.inputs.feet[RIGHT].bias_acceleration,
     ];
     for i in 0..NUM_FEET {
-        qp.inputs_mut().feet[i].bias_acceleration = Vector6::repeat(1e5);
+        qp.input_mut().feet[i].bias_acceleration = Vector6::repeat(1e5);
     }
     qp.advance().unwrap();
-    let out = qp.outputs();
+    let out = qp.output();
     assert_eq!(out.status, WbcStatus::Fallback);
     assert!(
         matches!(out.fault, Some(WbcFault::Solver(_))),
@@ -304,7 +305,7 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
     for _ in 0..20 {
         qp.advance().unwrap();
     }
-    let out = qp.outputs();
+    let out = qp.output();
     assert_eq!(out.consecutive_faults, 21);
     let qd = pb.inputs.generalized_velocity.rows(6, N);
     for j in 0..N {
@@ -313,24 +314,24 @@ fn infeasible_problem_falls_back_with_finite_clamped_torques() {
     }
     // Recovers on the next feasible tick.
     for (i, b) in bias.iter().enumerate() {
-        qp.inputs_mut().feet[i].bias_acceleration = *b;
+        qp.input_mut().feet[i].bias_acceleration = *b;
     }
     qp.advance().unwrap();
-    assert_eq!(qp.outputs().status, WbcStatus::Solved);
-    assert_eq!(qp.outputs().fault, None);
+    assert_eq!(qp.output().status, WbcStatus::Solved);
+    assert_eq!(qp.output().fault, None);
 }
 
 #[test]
 fn nan_input_falls_back_and_names_the_input() {
     let pb = problem(5, N, [true, false]);
     let mut qp = WholeBodyQp::initialise(pb.params.clone()).unwrap();
-    qp.inputs_mut().clone_from(&pb.inputs);
+    qp.input_mut().clone_from(&pb.inputs);
     qp.advance().unwrap();
-    let tau_good = qp.outputs().joint_torques.clone();
-    qp.inputs_mut().mass_matrix[(3, 4)] = f64::NAN;
-    qp.inputs_mut().generalized_velocity[10] = f64::INFINITY;
+    let tau_good = qp.output().joint_torques.clone();
+    qp.input_mut().mass_matrix[(3, 4)] = f64::NAN;
+    qp.input_mut().generalized_velocity[10] = f64::INFINITY;
     qp.advance().unwrap();
-    let out = qp.outputs();
+    let out = qp.output();
     assert_eq!(out.fault, Some(WbcFault::NonFiniteInput("mass_matrix")));
     assert!(out.joint_torques.iter().all(|t| t.is_finite()));
     assert!((&out.joint_torques - &tau_good).amax() < 1e-12);
@@ -338,15 +339,15 @@ fn nan_input_falls_back_and_names_the_input() {
         qp.advance().unwrap();
     }
     assert!(qp
-        .outputs()
+        .output()
         .joint_torques
         .iter()
         .all(|t| t.is_finite() && t.abs() <= 60.0));
-    qp.inputs_mut().feet[LEFT].bias_acceleration[0] = f64::NAN;
-    qp.inputs_mut().mass_matrix[(3, 4)] = pb.inputs.mass_matrix[(3, 4)];
+    qp.input_mut().feet[LEFT].bias_acceleration[0] = f64::NAN;
+    qp.input_mut().mass_matrix[(3, 4)] = pb.inputs.mass_matrix[(3, 4)];
     qp.advance().unwrap();
     assert_eq!(
-        qp.outputs().fault,
+        qp.output().fault,
         Some(WbcFault::NonFiniteInput("generalized_velocity"))
     );
 }
@@ -370,12 +371,12 @@ fn parameters_and_dimensions_are_validated() {
         .to_string()
         .contains("cop.x_min"));
     let mut qp = WholeBodyQp::initialise(WbcParameters::with_torque_limits(vec![10.0; N])).unwrap();
-    qp.inputs_mut().feet[RIGHT].jacobian = nalgebra::DMatrix::zeros(6, 3);
+    qp.input_mut().feet[RIGHT].jacobian = nalgebra::DMatrix::zeros(6, 3);
     match qp.advance() {
         Err(ControlError::Dimension { name, .. }) => assert_eq!(name, "feet[RIGHT].jacobian"),
         other => panic!("{other:?}"),
     }
-    assert_eq!(qp.outputs().status, WbcStatus::NotRun);
+    assert_eq!(qp.output().status, WbcStatus::NotRun);
 }
 
 #[test]
@@ -397,21 +398,20 @@ fn null_space_and_full_formulations_agree() {
         params.formulation = QpFormulation::Full;
         let full = solve(&pb.inputs, params);
         check_physics(&reduced_all_rows, 1e-6);
-        let d =
-            (&reduced_all_rows.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
+        let d = (&reduced_all_rows.output().joint_torques - &reduced.output().joint_torques).amax();
         assert!(d < 1e-4, "seed {seed}: lazy vs all torque rows {d}");
         check_physics(&full, 1e-6);
         check_physics(&reduced, 1e-6);
-        let dt = (&full.outputs().joint_torques - &reduced.outputs().joint_torques).amax();
-        let da = (&full.outputs().generalized_acceleration
-            - &reduced.outputs().generalized_acceleration)
+        let dt = (&full.output().joint_torques - &reduced.output().joint_torques).amax();
+        let da = (&full.output().generalized_acceleration
+            - &reduced.output().generalized_acceleration)
             .amax();
         assert!(
             dt < 1e-4 && da < 1e-4,
             "seed {seed}: torque diff {dt}, acceleration diff {da}"
         );
         check_physics(&active_set, 1e-6);
-        let ds = (&full.outputs().joint_torques - &active_set.outputs().joint_torques).amax();
+        let ds = (&full.output().joint_torques - &active_set.output().joint_torques).amax();
         assert!(
             ds < 1e-4,
             "seed {seed}: active set vs full clarabel torque diff {ds}"

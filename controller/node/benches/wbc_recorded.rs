@@ -14,7 +14,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::Criterion;
-use walking_control::{WbcInputs, WbcParameters, WbcSolver, WholeBodyQp};
+use walking_control::{Advanceable, WbcInputs, WbcParameters, WbcSolver, WholeBodyQp};
 use walking_controller::ControllerConfig;
 
 fn class(i: &WbcInputs) -> usize {
@@ -50,14 +50,14 @@ fn time_all(
 ) {
     let mut qp = WholeBodyQp::initialise(params.clone()).unwrap();
     for inp in recorded {
-        qp.inputs_mut().clone_from(inp);
+        qp.input_mut().clone_from(inp);
         let t = Instant::now();
         qp.advance().unwrap();
         let us = t.elapsed().as_secs_f64() * 1e6;
-        black_box(qp.outputs().joint_torques[0]);
+        black_box(qp.output().joint_torques[0]);
         let k = if limited { 3 } else { class(inp) };
         samples[k].push(us);
-        iterations[k].push(f64::from(qp.outputs().solver_iterations));
+        iterations[k].push(f64::from(qp.output().solver_iterations));
     }
 }
 
@@ -159,9 +159,9 @@ fn main() {
     c.bench_function("wbc_active_set_recorded", |b| {
         b.iter(|| {
             k = (k + 1) % recorded.len();
-            qp.inputs_mut().clone_from(&recorded[k]);
+            qp.input_mut().clone_from(&recorded[k]);
             qp.advance().unwrap();
-            black_box(qp.outputs().joint_torques[0])
+            black_box(qp.output().joint_torques[0])
         })
     });
     c.final_summary();

@@ -14,6 +14,9 @@
 //! 5. DCM controller (desired ZMP), ZMP–CoM controller (desired horizontal CoM acceleration);
 //! 6. whole-body QP → joint torques (fallback on failure: always finite).
 //!
+//! Steps 4–6 are [`walking_component::Advanceable`] components, each run the same way: set its
+//! inputs, advance, read its outputs (a state estimator will be one more).
+//!
 //! Walking on/off: [`WalkingController::set_walk`]. While `walk` is true and the robot stands,
 //! the configured walk starts; at its end the robot stands again (and starts the path again if
 //! `walk` is still true). `set_walk(false)` during a walk lets it finish its planned steps and
@@ -39,14 +42,14 @@ use nalgebra::{
 };
 use robot_description::{RobotDescription, Sole};
 use walking_control::{
-    CopRectangle, DcmController, DcmControllerInputs, DcmControllerParameters, SupportPolygon,
-    WbcFault, WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, ZmpComController,
+    Advanceable, CopRectangle, DcmController, DcmControllerInputs, DcmControllerParameters,
+    SupportPolygon, WbcFault, WbcParameters, WbcSolver, WbcStatus, WholeBodyQp, ZmpComController,
     ZmpComControllerInputs, ZmpComControllerParameters, LEFT, RIGHT, SUPPORT_MAX_POINTS,
 };
 use walking_trajectory::{
     dcm::ZmpOffsets, Foot, FootReference, Footstep, FootstepPlannerParameters, GaitPhase,
-    InitialState, PathShape, PlannerOutput, StepAdaptationParameters, SwingParameters,
-    TrajectoryError, TurnDirection, WalkingPlanner, WalkingPlannerParameters,
+    InitialState, PathShape, PlannerInput, PlannerOutput, StepAdaptationParameters,
+    SwingParameters, TrajectoryError, TurnDirection, WalkingPlanner, WalkingPlannerParameters,
 };
 
 use crate::config::{ControllerConfig, PathType};
@@ -514,7 +517,10 @@ impl WalkingController {
         let measured = self.estimate(s)?;
         let t = s.sim_time;
         let walk_fault = self.update_mode(t)?;
-        self.planner.set_input(t, measured.p_dcm);
+        self.planner.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: measured.p_dcm,
+        });
         self.planner.advance()?;
         let out = *self.planner.output();
         let simplified = self.simplified_model(&measured, &out)?;
@@ -630,13 +636,13 @@ impl WalkingController {
         m: &Measured,
         out: &PlannerOutput,
     ) -> Result<Simplified, ControllerError> {
-        self.dcm.set_inputs(&DcmControllerInputs {
-            dcm: m.p_dcm,
-            dcm_desired: out.p_W_dcm,
-            dcm_velocity_desired: out.v_W_dcm,
-        })?;
+        self.dcm.set_input(DcmControllerInputs {
+            p_W_dcm: m.p_dcm,
+            p_W_dcm_desired: out.p_W_dcm,
+            v_W_dcm_desired: out.v_W_dcm,
+        });
         self.dcm.advance()?;
-        let zmp_desired = self.dcm.desired_zmp();
+        let zmp_desired = self.dcm.output().p_W_zmp_desired;
         // Support polygon: the CoP rectangles of the feet the plan has in contact, at their
         // measured poses.
         let mut corners = [Vector2::zeros(); SUPPORT_MAX_POINTS];
@@ -659,18 +665,18 @@ impl WalkingController {
             }
         }
         let support = SupportPolygon::from_points(&corners[..n]);
-        self.zmp.set_inputs(&ZmpComControllerInputs {
-            desired_zmp: zmp_desired,
-            measured_zmp: self.p_W_zmp,
-            measured_zmp_valid: m.zmp_valid,
-            com_position: m.p_com.xy(),
-            com_position_desired: out.p_W_com.xy(),
+        self.zmp.set_input(ZmpComControllerInputs {
+            p_W_zmp_desired: zmp_desired,
+            p_W_zmp: self.p_W_zmp,
+            zmp_valid: m.zmp_valid,
+            p_W_com: m.p_com.xy(),
+            p_W_com_desired: out.p_W_com.xy(),
             support,
-        })?;
+        });
         self.zmp.advance()?;
         Ok(Simplified {
             zmp_desired,
-            com_acceleration: self.zmp.com_acceleration(),
+            com_acceleration: self.zmp.output().a_W_com_desired,
         })
     }
 
@@ -684,7 +690,7 @@ impl WalkingController {
         let model = &self.model;
         let com_z_ref = self.z_lip; // ground plane z = 0
         let a_xy = simplified.com_acceleration;
-        let inputs = self.wbc.inputs_mut();
+        let inputs = self.wbc.input_mut();
         inputs.mass_matrix.copy_from(self.data.mass_matrix());
         inputs.bias_forces.copy_from(self.data.nonlinear_effects());
         inputs.generalized_velocity.copy_from(&self.nu);
@@ -756,7 +762,7 @@ impl WalkingController {
         let qp_start = Instant::now();
         self.wbc.advance()?;
         let solve_time = qp_start.elapsed().as_secs_f64();
-        let w = self.wbc.outputs();
+        let w = self.wbc.output();
         for (dst, &src) in self.torques.iter_mut().zip(w.joint_torques.iter()) {
             // the QP guarantees finite torques; this keeps the guarantee local
             *dst = if src.is_finite() { src } else { 0.0 };

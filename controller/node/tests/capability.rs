@@ -17,6 +17,7 @@
 mod common;
 
 use common::{state_msg, ClosedLoop};
+use walking_control::Advanceable;
 use walking_controller::{ControllerConfig, ParameterValue, PathType};
 
 /// Push duration [s] (the paper's 0.1 s).

@@ -2,6 +2,7 @@
 mod common;
 
 use common::{ClosedLoop, SlipMeter, Stats};
+use walking_control::Advanceable;
 use walking_controller::{ControllerConfig, PathType};
 
 fn walk(cfg: &ControllerConfig, seconds: f64) -> (Stats, SlipMeter, ClosedLoop) {
@@ -27,7 +28,7 @@ fn walk(cfg: &ControllerConfig, seconds: f64) -> (Stats, SlipMeter, ClosedLoop) 
                     "t {:.2} {:?} com [{:.3} {:.3} {:.3}] ref [{:.3} {:.3}] dcm [{:.3} {:.3}] dcm_d [{:.3} {:.3}] zmp_d [{:.3} {:.3}] zmp [{:.3} {:.3}] F [{:.0} {:.0}] {:?}",
                     sim.state().time, c.info().phase, m[0], m[1], m[2], tm.com_desired[0], tm.com_desired[1], tm.dcm_measured[0], tm.dcm_measured[1],
                     tm.dcm_desired[0], tm.dcm_desired[1], tm.zmp_desired[0], tm.zmp_desired[1], tm.zmp_measured[0], tm.zmp_measured[1],
-                    sim.state().left_sole.force[2], sim.state().right_sole.force[2], c.wbc().outputs().status
+                    sim.state().left_sole.force[2], sim.state().right_sole.force[2], c.wbc().output().status
                 );
             }
         },

@@ -7,7 +7,7 @@ mod common;
 
 use common::wbc_record::{push_record, read_f64, write_f64, Reader};
 use common::{pushed_walk, ClosedLoop};
-use walking_control::{WbcInputs, WbcStatus, WholeBodyQp};
+use walking_control::{Advanceable, WbcInputs, WbcStatus, WholeBodyQp};
 use walking_controller::ControllerConfig;
 
 fn record_path() -> std::path::PathBuf {
@@ -33,7 +33,7 @@ fn record() {
         pushed_walk(circle, adaptation, force, |cl, k| {
             if k % 5 == 0 {
                 let w = cl.ctrl.wbc();
-                push_record(&mut data, w.inputs(), w.outputs());
+                push_record(&mut data, w.inputs(), w.output());
                 count += 1;
             }
         });
@@ -68,21 +68,21 @@ fn compare_solvers() {
     let (mut above, mut worst_rel) = (0, f64::NEG_INFINITY);
     let mut worst = (0.0_f64, 0usize, 0.0, 0.0, 0.0, 0.0);
     while reader.next_into(&mut inputs).is_some() {
-        a.inputs_mut().clone_from(&inputs);
-        c.inputs_mut().clone_from(&inputs);
+        a.input_mut().clone_from(&inputs);
+        c.input_mut().clone_from(&inputs);
         a.advance().unwrap();
         c.advance().unwrap();
-        let (sa, sc) = (a.outputs().status, c.outputs().status);
+        let (sa, sc) = (a.output().status, c.output().status);
         if sa != WbcStatus::Solved || sc != WbcStatus::Solved {
             eprintln!(
                 "{k}: active set {sa:?} {:?}, clarabel {sc:?} {:?}",
-                a.outputs().fault,
-                c.outputs().fault
+                a.output().fault,
+                c.output().fault
             );
             k += 1;
             continue;
         }
-        let d = (&a.outputs().joint_torques - &c.outputs().joint_torques).amax();
+        let d = (&a.output().joint_torques - &c.output().joint_torques).amax();
         if d > 1e-6 {
             above += 1;
             let rel = (a.objective() - c.objective()) / c.objective().abs().max(1.0);
@@ -120,12 +120,12 @@ fn replay() {
     while let Some((status, tau)) = reader.next_into(&mut inputs) {
         // a fresh QP per record: no fallback history (the QP itself keeps no state between ticks)
         let mut qp = WholeBodyQp::initialise(params.clone()).unwrap();
-        qp.inputs_mut().clone_from(&inputs);
+        qp.input_mut().clone_from(&inputs);
         qp.advance().unwrap();
-        let solved = qp.outputs().status == WbcStatus::Solved;
+        let solved = qp.output().status == WbcStatus::Solved;
         assert_eq!(solved, status == 1.0, "record {count}: status differs");
         if solved {
-            worst = worst.max((&qp.outputs().joint_torques - &tau).amax());
+            worst = worst.max((&qp.output().joint_torques - &tau).amax());
         } else {
             fallbacks += 1;
         }
@@ -160,12 +160,12 @@ struct Agreement {
 impl Agreement {
     fn check(&mut self, what: &str, a: &WholeBodyQp, c: &WholeBodyQp) {
         self.qps += 1;
-        let (sa, sc) = (a.outputs().status, c.outputs().status);
+        let (sa, sc) = (a.output().status, c.output().status);
         match (sa, sc) {
             (WbcStatus::Fallback, WbcStatus::Fallback) => self.both_fallback += 1,
             (WbcStatus::Solved, WbcStatus::Solved) => {
-                self.torque_rows_active += usize::from(a.outputs().torque_rows_used);
-                let d = (&a.outputs().joint_torques - &c.outputs().joint_torques).amax();
+                self.torque_rows_active += usize::from(a.output().torque_rows_used);
+                let d = (&a.output().joint_torques - &c.output().joint_torques).amax();
                 let (fa, fc) = (a.objective(), c.objective());
                 if d <= 1e-6 {
                     self.torque_equal += 1;
@@ -189,8 +189,8 @@ impl Agreement {
             }
             _ => self.failures.push(format!(
                 "{what}: active set {sa:?} {:?}, clarabel {sc:?} {:?}",
-                a.outputs().fault,
-                c.outputs().fault
+                a.output().fault,
+                c.output().fault
             )),
         }
     }
@@ -209,8 +209,8 @@ fn pair(mut p: walking_control::WbcParameters) -> (WholeBodyQp, WholeBodyQp) {
 }
 
 fn solve_pair(qp: &mut (WholeBodyQp, WholeBodyQp), inputs: &WbcInputs) {
-    qp.0.inputs_mut().clone_from(inputs);
-    qp.1.inputs_mut().clone_from(inputs);
+    qp.0.input_mut().clone_from(inputs);
+    qp.1.input_mut().clone_from(inputs);
     qp.0.advance().unwrap();
     qp.1.advance().unwrap();
 }
@@ -240,7 +240,7 @@ fn active_set_agrees_with_clarabel_on_pushed_walks() {
     for (circle, adaptation, force) in [(false, true, 50.0), (false, false, 50.0)] {
         pushed_walk(circle, adaptation, force, |cl, k| {
             let w = cl.ctrl.wbc();
-            reference.inputs_mut().clone_from(w.inputs());
+            reference.input_mut().clone_from(w.inputs());
             reference.advance().unwrap();
             agreement.check(&format!("tick {k}"), w, &reference);
             if k % 5 != 0 {
@@ -265,8 +265,7 @@ fn active_set_agrees_with_clarabel_on_pushed_walks() {
                 &infeasible.0,
                 &infeasible.1,
             );
-            infeasible_detected +=
-                usize::from(infeasible.0.outputs().status == WbcStatus::Fallback);
+            infeasible_detected += usize::from(infeasible.0.output().status == WbcStatus::Fallback);
             let mut inp = w.inputs().clone();
             inp.feet[0].contact_weight = 1.0;
             inp.feet[0].jacobian.fill(0.0);

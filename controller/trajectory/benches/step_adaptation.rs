@@ -12,6 +12,7 @@ use walking_trajectory::{
     plan_footsteps, AdaptationProblem, Foot, Footstep, InitialState, PathShape, StepAdaptation,
     TurnDirection, WalkingPlanner, WalkingPlannerParameters,
 };
+use walking_trajectory::{Advanceable, PlannerInput, StepAdaptationSetup};
 
 fn problem() -> AdaptationProblem {
     let stance = Footstep {
@@ -64,7 +65,10 @@ fn adapting_planner(steps: usize) -> (WalkingPlanner, f64, Vector2<f64>) {
     .unwrap();
     let t = params.initial_transfer_duration + 2.0 * params.step_duration + 0.3;
     let xi = p.dcm_plan().evaluate(t).p_dcm + Vector2::new(0.0, -0.03);
-    p.set_input(t, xi);
+    p.set_input(PlannerInput {
+        time: t,
+        p_W_dcm: xi,
+    });
     p.advance().unwrap();
     assert!(p.output().adaptation_active);
     (p, t, xi)
@@ -93,7 +97,11 @@ fn percentiles(name: &str, n: usize, mut f: impl FnMut()) {
 fn main() {
     let params = WalkingPlannerParameters::default();
     let b = params.b();
-    let mut qp = StepAdaptation::new(params.adaptation, b).unwrap();
+    let mut qp = StepAdaptation::initialise(StepAdaptationSetup {
+        parameters: params.adaptation,
+        b,
+    })
+    .unwrap();
     let pb = problem();
     let mut i = 0u64;
     let mut solve = || {
@@ -154,7 +162,10 @@ fn main() {
     for steps in [6usize, 20] {
         let (mut p, t, xi) = adapting_planner(steps);
         percentiles(&format!("advance_adapting_{steps}_steps"), 20000, || {
-            p.set_input(t, xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: xi,
+            });
             p.advance().unwrap();
             black_box(p.output());
         });
@@ -167,7 +178,10 @@ fn main() {
         let t = params.initial_transfer_duration + 2.0 * params.step_duration + 0.3;
         let xi = p.dcm_plan().evaluate(t).p_dcm;
         percentiles("advance_nominal_single_support", 20000, || {
-            p.set_input(t, xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: xi,
+            });
             p.advance().unwrap();
             black_box(p.output());
         });
@@ -183,7 +197,10 @@ fn main() {
     let (mut p, t, xi) = adapting_planner(6);
     c.bench_function("advance_adapting_6_steps", |bch| {
         bch.iter(|| {
-            p.set_input(t, xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: xi,
+            });
             p.advance().unwrap();
             black_box(p.output().p_W_dcm)
         })

@@ -88,6 +88,7 @@ use nalgebra::{Rotation2, Vector2};
 
 use crate::footsteps::{Foot, Footstep};
 use crate::{check_range, TrajectoryError};
+use walking_component::Advanceable;
 use walking_parameters::adaptation;
 
 /// Parameters of the adaptation QP (table in the module doc).
@@ -415,10 +416,23 @@ struct Prepared {
     ub: [[f64; 2]; 2],
 }
 
+/// What [`StepAdaptation`] is initialised from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepAdaptationSetup {
+    /// The QP's parameters.
+    pub parameters: StepAdaptationParameters,
+    /// LIP time constant b = sqrt(z0/g) [s].
+    pub b: f64,
+}
+
 /// The QP, set up once; [`solve`](Self::solve) only updates its data (no allocation by this code).
+/// As an [`Advanceable`]: input the problem of this cycle, advance solves it with the
+/// configured solver, output its result.
 pub struct StepAdaptation {
     params: StepAdaptationParameters,
     b: f64,
+    problem: Option<AdaptationProblem>,
+    result: AdaptationResult,
     solver: DefaultSolver<f64>,
     q: [f64; NX],
     bvec: [f64; NCON],
@@ -426,9 +440,42 @@ pub struct StepAdaptation {
     b_idx: [usize; NCON],
 }
 
+impl Advanceable for StepAdaptation {
+    type Parameters = StepAdaptationSetup;
+    type Input = Option<AdaptationProblem>;
+    type Output = AdaptationResult;
+    type Error = TrajectoryError;
+
+    /// Sets the QP up.
+    fn initialise(setup: StepAdaptationSetup) -> Result<Self, TrajectoryError> {
+        Self::new(setup.parameters, setup.b)
+    }
+
+    /// The problem of this cycle.
+    fn input_mut(&mut self) -> &mut Option<AdaptationProblem> {
+        &mut self.problem
+    }
+
+    /// Solves the problem ([`StepAdaptation::solve`]); a failed solve is a status of the
+    /// result, not an error.
+    fn advance(&mut self) -> Result<(), TrajectoryError> {
+        let pb = self.problem.ok_or(TrajectoryError::InvalidInput {
+            name: "adaptation problem",
+            reason: "not set before advance",
+        })?;
+        self.result = self.solve(&pb);
+        Ok(())
+    }
+
+    /// Result of the last problem solved (status `Idle` before the first).
+    fn output(&self) -> &AdaptationResult {
+        &self.result
+    }
+}
+
 impl StepAdaptation {
     /// Sets the QP up. `b = sqrt(z0/g)` (s).
-    pub fn new(params: StepAdaptationParameters, b: f64) -> Result<Self, TrajectoryError> {
+    fn new(params: StepAdaptationParameters, b: f64) -> Result<Self, TrajectoryError> {
         params.validate()?;
         check_range("b", b, 1e-3, 10.0)?;
         let (a1, a2, a3) = (
@@ -479,6 +526,16 @@ impl StepAdaptation {
         let mut me = Self {
             params,
             b,
+            problem: None,
+            result: AdaptationResult {
+                status: AdaptationStatus::Idle,
+                r_T_W: Vector2::zeros(),
+                sigma: 1.0,
+                t_remaining: 0.0,
+                gamma_W: Vector2::zeros(),
+                sigma_bounds: [1.0, 1.0],
+                iterations: 0,
+            },
             solver,
             q,
             bvec,

@@ -14,11 +14,12 @@
 //! # Integration (what the walking-controller node calls)
 //!
 //! ```text
+//! use walking_component::Advanceable; // initialise / set_input / advance / output
 //! let mut planner = WalkingPlanner::initialise(WalkingPlannerParameters::default())?; // validates, sets the QP up
 //! planner.start_walking(t0, &InitialState { world_T_left_sole, world_T_right_sole, p_W_com }, &PathShape::Straight)?;
 //! // or planner.stand(t0, &initial_state)?;  PathShape::Circular { radius, direction: TurnDirection::Left }
 //! every control period (any period):
-//!     planner.set_input(t, p_W_dcm_measured);   // s; m, world x-y
+//!     planner.set_input(PlannerInput { time: t, p_W_dcm }); // s; measured DCM, m, world x-y
 //!     planner.advance()?;                       // no allocation of its own (clarabel: timers)
 //!     let out: &PlannerOutput = planner.output(); // ξ_d, ξ̇_d, ZMP_d, CoM (p, v, a), feet, contacts, adaptation
 //! planner.set_adaptation_enabled(false);        // switch the step adaptation off
@@ -63,16 +64,18 @@ pub mod swing;
 
 pub use adaptation::{
     solve_box_qp, AdaptationProblem, AdaptationResult, AdaptationSolver, AdaptationStatus, BoxQp,
-    StepAdaptation, StepAdaptationParameters,
+    StepAdaptation, StepAdaptationParameters, StepAdaptationSetup,
 };
 pub use dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
 pub use footsteps::{
     plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape, TurnDirection,
 };
 pub use planner::{
-    FootReference, GaitPhase, InitialState, PlannerOutput, WalkingPlanner, WalkingPlannerParameters,
+    FootReference, GaitPhase, InitialState, PlannerInput, PlannerOutput, WalkingPlanner,
+    WalkingPlannerParameters,
 };
 pub use swing::{SwingParameters, SwingTrajectory};
+pub use walking_component::Advanceable;
 
 /// Errors of this crate. Each message names the offending parameter or input.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]

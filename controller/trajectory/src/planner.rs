@@ -1,11 +1,11 @@
 //! `WalkingPlanner`: the trajectory-optimisation component called every control period.
 //!
-//! Usage (BipedalLocomotion style):
+//! Usage (an [`Advanceable`], BipedalLocomotion style):
 //! ```text
 //! let mut planner = WalkingPlanner::initialise(WalkingPlannerParameters::default())?;
 //! planner.start_walking(t0, &initial_state, &PathShape::Straight)?;   // or planner.stand(t0, &initial_state)?
 //! loop {
-//!     planner.set_input(t, p_W_dcm_measured);   // time (s), measured DCM (m, world x-y)
+//!     planner.set_input(PlannerInput { time: t, p_W_dcm });   // time (s), measured DCM (m, world x-y)
 //!     planner.advance()?;                       // no allocation of its own (clarabel: timers)
 //!     let out: &PlannerOutput = planner.output();
 //! }
@@ -106,12 +106,14 @@
 use nalgebra::{Isometry3, Vector2, Vector3};
 
 use crate::adaptation::{
-    AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation, StepAdaptationParameters,
+    AdaptationProblem, AdaptationResult, AdaptationStatus, StepAdaptation,
+    StepAdaptationParameters, StepAdaptationSetup,
 };
 use crate::dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
 use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
 use crate::swing::{FootState, SwingParameters, SwingTrajectory};
 use crate::{check_range, TrajectoryError};
+use walking_component::Advanceable;
 use walking_parameters::{adaptation, gait, posture};
 
 /// Shortest double support re-planned from the measured DCM (s): a later start leaves too
@@ -357,8 +359,7 @@ pub struct WalkingPlanner {
     last_qp: Option<AdaptationResult>,
     ground_z: f64,
     initial_feet: [Footstep; 2],
-    input_t: f64,
-    input_xi: Vector2<f64>,
+    input: PlannerInput,
     last_t: Option<f64>,
     output: PlannerOutput,
 }
@@ -395,12 +396,51 @@ fn smoothstep(x: f64) -> f64 {
     x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 }
 
-impl WalkingPlanner {
+/// Inputs of one tick of [`WalkingPlanner`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlannerInput {
+    /// Time t [s].
+    pub time: f64,
+    /// Measured DCM ξ [m], world x-y.
+    pub p_W_dcm: Vector2<f64>,
+}
+
+impl Advanceable for WalkingPlanner {
+    type Parameters = WalkingPlannerParameters;
+    type Input = PlannerInput;
+    type Output = PlannerOutput;
+    type Error = TrajectoryError;
+
     /// Validates the parameters and sets the QP up.
-    pub fn initialise(params: WalkingPlannerParameters) -> Result<Self, TrajectoryError> {
+    fn initialise(params: WalkingPlannerParameters) -> Result<Self, TrajectoryError> {
+        Self::new(params)
+    }
+
+    fn input_mut(&mut self) -> &mut PlannerInput {
+        &mut self.input
+    }
+
+    /// One control period: updates the plan (step adaptation) and the outputs. This code
+    /// allocates nothing; clarabel's `solve()` allocates a few small blocks for its internal
+    /// timers (tests/no_alloc.rs).
+    fn advance(&mut self) -> Result<(), TrajectoryError> {
+        self.update()
+    }
+
+    /// Outputs of the last [`advance`](Advanceable::advance).
+    fn output(&self) -> &PlannerOutput {
+        &self.output
+    }
+}
+
+impl WalkingPlanner {
+    fn new(params: WalkingPlannerParameters) -> Result<Self, TrajectoryError> {
         params.validate()?;
         let b = params.b();
-        let qp = StepAdaptation::new(params.adaptation, b)?;
+        let qp = StepAdaptation::initialise(StepAdaptationSetup {
+            parameters: params.adaptation,
+            b,
+        })?;
         let idle_foot = Footstep {
             foot: Foot::Left,
             p_W: Vector2::zeros(),
@@ -455,8 +495,7 @@ impl WalkingPlanner {
             last_qp: None,
             ground_z: 0.0,
             initial_feet: [idle_foot, idle_foot],
-            input_t: 0.0,
-            input_xi: Vector2::zeros(),
+            input: PlannerInput::default(),
             last_t: None,
             output,
         })
@@ -511,9 +550,11 @@ impl WalkingPlanner {
         let x0 = self.reset_state(initial)?;
         self.plan = DcmPlan::standing(self.b, self.params.zmp, t0, x0);
         self.mode = Mode::Standing;
-        self.input_t = t0;
-        self.input_xi = x0;
-        self.advance()
+        self.input = PlannerInput {
+            time: t0,
+            p_W_dcm: x0,
+        };
+        self.update()
     }
 
     /// Plans a walk from `initial` along `path` starting at `t_start` (s). Allocates.
@@ -546,9 +587,11 @@ impl WalkingPlanner {
         self.nominal = schedule.clone();
         self.schedule = schedule;
         self.mode = Mode::Walking;
-        self.input_t = t_start;
-        self.input_xi = x0;
-        self.advance()
+        self.input = PlannerInput {
+            time: t_start,
+            p_W_dcm: x0,
+        };
+        self.update()
     }
 
     /// Switches the step adaptation on or off (takes effect at the next tick).
@@ -557,17 +600,6 @@ impl WalkingPlanner {
         if !enabled {
             self.adaptation_active = false;
         }
-    }
-
-    /// Inputs of this tick: time `t` (s) and measured DCM `p_W_dcm` (m, world x-y).
-    pub fn set_input(&mut self, t: f64, p_W_dcm_measured: Vector2<f64>) {
-        self.input_t = t;
-        self.input_xi = p_W_dcm_measured;
-    }
-
-    /// Outputs of the last [`advance`](Self::advance).
-    pub fn output(&self) -> &PlannerOutput {
-        &self.output
     }
 
     /// The contacts in force `C_0..C_{K+1}` (adapted ones included).
@@ -585,11 +617,19 @@ impl WalkingPlanner {
         (k >= 1 && k < self.schedule.ss_t0.len()).then(|| self.schedule.ss_end(k))
     }
 
-    /// One control period: updates the plan (step adaptation) and the outputs. This code
-    /// allocates nothing; clarabel's `solve()` allocates a few small blocks for its internal
-    /// timers (tests/no_alloc.rs).
-    pub fn advance(&mut self) -> Result<(), TrajectoryError> {
-        let t = self.input_t;
+    /// Runs the step adaptation on one problem.
+    fn solve_adaptation(
+        &mut self,
+        pb: &AdaptationProblem,
+    ) -> Result<AdaptationResult, TrajectoryError> {
+        self.qp.set_input(Some(*pb));
+        self.qp.advance()?;
+        Ok(*self.qp.output())
+    }
+
+    /// One tick of [`Advanceable::advance`].
+    fn update(&mut self) -> Result<(), TrajectoryError> {
+        let t = self.input.time;
         if !t.is_finite() {
             return Err(TrajectoryError::InvalidInput {
                 name: "t",
@@ -694,7 +734,7 @@ impl WalkingPlanner {
         }
         // Towards the stance foot's side (module doc): never earlier than the plan in force.
         let stance = &self.schedule.contacts[k];
-        let err_lat = (stance.rotation().inverse() * (self.input_xi - now.p_dcm)).y;
+        let err_lat = (stance.rotation().inverse() * (self.input.p_W_dcm - now.p_dcm)).y;
         let towards_stance = match stance.foot {
             Foot::Left => err_lat > 0.0,
             Foot::Right => err_lat < 0.0,
@@ -705,7 +745,7 @@ impl WalkingPlanner {
             0.0
         };
         let pb = self.adaptation_problem(k, t, &now, earliest);
-        let res = self.qp.solve(&pb);
+        let res = self.solve_adaptation(&pb)?;
         self.last_qp = Some(res);
         if self.detect_push(now.p_dcm) {
             self.adaptation_active = true;
@@ -729,7 +769,7 @@ impl WalkingPlanner {
         let next_nom = self.nominal.contacts[k + 1];
         let r_next_nom = z.heel_W(&next_nom);
         AdaptationProblem {
-            xi0_W: self.input_xi,
+            xi0_W: self.input.p_W_dcm,
             r_zmp_now_W: now.p_zmp,
             r_toe_W: z.toe_W(&self.schedule.contacts[k]),
             stance: self.schedule.contacts[k],
@@ -762,7 +802,7 @@ impl WalkingPlanner {
         let next_nom = self.nominal.contacts[k + 1];
         let p_swing = self.swing.as_ref().map(|sw| sw.evaluate(t).p_W.xy());
         let mut pb = self.adaptation_problem(k, t, now, remaining.max(0.0));
-        let mut res = self.qp.solve(&pb);
+        let mut res = self.solve_adaptation(&pb)?;
         for _ in 0..LATE_REACH_ITERATIONS {
             if !res.solved() {
                 break;
@@ -770,7 +810,7 @@ impl WalkingPlanner {
             let Some(p) = p_swing else { break };
             let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
             pb.swing_distance = (p - next.p_W).norm();
-            res = self.qp.solve(&pb);
+            res = self.solve_adaptation(&pb)?;
         }
         self.last_qp = Some(res);
         if res.solved() {
@@ -783,9 +823,9 @@ impl WalkingPlanner {
     /// consecutive cycles with `|ξ_meas − ξ_d| > push_threshold` in x or y; true on a cycle above
     /// the threshold once the count reaches `push_detection_cycles`.
     fn detect_push(&mut self, xi_d: Vector2<f64>) -> bool {
-        let err = self.input_xi - xi_d;
+        let err = self.input.p_W_dcm - xi_d;
         let thr = self.params.push_threshold;
-        let finite = self.input_xi.x.is_finite() && self.input_xi.y.is_finite();
+        let finite = self.input.p_W_dcm.x.is_finite() && self.input.p_W_dcm.y.is_finite();
         if finite && (err.x.abs() > thr || err.y.abs() > thr) {
             self.push_cycles = self.push_cycles.saturating_add(1);
             self.push_cycles >= self.params.push_detection_cycles
@@ -849,7 +889,7 @@ impl WalkingPlanner {
     /// start. No allocation.
     fn replan_double_support(&mut self, j: usize, t: f64) {
         let max_shift = self.params.dcm_replan_max_zmp_shift;
-        let xi = self.input_xi;
+        let xi = self.input.p_W_dcm;
         if max_shift <= 0.0 || !(xi.x.is_finite() && xi.y.is_finite()) {
             return;
         }

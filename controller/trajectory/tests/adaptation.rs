@@ -6,6 +6,7 @@ use walking_trajectory::{
     AdaptationStatus, Foot, GaitPhase, PathShape, PlannerOutput, StepAdaptationParameters,
     TurnDirection, WalkingPlanner, WalkingPlannerParameters,
 };
+use walking_trajectory::{Advanceable, PlannerInput};
 
 const DT: f64 = 1e-3;
 
@@ -21,7 +22,10 @@ fn run_nominal(p: &mut WalkingPlanner, t_end: f64) -> f64 {
     while t + DT < t_end {
         t += DT;
         let xi = p.dcm_plan().evaluate(t).p_dcm;
-        p.set_input(t, xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: xi,
+        });
         p.advance().unwrap();
     }
     t
@@ -41,7 +45,10 @@ fn tick(
     err: Vector2<f64>,
 ) -> (PlannerOutput, Vector2<f64>, Vector2<f64>) {
     let before = p.dcm_plan().evaluate(t);
-    p.set_input(t, before.p_dcm + err);
+    p.set_input(PlannerInput {
+        time: t,
+        p_W_dcm: before.p_dcm + err,
+    });
     p.advance().unwrap();
     (*p.output(), before.p_zmp, before.p_dcm + err)
 }
@@ -319,7 +326,10 @@ fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
     };
     let mut p = planner_with(params, PathShape::Straight);
     run_nominal(&mut p, t);
-    p.set_input(t, Vector2::new(f64::NAN, 0.0));
+    p.set_input(PlannerInput {
+        time: t,
+        p_W_dcm: Vector2::new(f64::NAN, 0.0),
+    });
     p.advance().unwrap();
     let out = p.output();
     assert_eq!(out.solver_status, AdaptationStatus::InvalidInput);

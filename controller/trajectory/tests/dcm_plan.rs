@@ -3,6 +3,7 @@ mod common;
 use common::*;
 use nalgebra::Vector2;
 use walking_trajectory::dcm::SegmentKind;
+use walking_trajectory::Advanceable;
 use walking_trajectory::{PathShape, TurnDirection, WalkingPlanner, WalkingPlannerParameters};
 
 fn planner(path: PathShape) -> WalkingPlanner {

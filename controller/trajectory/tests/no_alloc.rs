@@ -13,6 +13,7 @@ use walking_trajectory::{
     plan_footsteps, Foot, Footstep, GaitPhase, PathShape, SwingTrajectory, TurnDirection,
     WalkingPlanner, WalkingPlannerParameters,
 };
+use walking_trajectory::{Advanceable, PlannerInput};
 
 const CLARABEL_SOLVE_ALLOCS: usize = 8;
 
@@ -84,7 +85,10 @@ fn walk(enabled: bool) -> (usize, usize) {
     let (mut active, mut worst) = (0, 0);
     while t < t_end {
         let n = allocations(|| {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
         });
         let out = *p.output();

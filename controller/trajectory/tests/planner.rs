@@ -2,6 +2,7 @@
 mod common;
 use common::*;
 use nalgebra::Vector2;
+use walking_trajectory::{Advanceable, PlannerInput};
 use walking_trajectory::{
     Foot, GaitPhase, PathShape, TrajectoryError, TurnDirection, WalkingPlanner,
     WalkingPlannerParameters,
@@ -73,7 +74,10 @@ fn advance_before_start_is_an_error_and_stand_mode_is_static() {
     p.stand(2.0, &initial_state()).unwrap();
     let x0 = initial_state().p_W_com.xy();
     for i in 0..100 {
-        p.set_input(2.0 + i as f64 * 0.01, x0 + Vector2::new(0.03, 0.0));
+        p.set_input(PlannerInput {
+            time: 2.0 + i as f64 * 0.01,
+            p_W_dcm: x0 + Vector2::new(0.03, 0.0),
+        });
         p.advance().unwrap();
         let o = p.output();
         assert_eq!(o.phase, GaitPhase::Standing);
@@ -110,7 +114,10 @@ fn per_tick_outputs_over_a_whole_walk() {
         assert_eq!(prev_phase, GaitPhase::InitialDoubleSupport);
         while t < t_end {
             let xi = p.dcm_plan().evaluate(t).p_dcm;
-            p.set_input(t, xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: xi,
+            });
             p.advance().unwrap();
             let o = *p.output();
             let all = [
@@ -262,7 +269,10 @@ fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
         let mut was_active_ss = false;
         let mut gap = None;
         while t < t_end {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
             let out = *p.output();
             if let GaitPhase::SingleSupport { .. } = out.phase {
@@ -342,7 +352,10 @@ fn lipm_push(params: WalkingPlannerParameters, dy: f64) -> (f64, f64, f64, f64) 
     let (mut p, mut sim, mut t, t_end) = start_straight(params);
     let mut err: f64 = 0.0;
     while t < t_end && err < 1.0 {
-        p.set_input(t, sim.xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         p.advance().unwrap();
         let out = *p.output();
         err = err.max((sim.xi - out.p_W_dcm).norm());
@@ -402,7 +415,10 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
     let (mut p, mut sim, mut t, _) = start_straight(d);
     let mut checked = false;
     while t < t_push + 1.2 && !checked {
-        p.set_input(t, sim.xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         p.advance().unwrap();
         let out = *p.output();
         lipm_step_hull(&mut sim, &out, dt);
@@ -463,7 +479,10 @@ fn a_double_support_replanned_after_a_push_never_drops_a_load_share() {
     let (mut max_drop, mut max_rise): (f64, f64) = (0.0, 0.0);
     let mut replanned_in_ds = false;
     while t < t_end {
-        p.set_input(t, sim.xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         p.advance().unwrap();
         let out = *p.output();
         if let GaitPhase::DoubleSupport { step: 3 } = out.phase {
@@ -530,7 +549,10 @@ fn a_push_in_the_last_min_remaining_time_delays_the_touch_down_once() {
         let mut first_adapted: Option<(f64, Vector2<f64>, f64)> = None;
         let mut nominal = None;
         while t < t_end {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
             let out = *p.output();
             if let (Some((step, _)), GaitPhase::SingleSupport { step: s, .. }) =
@@ -611,7 +633,10 @@ fn a_push_towards_the_stance_side_never_brings_the_touch_down_forward() {
         let mut pushed_step = None;
         let (mut earliest_shift, mut moved) = (f64::INFINITY, 0.0_f64);
         while t < t_end {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
             let out = *p.output();
             if let (Some(step), GaitPhase::SingleSupport { step: s, .. }) = (pushed_step, out.phase)

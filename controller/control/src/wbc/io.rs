@@ -79,8 +79,8 @@ pub struct OrientationInputs {
     pub angular_acceleration_desired: Vector3<f64>,
 }
 
-/// All inputs of one tick; preallocated by [`WholeBodyQp::initialise`], written in place by the
-/// caller through [`WholeBodyQp::inputs_mut`] (e.g. `copy_from`), never resized.
+/// All inputs of one tick; preallocated by `WholeBodyQp::initialise`, written in place by the
+/// caller through `WholeBodyQp::input_mut` (e.g. `copy_from`), never resized.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WbcInputs {
     /// Mass matrix M, nv×nv.

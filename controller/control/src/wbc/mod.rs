@@ -116,6 +116,7 @@ mod solve;
 mod tasks;
 
 use nalgebra::{DMatrix, DVector, Vector6};
+use walking_component::Advanceable;
 
 pub use io::{
     ComInputs, FootInputs, OrientationInputs, WbcFault, WbcInputs, WbcOutputs, WbcStatus,
@@ -143,7 +144,8 @@ const WRENCH_ROWS: usize = 12;
 /// Equality rows: unactuated dynamics (6) and contact (6 per foot).
 const EQ_ROWS: usize = 6 + 6 * NUM_FEET;
 
-/// Whole-body torque QP component: `initialise` / `inputs_mut` / `advance` / `outputs`.
+/// Whole-body torque QP component ([`Advanceable`]: `initialise` / `input_mut` / `advance` /
+/// `output`).
 /// All buffers are allocated in `initialise`; the clarabel problems are set up once and only their
 /// data (P, q, A, b values, fixed sparsity) is updated each tick. `advance` itself allocates
 /// nothing; clarabel 0.11 allocates once per solve (it rebuilds its timer map).
@@ -181,9 +183,37 @@ impl std::fmt::Debug for WholeBodyQp {
     }
 }
 
-impl WholeBodyQp {
+impl Advanceable for WholeBodyQp {
+    type Parameters = WbcParameters;
+    type Input = WbcInputs;
+    type Output = WbcOutputs;
+    type Error = ControlError;
+
     /// Validates the parameters, allocates all buffers and sets up the clarabel problem.
-    pub fn initialise(params: WbcParameters) -> Result<Self, ControlError> {
+    fn initialise(params: WbcParameters) -> Result<Self, ControlError> {
+        Self::new(params)
+    }
+
+    /// Inputs of the next tick, to be written in place (dimensions fixed at `initialise`).
+    fn input_mut(&mut self) -> &mut WbcInputs {
+        &mut self.inputs
+    }
+
+    /// Runs one tick. Returns `Err` only if an input was resized (a programming error; outputs
+    /// are then left unchanged). Non-finite inputs and QP failures are not errors: they produce
+    /// fallback torques and set [`WbcOutputs::fault`].
+    fn advance(&mut self) -> Result<(), ControlError> {
+        self.solve()
+    }
+
+    /// Outputs of the last tick (the fallback's when the QP failed).
+    fn output(&self) -> &WbcOutputs {
+        &self.outputs
+    }
+}
+
+impl WholeBodyQp {
+    fn new(params: WbcParameters) -> Result<Self, ControlError> {
         params.validate()?;
         let n = params.num_joints();
         let nv = n + 6;
@@ -246,19 +276,9 @@ impl WholeBodyQp {
         }
     }
 
-    /// Inputs of the next tick, to be written in place (dimensions fixed at `initialise`).
-    pub fn inputs_mut(&mut self) -> &mut WbcInputs {
-        &mut self.inputs
-    }
-
     /// Inputs of the next tick.
     pub fn inputs(&self) -> &WbcInputs {
         &self.inputs
-    }
-
-    /// Outputs of the last tick.
-    pub fn outputs(&self) -> &WbcOutputs {
-        &self.outputs
     }
 
     /// Cost ½ xᵀPx + qᵀx of the last tick's solution x (meaningful when it was solved).
@@ -283,10 +303,8 @@ impl WholeBodyQp {
             .fold(0.0, f64::max)
     }
 
-    /// Runs one tick. Returns `Err` only if an input was resized (a programming error; outputs
-    /// are then left unchanged). Non-finite inputs and QP failures are not errors: they produce
-    /// fallback torques and set [`WbcOutputs::fault`].
-    pub fn advance(&mut self) -> Result<(), ControlError> {
+    /// One tick of [`Advanceable::advance`].
+    fn solve(&mut self) -> Result<(), ControlError> {
         self.inputs.check_dimensions(self.n)?;
         if let Some(name) = self.inputs.first_non_finite() {
             self.fail(WbcFault::NonFiniteInput(name));

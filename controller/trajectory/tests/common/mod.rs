@@ -1,5 +1,6 @@
 #![allow(dead_code, non_snake_case)]
 use nalgebra::{Isometry3, Vector2, Vector3};
+use walking_trajectory::{Advanceable, PlannerInput};
 use walking_trajectory::{Foot, GaitPhase, InitialState, PlannerOutput, WalkingPlanner};
 
 pub fn initial_state() -> InitialState {
@@ -76,7 +77,10 @@ pub fn closed_loop(
     let mut t = planner.output().time;
     let mut max_err: f64 = 0.0;
     while t < t_end {
-        planner.set_input(t, sim.xi);
+        planner.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         planner.advance().unwrap();
         let out = *planner.output();
         max_err = max_err.max((sim.xi - out.p_W_dcm).norm());
