@@ -33,7 +33,7 @@ pub enum ReferenceFrame {
 /// Preallocated workspace for one [`Model`]. Create once, reuse every tick.
 #[derive(Debug, Clone)]
 pub struct Data {
-    world_T_body: Vec<IsometryMatrix3<f64>>,
+    W_T_body: Vec<IsometryMatrix3<f64>>,
     s: Vec<Motion>,
     s_base: [Motion; 6],
     v: Vec<Motion>,
@@ -63,7 +63,7 @@ impl Data {
         let nb = model.n_bodies();
         let nv = model.nv;
         Data {
-            world_T_body: vec![IsometryMatrix3::identity(); nb],
+            W_T_body: vec![IsometryMatrix3::identity(); nb],
             s: vec![Motion::ZERO; nb],
             s_base: [Motion::ZERO; 6],
             v: vec![Motion::ZERO; nb],
@@ -88,12 +88,12 @@ impl Data {
         }
     }
 
-    /// `world_T_body` of body `b` (0 = floating base) after [`forward_kinematics`].
+    /// `W_T_body` of body `b` (0 = floating base) after [`forward_kinematics`].
     pub fn body_pose(&self, b: usize) -> Option<&IsometryMatrix3<f64>> {
-        self.world_T_body.get(b)
+        self.W_T_body.get(b)
     }
 
-    /// Pose `world_T_frame` stored by the last [`update_frame_placements`]; `None` for an id of
+    /// Pose `W_T_frame` stored by the last [`update_frame_placements`]; `None` for an id of
     /// another model.
     pub fn frame_pose(&self, id: FrameId) -> Option<&IsometryMatrix3<f64>> {
         self.frame_poses.get(id.0)
@@ -122,9 +122,9 @@ impl Data {
 }
 
 fn check_data(model: &Model, data: &Data) -> Result<(), ModelError> {
-    if data.world_T_body.len() != model.n_bodies() || data.mass_matrix.nrows() != model.nv {
+    if data.W_T_body.len() != model.n_bodies() || data.mass_matrix.nrows() != model.nv {
         return Err(ModelError::DataMismatch {
-            data_bodies: data.world_T_body.len(),
+            data_bodies: data.W_T_body.len(),
             model_bodies: model.n_bodies(),
         });
     }
@@ -209,7 +209,7 @@ fn fk(
     }
     let r0 = UnitQuaternion::new_unchecked(quat / norm).to_rotation_matrix();
     let p0 = Vector3::new(q[0], q[1], q[2]);
-    data.world_T_body[0] = IsometryMatrix3::from_parts(Translation3::from(p0), r0);
+    data.W_T_body[0] = IsometryMatrix3::from_parts(Translation3::from(p0), r0);
     let rm = r0.matrix();
     for k in 0..3 {
         let col: Vector3<f64> = rm.column(k).into_owned();
@@ -233,13 +233,13 @@ fn fk(
     for b in 1..model.n_bodies() {
         let lambda = model.parent[b];
         let qb = q[model.q_index[b]];
-        let world_T_joint = data.world_T_body[lambda] * model.parent_T_joint[b];
+        let W_T_joint = data.W_T_body[lambda] * model.parent_T_joint[b];
         let axis = &model.axis[b];
-        let r_joint = world_T_joint.rotation.matrix();
+        let r_joint = W_T_joint.rotation.matrix();
         let (pose, s) = match model.kind[b] {
             JointKind::Revolute => {
                 let r = r_joint * axis_rotation(axis, qb);
-                let p = world_T_joint.translation.vector;
+                let p = W_T_joint.translation.vector;
                 let w = r_joint * axis;
                 (
                     IsometryMatrix3::from_parts(
@@ -254,9 +254,9 @@ fn fk(
             }
             JointKind::Prismatic => {
                 let d = r_joint * axis;
-                let p = world_T_joint.translation.vector + d * qb;
+                let p = W_T_joint.translation.vector + d * qb;
                 (
-                    IsometryMatrix3::from_parts(Translation3::from(p), world_T_joint.rotation),
+                    IsometryMatrix3::from_parts(Translation3::from(p), W_T_joint.rotation),
                     Motion {
                         ang: Vector3::zeros(),
                         lin: d,
@@ -264,7 +264,7 @@ fn fk(
                 )
             }
         };
-        data.world_T_body[b] = pose;
+        data.W_T_body[b] = pose;
         data.s[b] = s;
         match v {
             Some(v) => {
@@ -291,7 +291,7 @@ fn ensure_mass_composites(model: &Model, data: &mut Data) {
     }
     let nb = model.n_bodies();
     for b in 0..nb {
-        let t = &data.world_T_body[b];
+        let t = &data.W_T_body[b];
         let c = t.rotation * model.com[b] + t.translation.vector;
         data.com_w[b] = c;
         data.sub_m[b] = model.mass[b];
@@ -319,7 +319,7 @@ fn ensure_composites(model: &Model, data: &mut Data) {
     }
     let nb = model.n_bodies();
     for b in 0..nb {
-        let t = &data.world_T_body[b];
+        let t = &data.W_T_body[b];
         let r = t.rotation.matrix();
         let c = r * model.com[b] + t.translation.vector;
         let i_c = r * model.inertia_c[b] * r.transpose();
@@ -340,7 +340,7 @@ fn ensure_composites(model: &Model, data: &mut Data) {
     data.composite_valid = true;
 }
 
-/// Updates and returns every frame's pose `world_T_frame` (stored in `data`, see
+/// Updates and returns every frame's pose `W_T_frame` (stored in `data`, see
 /// [`Data::frame_pose`]). Costs one isometry product per URDF link: prefer [`frame_pose`] for
 /// the few frames a controller needs.
 pub fn update_frame_placements<'a>(
@@ -349,7 +349,7 @@ pub fn update_frame_placements<'a>(
 ) -> Result<&'a [IsometryMatrix3<f64>], ModelError> {
     check_ready(model, data, "update_frame_placements")?;
     for (pose, frame) in data.frame_poses.iter_mut().zip(model.frames.iter()) {
-        *pose = data.world_T_body[frame.body] * frame.body_T_frame;
+        *pose = data.W_T_body[frame.body] * frame.body_T_frame;
     }
     Ok(&data.frame_poses)
 }
@@ -361,7 +361,7 @@ fn frame_of(model: &Model, id: FrameId) -> Result<&crate::model::Frame, ModelErr
     })
 }
 
-/// Pose `world_T_frame` of frame `id`: rotation world_R_frame, translation p_W_frame [m].
+/// Pose `W_T_frame` of frame `id`: rotation W_R_frame, translation p_W_frame [m].
 pub fn frame_pose(
     model: &Model,
     data: &Data,
@@ -369,7 +369,7 @@ pub fn frame_pose(
 ) -> Result<IsometryMatrix3<f64>, ModelError> {
     check_ready(model, data, "frame_pose")?;
     let frame = frame_of(model, id)?;
-    Ok(data.world_T_body[frame.body] * frame.body_T_frame)
+    Ok(data.W_T_body[frame.body] * frame.body_T_frame)
 }
 
 /// Expresses a world-origin spatial motion in `rf` for a frame at `pose`, `[linear; angular]`.

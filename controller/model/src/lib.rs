@@ -1,4 +1,4 @@
-#![allow(non_snake_case)] // frame notation: world_T_body, J_W_lsole
+#![allow(non_snake_case)] // frame notation: W_T_body, J_W_lsole
 #![allow(rustdoc::broken_intra_doc_links)] // units are written in brackets: [m], [rad/s]
 //! iCub model: URDF loading, the reduced walking model and floating-base rigid-body dynamics.
 //!
@@ -7,7 +7,7 @@
 //! - Model: iCubGazeboV2_5 (PyPI `icub-models`), found by [`locate_icub_urdf`]; reduced to a floating
 //!   base + the 23 [`WALKING_JOINTS`] ([`ReducedModelOptions`]); every other joint locked (default 0)
 //!   and its bodies' inertia merged into the parent body. Total mass 33.06 kg.
-//! - `q` (nq = 30) = `[p_W_base (3) [m], world_R_base quaternion (x, y, z, w), joints (23) [rad]]`.
+//! - `q` (nq = 30) = `[p_W_base (3) [m], W_R_base quaternion (x, y, z, w), joints (23) [rad]]`.
 //! - `ν` (nv = 29) = `[v_base (3) [m/s], ω_base (3) [rad/s], q̇ (23) [rad/s]]`, base origin velocity and
 //!   angular velocity expressed in the BASE (root_link) frame (pinocchio's free-flyer convention).
 //!   [`state::nu_from_lcm`] builds it from the LCM world-frame velocities.
@@ -16,7 +16,7 @@
 //! - iCub frames: `root_link` (pelvis, the floating base) has x BACKWARD, y to the robot's right, z up;
 //!   `l_sole`/`r_sole` have x forward, z up (normal to the sole). With all joints at 0 the soles are
 //!   rotated by π about z relative to root_link, so standing with the feet aligned to the world axes
-//!   means `world_R_base = Rz(π)`. `chest` is the torso frame after torso_yaw.
+//!   means `W_R_base = Rz(π)`. `chest` is the torso frame after torso_yaw.
 //! - Verified against pinocchio 4.1.0 to ~1e-13 (tests/pinocchio_reference.rs).
 //!
 //! ```no_run

@@ -186,7 +186,7 @@ pub struct JointLimits {
 /// topological order (parent index < child index).
 ///
 /// Conventions (used by every algorithm of this crate):
-/// - `q` (size `nq = 7 + n`): `[p_W_base (3) [m], world_R_base as quaternion (x, y, z, w), joints (n)]`,
+/// - `q` (size `nq = 7 + n`): `[p_W_base (3) [m], W_R_base as quaternion (x, y, z, w), joints (n)]`,
 ///   joints in the order of [`Model::joint_names`] (the options' `joints`). The quaternion layout
 ///   is pinocchio's; the LCM messages use (w, x, y, z): see [`crate::state`].
 /// - `ν` (size `nv = 6 + n`): `[v_base (3) [m/s], ω_base (3) [rad/s], joint rates (n)]`, where `v_base`

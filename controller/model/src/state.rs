@@ -1,8 +1,8 @@
 //! Conversions between the model's `q`/`ν` and the LCM state layout.
 //!
 //! Model convention (see [`crate::Model`]):
-//! `q = [p_W_base (3), quaternion world_R_base (x, y, z, w), joints (n)]`,
-//! `ν = [base_R_world ṗ_W_base (3), base_R_world ω_W_base (3), joint rates (n)]` (base velocities
+//! `q = [p_W_base (3), quaternion W_R_base (x, y, z, w), joints (n)]`,
+//! `ν = [base_R_W ṗ_W_base (3), base_R_W ω_W_base (3), joint rates (n)]` (base velocities
 //! in the BASE frame, pinocchio's free-flyer convention).
 //!
 //! LCM `robot_state_t` layout: base_position p_W_base, base_orientation (w, x, y, z), base linear
@@ -42,7 +42,7 @@ fn unit_quaternion_wxyz(wxyz: &[f64]) -> Result<UnitQuaternion<f64>, ModelError>
 }
 
 /// Writes `q` (size nq) from the LCM layout: `base_position` p_W_base [m] (3),
-/// `base_orientation_wxyz` world_R_base as (w, x, y, z) (4, normalised here),
+/// `base_orientation_wxyz` W_R_base as (w, x, y, z) (4, normalised here),
 /// `joint_positions` [rad] (n, in [`Model::joint_names`] order).
 pub fn q_from_lcm(
     model: &Model,
@@ -69,10 +69,10 @@ pub fn q_from_lcm(
     Ok(())
 }
 
-/// Writes `ν` (size nv) from the LCM layout: `base_orientation_wxyz` world_R_base (w, x, y, z),
+/// Writes `ν` (size nv) from the LCM layout: `base_orientation_wxyz` W_R_base (w, x, y, z),
 /// `base_linear_velocity` ṗ_W_base of the base origin in the WORLD frame [m/s],
 /// `base_angular_velocity` ω in the WORLD frame [rad/s], `joint_velocities` [rad/s].
-/// Result: `ν = [world_R_baseᵀ ṗ_W_base, world_R_baseᵀ ω_W, q̇]`.
+/// Result: `ν = [W_R_baseᵀ ṗ_W_base, W_R_baseᵀ ω_W, q̇]`.
 pub fn nu_from_lcm(
     model: &Model,
     base_orientation_wxyz: &[f64],
@@ -101,7 +101,7 @@ pub fn nu_from_lcm(
     Ok(())
 }
 
-/// Base pose `world_T_base` from `q` (quaternion normalised).
+/// Base pose `W_T_base` from `q` (quaternion normalised).
 pub fn base_pose(model: &Model, q: &DVector<f64>) -> Result<IsometryMatrix3<f64>, ModelError> {
     check_slice("q", q.as_slice(), model.nq())?;
     let r = unit_quaternion_wxyz(&[q[6], q[3], q[4], q[5]])?;
@@ -126,8 +126,8 @@ pub fn base_world_velocity(
     ))
 }
 
-/// First-order integration `q_out = q ⊕ ν dt`: `p += world_R_base v_base dt`,
-/// `world_R_base ← world_R_base Exp(ω_base dt)`, joints `+= q̇ dt`. The base position and
+/// First-order integration `q_out = q ⊕ ν dt`: `p += W_R_base v_base dt`,
+/// `W_R_base ← W_R_base Exp(ω_base dt)`, joints `+= q̇ dt`. The base position and
 /// orientation are integrated separately (not the SE(3) exponential), exact to first order in dt.
 pub fn integrate(
     model: &Model,

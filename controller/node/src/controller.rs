@@ -96,8 +96,8 @@ pub struct WalkingController {
     zmp: ZmpComController,
     wbc: WholeBodyQp,
     posture: Vec<f64>,
-    /// world_R_base of the initial posture with the feet along world x.
-    world_R_base0: Rotation3<f64>,
+    /// W_R_base of the initial posture with the feet along world x.
+    W_R_base0: Rotation3<f64>,
     /// CoM height above the ground of the initial posture [m] (LIP height).
     z_lip: f64,
     b: f64,
@@ -116,8 +116,8 @@ pub struct WalkingController {
     p_W_com: Vector3<f64>,
     p_W_dcm: Vector2<f64>,
     p_W_zmp: Vector2<f64>,
-    world_T_contact: [Isometry3<f64>; 2],
-    world_T_sole: [IsometryMatrix3<f64>; 2],
+    W_T_contact: [Isometry3<f64>; 2],
+    W_T_sole: [IsometryMatrix3<f64>; 2],
     /// CoP rectangle of each foot in its contact frame [m] (as the whole-body QP has it).
     cop: [CopRectangle; 2],
 }
@@ -276,7 +276,7 @@ impl WalkingController {
         let mut q = model.neutral_configuration();
         q.rows_mut(7, n).copy_from_slice(&posture);
         icub_model::forward_kinematics_position(&model, &mut data, &q)?;
-        let world_R_base0 = frame_pose(&model, &data, feet[LEFT].sole)?
+        let W_R_base0 = frame_pose(&model, &data, feet[LEFT].sole)?
             .rotation
             .inverse();
         let z_lip = config.posture.com_height;
@@ -328,7 +328,7 @@ impl WalkingController {
             zmp,
             wbc,
             posture,
-            world_R_base0,
+            W_R_base0,
             z_lip,
             b,
             torques: vec![0.0; n],
@@ -349,8 +349,8 @@ impl WalkingController {
             p_W_com: Vector3::zeros(),
             p_W_dcm: Vector2::zeros(),
             p_W_zmp: Vector2::zeros(),
-            world_T_contact: [Isometry3::identity(); 2],
-            world_T_sole: [IsometryMatrix3::identity(); 2],
+            W_T_contact: [Isometry3::identity(); 2],
+            W_T_sole: [IsometryMatrix3::identity(); 2],
             cop,
         })
     }
@@ -432,7 +432,7 @@ impl WalkingController {
 
     /// Measured contact-frame poses (sole surface) of the last accepted state, [LEFT, RIGHT].
     pub fn contact_poses(&self) -> &[Isometry3<f64>; 2] {
-        &self.world_T_contact
+        &self.W_T_contact
     }
 
     /// CoM height above the ground of the initial posture [m] (the LIP height).
@@ -489,7 +489,7 @@ impl WalkingController {
 
     fn initial_state(&self) -> InitialState {
         let iso = |k: usize| {
-            let s = &self.world_T_sole[k];
+            let s = &self.W_T_sole[k];
             let p = s.translation.vector;
             // keep the yaw only (flat ground)
             let yaw = s.rotation.euler_angles().2;
@@ -505,8 +505,8 @@ impl WalkingController {
             out.p_W_com
         };
         InitialState {
-            world_T_left_sole: iso(LEFT),
-            world_T_right_sole: iso(RIGHT),
+            W_T_left_sole: iso(LEFT),
+            W_T_right_sole: iso(RIGHT),
             p_W_com,
         }
     }
@@ -519,7 +519,7 @@ impl WalkingController {
         let walk_fault = self.update_mode(t)?;
         self.planner.set_input(PlannerInput {
             time: t,
-            p_W_dcm: measured.p_dcm,
+            p_W_dcm: measured.p_W_dcm,
         });
         self.planner.advance()?;
         let out = *self.planner.output();
@@ -555,15 +555,15 @@ impl WalkingController {
         )?;
         compute_all_terms(model, &mut self.data, &self.q, &self.nu)?;
         let mass = model.total_mass();
-        let p_com = icub_model::com(model, &mut self.data)?;
-        let v_com = icub_model::com_velocity(model, &mut self.data)?;
-        let com_bias: Vector3<f64> = centroidal_momentum_bias(model, &mut self.data)?
+        let p_W_com = icub_model::com(model, &mut self.data)?;
+        let v_W_com = icub_model::com_velocity(model, &mut self.data)?;
+        let a_W_com_bias: Vector3<f64> = centroidal_momentum_bias(model, &mut self.data)?
             .fixed_rows::<3>(0)
             .into_owned()
             / mass;
-        let p_dcm = p_com.xy() + self.b * v_com.xy();
-        self.p_W_com = p_com;
-        self.p_W_dcm = p_dcm;
+        let p_W_dcm = p_W_com.xy() + self.b * v_W_com.xy();
+        self.p_W_com = p_W_com;
+        self.p_W_dcm = p_W_dcm;
 
         // Contact frames (sole surface) and measured ZMP on the ground plane z = 0 (world).
         let mut tau_o = Vector3::zeros();
@@ -572,11 +572,11 @@ impl WalkingController {
         for k in [LEFT, RIGHT] {
             let pose = frame_pose(model, &self.data, self.feet[k].sole)?;
             let c = frame_pose(model, &self.data, self.feet[k].contact)?;
-            self.world_T_contact[k] = Isometry3::from_parts(
+            self.W_T_contact[k] = Isometry3::from_parts(
                 c.translation,
                 UnitQuaternion::from_rotation_matrix(&c.rotation),
             );
-            self.world_T_sole[k] = pose;
+            self.W_T_sole[k] = pose;
             let r = pose.rotation;
             let f_w = r * Vector3::from(wrenches[k].force);
             let t_w = r * Vector3::from(wrenches[k].torque);
@@ -588,9 +588,9 @@ impl WalkingController {
             self.p_W_zmp = Vector2::new(-tau_o.y / f_tot.z, tau_o.x / f_tot.z);
         }
         Ok(Measured {
-            p_com,
-            com_bias,
-            p_dcm,
+            p_W_com,
+            a_W_com_bias,
+            p_W_dcm,
             zmp_valid,
         })
     }
@@ -637,12 +637,12 @@ impl WalkingController {
         out: &PlannerOutput,
     ) -> Result<Simplified, ControllerError> {
         self.dcm.set_input(DcmControllerInputs {
-            p_W_dcm: m.p_dcm,
+            p_W_dcm: m.p_W_dcm,
             p_W_dcm_desired: out.p_W_dcm,
             v_W_dcm_desired: out.v_W_dcm,
         });
         self.dcm.advance()?;
-        let zmp_desired = self.dcm.output().p_W_zmp_desired;
+        let p_W_zmp_desired = self.dcm.output().p_W_zmp_desired;
         // Support polygon: the CoP rectangles of the feet the plan has in contact, at their
         // measured poses.
         let mut corners = [Vector2::zeros(); SUPPORT_MAX_POINTS];
@@ -658,7 +658,7 @@ impl WalkingController {
                 (c.x_max, c.y_max),
                 (c.x_min, c.y_max),
             ] {
-                corners[n] = (self.world_T_contact[k] * nalgebra::Point3::new(x, y, 0.0))
+                corners[n] = (self.W_T_contact[k] * nalgebra::Point3::new(x, y, 0.0))
                     .coords
                     .xy();
                 n += 1;
@@ -666,17 +666,17 @@ impl WalkingController {
         }
         let support = SupportPolygon::from_points(&corners[..n]);
         self.zmp.set_input(ZmpComControllerInputs {
-            p_W_zmp_desired: zmp_desired,
+            p_W_zmp_desired,
             p_W_zmp: self.p_W_zmp,
             zmp_valid: m.zmp_valid,
-            p_W_com: m.p_com.xy(),
+            p_W_com: m.p_W_com.xy(),
             p_W_com_desired: out.p_W_com.xy(),
             support,
         });
         self.zmp.advance()?;
         Ok(Simplified {
-            zmp_desired,
-            com_acceleration: self.zmp.output().a_W_com_desired,
+            p_W_zmp_desired,
+            a_W_com_desired: self.zmp.output().a_W_com_desired,
         })
     }
 
@@ -689,7 +689,7 @@ impl WalkingController {
     ) -> Result<(), ControllerError> {
         let model = &self.model;
         let com_z_ref = self.z_lip; // ground plane z = 0
-        let a_xy = simplified.com_acceleration;
+        let a_xy = simplified.a_W_com_desired;
         let inputs = self.wbc.input_mut();
         inputs.mass_matrix.copy_from(self.data.mass_matrix());
         inputs.bias_forces.copy_from(self.data.nonlinear_effects());
@@ -724,8 +724,8 @@ impl WalkingController {
         }
         let c = &mut inputs.com;
         c.jacobian.copy_from(self.data.com_jacobian());
-        c.bias_acceleration = m.com_bias;
-        c.position = m.p_com;
+        c.bias_acceleration = m.a_W_com_bias;
+        c.position = m.p_W_com;
         c.position_desired = Vector3::new(out.p_W_com.x, out.p_W_com.y, com_z_ref);
         c.velocity_desired = Vector3::new(out.v_W_com.x, out.v_W_com.y, 0.0);
         c.acceleration_desired = Vector3::new(a_xy.x, a_xy.y, 0.0);
@@ -748,8 +748,7 @@ impl WalkingController {
         .into_owned();
         o.rotation = frame_pose(model, &self.data, self.id_base)?.rotation;
         let yaw = mean_yaw(&out.left, &out.right);
-        o.rotation_desired =
-            Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * self.world_R_base0;
+        o.rotation_desired = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw) * self.W_R_base0;
         o.angular_velocity_desired =
             Vector3::new(0.0, 0.0, 0.5 * (out.left.omega_W.z + out.right.omega_W.z));
         o.angular_acceleration_desired =
@@ -784,17 +783,17 @@ impl WalkingController {
         qp: &QpResult,
         walk_fault: Option<TrajectoryError>,
     ) {
-        let p_dcm = m.p_dcm;
-        let p_com = m.p_com;
-        let zmp_d = simplified.zmp_desired;
+        let p_W_dcm = m.p_W_dcm;
+        let p_W_com = m.p_W_com;
+        let zmp_d = simplified.p_W_zmp_desired;
         let tm = &mut self.telemetry;
         tm.utime = s.utime;
         tm.tick = s.tick;
-        tm.dcm_measured = [p_dcm.x, p_dcm.y];
+        tm.dcm_measured = [p_W_dcm.x, p_W_dcm.y];
         tm.dcm_desired = [out.p_W_dcm.x, out.p_W_dcm.y];
         tm.zmp_desired = [zmp_d.x, zmp_d.y];
         tm.zmp_measured = [self.p_W_zmp.x, self.p_W_zmp.y];
-        tm.com_measured = [p_com.x, p_com.y, p_com.z];
+        tm.com_measured = [p_W_com.x, p_W_com.y, p_W_com.z];
         tm.com_desired = [out.p_W_com.x, out.p_W_com.y, self.z_lip];
         tm.current_footstep = footstep_msg(&out.stance_footstep, 0.0);
         if let (Some(nom), Some(ad)) = (out.next_footstep_nominal, out.next_footstep_adapted) {
@@ -837,11 +836,11 @@ impl WalkingController {
 /// State estimate of one tick (world frame).
 struct Measured {
     /// Measured CoM [m].
-    p_com: Vector3<f64>,
+    p_W_com: Vector3<f64>,
     /// CoM bias acceleration J̇_com ν [m/s²].
-    com_bias: Vector3<f64>,
+    a_W_com_bias: Vector3<f64>,
     /// Measured DCM ξ = x + b ẋ (horizontal) [m].
-    p_dcm: Vector2<f64>,
+    p_W_dcm: Vector2<f64>,
     /// The total normal force is large enough for a measured ZMP.
     zmp_valid: bool,
 }
@@ -849,9 +848,9 @@ struct Measured {
 /// Outputs of the simplified-model layer.
 struct Simplified {
     /// Desired ZMP from the DCM controller [m].
-    zmp_desired: Vector2<f64>,
+    p_W_zmp_desired: Vector2<f64>,
     /// Desired horizontal CoM acceleration from the ZMP–CoM controller [m/s²].
-    com_acceleration: Vector2<f64>,
+    a_W_com_desired: Vector2<f64>,
 }
 
 /// Outcome of the whole-body QP.
@@ -864,8 +863,8 @@ struct QpResult {
 
 /// Circular mean of the two feet reference yaws [rad].
 fn mean_yaw(l: &FootReference, r: &FootReference) -> f64 {
-    let yl = l.world_T_sole.rotation.euler_angles().2;
-    let yr = r.world_T_sole.rotation.euler_angles().2;
+    let yl = l.W_T_sole.rotation.euler_angles().2;
+    let yr = r.W_T_sole.rotation.euler_angles().2;
     (yl.sin() + yr.sin()).atan2(yl.cos() + yr.cos())
 }
 
@@ -892,8 +891,8 @@ fn fill_foot(
     };
     let sole_desired = FrameMotion {
         pose: IsometryMatrix3::from_parts(
-            reference.world_T_sole.translation,
-            reference.world_T_sole.rotation.to_rotation_matrix(),
+            reference.W_T_sole.translation,
+            reference.W_T_sole.rotation.to_rotation_matrix(),
         ),
         velocity: stack(&reference.v_W, &reference.omega_W),
         acceleration: stack(&reference.a_W, &reference.alpha_W),

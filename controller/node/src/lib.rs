@@ -1,4 +1,4 @@
-#![allow(non_snake_case)] // frame notation in names (world_R_base, p_W_com)
+#![allow(non_snake_case)] // frame notation in names (W_R_base, p_W_com)
 //! The walking controller: the full stack (planner with step adaptation, DCM and ZMP–CoM
 //! controllers, whole-body torque QP) and its LCM network node.
 //!

@@ -185,8 +185,8 @@ fn trial(case: &Case, impulse: f64) -> Outcome {
                 tm.next_footstep_adapted.impact_time,
                 st.left_sole.in_contact as u8, st.right_sole.in_contact as u8,
                 cl.sim.sole_pose(0).0[2], cl.sim.sole_pose(1).0[2],
-                cl.ctrl.planner().output().left.world_T_sole.translation.z,
-                cl.ctrl.planner().output().right.world_T_sole.translation.z,
+                cl.ctrl.planner().output().left.W_T_sole.translation.z,
+                cl.ctrl.planner().output().right.W_T_sole.translation.z,
             );
         }
         if let Err(e) = cl.sim.step(cl.ctrl.torques()) {

@@ -26,15 +26,15 @@ fn problem() -> AdaptationProblem {
         yaw: 0.15,
     };
     AdaptationProblem {
-        xi0_W: Vector2::new(0.24, 0.03),
-        r_zmp_now_W: Vector2::new(0.22, 0.077),
-        r_toe_W: Vector2::new(0.25, 0.08),
+        p_W_dcm: Vector2::new(0.24, 0.03),
+        p_W_zmp_now: Vector2::new(0.22, 0.077),
+        p_W_zmp_toe: Vector2::new(0.25, 0.08),
         stance,
         next_nominal: next,
-        r_next_nominal_W: Vector2::new(0.28, -0.073),
-        gamma_nominal_W: Vector2::new(-0.02, 0.1),
+        p_W_zmp_next_nominal: Vector2::new(0.28, -0.073),
+        dcm_offset_nominal: Vector2::new(-0.02, 0.1),
         t_remaining_nominal: 0.4,
-        heel_offset_next_W: Vector2::new(-0.02, -0.003),
+        heel_offset_next: Vector2::new(-0.02, -0.003),
         swing_distance: 0.12,
         earliest_remaining: 0.0,
     }
@@ -42,8 +42,8 @@ fn problem() -> AdaptationProblem {
 
 fn initial() -> InitialState {
     InitialState {
-        world_T_left_sole: Isometry3::translation(0.0, 0.075, 0.0),
-        world_T_right_sole: Isometry3::translation(0.0, -0.075, 0.0),
+        W_T_left_sole: Isometry3::translation(0.0, 0.075, 0.0),
+        W_T_right_sole: Isometry3::translation(0.0, -0.075, 0.0),
         p_W_com: Vector3::new(0.01, 0.0, 0.53),
     }
 }
@@ -64,7 +64,7 @@ fn adapting_planner(steps: usize) -> (WalkingPlanner, f64, Vector2<f64>) {
     )
     .unwrap();
     let t = params.initial_transfer_duration + 2.0 * params.step_duration + 0.3;
-    let xi = p.dcm_plan().evaluate(t).p_dcm + Vector2::new(0.0, -0.03);
+    let xi = p.dcm_plan().evaluate(t).p_W_dcm + Vector2::new(0.0, -0.03);
     p.set_input(PlannerInput {
         time: t,
         p_W_dcm: xi,
@@ -107,7 +107,7 @@ fn main() {
     let mut solve = || {
         i += 1;
         let mut q = pb;
-        q.xi0_W.y += 1e-4 * (i % 7) as f64;
+        q.p_W_dcm.y += 1e-4 * (i % 7) as f64;
         black_box(qp.solve(black_box(&q)));
     };
     percentiles("qp_solve (exact enumeration, default)", 20000, &mut solve);
@@ -115,7 +115,7 @@ fn main() {
     let mut solve_ref = || {
         j += 1;
         let mut q = pb;
-        q.xi0_W.y += 1e-4 * (j % 7) as f64;
+        q.p_W_dcm.y += 1e-4 * (j % 7) as f64;
         black_box(qp.solve_clarabel(black_box(&q)));
     };
     percentiles(
@@ -176,7 +176,7 @@ fn main() {
         p.start_walking(0.0, &initial(), &PathShape::Straight)
             .unwrap();
         let t = params.initial_transfer_duration + 2.0 * params.step_duration + 0.3;
-        let xi = p.dcm_plan().evaluate(t).p_dcm;
+        let xi = p.dcm_plan().evaluate(t).p_W_dcm;
         percentiles("advance_nominal_single_support", 20000, || {
             p.set_input(PlannerInput {
                 time: t,

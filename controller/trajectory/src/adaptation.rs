@@ -182,23 +182,23 @@ impl StepAdaptationParameters {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdaptationProblem {
     /// Measured DCM `ξ0`.
-    pub xi0_W: Vector2<f64>,
+    pub p_W_dcm: Vector2<f64>,
     /// Planned ZMP now (`r1` of the remaining single support).
-    pub r_zmp_now_W: Vector2<f64>,
+    pub p_W_zmp_now: Vector2<f64>,
     /// Stance toe ZMP `r2`.
-    pub r_toe_W: Vector2<f64>,
+    pub p_W_zmp_toe: Vector2<f64>,
     /// Stance footstep (its yaw defines the region frame).
     pub stance: Footstep,
     /// Nominal next footstep (landing foot, position, yaw).
     pub next_nominal: Footstep,
     /// Nominal next heel ZMP `r_T,nom`.
-    pub r_next_nominal_W: Vector2<f64>,
+    pub p_W_zmp_next_nominal: Vector2<f64>,
     /// Nominal DCM offset `γ_nom = ξ_nom(T) − r_T,nom`.
-    pub gamma_nominal_W: Vector2<f64>,
+    pub dcm_offset_nominal: Vector2<f64>,
     /// Nominal remaining single-support time (s).
     pub t_remaining_nominal: f64,
     /// Heel ZMP offset of the landing foot (m, expressed in world), `r_T − p_next`.
-    pub heel_offset_next_W: Vector2<f64>,
+    pub heel_offset_next: Vector2<f64>,
     /// Horizontal distance of the swing foot (its reference now) from the target in force (m,
     /// ≥ 0): the touch-down cannot come sooner than `swing_distance / max_swing_speed`.
     pub swing_distance: f64,
@@ -225,13 +225,13 @@ pub enum AdaptationStatus {
 pub struct AdaptationResult {
     pub status: AdaptationStatus,
     /// Adapted next heel ZMP `r_T` (m).
-    pub r_T_W: Vector2<f64>,
+    pub p_W_zmp_next: Vector2<f64>,
     /// `σ = e^{T_rem/b}`.
     pub sigma: f64,
     /// Adapted remaining single-support time (s).
     pub t_remaining: f64,
     /// Adapted DCM offset `γ_T` (m).
-    pub gamma_W: Vector2<f64>,
+    pub dcm_offset: Vector2<f64>,
     /// Bounds in force: `[σ_min, σ_max]`.
     pub sigma_bounds: [f64; 2],
     /// Interior-point iterations.
@@ -406,7 +406,7 @@ const A_SIGMA_IDX: [usize; 2] = [6, 7];
 
 /// Stance-frame data of one problem (module doc).
 struct Prepared {
-    s_R_w: Rotation2<f64>,
+    S_R_W: Rotation2<f64>,
     m: Vector2<f64>,
     e: Vector2<f64>,
     u_nom: Vector2<f64>,
@@ -529,10 +529,10 @@ impl StepAdaptation {
             problem: None,
             result: AdaptationResult {
                 status: AdaptationStatus::Idle,
-                r_T_W: Vector2::zeros(),
+                p_W_zmp_next: Vector2::zeros(),
                 sigma: 1.0,
                 t_remaining: 0.0,
-                gamma_W: Vector2::zeros(),
+                dcm_offset: Vector2::zeros(),
                 sigma_bounds: [1.0, 1.0],
                 iterations: 0,
             },
@@ -585,7 +585,7 @@ impl StepAdaptation {
     fn u_box(
         &self,
         pb: &AdaptationProblem,
-        s_R_w: &Rotation2<f64>,
+        S_R_W: &Rotation2<f64>,
         m: Vector2<f64>,
         u_nom: Vector2<f64>,
     ) -> [[f64; 2]; 2] {
@@ -601,7 +601,7 @@ impl StepAdaptation {
         ];
         // No leg crossing: side * lateral(p_land − p_stance) >= min_step_width, p_land = r_T − heel.
         let side = pb.next_nominal.foot.side();
-        let limit = (s_R_w * (pb.stance.p_W + pb.heel_offset_next_W - m)).y
+        let limit = (S_R_W * (pb.stance.p_W + pb.heel_offset_next - m)).y
             + side * self.params.min_step_width;
         if side > 0.0 {
             bx[1][0] = bx[1][0].max(limit.min(u_nom.y));
@@ -616,10 +616,10 @@ impl StepAdaptation {
         let t = pb.t_remaining_nominal.max(0.0);
         AdaptationResult {
             status,
-            r_T_W: pb.r_next_nominal_W,
+            p_W_zmp_next: pb.p_W_zmp_next_nominal,
             sigma: (t / self.b).exp(),
             t_remaining: t,
-            gamma_W: pb.gamma_nominal_W,
+            dcm_offset: pb.dcm_offset_nominal,
             sigma_bounds: self.sigma_bounds(t, pb.swing_distance, pb.earliest_remaining),
             iterations: 0,
         }
@@ -665,14 +665,14 @@ impl StepAdaptation {
     fn prepare(&self, pb: &AdaptationProblem) -> Option<Prepared> {
         let finite2 = |v: &Vector2<f64>| v.x.is_finite() && v.y.is_finite();
         let ok = [
-            pb.xi0_W,
-            pb.r_zmp_now_W,
-            pb.r_toe_W,
+            pb.p_W_dcm,
+            pb.p_W_zmp_now,
+            pb.p_W_zmp_toe,
             pb.stance.p_W,
             pb.next_nominal.p_W,
-            pb.r_next_nominal_W,
-            pb.gamma_nominal_W,
-            pb.heel_offset_next_W,
+            pb.p_W_zmp_next_nominal,
+            pb.dcm_offset_nominal,
+            pb.heel_offset_next,
         ]
         .iter()
         .all(finite2)
@@ -683,22 +683,22 @@ impl StepAdaptation {
         if !ok {
             return None;
         }
-        let s_R_w = Rotation2::new(pb.stance.yaw).inverse();
-        let m = 0.5 * (pb.r_zmp_now_W + pb.r_toe_W);
-        let u_nom = s_R_w * (pb.r_next_nominal_W - m);
+        let S_R_W = Rotation2::new(pb.stance.yaw).inverse();
+        let m = 0.5 * (pb.p_W_zmp_now + pb.p_W_zmp_toe);
+        let u_nom = S_R_W * (pb.p_W_zmp_next_nominal - m);
         Some(Prepared {
-            s_R_w,
+            S_R_W,
             m,
-            e: s_R_w * (pb.xi0_W - m),
+            e: S_R_W * (pb.p_W_dcm - m),
             u_nom,
-            g_nom: s_R_w * pb.gamma_nominal_W,
+            g_nom: S_R_W * pb.dcm_offset_nominal,
             sigma_nom: (pb.t_remaining_nominal.max(0.0) / self.b).exp(),
             sb: self.sigma_bounds(
                 pb.t_remaining_nominal,
                 pb.swing_distance,
                 pb.earliest_remaining,
             ),
-            ub: self.u_box(pb, &s_R_w, m, u_nom),
+            ub: self.u_box(pb, &S_R_W, m, u_nom),
         })
     }
 
@@ -714,16 +714,16 @@ impl StepAdaptation {
         let (ub, sb) = (d.ub, d.sb);
         let u = Vector2::new(u.x.clamp(ub[0][0], ub[0][1]), u.y.clamp(ub[1][0], ub[1][1]));
         let sigma = sigma.clamp(sb[0], sb[1]);
-        let w_R_s = d.s_R_w.inverse();
-        let r_t = d.m + w_R_s * u;
+        let W_R_S = d.S_R_W.inverse();
+        let r_t = d.m + W_R_S * u;
         // Exact (9): γ_T = m + σ (ξ0 − m) − r_T.
-        let gamma = d.m + sigma * (pb.xi0_W - d.m) - r_t;
+        let gamma = d.m + sigma * (pb.p_W_dcm - d.m) - r_t;
         AdaptationResult {
             status: AdaptationStatus::Solved,
-            r_T_W: r_t,
+            p_W_zmp_next: r_t,
             sigma,
             t_remaining: self.b * sigma.ln(),
-            gamma_W: gamma,
+            dcm_offset: gamma,
             sigma_bounds: sb,
             iterations,
         }

@@ -55,13 +55,13 @@ pub struct Segment {
 /// References at one instant (world frame, 2-D).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DcmState {
-    pub p_dcm: Vector2<f64>,
-    pub v_dcm: Vector2<f64>,
-    pub p_zmp: Vector2<f64>,
-    pub v_zmp: Vector2<f64>,
-    pub p_com: Vector2<f64>,
-    pub v_com: Vector2<f64>,
-    pub a_com: Vector2<f64>,
+    pub p_W_dcm: Vector2<f64>,
+    pub v_W_dcm: Vector2<f64>,
+    pub p_W_zmp: Vector2<f64>,
+    pub v_W_zmp: Vector2<f64>,
+    pub p_W_com: Vector2<f64>,
+    pub v_W_com: Vector2<f64>,
+    pub a_W_com: Vector2<f64>,
     /// Index of the segment evaluated.
     pub segment: usize,
 }
@@ -336,19 +336,19 @@ pub struct ZmpOffsets {
 
 impl ZmpOffsets {
     /// Heel ZMP point `r1` of a footstep (world).
-    pub fn heel_W(&self, f: &Footstep) -> Vector2<f64> {
-        f.point_W(Vector2::new(self.heel_x, -f.foot.side() * self.inward_y))
+    pub fn p_W_heel(&self, f: &Footstep) -> Vector2<f64> {
+        f.p_W_point(Vector2::new(self.heel_x, -f.foot.side() * self.inward_y))
     }
     /// Toe ZMP point `r2` of a footstep (world).
-    pub fn toe_W(&self, f: &Footstep) -> Vector2<f64> {
-        f.point_W(Vector2::new(self.toe_x, -f.foot.side() * self.inward_y))
+    pub fn p_W_toe(&self, f: &Footstep) -> Vector2<f64> {
+        f.p_W_point(Vector2::new(self.toe_x, -f.foot.side() * self.inward_y))
     }
-    /// Inverse of [`heel_W`](Self::heel_W): sole position whose heel ZMP is `r_heel_W`, for `yaw`.
+    /// Inverse of [`p_W_heel`](Self::p_W_heel): sole position whose heel ZMP is `p_W_heel`, for `yaw`.
     pub fn footstep_from_heel(
         &self,
         foot: crate::Foot,
         yaw: f64,
-        r_heel_W: Vector2<f64>,
+        p_W_heel: Vector2<f64>,
     ) -> Footstep {
         let f = Footstep {
             foot,
@@ -357,7 +357,7 @@ impl ZmpOffsets {
         };
         Footstep {
             foot,
-            p_W: r_heel_W - f.rotation() * Vector2::new(self.heel_x, -foot.side() * self.inward_y),
+            p_W: p_W_heel - f.rotation() * Vector2::new(self.heel_x, -foot.side() * self.inward_y),
             yaw,
         }
     }
@@ -443,7 +443,7 @@ impl Schedule {
         let mut zs = vec![Vector2::zeros(); k + 1];
         for i in 1..=k {
             ss_t0[i] = t_start + initial_duration + (i - 1) as f64 * (ss_duration + ds_duration);
-            zs[i] = zmp.heel_W(&contacts[i]);
+            zs[i] = zmp.p_W_heel(&contacts[i]);
         }
         Self {
             contacts,
@@ -564,7 +564,7 @@ impl DcmPlan {
             let t0 = schedule.ss_t0[k];
             let dur = schedule.ss_duration[k];
             self.segments[2 * k - 1] =
-                Segment::single_support(k, t0, dur, b, schedule.ss_zmp_start[k], z.toe_W(&c[k]));
+                Segment::single_support(k, t0, dur, b, schedule.ss_zmp_start[k], z.p_W_toe(&c[k]));
         }
         for k in k0..=kk {
             let ss = self.segments[2 * k - 1];
@@ -627,17 +627,17 @@ impl DcmPlan {
         let j = self.segment_at(t);
         let s = &self.segments[j];
         let tau = (t - s.t0).clamp(0.0, s.duration);
-        let (p_dcm, v_dcm) = s.dcm(tau);
-        let (p_zmp, v_zmp) = s.zmp(tau);
-        let (p_com, v_com, a_com) = s.com(tau);
+        let (p_W_dcm, v_W_dcm) = s.dcm(tau);
+        let (p_W_zmp, v_W_zmp) = s.zmp(tau);
+        let (p_W_com, v_W_com, a_W_com) = s.com(tau);
         DcmState {
-            p_dcm,
-            v_dcm,
-            p_zmp,
-            v_zmp,
-            p_com,
-            v_com,
-            a_com,
+            p_W_dcm,
+            v_W_dcm,
+            p_W_zmp,
+            v_W_zmp,
+            p_W_com,
+            v_W_com,
+            a_W_com,
             segment: j,
         }
     }

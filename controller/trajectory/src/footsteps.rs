@@ -72,7 +72,7 @@ impl Footstep {
         Rotation2::new(self.yaw)
     }
     /// Point given in this foot's yaw frame (m), expressed in the world frame.
-    pub fn point_W(&self, p_F: Vector2<f64>) -> Vector2<f64> {
+    pub fn p_W_point(&self, p_F: Vector2<f64>) -> Vector2<f64> {
         self.p_W + self.rotation() * p_F
     }
 }

@@ -16,7 +16,7 @@
 //! ```text
 //! use walking_component::Advanceable; // initialise / set_input / advance / output
 //! let mut planner = WalkingPlanner::initialise(WalkingPlannerParameters::default())?; // validates, sets the QP up
-//! planner.start_walking(t0, &InitialState { world_T_left_sole, world_T_right_sole, p_W_com }, &PathShape::Straight)?;
+//! planner.start_walking(t0, &InitialState { W_T_left_sole, W_T_right_sole, p_W_com }, &PathShape::Straight)?;
 //! // or planner.stand(t0, &initial_state)?;  PathShape::Circular { radius, direction: TurnDirection::Left }
 //! every control period (any period):
 //!     planner.set_input(PlannerInput { time: t, p_W_dcm }); // s; measured DCM, m, world x-y
@@ -53,7 +53,7 @@
 //! `s(τ) + (C/2) e^{τ/b} + D e^{−τ/b}` with `s = Σ_k (−b)^k q^{(k)}`; for the exponential ZMP term
 //! the CoM gets `(A/(2b)) τ e^{−τ/b}` (resonant term). Everything is evaluated in closed form,
 //! so the references do not depend on the control period.
-#![allow(non_snake_case)] // frame notation in names (p_W_com, world_T_sole) is the project style
+#![allow(non_snake_case)] // frame notation in names (p_W_com, W_T_sole) is the project style
 
 pub mod adaptation;
 pub mod dcm;

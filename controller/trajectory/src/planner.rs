@@ -227,8 +227,8 @@ impl WalkingPlannerParameters {
 /// Standing pose the walk (or stand) starts from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InitialState {
-    pub world_T_left_sole: Isometry3<f64>,
-    pub world_T_right_sole: Isometry3<f64>,
+    pub W_T_left_sole: Isometry3<f64>,
+    pub W_T_right_sole: Isometry3<f64>,
     /// Initial CoM (m, world); only x-y are used (the height is `com_height` above the ground).
     pub p_W_com: Vector3<f64>,
 }
@@ -263,7 +263,7 @@ pub struct FootReference {
     /// whole-body QP, as a share of its largest. The two feet's sum to 1, except after a double
     /// support re-planned mid-phase (module doc), where the sum may exceed 1.
     pub contact_weight: f64,
-    pub world_T_sole: Isometry3<f64>,
+    pub W_T_sole: Isometry3<f64>,
     /// Linear velocity (m/s) and angular velocity (rad/s), world frame.
     pub v_W: Vector3<f64>,
     pub omega_W: Vector3<f64>,
@@ -277,7 +277,7 @@ impl FootReference {
         Self {
             in_contact,
             contact_weight,
-            world_T_sole: s.world_T_sole(),
+            W_T_sole: s.W_T_sole(),
             v_W: s.v_W,
             omega_W: Vector3::new(0.0, 0.0, s.yaw_rate),
             a_W: s.a_W,
@@ -372,7 +372,7 @@ fn footstep_of(foot: Foot, iso: &Isometry3<f64>) -> Footstep {
     }
 }
 
-/// Whether the DCM `xi_W` (m, world) lies laterally outside the double-support hull of the
+/// Whether the DCM `p_W_dcm` (m, world) lies laterally outside the double-support hull of the
 /// soles `stance` and `landing`: in the stance foot's yaw frame, outside
 /// `[min(y_s, y_l) − w, max(y_s, y_l) + w]` (`w = half_width`, m). Then no ZMP of the double
 /// support stops it: with the ZMP at the nearest edge `e`, eq. (1) gives
@@ -381,13 +381,13 @@ fn footstep_of(foot: Foot, iso: &Isometry3<f64>) -> Footstep {
 pub fn outside_double_support(
     stance: &Footstep,
     landing: &Footstep,
-    xi_W: Vector2<f64>,
+    p_W_dcm: Vector2<f64>,
     half_width: f64,
 ) -> bool {
-    let s_R_w = stance.rotation().inverse();
-    let ys = (s_R_w * stance.p_W).y;
-    let yl = (s_R_w * landing.p_W).y;
-    let y = (s_R_w * xi_W).y;
+    let S_R_W = stance.rotation().inverse();
+    let ys = (S_R_W * stance.p_W).y;
+    let yl = (S_R_W * landing.p_W).y;
+    let y = (S_R_W * p_W_dcm).y;
     y < ys.min(yl) - half_width || y > ys.max(yl) + half_width
 }
 
@@ -507,19 +507,19 @@ impl WalkingPlanner {
 
     fn reset_state(&mut self, initial: &InitialState) -> Result<Vector2<f64>, TrajectoryError> {
         let finite = initial
-            .world_T_left_sole
+            .W_T_left_sole
             .translation
             .vector
             .iter()
-            .chain(initial.world_T_right_sole.translation.vector.iter())
+            .chain(initial.W_T_right_sole.translation.vector.iter())
             .chain(initial.p_W_com.iter())
             .all(|v| v.is_finite())
             && initial
-                .world_T_left_sole
+                .W_T_left_sole
                 .rotation
                 .coords
                 .iter()
-                .chain(initial.world_T_right_sole.rotation.coords.iter())
+                .chain(initial.W_T_right_sole.rotation.coords.iter())
                 .all(|v| v.is_finite());
         if !finite {
             return Err(TrajectoryError::InvalidInput {
@@ -527,11 +527,11 @@ impl WalkingPlanner {
                 reason: "not finite",
             });
         }
-        self.ground_z = 0.5
-            * (initial.world_T_left_sole.translation.z + initial.world_T_right_sole.translation.z);
+        self.ground_z =
+            0.5 * (initial.W_T_left_sole.translation.z + initial.W_T_right_sole.translation.z);
         self.initial_feet = [
-            footstep_of(Foot::Left, &initial.world_T_left_sole),
-            footstep_of(Foot::Right, &initial.world_T_right_sole),
+            footstep_of(Foot::Left, &initial.W_T_left_sole),
+            footstep_of(Foot::Right, &initial.W_T_right_sole),
         ];
         self.current_step = 0;
         self.swing = None;
@@ -660,7 +660,7 @@ impl WalkingPlanner {
                             self.ds_replanned = step;
                             self.replan_double_support(j, t);
                         }
-                        let xi_d = self.plan.evaluate(t).p_dcm;
+                        let xi_d = self.plan.evaluate(t).p_W_dcm;
                         if self.detect_push(xi_d) {
                             if !self.push_pending && self.ds_replanned != step {
                                 self.ds_replanned = step;
@@ -693,7 +693,7 @@ impl WalkingPlanner {
         self.nominal.copy_from(&self.schedule);
         let ss = &self.plan.segments[DcmPlan::ss_index(k)];
         let xi_end = ss.dcm(ss.duration).0;
-        self.gamma_nominal = xi_end - self.params.zmp.heel_W(&self.schedule.contacts[k + 1]);
+        self.gamma_nominal = xi_end - self.params.zmp.p_W_heel(&self.schedule.contacts[k + 1]);
         // A push detected in the double support before this step activates the adaptation
         // from the first tick (module doc).
         self.adaptation_active = self.push_pending && self.adaptation_enabled;
@@ -727,14 +727,14 @@ impl WalkingPlanner {
         if late {
             // Late push (module doc): detected in the last `min_remaining_time`, adapted once
             // (timing on only: it delays the touch-down).
-            if self.params.adaptation.timing_tolerance <= 0.0 || !self.detect_push(now.p_dcm) {
+            if self.params.adaptation.timing_tolerance <= 0.0 || !self.detect_push(now.p_W_dcm) {
                 return Ok(());
             }
             return self.adapt_late(k, t, remaining, &now);
         }
         // Towards the stance foot's side (module doc): never earlier than the plan in force.
         let stance = &self.schedule.contacts[k];
-        let err_lat = (stance.rotation().inverse() * (self.input.p_W_dcm - now.p_dcm)).y;
+        let err_lat = (stance.rotation().inverse() * (self.input.p_W_dcm - now.p_W_dcm)).y;
         let towards_stance = match stance.foot {
             Foot::Left => err_lat > 0.0,
             Foot::Right => err_lat < 0.0,
@@ -747,7 +747,7 @@ impl WalkingPlanner {
         let pb = self.adaptation_problem(k, t, &now, earliest);
         let res = self.solve_adaptation(&pb)?;
         self.last_qp = Some(res);
-        if self.detect_push(now.p_dcm) {
+        if self.detect_push(now.p_W_dcm) {
             self.adaptation_active = true;
         }
         if self.adaptation_active && res.solved() {
@@ -767,17 +767,17 @@ impl WalkingPlanner {
     ) -> AdaptationProblem {
         let z = self.params.zmp;
         let next_nom = self.nominal.contacts[k + 1];
-        let r_next_nom = z.heel_W(&next_nom);
+        let r_next_nom = z.p_W_heel(&next_nom);
         AdaptationProblem {
-            xi0_W: self.input.p_W_dcm,
-            r_zmp_now_W: now.p_zmp,
-            r_toe_W: z.toe_W(&self.schedule.contacts[k]),
+            p_W_dcm: self.input.p_W_dcm,
+            p_W_zmp_now: now.p_W_zmp,
+            p_W_zmp_toe: z.p_W_toe(&self.schedule.contacts[k]),
             stance: self.schedule.contacts[k],
             next_nominal: next_nom,
-            r_next_nominal_W: r_next_nom,
-            gamma_nominal_W: self.gamma_nominal,
+            p_W_zmp_next_nominal: r_next_nom,
+            dcm_offset_nominal: self.gamma_nominal,
             t_remaining_nominal: self.nominal.ss_end(k) - t,
-            heel_offset_next_W: r_next_nom - next_nom.p_W,
+            heel_offset_next: r_next_nom - next_nom.p_W,
             swing_distance: self.swing.as_ref().map_or(0.0, |sw| {
                 (sw.evaluate(t).p_W.xy() - self.schedule.contacts[k + 1].p_W).norm()
             }),
@@ -808,7 +808,7 @@ impl WalkingPlanner {
                 break;
             }
             let Some(p) = p_swing else { break };
-            let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
+            let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.p_W_zmp_next);
             pb.swing_distance = (p - next.p_W).norm();
             res = self.solve_adaptation(&pb)?;
         }
@@ -845,13 +845,13 @@ impl WalkingPlanner {
     ) -> Result<(), TrajectoryError> {
         let z = self.params.zmp;
         let next_nom = self.nominal.contacts[k + 1];
-        let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.r_T_W);
+        let next = z.footstep_from_heel(next_nom.foot, next_nom.yaw, res.p_W_zmp_next);
         let delta = next.p_W - next_nom.p_W;
         let t_land = t + res.t_remaining;
         let kk = self.schedule.steps();
         // Two-step timing (module doc): the double support after an adapted step lasts at most
         // `min_double_support`, so the next step starts (and lands) earlier by the cut.
-        let xi_td = res.r_T_W + res.gamma_W;
+        let xi_td = res.p_W_zmp_next + res.dcm_offset;
         let ds_cut = if k < kk
             && self.params.adaptation.timing_tolerance > 0.0
             && outside_double_support(
@@ -871,13 +871,13 @@ impl WalkingPlanner {
         }
         for j in (k + 1)..=kk {
             self.schedule.ss_t0[j] = self.nominal.ss_t0[j] + dt_land - ds_cut;
-            self.schedule.ss_zmp_start[j] = z.heel_W(&self.schedule.contacts[j]);
+            self.schedule.ss_zmp_start[j] = z.p_W_heel(&self.schedule.contacts[j]);
         }
         self.schedule.ss_t0[k] = t;
         self.schedule.ss_duration[k] = res.t_remaining;
-        self.schedule.ss_zmp_start[k] = now.p_zmp;
+        self.schedule.ss_zmp_start[k] = now.p_W_zmp;
         self.plan.rebuild_from(&self.schedule, k)?;
-        self.plan.propagate_com(DcmPlan::ss_index(k), now.p_com);
+        self.plan.propagate_com(DcmPlan::ss_index(k), now.p_W_com);
         if let Some(sw) = self.swing.as_mut() {
             sw.replan(t, &self.schedule.contacts[k + 1], t_land);
         }
@@ -903,10 +903,10 @@ impl WalkingPlanner {
         let now = self.plan.evaluate(t);
         let (rb, vb) = next.zmp(0.0);
         let kind = self.plan.segments[j].kind;
-        let mut ds = Segment::hermite(kind, t, duration, self.b, now.p_zmp, now.v_zmp, rb, vb);
+        let mut ds = Segment::hermite(kind, t, duration, self.b, now.p_W_zmp, now.v_W_zmp, rb, vb);
         ds.absorb_dcm_start(xi, next.dcm(0.0).0, max_shift);
         self.plan.segments[j] = ds;
-        self.plan.propagate_com(j, now.p_com);
+        self.plan.propagate_com(j, now.p_W_com);
     }
 
     fn write_output(&mut self, t: f64, phase: GaitPhase) {
@@ -914,14 +914,14 @@ impl WalkingPlanner {
         let o = &mut self.output;
         o.time = t;
         o.phase = phase;
-        o.p_W_dcm = s.p_dcm;
-        o.v_W_dcm = s.v_dcm;
-        o.p_W_zmp = s.p_zmp;
-        o.v_W_zmp = s.v_zmp;
+        o.p_W_dcm = s.p_W_dcm;
+        o.v_W_dcm = s.v_W_dcm;
+        o.p_W_zmp = s.p_W_zmp;
+        o.v_W_zmp = s.v_W_zmp;
         let zc = self.ground_z + self.params.com_height;
-        o.p_W_com = Vector3::new(s.p_com.x, s.p_com.y, zc);
-        o.v_W_com = Vector3::new(s.v_com.x, s.v_com.y, 0.0);
-        o.a_W_com = Vector3::new(s.a_com.x, s.a_com.y, 0.0);
+        o.p_W_com = Vector3::new(s.p_W_com.x, s.p_W_com.y, zc);
+        o.v_W_com = Vector3::new(s.v_W_com.x, s.v_W_com.y, 0.0);
+        o.a_W_com = Vector3::new(s.a_W_com.x, s.a_W_com.y, 0.0);
         o.adaptation_active = self.adaptation_active;
         o.qp = self.last_qp;
         o.solver_status = self.last_qp.map_or(AdaptationStatus::Idle, |r| r.status);
@@ -1012,7 +1012,7 @@ impl WalkingPlanner {
             o.dcm_offset_adapted = self
                 .last_qp
                 .filter(|r| r.solved())
-                .map_or(self.gamma_nominal, |r| r.gamma_W);
+                .map_or(self.gamma_nominal, |r| r.dcm_offset);
         }
     }
 }

@@ -80,8 +80,8 @@ impl FootState {
             yaw_acc: 0.0,
         }
     }
-    /// `world_T_sole`.
-    pub fn world_T_sole(&self) -> Isometry3<f64> {
+    /// `W_T_sole`.
+    pub fn W_T_sole(&self) -> Isometry3<f64> {
         Isometry3::from_parts(
             Translation3::from(self.p_W),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), self.yaw),

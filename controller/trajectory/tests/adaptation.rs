@@ -21,7 +21,7 @@ fn run_nominal(p: &mut WalkingPlanner, t_end: f64) -> f64 {
     let mut t = p.output().time;
     while t + DT < t_end {
         t += DT;
-        let xi = p.dcm_plan().evaluate(t).p_dcm;
+        let xi = p.dcm_plan().evaluate(t).p_W_dcm;
         p.set_input(PlannerInput {
             time: t,
             p_W_dcm: xi,
@@ -47,10 +47,10 @@ fn tick(
     let before = p.dcm_plan().evaluate(t);
     p.set_input(PlannerInput {
         time: t,
-        p_W_dcm: before.p_dcm + err,
+        p_W_dcm: before.p_W_dcm + err,
     });
     p.advance().unwrap();
-    (*p.output(), before.p_zmp, before.p_dcm + err)
+    (*p.output(), before.p_W_zmp, before.p_W_dcm + err)
 }
 
 #[test]
@@ -76,14 +76,14 @@ fn no_disturbance_returns_the_nominal_step() {
                 assert_eq!(qp.status, AdaptationStatus::Solved);
                 let next = out.next_footstep_nominal.unwrap();
                 assert!(
-                    (qp.r_T_W - zmp.heel_W(&next)).norm() < 1e-6,
+                    (qp.p_W_zmp_next - zmp.p_W_heel(&next)).norm() < 1e-6,
                     "r_T {k} {frac}"
                 );
                 assert!(
                     (qp.t_remaining - (out.landing_time_nominal - t)).abs() < 1e-6,
                     "T"
                 );
-                assert!((qp.gamma_W - out.dcm_offset_nominal).norm() < 1e-6, "γ");
+                assert!((qp.dcm_offset - out.dcm_offset_nominal).norm() < 1e-6, "γ");
                 assert!(!out.adaptation_active);
                 assert_eq!(out.next_footstep_adapted, out.next_footstep_nominal);
                 checked += 1;
@@ -114,15 +114,15 @@ fn adapted_triple_satisfies_the_exact_dcm_solution() {
         let (out, r_now, xi0) = tick(&mut p, t, err);
         let qp = out.qp.unwrap();
         assert!(qp.solved());
-        let toe = params.zmp.toe_W(&out.stance_footstep);
+        let toe = params.zmp.p_W_toe(&out.stance_footstep);
         // independent RK4 propagation of (1) with the exponential ZMP from r(t) to the toe
         let xi_t = rk4_dcm(xi0, b, qp.t_remaining, 20000, |tau| {
             zmp_exp(r_now, toe, qp.t_remaining, b, tau)
         });
         assert!(
-            (xi_t - (qp.r_T_W + qp.gamma_W)).norm() < 1e-9,
+            (xi_t - (qp.p_W_zmp_next + qp.dcm_offset)).norm() < 1e-9,
             "{:e}",
-            (xi_t - (qp.r_T_W + qp.gamma_W)).norm()
+            (xi_t - (qp.p_W_zmp_next + qp.dcm_offset)).norm()
         );
         assert!((qp.sigma - (qp.t_remaining / b).exp()).abs() < 1e-12 * qp.sigma);
     }
@@ -148,10 +148,10 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     run_nominal(&mut p, t);
     let (out, r_now, xi0) = tick(&mut p, t, Vector2::new(0.0, -0.01));
     let qp = out.qp.unwrap();
-    let r_nom = params.zmp.heel_W(&out.next_footstep_nominal.unwrap());
-    let dr = qp.r_T_W - r_nom;
+    let r_nom = params.zmp.p_W_heel(&out.next_footstep_nominal.unwrap());
+    let dr = qp.p_W_zmp_next - r_nom;
     assert!(dr.y < -1e-3, "moves right: {dr:?}");
-    let m = 0.5 * (r_now + params.zmp.toe_W(&out.stance_footstep));
+    let m = 0.5 * (r_now + params.zmp.p_W_toe(&out.stance_footstep));
     let sigma_nom = ((out.landing_time_nominal - t) / params.b()).exp();
     let dsigma = qp.sigma - sigma_nom;
     let predicted = -(a.weight_footstep / a.weight_sigma) * (xi0 - m).dot(&dr);
@@ -160,7 +160,7 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
         "Δσ {dsigma} vs KKT {predicted}"
     );
     assert!(dsigma < 0.0, "outward push → earlier step");
-    let dg = qp.gamma_W - out.dcm_offset_nominal;
+    let dg = qp.dcm_offset - out.dcm_offset_nominal;
     assert!((dg - dr * (a.weight_footstep / a.weight_dcm_offset)).norm() < 1e-6);
     // a lighter timing weight changes the timing more for the same error
     let light = WalkingPlannerParameters {
@@ -174,7 +174,7 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     run_nominal(&mut p2, t);
     let (out2, _, _) = tick(&mut p2, t, Vector2::new(0.0, -0.01));
     let q2 = out2.qp.unwrap();
-    assert!(q2.t_remaining < qp.t_remaining && (q2.r_T_W - r_nom).norm() < dr.norm());
+    assert!(q2.t_remaining < qp.t_remaining && (q2.p_W_zmp_next - r_nom).norm() < dr.norm());
 
     // towards the stance side (+y), DCM still inside the heel-toe midline: the step moves left
     // until the inner bound, then the step waits (σ grows; KKT of σ with u_y clamped:
@@ -183,7 +183,7 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
     run_nominal(&mut p, t);
     let (out, r_now, xi0) = tick(&mut p, t, Vector2::new(0.0, 0.01));
     let qp = out.qp.unwrap();
-    let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.r_T_W - r_nom);
+    let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.p_W_zmp_next - r_nom);
     let inner = a.region_inward;
     assert!(
         (rel.y - inner).abs() < 1e-9,
@@ -194,10 +194,10 @@ fn lateral_error_moves_the_step_to_that_side_and_timing_follows_the_kkt_conditio
         qp.t_remaining > out.landing_time_nominal - t + 1e-3,
         "inward push → later step {qp:?}"
     );
-    let m = 0.5 * (r_now + params.zmp.toe_W(&out.stance_footstep));
+    let m = 0.5 * (r_now + params.zmp.p_W_toe(&out.stance_footstep));
     let dsigma = qp.sigma - sigma_nom;
     let predicted = -(a.weight_dcm_offset / a.weight_sigma)
-        * (xi0 - m).dot(&(qp.gamma_W - out.dcm_offset_nominal));
+        * (xi0 - m).dot(&(qp.dcm_offset - out.dcm_offset_nominal));
     assert!(
         (dsigma - predicted).abs() < 1e-4 * predicted.abs(),
         "Δσ {dsigma} vs KKT {predicted}"
@@ -227,8 +227,8 @@ fn bounds_clamp_when_active() {
     let (out, _, _) = tick(&mut p, t, Vector2::new(0.3, -0.3));
     let qp = out.qp.unwrap();
     assert!(qp.solved());
-    let r_nom = params.zmp.heel_W(&out.next_footstep_nominal.unwrap());
-    let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.r_T_W - r_nom);
+    let r_nom = params.zmp.p_W_heel(&out.next_footstep_nominal.unwrap());
+    let rel = Rotation2::new(out.stance_footstep.yaw).inverse() * (qp.p_W_zmp_next - r_nom);
     assert!(
         (rel.x - a.region_front).abs() < 1e-9,
         "front bound {}",
@@ -303,9 +303,9 @@ fn solver_failure_keeps_nominal_plan_with_flag_never_nan() {
         assert!(out.solver_fault);
         let qp = out.qp.unwrap();
         assert!(
-            qp.r_T_W
+            qp.p_W_zmp_next
                 .iter()
-                .chain(qp.gamma_W.iter())
+                .chain(qp.dcm_offset.iter())
                 .all(|v| v.is_finite())
                 && qp.t_remaining.is_finite()
         );
@@ -423,7 +423,7 @@ fn replan_shifts_later_steps_and_keeps_references_continuous() {
         (prev.left, out.left)
     };
     assert!(!b.in_contact);
-    let dp = b.world_T_sole.translation.vector - a.world_T_sole.translation.vector;
+    let dp = b.W_T_sole.translation.vector - a.W_T_sole.translation.vector;
     assert!(
         (dp - a.v_W * h).norm() < 5e-6,
         "swing position jump {:?}",

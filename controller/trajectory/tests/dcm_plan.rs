@@ -34,8 +34,8 @@ fn zmp_boundary_conditions_heel_to_toe() {
         let c = p.contacts();
         for s in &p.dcm_plan().segments {
             if let SegmentKind::SingleSupport { step } = s.kind {
-                let heel = zmp.heel_W(&c[step]);
-                let toe = zmp.toe_W(&c[step]);
+                let heel = zmp.p_W_heel(&c[step]);
+                let toe = zmp.p_W_toe(&c[step]);
                 assert!((s.zmp(0.0).0 - heel).norm() < 1e-12, "r(0) = r1");
                 assert!((s.zmp(s.duration).0 - toe).norm() < 1e-12, "r(T) = r2");
                 // heel behind, toe in front of the sole origin, in the stance yaw frame
@@ -65,9 +65,9 @@ fn dcm_ode_residual_on_dense_grid_and_rk4_per_segment() {
         let mut worst: f64 = 0.0;
         for i in 0..=n {
             let s = plan.evaluate(i as f64 * 1e-3);
-            worst = worst.max((s.v_dcm - (s.p_dcm - s.p_zmp) / b).norm());
+            worst = worst.max((s.v_W_dcm - (s.p_W_dcm - s.p_W_zmp) / b).norm());
             // CoM ODE ẋ = (ξ − x)/b
-            worst = worst.max((s.v_com - (s.p_dcm - s.p_com) / b).norm());
+            worst = worst.max((s.v_W_com - (s.p_W_dcm - s.p_W_com) / b).norm());
         }
         assert!(worst <= 1e-9, "analytic residual {worst}");
         // finite differences of the evaluated DCM against (1)
@@ -78,10 +78,10 @@ fn dcm_ode_residual_on_dense_grid_and_rk4_per_segment() {
             if a.segment != c.segment {
                 continue;
             }
-            let fd = (c.p_dcm - a.p_dcm) / (2.0 * h);
+            let fd = (c.p_W_dcm - a.p_W_dcm) / (2.0 * h);
             let s = plan.evaluate(t);
             assert!(
-                (fd - (s.p_dcm - s.p_zmp) / b).norm() < 1e-6,
+                (fd - (s.p_W_dcm - s.p_W_zmp) / b).norm() < 1e-6,
                 "fd residual at {t}"
             );
         }
@@ -127,20 +127,20 @@ fn starts_at_rest_and_com_converges_to_final_rest_point() {
         let plan = p.dcm_plan();
         let x0 = initial_state().p_W_com.xy();
         let s0 = plan.evaluate(0.0);
-        assert!((s0.p_dcm - x0).norm() < 1e-10 && (s0.p_com - x0).norm() < 1e-12);
-        assert!(s0.v_com.norm() < 1e-9 && s0.v_dcm.norm() < 1e-9);
+        assert!((s0.p_W_dcm - x0).norm() < 1e-10 && (s0.p_W_com - x0).norm() < 1e-12);
+        assert!(s0.v_W_com.norm() < 1e-9 && s0.v_W_dcm.norm() < 1e-9);
         let c = p.contacts();
         let rf = 0.5 * (c[c.len() - 1].p_W + c[c.len() - 2].p_W);
         let t_hold = plan.segments.last().unwrap().t0;
         let s = plan.evaluate(t_hold);
-        assert!((s.p_dcm - rf).norm() < 1e-12 && s.v_dcm.norm() < 1e-12);
+        assert!((s.p_W_dcm - rf).norm() < 1e-12 && s.v_W_dcm.norm() < 1e-12);
         let late = plan.evaluate(t_hold + 6.0);
         assert!(
-            (late.p_com - rf).norm() < 1e-9 && late.v_com.norm() < 1e-9,
+            (late.p_W_com - rf).norm() < 1e-9 && late.v_W_com.norm() < 1e-9,
             "{}",
-            (late.p_com - rf).norm()
+            (late.p_W_com - rf).norm()
         );
-        assert!(late.p_com.iter().all(|v| v.is_finite()));
+        assert!(late.p_W_com.iter().all(|v| v.is_finite()));
         // the walk goes somewhere
         assert!((rf - x0).norm() > 0.3);
     }
@@ -157,7 +157,7 @@ fn zmp_stays_near_the_feet() {
         let t_end = plan.segments.last().unwrap().t0;
         let mut t = 0.0;
         while t < t_end {
-            let r = plan.evaluate(t).p_zmp;
+            let r = plan.evaluate(t).p_W_zmp;
             let d = c
                 .iter()
                 .map(|f| (f.p_W - r).norm())

@@ -113,7 +113,7 @@ fn per_tick_outputs_over_a_whole_walk() {
         let mut prev_phase = p.output().phase;
         assert_eq!(prev_phase, GaitPhase::InitialDoubleSupport);
         while t < t_end {
-            let xi = p.dcm_plan().evaluate(t).p_dcm;
+            let xi = p.dcm_plan().evaluate(t).p_W_dcm;
             p.set_input(PlannerInput {
                 time: t,
                 p_W_dcm: xi,
@@ -135,7 +135,7 @@ fn per_tick_outputs_over_a_whole_walk() {
             assert!(o.left.in_contact || o.right.in_contact);
             assert!((o.p_W_com.z - params.com_height).abs() < 1e-15 && o.v_W_com.z == 0.0);
             for f in [o.left, o.right] {
-                let z = f.world_T_sole.translation.z;
+                let z = f.W_T_sole.translation.z;
                 assert!(z >= -1e-12 && z <= params.swing.step_height + 1e-12);
                 if f.in_contact {
                     assert!(f.v_W.norm() == 0.0 && f.omega_W.norm() == 0.0);
@@ -189,8 +189,8 @@ fn per_tick_outputs_over_a_whole_walk() {
         let c = p.contacts();
         let o = p.output();
         let (l, r) = (
-            o.left.world_T_sole.translation.vector.xy(),
-            o.right.world_T_sole.translation.vector.xy(),
+            o.left.W_T_sole.translation.vector.xy(),
+            o.right.W_T_sole.translation.vector.xy(),
         );
         let last_two = [c[c.len() - 1].p_W, c[c.len() - 2].p_W];
         assert!(
@@ -285,10 +285,10 @@ fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
                     let t1 = plan.segments[j].t_end();
                     let (a, b) = (plan.evaluate(t1 - 1e-9), plan.evaluate(t1 + 1e-9));
                     for (x, y, what) in [
-                        (a.p_dcm, b.p_dcm, "DCM"),
-                        (a.p_zmp, b.p_zmp, "ZMP"),
-                        (a.p_com, b.p_com, "CoM"),
-                        (a.v_com, b.v_com, "CoM velocity"),
+                        (a.p_W_dcm, b.p_W_dcm, "DCM"),
+                        (a.p_W_zmp, b.p_W_zmp, "ZMP"),
+                        (a.p_W_com, b.p_W_com, "CoM"),
+                        (a.v_W_com, b.v_W_com, "CoM velocity"),
                     ] {
                         assert!((x - y).norm() < 1e-6, "{what} jumps at {t1}: {x} {y}");
                     }
@@ -330,8 +330,8 @@ fn lipm_step_hull(sim: &mut common::Lipm, out: &walking_trajectory::PlannerOutpu
     if let GaitPhase::DoubleSupport { .. } = out.phase {
         let rot = out.stance_footstep.rotation();
         let (yl, yr) = (
-            (rot.inverse() * out.left.world_T_sole.translation.vector.xy()).y,
-            (rot.inverse() * out.right.world_T_sole.translation.vector.xy()).y,
+            (rot.inverse() * out.left.W_T_sole.translation.vector.xy()).y,
+            (rot.inverse() * out.right.W_T_sole.translation.vector.xy()).y,
         );
         let mut rel = rot.inverse() * r;
         rel.y = rel.y.clamp(yl.min(yr) - 0.035, yl.max(yr) + 0.035);

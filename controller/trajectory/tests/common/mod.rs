@@ -5,8 +5,8 @@ use walking_trajectory::{Foot, GaitPhase, InitialState, PlannerOutput, WalkingPl
 
 pub fn initial_state() -> InitialState {
     InitialState {
-        world_T_left_sole: Isometry3::translation(0.0, 0.075, 0.0),
-        world_T_right_sole: Isometry3::translation(0.0, -0.075, 0.0),
+        W_T_left_sole: Isometry3::translation(0.0, 0.075, 0.0),
+        W_T_right_sole: Isometry3::translation(0.0, -0.075, 0.0),
         p_W_com: Vector3::new(0.01, 0.0, 0.53),
     }
 }
@@ -58,7 +58,7 @@ impl Lipm {
             let st = out.stance_footstep;
             let rel = st.rotation().inverse() * (r - st.p_W);
             let c = Vector2::new(rel.x.clamp(-0.05, 0.10), rel.y.clamp(-0.035, 0.035));
-            r = st.point_W(c);
+            r = st.p_W_point(c);
         }
         // exact ZOH integration of ξ̇ = (ξ − r)/b
         self.xi = r + (self.xi - r) * (dt / self.b).exp();
