@@ -6,8 +6,8 @@
 //! 1. sole pitch relative to the level pelvis: the `y` component of `log(base_R_sole_0ᵀ base_R_sole)`,
 //!    base_R_sole_0 = the all-zero orientation (Rz(π)), so the pelvis is level when the sole is flat;
 //! 2. CoM `x` in the sole frame minus `com_x_in_sole` (CoM over the support centre);
-//! 3. CoM height above the contact plane (the left contact frame `l_sole_contact`, on the sole
-//!    box's lower face) minus `com_height`.
+//! 3. CoM height above the contact plane (the plane of the left contact frame `l_sole_contact`,
+//!    on the sole box's lower face, 0.0105 m below the sole frame) minus `com_height`.
 //!
 //! Jacobian by central differences (h = 1e-6 rad), at most 30 iterations, converged when
 //! ‖residual‖ < 1e-9. Runs once at start-up (allocates).
@@ -51,6 +51,11 @@ pub fn solve_crouched_posture(
             joint(model, "r_ankle_pitch")?,
         ],
     ];
+    // Height of the sole frame above its contact frame (the contact plane), from the model.
+    let sole_height = -model.frames()[left.contact.index()]
+        .parent_T_frame
+        .translation
+        .z;
     let mut q = model.neutral_configuration();
     let r0 = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI);
     let mut residual = |x: &Vector3<f64>,
@@ -65,16 +70,13 @@ pub fn solve_crouched_posture(
         q.rows_mut(7, n).copy_from_slice(s);
         forward_kinematics_position(model, &mut data, q)?;
         let base_T_sole = frame_pose(model, &data, left.sole)?;
-        let base_T_contact = frame_pose(model, &data, left.contact)?;
         let c = com(model, &mut data)?;
         let p_sole_com = base_T_sole.rotation.inverse() * (c - base_T_sole.translation.vector);
-        let p_contact_com =
-            base_T_contact.rotation.inverse() * (c - base_T_contact.translation.vector);
         let e_rot = (r0.inverse() * base_T_sole.rotation).scaled_axis();
         Ok(Vector3::new(
             e_rot.y,
             p_sole_com.x - cfg.com_x_in_sole,
-            p_contact_com.z - cfg.com_height,
+            p_sole_com.z + sole_height - cfg.com_height,
         ))
     };
     let mut x = Vector3::new(0.4, -0.8, -0.4);
