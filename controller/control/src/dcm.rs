@@ -24,7 +24,7 @@ use nalgebra::Vector2;
 use walking_component::Advanceable;
 use walking_parameters::{gains, posture};
 
-use crate::error::{positive, ControlError};
+use crate::error::{finite_input, positive, ControlError};
 
 /// Parameters of [`DcmController`] (see the module table for units and defaults).
 #[derive(Debug, Clone, PartialEq)]
@@ -139,16 +139,9 @@ impl Advanceable for DcmController {
             .input
             .as_ref()
             .ok_or(ControlError::InputNotSet("DcmControllerInputs"))?;
-        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
-        if !finite(&i.p_W_dcm) {
-            return Err(ControlError::NonFiniteInput("p_W_dcm"));
-        }
-        if !finite(&i.p_W_dcm_desired) {
-            return Err(ControlError::NonFiniteInput("p_W_dcm_desired"));
-        }
-        if !finite(&i.v_W_dcm_desired) {
-            return Err(ControlError::NonFiniteInput("v_W_dcm_desired"));
-        }
+        finite_input("p_W_dcm", &i.p_W_dcm)?;
+        finite_input("p_W_dcm_desired", &i.p_W_dcm_desired)?;
+        finite_input("v_W_dcm_desired", &i.v_W_dcm_desired)?;
         self.output.p_W_zmp_desired = i.p_W_dcm_desired - self.b * i.v_W_dcm_desired
             + self.params.k_dcm * (i.p_W_dcm - i.p_W_dcm_desired);
         Ok(())

@@ -70,3 +70,15 @@ pub(crate) fn each(
 ) -> Result<(), ControlError> {
     values.iter().try_for_each(|&v| check(name, v))
 }
+
+/// `Err(NonFiniteInput(name))` unless both components of the input `v` are finite.
+pub(crate) fn finite_input(
+    name: &'static str,
+    v: &nalgebra::Vector2<f64>,
+) -> Result<(), ControlError> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(ControlError::NonFiniteInput(name))
+    }
+}

@@ -48,7 +48,7 @@ use nalgebra::Vector2;
 use walking_component::Advanceable;
 use walking_parameters::{gains, posture, top};
 
-use crate::error::{non_negative, positive, ControlError};
+use crate::error::{finite_input, non_negative, positive, ControlError};
 
 /// Parameters of [`ZmpComController`] (see the module table).
 #[derive(Debug, Clone, PartialEq)]
@@ -293,19 +293,12 @@ impl Advanceable for ZmpComController {
             .input
             .as_ref()
             .ok_or(ControlError::InputNotSet("ZmpComControllerInputs"))?;
-        let finite = |v: &Vector2<f64>| v.iter().all(|x| x.is_finite());
-        if !finite(&i.p_W_zmp_desired) {
-            return Err(ControlError::NonFiniteInput("p_W_zmp_desired"));
+        finite_input("p_W_zmp_desired", &i.p_W_zmp_desired)?;
+        if i.zmp_valid {
+            finite_input("p_W_zmp", &i.p_W_zmp)?;
         }
-        if i.zmp_valid && !finite(&i.p_W_zmp) {
-            return Err(ControlError::NonFiniteInput("p_W_zmp"));
-        }
-        if !finite(&i.p_W_com) {
-            return Err(ControlError::NonFiniteInput("p_W_com"));
-        }
-        if !finite(&i.p_W_com_desired) {
-            return Err(ControlError::NonFiniteInput("p_W_com_desired"));
-        }
+        finite_input("p_W_com", &i.p_W_com)?;
+        finite_input("p_W_com_desired", &i.p_W_com_desired)?;
         let p = &self.params;
         let o = &mut self.output;
         let r_nom = i.p_W_zmp_desired + p.k_com * (i.p_W_com - i.p_W_com_desired);
