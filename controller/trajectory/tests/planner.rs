@@ -2,6 +2,7 @@
 mod common;
 use common::*;
 use nalgebra::Vector2;
+use walking_trajectory::{Advanceable, PlannerInput};
 use walking_trajectory::{
     Foot, GaitPhase, PathShape, TrajectoryError, TurnDirection, WalkingPlanner,
     WalkingPlannerParameters,
@@ -73,7 +74,10 @@ fn advance_before_start_is_an_error_and_stand_mode_is_static() {
     p.stand(2.0, &initial_state()).unwrap();
     let x0 = initial_state().p_W_com.xy();
     for i in 0..100 {
-        p.set_input(2.0 + i as f64 * 0.01, x0 + Vector2::new(0.03, 0.0));
+        p.set_input(PlannerInput {
+            time: 2.0 + i as f64 * 0.01,
+            p_W_dcm: x0 + Vector2::new(0.03, 0.0),
+        });
         p.advance().unwrap();
         let o = p.output();
         assert_eq!(o.phase, GaitPhase::Standing);
@@ -109,8 +113,11 @@ fn per_tick_outputs_over_a_whole_walk() {
         let mut prev_phase = p.output().phase;
         assert_eq!(prev_phase, GaitPhase::InitialDoubleSupport);
         while t < t_end {
-            let xi = p.dcm_plan().evaluate(t).p_dcm;
-            p.set_input(t, xi);
+            let xi = p.dcm_plan().evaluate(t).p_W_dcm;
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: xi,
+            });
             p.advance().unwrap();
             let o = *p.output();
             let all = [
@@ -128,7 +135,7 @@ fn per_tick_outputs_over_a_whole_walk() {
             assert!(o.left.in_contact || o.right.in_contact);
             assert!((o.p_W_com.z - params.com_height).abs() < 1e-15 && o.v_W_com.z == 0.0);
             for f in [o.left, o.right] {
-                let z = f.world_T_sole.translation.z;
+                let z = f.W_T_sole.translation.z;
                 assert!(z >= -1e-12 && z <= params.swing.step_height + 1e-12);
                 if f.in_contact {
                     assert!(f.v_W.norm() == 0.0 && f.omega_W.norm() == 0.0);
@@ -182,8 +189,8 @@ fn per_tick_outputs_over_a_whole_walk() {
         let c = p.contacts();
         let o = p.output();
         let (l, r) = (
-            o.left.world_T_sole.translation.vector.xy(),
-            o.right.world_T_sole.translation.vector.xy(),
+            o.left.W_T_sole.translation.vector.xy(),
+            o.right.W_T_sole.translation.vector.xy(),
         );
         let last_two = [c[c.len() - 1].p_W, c[c.len() - 2].p_W];
         assert!(
@@ -262,7 +269,10 @@ fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
         let mut was_active_ss = false;
         let mut gap = None;
         while t < t_end {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
             let out = *p.output();
             if let GaitPhase::SingleSupport { .. } = out.phase {
@@ -275,10 +285,10 @@ fn adapted_touchdown_replans_the_double_support_from_the_measured_dcm() {
                     let t1 = plan.segments[j].t_end();
                     let (a, b) = (plan.evaluate(t1 - 1e-9), plan.evaluate(t1 + 1e-9));
                     for (x, y, what) in [
-                        (a.p_dcm, b.p_dcm, "DCM"),
-                        (a.p_zmp, b.p_zmp, "ZMP"),
-                        (a.p_com, b.p_com, "CoM"),
-                        (a.v_com, b.v_com, "CoM velocity"),
+                        (a.p_W_dcm, b.p_W_dcm, "DCM"),
+                        (a.p_W_zmp, b.p_W_zmp, "ZMP"),
+                        (a.p_W_com, b.p_W_com, "CoM"),
+                        (a.v_W_com, b.v_W_com, "CoM velocity"),
                     ] {
                         assert!((x - y).norm() < 1e-6, "{what} jumps at {t1}: {x} {y}");
                     }
@@ -320,8 +330,8 @@ fn lipm_step_hull(sim: &mut common::Lipm, out: &walking_trajectory::PlannerOutpu
     if let GaitPhase::DoubleSupport { .. } = out.phase {
         let rot = out.stance_footstep.rotation();
         let (yl, yr) = (
-            (rot.inverse() * out.left.world_T_sole.translation.vector.xy()).y,
-            (rot.inverse() * out.right.world_T_sole.translation.vector.xy()).y,
+            (rot.inverse() * out.left.W_T_sole.translation.vector.xy()).y,
+            (rot.inverse() * out.right.W_T_sole.translation.vector.xy()).y,
         );
         let mut rel = rot.inverse() * r;
         rel.y = rel.y.clamp(yl.min(yr) - 0.035, yl.max(yr) + 0.035);
@@ -342,7 +352,10 @@ fn lipm_push(params: WalkingPlannerParameters, dy: f64) -> (f64, f64, f64, f64) 
     let (mut p, mut sim, mut t, t_end) = start_straight(params);
     let mut err: f64 = 0.0;
     while t < t_end && err < 1.0 {
-        p.set_input(t, sim.xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         p.advance().unwrap();
         let out = *p.output();
         err = err.max((sim.xi - out.p_W_dcm).norm());
@@ -402,7 +415,10 @@ fn a_cut_double_support_keeps_the_plan_continuous_and_exact() {
     let (mut p, mut sim, mut t, _) = start_straight(d);
     let mut checked = false;
     while t < t_push + 1.2 && !checked {
-        p.set_input(t, sim.xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         p.advance().unwrap();
         let out = *p.output();
         lipm_step_hull(&mut sim, &out, dt);
@@ -463,7 +479,10 @@ fn a_double_support_replanned_after_a_push_never_drops_a_load_share() {
     let (mut max_drop, mut max_rise): (f64, f64) = (0.0, 0.0);
     let mut replanned_in_ds = false;
     while t < t_end {
-        p.set_input(t, sim.xi);
+        p.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         p.advance().unwrap();
         let out = *p.output();
         if let GaitPhase::DoubleSupport { step: 3 } = out.phase {
@@ -530,7 +549,10 @@ fn a_push_in_the_last_min_remaining_time_delays_the_touch_down_once() {
         let mut first_adapted: Option<(f64, Vector2<f64>, f64)> = None;
         let mut nominal = None;
         while t < t_end {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
             let out = *p.output();
             if let (Some((step, _)), GaitPhase::SingleSupport { step: s, .. }) =
@@ -611,7 +633,10 @@ fn a_push_towards_the_stance_side_never_brings_the_touch_down_forward() {
         let mut pushed_step = None;
         let (mut earliest_shift, mut moved) = (f64::INFINITY, 0.0_f64);
         while t < t_end {
-            p.set_input(t, sim.xi);
+            p.set_input(PlannerInput {
+                time: t,
+                p_W_dcm: sim.xi,
+            });
             p.advance().unwrap();
             let out = *p.output();
             if let (Some(step), GaitPhase::SingleSupport { step: s, .. }) = (pushed_step, out.phase)

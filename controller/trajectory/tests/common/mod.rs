@@ -1,11 +1,12 @@
 #![allow(dead_code, non_snake_case)]
 use nalgebra::{Isometry3, Vector2, Vector3};
+use walking_trajectory::{Advanceable, PlannerInput};
 use walking_trajectory::{Foot, GaitPhase, InitialState, PlannerOutput, WalkingPlanner};
 
 pub fn initial_state() -> InitialState {
     InitialState {
-        world_T_left_sole: Isometry3::translation(0.0, 0.075, 0.0),
-        world_T_right_sole: Isometry3::translation(0.0, -0.075, 0.0),
+        W_T_left_sole: Isometry3::translation(0.0, 0.075, 0.0),
+        W_T_right_sole: Isometry3::translation(0.0, -0.075, 0.0),
         p_W_com: Vector3::new(0.01, 0.0, 0.53),
     }
 }
@@ -57,7 +58,7 @@ impl Lipm {
             let st = out.stance_footstep;
             let rel = st.rotation().inverse() * (r - st.p_W);
             let c = Vector2::new(rel.x.clamp(-0.05, 0.10), rel.y.clamp(-0.035, 0.035));
-            r = st.point_W(c);
+            r = st.p_W_point(c);
         }
         // exact ZOH integration of ξ̇ = (ξ − r)/b
         self.xi = r + (self.xi - r) * (dt / self.b).exp();
@@ -76,7 +77,10 @@ pub fn closed_loop(
     let mut t = planner.output().time;
     let mut max_err: f64 = 0.0;
     while t < t_end {
-        planner.set_input(t, sim.xi);
+        planner.set_input(PlannerInput {
+            time: t,
+            p_W_dcm: sim.xi,
+        });
         planner.advance().unwrap();
         let out = *planner.output();
         max_err = max_err.max((sim.xi - out.p_W_dcm).norm());
