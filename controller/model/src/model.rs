@@ -262,6 +262,42 @@ struct Accum {
     i_o: Matrix3<f64>,
 }
 
+impl Accum {
+    /// Folds link `l`'s inertia into this body (body coordinates, about the body origin);
+    /// `body_T_link` places the link in the body.
+    fn add_link(&mut self, l: &urdf_rs::Link, body_T_link: &IsometryMatrix3<f64>) {
+        let m = l.inertial.mass.value;
+        if m == 0.0 {
+            return;
+        }
+        let body_T_inertial = body_T_link * pose_of(&l.inertial.origin);
+        let it = &l.inertial.inertia;
+        let i_local = Matrix3::new(
+            it.ixx, it.ixy, it.ixz, it.ixy, it.iyy, it.iyz, it.ixz, it.iyz, it.izz,
+        );
+        let r = body_T_inertial.rotation.matrix();
+        let c = body_T_inertial.translation.vector;
+        self.m += m;
+        self.h += c * m;
+        self.i_o += r * i_local * r.transpose() + crate::spatial::shift(m, &c);
+    }
+}
+
+/// The URDF limits of an actuated joint (a continuous joint has no position limits).
+fn limits_of(j: &urdf_rs::Joint) -> JointLimits {
+    let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        (j.limit.lower, j.limit.upper)
+    };
+    JointLimits {
+        lower,
+        upper,
+        velocity: j.limit.velocity,
+        effort: j.limit.effort,
+    }
+}
+
 impl Model {
     /// Loads the URDF at `path` and builds the reduced model described by `options`.
     pub fn from_urdf_file(path: &Path, options: &ReducedModelOptions) -> Result<Model, ModelError> {
@@ -313,62 +349,8 @@ impl Model {
         tree: &UrdfTree,
         options: &ReducedModelOptions,
     ) -> Result<Model, ModelError> {
-        let movable = |j: &urdf_rs::Joint| j.joint_type != urdf_rs::JointType::Fixed;
-
-        // Actuated joints.
-        let mut active_pos: HashMap<usize, usize> = HashMap::new();
-        for (k, name) in options.joints.iter().enumerate() {
-            let ji = tree
-                .joint(name)
-                .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
-            if !movable(&robot.joints[ji]) {
-                return Err(ModelError::NotMovable(name.clone()));
-            }
-            if active_pos.insert(ji, k).is_some() {
-                return Err(ModelError::DuplicateJoint(name.clone()));
-            }
-        }
-        // Locked positions.
-        let mut locked_at: HashMap<usize, f64> = HashMap::new();
-        for (name, value) in &options.locked_positions {
-            let ji = tree
-                .joint(name)
-                .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
-            if !movable(&robot.joints[ji]) {
-                return Err(ModelError::NotMovable(name.clone()));
-            }
-            if active_pos.contains_key(&ji) {
-                return Err(ModelError::LockedJointIsActive(name.clone()));
-            }
-            if !value.is_finite() {
-                return Err(ModelError::NonFiniteLockedPosition {
-                    joint: name.clone(),
-                    value: *value,
-                });
-            }
-            if locked_at.insert(ji, *value).is_some() {
-                return Err(ModelError::DuplicateJoint(name.clone()));
-            }
-        }
-
+        let (active_pos, locked_at) = select_joints(robot, tree, options)?;
         let n = options.joints.len();
-        let kind_of = |j: &urdf_rs::Joint| match j.joint_type {
-            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-            _ => JointKind::Revolute,
-        };
-        let axis_of = |j: &urdf_rs::Joint| {
-            let a = Vector3::from(j.axis.xyz.0);
-            let norm = a.norm();
-            if norm.is_finite() && norm > 1e-12 {
-                Ok(a / norm)
-            } else {
-                Err(ModelError::BadAxis {
-                    joint: j.name.clone(),
-                    axis: j.axis.xyz.0,
-                })
-            }
-        };
-
         let mut parent = vec![usize::MAX];
         let mut parent_T_joint = vec![IsometryMatrix3::identity()];
         let mut axis = vec![Vector3::zeros()];
@@ -400,21 +382,7 @@ impl Model {
                 parent_frame: None,
                 parent_T_frame: body_T_link,
             });
-            // Fold the link's inertia into its body (body coordinates, about the body origin).
-            let m = l.inertial.mass.value;
-            if m != 0.0 {
-                let body_T_inertial = body_T_link * pose_of(&l.inertial.origin);
-                let it = &l.inertial.inertia;
-                let i_local = Matrix3::new(
-                    it.ixx, it.ixy, it.ixz, it.ixy, it.iyy, it.iyz, it.ixz, it.iyz, it.izz,
-                );
-                let r = body_T_inertial.rotation.matrix();
-                let c = body_T_inertial.translation.vector;
-                let a = &mut accum[body];
-                a.m += m;
-                a.h += c * m;
-                a.i_o += r * i_local * r.transpose() + crate::spatial::shift(m, &c);
-            }
+            accum[body].add_link(l, &body_T_link);
             for &Child {
                 joint: ji,
                 link: child,
@@ -432,17 +400,7 @@ impl Model {
                     v_index.push(6 + k);
                     accum.push(Accum::default());
                     joint_body[k] = b;
-                    let (lower, upper) = if j.joint_type == urdf_rs::JointType::Continuous {
-                        (f64::NEG_INFINITY, f64::INFINITY)
-                    } else {
-                        (j.limit.lower, j.limit.upper)
-                    };
-                    joint_limits[k] = JointLimits {
-                        lower,
-                        upper,
-                        velocity: j.limit.velocity,
-                        effort: j.limit.effort,
-                    };
+                    joint_limits[k] = limits_of(j);
                     stack.push((child, b, IsometryMatrix3::identity()));
                 } else if movable(j) {
                     let qv = locked_at.get(&ji).copied().unwrap_or(0.0);
@@ -454,20 +412,7 @@ impl Model {
                 }
             }
         }
-        let nb = parent.len();
-        let mut mass = Vec::with_capacity(nb);
-        let mut com = Vec::with_capacity(nb);
-        let mut inertia_c = Vec::with_capacity(nb);
-        for a in &accum {
-            let c = if a.m > 0.0 {
-                a.h / a.m
-            } else {
-                Vector3::zeros()
-            };
-            mass.push(a.m);
-            com.push(c);
-            inertia_c.push(a.i_o - crate::spatial::shift(a.m, &c));
-        }
+        let (mass, com, inertia_c) = body_inertias(&accum);
         let total_mass = mass.iter().sum();
         let frame_by_name = frames
             .iter()
@@ -639,4 +584,96 @@ impl Model {
         q[6] = 1.0;
         q
     }
+}
+
+fn movable(j: &urdf_rs::Joint) -> bool {
+    j.joint_type != urdf_rs::JointType::Fixed
+}
+
+fn kind_of(j: &urdf_rs::Joint) -> JointKind {
+    match j.joint_type {
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        _ => JointKind::Revolute,
+    }
+}
+
+/// The joint's unit axis (joint frame); a zero or non-finite axis is an error.
+fn axis_of(j: &urdf_rs::Joint) -> Result<Vector3<f64>, ModelError> {
+    let a = Vector3::from(j.axis.xyz.0);
+    let norm = a.norm();
+    if norm.is_finite() && norm > 1e-12 {
+        Ok(a / norm)
+    } else {
+        Err(ModelError::BadAxis {
+            joint: j.name.clone(),
+            axis: j.axis.xyz.0,
+        })
+    }
+}
+
+/// URDF joint index → position in `options.joints` of the actuated joints, and URDF joint index
+/// → position [rad or m] of the locked ones; unknown, fixed, duplicate or non-finite entries are
+/// errors.
+#[allow(clippy::type_complexity)]
+fn select_joints(
+    robot: &urdf_rs::Robot,
+    tree: &UrdfTree,
+    options: &ReducedModelOptions,
+) -> Result<(HashMap<usize, usize>, HashMap<usize, f64>), ModelError> {
+    // Actuated joints.
+    let mut active_pos: HashMap<usize, usize> = HashMap::new();
+    for (k, name) in options.joints.iter().enumerate() {
+        let ji = tree
+            .joint(name)
+            .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
+        if !movable(&robot.joints[ji]) {
+            return Err(ModelError::NotMovable(name.clone()));
+        }
+        if active_pos.insert(ji, k).is_some() {
+            return Err(ModelError::DuplicateJoint(name.clone()));
+        }
+    }
+    // Locked positions.
+    let mut locked_at: HashMap<usize, f64> = HashMap::new();
+    for (name, value) in &options.locked_positions {
+        let ji = tree
+            .joint(name)
+            .ok_or_else(|| ModelError::UnknownJoint(name.clone()))?;
+        if !movable(&robot.joints[ji]) {
+            return Err(ModelError::NotMovable(name.clone()));
+        }
+        if active_pos.contains_key(&ji) {
+            return Err(ModelError::LockedJointIsActive(name.clone()));
+        }
+        if !value.is_finite() {
+            return Err(ModelError::NonFiniteLockedPosition {
+                joint: name.clone(),
+                value: *value,
+            });
+        }
+        if locked_at.insert(ji, *value).is_some() {
+            return Err(ModelError::DuplicateJoint(name.clone()));
+        }
+    }
+    Ok((active_pos, locked_at))
+}
+
+/// Per body: mass [kg], CoM (body frame) [m] and rotational inertia about the CoM (body frame)
+/// [kg m²], from the accumulated link inertias.
+fn body_inertias(accum: &[Accum]) -> (Vec<f64>, Vec<Vector3<f64>>, Vec<Matrix3<f64>>) {
+    let nb = accum.len();
+    let mut mass = Vec::with_capacity(nb);
+    let mut com = Vec::with_capacity(nb);
+    let mut inertia_c = Vec::with_capacity(nb);
+    for a in accum {
+        let c = if a.m > 0.0 {
+            a.h / a.m
+        } else {
+            Vector3::zeros()
+        };
+        mass.push(a.m);
+        com.push(c);
+        inertia_c.push(a.i_o - crate::spatial::shift(a.m, &c));
+    }
+    (mass, com, inertia_c)
 }

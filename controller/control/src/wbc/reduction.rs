@@ -264,7 +264,13 @@ impl Reduction {
     /// Base, joint and wrench maps (B, β_b, S's QR, a_j0, W, V, β_w) from the equality rows.
     #[inline(always)]
     fn factor_maps(&mut self, c: &Constraints) -> bool {
-        let (n, nv) = (self.n, self.nv);
+        self.factor_base_map(c) && self.factor_double_support(c) && self.factor_wrench_map(c)
+    }
+
+    /// The pivot foot and the base map a_b = β_b + B a_j.
+    #[inline(always)]
+    fn factor_base_map(&mut self, c: &Constraints) -> bool {
+        let n = self.n;
         let m = c.a.nrows();
         let a = c.a.as_slice();
         let at = |r: usize, col: usize| a[r + m * col];
@@ -312,6 +318,18 @@ impl Reduction {
             self.lu_base.solve(&mut v);
             self.b_map[6 * j..6 * j + 6].copy_from_slice(&v);
         }
+        true
+    }
+
+    /// Double support: the joint accelerations a_j = a_j0 + (null space of S) that keep the
+    /// other foot still.
+    #[inline(always)]
+    fn factor_double_support(&mut self, c: &Constraints) -> bool {
+        let n = self.n;
+        let m = c.a.nrows();
+        let a = c.a.as_slice();
+        let at = |r: usize, col: usize| a[r + m * col];
+        let b = &c.b;
         // Double support: S a_j = s, S = J_j,o + J_b,o B; Householder QR of Sᵀ.
         self.a_j0.fill(0.0);
         self.n_u = n;
@@ -354,6 +372,17 @@ impl Reduction {
             apply_q(&self.hh, &mut self.a_j0, n);
             self.n_u = n - 6;
         }
+        true
+    }
+
+    /// The pivot foot's wrench map ŵ_p = β_w + W a_j + V ŵ_o.
+    #[inline(always)]
+    fn factor_wrench_map(&mut self, c: &Constraints) -> bool {
+        let (n, nv) = (self.n, self.nv);
+        let m = c.a.nrows();
+        let a = c.a.as_slice();
+        let at = |r: usize, col: usize| a[r + m * col];
+        let b = &c.b;
         // ŵ_p = D_p⁻¹ (b_D − D_b β_b − (D_b B + D_j) a_j − D_o ŵ_o).
         if let Some(p) = self.pivot {
             let fc = nv + 6 * p;
@@ -634,7 +663,14 @@ impl Reduction {
             }
             self.q_y[j] = dot(cj, &self.grad[..kw]);
         }
-        // Joint coordinates: Σ_j d'_j N_jᵀ N_j and Nᵀ(d' a_j0 + l) (N = I outside double support).
+        self.add_joint_cost();
+    }
+
+    /// The joint coordinates' regularisation in P_y and q_y: Σ_j d'_j N_jᵀ N_j and
+    /// Nᵀ(d' a_j0 + l) (N = I outside double support), and the free wrench coordinates ŵ_o.
+    #[inline(always)]
+    fn add_joint_cost(&mut self) {
+        let (n, nv, n_u) = (self.n, self.nv, self.n_u);
         let dj = &self.diag[6..nv];
         let lj = &self.lin[6..nv];
         let mut v = std::mem::take(&mut self.scratch_n);
