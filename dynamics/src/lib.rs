@@ -10,6 +10,7 @@
 pub mod ffi;
 pub mod mjcf;
 pub mod node;
+pub mod parameters;
 pub mod sim;
 
 pub use mjcf::{generate, GeneratedModel, LinkFrame, MjcfError, ModelConfig};

@@ -63,6 +63,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use robot_description::tree::is_movable;
 use robot_description::{Child, RobotDescription, UrdfTree};
 use serde::{Deserialize, Serialize};
+use crate::parameters::{physics::GRAVITY, simulator};
 
 /// Why an MJCF could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -84,6 +85,9 @@ pub enum MjcfError {
         value: f64,
         reason: &'static str,
     },
+    /// A value out of its entry of the simulator's parameter table (names it, range and unit).
+    #[error(transparent)]
+    Table(#[from] crate::parameters::Invalid),
 }
 
 /// Parameters of the generated MuJoCo model.
@@ -94,8 +98,8 @@ pub enum MjcfError {
 /// | `actuated_joints` | - | `robot_description::WALKING_JOINTS` |
 /// | `welded_positions` | rad (m for prismatic) | {} (all welded joints at 0) |
 /// | `timestep` | s | 0.001 |
-/// | `gravity` | m/s^2, world | (0, 0, -9.81) |
-/// | `friction` | - | 1.0 |
+/// | `gravity` | m/s^2, world | (0, 0, -g), g = `parameter_table::physics::GRAVITY` |
+/// | `friction` | - | table entry `simulator.friction` |
 /// | `solref` | (s, -) | (0.004, 1.0) |
 /// | `solimp` | - | (0.95, 0.99, 0.001) |
 /// | `armature` | kg m^2 | 0.01 |
@@ -131,8 +135,8 @@ impl Default for ModelConfig {
                 .collect(),
             welded_positions: BTreeMap::new(),
             timestep: 0.001,
-            gravity: [0.0, 0.0, -9.81],
-            friction: 1.0,
+            gravity: [0.0, 0.0, -GRAVITY],
+            friction: simulator::FRICTION.default,
             solref: [0.004, 1.0],
             solimp: [0.95, 0.99, 0.001],
             armature: 0.01,
@@ -236,7 +240,7 @@ pub fn generate(config: &ModelConfig) -> Result<GeneratedModel, MjcfError> {
     check_positive("timestep", config.timestep)?;
     check_positive("solref[0]", config.solref[0])?;
     check_positive("solref[1]", config.solref[1])?;
-    check_nonneg("friction", config.friction)?;
+    simulator::FRICTION.check(config.friction)?;
     check_nonneg("armature", config.armature)?;
     check_nonneg("damping", config.damping)?;
     check_positive("fall_sphere_radius", config.fall_sphere_radius)?;

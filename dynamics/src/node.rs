@@ -74,6 +74,12 @@ pub enum Mode {
     Realtime,
 }
 
+/// The items of the table entry `simulator.mode`, in its order.
+impl crate::parameters::ChoiceValue for Mode {
+    const ALL: &'static [Self] = &[Mode::Lockstep, Mode::Realtime];
+    const ENTRY: &'static crate::parameters::Choice = &crate::parameters::simulator::MODE;
+}
+
 impl Mode {
     fn code(self) -> i8 {
         match self {
@@ -108,7 +114,7 @@ impl Default for NodeConfig {
         NodeConfig {
             url: lcm_transport::udpm_url(7667),
             prefix: String::new(),
-            mode: Mode::Lockstep,
+            mode: crate::parameters::ChoiceValue::table_default(),
             command_timeout: 0.05,
             controller_timeout: 2.0,
             fallback_damping: 2.0,

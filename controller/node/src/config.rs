@@ -1,19 +1,24 @@
 //! Configuration of the walking controller: one TOML file, every key optional.
 //!
-//! Every key, its unit, default (the shipped value), range and meaning are in the one parameter
-//! table, [`walking_parameters::PARAMETERS`] (crate `controller/parameters`): `Default` takes
-//! its values from there, [`ControllerConfig::validate`] its ranges, `config/default.toml` and
-//! the table of `controller/node/README.md` are generated from it (both checked by tests).
-//! The ranges are chosen so that each parameter is valid anywhere in its range with the others
-//! anywhere in theirs: validation is the table, with no rule across parameters.
+//! Every key, its unit, default (the shipped value), range, owner and meaning are in the one
+//! parameter table, [`walking_parameters::PARAMETERS`] (crate `controller/parameters`). Each
+//! section struct is declared once ([`section!`]) as a list of (field, type, table entry): its
+//! `Default` takes the entries' defaults, its `fields()` binds each field to its entry, and
+//! [`ControllerConfig::validate`], [`ControllerConfig::set`] (the FMU) and
+//! [`ControllerConfig::set_text`] (the command line's `--set NAME=VALUE`) go through them.
+//! `config/default.toml` and the table of `controller/node/README.md` are generated from the
+//! table (both checked by tests). The ranges are chosen so that each parameter is valid anywhere
+//! in its range with the others anywhere in theirs: validation is the table, with no rule across
+//! parameters.
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
+pub use walking_parameters::{ChoiceValue, Field, Invalid, ParameterValue};
 use walking_parameters::{
     adaptation as pa, fault as pf, gains as pk, gait as pg, lcm as pl, posture as pp, top,
-    wbc as pw, Boolean, Choice, Integer, Invalid, Real, Text,
+    wbc as pw, Choice,
 };
 
 /// Errors of configuration loading and validation; each names the key or file.
@@ -28,7 +33,7 @@ pub enum ConfigError {
     /// TOML syntax or unknown/mistyped key.
     #[error("invalid controller config: {0}")]
     Parse(String),
-    /// A value is out of its table range (names the parameter).
+    /// A value is out of its table range, or unreadable (names the parameter).
     #[error(transparent)]
     Invalid(#[from] Invalid),
     /// [`ControllerConfig::set`]: no such parameter, or a value of another type.
@@ -36,39 +41,58 @@ pub enum ConfigError {
     Set { name: String, reason: String },
 }
 
-/// A typed parameter value ([`ControllerConfig::set`]).
-#[derive(Debug, Clone, PartialEq)]
-pub enum ParameterValue {
-    Real(f64),
-    Integer(i64),
-    Boolean(bool),
-    /// Text, a path, or the item name of a choice (`gait.path = "circle"`).
-    Text(String),
+/// The default of a field of kind `$kind` from its table entry.
+macro_rules! entry_default {
+    (Real, $e:expr) => {
+        $e.default
+    };
+    (Boolean, $e:expr) => {
+        $e.default
+    };
+    (Count, $e:expr) => {
+        $e.default_count()
+    };
+    (Size, $e:expr) => {
+        $e.default_count() as usize
+    };
+    (Text, $e:expr) => {
+        $e.default.unwrap_or_default().to_owned()
+    };
+    (Path, $e:expr) => {
+        $e.default.map(PathBuf::from)
+    };
+    (Choice, $e:expr) => {
+        ChoiceValue::table_default()
+    };
 }
 
-/// LCM network settings.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct LcmConfig {
-    /// `lcm.url`.
-    pub url: String,
-    /// `lcm.prefix`.
-    pub prefix: String,
-    /// `lcm.resend_interval` [s, wall].
-    pub resend_interval: f64,
-    /// `lcm.telemetry_interval` [ticks].
-    pub telemetry_interval: usize,
-}
-
-impl Default for LcmConfig {
-    fn default() -> Self {
-        Self {
-            url: pl::URL.default.unwrap_or_default().to_owned(),
-            prefix: pl::PREFIX.default.unwrap_or_default().to_owned(),
-            resend_interval: pl::RESEND_INTERVAL.default,
-            telemetry_interval: pl::TELEMETRY_INTERVAL.default.unsigned_abs() as usize,
+/// A configuration section: the struct (serde, every key optional), its `Default` from the
+/// table entries and `fields()` binding each field to its entry, from one list.
+macro_rules! section {
+    (
+        $(#[$doc:meta])*
+        $name:ident { $( $field:ident : $ty:ty = $kind:ident($entry:expr) ),* $(,)? }
+    ) => {
+        $(#[$doc])*
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct $name {
+            $( pub $field: $ty, )*
         }
-    }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self { $( $field: entry_default!($kind, $entry), )* }
+            }
+        }
+
+        impl $name {
+            /// Every field with its table entry, in table order.
+            pub fn fields(&mut self) -> Vec<Field<'_>> {
+                vec![ $( Field::$kind(&mut self.$field, &$entry), )* ]
+            }
+        }
+    };
 }
 
 /// `gait.path`: the walking path (items of `walking_parameters::gait::PATH`).
@@ -81,209 +105,9 @@ pub enum PathType {
     Circle,
 }
 
-/// A configuration enum whose values are the items of a table [`Choice`], in its order.
-pub trait ChoiceValue: Copy + Sized + 'static {
-    /// Every value, in the order of the table entry's items.
-    const ALL: &'static [Self];
-    /// The table entry.
-    const ENTRY: &'static Choice;
-
-    /// The item name (e.g. `straight`).
-    fn name(self) -> &'static str {
-        let i = Self::ALL
-            .iter()
-            .position(|v| v.same(self))
-            .unwrap_or_default();
-        Self::ENTRY.items.get(i).map_or("", |item| item.0)
-    }
-
-    /// The value of the item named `s`.
-    fn from_name(s: &str) -> Option<Self> {
-        let i = Self::ENTRY.items.iter().position(|item| item.0 == s)?;
-        Self::ALL.get(i).copied()
-    }
-
-    /// The table default.
-    fn table_default() -> Self {
-        Self::ALL[Self::ENTRY.default.min(Self::ALL.len() - 1)]
-    }
-
-    /// Same value (enums here derive `PartialEq`).
-    fn same(self, other: Self) -> bool;
-}
-
 impl ChoiceValue for PathType {
     const ALL: &'static [Self] = &[PathType::Straight, PathType::Circle];
     const ENTRY: &'static Choice = &pg::PATH;
-    fn same(self, other: Self) -> bool {
-        self == other
-    }
-}
-
-/// A choice field seen through its item names ([`Field::Choice`]).
-pub trait ChoiceField {
-    /// The current item name.
-    fn item(&self) -> &'static str;
-    /// Sets the value to item `s`; false when `s` is not an item.
-    fn set_item(&mut self, s: &str) -> bool;
-}
-
-impl<T: ChoiceValue> ChoiceField for T {
-    fn item(&self) -> &'static str {
-        self.name()
-    }
-    fn set_item(&mut self, s: &str) -> bool {
-        T::from_name(s).map(|v| *self = v).is_some()
-    }
-}
-
-/// `[gait]` (table entries `gait.*`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GaitConfig {
-    pub step_length: f64,
-    pub step_width: f64,
-    pub step_duration: f64,
-    pub double_support_share: f64,
-    pub step_height: f64,
-    pub swing_landing_velocity: f64,
-    pub initial_transfer_duration: f64,
-    pub final_transfer_duration: f64,
-    pub zmp_heel_x: f64,
-    pub zmp_toe_x: f64,
-    pub num_steps: usize,
-    pub path: PathType,
-    pub circle_radius: f64,
-    pub turn_left: bool,
-}
-
-impl Default for GaitConfig {
-    fn default() -> Self {
-        Self {
-            step_length: pg::STEP_LENGTH.default,
-            step_width: pg::STEP_WIDTH.default,
-            step_duration: pg::STEP_DURATION.default,
-            double_support_share: pg::DOUBLE_SUPPORT_SHARE.default,
-            step_height: pg::STEP_HEIGHT.default,
-            swing_landing_velocity: pg::SWING_LANDING_VELOCITY.default,
-            initial_transfer_duration: pg::INITIAL_TRANSFER_DURATION.default,
-            final_transfer_duration: pg::FINAL_TRANSFER_DURATION.default,
-            zmp_heel_x: pg::ZMP_HEEL_X.default,
-            zmp_toe_x: pg::ZMP_TOE_X.default,
-            num_steps: pg::NUM_STEPS.default.unsigned_abs() as usize,
-            path: PathType::table_default(),
-            circle_radius: pg::CIRCLE_RADIUS.default,
-            turn_left: pg::TURN_LEFT.default,
-        }
-    }
-}
-
-/// `[adaptation]`: step adaptation and push detection (table entries `adaptation.*`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct AdaptationConfig {
-    pub enabled: bool,
-    pub weight_footstep: f64,
-    pub weight_dcm_offset: f64,
-    pub weight_sigma: f64,
-    pub timing_tolerance: f64,
-    pub min_remaining_time: f64,
-    pub push_threshold: f64,
-    pub push_detection_cycles: u32,
-    pub dcm_replan_max_zmp_shift: f64,
-    pub region_front: f64,
-    pub region_back: f64,
-    pub region_outward: f64,
-    pub region_inward: f64,
-    pub min_double_support: f64,
-    pub support_half_width: f64,
-    pub max_swing_speed: f64,
-}
-
-impl Default for AdaptationConfig {
-    fn default() -> Self {
-        Self {
-            enabled: pa::ENABLED.default,
-            weight_footstep: pa::WEIGHT_FOOTSTEP.default,
-            weight_dcm_offset: pa::WEIGHT_DCM_OFFSET.default,
-            weight_sigma: pa::WEIGHT_SIGMA.default,
-            timing_tolerance: pa::TIMING_TOLERANCE.default,
-            min_remaining_time: pa::MIN_REMAINING_TIME.default,
-            push_threshold: pa::PUSH_THRESHOLD.default,
-            push_detection_cycles: pa::PUSH_DETECTION_CYCLES.default.unsigned_abs(),
-            dcm_replan_max_zmp_shift: pa::DCM_REPLAN_MAX_ZMP_SHIFT.default,
-            region_front: pa::REGION_FRONT.default,
-            region_back: pa::REGION_BACK.default,
-            region_outward: pa::REGION_OUTWARD.default,
-            region_inward: pa::REGION_INWARD.default,
-            min_double_support: pa::MIN_DOUBLE_SUPPORT.default,
-            support_half_width: pa::SUPPORT_HALF_WIDTH.default,
-            max_swing_speed: pa::MAX_SWING_SPEED.default,
-        }
-    }
-}
-
-/// `[gains]`: simplified-model and whole-body gains (table entries `gains.*`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct GainsConfig {
-    pub k_dcm: f64,
-    pub k_zmp: f64,
-    pub k_com: f64,
-    pub zmp_offset_limit: f64,
-    pub com_kp_z: f64,
-    pub com_kd_z: f64,
-    pub com_kp_xy: f64,
-    pub com_kd_xy: f64,
-    pub swing_kp: f64,
-    pub swing_kd: f64,
-    pub torso_kp: f64,
-    pub torso_kd: f64,
-    pub posture_kp: f64,
-    pub posture_kd: f64,
-}
-
-impl Default for GainsConfig {
-    fn default() -> Self {
-        Self {
-            k_dcm: pk::K_DCM.default,
-            k_zmp: pk::K_ZMP.default,
-            k_com: pk::K_COM.default,
-            zmp_offset_limit: pk::ZMP_OFFSET_LIMIT.default,
-            com_kp_z: pk::COM_KP_Z.default,
-            com_kd_z: pk::COM_KD_Z.default,
-            com_kp_xy: pk::COM_KP_XY.default,
-            com_kd_xy: pk::COM_KD_XY.default,
-            swing_kp: pk::SWING_KP.default,
-            swing_kd: pk::SWING_KD.default,
-            torso_kp: pk::TORSO_KP.default,
-            torso_kd: pk::TORSO_KD.default,
-            posture_kp: pk::POSTURE_KP.default,
-            posture_kd: pk::POSTURE_KD.default,
-        }
-    }
-}
-
-/// `[wbc]`: whole-body QP settings (table entries `wbc.*`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct WbcConfig {
-    pub mu: f64,
-    pub cop_margin: f64,
-    pub torsional_friction: f64,
-    pub max_normal_force: f64,
-    pub landing_load_share: f64,
-    pub com_weight: f64,
-    pub swing_weight: f64,
-    pub torso_weight: f64,
-    pub posture_weight: f64,
-    pub torque_weight: f64,
-    pub wrench_weight: f64,
-    pub contact_velocity_gain: f64,
-    pub fallback_damping: f64,
-    pub fallback_blend_time: f64,
-    pub solver_max_iterations: u32,
-    pub solver: WbcSolverChoice,
 }
 
 /// `wbc.solver`: the whole-body QP solver (items of `walking_parameters::wbc::SOLVER`).
@@ -299,69 +123,117 @@ pub enum WbcSolverChoice {
 impl ChoiceValue for WbcSolverChoice {
     const ALL: &'static [Self] = &[WbcSolverChoice::ActiveSet, WbcSolverChoice::Clarabel];
     const ENTRY: &'static Choice = &pw::SOLVER;
-    fn same(self, other: Self) -> bool {
-        self == other
+}
+
+section! {
+    /// `[lcm]`: LCM network settings (table entries `lcm.*`).
+    LcmConfig {
+        url: String = Text(pl::URL),
+        prefix: String = Text(pl::PREFIX),
+        resend_interval: f64 = Real(pl::RESEND_INTERVAL),
+        telemetry_interval: usize = Size(pl::TELEMETRY_INTERVAL),
     }
 }
 
-impl Default for WbcConfig {
-    fn default() -> Self {
-        Self {
-            mu: pw::MU.default,
-            cop_margin: pw::COP_MARGIN.default,
-            torsional_friction: pw::TORSIONAL_FRICTION.default,
-            max_normal_force: pw::MAX_NORMAL_FORCE.default,
-            landing_load_share: pw::LANDING_LOAD_SHARE.default,
-            com_weight: pw::COM_WEIGHT.default,
-            swing_weight: pw::SWING_WEIGHT.default,
-            torso_weight: pw::TORSO_WEIGHT.default,
-            posture_weight: pw::POSTURE_WEIGHT.default,
-            torque_weight: pw::TORQUE_WEIGHT.default,
-            wrench_weight: pw::WRENCH_WEIGHT.default,
-            contact_velocity_gain: pw::CONTACT_VELOCITY_GAIN.default,
-            fallback_damping: pw::FALLBACK_DAMPING.default,
-            fallback_blend_time: pw::FALLBACK_BLEND_TIME.default,
-            solver_max_iterations: pw::SOLVER_MAX_ITERATIONS.default.unsigned_abs(),
-            solver: WbcSolverChoice::table_default(),
-        }
+section! {
+    /// `[gait]` (table entries `gait.*`).
+    GaitConfig {
+        step_length: f64 = Real(pg::STEP_LENGTH),
+        step_width: f64 = Real(pg::STEP_WIDTH),
+        step_duration: f64 = Real(pg::STEP_DURATION),
+        double_support_share: f64 = Real(pg::DOUBLE_SUPPORT_SHARE),
+        step_height: f64 = Real(pg::STEP_HEIGHT),
+        swing_landing_velocity: f64 = Real(pg::SWING_LANDING_VELOCITY),
+        initial_transfer_duration: f64 = Real(pg::INITIAL_TRANSFER_DURATION),
+        final_transfer_duration: f64 = Real(pg::FINAL_TRANSFER_DURATION),
+        zmp_heel_x: f64 = Real(pg::ZMP_HEEL_X),
+        zmp_toe_x: f64 = Real(pg::ZMP_TOE_X),
+        num_steps: usize = Size(pg::NUM_STEPS),
+        path: PathType = Choice(pg::PATH),
+        circle_radius: f64 = Real(pg::CIRCLE_RADIUS),
+        turn_left: bool = Boolean(pg::TURN_LEFT),
     }
 }
 
-/// `[posture]`: the initial (crouched) posture, solved by IK at start-up (table `posture.*`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PostureConfig {
-    pub com_height: f64,
-    pub com_x_in_sole: f64,
-    pub shoulder_pitch: f64,
-    pub shoulder_roll: f64,
-    pub elbow: f64,
-}
-
-impl Default for PostureConfig {
-    fn default() -> Self {
-        Self {
-            com_height: pp::COM_HEIGHT.default,
-            com_x_in_sole: pp::COM_X_IN_SOLE.default,
-            shoulder_pitch: pp::SHOULDER_PITCH.default,
-            shoulder_roll: pp::SHOULDER_ROLL.default,
-            elbow: pp::ELBOW.default,
-        }
+section! {
+    /// `[adaptation]`: step adaptation and push detection (table entries `adaptation.*`).
+    AdaptationConfig {
+        enabled: bool = Boolean(pa::ENABLED),
+        weight_footstep: f64 = Real(pa::WEIGHT_FOOTSTEP),
+        weight_dcm_offset: f64 = Real(pa::WEIGHT_DCM_OFFSET),
+        weight_sigma: f64 = Real(pa::WEIGHT_SIGMA),
+        timing_tolerance: f64 = Real(pa::TIMING_TOLERANCE),
+        min_remaining_time: f64 = Real(pa::MIN_REMAINING_TIME),
+        push_threshold: f64 = Real(pa::PUSH_THRESHOLD),
+        push_detection_cycles: u32 = Count(pa::PUSH_DETECTION_CYCLES),
+        dcm_replan_max_zmp_shift: f64 = Real(pa::DCM_REPLAN_MAX_ZMP_SHIFT),
+        region_front: f64 = Real(pa::REGION_FRONT),
+        region_back: f64 = Real(pa::REGION_BACK),
+        region_outward: f64 = Real(pa::REGION_OUTWARD),
+        region_inward: f64 = Real(pa::REGION_INWARD),
+        min_double_support: f64 = Real(pa::MIN_DOUBLE_SUPPORT),
+        support_half_width: f64 = Real(pa::SUPPORT_HALF_WIDTH),
+        max_swing_speed: f64 = Real(pa::MAX_SWING_SPEED),
     }
 }
 
-/// `[fault]`: fault handling thresholds (table `fault.*`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FaultConfig {
-    pub min_normal_force: f64,
+section! {
+    /// `[gains]`: simplified-model and whole-body gains (table entries `gains.*`).
+    GainsConfig {
+        k_dcm: f64 = Real(pk::K_DCM),
+        k_zmp: f64 = Real(pk::K_ZMP),
+        k_com: f64 = Real(pk::K_COM),
+        zmp_offset_limit: f64 = Real(pk::ZMP_OFFSET_LIMIT),
+        com_kp_z: f64 = Real(pk::COM_KP_Z),
+        com_kd_z: f64 = Real(pk::COM_KD_Z),
+        com_kp_xy: f64 = Real(pk::COM_KP_XY),
+        com_kd_xy: f64 = Real(pk::COM_KD_XY),
+        swing_kp: f64 = Real(pk::SWING_KP),
+        swing_kd: f64 = Real(pk::SWING_KD),
+        torso_kp: f64 = Real(pk::TORSO_KP),
+        torso_kd: f64 = Real(pk::TORSO_KD),
+        posture_kp: f64 = Real(pk::POSTURE_KP),
+        posture_kd: f64 = Real(pk::POSTURE_KD),
+    }
 }
 
-impl Default for FaultConfig {
-    fn default() -> Self {
-        Self {
-            min_normal_force: pf::MIN_NORMAL_FORCE.default,
-        }
+section! {
+    /// `[wbc]`: whole-body QP settings (table entries `wbc.*`).
+    WbcConfig {
+        mu: f64 = Real(pw::MU),
+        cop_margin: f64 = Real(pw::COP_MARGIN),
+        torsional_friction: f64 = Real(pw::TORSIONAL_FRICTION),
+        max_normal_force: f64 = Real(pw::MAX_NORMAL_FORCE),
+        landing_load_share: f64 = Real(pw::LANDING_LOAD_SHARE),
+        com_weight: f64 = Real(pw::COM_WEIGHT),
+        swing_weight: f64 = Real(pw::SWING_WEIGHT),
+        torso_weight: f64 = Real(pw::TORSO_WEIGHT),
+        posture_weight: f64 = Real(pw::POSTURE_WEIGHT),
+        torque_weight: f64 = Real(pw::TORQUE_WEIGHT),
+        wrench_weight: f64 = Real(pw::WRENCH_WEIGHT),
+        contact_velocity_gain: f64 = Real(pw::CONTACT_VELOCITY_GAIN),
+        fallback_damping: f64 = Real(pw::FALLBACK_DAMPING),
+        fallback_blend_time: f64 = Real(pw::FALLBACK_BLEND_TIME),
+        solver_max_iterations: u32 = Count(pw::SOLVER_MAX_ITERATIONS),
+        solver: WbcSolverChoice = Choice(pw::SOLVER),
+    }
+}
+
+section! {
+    /// `[posture]`: the initial (crouched) posture, solved by IK at start-up (table `posture.*`).
+    PostureConfig {
+        com_height: f64 = Real(pp::COM_HEIGHT),
+        com_x_in_sole: f64 = Real(pp::COM_X_IN_SOLE),
+        shoulder_pitch: f64 = Real(pp::SHOULDER_PITCH),
+        shoulder_roll: f64 = Real(pp::SHOULDER_ROLL),
+        elbow: f64 = Real(pp::ELBOW),
+    }
+}
+
+section! {
+    /// `[fault]`: fault handling thresholds (table `fault.*`).
+    FaultConfig {
+        min_normal_force: f64 = Real(pf::MIN_NORMAL_FORCE),
     }
 }
 
@@ -383,8 +255,8 @@ pub struct ControllerConfig {
 impl Default for ControllerConfig {
     fn default() -> Self {
         Self {
-            control_period: top::CONTROL_PERIOD.default,
-            urdf: top::URDF.default.map(PathBuf::from),
+            control_period: entry_default!(Real, top::CONTROL_PERIOD),
+            urdf: entry_default!(Path, top::URDF),
             lcm: LcmConfig::default(),
             gait: GaitConfig::default(),
             adaptation: AdaptationConfig::default(),
@@ -396,158 +268,21 @@ impl Default for ControllerConfig {
     }
 }
 
-/// A configuration field with its table entry.
-pub enum Field<'a> {
-    Real(&'a mut f64, &'static Real),
-    Count(&'a mut u32, &'static Integer),
-    Size(&'a mut usize, &'static Integer),
-    Boolean(&'a mut bool, &'static Boolean),
-    Text(&'a mut String, &'static Text),
-    Path(&'a mut Option<PathBuf>, &'static Text),
-    Choice(&'a mut dyn ChoiceField, &'static Choice),
-}
-
-impl Field<'_> {
-    /// Name of the table entry.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Field::Real(_, p) => p.name,
-            Field::Count(_, p) | Field::Size(_, p) => p.name,
-            Field::Boolean(_, p) => p.name,
-            Field::Text(_, p) | Field::Path(_, p) => p.name,
-            Field::Choice(_, p) => p.name,
-        }
-    }
-
-    /// Checks the field's value against its table entry.
-    fn check(&self) -> Result<(), Invalid> {
-        match self {
-            Field::Real(v, p) => p.check(**v),
-            Field::Count(v, p) => p.check(i64::from(**v)),
-            Field::Size(v, p) => p.check(i64::try_from(**v).unwrap_or(i64::MAX)),
-            Field::Text(v, p) => p.check(v),
-            Field::Boolean(..) | Field::Path(..) | Field::Choice(..) => Ok(()),
-        }
-    }
-
-    /// Assigns `value` (type checked; the range is checked by `validate`).
-    fn assign(self, value: ParameterValue) -> Result<(), String> {
-        use ParameterValue as V;
-        match (self, value) {
-            (Field::Real(f, _), V::Real(x)) => *f = x,
-            (Field::Real(f, _), V::Integer(i)) => *f = i as f64,
-            (Field::Count(f, p), V::Integer(i)) => {
-                *f = u32::try_from(i).map_err(|_| format!("{i} is not in {}..={}", p.min, p.max))?
-            }
-            (Field::Size(f, p), V::Integer(i)) => {
-                *f = usize::try_from(i)
-                    .map_err(|_| format!("{i} is not in {}..={}", p.min, p.max))?
-            }
-            (Field::Boolean(f, _), V::Boolean(b)) => *f = b,
-            (Field::Text(f, _), V::Text(s)) => *f = s,
-            (Field::Path(f, _), V::Text(s)) => *f = (!s.is_empty()).then(|| PathBuf::from(s)),
-            (Field::Choice(f, p), V::Text(s)) => {
-                if !f.set_item(&s) {
-                    let items: Vec<&str> = p.items.iter().map(|i| i.0).collect();
-                    return Err(format!("'{s}' is not one of {}", items.join(", ")));
-                }
-            }
-            (_, v) => return Err(format!("a value of another type ({v:?})")),
-        }
-        Ok(())
-    }
-}
-
 impl ControllerConfig {
     /// Every field with its table entry, in table order.
     pub fn fields(&mut self) -> Vec<Field<'_>> {
-        let (g, a, k, w, p) = (
-            &mut self.gait,
-            &mut self.adaptation,
-            &mut self.gains,
-            &mut self.wbc,
-            &mut self.posture,
-        );
-        vec![
+        let mut f = vec![
             Field::Real(&mut self.control_period, &top::CONTROL_PERIOD),
             Field::Path(&mut self.urdf, &top::URDF),
-            Field::Text(&mut self.lcm.url, &pl::URL),
-            Field::Text(&mut self.lcm.prefix, &pl::PREFIX),
-            Field::Real(&mut self.lcm.resend_interval, &pl::RESEND_INTERVAL),
-            Field::Size(&mut self.lcm.telemetry_interval, &pl::TELEMETRY_INTERVAL),
-            Field::Real(&mut g.step_length, &pg::STEP_LENGTH),
-            Field::Real(&mut g.step_width, &pg::STEP_WIDTH),
-            Field::Real(&mut g.step_duration, &pg::STEP_DURATION),
-            Field::Real(&mut g.double_support_share, &pg::DOUBLE_SUPPORT_SHARE),
-            Field::Real(&mut g.step_height, &pg::STEP_HEIGHT),
-            Field::Real(&mut g.swing_landing_velocity, &pg::SWING_LANDING_VELOCITY),
-            Field::Real(
-                &mut g.initial_transfer_duration,
-                &pg::INITIAL_TRANSFER_DURATION,
-            ),
-            Field::Real(&mut g.final_transfer_duration, &pg::FINAL_TRANSFER_DURATION),
-            Field::Real(&mut g.zmp_heel_x, &pg::ZMP_HEEL_X),
-            Field::Real(&mut g.zmp_toe_x, &pg::ZMP_TOE_X),
-            Field::Size(&mut g.num_steps, &pg::NUM_STEPS),
-            Field::Choice(&mut g.path, &pg::PATH),
-            Field::Real(&mut g.circle_radius, &pg::CIRCLE_RADIUS),
-            Field::Boolean(&mut g.turn_left, &pg::TURN_LEFT),
-            Field::Boolean(&mut a.enabled, &pa::ENABLED),
-            Field::Real(&mut a.weight_footstep, &pa::WEIGHT_FOOTSTEP),
-            Field::Real(&mut a.weight_dcm_offset, &pa::WEIGHT_DCM_OFFSET),
-            Field::Real(&mut a.weight_sigma, &pa::WEIGHT_SIGMA),
-            Field::Real(&mut a.timing_tolerance, &pa::TIMING_TOLERANCE),
-            Field::Real(&mut a.min_remaining_time, &pa::MIN_REMAINING_TIME),
-            Field::Real(&mut a.push_threshold, &pa::PUSH_THRESHOLD),
-            Field::Count(&mut a.push_detection_cycles, &pa::PUSH_DETECTION_CYCLES),
-            Field::Real(
-                &mut a.dcm_replan_max_zmp_shift,
-                &pa::DCM_REPLAN_MAX_ZMP_SHIFT,
-            ),
-            Field::Real(&mut a.region_front, &pa::REGION_FRONT),
-            Field::Real(&mut a.region_back, &pa::REGION_BACK),
-            Field::Real(&mut a.region_outward, &pa::REGION_OUTWARD),
-            Field::Real(&mut a.region_inward, &pa::REGION_INWARD),
-            Field::Real(&mut a.min_double_support, &pa::MIN_DOUBLE_SUPPORT),
-            Field::Real(&mut a.support_half_width, &pa::SUPPORT_HALF_WIDTH),
-            Field::Real(&mut a.max_swing_speed, &pa::MAX_SWING_SPEED),
-            Field::Real(&mut k.k_dcm, &pk::K_DCM),
-            Field::Real(&mut k.k_zmp, &pk::K_ZMP),
-            Field::Real(&mut k.k_com, &pk::K_COM),
-            Field::Real(&mut k.zmp_offset_limit, &pk::ZMP_OFFSET_LIMIT),
-            Field::Real(&mut k.com_kp_z, &pk::COM_KP_Z),
-            Field::Real(&mut k.com_kd_z, &pk::COM_KD_Z),
-            Field::Real(&mut k.com_kp_xy, &pk::COM_KP_XY),
-            Field::Real(&mut k.com_kd_xy, &pk::COM_KD_XY),
-            Field::Real(&mut k.swing_kp, &pk::SWING_KP),
-            Field::Real(&mut k.swing_kd, &pk::SWING_KD),
-            Field::Real(&mut k.torso_kp, &pk::TORSO_KP),
-            Field::Real(&mut k.torso_kd, &pk::TORSO_KD),
-            Field::Real(&mut k.posture_kp, &pk::POSTURE_KP),
-            Field::Real(&mut k.posture_kd, &pk::POSTURE_KD),
-            Field::Real(&mut w.mu, &pw::MU),
-            Field::Real(&mut w.cop_margin, &pw::COP_MARGIN),
-            Field::Real(&mut w.torsional_friction, &pw::TORSIONAL_FRICTION),
-            Field::Real(&mut w.max_normal_force, &pw::MAX_NORMAL_FORCE),
-            Field::Real(&mut w.landing_load_share, &pw::LANDING_LOAD_SHARE),
-            Field::Real(&mut w.com_weight, &pw::COM_WEIGHT),
-            Field::Real(&mut w.swing_weight, &pw::SWING_WEIGHT),
-            Field::Real(&mut w.torso_weight, &pw::TORSO_WEIGHT),
-            Field::Real(&mut w.posture_weight, &pw::POSTURE_WEIGHT),
-            Field::Real(&mut w.torque_weight, &pw::TORQUE_WEIGHT),
-            Field::Real(&mut w.wrench_weight, &pw::WRENCH_WEIGHT),
-            Field::Real(&mut w.contact_velocity_gain, &pw::CONTACT_VELOCITY_GAIN),
-            Field::Real(&mut w.fallback_damping, &pw::FALLBACK_DAMPING),
-            Field::Real(&mut w.fallback_blend_time, &pw::FALLBACK_BLEND_TIME),
-            Field::Count(&mut w.solver_max_iterations, &pw::SOLVER_MAX_ITERATIONS),
-            Field::Choice(&mut w.solver, &pw::SOLVER),
-            Field::Real(&mut p.com_height, &pp::COM_HEIGHT),
-            Field::Real(&mut p.com_x_in_sole, &pp::COM_X_IN_SOLE),
-            Field::Real(&mut p.shoulder_pitch, &pp::SHOULDER_PITCH),
-            Field::Real(&mut p.shoulder_roll, &pp::SHOULDER_ROLL),
-            Field::Real(&mut p.elbow, &pp::ELBOW),
-            Field::Real(&mut self.fault.min_normal_force, &pf::MIN_NORMAL_FORCE),
-        ]
+        ];
+        f.extend(self.lcm.fields());
+        f.extend(self.gait.fields());
+        f.extend(self.adaptation.fields());
+        f.extend(self.gains.fields());
+        f.extend(self.wbc.fields());
+        f.extend(self.posture.fields());
+        f.extend(self.fault.fields());
+        f
     }
 
     /// Sets the parameter `name` (its table name, e.g. `gait.step_length`) to `value`, typed:
@@ -565,6 +300,22 @@ impl ControllerConfig {
             name: name.to_owned(),
             reason,
         })
+    }
+
+    /// Sets `NAME=VALUE` (the command line's `--set`): the value is parsed as its table entry's
+    /// type and checked against its range; the error is the table's ([`Invalid`]).
+    pub fn set_text(&mut self, assignment: &str) -> Result<(), ConfigError> {
+        let (name, text) = assignment.split_once('=').ok_or_else(|| ConfigError::Set {
+            name: assignment.to_owned(),
+            reason: "expected NAME=VALUE".to_owned(),
+        })?;
+        let name = name.trim();
+        let entry = walking_parameters::find(name).ok_or_else(|| ConfigError::Set {
+            name: name.to_owned(),
+            reason: "not a configuration parameter".to_owned(),
+        })?;
+        let value = entry.parse(text)?;
+        self.set(name, value)
     }
 
     /// Parses and validates a TOML document.
@@ -595,9 +346,7 @@ impl ControllerConfig {
     /// "gait.step_duration must be in [0.4, 10] s (got -1)".
     pub fn validate(&self) -> Result<(), ConfigError> {
         let mut c = self.clone();
-        for f in c.fields() {
-            f.check()?;
-        }
+        walking_parameters::check_fields(c.fields())?;
         Ok(())
     }
 }
@@ -605,7 +354,7 @@ impl ControllerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use walking_parameters::{Parameter, Scope, PARAMETERS};
+    use walking_parameters::{testing, Parameter, PARAMETERS};
 
     #[test]
     fn defaults_validate_and_round_trip() {
@@ -615,34 +364,50 @@ mod tests {
         assert_eq!(ControllerConfig::from_toml_str(&s).unwrap(), c);
     }
 
-    /// The fields are the table's configuration entries, one each, in table order, and hold
-    /// the table's defaults.
+    /// The fields are the table's entries, one each, in table order, and hold the table's
+    /// defaults; validation accepts exactly the table's ranges.
     #[test]
     fn fields_are_the_table_and_defaults_are_its_defaults() {
         let mut c = ControllerConfig::default();
-        let fields = c.fields();
-        let names: Vec<&str> = fields.iter().map(|f| f.name()).collect();
-        let table: Vec<&str> = PARAMETERS
-            .iter()
-            .filter(|p| p.scope() == Scope::Config)
-            .map(|p| p.name())
-            .collect();
+        let names: Vec<&str> = c.fields().iter().map(|f| f.name()).collect();
+        let table: Vec<&str> = PARAMETERS.iter().map(|p| p.name()).collect();
         assert_eq!(names, table);
-        for f in fields {
-            let entry = walking_parameters::find(f.name()).unwrap();
-            let same = match (&f, entry) {
-                (Field::Real(v, _), Parameter::Real(p)) => **v == p.default,
-                (Field::Count(v, _), Parameter::Integer(p)) => {
-                    i64::from(**v) == i64::from(p.default)
-                }
-                (Field::Size(v, _), Parameter::Integer(p)) => **v as i64 == i64::from(p.default),
-                (Field::Boolean(v, _), Parameter::Boolean(p)) => **v == p.default,
-                (Field::Text(v, _), Parameter::Text(p)) => Some(v.as_str()) == p.default,
-                (Field::Path(v, _), Parameter::Text(p)) => v.is_none() && p.default.is_none(),
-                (Field::Choice(v, _), Parameter::Choice(p)) => v.item() == p.items[p.default].0,
-                _ => false,
-            };
-            assert!(same, "{}: default differs from the table", entry.name());
+        testing::assert_defaults(ControllerConfig::default(), ControllerConfig::fields);
+        let n = testing::assert_validation_is_the_table(
+            &ControllerConfig::default(),
+            ControllerConfig::fields,
+            ControllerConfig::validate,
+        );
+        assert!(n > 150, "{n}");
+    }
+
+    /// `--set NAME=VALUE`: the value is typed by the table and refused with the table's text.
+    #[test]
+    fn set_text_parses_by_the_table_and_refuses_with_its_error() {
+        let mut c = ControllerConfig::default();
+        c.set_text("gait.step_duration=0.9").unwrap();
+        c.set_text("gait.path=circle").unwrap();
+        c.set_text("adaptation.enabled=false").unwrap();
+        c.set_text("gait.num_steps=4").unwrap();
+        assert_eq!(
+            (c.gait.step_duration, c.gait.path, c.adaptation.enabled, c.gait.num_steps),
+            (0.9, PathType::Circle, false, 4)
+        );
+        let e = c.set_text("gait.step_duration=0.2").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "gait.step_duration must be in [0.4, 10] s (got 0.2)"
+        );
+        assert_eq!(
+            e.to_string(),
+            ControllerConfig::from_toml_str("[gait]\nstep_duration = 0.2\n")
+                .unwrap_err()
+                .to_string()
+        );
+        for bad in ["gait.step_duration=abc", "gait.nope=1", "gait.path=zigzag", "novalue"] {
+            let e = c.set_text(bad).unwrap_err().to_string();
+            let name = bad.split('=').next().unwrap_or_default();
+            assert!(e.contains(name), "{bad}: {e}");
         }
     }
 
@@ -709,7 +474,7 @@ mod tests {
             readme.contains(walking_parameters::README_BEGIN),
             "no generated table in {path}"
         );
-        let table = |_: &str| walking_parameters::markdown_table(&|p| p.scope() == Scope::Config);
+        let table = |_: &str| walking_parameters::markdown_table(&|_| true);
         let generated = walking_parameters::fill_readme(&readme, &table).unwrap();
         if std::env::var_os("WC_WRITE_GENERATED").is_some() {
             std::fs::write(path, &generated).unwrap();
@@ -718,7 +483,7 @@ mod tests {
         assert!(readme == generated, "{path}: the parameter table is not the generated one (WC_WRITE_GENERATED=1 cargo test -p walking_controller --lib rewrites it)");
     }
 
-    /// Issue 14 item 4 through the TOML path: every numeric parameter at its declared (FMI)
+    /// Through the TOML path: every numeric parameter at its declared (FMI)
     /// min and max is accepted; just beyond, refused with a message naming the parameter.
     #[test]
     fn declared_bounds_are_what_validation_accepts() {
@@ -740,7 +505,7 @@ mod tests {
             }
         };
         let mut n = 0;
-        for p in PARAMETERS.iter().filter(|p| p.scope() == Scope::Config) {
+        for p in PARAMETERS {
             let cases: Vec<(String, String)> = match p {
                 Parameter::Real(r) => {
                     let (lo, hi) = (
