@@ -88,7 +88,7 @@ use nalgebra::{Rotation2, Vector2};
 
 use crate::footsteps::{Foot, Footstep};
 use crate::{check_range, TrajectoryError};
-use walking_parameters::adaptation;
+use walking_parameters::{adaptation, check_fields, Field};
 
 /// Parameters of the adaptation QP (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -139,7 +139,7 @@ impl Default for StepAdaptationParameters {
             region_back: adaptation::REGION_BACK.default,
             region_outward: adaptation::REGION_OUTWARD.default,
             region_inward: adaptation::REGION_INWARD.default,
-            min_step_width: 0.13,
+            min_step_width: crate::footsteps::MIN_STEP_WIDTH,
             timing_tolerance: adaptation::TIMING_TOLERANCE.default,
             min_remaining_time: adaptation::MIN_REMAINING_TIME.default,
             max_swing_speed: adaptation::MAX_SWING_SPEED.default,
@@ -152,20 +152,30 @@ impl Default for StepAdaptationParameters {
 }
 
 impl StepAdaptationParameters {
+    /// The fields that are table parameters, with their entries.
+    pub fn table_fields(&mut self) -> [Field<'_>; 12] {
+        use adaptation as a;
+        [
+            Field::Real(&mut self.weight_footstep, &a::WEIGHT_FOOTSTEP),
+            Field::Real(&mut self.weight_dcm_offset, &a::WEIGHT_DCM_OFFSET),
+            Field::Real(&mut self.weight_sigma, &a::WEIGHT_SIGMA),
+            Field::Real(&mut self.region_front, &a::REGION_FRONT),
+            Field::Real(&mut self.region_back, &a::REGION_BACK),
+            Field::Real(&mut self.region_outward, &a::REGION_OUTWARD),
+            Field::Real(&mut self.region_inward, &a::REGION_INWARD),
+            Field::Real(&mut self.timing_tolerance, &a::TIMING_TOLERANCE),
+            Field::Real(&mut self.min_remaining_time, &a::MIN_REMAINING_TIME),
+            Field::Real(&mut self.max_swing_speed, &a::MAX_SWING_SPEED),
+            Field::Real(&mut self.min_double_support, &a::MIN_DOUBLE_SUPPORT),
+            Field::Real(&mut self.support_half_width, &a::SUPPORT_HALF_WIDTH),
+        ]
+    }
+
+    /// Checks every parameter (table ones against their entries); the error names the first
+    /// bad one.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        check_range("weight_footstep", self.weight_footstep, 1e-9, 1e9)?;
-        check_range("weight_dcm_offset", self.weight_dcm_offset, 1e-9, 1e9)?;
-        check_range("weight_sigma", self.weight_sigma, 1e-9, 1e9)?;
-        check_range("region_front", self.region_front, 0.0, 1.0)?;
-        check_range("region_back", self.region_back, 0.0, 1.0)?;
-        check_range("region_outward", self.region_outward, 0.0, 1.0)?;
-        check_range("region_inward", self.region_inward, 0.0, 1.0)?;
+        check_fields(self.clone().table_fields())?;
         check_range("min_step_width", self.min_step_width, 0.0, 1.0)?;
-        check_range("timing_tolerance", self.timing_tolerance, 0.0, 2.0)?;
-        check_range("min_remaining_time", self.min_remaining_time, 1e-3, 1.0)?;
-        check_range("max_swing_speed", self.max_swing_speed, 0.05, 5.0)?;
-        check_range("min_double_support", self.min_double_support, 0.02, 0.6)?;
-        check_range("support_half_width", self.support_half_width, 0.0, 0.1)?;
         if self.max_iterations == 0 {
             return Err(TrajectoryError::InvalidParameter {
                 name: "max_iterations",

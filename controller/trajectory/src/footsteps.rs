@@ -33,6 +33,14 @@
 use nalgebra::{Rotation2, Vector2};
 
 use crate::{check_range, wrap_angle, TrajectoryError};
+use walking_parameters::{check_fields, gait, Field};
+
+/// Smallest distance between the feet [m]: the lower end of `gait.step_width`'s range (also
+/// the adaptation's lateral bound).
+pub const MIN_STEP_WIDTH: f64 = match gait::STEP_WIDTH.range.lower() {
+    Some(w) => w,
+    None => 0.0,
+};
 
 /// Which foot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -111,22 +119,32 @@ pub struct FootstepPlannerParameters {
 impl Default for FootstepPlannerParameters {
     fn default() -> Self {
         Self {
-            step_length: walking_parameters::gait::STEP_LENGTH.default,
-            step_width: walking_parameters::gait::STEP_WIDTH.default,
-            max_step_length: 0.16,
-            min_step_width: 0.13,
-            max_step_width: 0.25,
+            step_length: gait::STEP_LENGTH.default,
+            step_width: gait::STEP_WIDTH.default,
+            max_step_length: gait::STEP_LENGTH.range.declared_max().unwrap_or_default(),
+            min_step_width: MIN_STEP_WIDTH,
+            max_step_width: gait::STEP_WIDTH.range.declared_max().unwrap_or_default(),
             max_yaw_change: 0.35,
-            number_of_steps: walking_parameters::gait::NUM_STEPS.default.unsigned_abs() as usize,
+            number_of_steps: gait::NUM_STEPS.default_count() as usize,
             first_swing_foot: Foot::Right,
         }
     }
 }
 
 impl FootstepPlannerParameters {
-    /// Checks every parameter; the error names the first bad one.
+    /// The fields that are table parameters, with their entries.
+    pub fn table_fields(&mut self) -> [Field<'_>; 3] {
+        [
+            Field::Real(&mut self.step_length, &gait::STEP_LENGTH),
+            Field::Real(&mut self.step_width, &gait::STEP_WIDTH),
+            Field::Size(&mut self.number_of_steps, &gait::NUM_STEPS),
+        ]
+    }
+
+    /// Checks every parameter (table ones against their entries); the error names the first
+    /// bad one.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        check_range("step_length", self.step_length, 0.0, 1.0)?;
+        check_fields(self.clone().table_fields())?;
         check_range("max_step_length", self.max_step_length, 1e-3, 1.0)?;
         check_range("min_step_width", self.min_step_width, 0.0, 1.0)?;
         check_range(
@@ -147,13 +165,6 @@ impl FootstepPlannerParameters {
             0.0,
             std::f64::consts::FRAC_PI_2,
         )?;
-        if self.number_of_steps == 0 || self.number_of_steps > 1000 {
-            return Err(TrajectoryError::InvalidParameter {
-                name: "number_of_steps",
-                value: self.number_of_steps as f64,
-                reason: "must be in 1..=1000",
-            });
-        }
         Ok(())
     }
 }
@@ -370,7 +381,8 @@ mod tests {
     fn reachability_violations_name_the_parameter() {
         let (l, r) = feet();
         let p = FootstepPlannerParameters {
-            step_length: 0.2,
+            step_length: 0.15,
+            max_step_length: 0.1,
             ..Default::default()
         };
         match plan_footsteps(&p, &PathShape::Straight, &l, &r) {
@@ -403,7 +415,7 @@ mod tests {
             ..Default::default()
         };
         match p.validate() {
-            Err(TrajectoryError::InvalidParameter { name, .. }) => assert_eq!(name, "step_width"),
+            Err(TrajectoryError::Parameter(e)) => assert_eq!(e.parameter, "gait.step_width"),
             other => panic!("{other:?}"),
         }
     }

@@ -77,7 +77,11 @@ pub use swing::{SwingParameters, SwingTrajectory};
 /// Errors of this crate. Each message names the offending parameter or input.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum TrajectoryError {
-    /// A parameter is out of its valid range.
+    /// A parameter is out of its table entry's range (names it, its range and unit).
+    #[error(transparent)]
+    Parameter(#[from] walking_parameters::Invalid),
+    /// A component-internal parameter (not in the table) is out of its valid range, or
+    /// parameters are inconsistent.
     #[error("invalid parameter `{name}` = {value}: {reason}")]
     InvalidParameter {
         name: &'static str,

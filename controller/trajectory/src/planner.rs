@@ -87,7 +87,7 @@
 //! | parameter | table entry | unit |
 //! |---|---|---|
 //! | `com_height` (z0, LIPM height) | `posture.com_height` | m |
-//! | `gravity` | – (9.81) | m/s² |
+//! | `gravity` | – (`parameter_table::physics::GRAVITY`) | m/s² |
 //! | `step_duration` (single + double support) | `gait.step_duration` | s |
 //! | `double_support_share` (T_ds / step_duration) | `gait.double_support_share` | – |
 //! | `initial_transfer_duration` | `gait.initial_transfer_duration` | s |
@@ -112,7 +112,7 @@ use crate::dcm::{DcmPlan, DcmState, Schedule, Segment, SegmentKind, ZmpOffsets};
 use crate::footsteps::{plan_footsteps, Foot, Footstep, FootstepPlannerParameters, PathShape};
 use crate::swing::{FootState, SwingParameters, SwingTrajectory};
 use crate::{check_range, TrajectoryError};
-use walking_parameters::{adaptation, gait, posture};
+use walking_parameters::{adaptation, check_fields, gait, physics::GRAVITY, posture, Field};
 
 /// Shortest double support re-planned from the measured DCM (s): a later start leaves too
 /// little time for the ZMP correction.
@@ -146,7 +146,7 @@ impl Default for WalkingPlannerParameters {
     fn default() -> Self {
         Self {
             com_height: posture::COM_HEIGHT.default,
-            gravity: 9.81,
+            gravity: GRAVITY,
             step_duration: gait::STEP_DURATION.default,
             double_support_share: gait::DOUBLE_SUPPORT_SHARE.default,
             initial_transfer_duration: gait::INITIAL_TRANSFER_DURATION.default,
@@ -168,34 +168,41 @@ impl Default for WalkingPlannerParameters {
 }
 
 impl WalkingPlannerParameters {
-    /// Checks every parameter; the error names the first bad one.
+    /// The fields that are table parameters, with their entries (nested structs: theirs).
+    pub fn table_fields(&mut self) -> [Field<'_>; 11] {
+        [
+            Field::Real(&mut self.com_height, &posture::COM_HEIGHT),
+            Field::Real(&mut self.step_duration, &gait::STEP_DURATION),
+            Field::Real(&mut self.double_support_share, &gait::DOUBLE_SUPPORT_SHARE),
+            Field::Real(
+                &mut self.initial_transfer_duration,
+                &gait::INITIAL_TRANSFER_DURATION,
+            ),
+            Field::Real(
+                &mut self.final_transfer_duration,
+                &gait::FINAL_TRANSFER_DURATION,
+            ),
+            Field::Real(&mut self.zmp.heel_x, &gait::ZMP_HEEL_X),
+            Field::Real(&mut self.zmp.toe_x, &gait::ZMP_TOE_X),
+            Field::Boolean(&mut self.adaptation_enabled, &adaptation::ENABLED),
+            Field::Real(&mut self.push_threshold, &adaptation::PUSH_THRESHOLD),
+            Field::Count(
+                &mut self.push_detection_cycles,
+                &adaptation::PUSH_DETECTION_CYCLES,
+            ),
+            Field::Real(
+                &mut self.dcm_replan_max_zmp_shift,
+                &adaptation::DCM_REPLAN_MAX_ZMP_SHIFT,
+            ),
+        ]
+    }
+
+    /// Checks every parameter (table ones against their entries); the error names the first
+    /// bad one.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        check_range("com_height", self.com_height, 0.05, 5.0)?;
+        check_fields(self.clone().table_fields())?;
         check_range("gravity", self.gravity, 0.1, 100.0)?;
-        check_range("step_duration", self.step_duration, 0.2, 10.0)?;
-        check_range("double_support_share", self.double_support_share, 0.01, 0.9)?;
-        check_range(
-            "initial_transfer_duration",
-            self.initial_transfer_duration,
-            0.2,
-            10.0,
-        )?;
-        check_range(
-            "final_transfer_duration",
-            self.final_transfer_duration,
-            0.1,
-            10.0,
-        )?;
-        check_range("zmp.heel_x", self.zmp.heel_x, -0.5, 0.5)?;
-        check_range("zmp.toe_x", self.zmp.toe_x, self.zmp.heel_x + 1e-4, 0.5)?;
         check_range("zmp.inward_y", self.zmp.inward_y, -0.2, 0.2)?;
-        check_range("push_threshold", self.push_threshold, 0.0, 1.0)?;
-        check_range(
-            "dcm_replan_max_zmp_shift",
-            self.dcm_replan_max_zmp_shift,
-            0.0,
-            1.0,
-        )?;
         self.footsteps.validate()?;
         self.swing.validate()?;
         self.adaptation.validate()?;

@@ -18,6 +18,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use crate::footsteps::Footstep;
 use crate::poly::Quintic;
 use crate::{check_range, wrap_angle, TrajectoryError};
+use walking_parameters::{check_fields, gait, Field};
 
 /// Swing parameters (table in the module doc).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,20 +34,29 @@ pub struct SwingParameters {
 impl Default for SwingParameters {
     fn default() -> Self {
         Self {
-            step_height: walking_parameters::gait::STEP_HEIGHT.default,
+            step_height: gait::STEP_HEIGHT.default,
             apex_ratio: 0.8,
             min_replan_time: 0.02,
-            landing_velocity: walking_parameters::gait::SWING_LANDING_VELOCITY.default,
+            landing_velocity: gait::SWING_LANDING_VELOCITY.default,
         }
     }
 }
 
 impl SwingParameters {
+    /// The fields that are table parameters, with their entries.
+    pub fn table_fields(&mut self) -> [Field<'_>; 2] {
+        [
+            Field::Real(&mut self.step_height, &gait::STEP_HEIGHT),
+            Field::Real(&mut self.landing_velocity, &gait::SWING_LANDING_VELOCITY),
+        ]
+    }
+
+    /// Checks every parameter (table ones against their entries); the error names the first
+    /// bad one.
     pub fn validate(&self) -> Result<(), TrajectoryError> {
-        check_range("step_height", self.step_height, 0.0, 0.3)?;
+        check_fields(self.clone().table_fields())?;
         check_range("apex_ratio", self.apex_ratio, 0.05, 0.95)?;
         check_range("min_replan_time", self.min_replan_time, 0.0, 1.0)?;
-        check_range("landing_velocity", self.landing_velocity, 0.0, 1.0)?;
         Ok(())
     }
 }

@@ -10,6 +10,7 @@ use walking_trajectory::{
 fn bad_name(p: WalkingPlannerParameters) -> &'static str {
     match WalkingPlanner::initialise(p) {
         Err(TrajectoryError::InvalidParameter { name, .. }) => name,
+        Err(TrajectoryError::Parameter(e)) => e.parameter,
         Err(e) => panic!("unexpected error {e}"),
         Ok(_) => panic!("accepted bad parameters"),
     }
@@ -23,27 +24,27 @@ fn bad_parameters_are_named() {
             com_height: -0.5,
             ..d
         }),
-        "com_height"
+        "posture.com_height"
     );
     assert_eq!(
         bad_name(WalkingPlannerParameters {
             step_duration: f64::NAN,
             ..d
         }),
-        "step_duration"
+        "gait.step_duration"
     );
     let mut p = d;
     p.adaptation.weight_sigma = 0.0;
-    assert_eq!(bad_name(p), "weight_sigma");
+    assert_eq!(bad_name(p), "adaptation.weight_sigma");
     let mut p = d;
     p.swing.apex_ratio = 1.5;
     assert_eq!(bad_name(p), "apex_ratio");
     let mut p = d;
     p.footsteps.number_of_steps = 0;
-    assert_eq!(bad_name(p), "number_of_steps");
+    assert_eq!(bad_name(p), "gait.num_steps");
     let mut p = d;
     p.zmp.toe_x = p.zmp.heel_x;
-    assert_eq!(bad_name(p), "zmp.toe_x");
+    assert_eq!(bad_name(p), "gait.zmp_toe_x");
     let msg = format!(
         "{}",
         WalkingPlanner::initialise(WalkingPlannerParameters {
@@ -53,10 +54,14 @@ fn bad_parameters_are_named() {
         .err()
         .unwrap()
     );
-    assert!(msg.contains("push_threshold"), "{msg}");
+    assert_eq!(
+        msg,
+        "adaptation.push_threshold must be in [0, 0.5] m (got -1)"
+    );
     // unreachable plan: named limit
     let mut p = d;
-    p.footsteps.step_length = 0.3;
+    p.footsteps.step_length = 0.15;
+    p.footsteps.max_step_length = 0.1;
     let mut pl = WalkingPlanner::initialise(p).unwrap();
     match pl.start_walking(0.0, &initial_state(), &PathShape::Straight) {
         Err(TrajectoryError::Reachability { parameter, .. }) => {
