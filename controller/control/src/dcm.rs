@@ -14,14 +14,14 @@
 //! | parameter    | unit   | default | meaning                                   |
 //! |--------------|--------|---------|-------------------------------------------|
 //! | `com_height` | m      | table   | constant CoM height z0 of the LIP          |
-//! | `gravity`    | m/s²   | 9.81    | gravity acceleration g                     |
+//! | `gravity`    | m/s²   | g       | `parameter_table::physics::GRAVITY`        |
 //! | `k_dcm`      | –      | table   | DCM feedback gain (> 1); anchor value 1.1 |
 //!
 //! "table": the shipped value of the parameter table `walking_parameters` (`posture.com_height`,
 //! `gains.k_dcm`).
 
 use nalgebra::Vector2;
-use walking_parameters::{gains, posture};
+use walking_parameters::{check_fields, gains, physics::GRAVITY, posture, Field};
 
 use crate::error::{positive, ControlError};
 
@@ -40,24 +40,26 @@ impl Default for DcmControllerParameters {
     fn default() -> Self {
         Self {
             com_height: posture::COM_HEIGHT.default,
-            gravity: 9.81,
+            gravity: GRAVITY,
             k_dcm: gains::K_DCM.default,
         }
     }
 }
 
 impl DcmControllerParameters {
-    /// Validates the parameters; the error names the offending one.
+    /// The fields that are table parameters, with their entries.
+    pub fn table_fields(&mut self) -> [Field<'_>; 2] {
+        [
+            Field::Real(&mut self.com_height, &posture::COM_HEIGHT),
+            Field::Real(&mut self.k_dcm, &gains::K_DCM),
+        ]
+    }
+
+    /// Validates the parameters (table ones against their entries: `gains.k_dcm` > 1, else the
+    /// DCM error grows); the error names the offending one.
     pub fn validate(&self) -> Result<(), ControlError> {
-        positive("com_height", self.com_height)?;
+        check_fields(self.clone().table_fields())?;
         positive("gravity", self.gravity)?;
-        if !(self.k_dcm.is_finite() && self.k_dcm > 1.0) {
-            return Err(ControlError::InvalidParameter {
-                name: "k_dcm",
-                value: self.k_dcm,
-                reason: "must be finite and > 1 (the DCM error grows otherwise)",
-            });
-        }
         Ok(())
     }
 

@@ -5,7 +5,11 @@ use thiserror::Error;
 /// Errors of the control components. Each message names the offending parameter or input.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ControlError {
-    /// A parameter is out of its valid range (or not finite).
+    /// A parameter is out of its table entry's range (names it, its range and unit).
+    #[error(transparent)]
+    Parameter(#[from] walking_parameters::Invalid),
+    /// A component-internal parameter (not in the table) is out of its valid range (or not
+    /// finite), or parameters are inconsistent.
     #[error("invalid parameter `{name}` = {value}: {reason}")]
     InvalidParameter {
         /// Parameter name as in the component's parameter table.
@@ -45,19 +49,6 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<(), ControlErro
             name,
             value,
             reason: "must be finite and > 0",
-        })
-    }
-}
-
-/// Checks that `value` is finite and >= 0.
-pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<(), ControlError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ControlError::InvalidParameter {
-            name,
-            value,
-            reason: "must be finite and >= 0",
         })
     }
 }

@@ -38,16 +38,16 @@
 //! | parameter           | unit | default | meaning                                             |
 //! |---------------------|------|---------|-----------------------------------------------------|
 //! | `com_height`        | m    | table   | constant CoM height z0                              |
-//! | `gravity`           | m/s² | 9.81    | gravity g                                           |
+//! | `gravity`           | m/s² | g       | `parameter_table::physics::GRAVITY`                 |
 //! | `k_zmp`             | 1/s  | table   | integral gain on the ZMP error (anchor walking 3.5) |
 //! | `k_com`             | –    | table   | CoM-error-to-ZMP gain (> −(k_dcm − 1))              |
 //! | `zmp_offset_limit`  | m    | table   | clamp of the learnt ZMP offset u, per axis          |
 //! | `dt`                | s    | table   | control period (integration step of u)              |
 
 use nalgebra::Vector2;
-use walking_parameters::{gains, posture, top};
+use walking_parameters::{check_fields, gains, physics::GRAVITY, posture, top, Field};
 
-use crate::error::{non_negative, positive, ControlError};
+use crate::error::{positive, ControlError};
 
 /// Parameters of [`ZmpComController`] (see the module table).
 #[derive(Debug, Clone, PartialEq)]
@@ -70,7 +70,7 @@ impl Default for ZmpComControllerParameters {
     fn default() -> Self {
         Self {
             com_height: posture::COM_HEIGHT.default,
-            gravity: 9.81,
+            gravity: GRAVITY,
             k_zmp: gains::K_ZMP.default,
             k_com: gains::K_COM.default,
             zmp_offset_limit: gains::ZMP_OFFSET_LIMIT.default,
@@ -80,20 +80,22 @@ impl Default for ZmpComControllerParameters {
 }
 
 impl ZmpComControllerParameters {
-    /// Validates the parameters; the error names the offending one.
+    /// The fields that are table parameters, with their entries.
+    pub fn table_fields(&mut self) -> [Field<'_>; 5] {
+        [
+            Field::Real(&mut self.com_height, &posture::COM_HEIGHT),
+            Field::Real(&mut self.k_zmp, &gains::K_ZMP),
+            Field::Real(&mut self.k_com, &gains::K_COM),
+            Field::Real(&mut self.zmp_offset_limit, &gains::ZMP_OFFSET_LIMIT),
+            Field::Real(&mut self.dt, &top::CONTROL_PERIOD),
+        ]
+    }
+
+    /// Validates the parameters (table ones against their entries); the error names the
+    /// offending one.
     pub fn validate(&self) -> Result<(), ControlError> {
-        positive("com_height", self.com_height)?;
+        check_fields(self.clone().table_fields())?;
         positive("gravity", self.gravity)?;
-        non_negative("k_zmp", self.k_zmp)?;
-        if !self.k_com.is_finite() {
-            return Err(ControlError::InvalidParameter {
-                name: "k_com",
-                value: self.k_com,
-                reason: "must be finite",
-            });
-        }
-        non_negative("zmp_offset_limit", self.zmp_offset_limit)?;
-        positive("dt", self.dt)?;
         if self.k_zmp * self.dt >= 1.0 {
             return Err(ControlError::InvalidParameter {
                 name: "k_zmp",
@@ -527,6 +529,6 @@ mod tests {
             ..Default::default()
         })
         .unwrap_err();
-        assert!(e.to_string().contains("dt"));
+        assert!(e.to_string().contains("control_period"), "{e}");
     }
 }

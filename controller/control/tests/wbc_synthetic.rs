@@ -356,7 +356,7 @@ fn parameters_and_dimensions_are_validated() {
     let mut p = WbcParameters::with_torque_limits(vec![10.0; N]);
     p.friction_coefficient = -0.1;
     let e = WholeBodyQp::initialise(p).unwrap_err();
-    assert!(e.to_string().contains("friction_coefficient"), "{e}");
+    assert_eq!(e.to_string(), "wbc.mu must be in [0.01, 2] (got -0.1)");
     let mut p = WbcParameters::with_torque_limits(vec![10.0; N]);
     p.torque_limits[4] = 0.0;
     assert!(WholeBodyQp::initialise(p)

@@ -3,8 +3,10 @@
 
 use nalgebra::Vector3;
 
+use walking_parameters::{check_fields, gains, top, wbc, Field};
+
 use super::NUM_FEET;
-use crate::error::{each, non_negative, positive, ControlError};
+use crate::error::{each, positive, ControlError};
 
 /// CoP limits of one foot in its contact frame [m]; must contain the frame origin.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,37 +124,46 @@ pub enum QpFormulation {
 }
 
 impl WbcParameters {
-    /// Default parameters for a robot with the given torque limits (n = `torque_limits.len()`).
+    /// Default parameters for a robot with the given torque limits (n = `torque_limits.len()`):
+    /// the table's defaults for the table parameters.
     pub fn with_torque_limits(torque_limits: Vec<f64>) -> Self {
         Self {
             torque_limits,
-            dt: 0.001,
+            dt: top::CONTROL_PERIOD.default,
             force_scale: 100.0,
-            friction_coefficient: 0.33,
+            friction_coefficient: wbc::MU.default,
             cop: [CopRectangle::DEFAULT; NUM_FEET],
-            torsional_friction: 0.01,
-            max_normal_force: 800.0,
+            torsional_friction: wbc::TORSIONAL_FRICTION.default,
+            max_normal_force: wbc::MAX_NORMAL_FORCE.default,
             contact_on_threshold: 1e-4,
-            contact_velocity_gain: 2.0,
-            com_weight: 100.0,
-            com_kp: Vector3::new(0.0, 0.0, 100.0),
-            com_kd: Vector3::new(0.0, 0.0, 20.0),
-            swing_weight_linear: 100.0,
-            swing_weight_angular: 100.0,
-            swing_kp: 400.0,
-            swing_kd: 40.0,
-            torso_weight: 10.0,
-            torso_kp: 50.0,
-            torso_kd: 14.0,
-            posture_weight: 0.1,
-            posture_kp: 10.0,
-            posture_kd: 6.3,
-            torque_weight: 1e-4,
-            wrench_weight: 1e-5,
+            contact_velocity_gain: wbc::CONTACT_VELOCITY_GAIN.default,
+            com_weight: wbc::COM_WEIGHT.default,
+            com_kp: Vector3::new(
+                gains::COM_KP_XY.default,
+                gains::COM_KP_XY.default,
+                gains::COM_KP_Z.default,
+            ),
+            com_kd: Vector3::new(
+                gains::COM_KD_XY.default,
+                gains::COM_KD_XY.default,
+                gains::COM_KD_Z.default,
+            ),
+            swing_weight_linear: wbc::SWING_WEIGHT.default,
+            swing_weight_angular: wbc::SWING_WEIGHT.default,
+            swing_kp: gains::SWING_KP.default,
+            swing_kd: gains::SWING_KD.default,
+            torso_weight: wbc::TORSO_WEIGHT.default,
+            torso_kp: gains::TORSO_KP.default,
+            torso_kd: gains::TORSO_KD.default,
+            posture_weight: wbc::POSTURE_WEIGHT.default,
+            posture_kp: gains::POSTURE_KP.default,
+            posture_kd: gains::POSTURE_KD.default,
+            torque_weight: wbc::TORQUE_WEIGHT.default,
+            wrench_weight: wbc::WRENCH_WEIGHT.default,
             acceleration_weight: 1e-6,
-            fallback_damping: 2.0,
-            fallback_blend_time: 0.2,
-            solver_max_iterations: 50,
+            fallback_damping: wbc::FALLBACK_DAMPING.default,
+            fallback_blend_time: wbc::FALLBACK_BLEND_TIME.default,
+            solver_max_iterations: wbc::SOLVER_MAX_ITERATIONS.default_count(),
             solver_tolerance: 1e-7,
             formulation: QpFormulation::NullSpace,
             lazy_torque_limits: true,
@@ -165,7 +176,47 @@ impl WbcParameters {
         self.torque_limits.len()
     }
 
-    /// Validates every parameter; the error names the offending one.
+    /// The fields that are table parameters, with their entries (the CoM gains per world axis:
+    /// x and y share `gains.com_k*_xy`; both swing weights `wbc.swing_weight`).
+    pub fn table_fields(&mut self) -> [Field<'_>; 27] {
+        let [kp_x, kp_y, kp_z] = &mut self.com_kp.data.0[0];
+        let [kd_x, kd_y, kd_z] = &mut self.com_kd.data.0[0];
+        [
+            Field::Real(&mut self.dt, &top::CONTROL_PERIOD),
+            Field::Real(&mut self.friction_coefficient, &wbc::MU),
+            Field::Real(&mut self.torsional_friction, &wbc::TORSIONAL_FRICTION),
+            Field::Real(&mut self.max_normal_force, &wbc::MAX_NORMAL_FORCE),
+            Field::Real(&mut self.contact_velocity_gain, &wbc::CONTACT_VELOCITY_GAIN),
+            Field::Real(&mut self.com_weight, &wbc::COM_WEIGHT),
+            Field::Real(kp_x, &gains::COM_KP_XY),
+            Field::Real(kp_y, &gains::COM_KP_XY),
+            Field::Real(kp_z, &gains::COM_KP_Z),
+            Field::Real(kd_x, &gains::COM_KD_XY),
+            Field::Real(kd_y, &gains::COM_KD_XY),
+            Field::Real(kd_z, &gains::COM_KD_Z),
+            Field::Real(&mut self.swing_weight_linear, &wbc::SWING_WEIGHT),
+            Field::Real(&mut self.swing_weight_angular, &wbc::SWING_WEIGHT),
+            Field::Real(&mut self.swing_kp, &gains::SWING_KP),
+            Field::Real(&mut self.swing_kd, &gains::SWING_KD),
+            Field::Real(&mut self.torso_weight, &wbc::TORSO_WEIGHT),
+            Field::Real(&mut self.torso_kp, &gains::TORSO_KP),
+            Field::Real(&mut self.torso_kd, &gains::TORSO_KD),
+            Field::Real(&mut self.posture_weight, &wbc::POSTURE_WEIGHT),
+            Field::Real(&mut self.posture_kp, &gains::POSTURE_KP),
+            Field::Real(&mut self.posture_kd, &gains::POSTURE_KD),
+            Field::Real(&mut self.torque_weight, &wbc::TORQUE_WEIGHT),
+            Field::Real(&mut self.wrench_weight, &wbc::WRENCH_WEIGHT),
+            Field::Real(&mut self.fallback_damping, &wbc::FALLBACK_DAMPING),
+            Field::Real(&mut self.fallback_blend_time, &wbc::FALLBACK_BLEND_TIME),
+            Field::Count(
+                &mut self.solver_max_iterations,
+                &wbc::SOLVER_MAX_ITERATIONS,
+            ),
+        ]
+    }
+
+    /// Validates every parameter (table ones against their entries); the error names the
+    /// offending one.
     pub fn validate(&self) -> Result<(), ControlError> {
         if self.torque_limits.is_empty() {
             return Err(ControlError::Dimension {
@@ -175,9 +226,8 @@ impl WbcParameters {
             });
         }
         each("torque_limits", &self.torque_limits, positive)?;
-        positive("dt", self.dt)?;
+        check_fields(self.clone().table_fields())?;
         positive("force_scale", self.force_scale)?;
-        positive("friction_coefficient", self.friction_coefficient)?;
         for c in &self.cop {
             for (name, v) in [
                 ("cop.x_min", c.x_min),
@@ -207,8 +257,6 @@ impl WbcParameters {
                 });
             }
         }
-        positive("torsional_friction", self.torsional_friction)?;
-        positive("max_normal_force", self.max_normal_force)?;
         if !(self.contact_on_threshold.is_finite()
             && self.contact_on_threshold >= 0.0
             && self.contact_on_threshold < 1.0)
@@ -219,32 +267,7 @@ impl WbcParameters {
                 reason: "must be in [0, 1)",
             });
         }
-        non_negative("contact_velocity_gain", self.contact_velocity_gain)?;
-        non_negative("com_weight", self.com_weight)?;
-        each("com_kp", self.com_kp.as_slice(), non_negative)?;
-        each("com_kd", self.com_kd.as_slice(), non_negative)?;
-        non_negative("swing_weight_linear", self.swing_weight_linear)?;
-        non_negative("swing_weight_angular", self.swing_weight_angular)?;
-        non_negative("swing_kp", self.swing_kp)?;
-        non_negative("swing_kd", self.swing_kd)?;
-        non_negative("torso_weight", self.torso_weight)?;
-        non_negative("torso_kp", self.torso_kp)?;
-        non_negative("torso_kd", self.torso_kd)?;
-        non_negative("posture_weight", self.posture_weight)?;
-        non_negative("posture_kp", self.posture_kp)?;
-        non_negative("posture_kd", self.posture_kd)?;
-        non_negative("torque_weight", self.torque_weight)?;
-        non_negative("wrench_weight", self.wrench_weight)?;
         positive("acceleration_weight", self.acceleration_weight)?;
-        non_negative("fallback_damping", self.fallback_damping)?;
-        positive("fallback_blend_time", self.fallback_blend_time)?;
-        if self.solver_max_iterations == 0 {
-            return Err(ControlError::InvalidParameter {
-                name: "solver_max_iterations",
-                value: 0.0,
-                reason: "must be > 0",
-            });
-        }
         positive("solver_tolerance", self.solver_tolerance)?;
         if self.solver == WbcSolver::ActiveSet && self.formulation != QpFormulation::NullSpace {
             return Err(ControlError::InvalidParameter {
