@@ -10,8 +10,10 @@
 pub mod ffi;
 pub mod mjcf;
 pub mod node;
-pub mod parameters;
 pub mod sim;
+
+/// The simulator's parameter table (`simulator.*`, crate `dynamics/parameters`).
+pub use simulator_parameters as parameters;
 
 pub use mjcf::{generate, GeneratedModel, LinkFrame, MjcfError, ModelConfig};
 pub use sim::{Disturbance, FallStatus, Imu, SimConfig, SimError, SimState, Simulator, SoleWrench};
@@ -19,6 +21,27 @@ pub use sim::{Disturbance, FallStatus, Imu, SimConfig, SimError, SimState, Simul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The simulator's modes are the items of `simulator.mode`; friction's default and check are
+    /// `simulator.friction`'s.
+    #[test]
+    fn mode_and_friction_are_the_table() {
+        use parameters::{simulator, ChoiceValue};
+        for m in node::Mode::ALL {
+            let serde_name = toml::Value::try_from(m).unwrap();
+            assert_eq!(serde_name.as_str(), Some(m.name()));
+        }
+        assert_eq!(node::NodeConfig::default().mode, node::Mode::table_default());
+        assert_eq!(ModelConfig::default().friction, simulator::FRICTION.default);
+        let c = ModelConfig {
+            friction: 20.0,
+            ..ModelConfig::default()
+        };
+        assert_eq!(
+            generate(&c).unwrap_err().to_string(),
+            "simulator.friction must be in [0.01, 10] (got 20)"
+        );
+    }
 
     #[test]
     fn generated_model_compiles() {

@@ -67,7 +67,7 @@ fn reset_puts_both_soles_flat_on_the_ground() {
 fn stands_5s_on_pd_weight_on_soles_no_slip_no_sink() {
     let mut sim = Simulator::new(&SimConfig::default()).unwrap();
     let q0 = sim.initial_posture().to_vec();
-    let weight = sim.total_mass() * 9.81;
+    let weight = sim.total_mass() * icub_dynamics::parameters::physics::GRAVITY;
     let (p_l0, _) = sim.sole_pose(0);
     let (p_r0, _) = sim.sole_pose(1);
     let mut tau = vec![0.0; q0.len()];
@@ -126,7 +126,7 @@ fn stands_5s_on_pd_weight_on_soles_no_slip_no_sink() {
     // IMU at rest: proper acceleration ~ +g along the world vertical.
     let a = s.imu.linear_acceleration;
     let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    assert!((norm - 9.81).abs() < 0.1, "imu {a:?}");
+    assert!((norm - icub_dynamics::parameters::physics::GRAVITY).abs() < 0.1, "imu {a:?}");
 }
 
 #[test]

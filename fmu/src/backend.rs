@@ -106,6 +106,12 @@ pub enum LaunchMode {
     Auto,
 }
 
+/// The items of the table entry `simulator.launch`, in its order.
+impl walking_parameters::ChoiceValue for LaunchMode {
+    const ALL: &'static [Self] = &[LaunchMode::External, LaunchMode::Bundled, LaunchMode::Auto];
+    const ENTRY: &'static walking_parameters::Choice = &crate::parameters::fmu::LAUNCH;
+}
+
 /// How long `auto` listens for an external node before starting the bundled one. Above the
 /// node's re-publish interval (0.5 s), so an idle lockstep node is seen.
 pub const AUTO_PROBE: Duration = Duration::from_millis(1200);

@@ -13,15 +13,48 @@ use std::ffi::{CStr, CString};
 use std::path::PathBuf;
 use std::time::Duration;
 
+use simulator_parameters::{simulator, ChoiceValue, PUSHES};
+use walking_parameters::{gait, Invalid};
+
 use crate::backend::{
     BackendError, BackendFactory, CoSimulation, ConfigValue, Inputs, LaunchMode, NodeSettings,
     Parameters, PathParameter, Push,
 };
 use crate::model_description::LOG_CATEGORIES;
-use crate::variables::{
-    self, names, Causality, Check, Kind, ValueReference, Variability, Variable, PATH_CIRCLE,
-    VARIABLES,
-};
+use crate::variables::{self, names, Causality, Kind, ValueReference, Variability, Variable, VARIABLES};
+
+/// Why an instance refused a call: the text of its log message (after the function's name).
+#[derive(Debug, thiserror::Error)]
+pub enum InstanceError {
+    #[error("instanceName is empty")]
+    EmptyName,
+    #[error("{token_name} `{given}` does not match this binary's {token_name} `{expected}` ({standard} model description)")]
+    TokenMismatch {
+        token_name: &'static str,
+        given: String,
+        expected: String,
+        standard: &'static str,
+    },
+    /// Parameters refused by their table entries (every bad one, `; `-separated).
+    #[error("{}", .0.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))]
+    Parameters(Vec<ParameterError>),
+    #[error("the FMU resource {} is missing", .0.display())]
+    MissingResource(PathBuf),
+    #[error(transparent)]
+    Backend(#[from] BackendError),
+}
+
+/// One refused parameter value.
+#[derive(Debug, thiserror::Error)]
+pub enum ParameterError {
+    /// Out of its table entry's range (the table's text: name, range, unit).
+    #[error(transparent)]
+    Invalid(#[from] Invalid),
+    #[error("{0} must be UTF-8 text")]
+    NotUtf8(&'static str),
+    #[error("{0} is not a representable duration")]
+    Duration(&'static str),
+}
 
 /// Status of an FMI call; the same numbers in FMI 2.0 (`fmi2Status`) and FMI 3.0
 /// (`fmi3Status`): OK 0, Warning 1, Discard 2, Error 3, Fatal 4.
@@ -180,29 +213,17 @@ enum Value {
 
 fn start_value(v: &Variable) -> Value {
     match v.kind {
-        Kind::RealParameter { start, .. } => Value::Real(start),
-        Kind::IntegerParameter { start, .. } | Kind::EnumParameter { start, .. } => {
-            Value::Integer(start)
-        }
-        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => {
-            Value::Boolean(start)
-        }
-        // Start strings are literals without NUL.
-        Kind::StringParameter { start, .. } => {
-            Value::String(CString::new(start).unwrap_or_default())
+        Kind::RealParameter { entry, .. } => Value::Real(entry.default),
+        Kind::IntegerParameter { entry } => Value::Integer(entry.default),
+        Kind::EnumParameter { entry } => Value::Integer(walking_parameters::Choice::value(entry.default)),
+        Kind::BooleanParameter { entry, .. } => Value::Boolean(entry.default),
+        Kind::BooleanInput { start } => Value::Boolean(start),
+        // Table texts are literals without NUL.
+        Kind::StringParameter { entry, .. } => {
+            Value::String(CString::new(entry.default.unwrap_or_default()).unwrap_or_default())
         }
         _ => Value::None,
     }
-}
-
-/// Applies a real parameter's rule ([`Check::check_real`]); Err is the reason.
-pub fn check_real(value: f64, check: Check) -> Result<(), String> {
-    check.check_real(value)
-}
-
-/// Applies an integer parameter's rule ([`Check::check_integer`]); Err is the reason.
-pub fn check_integer(value: i32, check: Check) -> Result<(), String> {
-    check.check_integer(value)
 }
 
 /// One FMU instance.
@@ -247,17 +268,20 @@ impl Instance {
         factory: BackendFactory,
     ) -> Result<Self, (LogSink, String)> {
         let f = (dialect.function)(Call::Instantiate);
-        if name.is_empty() {
-            return Err((log, format!("{f}: instanceName is empty")));
-        }
-        if token != expected {
-            return Err((
-                log,
-                format!(
-                    "{f}: {} `{token}` does not match this binary's {} `{expected}` ({} model description)",
-                    dialect.token, dialect.token, dialect.standard
-                ),
-            ));
+        let refused = if name.is_empty() {
+            Some(InstanceError::EmptyName)
+        } else if token != expected {
+            Some(InstanceError::TokenMismatch {
+                token_name: dialect.token,
+                given: token.to_owned(),
+                expected: expected.to_owned(),
+                standard: dialect.standard,
+            })
+        } else {
+            None
+        };
+        if let Some(e) = refused {
+            return Err((log, format!("{f}: {e}")));
         }
         let mut inst = Self {
             dialect,
@@ -474,122 +498,22 @@ impl Instance {
         }
     }
 
-    /// Checks every parameter against its rule and builds the backend's parameters.
+    /// Checks every parameter against its table entry and builds the backend's parameters.
     /// Err names every bad parameter.
-    pub fn parameters(&self) -> Result<Parameters, String> {
-        let mut config = Vec::new();
+    pub fn parameters(&self) -> Result<Parameters, InstanceError> {
         let mut errors = Vec::new();
-        for (v, value) in variables::variables().iter().zip(&self.values) {
-            let mut bad =
-                |reason: String| errors.push(format!("invalid parameter `{}`: {reason}", v.name));
-            match (v.kind, value) {
-                (
-                    Kind::RealParameter {
-                        check, config_key, ..
-                    },
-                    Value::Real(x),
-                ) => match check_real(*x, check) {
-                    Err(e) => bad(e),
-                    Ok(()) => {
-                        if let Some(key) = config_key {
-                            config.push((key, ConfigValue::Real(*x)));
-                        }
-                    }
-                },
-                (
-                    Kind::IntegerParameter {
-                        check, config_key, ..
-                    },
-                    Value::Integer(x),
-                ) => match check_integer(*x, check) {
-                    Err(e) => bad(e),
-                    Ok(()) => {
-                        if let Some(key) = config_key {
-                            config.push((key, ConfigValue::Integer(*x)));
-                        }
-                    }
-                },
-                (
-                    Kind::BooleanParameter {
-                        config_key: Some(key),
-                        ..
-                    },
-                    Value::Boolean(b),
-                ) => {
-                    config.push((key, ConfigValue::Boolean(*b)));
-                }
-                (
-                    Kind::StringParameter {
-                        check, config_key, ..
-                    },
-                    Value::String(s),
-                ) => match s.to_str() {
-                    Err(_) => bad("is not UTF-8".to_owned()),
-                    Ok(s) if check == Check::NonEmpty && s.trim().is_empty() => {
-                        bad("is empty".to_owned())
-                    }
-                    Ok(s) => {
-                        if let Some(key) = config_key {
-                            config.push((key, ConfigValue::String(s.to_owned())));
-                        }
-                    }
-                },
-                (Kind::EnumParameter { ty, .. }, Value::Integer(x)) if !ty.contains(*x) => {
-                    let items: Vec<String> = ty
-                        .items
-                        .iter()
-                        .map(|(n, v, _)| format!("{v} = {n}"))
-                        .collect();
-                    bad(format!(
-                        "{x} is not an item of {} ({})",
-                        ty.name,
-                        items.join(", ")
-                    ));
-                }
-                _ => {}
-            }
-        }
-        let timeout = Duration::try_from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT));
-        if timeout.is_err() {
-            errors.push(format!(
-                "invalid parameter `{}`: not a representable duration",
-                names::SIMULATOR_TIMEOUT
-            ));
-        }
-        let mut pushes = Vec::with_capacity(variables::NUM_PUSHES);
-        for names in &variables::PUSH_NAMES {
-            let force = [1, 2, 3].map(|i| self.real_named(names[i]));
-            for (i, f) in force.iter().enumerate() {
-                if !f.is_finite() {
-                    errors.push(format!(
-                        "invalid parameter `{}`: {f} is not finite",
-                        names[i + 1]
-                    ));
-                }
-            }
-            pushes.push(Push {
-                link: self.string_named(names[0]),
-                force,
-                start: self.real_named(names[4]),
-                duration: self.real_named(names[5]),
-            });
+        let config = self.config_values(&mut errors);
+        let timeout = Duration::try_from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT))
+            .map_err(|_| ParameterError::Duration(names::SIMULATOR_TIMEOUT));
+        if let Err(e) = &timeout {
+            errors.push(ParameterError::Duration(match e {
+                ParameterError::Duration(n) => n,
+                _ => names::SIMULATOR_TIMEOUT,
+            }));
         }
         if !errors.is_empty() {
-            return Err(errors.join("; "));
+            return Err(InstanceError::Parameters(errors));
         }
-        let launch = match self.integer_named(names::SIMULATOR_LAUNCH) {
-            variables::LAUNCH_EXTERNAL => LaunchMode::External,
-            variables::LAUNCH_BUNDLED => LaunchMode::Bundled,
-            _ => LaunchMode::Auto,
-        };
-        let path = if self.integer_named(names::PATH) == PATH_CIRCLE {
-            PathParameter::Circle {
-                radius: self.real_named(names::CIRCLE_RADIUS),
-                turn_left: self.boolean_named(names::TURN_LEFT),
-            }
-        } else {
-            PathParameter::Straight
-        };
         Ok(Parameters {
             instance_name: self.name.clone(),
             lcm_url: self.string_named(names::LCM_URL),
@@ -601,15 +525,98 @@ impl Instance {
                 .resources
                 .as_ref()
                 .map(|r| r.join(crate::URDF_RESOURCE)),
-            path,
+            path: self.path(),
             config,
-            launch,
-            node: NodeSettings {
-                friction: self.real_named(names::SIMULATOR_FRICTION),
-                pushes,
-                realtime: self.integer_named(names::SIMULATOR_MODE) == variables::MODE_REALTIME,
-            },
+            launch: self.choice_named::<LaunchMode>(names::SIMULATOR_LAUNCH),
+            node: self.node_settings(),
         })
+    }
+
+    /// Checks one parameter's value against its table entry.
+    fn check_value(v: &Variable, value: &Value) -> Result<(), ParameterError> {
+        match value {
+            Value::Real(x) => v.check_real(*x)?,
+            Value::Integer(x) => v.check_integer(i64::from(*x))?,
+            Value::String(s) => v.check_string(s.to_str().map_err(|_| ParameterError::NotUtf8(v.name))?)?,
+            Value::Boolean(_) | Value::None => {}
+        }
+        Ok(())
+    }
+
+    /// The controller configuration's keys and values; every refused parameter goes to
+    /// `errors`.
+    fn config_values(
+        &self,
+        errors: &mut Vec<ParameterError>,
+    ) -> Vec<(&'static str, ConfigValue)> {
+        let mut config = Vec::new();
+        for (v, value) in variables::variables().iter().zip(&self.values) {
+            if let Err(e) = Self::check_value(v, value) {
+                errors.push(e);
+                continue;
+            }
+            let is_config = match v.kind {
+                Kind::RealParameter { config, .. }
+                | Kind::BooleanParameter { config, .. }
+                | Kind::StringParameter { config, .. } => config,
+                Kind::IntegerParameter { .. } => true,
+                _ => false,
+            };
+            let config_value = match value {
+                Value::Real(x) => ConfigValue::Real(*x),
+                Value::Integer(x) => ConfigValue::Integer(*x),
+                Value::Boolean(b) => ConfigValue::Boolean(*b),
+                Value::String(s) => ConfigValue::String(s.to_string_lossy().into_owned()),
+                Value::None => continue,
+            };
+            if is_config {
+                config.push((v.name, config_value));
+            }
+        }
+        config
+    }
+
+    /// The value of a choice parameter (its enumeration value is its item's index + 1; checked
+    /// before).
+    fn choice_named<T: ChoiceValue>(&self, name: &str) -> T {
+        T::ENTRY
+            .index_of_value(self.integer_named(name).into())
+            .ok()
+            .and_then(|i| T::ALL.get(i).copied())
+            .unwrap_or_else(T::table_default)
+    }
+
+    /// `gait.path` with its circle parameters.
+    fn path(&self) -> PathParameter {
+        let item = gait::PATH.index_of_value(self.integer_named(names::PATH).into());
+        if item.ok().and_then(|i| gait::PATH.items.get(i)).map(|i| i.0) == Some("circle") {
+            PathParameter::Circle {
+                radius: self.real_named(names::CIRCLE_RADIUS),
+                turn_left: self.boolean_named(names::TURN_LEFT),
+            }
+        } else {
+            PathParameter::Straight
+        }
+    }
+
+    /// The bundled node's settings (`simulator.*`).
+    fn node_settings(&self) -> NodeSettings {
+        let pushes = PUSHES
+            .iter()
+            .map(|p| Push {
+                link: self.string_named(p.link.name),
+                force: p.force.map(|f| self.real_named(f.name)),
+                start: self.real_named(p.start.name),
+                duration: self.real_named(p.duration.name),
+            })
+            .collect();
+        let mode = simulator::MODE.index_of_value(self.integer_named(names::SIMULATOR_MODE).into());
+        NodeSettings {
+            friction: self.real_named(names::SIMULATOR_FRICTION),
+            pushes,
+            realtime: mode.ok().and_then(|i| simulator::MODE.items.get(i)).map(|i| i.0)
+                == Some("realtime"),
+        }
     }
 
     fn inputs(&self) -> Inputs {
@@ -629,11 +636,9 @@ impl Instance {
             Ok(p) => p,
             Err(e) => return self.error(format!("{f}: {e}"), true),
         };
-        if let Some(urdf) = &parameters.urdf {
-            if !urdf.is_file() {
-                let msg = format!("{f}: the FMU resource {} is missing", urdf.display());
-                return self.error(msg, true);
-            }
+        if let Some(urdf) = parameters.urdf.as_ref().filter(|u| !u.is_file()) {
+            let e = InstanceError::MissingResource(urdf.clone());
+            return self.error(format!("{f}: {e}"), true);
         }
         self.log_event(&format!(
             "{f}: initialising: simulator.launch {:?}, LCM {} prefix `{}` (external node), control period {} s, \
@@ -649,7 +654,7 @@ impl Instance {
             .backend
             .initialise(&parameters)
             .and_then(|()| self.backend.set_inputs(&inputs));
-        if let Err(e) = result {
+        if let Err(e) = result.map_err(InstanceError::from) {
             self.backend.shutdown();
             return self.error(format!("{f}: {e}"), true);
         }
@@ -944,8 +949,9 @@ impl Instance {
         }
     }
 
-    /// Typed Set of `vrs` to `values` (same length; every value reference, value and rule is
-    /// checked before anything is stored: a refused Set has no effect).
+    /// Typed Set of `vrs` to `values` (same length; every value reference, value and table
+    /// range is checked before anything is stored: a refused Set has no effect, and the log
+    /// gives the table's text, e.g. "gait.step_duration must be in [0.4, 10] s (got 0.1)").
     pub fn set(&mut self, access: Access, vrs: &[ValueReference], values: &[Scalar<'_>]) -> Status {
         let call = Call::Set(access);
         if vrs.len() != values.len() {
@@ -983,6 +989,10 @@ impl Instance {
                 Scalar::Boolean(b) => Value::Boolean(b),
                 Scalar::String(s) => Value::String(s.to_owned()),
             };
+            // A parameter out of its table entry's range is refused now, with the table's text.
+            if let Err(e) = Self::check_value(v, &stored) {
+                return self.bad_argument(call, &e.to_string());
+            }
             staged.push((vr as usize, stored));
         }
         for (i, value) in staged {
@@ -1022,18 +1032,6 @@ impl Drop for Instance {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn checks() {
-        let unit = Check::Real(walking_parameters::closed(0.0, 1.0));
-        assert!(check_real(f64::NAN, unit).is_err());
-        assert!(check_real(-1e-9, unit).is_err());
-        assert!(check_real(0.0, unit).is_ok());
-        assert!(check_real(1.0, unit).is_ok());
-        assert!(check_real(f64::INFINITY, unit).is_err());
-        assert!(check_integer(0, Check::Integer { min: 1, max: 3 }).is_err());
-        assert!(check_integer(1, Check::Integer { min: 1, max: 3 }).is_ok());
-    }
 
     #[test]
     fn access_reaches_the_types_of_both_standards() {

@@ -35,6 +35,7 @@ pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod model_description;
+pub mod parameters;
 #[cfg(feature = "controller")]
 pub mod simulator_launch;
 pub mod variables;

@@ -9,8 +9,10 @@
 use std::fmt::Write as _;
 use std::sync::OnceLock;
 
+use walking_parameters::Choice;
+
 use crate::variables::{
-    variables, BaseType, Causality, Check, Kind, Variability, Variable, ENUMERATIONS, UNITS,
+    enumerations, variables, BaseType, Causality, Enumeration, Kind, Variability, Variable, UNITS,
     VARIABLES,
 };
 
@@ -135,10 +137,10 @@ fn initial(v: &Variable) -> Option<&'static str> {
     }
 }
 
-/// ` min=".." max=".."`: the declared bounds of the parameter table's range
-/// ([`Check::declared_bounds`]; exclusive bounds as the nearest value inside).
-fn range_attributes(check: Check) -> String {
-    let (min, max) = check.declared_bounds();
+/// ` min=".." max=".."`: the declared bounds of the parameter's table entry
+/// ([`Variable::declared_bounds`]; exclusive bounds as the nearest value inside).
+fn range_attributes(v: &Variable) -> String {
+    let (min, max) = v.declared_bounds();
     let mut s = String::new();
     if let Some(m) = min {
         s += &format!(" min=\"{m}\"");
@@ -149,127 +151,51 @@ fn range_attributes(check: Check) -> String {
     s
 }
 
-/// The type element of a variable (`<Real unit="m" start="0.1" min="0"/>`).
-fn type_element(v: &Variable) -> String {
-    let unit = if v.unit.is_empty() {
+/// ` unit=".."` of a variable with a unit.
+fn unit_attribute(v: &Variable) -> String {
+    if v.unit.is_empty() {
         String::new()
     } else {
         format!(" unit=\"{}\"", escape(v.unit))
-    };
-    match v.kind {
-        Kind::RealParameter { start, check, .. } => {
-            format!("<Real{unit} start=\"{start}\"{}/>", range_attributes(check))
-        }
-        Kind::IntegerParameter { start, check, .. } => {
-            format!("<Integer start=\"{start}\"{}/>", range_attributes(check))
-        }
-        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => {
-            format!("<Boolean start=\"{start}\"/>")
-        }
-        Kind::StringParameter { start, .. } => format!("<String start=\"{}\"/>", escape(start)),
-        Kind::EnumParameter { ty, start } => format!(
-            "<Enumeration declaredType=\"{}\" start=\"{start}\"/>",
-            ty.name
-        ),
-        Kind::RealOutput(_) => format!("<Real{unit}/>"),
-        Kind::IntegerOutput(_) => "<Integer/>".to_owned(),
-        Kind::BooleanOutput(_) => "<Boolean/>".to_owned(),
-        Kind::EnumOutput { ty, .. } => format!("<Enumeration declaredType=\"{}\"/>", ty.name),
-        Kind::IntegerConstant(value) => format!("<Integer start=\"{value}\"/>"),
     }
 }
 
-fn write_xml(guid: &str, date: &str) -> String {
-    let mut x = String::with_capacity(32 * 1024);
-    let (t0, t1, h) = DEFAULT_EXPERIMENT;
-    // `write!` into a String cannot fail.
-    let _ = write!(
-        x,
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
-         <fmiModelDescription fmiVersion=\"2.0\" modelName=\"{MODEL_IDENTIFIER}\" guid=\"{guid}\"\n  \
-         description=\"Layered DCM walking controller of the iCub with step position and timing adaptation, \
-         in lockstep over LCM with the icub-dynamics simulator node\"\n  \
-         author=\"{AUTHOR}\" version=\"{version}\" license=\"{LICENSE}\"\n  \
-         generationTool=\"walking_controller_fmu {version}\"{date} variableNamingConvention=\"structured\" numberOfEventIndicators=\"0\">\n",
-        version = env!("CARGO_PKG_VERSION"),
-        date = date_attribute(date),
-    );
-    let _ = writeln!(
-        x,
-        "  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" needsExecutionTool=\"false\" \
-         canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\" \
-         canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" \
-         canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" \
-         providesDirectionalDerivative=\"false\"/>"
-    );
-    x.push_str("  <UnitDefinitions>\n");
-    for (name, exponents) in &UNITS {
-        if exponents.is_empty() {
-            let _ = writeln!(x, "    <Unit name=\"{}\"/>", escape(name));
-        } else {
-            let attrs: String = exponents
-                .iter()
-                .map(|(b, e)| format!(" {b}=\"{e}\""))
-                .collect();
-            let _ = writeln!(
-                x,
-                "    <Unit name=\"{}\"><BaseUnit{attrs}/></Unit>",
-                escape(name)
-            );
-        }
-    }
-    x.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
-    for e in &ENUMERATIONS {
-        let _ = writeln!(
-            x,
-            "    <SimpleType name=\"{}\" description=\"{}\">\n      <Enumeration>",
-            e.name,
-            escape(e.description)
-        );
-        for (name, value, description) in e.items {
-            let _ = writeln!(
-                x,
-                "        <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>",
-                escape(description)
-            );
-        }
-        x.push_str("      </Enumeration>\n    </SimpleType>\n");
-    }
-    x.push_str("  </TypeDefinitions>\n  <LogCategories>\n");
-    for (name, description) in &LOG_CATEGORIES {
-        let _ = writeln!(
-            x,
-            "    <Category name=\"{name}\" description=\"{}\"/>",
-            escape(&category_description(description, "fmi2"))
-        );
-    }
-    let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
-    x.push_str("  <ModelVariables>\n");
-    for (vr, v) in variables().iter().enumerate() {
-        let initial = initial(v)
-            .map(|i| format!(" initial=\"{i}\""))
-            .unwrap_or_default();
-        let _ = writeln!(
-            x,
-            "    <!-- {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}>\n      {}\n    </ScalarVariable>",
-            vr + 1,
-            escape(v.name),
-            escape(v.description),
-            causality(v),
-            variability(v),
-            type_element(v)
-        );
-    }
-    x.push_str("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n");
-    for i in output_indices() {
-        let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
-    }
-    x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
-    for i in initial_unknown_indices() {
-        let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
-    }
-    x.push_str("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n");
-    x
+/// The start value of a parameter as XML text (enumerations: the item's value).
+fn start_text(v: &Variable) -> Option<String> {
+    Some(match v.kind {
+        Kind::RealParameter { entry, .. } => format!("{}", entry.default),
+        Kind::IntegerParameter { entry } => format!("{}", entry.default),
+        Kind::BooleanParameter { entry, .. } => format!("{}", entry.default),
+        Kind::BooleanInput { start } => format!("{start}"),
+        Kind::StringParameter { entry, .. } => escape(entry.default.unwrap_or_default()),
+        Kind::EnumParameter { entry } => format!("{}", Choice::value(entry.default)),
+        Kind::IntegerConstant(value) => format!("{value}"),
+        _ => return None,
+    })
+}
+
+/// The FMI 2.0 type element of a variable (`<Real unit="m" start="0.1" min="0"/>`).
+fn type_element(v: &Variable) -> String {
+    let start = start_text(v)
+        .map(|s| format!(" start=\"{s}\""))
+        .unwrap_or_default();
+    let declared = match v.kind {
+        Kind::EnumParameter { entry } => format!(" declaredType=\"{}\"", entry.type_name),
+        Kind::EnumOutput { ty, .. } => format!(" declaredType=\"{}\"", ty.name),
+        _ => String::new(),
+    };
+    let tag = match v.base_type() {
+        BaseType::Real => "Real",
+        BaseType::Integer if declared.is_empty() => "Integer",
+        BaseType::Integer => "Enumeration",
+        BaseType::Boolean => "Boolean",
+        BaseType::String => "String",
+    };
+    format!(
+        "<{tag}{declared}{}{start}{}/>",
+        unit_attribute(v),
+        range_attributes(v)
+    )
 }
 
 /// ` generationDateAndTime="..."`, or nothing for the hashed form.
@@ -286,10 +212,10 @@ pub const FMI3_TIME_VR: u32 = VARIABLES.len() as u32;
 
 /// The FMI 3.0 element of a variable (`<Float64 name=... />`).
 fn fmi3_element(vr: usize, v: &Variable) -> String {
+    let initial = initial(v)
+        .map(|i| format!(" initial=\"{i}\""))
+        .unwrap_or_default();
     let head = |tag: &str| {
-        let initial = initial(v)
-            .map(|i| format!(" initial=\"{i}\""))
-            .unwrap_or_default();
         format!(
             "<{tag} name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}",
             escape(v.name),
@@ -298,66 +224,183 @@ fn fmi3_element(vr: usize, v: &Variable) -> String {
             variability(v)
         )
     };
-    let unit = if v.unit.is_empty() {
-        String::new()
-    } else {
-        format!(" unit=\"{}\"", escape(v.unit))
-    };
-    match v.kind {
-        Kind::RealParameter { start, check, .. } => format!(
-            "{}{unit} start=\"{start}\"{}/>",
-            head("Float64"),
-            range_attributes(check)
-        ),
-        Kind::IntegerParameter { start, check, .. } => format!(
-            "{} start=\"{start}\"{}/>",
-            head("Int32"),
-            range_attributes(check)
-        ),
-        Kind::BooleanParameter { start, .. } | Kind::BooleanInput { start } => {
-            format!("{} start=\"{start}\"/>", head("Boolean"))
-        }
-        Kind::StringParameter { start, .. } => format!(
+    let start = start_text(v);
+    match (v.base_type(), &v.kind) {
+        (BaseType::String, _) => format!(
             "{}>\n      <Start value=\"{}\"/>\n    </String>",
             head("String"),
-            escape(start)
+            start.unwrap_or_default()
         ),
-        Kind::EnumParameter { ty, start } => format!(
-            "{} declaredType=\"{}\" start=\"{start}\"/>",
+        (_, Kind::EnumParameter { entry }) => format!(
+            "{} declaredType=\"{}\" start=\"{}\"/>",
             head("Enumeration"),
-            ty.name
+            entry.type_name,
+            start.unwrap_or_default()
         ),
-        Kind::RealOutput(_) => format!("{}{unit}/>", head("Float64")),
-        Kind::IntegerOutput(_) => format!("{}/>", head("Int32")),
-        Kind::BooleanOutput(_) => format!("{}/>", head("Boolean")),
-        Kind::EnumOutput { ty, .. } => {
+        (_, Kind::EnumOutput { ty, .. }) => {
             format!("{} declaredType=\"{}\"/>", head("Enumeration"), ty.name)
         }
-        Kind::IntegerConstant(value) => format!("{} start=\"{value}\"/>", head("Int32")),
+        (ty, _) => {
+            let tag = match ty {
+                BaseType::Real => "Float64",
+                BaseType::Integer => "Int32",
+                _ => "Boolean",
+            };
+            let start = start.map(|s| format!(" start=\"{s}\"")).unwrap_or_default();
+            format!(
+                "{}{}{start}{}/>",
+                head(tag),
+                unit_attribute(v),
+                range_attributes(v)
+            )
+        }
     }
 }
 
-fn write_xml3(token: &str, date: &str) -> String {
+/// The FMI standard a description is written for: the whole difference between the two.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fmi {
+    V2,
+    V3,
+}
+
+impl Fmi {
+    fn version(self) -> &'static str {
+        match self {
+            Fmi::V2 => "2.0",
+            Fmi::V3 => "3.0",
+        }
+    }
+
+    /// Function prefix (`fmi2`, `fmi3`) in the log categories' descriptions.
+    fn prefix(self) -> &'static str {
+        match self {
+            Fmi::V2 => "fmi2",
+            Fmi::V3 => "fmi3",
+        }
+    }
+
+    /// The token attribute and the attributes after `variableNamingConvention`.
+    fn header_attributes(self, token: &str) -> (String, &'static str) {
+        match self {
+            Fmi::V2 => (format!("guid=\"{token}\""), " numberOfEventIndicators=\"0\""),
+            Fmi::V3 => (format!("instantiationToken=\"{token}\""), ""),
+        }
+    }
+
+    /// The capability flags of the `CoSimulation` element.
+    fn co_simulation_flags(self) -> &'static str {
+        match self {
+            Fmi::V2 => {
+                "canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\" \
+                 canRunAsynchronuously=\"false\" canBeInstantiatedOnlyOncePerProcess=\"false\" \
+                 canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" \
+                 providesDirectionalDerivative=\"false\""
+            }
+            Fmi::V3 => {
+                "canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\" \
+                 providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\" \
+                 canHandleVariableCommunicationStepSize=\"true\" maxOutputDerivativeOrder=\"0\" providesIntermediateUpdate=\"false\" \
+                 mightReturnEarlyFromDoStep=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\""
+            }
+        }
+    }
+
+    /// Opening and closing of an enumeration type, and the indentation of its items.
+    fn enumeration_tags(self, e: &Enumeration) -> (String, &'static str, &'static str) {
+        let description = escape(e.description);
+        match self {
+            Fmi::V2 => (
+                format!(
+                    "    <SimpleType name=\"{}\" description=\"{description}\">\n      <Enumeration>",
+                    e.name
+                ),
+                "        ",
+                "      </Enumeration>\n    </SimpleType>\n",
+            ),
+            Fmi::V3 => (
+                format!(
+                    "    <EnumerationType name=\"{}\" description=\"{description}\">",
+                    e.name
+                ),
+                "      ",
+                "    </EnumerationType>\n",
+            ),
+        }
+    }
+
+    /// The `ModelVariables` entry of variable `vr`.
+    fn variable(self, vr: usize, v: &Variable) -> String {
+        match self {
+            Fmi::V2 => {
+                let initial = initial(v)
+                    .map(|i| format!(" initial=\"{i}\""))
+                    .unwrap_or_default();
+                format!(
+                    "    <!-- {} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{vr}\" description=\"{}\" causality=\"{}\" variability=\"{}\"{initial}>\n      {}\n    </ScalarVariable>",
+                    vr + 1,
+                    escape(v.name),
+                    escape(v.description),
+                    causality(v),
+                    variability(v),
+                    type_element(v)
+                )
+            }
+            Fmi::V3 => format!("    {}", fmi3_element(vr, v)),
+        }
+    }
+
+    /// The `ModelStructure` element's content.
+    fn model_structure(self) -> String {
+        let mut x = String::new();
+        match self {
+            Fmi::V2 => {
+                x.push_str("    <Outputs>\n");
+                for i in output_indices() {
+                    let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+                }
+                x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
+                for i in initial_unknown_indices() {
+                    let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+                }
+                x.push_str("    </InitialUnknowns>\n");
+            }
+            Fmi::V3 => {
+                for i in output_indices() {
+                    let _ = writeln!(x, "    <Output valueReference=\"{}\"/>", i - 1);
+                }
+                for i in initial_unknown_indices() {
+                    let _ = writeln!(x, "    <InitialUnknown valueReference=\"{}\"/>", i - 1);
+                }
+            }
+        }
+        x
+    }
+}
+
+/// The model description for `fmi`, with token (GUID / instantiationToken) and date (empty:
+/// no `generationDateAndTime`, the hashed form).
+fn write_xml(fmi: Fmi, token: &str, date: &str) -> String {
     let mut x = String::with_capacity(32 * 1024);
     let (t0, t1, h) = DEFAULT_EXPERIMENT;
+    let (token, tail) = fmi.header_attributes(token);
+    // `write!` into a String cannot fail.
     let _ = write!(
         x,
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
-         <fmiModelDescription fmiVersion=\"3.0\" modelName=\"{MODEL_IDENTIFIER}\" instantiationToken=\"{token}\"\n  \
+         <fmiModelDescription fmiVersion=\"{}\" modelName=\"{MODEL_IDENTIFIER}\" {token}\n  \
          description=\"Layered DCM walking controller of the iCub with step position and timing adaptation, \
          in lockstep over LCM with the icub-dynamics simulator node\"\n  \
          author=\"{AUTHOR}\" version=\"{version}\" license=\"{LICENSE}\"\n  \
-         generationTool=\"walking_controller_fmu {version}\"{date} variableNamingConvention=\"structured\">\n",
+         generationTool=\"walking_controller_fmu {version}\"{date} variableNamingConvention=\"structured\"{tail}>\n",
+        fmi.version(),
         version = env!("CARGO_PKG_VERSION"),
         date = date_attribute(date),
     );
     let _ = writeln!(
         x,
-        "  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" needsExecutionTool=\"false\" \
-         canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\" \
-         providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\" providesPerElementDependencies=\"false\" \
-         canHandleVariableCommunicationStepSize=\"true\" maxOutputDerivativeOrder=\"0\" providesIntermediateUpdate=\"false\" \
-         mightReturnEarlyFromDoStep=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"/>"
+        "  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" needsExecutionTool=\"false\" {}/>",
+        fmi.co_simulation_flags()
     );
     x.push_str("  <UnitDefinitions>\n");
     for (name, exponents) in &UNITS {
@@ -376,46 +419,39 @@ fn write_xml3(token: &str, date: &str) -> String {
         }
     }
     x.push_str("  </UnitDefinitions>\n  <TypeDefinitions>\n");
-    for e in &ENUMERATIONS {
-        let _ = writeln!(
-            x,
-            "    <EnumerationType name=\"{}\" description=\"{}\">",
-            e.name,
-            escape(e.description)
-        );
-        for (name, value, description) in e.items {
+    for e in &enumerations() {
+        let (open, indent, close) = fmi.enumeration_tags(e);
+        let _ = writeln!(x, "{open}");
+        for (name, value, description) in &e.items {
             let _ = writeln!(
                 x,
-                "      <Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>",
+                "{indent}<Item name=\"{name}\" value=\"{value}\" description=\"{}\"/>",
                 escape(description)
             );
         }
-        x.push_str("    </EnumerationType>\n");
+        x.push_str(close);
     }
     x.push_str("  </TypeDefinitions>\n  <LogCategories>\n");
     for (name, description) in &LOG_CATEGORIES {
         let _ = writeln!(
             x,
             "    <Category name=\"{name}\" description=\"{}\"/>",
-            escape(&category_description(description, "fmi3"))
+            escape(&category_description(description, fmi.prefix()))
         );
     }
     let _ = writeln!(x, "  </LogCategories>\n  <DefaultExperiment startTime=\"{t0}\" stopTime=\"{t1}\" stepSize=\"{h}\"/>");
     x.push_str("  <ModelVariables>\n");
-    let _ = writeln!(
-        x,
-        "    <Float64 name=\"time\" valueReference=\"{FMI3_TIME_VR}\" description=\"Simulation time (FMU communication time)\" causality=\"independent\" variability=\"continuous\" unit=\"s\"/>"
-    );
+    if fmi == Fmi::V3 {
+        let _ = writeln!(
+            x,
+            "    <Float64 name=\"time\" valueReference=\"{FMI3_TIME_VR}\" description=\"Simulation time (FMU communication time)\" causality=\"independent\" variability=\"continuous\" unit=\"s\"/>"
+        );
+    }
     for (vr, v) in variables().iter().enumerate() {
-        let _ = writeln!(x, "    {}", fmi3_element(vr, v));
+        let _ = writeln!(x, "{}", fmi.variable(vr, v));
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n");
-    for i in output_indices() {
-        let _ = writeln!(x, "    <Output valueReference=\"{}\"/>", i - 1);
-    }
-    for i in initial_unknown_indices() {
-        let _ = writeln!(x, "    <InitialUnknown valueReference=\"{}\"/>", i - 1);
-    }
+    x.push_str(&fmi.model_structure());
     x.push_str("  </ModelStructure>\n</fmiModelDescription>\n");
     x
 }
@@ -470,8 +506,8 @@ fn generated() -> &'static Generated {
     static GENERATED: OnceLock<Generated> = OnceLock::new();
     GENERATED.get_or_init(|| {
         // The hash covers everything but the token itself and the generation date.
-        let guid = format_guid(fnv1a_128(write_xml("", "").as_bytes()));
-        let token3 = format_guid(fnv1a_128(write_xml3("", "").as_bytes()));
+        let guid = format_guid(fnv1a_128(write_xml(Fmi::V2, "", "").as_bytes()));
+        let token3 = format_guid(fnv1a_128(write_xml(Fmi::V3, "", "").as_bytes()));
         Generated { guid, token3 }
     })
 }
@@ -484,7 +520,7 @@ pub fn instantiation_token() -> &'static str {
 /// The complete FMI 3.0 `modelDescription.xml` (same variables, value references and rules),
 /// dated `date` ([`generation_date_and_time`]; empty: no date attribute).
 pub fn model_description_xml_fmi3(date: &str) -> String {
-    write_xml3(instantiation_token(), date)
+    write_xml(Fmi::V3, instantiation_token(), date)
 }
 
 /// The GUID of this build's model description.
@@ -494,7 +530,7 @@ pub fn guid() -> &'static str {
 
 /// The complete FMI 2.0 `modelDescription.xml`, dated `date` (empty: no date attribute).
 pub fn model_description_xml(date: &str) -> String {
-    write_xml(guid(), date)
+    write_xml(Fmi::V2, guid(), date)
 }
 
 /// Base type name for messages.

@@ -1,19 +1,24 @@
 //! The one declaration of the FMU's variables.
 //!
-//! Every parameter is an entry of the parameter table `walking_parameters` (name, unit, start =
-//! the shipped default, min/max, description): its declared min/max are the table's range, the
-//! exact set [`Check::check_real`] (at exitInitializationMode) and the controller's validation
-//! accept. An exclusive bound is declared as the nearest representable value inside it (FMI
-//! min/max are inclusive) and the description says "exclusive".
+//! Every parameter is an entry of one of the three tables the FMU composes
+//! ([`crate::parameters::TABLES`]: the controller's `walking_parameters`, the simulator's
+//! `simulator_parameters`, the FMU's own): name, unit, start (= the entry's default), declared
+//! min/max (= the entry's range), description, and enumeration types (from a choice entry's
+//! items, values 1, 2, ...). The entry also checks a value: at Set (a refused value has no effect
+//! and the log says why, with the table's text) and again at exitInitializationMode. An
+//! exclusive bound is declared as the nearest representable value inside it (FMI min/max are
+//! inclusive).
 //!
 //! [`VARIABLES`] is read by the FMI layer (value references, types, causality, what may be set
-//! when, range checks at initialisation, where each output comes from) and by
-//! [`crate::model_description`] that writes `modelDescription.xml` from it: the XML is never
-//! edited by hand. The value reference of a variable is its index in [`VARIABLES`].
+//! when, range checks, where each output comes from) and by [`crate::model_description`] that
+//! writes `modelDescription.xml` from it: the XML is never edited by hand. The value reference
+//! of a variable is its index in [`VARIABLES`].
 
-use walking_parameters::{self as table, Range};
+use simulator_parameters::simulator;
+use walking_parameters::{self as table, Boolean, Choice, Integer, Invalid, Real, Text};
 
 use crate::backend::Outputs;
+use crate::parameters::fmu;
 
 /// FMI value reference (`fmi2ValueReference`).
 pub type ValueReference = u32;
@@ -34,82 +39,29 @@ pub enum Variability {
     Discrete,
 }
 
-/// Validity rule of a parameter, checked at `fmi2ExitInitializationMode` (NaN fails every
-/// real rule). Written to the XML as min/max.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Check {
-    /// Anything.
-    Any,
-    /// Real in the range of its table entry (XML: declared min/max of the range).
-    Real(Range),
-    /// Integer in `[min, max]` (XML: min, max).
-    Integer { min: i32, max: i32 },
-    /// Non-empty string.
-    NonEmpty,
-}
-
-impl Check {
-    /// The rule on a real; Err is the reason.
-    pub fn check_real(&self, value: f64) -> Result<(), String> {
-        match self {
-            Check::Any => Ok(()),
-            Check::Real(r) if r.contains(value) => Ok(()),
-            Check::Real(r) => Err(format!("{value} is not in {r}")),
-            _ => Err(format!("rule {self:?} does not apply to a Real")),
-        }
-    }
-
-    /// The rule on an integer; Err is the reason.
-    pub fn check_integer(&self, value: i32) -> Result<(), String> {
-        match *self {
-            Check::Any => Ok(()),
-            Check::Integer { min, max } if (min..=max).contains(&value) => Ok(()),
-            Check::Integer { min, max } => Err(format!("{value} is not in {min}..={max}")),
-            _ => Err(format!("rule {self:?} does not apply to an Integer")),
-        }
-    }
-
-    /// Declared (inclusive) (min, max) as XML attribute values.
-    pub fn declared_bounds(&self) -> (Option<String>, Option<String>) {
-        match self {
-            Check::Real(r) => (
-                r.declared_min().map(|v| format!("{v}")),
-                r.declared_max().map(|v| format!("{v}")),
-            ),
-            Check::Integer { min, max } => (Some(format!("{min}")), Some(format!("{max}"))),
-            Check::Any | Check::NonEmpty => (None, None),
-        }
-    }
-}
-
 /// Type, start value and role of a variable.
 #[derive(Clone, Copy, Debug)]
 pub enum Kind {
-    /// Parameter (variability fixed), start value, rule, and its key in the controller's TOML
-    /// configuration (`None`: used by the FMI layer or composed by the backend).
+    /// Parameter (variability fixed) of table entry `entry`; `config`: it is a key of the
+    /// controller's configuration (else the FMI layer or the backend uses it).
     RealParameter {
-        start: f64,
-        check: Check,
-        config_key: Option<&'static str>,
+        entry: &'static Real,
+        config: bool,
     },
     IntegerParameter {
-        start: i32,
-        check: Check,
-        config_key: Option<&'static str>,
+        entry: &'static Integer,
     },
     BooleanParameter {
-        start: bool,
-        config_key: Option<&'static str>,
+        entry: &'static Boolean,
+        config: bool,
     },
     StringParameter {
-        start: &'static str,
-        check: Check,
-        config_key: Option<&'static str>,
+        entry: &'static Text,
+        config: bool,
     },
-    /// Enumeration parameter of the declared [`Enumeration`] type `ty`.
+    /// Enumeration parameter: the choice entry's items are the enumeration type's.
     EnumParameter {
-        ty: &'static Enumeration,
-        start: i32,
+        entry: &'static Choice,
     },
     /// Boolean input (variability discrete) and its start value.
     BooleanInput {
@@ -120,11 +72,25 @@ pub enum Kind {
     IntegerOutput(fn(&Outputs) -> i32),
     BooleanOutput(fn(&Outputs) -> bool),
     EnumOutput {
-        ty: &'static Enumeration,
+        ty: &'static OutputEnumeration,
         get: fn(&Outputs) -> i32,
     },
     /// Integer output of constant variability.
     IntegerConstant(i32),
+}
+
+impl Kind {
+    /// The table entry of a parameter.
+    pub fn entry(&self) -> Option<table::Parameter> {
+        Some(match *self {
+            Kind::RealParameter { entry, .. } => table::Parameter::Real(entry),
+            Kind::IntegerParameter { entry } => table::Parameter::Integer(entry),
+            Kind::BooleanParameter { entry, .. } => table::Parameter::Boolean(entry),
+            Kind::StringParameter { entry, .. } => table::Parameter::Text(entry),
+            Kind::EnumParameter { entry } => table::Parameter::Choice(entry),
+            _ => return None,
+        })
+    }
 }
 
 /// FMI base type of a variable (what Get/Set function reaches it).
@@ -137,20 +103,63 @@ pub enum BaseType {
     String,
 }
 
-/// A declared enumeration type (FMI `TypeDefinitions/SimpleType/Enumeration`).
-#[derive(Debug)]
+/// A declared enumeration type (FMI `TypeDefinitions`): (item name, value, description).
+#[derive(Clone, Debug, PartialEq)]
 pub struct Enumeration {
     pub name: &'static str,
     pub description: &'static str,
-    /// (item name, value, description).
-    pub items: &'static [(&'static str, i32, &'static str)],
+    pub items: Vec<(&'static str, i32, &'static str)>,
 }
 
 impl Enumeration {
-    /// Whether `value` is one of the items.
-    pub fn contains(&self, value: i32) -> bool {
-        self.items.iter().any(|&(_, v, _)| v == value)
+    /// The type of a choice entry: its items, values 1, 2, ...
+    pub fn of_choice(c: &'static Choice) -> Self {
+        Self {
+            name: c.type_name,
+            description: c.description,
+            items: c
+                .items
+                .iter()
+                .enumerate()
+                .map(|(i, (n, d))| (*n, Choice::value(i), *d))
+                .collect(),
+        }
     }
+}
+
+/// An enumeration of an output (not a parameter, so in no table).
+#[derive(Debug)]
+pub struct OutputEnumeration {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub items: &'static [(&'static str, i32, &'static str)],
+}
+
+/// Foot of a footstep (`walking.footstep_t.LEFT/RIGHT`).
+pub static FOOT: OutputEnumeration = OutputEnumeration {
+    name: "Foot",
+    description: "Foot of a footstep",
+    items: &[("left", 0, "Left foot"), ("right", 1, "Right foot")],
+};
+
+/// Every declared enumeration type, in the order of first use by [`VARIABLES`].
+pub fn enumerations() -> Vec<Enumeration> {
+    let mut out: Vec<Enumeration> = Vec::new();
+    for v in &VARIABLES {
+        let e = match v.kind {
+            Kind::EnumParameter { entry } => Enumeration::of_choice(entry),
+            Kind::EnumOutput { ty, .. } => Enumeration {
+                name: ty.name,
+                description: ty.description,
+                items: ty.items.to_vec(),
+            },
+            _ => continue,
+        };
+        if !out.iter().any(|o| o.name == e.name) {
+            out.push(e);
+        }
+    }
+    out
 }
 
 /// One model variable.
@@ -203,125 +212,62 @@ impl Variable {
             Kind::StringParameter { .. } => BaseType::String,
         }
     }
+
+    /// Declared (inclusive) (min, max) of a real or integer parameter, as XML attribute values.
+    pub fn declared_bounds(&self) -> (Option<String>, Option<String>) {
+        match self.kind {
+            Kind::RealParameter { entry, .. } => (
+                entry.range.declared_min().map(|v| format!("{v}")),
+                entry.range.declared_max().map(|v| format!("{v}")),
+            ),
+            Kind::IntegerParameter { entry } => {
+                (Some(format!("{}", entry.min)), Some(format!("{}", entry.max)))
+            }
+            _ => (None, None),
+        }
+    }
+
+    /// Checks a real value of this parameter against its entry (other variables: Ok).
+    pub fn check_real(&self, x: f64) -> Result<(), Invalid> {
+        match self.kind {
+            Kind::RealParameter { entry, .. } => entry.check(x),
+            _ => Ok(()),
+        }
+    }
+
+    /// Checks an integer or enumeration value of this parameter against its entry.
+    pub fn check_integer(&self, x: i64) -> Result<(), Invalid> {
+        match self.kind {
+            Kind::IntegerParameter { entry } => entry.check(x),
+            Kind::EnumParameter { entry } => entry.index_of_value(x).map(|_| ()),
+            _ => Ok(()),
+        }
+    }
+
+    /// Checks a string value of this parameter against its entry.
+    pub fn check_string(&self, s: &str) -> Result<(), Invalid> {
+        match self.kind {
+            Kind::StringParameter { entry, .. } => entry.check(s),
+            _ => Ok(()),
+        }
+    }
 }
-
-/// Item values of [`PATH_TYPE`].
-pub const PATH_STRAIGHT: i32 = 1;
-pub const PATH_CIRCLE: i32 = 2;
-
-/// `gait.path`.
-pub static PATH_TYPE: Enumeration = Enumeration {
-    name: "PathType",
-    description: "Walking path",
-    items: &[
-        (
-            "straight",
-            PATH_STRAIGHT,
-            "Straight ahead along the initial heading",
-        ),
-        ("circle", PATH_CIRCLE, "Circle of radius gait.circle_radius"),
-    ],
-};
-
-/// Foot of a footstep (`walking.footstep_t.LEFT/RIGHT`).
-pub static FOOT: Enumeration = Enumeration {
-    name: "Foot",
-    description: "Foot of a footstep",
-    items: &[("left", 0, "Left foot"), ("right", 1, "Right foot")],
-};
-
-/// Item values of [`SIMULATOR_LAUNCH`].
-pub const LAUNCH_EXTERNAL: i32 = 1;
-pub const LAUNCH_BUNDLED: i32 = 2;
-pub const LAUNCH_AUTO: i32 = 3;
-
-/// `simulator.launch`.
-pub static SIMULATOR_LAUNCH: Enumeration = Enumeration {
-    name: "SimulatorLaunch",
-    description: "Which simulator node the FMU talks to",
-    items: &[
-        (
-            "external",
-            LAUNCH_EXTERNAL,
-            "A node started by someone else on lcm.url / lcm.prefix",
-        ),
-        (
-            "bundled",
-            LAUNCH_BUNDLED,
-            "The node in the FMU's resources/, started and stopped by the FMU (own free port, ttl=0, unique prefix)",
-        ),
-        (
-            "auto",
-            LAUNCH_AUTO,
-            "The node on lcm.url / lcm.prefix if one answers within 1.2 s, else the bundled one",
-        ),
-    ],
-};
-
-/// Item values of [`SIMULATOR_MODE`].
-pub const MODE_LOCKSTEP: i32 = 1;
-pub const MODE_REALTIME: i32 = 2;
-
-/// `simulator.mode`.
-pub static SIMULATOR_MODE: Enumeration = Enumeration {
-    name: "SimulatorMode",
-    description: "Stepping of the bundled simulator node",
-    items: &[
-        (
-            "lockstep",
-            MODE_LOCKSTEP,
-            "One physics step per controller answer (deterministic, as fast as both run)",
-        ),
-        (
-            "realtime",
-            MODE_REALTIME,
-            "One physics step per millisecond of wall time, the newest command held (states the controller misses are skipped)",
-        ),
-    ],
-};
-
-/// Every declared enumeration type.
-pub static ENUMERATIONS: [&Enumeration; 4] =
-    [&PATH_TYPE, &FOOT, &SIMULATOR_LAUNCH, &SIMULATOR_MODE];
-
-/// Number of pushes of the bundled node's schedule (`simulator.push1` ...).
-pub const NUM_PUSHES: usize = 3;
-
-/// Start of the paper's experiment 1 push [s]: touch-down of step 4 (3.961 s, default gait) + 0.4 s
-/// (phase 0.5), as `make experiments` (orchestration: --push-step 4 --push-phase 0.5).
-pub const EXPERIMENT1_PUSH_START: f64 = table::simulator::EXPERIMENT1_PUSH_START;
-
-/// Names of the push parameters of push `i` (0-based): link, force x/y/z, start, duration.
-pub const PUSH_NAMES: [[&str; 6]; NUM_PUSHES] = [push_names!(1), push_names!(2), push_names!(3)];
-
-macro_rules! push_names {
-    ($i:literal) => {
-        [
-            concat!("simulator.push", $i, ".link"),
-            concat!("simulator.push", $i, ".force_x"),
-            concat!("simulator.push", $i, ".force_y"),
-            concat!("simulator.push", $i, ".force_z"),
-            concat!("simulator.push", $i, ".start"),
-            concat!("simulator.push", $i, ".duration"),
-        ]
-    };
-}
-use push_names;
 
 /// Names the FMI layer and the backend look variables up by.
 pub mod names {
-    pub const LCM_URL: &str = "lcm.url";
-    pub const LCM_PREFIX: &str = "lcm.prefix";
-    pub const SIMULATOR_TIMEOUT: &str = "simulator_timeout";
-    pub const CONTROL_PERIOD: &str = "control_period";
-    pub const PATH: &str = "gait.path";
-    pub const CIRCLE_RADIUS: &str = "gait.circle_radius";
-    pub const TURN_LEFT: &str = "gait.turn_left";
+    use super::*;
+    pub const LCM_URL: &str = table::lcm::URL.name;
+    pub const LCM_PREFIX: &str = table::lcm::PREFIX.name;
+    pub const SIMULATOR_TIMEOUT: &str = fmu::SIMULATOR_TIMEOUT.name;
+    pub const CONTROL_PERIOD: &str = table::top::CONTROL_PERIOD.name;
+    pub const PATH: &str = table::gait::PATH.name;
+    pub const CIRCLE_RADIUS: &str = table::gait::CIRCLE_RADIUS.name;
+    pub const TURN_LEFT: &str = table::gait::TURN_LEFT.name;
     pub const WALK: &str = "walk";
     pub const ADAPTATION_ENABLE: &str = "adaptation_enable";
-    pub const SIMULATOR_LAUNCH: &str = "simulator.launch";
-    pub const SIMULATOR_FRICTION: &str = "simulator.friction";
-    pub const SIMULATOR_MODE: &str = "simulator.mode";
+    pub const SIMULATOR_LAUNCH: &str = fmu::LAUNCH.name;
+    pub const SIMULATOR_FRICTION: &str = simulator::FRICTION.name;
+    pub const SIMULATOR_MODE: &str = simulator::MODE.name;
 }
 
 const fn var(
@@ -340,61 +286,39 @@ const fn var(
 
 /// The real parameter of table entry `p`; `config`: it is a key of the controller's
 /// configuration (else the FMI layer or the backend uses it).
-const fn real_param(p: &'static table::Real, config: bool) -> Variable {
+const fn real_param(p: &'static Real, config: bool) -> Variable {
     var(
         p.name,
         p.unit,
         p.description,
-        Kind::RealParameter {
-            start: p.default,
-            check: Check::Real(p.range),
-            config_key: if config { Some(p.name) } else { None },
-        },
+        Kind::RealParameter { entry: p, config },
     )
 }
 
-const fn int_param(p: &'static table::Integer) -> Variable {
+const fn int_param(p: &'static Integer) -> Variable {
+    var(p.name, "", p.description, Kind::IntegerParameter { entry: p })
+}
+
+const fn bool_param(p: &'static Boolean, config: bool) -> Variable {
     var(
         p.name,
         "",
         p.description,
-        Kind::IntegerParameter {
-            start: p.default,
-            check: Check::Integer {
-                min: p.min,
-                max: p.max,
-            },
-            config_key: Some(p.name),
-        },
+        Kind::BooleanParameter { entry: p, config },
     )
 }
 
-const fn bool_param(p: &'static table::Boolean, config: bool) -> Variable {
+const fn text_param(p: &'static Text, config: bool) -> Variable {
     var(
         p.name,
         "",
         p.description,
-        Kind::BooleanParameter {
-            start: p.default,
-            config_key: if config { Some(p.name) } else { None },
-        },
+        Kind::StringParameter { entry: p, config },
     )
 }
 
-const fn text_param(p: &'static table::Text, check: Check) -> Variable {
-    var(
-        p.name,
-        "",
-        p.description,
-        Kind::StringParameter {
-            start: match p.default {
-                Some(s) => s,
-                None => "",
-            },
-            check,
-            config_key: Some(p.name),
-        },
-    )
+const fn enum_param(p: &'static Choice) -> Variable {
+    var(p.name, "", p.description, Kind::EnumParameter { entry: p })
 }
 
 const fn real_out(
@@ -406,26 +330,26 @@ const fn real_out(
     var(name, unit, description, Kind::RealOutput(get))
 }
 
-/// The declared variables, in value-reference order. Parameters: entries of the parameter table
-/// `walking_parameters` (start = shipped default, range, unit, description).
+/// The declared variables, in value-reference order. Parameters: entries of the composed tables
+/// (start = shipped default, range, unit, description).
 pub static VARIABLES: [Variable; 89] = [
     // --- parameters: FMU / LCM ---
-    text_param(&table::lcm::URL, Check::NonEmpty),
-    text_param(&table::lcm::PREFIX, Check::Any),
-    real_param(&table::fmu::SIMULATOR_TIMEOUT, false),
+    text_param(&table::lcm::URL, true),
+    text_param(&table::lcm::PREFIX, true),
+    real_param(&fmu::SIMULATOR_TIMEOUT, false),
     real_param(&table::top::CONTROL_PERIOD, true),
     // --- parameters: nominal gait ---
     real_param(&table::gait::STEP_LENGTH, true),
     real_param(&table::gait::STEP_WIDTH, true),
     real_param(&table::gait::STEP_DURATION, true),
     real_param(&table::gait::DOUBLE_SUPPORT_SHARE, true),
-    var(names::PATH, "", table::gait::PATH.description, Kind::EnumParameter { ty: &PATH_TYPE, start: PATH_STRAIGHT }),
+    enum_param(&table::gait::PATH),
     real_param(&table::gait::CIRCLE_RADIUS, false),
     bool_param(&table::gait::TURN_LEFT, false),
     int_param(&table::gait::NUM_STEPS),
     // --- parameters: step adaptation ---
     var(table::adaptation::ENABLED.name, "", "Build the step adaptation (footstep position and timing QP); the input adaptation_enable switches it at run time",
-        Kind::BooleanParameter { start: table::adaptation::ENABLED.default, config_key: Some(table::adaptation::ENABLED.name) }),
+        Kind::BooleanParameter { entry: &table::adaptation::ENABLED, config: true }),
     real_param(&table::adaptation::WEIGHT_FOOTSTEP, true),
     real_param(&table::adaptation::WEIGHT_DCM_OFFSET, true),
     real_param(&table::adaptation::WEIGHT_SIGMA, true),
@@ -443,33 +367,28 @@ pub static VARIABLES: [Variable; 89] = [
     real_param(&table::gains::K_DCM, true),
     real_param(&table::gains::K_ZMP, true),
     real_param(&table::gains::K_COM, true),
-    // --- parameters: the bundled simulator node (simulator.launch = bundled, or auto without a node) ---
-    var(names::SIMULATOR_LAUNCH, "", "Simulator node: external (started by someone else on lcm.url / lcm.prefix), bundled (resources/icub-dynamics, started and stopped by the FMU on its own free port and prefix), auto (external if one answers within 1.2 s, else bundled)",
-        Kind::EnumParameter { ty: &SIMULATOR_LAUNCH, start: LAUNCH_AUTO }),
-    var(names::SIMULATOR_MODE, "", "Bundled simulator: lockstep (one step per controller answer) or realtime (one step per millisecond of wall time; the FMU's time counts controller ticks, sim_time is the simulator's)",
-        Kind::EnumParameter { ty: &SIMULATOR_MODE, start: MODE_LOCKSTEP }),
-    real_param(&table::simulator::FRICTION, false),
-    var(table::simulator::PUSH1_LINK.name, "", table::simulator::PUSH1_LINK.description,
-        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
-    real_param(&table::simulator::PUSH1_FORCE_X, false),
-    real_param(&table::simulator::PUSH1_FORCE_Y, false),
-    real_param(&table::simulator::PUSH1_FORCE_Z, false),
-    real_param(&table::simulator::PUSH1_START, false),
-    real_param(&table::simulator::PUSH1_DURATION, false),
-    var(table::simulator::PUSH2_LINK.name, "", table::simulator::PUSH2_LINK.description,
-        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
-    real_param(&table::simulator::PUSH2_FORCE_X, false),
-    real_param(&table::simulator::PUSH2_FORCE_Y, false),
-    real_param(&table::simulator::PUSH2_FORCE_Z, false),
-    real_param(&table::simulator::PUSH2_START, false),
-    real_param(&table::simulator::PUSH2_DURATION, false),
-    var(table::simulator::PUSH3_LINK.name, "", table::simulator::PUSH3_LINK.description,
-        Kind::StringParameter { start: "root_link", check: Check::NonEmpty, config_key: None }),
-    real_param(&table::simulator::PUSH3_FORCE_X, false),
-    real_param(&table::simulator::PUSH3_FORCE_Y, false),
-    real_param(&table::simulator::PUSH3_FORCE_Z, false),
-    real_param(&table::simulator::PUSH3_START, false),
-    real_param(&table::simulator::PUSH3_DURATION, false),
+    // --- parameters: the simulator node (simulator.launch = bundled, or auto without a node) ---
+    enum_param(&fmu::LAUNCH),
+    enum_param(&simulator::MODE),
+    real_param(&simulator::FRICTION, false),
+    text_param(&simulator::PUSH1_LINK, false),
+    real_param(&simulator::PUSH1_FORCE_X, false),
+    real_param(&simulator::PUSH1_FORCE_Y, false),
+    real_param(&simulator::PUSH1_FORCE_Z, false),
+    real_param(&simulator::PUSH1_START, false),
+    real_param(&simulator::PUSH1_DURATION, false),
+    text_param(&simulator::PUSH2_LINK, false),
+    real_param(&simulator::PUSH2_FORCE_X, false),
+    real_param(&simulator::PUSH2_FORCE_Y, false),
+    real_param(&simulator::PUSH2_FORCE_Z, false),
+    real_param(&simulator::PUSH2_START, false),
+    real_param(&simulator::PUSH2_DURATION, false),
+    text_param(&simulator::PUSH3_LINK, false),
+    real_param(&simulator::PUSH3_FORCE_X, false),
+    real_param(&simulator::PUSH3_FORCE_Y, false),
+    real_param(&simulator::PUSH3_FORCE_Z, false),
+    real_param(&simulator::PUSH3_START, false),
+    real_param(&simulator::PUSH3_DURATION, false),
     // --- inputs ---
     var(names::WALK, "", "Walk (true) or stop and stand (false)", Kind::BooleanInput { start: true }),
     var(names::ADAPTATION_ENABLE, "", "Step adaptation allowed at run time (needs adaptation.enabled)",
@@ -618,16 +537,29 @@ mod tests {
 
     #[test]
     fn start_values_pass_their_own_checks() {
-        for v in variables().iter().chain(&VARIABLES) {
-            match v.kind {
-                Kind::RealParameter { start, check, .. } => {
-                    assert!(check.check_real(start).is_ok(), "{}", v.name)
-                }
-                Kind::IntegerParameter { start, check, .. } => {
-                    assert!(check.check_integer(start).is_ok(), "{}", v.name)
-                }
-                Kind::EnumParameter { ty, start } => assert!(ty.contains(start), "{}", v.name),
-                _ => {}
+        for v in &VARIABLES {
+            if let Some(entry) = v.kind.entry() {
+                let start = entry.default_value().unwrap_or(table::ParameterValue::Text(String::new()));
+                assert!(entry.check(&start).is_ok(), "{}", v.name);
+                assert_eq!(v.unit, entry.unit(), "{}", v.name);
+            }
+        }
+    }
+
+    /// The enumeration types are the choice entries' items (values 1, 2, ...), and the start
+    /// of an enumeration parameter is its entry's default item.
+    #[test]
+    fn enumerations_are_generated_from_the_choices() {
+        let e = enumerations();
+        let names: Vec<&str> = e.iter().map(|e| e.name).collect();
+        assert_eq!(names, ["PathType", "SimulatorLaunch", "SimulatorMode", "Foot"]);
+        let path = &e[0];
+        assert_eq!(path.items[1], ("circle", 2, table::gait::PATH.items[1].1));
+        for v in &VARIABLES {
+            if let Kind::EnumParameter { entry } = v.kind {
+                let start = Choice::value(entry.default);
+                assert!(v.check_integer(start.into()).is_ok(), "{}", v.name);
+                assert!(v.check_integer(0).is_err(), "{}", v.name);
             }
         }
     }
@@ -636,15 +568,12 @@ mod tests {
     /// generated one (`WC_WRITE_GENERATED=1` rewrites it).
     #[test]
     fn parameters_are_table_entries_and_the_readme_table_is_generated() {
-        let names: HashSet<&str> = VARIABLES
+        let entries: Vec<table::Parameter> = VARIABLES
             .iter()
-            .filter(|v| v.causality() == Causality::Parameter)
-            .map(|v| v.name)
+            .filter_map(|v| v.kind.entry())
             .collect();
-        for n in &names {
-            let p = table::find(n).unwrap_or_else(|| panic!("{n} is not in the parameter table"));
-            let v = VARIABLES.iter().find(|v| v.name == *n).unwrap();
-            assert_eq!(v.unit, p.unit(), "{n}");
+        for e in &entries {
+            assert_eq!(crate::parameters::find(e.name()), Some(*e), "{}", e.name());
         }
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/README.md");
         let readme = std::fs::read_to_string(path).unwrap();
@@ -652,7 +581,7 @@ mod tests {
             readme.contains(table::README_BEGIN),
             "no generated table in {path}"
         );
-        let md = |_: &str| table::markdown_table(&|p| names.contains(p.name()));
+        let md = |_: &str| parameter_table::markdown_table(&entries, &|_| true);
         let generated = table::fill_readme(&readme, &md).unwrap();
         if std::env::var_os("WC_WRITE_GENERATED").is_some() {
             std::fs::write(path, &generated).unwrap();

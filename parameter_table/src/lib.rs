@@ -565,7 +565,7 @@ impl Parameter {
 }
 
 /// The entry called `name` in `table`.
-pub fn find(table: &[Parameter], name: &str) -> Option<Parameter> {
+pub fn find_in(table: &[Parameter], name: &str) -> Option<Parameter> {
     table.iter().copied().find(|p| p.name() == name)
 }
 
@@ -951,7 +951,7 @@ mod tests {
     fn owners_and_the_list_come_from_the_macro() {
         assert_eq!(TABLE.len(), 4);
         assert_eq!(t::GAIN.owner, "a");
-        assert_eq!(find(TABLE, "t.n").map(|p| p.owner()), Some("b"));
+        assert_eq!(find_in(TABLE, "t.n").map(|p| p.owner()), Some("b"));
     }
 
     #[test]

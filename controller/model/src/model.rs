@@ -75,7 +75,7 @@ pub enum ModelError {
 /// |--------------------|-----------|------------------------------------|
 /// | `joints`           | –         | [`WALKING_JOINTS`] (23 joints)     |
 /// | `locked_positions` | rad or m  | empty: every other joint at 0      |
-/// | `gravity`          | m/s²      | (0, 0, −9.81) in the world frame   |
+/// | `gravity`          | m/s²      | (0, 0, −g) in the world frame, g = `parameter_table::physics::GRAVITY` |
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReducedModelOptions {
     /// Actuated joints, in the order of `q[7..]` and `ν[6..]`.
@@ -98,7 +98,7 @@ impl ReducedModelOptions {
         ReducedModelOptions {
             joints: WALKING_JOINTS.iter().map(|s| s.to_string()).collect(),
             locked_positions: Vec::new(),
-            gravity: Vector3::new(0.0, 0.0, -9.81),
+            gravity: Vector3::new(0.0, 0.0, -parameter_table::physics::GRAVITY),
         }
     }
 }

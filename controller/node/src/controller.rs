@@ -51,7 +51,7 @@ use crate::config::{ControllerConfig, PathType};
 use crate::error::ControllerError;
 use crate::posture::solve_crouched_posture;
 
-const GRAVITY: f64 = 9.81;
+use walking_parameters::physics::GRAVITY;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Mode {

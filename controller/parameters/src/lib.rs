@@ -539,7 +539,7 @@ parameter_table! {
 
 /// The entry called `name`.
 pub fn find(name: &str) -> Option<Parameter> {
-    parameter_table::find(PARAMETERS, name)
+    parameter_table::find_in(PARAMETERS, name)
 }
 
 /// `controller/node/config/default.toml`: every parameter at its default, with unit, range and

@@ -111,7 +111,7 @@ pub fn problem_with_load(seed: u8, n: usize, contact: [bool; 2], loaded: [bool; 
             );
             // Wrench strictly inside the cone (contact frame), rotated to world.
             let load = if loaded[i] { 1.0 } else { 0.0 };
-            let fz = load * 33.0 * 9.81 / 2.0 * (1.0 + rng.u(0.2));
+            let fz = load * 33.0 * walking_parameters::physics::GRAVITY / 2.0 * (1.0 + rng.u(0.2));
             let w_c = Vector6::new(
                 rng.u(0.1) * fz,
                 rng.u(0.1) * fz,

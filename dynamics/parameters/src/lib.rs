@@ -1,7 +1,8 @@
 //! The one table of the simulator's parameters (`simulator.*`), written with the same machinery
 //! as the controller's ([`parameter_table`]): name, unit, default, range, description, owner.
 //!
-//! From it: [`crate::ModelConfig`]'s friction default and check, [`crate::node::Mode`]'s items,
+//! A crate of its own so that the FMU composes it without linking the simulator. From it:
+//! `icub_dynamics::ModelConfig`'s friction default and check, `icub_dynamics::node::Mode`'s items,
 //! the FMU's `simulator.*` variables (the FMU composes this table with the controller's and its
 //! own), and the push schedule the FMU hands its bundled node.
 
@@ -218,7 +219,7 @@ pub const PUSHES: [PushEntries; NUM_PUSHES] = [
 
 /// The entry called `name`.
 pub fn find(name: &str) -> Option<Parameter> {
-    parameter_table::find(PARAMETERS, name)
+    parameter_table::find_in(PARAMETERS, name)
 }
 
 #[cfg(test)]
