@@ -1,5 +1,5 @@
 //! Helpers shared by the FMI 2.0 and 3.0 C entry points: the registry of live instances behind
-//! the opaque handles, the panic guard, and C slices and strings.
+//! the opaque handles, the panic guard, C slices and strings, and the typed Get/Set over them.
 //!
 //! A handle (`fmi2Component`, `fmi3Instance`) is a number drawn from a counter, never an
 //! address, and never reused: it is looked up in its shell's [`Registry`] and never
@@ -12,7 +12,67 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, TryLockError};
 
-use crate::instance::{Call, Instance, Status};
+use crate::instance::{Access, Call, Instance, Scalar, Status};
+use crate::variables::ValueReference;
+
+/// The value references and values of a Get/Set, checked: a null array with a non-zero length,
+/// or `n_values != n_value_references` (every variable is a scalar), is refused (logged, no
+/// effect).
+fn value_arrays<'a, V>(
+    inst: &mut Instance,
+    call: Call,
+    vrs: Option<&'a [ValueReference]>,
+    values: Option<V>,
+    (n_value_references, n_values): (usize, usize),
+) -> Result<(&'a [ValueReference], V), Status> {
+    let (Some(vrs), Some(values)) = (vrs, values) else {
+        return Err(inst.bad_argument(call, "a null array with a non-zero length"));
+    };
+    if n_values != n_value_references {
+        return Err(inst.bad_argument(
+            call,
+            &format!(
+                "{n_values} values for {n_value_references} value references (all variables are scalars)"
+            ),
+        ));
+    }
+    Ok((vrs, values))
+}
+
+/// A typed Get into the importer's array `out` (C type `C`), converting with `to_c`; `counts`:
+/// (value references, values) as the importer gave them.
+pub(crate) fn get_into<C>(
+    inst: &mut Instance,
+    access: Access,
+    vrs: Option<&[ValueReference]>,
+    out: Option<&mut [C]>,
+    counts: (usize, usize),
+    to_c: impl Fn(Scalar<'_>) -> C,
+) -> Status {
+    match value_arrays(inst, Call::Get(access), vrs, out, counts) {
+        Ok((vrs, out)) => inst.get(access, vrs, |i, x| out[i] = to_c(x)),
+        Err(s) => s,
+    }
+}
+
+/// A typed Set from the importer's array `values` (C type `C`), converting with `from_c`;
+/// `counts`: (value references, values) as the importer gave them.
+pub(crate) fn set_from<C: Copy>(
+    inst: &mut Instance,
+    access: Access,
+    vrs: Option<&[ValueReference]>,
+    values: Option<&[C]>,
+    counts: (usize, usize),
+    from_c: impl Fn(C) -> Scalar<'static>,
+) -> Status {
+    match value_arrays(inst, Call::Set(access), vrs, values, counts) {
+        Ok((vrs, raw)) => {
+            let values: Vec<Scalar<'static>> = raw.iter().map(|&x| from_c(x)).collect();
+            inst.set(access, vrs, &values)
+        }
+        Err(s) => s,
+    }
+}
 
 /// Next handle value; shared by both registries so a handle names one instance of one standard.
 static NEXT_HANDLE: AtomicUsize = AtomicUsize::new(1);

@@ -557,33 +557,18 @@ mod tests {
         }
     }
 
-    /// Issue 14 item 4: each parameter at its declared min and max (the modelDescription's) is
-    /// accepted through the FMU's set path (fmi2SetReal/SetInteger, the range check at
-    /// exitInitializationMode, the controller configuration); just beyond each bound it is
-    /// refused with a message naming the parameter.
+    /// Each parameter at its declared min and max (the modelDescription's) is accepted through
+    /// the FMU's set path (fmi2SetReal/SetInteger, the range check at exitInitializationMode,
+    /// the controller configuration); just beyond each bound the Set is refused and the log
+    /// gives the table's text (naming the parameter, its range and unit).
     #[test]
     fn declared_bounds_are_what_validation_accepts() {
-        let next = |x: f64, up: bool| {
-            // nearest f64 above (up) or below x
-            let b = x.to_bits();
-            if x == 0.0 {
-                if up {
-                    f64::from_bits(1)
-                } else {
-                    -f64::from_bits(1)
-                }
-            } else if (x > 0.0) == up {
-                f64::from_bits(b + 1)
-            } else {
-                f64::from_bits(b - 1)
-            }
-        };
         let mut checked = 0;
         for (vr, v) in crate::variables::variables().iter().enumerate() {
             let vr = vr as u32;
             let (min, max) = match v.kind {
-                Kind::RealParameter { check, .. } | Kind::IntegerParameter { check, .. } => {
-                    match check.declared_bounds() {
+                Kind::RealParameter { .. } | Kind::IntegerParameter { .. } => {
+                    match v.declared_bounds() {
                         (Some(a), Some(b)) => (a, b),
                         _ => panic!("{}: no declared min/max", v.name),
                     }
@@ -591,28 +576,63 @@ mod tests {
                 _ => continue,
             };
             let try_value = |x: &str| -> Result<(), String> {
-                let mut inst = new_instance();
-                let status = match v.kind {
-                    Kind::RealParameter { .. } => inst.set(
-                        crate::instance::Access::Float64,
-                        &[vr],
-                        &[crate::instance::Scalar::Real(x.parse().unwrap())],
-                    ),
-                    _ => inst.set(
-                        crate::instance::Access::IntegerOrEnumeration,
-                        &[vr],
-                        &[crate::instance::Scalar::Integer(x.parse().unwrap())],
-                    ),
+                let log = Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+                let l = log.clone();
+                let mut inst = Instance::new(
+                    &crate::fmi2::FMI2,
+                    "t",
+                    guid(),
+                    guid(),
+                    None,
+                    false,
+                    Box::new(move |_, _, m: &str| l.lock().unwrap().push(m.to_owned())),
+                    Arc::new(crate::default_backend),
+                )
+                .map_err(|(_, e)| e)
+                .unwrap();
+                let (status, expected) = match v.kind {
+                    Kind::RealParameter { entry, .. } => {
+                        let x: f64 = x.parse().unwrap();
+                        let s = inst.set(
+                            crate::instance::Access::Float64,
+                            &[vr],
+                            &[crate::instance::Scalar::Real(x)],
+                        );
+                        (s, entry.check(x).err())
+                    }
+                    Kind::IntegerParameter { entry } => {
+                        let x: i64 = x.parse().unwrap();
+                        let s = inst.set(
+                            crate::instance::Access::IntegerOrEnumeration,
+                            &[vr],
+                            &[crate::instance::Scalar::Integer(x)],
+                        );
+                        (s, entry.check(x).err())
+                    }
+                    _ => unreachable!(),
                 };
-                assert_eq!(status, crate::instance::Status::Ok, "{}: set {x}", v.name);
-                let p = inst.parameters()?;
+                if status != crate::instance::Status::Ok {
+                    let msg = log.lock().unwrap().last().cloned().unwrap_or_default();
+                    let expected = expected.map(|e| e.to_string()).unwrap_or_default();
+                    assert!(msg.ends_with(&expected), "{}: {msg} vs {expected}", v.name);
+                    return Err(msg);
+                }
+                let p = inst.parameters().map_err(|e| e.to_string())?;
                 controller_config(&p).map(|_| ()).map_err(|e| e.to_string())
             };
             for (bound, up) in [(&min, false), (&max, true)] {
                 try_value(bound)
                     .unwrap_or_else(|e| panic!("{} = {bound} (declared) refused: {e}", v.name));
                 let beyond = match v.kind {
-                    Kind::RealParameter { .. } => format!("{:e}", next(bound.parse().unwrap(), up)),
+                    Kind::RealParameter { .. } => {
+                        let b: f64 = bound.parse().unwrap();
+                        let x = if up {
+                            walking_parameters::next_up(b)
+                        } else {
+                            walking_parameters::next_down(b)
+                        };
+                        format!("{x:e}")
+                    }
                     _ => format!(
                         "{}",
                         bound.parse::<i64>().unwrap() + if up { 1 } else { -1 }

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 use crate::backend::BackendFactory;
 use crate::c_abi::{
     boolean, c_str, c_str_array, int32, real, slice, slice_mut, str_arg, str_array, string_ptr,
-    to_cstring, Registry,
+    to_cstring, get_into, set_from, Registry,
 };
 use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::guid;
@@ -421,15 +421,11 @@ macro_rules! getter {
             nvr: usize,
             value: *mut $c,
         ) -> fmi2Status {
-            const CALL: Call = Call::Get($access);
-            status(REGISTRY.with_instance(c, CALL, |inst| {
+            status(REGISTRY.with_instance(c, Call::Get($access), |inst| {
                 // SAFETY: the importer's arrays of nvr elements (function contract); `value`
                 // is only written.
                 let (vrs, out) = unsafe { (slice(vr, nvr), slice_mut(value, nvr)) };
-                let (Some(vrs), Some(out)) = (vrs, out) else {
-                    return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
-                };
-                inst.get($access, vrs, |i, x| out[i] = $to_c(x))
+                get_into(inst, $access, vrs, out, (nvr, nvr), $to_c)
             }))
         }
     };
@@ -447,15 +443,10 @@ macro_rules! setter {
             nvr: usize,
             value: *const $c,
         ) -> fmi2Status {
-            const CALL: Call = Call::Set($access);
-            status(REGISTRY.with_instance(c, CALL, |inst| {
+            status(REGISTRY.with_instance(c, Call::Set($access), |inst| {
                 // SAFETY: the importer's arrays of nvr elements (function contract).
                 let (vrs, raw) = unsafe { (slice(vr, nvr), slice(value, nvr)) };
-                let (Some(vrs), Some(raw)) = (vrs, raw) else {
-                    return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
-                };
-                let values: Vec<Scalar<'static>> = raw.iter().map(|&x| $from_c(x)).collect();
-                inst.set($access, vrs, &values)
+                set_from(inst, $access, vrs, raw, (nvr, nvr), $from_c)
             }))
         }
     };

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 
 use crate::c_abi::{
     boolean, c_str_array, int32, int64, real, slice, slice_mut, str_arg, str_array, string_ptr,
-    to_cstring, Registry,
+    to_cstring, get_into, set_from, Registry,
 };
 use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::{instantiation_token, FMI3_TIME_VR};
@@ -405,8 +405,7 @@ macro_rules! getter {
             values: *mut $c,
             nValues: usize,
         ) -> fmi3Status {
-            const CALL: Call = Call::Get($access);
-            status(REGISTRY.with_instance(instance, CALL, |inst| {
+            status(REGISTRY.with_instance(instance, Call::Get($access), |inst| {
                 // SAFETY: the importer's arrays of the given lengths (function contract);
                 // `values` is only written.
                 let (vrs, out) = unsafe {
@@ -415,16 +414,7 @@ macro_rules! getter {
                         slice_mut(values, nValues),
                     )
                 };
-                let (Some(vrs), Some(out)) = (vrs, out) else {
-                    return inst.bad_argument(CALL, "null array with a non-zero length");
-                };
-                if nValues != nValueReferences {
-                    return inst.bad_argument(
-                        CALL,
-                        &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
-                    );
-                }
-                inst.get($access, vrs, |i, x| out[i] = $to_c(x))
+                get_into(inst, $access, vrs, out, (nValueReferences, nValues), $to_c)
             }))
         }
     };
@@ -444,8 +434,7 @@ macro_rules! setter {
             values: *const $c,
             nValues: usize,
         ) -> fmi3Status {
-            const CALL: Call = Call::Set($access);
-            status(REGISTRY.with_instance(instance, CALL, |inst| {
+            status(REGISTRY.with_instance(instance, Call::Set($access), |inst| {
                 // SAFETY: the importer's arrays of the given lengths (function contract).
                 let (vrs, raw) = unsafe {
                     (
@@ -453,17 +442,7 @@ macro_rules! setter {
                         slice(values, nValues),
                     )
                 };
-                let (Some(vrs), Some(raw)) = (vrs, raw) else {
-                    return inst.bad_argument(CALL, "null array with a non-zero length");
-                };
-                if nValues != nValueReferences {
-                    return inst.bad_argument(
-                        CALL,
-                        &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
-                    );
-                }
-                let values: Vec<Scalar<'static>> = raw.iter().map(|&x| $from_c(x)).collect();
-                inst.set($access, vrs, &values)
+                set_from(inst, $access, vrs, raw, (nValueReferences, nValues), $from_c)
             }))
         }
     };

@@ -461,51 +461,61 @@ fn set_named_integer(inst: &mut Instance, name: &str, x: i64) -> Status {
     )
 }
 
+/// A parameter out of its table entry's range is refused at Set (no effect) and the log gives
+/// the table's text (name, range, unit): the same text as the controller's TOML and command line.
 #[test]
-fn invalid_parameters_are_rejected_at_initialisation_by_name() {
+fn invalid_parameters_are_refused_at_set_with_the_table_text() {
     for (name, value) in [
         ("gait.step_duration", -1.0),
         ("adaptation.weight_sigma", f64::NAN),
         ("control_period", 0.0),
         ("gait.double_support_share", 1.0),
         ("gains.k_com", f64::INFINITY),
+        ("simulator.friction", 20.0),
+        ("simulator_timeout", 0.0),
     ] {
         let h = harness(Script::default());
         let (mut inst, log) = instance_with_log(&h);
-        set_named_real(&mut inst, name, value);
+        let status = inst.set(Access::Float64, &[vr(name)], &[Scalar::Real(value)]);
+        assert_eq!(status, Status::Error, "{name} = {value}");
+        let entry = walking_controller_fmu::parameters::find(name).unwrap();
+        let expected = entry
+            .check(&walking_parameters::ParameterValue::Real(value))
+            .unwrap_err()
+            .to_string();
+        {
+            let log = log.lock().unwrap();
+            let (status, msg) = log.last().unwrap();
+            assert_eq!(*status, Status::Error);
+            assert_eq!(msg, &format!("fmi2SetReal: {expected}"), "{name}");
+        }
+        // The refused Set had no effect: initialisation goes on with the start value.
         assert_eq!(inst.enter_initialization_mode(), Status::Ok);
-        assert_eq!(
-            inst.exit_initialization_mode(),
-            Status::Error,
-            "{name} = {value}"
-        );
-        assert_eq!(inst.state(), State::Error);
-        let log = log.lock().unwrap();
-        let (status, msg) = log.last().unwrap();
-        assert_eq!(*status, Status::Error);
-        assert!(msg.contains(&format!("`{name}`")), "{msg}");
-        assert!(
-            h.record.lock().unwrap().parameters.is_none(),
-            "backend not initialised"
-        );
+        assert_eq!(inst.exit_initialization_mode(), Status::Ok, "{name}");
     }
+    assert_eq!(
+        walking_parameters::gait::STEP_DURATION
+            .check(0.1)
+            .unwrap_err()
+            .to_string(),
+        "gait.step_duration must be in [0.4, 10] s (got 0.1)"
+    );
     let h = harness(Script::default());
     let (mut inst, log) = instance_with_log(&h);
     assert_eq!(
         set_named_integer(&mut inst, "gait.num_steps", 0),
-        Status::Ok
+        Status::Error
     );
-    assert_eq!(set_named_integer(&mut inst, "gait.path", 7), Status::Ok);
-    assert_eq!(inst.enter_initialization_mode(), Status::Ok);
-    assert_eq!(inst.exit_initialization_mode(), Status::Error);
-    let msg = log.lock().unwrap().last().unwrap().1.clone();
-    assert!(
-        msg.contains("`gait.num_steps`: 0 is not in 1..=1000")
-            && msg.contains("`gait.path`: 7 is not an item of PathType"),
-        "{msg}"
+    assert_eq!(
+        log.lock().unwrap().last().unwrap().1,
+        "fmi2SetInteger: gait.num_steps must be in 1..=1000 (got 0)"
     );
-    // Reset restores the start values: initialisation then succeeds.
-    assert_eq!(inst.reset(), Status::Ok);
+    assert_eq!(set_named_integer(&mut inst, "gait.path", 7), Status::Error);
+    assert_eq!(
+        log.lock().unwrap().last().unwrap().1,
+        "fmi2SetInteger: gait.path must be one of straight (1), circle (2) (got 7)"
+    );
+    assert_eq!(set_named_integer(&mut inst, "gait.path", 2), Status::Ok);
     assert_eq!(inst.enter_initialization_mode(), Status::Ok);
     assert_eq!(inst.exit_initialization_mode(), Status::Ok);
 }
