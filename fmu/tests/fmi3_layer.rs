@@ -359,3 +359,25 @@ fn messages_name_fmi3_functions_and_the_instantiation_token() {
         assert!(!e.2.contains("fmi2") && !e.2.contains("GUID"), "{e:?}");
     }
 }
+
+/// fmi3SetFloat64 of a value out of its table entry's range: Error, no effect, and the log gives
+/// the table's text (the same as the TOML, the command line and fmi2SetReal).
+#[test]
+fn fmi3_set_float64_out_of_range_logs_the_table_text() {
+    let log: Log = Mutex::new(Vec::new());
+    let c = instantiate_logged(Script::default(), instantiation_token(), &log);
+    let bad = 0.1;
+    assert_eq!(
+        // SAFETY: FMI calls into this crate's entry points on this test's instance; each pointer
+        // is valid for the call.
+        unsafe { fmi3SetFloat64(c, &vr("gait.step_duration"), 1, &bad, 1) },
+        3
+    );
+    fmi3FreeInstance(c);
+    let log = log.lock().unwrap();
+    let last_error = log.iter().rev().find(|e| e.0 == 3).map(|e| e.2.clone());
+    assert_eq!(
+        last_error.as_deref(),
+        Some("fmi3SetFloat64: gait.step_duration must be in [0.4, 10] s (got 0.1)")
+    );
+}

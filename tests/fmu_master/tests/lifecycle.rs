@@ -58,21 +58,32 @@ fn calls_out_of_order_and_setting_a_constant_are_errors_with_a_reason() {
 }
 
 #[test]
-fn invalid_parameters_are_rejected_at_initialisation_with_their_name() {
+fn invalid_parameters_are_refused_at_set_with_the_table_text() {
     let fmu = open_fmu();
-    for (name, value) in [
-        ("gait.step_duration", -0.8),
-        ("adaptation.weight_sigma", f64::NAN),
-        ("gait.step_length", 0.5),
+    for (name, value, text) in [
+        (
+            "gait.step_duration",
+            -0.8,
+            "gait.step_duration must be in [0.4, 10] s (got -0.8)",
+        ),
+        (
+            "adaptation.weight_sigma",
+            f64::NAN,
+            "adaptation.weight_sigma must be in [0.000001, 1000000] (got NaN)",
+        ),
+        (
+            "gait.step_length",
+            0.5,
+            "gait.step_length must be in [0, 0.16] m (got 0.5)",
+        ),
     ] {
         let mut inst = fmu.instantiate("params").unwrap();
         inst.setup_experiment(0.0, None).unwrap();
         inst.enter_initialization_mode().unwrap();
-        inst.set(name, &Value::Real(value)).unwrap();
-        match inst.exit_initialization_mode() {
+        match inst.set(name, &Value::Real(value)) {
             Err(MasterError::Status { status, log, .. }) => {
                 assert_eq!(status, ERROR);
-                assert!(log.contains(name), "{name}: {log}");
+                assert!(log.contains(text), "{name}: {log}");
             }
             Ok(()) => panic!("{name} = {value} accepted"),
             Err(e) => panic!("{e}"),
