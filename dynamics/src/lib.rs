@@ -31,7 +31,10 @@ mod tests {
             let serde_name = toml::Value::try_from(m).unwrap();
             assert_eq!(serde_name.as_str(), Some(m.name()));
         }
-        assert_eq!(node::NodeConfig::default().mode, node::Mode::table_default());
+        assert_eq!(
+            node::NodeConfig::default().mode,
+            node::Mode::table_default()
+        );
         assert_eq!(ModelConfig::default().friction, simulator::FRICTION.default);
         let c = ModelConfig {
             friction: 20.0,

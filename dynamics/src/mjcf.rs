@@ -59,11 +59,11 @@ use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
+use crate::parameters::{physics::GRAVITY, simulator};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use robot_description::tree::is_movable;
 use robot_description::{Child, RobotDescription, UrdfTree};
 use serde::{Deserialize, Serialize};
-use crate::parameters::{physics::GRAVITY, simulator};
 
 /// Why an MJCF could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -126,7 +126,10 @@ fn stands_5s_on_pd_weight_on_soles_no_slip_no_sink() {
     // IMU at rest: proper acceleration ~ +g along the world vertical.
     let a = s.imu.linear_acceleration;
     let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    assert!((norm - icub_dynamics::parameters::physics::GRAVITY).abs() < 0.1, "imu {a:?}");
+    assert!(
+        (norm - icub_dynamics::parameters::physics::GRAVITY).abs() < 0.1,
+        "imu {a:?}"
+    );
 }
 
 #[test]

@@ -14,8 +14,8 @@ use std::path::PathBuf;
 
 use crate::backend::BackendFactory;
 use crate::c_abi::{
-    boolean, c_str, c_str_array, int32, real, slice, slice_mut, str_arg, str_array, string_ptr,
-    to_cstring, get_into, set_from, Registry,
+    boolean, c_str, c_str_array, get_into, int32, real, set_from, slice, slice_mut, str_arg,
+    str_array, string_ptr, to_cstring, Registry,
 };
 use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::guid;

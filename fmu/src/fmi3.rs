@@ -16,8 +16,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
 use crate::c_abi::{
-    boolean, c_str_array, int32, int64, real, slice, slice_mut, str_arg, str_array, string_ptr,
-    to_cstring, get_into, set_from, Registry,
+    boolean, c_str_array, get_into, int32, int64, real, set_from, slice, slice_mut, str_arg,
+    str_array, string_ptr, to_cstring, Registry,
 };
 use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::{instantiation_token, FMI3_TIME_VR};
@@ -405,17 +405,19 @@ macro_rules! getter {
             values: *mut $c,
             nValues: usize,
         ) -> fmi3Status {
-            status(REGISTRY.with_instance(instance, Call::Get($access), |inst| {
-                // SAFETY: the importer's arrays of the given lengths (function contract);
-                // `values` is only written.
-                let (vrs, out) = unsafe {
-                    (
-                        slice(valueReferences, nValueReferences),
-                        slice_mut(values, nValues),
-                    )
-                };
-                get_into(inst, $access, vrs, out, (nValueReferences, nValues), $to_c)
-            }))
+            status(
+                REGISTRY.with_instance(instance, Call::Get($access), |inst| {
+                    // SAFETY: the importer's arrays of the given lengths (function contract);
+                    // `values` is only written.
+                    let (vrs, out) = unsafe {
+                        (
+                            slice(valueReferences, nValueReferences),
+                            slice_mut(values, nValues),
+                        )
+                    };
+                    get_into(inst, $access, vrs, out, (nValueReferences, nValues), $to_c)
+                }),
+            )
         }
     };
 }
@@ -434,16 +436,25 @@ macro_rules! setter {
             values: *const $c,
             nValues: usize,
         ) -> fmi3Status {
-            status(REGISTRY.with_instance(instance, Call::Set($access), |inst| {
-                // SAFETY: the importer's arrays of the given lengths (function contract).
-                let (vrs, raw) = unsafe {
-                    (
-                        slice(valueReferences, nValueReferences),
-                        slice(values, nValues),
+            status(
+                REGISTRY.with_instance(instance, Call::Set($access), |inst| {
+                    // SAFETY: the importer's arrays of the given lengths (function contract).
+                    let (vrs, raw) = unsafe {
+                        (
+                            slice(valueReferences, nValueReferences),
+                            slice(values, nValues),
+                        )
+                    };
+                    set_from(
+                        inst,
+                        $access,
+                        vrs,
+                        raw,
+                        (nValueReferences, nValues),
+                        $from_c,
                     )
-                };
-                set_from(inst, $access, vrs, raw, (nValueReferences, nValues), $from_c)
-            }))
+                }),
+            )
         }
     };
 }

@@ -21,7 +21,9 @@ use crate::backend::{
     Parameters, PathParameter, Push,
 };
 use crate::model_description::LOG_CATEGORIES;
-use crate::variables::{self, names, Causality, Kind, ValueReference, Variability, Variable, VARIABLES};
+use crate::variables::{
+    self, names, Causality, Kind, ValueReference, Variability, Variable, VARIABLES,
+};
 
 /// Why an instance refused a call: the text of its log message (after the function's name).
 #[derive(Debug, thiserror::Error)]
@@ -215,7 +217,9 @@ fn start_value(v: &Variable) -> Value {
     match v.kind {
         Kind::RealParameter { entry, .. } => Value::Real(entry.default),
         Kind::IntegerParameter { entry } => Value::Integer(entry.default),
-        Kind::EnumParameter { entry } => Value::Integer(walking_parameters::Choice::value(entry.default)),
+        Kind::EnumParameter { entry } => {
+            Value::Integer(walking_parameters::Choice::value(entry.default))
+        }
         Kind::BooleanParameter { entry, .. } => Value::Boolean(entry.default),
         Kind::BooleanInput { start } => Value::Boolean(start),
         // Table texts are literals without NUL.
@@ -537,7 +541,9 @@ impl Instance {
         match value {
             Value::Real(x) => v.check_real(*x)?,
             Value::Integer(x) => v.check_integer(i64::from(*x))?,
-            Value::String(s) => v.check_string(s.to_str().map_err(|_| ParameterError::NotUtf8(v.name))?)?,
+            Value::String(s) => {
+                v.check_string(s.to_str().map_err(|_| ParameterError::NotUtf8(v.name))?)?
+            }
             Value::Boolean(_) | Value::None => {}
         }
         Ok(())
@@ -545,10 +551,7 @@ impl Instance {
 
     /// The controller configuration's keys and values; every refused parameter goes to
     /// `errors`.
-    fn config_values(
-        &self,
-        errors: &mut Vec<ParameterError>,
-    ) -> Vec<(&'static str, ConfigValue)> {
+    fn config_values(&self, errors: &mut Vec<ParameterError>) -> Vec<(&'static str, ConfigValue)> {
         let mut config = Vec::new();
         for (v, value) in variables::variables().iter().zip(&self.values) {
             if let Err(e) = Self::check_value(v, value) {
@@ -614,7 +617,10 @@ impl Instance {
         NodeSettings {
             friction: self.real_named(names::SIMULATOR_FRICTION),
             pushes,
-            realtime: mode.ok().and_then(|i| simulator::MODE.items.get(i)).map(|i| i.0)
+            realtime: mode
+                .ok()
+                .and_then(|i| simulator::MODE.items.get(i))
+                .map(|i| i.0)
                 == Some("realtime"),
         }
     }

@@ -283,7 +283,10 @@ impl Fmi {
     /// The token attribute and the attributes after `variableNamingConvention`.
     fn header_attributes(self, token: &str) -> (String, &'static str) {
         match self {
-            Fmi::V2 => (format!("guid=\"{token}\""), " numberOfEventIndicators=\"0\""),
+            Fmi::V2 => (
+                format!("guid=\"{token}\""),
+                " numberOfEventIndicators=\"0\"",
+            ),
             Fmi::V3 => (format!("instantiationToken=\"{token}\""), ""),
         }
     }

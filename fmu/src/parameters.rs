@@ -2,8 +2,8 @@
 //! as the controller's and the simulator's tables, and the composition of the three: every FMU
 //! parameter is an entry of exactly one of them.
 
-pub use walking_parameters::{Choice, Parameter};
 use walking_parameters::parameter_table;
+pub use walking_parameters::{Choice, Parameter};
 
 parameter_table! {
     /// The FMU's own parameters.

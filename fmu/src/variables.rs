@@ -220,9 +220,10 @@ impl Variable {
                 entry.range.declared_min().map(|v| format!("{v}")),
                 entry.range.declared_max().map(|v| format!("{v}")),
             ),
-            Kind::IntegerParameter { entry } => {
-                (Some(format!("{}", entry.min)), Some(format!("{}", entry.max)))
-            }
+            Kind::IntegerParameter { entry } => (
+                Some(format!("{}", entry.min)),
+                Some(format!("{}", entry.max)),
+            ),
             _ => (None, None),
         }
     }
@@ -296,7 +297,12 @@ const fn real_param(p: &'static Real, config: bool) -> Variable {
 }
 
 const fn int_param(p: &'static Integer) -> Variable {
-    var(p.name, "", p.description, Kind::IntegerParameter { entry: p })
+    var(
+        p.name,
+        "",
+        p.description,
+        Kind::IntegerParameter { entry: p },
+    )
 }
 
 const fn bool_param(p: &'static Boolean, config: bool) -> Variable {
@@ -539,7 +545,9 @@ mod tests {
     fn start_values_pass_their_own_checks() {
         for v in &VARIABLES {
             if let Some(entry) = v.kind.entry() {
-                let start = entry.default_value().unwrap_or(table::ParameterValue::Text(String::new()));
+                let start = entry
+                    .default_value()
+                    .unwrap_or(table::ParameterValue::Text(String::new()));
                 assert!(entry.check(&start).is_ok(), "{}", v.name);
                 assert_eq!(v.unit, entry.unit(), "{}", v.name);
             }
@@ -552,7 +560,10 @@ mod tests {
     fn enumerations_are_generated_from_the_choices() {
         let e = enumerations();
         let names: Vec<&str> = e.iter().map(|e| e.name).collect();
-        assert_eq!(names, ["PathType", "SimulatorLaunch", "SimulatorMode", "Foot"]);
+        assert_eq!(
+            names,
+            ["PathType", "SimulatorLaunch", "SimulatorMode", "Foot"]
+        );
         let path = &e[0];
         assert_eq!(path.items[1], ("circle", 2, table::gait::PATH.items[1].1));
         for v in &VARIABLES {
@@ -568,10 +579,8 @@ mod tests {
     /// generated one (`WC_WRITE_GENERATED=1` rewrites it).
     #[test]
     fn parameters_are_table_entries_and_the_readme_table_is_generated() {
-        let entries: Vec<table::Parameter> = VARIABLES
-            .iter()
-            .filter_map(|v| v.kind.entry())
-            .collect();
+        let entries: Vec<table::Parameter> =
+            VARIABLES.iter().filter_map(|v| v.kind.entry()).collect();
         for e in &entries {
             assert_eq!(crate::parameters::find(e.name()), Some(*e), "{}", e.name());
         }

@@ -542,16 +542,12 @@ impl Parameter {
             got: format!("'{s}'"),
         };
         let v = match self {
-            Parameter::Real(_) => ParameterValue::Real(
-                s.trim()
-                    .parse()
-                    .map_err(|_| unreadable("a number"))?,
-            ),
-            Parameter::Integer(_) => ParameterValue::Integer(
-                s.trim()
-                    .parse()
-                    .map_err(|_| unreadable("an integer"))?,
-            ),
+            Parameter::Real(_) => {
+                ParameterValue::Real(s.trim().parse().map_err(|_| unreadable("a number"))?)
+            }
+            Parameter::Integer(_) => {
+                ParameterValue::Integer(s.trim().parse().map_err(|_| unreadable("an integer"))?)
+            }
             Parameter::Boolean(_) => match s.trim() {
                 "true" => ParameterValue::Boolean(true),
                 "false" => ParameterValue::Boolean(false),
@@ -685,7 +681,10 @@ impl Field<'_> {
             (Field::Path(f, _), V::Text(s)) => *f = (!s.is_empty()).then(|| PathBuf::from(s)),
             (Field::Choice(f, p), V::Text(s)) => {
                 if !f.set_item(&s) {
-                    return Err(p.index_of(&s).err().map_or_else(String::new, |e| e.to_string()));
+                    return Err(p
+                        .index_of(&s)
+                        .err()
+                        .map_or_else(String::new, |e| e.to_string()));
                 }
             }
             (field, v) => {
@@ -979,7 +978,10 @@ mod tests {
             "t.len must be a number (got 'x')"
         );
         assert_eq!(
-            Parameter::Integer(&t::N).parse("11").unwrap_err().to_string(),
+            Parameter::Integer(&t::N)
+                .parse("11")
+                .unwrap_err()
+                .to_string(),
             "t.n must be in 1..=10 (got 11)"
         );
     }
@@ -1001,7 +1003,10 @@ mod tests {
     }
 
     fn fields(s: &mut S) -> Vec<Field<'_>> {
-        vec![Field::Real(&mut s.len, &t::LEN), Field::Count(&mut s.n, &t::N)]
+        vec![
+            Field::Real(&mut s.len, &t::LEN),
+            Field::Count(&mut s.n, &t::N),
+        ]
     }
 
     #[test]
@@ -1009,7 +1014,10 @@ mod tests {
         let s = S { len: 0.1, n: 5 };
         testing::assert_defaults(s.clone(), fields);
         let by_table = |s: &S| check_fields(fields(&mut s.clone()));
-        assert_eq!(testing::assert_validation_is_the_table(&s, fields, by_table), 5);
+        assert_eq!(
+            testing::assert_validation_is_the_table(&s, fields, by_table),
+            5
+        );
         let restated = |s: &S| {
             if (0.0..=0.2).contains(&s.len) {
                 Ok(())

@@ -32,15 +32,16 @@ fn defaults_are_the_table() {
 
 #[test]
 fn validation_is_the_table() {
-    let n = testing::assert_validation_is_the_table(
-        &DcmControllerParameters::default(),
-        dcm,
-        DcmControllerParameters::validate,
-    ) + testing::assert_validation_is_the_table(
-        &ZmpComControllerParameters::default(),
-        zmp_com,
-        ZmpComControllerParameters::validate,
-    ) + testing::assert_validation_is_the_table(&wbc_default(), wbc, WbcParameters::validate);
+    let n =
+        testing::assert_validation_is_the_table(
+            &DcmControllerParameters::default(),
+            dcm,
+            DcmControllerParameters::validate,
+        ) + testing::assert_validation_is_the_table(
+            &ZmpComControllerParameters::default(),
+            zmp_com,
+            ZmpComControllerParameters::validate,
+        ) + testing::assert_validation_is_the_table(&wbc_default(), wbc, WbcParameters::validate);
     assert!(n >= 100, "{n}");
 }
 
@@ -52,5 +53,8 @@ fn k_dcm_at_one_is_refused_with_the_table_error() {
     };
     let e = p.validate().unwrap_err();
     assert!(matches!(e, ControlError::Parameter(_)), "{e}");
-    assert_eq!(e.to_string(), gains::K_DCM.check(1.0).unwrap_err().to_string());
+    assert_eq!(
+        e.to_string(),
+        gains::K_DCM.check(1.0).unwrap_err().to_string()
+    );
 }

@@ -15,11 +15,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
-pub use walking_parameters::{ChoiceValue, Field, Invalid, ParameterValue};
 use walking_parameters::{
     adaptation as pa, fault as pf, gains as pk, gait as pg, lcm as pl, posture as pp, top,
     wbc as pw, Choice,
 };
+pub use walking_parameters::{ChoiceValue, Field, Invalid, ParameterValue};
 
 /// Errors of configuration loading and validation; each names the key or file.
 #[derive(Debug, Error)]
@@ -390,7 +390,12 @@ mod tests {
         c.set_text("adaptation.enabled=false").unwrap();
         c.set_text("gait.num_steps=4").unwrap();
         assert_eq!(
-            (c.gait.step_duration, c.gait.path, c.adaptation.enabled, c.gait.num_steps),
+            (
+                c.gait.step_duration,
+                c.gait.path,
+                c.adaptation.enabled,
+                c.gait.num_steps
+            ),
             (0.9, PathType::Circle, false, 4)
         );
         let e = c.set_text("gait.step_duration=0.2").unwrap_err();
@@ -404,7 +409,12 @@ mod tests {
                 .unwrap_err()
                 .to_string()
         );
-        for bad in ["gait.step_duration=abc", "gait.nope=1", "gait.path=zigzag", "novalue"] {
+        for bad in [
+            "gait.step_duration=abc",
+            "gait.nope=1",
+            "gait.path=zigzag",
+            "novalue",
+        ] {
             let e = c.set_text(bad).unwrap_err().to_string();
             let name = bad.split('=').next().unwrap_or_default();
             assert!(e.contains(name), "{bad}: {e}");

@@ -237,7 +237,16 @@ mod tests {
         }
         let listed = PUSHES
             .iter()
-            .flat_map(|p| [p.link.name, p.force[0].name, p.force[1].name, p.force[2].name, p.start.name, p.duration.name])
+            .flat_map(|p| {
+                [
+                    p.link.name,
+                    p.force[0].name,
+                    p.force[1].name,
+                    p.force[2].name,
+                    p.start.name,
+                    p.duration.name,
+                ]
+            })
             .filter(|n| find(n).is_some())
             .count();
         assert_eq!(listed, 6 * NUM_PUSHES);

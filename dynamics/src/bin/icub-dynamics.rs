@@ -1,39 +1,123 @@
 //! `icub-dynamics`: the MuJoCo iCub simulator node over LCM. See `--help`.
 
+use std::path::PathBuf;
+
 use anyhow::{bail, Context, Result};
+use clap::Parser;
 use icub_dynamics::node::{Mode, Node, NodeConfig};
+use icub_dynamics::parameters::{simulator, ChoiceValue, Parameter, ParameterValue};
 use icub_dynamics::sim::Disturbance;
 
-const HELP: &str = "\
-icub-dynamics: MuJoCo simulator of the iCub (floating base, 23 torque-driven joints) over LCM
+/// MuJoCo simulator of the iCub (floating base, 23 torque-driven joints) over LCM.
+///
+/// Command-line values override the config file.
+#[derive(Parser)]
+#[command(version, about)]
+struct Cli {
+    /// TOML config (keys: url, prefix, mode, command_timeout, controller_timeout,
+    /// fallback_damping, realtime_factor, republish_interval, status_interval, max_ticks, [sim],
+    /// [sim.model], [sim.initial_posture], [[sim.disturbances]]).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Sets a parameter of the simulator's table (`simulator.friction=0.8`,
+    /// `simulator.mode=realtime`); repeatable, after --config.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = table_assignment)]
+    set: Vec<(String, ParameterValue)>,
+    /// LCM URL (default udpm://239.255.76.67:7667?ttl=0).
+    #[arg(long)]
+    url: Option<String>,
+    /// Channel prefix (default "").
+    #[arg(long)]
+    prefix: Option<String>,
+    /// lockstep (default) | realtime (table entry simulator.mode).
+    #[arg(long, value_name = "M", value_parser = mode)]
+    mode: Option<Mode>,
+    /// Real-time mode: command timeout before joint damping [s] (default 0.05).
+    #[arg(long, value_name = "S", value_parser = number)]
+    timeout: Option<f64>,
+    /// No command for S [s] wall: report "controller gone" (default 2).
+    #[arg(long, value_name = "S", value_parser = number)]
+    controller_timeout: Option<f64>,
+    /// Lockstep: re-send an unanswered state every S [s] wall (default 0.004).
+    #[arg(long, value_name = "S", value_parser = number)]
+    republish: Option<f64>,
+    /// SIM_STATUS every N ticks and on every change of its content (default 1).
+    #[arg(long, value_name = "N")]
+    status_interval: Option<u64>,
+    /// Fallback joint damping [N m s/rad] (default 2).
+    #[arg(long, value_name = "D", value_parser = number)]
+    damping: Option<f64>,
+    /// Real-time mode: simulated seconds per wall second (default 1).
+    #[arg(long, value_name = "F", value_parser = number)]
+    realtime_factor: Option<f64>,
+    /// Base height below which the robot has fallen [m] (default 0.35).
+    #[arg(long, value_name = "H", value_parser = number)]
+    fall_height: Option<f64>,
+    /// iCubGazeboV2_5 URDF (default: $ICUB_URDF, then .venv/share/iCub/...).
+    #[arg(long, value_name = "PATH")]
+    urdf: Option<PathBuf>,
+    /// Initial joint positions [rad] (adds to / overrides the config's); repeatable.
+    #[arg(long, value_name = "J=V[,J=V..]", value_parser = posture)]
+    posture: Vec<Vec<(String, f64)>>,
+    /// Scheduled world-frame wrench [N, N m] on LINK at its frame origin from START for
+    /// DURATION [s]; repeatable.
+    #[arg(long, value_name = "LINK:FX,FY,FZ:TX,TY,TZ:START:DURATION", value_parser = parse_push)]
+    push: Vec<Disturbance>,
+    /// Stop after N steps.
+    #[arg(long, value_name = "N")]
+    max_ticks: Option<u64>,
+    /// Print the generated MJCF and exit.
+    #[arg(long)]
+    print_mjcf: bool,
+    /// Print the effective config as TOML and exit.
+    #[arg(long)]
+    print_config: bool,
+}
 
-USAGE: icub-dynamics [OPTIONS]
+/// `NAME=VALUE` of the simulator's table, parsed and checked by its entry (the table's text).
+fn table_assignment(s: &str) -> Result<(String, ParameterValue), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got '{s}'"))?;
+    let entry = icub_dynamics::parameters::find(name.trim())
+        .ok_or_else(|| format!("'{name}' is not a simulator parameter"))?;
+    if !matches!(entry.name(), "simulator.friction" | "simulator.mode") {
+        return Err(format!(
+            "{} is set by the FMU's push schedule (--push here)",
+            entry.name()
+        ));
+    }
+    let v = entry.parse(value).map_err(|e| e.to_string())?;
+    Ok((entry.name().to_owned(), v))
+}
 
-OPTIONS (command-line values override the config file):
-  --config FILE          TOML config (keys: url, prefix, mode, command_timeout, controller_timeout,
-                         fallback_damping, realtime_factor, republish_interval, status_interval, max_ticks,
-                         [sim], [sim.model],
-                         [sim.initial_posture], [[sim.disturbances]])
-  --url URL              LCM URL (default udpm://239.255.76.67:7667?ttl=0)
-  --prefix P             channel prefix (default \"\")
-  --mode M               lockstep (default) | realtime
-  --timeout S            real-time mode: command timeout before joint damping [s] (default 0.05)
-  --controller-timeout S no command for S [s] wall: report \"controller gone\" (default 2)
-  --republish S          lockstep: re-send an unanswered state every S [s] wall (default 0.004)
-  --status-interval N    SIM_STATUS every N ticks and on every change of its content (default 1)
-  --damping D            fallback joint damping [N m s/rad] (default 2)
-  --realtime-factor F    real-time mode: simulated seconds per wall second (default 1)
-  --fall-height H        base height below which the robot has fallen [m] (default 0.35)
-  --urdf PATH            iCubGazeboV2_5 URDF (default: $ICUB_URDF, then .venv/share/iCub/...)
-  --posture J=V[,J=V..]  initial joint positions [rad] (adds to / overrides the config's)
-  --push LINK:FX,FY,FZ:TX,TY,TZ:START:DURATION
-                         scheduled world-frame wrench [N, N m] on LINK at its frame origin
-                         from START for DURATION [s]; repeatable
-  --max-ticks N          stop after N steps
-  --print-mjcf           print the generated MJCF and exit
-  --print-config         print the effective config as TOML and exit
-  -h, --help             this text
-";
+/// `simulator.mode`, by its table entry's items.
+fn mode(s: &str) -> Result<Mode, String> {
+    Parameter::Choice(&simulator::MODE)
+        .parse(s)
+        .map_err(|e| e.to_string())?;
+    Mode::from_name(s).ok_or_else(|| format!("'{s}' is not a mode"))
+}
+
+/// A finite number.
+fn number(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        _ => Err(format!("expected a number, got '{s}'")),
+    }
+}
+
+/// `J=V[,J=V..]`.
+fn posture(s: &str) -> Result<Vec<(String, f64)>> {
+    s.split(',')
+        .map(|kv| {
+            let (k, v) = kv
+                .split_once('=')
+                .with_context(|| format!("'{kv}' is not JOINT=VALUE"))?;
+            Ok((k.trim().to_string(), floats(v, 1, "--posture")?[0]))
+        })
+        .collect()
+}
 
 fn floats(s: &str, n: usize, what: &str) -> Result<Vec<f64>> {
     let v: Vec<f64> = s
@@ -53,7 +137,7 @@ fn floats(s: &str, n: usize, what: &str) -> Result<Vec<f64>> {
 fn parse_push(s: &str) -> Result<Disturbance> {
     let parts: Vec<&str> = s.split(':').collect();
     if parts.len() != 5 {
-        bail!("--push '{s}': expected LINK:FX,FY,FZ:TX,TY,TZ:START:DURATION");
+        bail!("expected LINK:FX,FY,FZ:TX,TY,TZ:START:DURATION");
     }
     let f = floats(parts[1], 3, "--push force")?;
     let t = floats(parts[2], 3, "--push torque")?;
@@ -67,74 +151,57 @@ fn parse_push(s: &str) -> Result<Disturbance> {
 }
 
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cli = Cli::parse();
     let mut config = NodeConfig::default();
     // The config file first, so that the other options override it.
-    if let Some(i) = args.iter().position(|a| a == "--config") {
-        let path = args.get(i + 1).context("--config needs a file")?;
+    if let Some(path) = &cli.config {
         let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read config file '{path}'"))?;
-        config = NodeConfig::from_toml(&text, path)?;
+            .with_context(|| format!("cannot read config file '{}'", path.display()))?;
+        config = NodeConfig::from_toml(&text, &path.display().to_string())?;
     }
-    let (mut print_mjcf, mut print_config) = (false, false);
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut value = || it.next().with_context(|| format!("{a} needs a value"));
-        match a.as_str() {
-            "-h" | "--help" => {
-                print!("{HELP}");
-                return Ok(());
+    for (name, value) in cli.set {
+        match (name.as_str(), value) {
+            ("simulator.friction", ParameterValue::Real(x)) => config.sim.model.friction = x,
+            ("simulator.mode", ParameterValue::Text(m)) => {
+                config.mode = Mode::from_name(&m).with_context(|| format!("mode '{m}'"))?
             }
-            "--config" => {
-                value()?;
-            }
-            "--url" => config.url = value()?.clone(),
-            "--prefix" => config.prefix = value()?.clone(),
-            "--mode" => {
-                config.mode = match value()?.as_str() {
-                    "lockstep" => Mode::Lockstep,
-                    "realtime" => Mode::Realtime,
-                    m => bail!("--mode '{m}': expected lockstep or realtime"),
-                }
-            }
-            "--timeout" => config.command_timeout = floats(value()?, 1, "--timeout")?[0],
-            "--controller-timeout" => {
-                config.controller_timeout = floats(value()?, 1, "--controller-timeout")?[0]
-            }
-            "--republish" => config.republish_interval = floats(value()?, 1, "--republish")?[0],
-            "--status-interval" => {
-                let v = value()?;
-                config.status_interval = v
-                    .parse()
-                    .with_context(|| format!("--status-interval '{v}': expected ticks >= 1"))?;
-            }
-            "--damping" => config.fallback_damping = floats(value()?, 1, "--damping")?[0],
-            "--realtime-factor" => {
-                config.realtime_factor = floats(value()?, 1, "--realtime-factor")?[0]
-            }
-            "--fall-height" => config.sim.fall_height = floats(value()?, 1, "--fall-height")?[0],
-            "--urdf" => config.sim.model.urdf = Some(value()?.into()),
-            "--posture" => {
-                for kv in value()?.split(',') {
-                    let (k, v) = kv
-                        .split_once('=')
-                        .with_context(|| format!("--posture: '{kv}' is not JOINT=VALUE"))?;
-                    config
-                        .sim
-                        .initial_posture
-                        .insert(k.trim().to_string(), floats(v, 1, "--posture")?[0]);
-                }
-            }
-            "--push" => config.sim.disturbances.push(parse_push(value()?)?),
-            "--max-ticks" => {
-                let v = value()?;
-                config.max_ticks = Some(v.parse().with_context(|| format!("--max-ticks '{v}'"))?);
-            }
-            "--print-mjcf" => print_mjcf = true,
-            "--print-config" => print_config = true,
-            other => bail!("unknown option '{other}' (see --help)"),
+            (n, v) => bail!("--set {n}={v:?}: not a simulator setting"),
         }
     }
+    let set = |target: &mut f64, v: Option<f64>| {
+        if let Some(v) = v {
+            *target = v;
+        }
+    };
+    if let Some(url) = cli.url {
+        config.url = url;
+    }
+    if let Some(prefix) = cli.prefix {
+        config.prefix = prefix;
+    }
+    if let Some(m) = cli.mode {
+        config.mode = m;
+    }
+    set(&mut config.command_timeout, cli.timeout);
+    set(&mut config.controller_timeout, cli.controller_timeout);
+    set(&mut config.republish_interval, cli.republish);
+    set(&mut config.fallback_damping, cli.damping);
+    set(&mut config.realtime_factor, cli.realtime_factor);
+    set(&mut config.sim.fall_height, cli.fall_height);
+    if let Some(n) = cli.status_interval {
+        config.status_interval = n;
+    }
+    if let Some(urdf) = cli.urdf {
+        config.sim.model.urdf = Some(urdf);
+    }
+    for (joint, v) in cli.posture.into_iter().flatten() {
+        config.sim.initial_posture.insert(joint, v);
+    }
+    config.sim.disturbances.extend(cli.push);
+    if let Some(n) = cli.max_ticks {
+        config.max_ticks = Some(n);
+    }
+    let (print_mjcf, print_config) = (cli.print_mjcf, cli.print_config);
     if print_config {
         print!("{}", toml::to_string(&config)?);
         return Ok(());

@@ -1,59 +1,52 @@
 //! Writes the FMU's `modelDescription.xml` (generated from `walking_controller_fmu::variables`).
 //!
-//! Usage: `fmu-model-description OUT.xml` (or `-` for stdout), `--fmi3 OUT.xml` for the FMI 3.0
-//! description (generationDateAndTime from `SOURCE_DATE_EPOCH`, else now); `--urdf` prints the path of the
-//! iCub URDF to ship in `resources/` (robot_description::locate_icub_urdf).
+//! `fmu-model-description OUT.xml` (or `-` for stdout), `--fmi3 OUT.xml` for the FMI 3.0
+//! description (generationDateAndTime from `SOURCE_DATE_EPOCH`, else now); `--urdf` prints the
+//! path of the iCub URDF to ship in `resources/` (robot_description::locate_icub_urdf).
 
-use std::process::ExitCode;
+use anyhow::{Context, Result};
+use clap::{ArgGroup, Parser};
+use walking_controller_fmu::model_description::{
+    generation_date_and_time, model_description_xml, model_description_xml_fmi3,
+};
 
-/// generationDateAndTime: `SOURCE_DATE_EPOCH` or now.
-fn date() -> String {
-    walking_controller_fmu::model_description::generation_date_and_time()
+/// Writes the FMU's modelDescription.xml (FMI 2.0, or FMI 3.0 with --fmi3), or prints the
+/// URDF to ship.
+#[derive(Parser)]
+#[command(version, about)]
+#[command(group(ArgGroup::new("what").required(true).args(["out", "fmi3", "urdf"])))]
+struct Cli {
+    /// Where to write the FMI 2.0 description (`-`: stdout).
+    #[arg(value_name = "OUT.xml")]
+    out: Option<String>,
+    /// Write the FMI 3.0 description to this file instead.
+    #[arg(long, value_name = "OUT.xml")]
+    fmi3: Option<String>,
+    /// Print the path of the iCub URDF to ship in resources/.
+    #[arg(long)]
+    urdf: bool,
 }
 
-fn main() -> ExitCode {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    match args.as_slice() {
-        [flag] if flag == "--urdf" => match robot_description::locate_icub_urdf(None) {
-            Ok(p) => {
-                println!("{}", p.display());
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("fmu-model-description: cannot locate the iCub URDF: {e}");
-                ExitCode::FAILURE
-            }
-        },
-        [flag, out] if flag == "--fmi3" => match std::fs::write(
-            out,
-            walking_controller_fmu::model_description::model_description_xml_fmi3(&date()),
-        ) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("fmu-model-description: cannot write {out}: {e}");
-                ExitCode::FAILURE
-            }
-        },
-        [out] if out == "-" => {
-            print!(
-                "{}",
-                walking_controller_fmu::model_description::model_description_xml(&date())
-            );
-            ExitCode::SUCCESS
-        }
-        [out] => match std::fs::write(
-            out,
-            walking_controller_fmu::model_description::model_description_xml(&date()),
-        ) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("fmu-model-description: cannot write {out}: {e}");
-                ExitCode::FAILURE
-            }
-        },
-        _ => {
-            eprintln!("usage: fmu-model-description OUT.xml | - | --fmi3 OUT.xml | --urdf");
-            ExitCode::FAILURE
-        }
+fn write(out: &str, xml: &str) -> Result<()> {
+    if out == "-" {
+        print!("{xml}");
+        Ok(())
+    } else {
+        std::fs::write(out, xml).with_context(|| format!("cannot write {out}"))
+    }
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    if cli.urdf {
+        let p = robot_description::locate_icub_urdf(None).context("cannot locate the iCub URDF")?;
+        println!("{}", p.display());
+        return Ok(());
+    }
+    let date = generation_date_and_time();
+    match (&cli.fmi3, &cli.out) {
+        (Some(out), _) => write(out, &model_description_xml_fmi3(&date)),
+        (None, Some(out)) => write(out, &model_description_xml(&date)),
+        (None, None) => Ok(()),
     }
 }

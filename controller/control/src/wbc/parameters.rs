@@ -208,10 +208,7 @@ impl WbcParameters {
             Field::Real(&mut self.wrench_weight, &wbc::WRENCH_WEIGHT),
             Field::Real(&mut self.fallback_damping, &wbc::FALLBACK_DAMPING),
             Field::Real(&mut self.fallback_blend_time, &wbc::FALLBACK_BLEND_TIME),
-            Field::Count(
-                &mut self.solver_max_iterations,
-                &wbc::SOLVER_MAX_ITERATIONS,
-            ),
+            Field::Count(&mut self.solver_max_iterations, &wbc::SOLVER_MAX_ITERATIONS),
         ]
     }
 

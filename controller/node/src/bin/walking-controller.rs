@@ -1,47 +1,100 @@
 //! `walking-controller`: the networked walking controller node. See `--help`.
 
-use std::path::Path;
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
+use clap::Parser;
 use walking_controller::lockstep::Disturbance;
 use walking_controller::{ControllerConfig, LockstepSession, NodeError, WalkingController};
+use walking_parameters::{lcm as pl, Parameter};
 
-const HELP: &str = "\
-walking-controller: DCM walking controller with step adaptation (iCub, torque control) over LCM
+/// DCM walking controller with step adaptation (iCub, torque control) over LCM.
+///
+/// Runs against the simulator node `icub-dynamics` (same URL and prefix), in its lockstep or
+/// real-time mode: resets the simulator to the controller's crouched posture, then answers every
+/// ROBOT_STATE with a TORQUE_COMMAND and publishes TELEMETRY every tick. Command-line values
+/// override the config file.
+#[derive(Parser)]
+#[command(
+    version,
+    about,
+    after_help = "Exit status: 0 done, 2 the robot fell, 1 error (e.g. no simulator on the URL, a second simulator \
+or controller on the URL and prefix, a reset this controller did not send; the message names it)."
+)]
+struct Cli {
+    /// Controller TOML config (every key in controller/node/config/default.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Sets a parameter of the table (`gait.step_duration=0.9`); repeatable, after --config.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = table_assignment)]
+    set: Vec<String>,
+    /// LCM URL (default udpm://239.255.76.67:7667?ttl=0; config lcm.url).
+    #[arg(long)]
+    url: Option<String>,
+    /// Channel prefix (default ""; config lcm.prefix).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// Walk the configured path once, then stand.
+    #[arg(long)]
+    walk: bool,
+    /// Switch step adaptation off (config adaptation.enabled).
+    #[arg(long)]
+    no_adaptation: bool,
+    /// Stop after S seconds of simulation time.
+    #[arg(long, value_name = "S", default_value_t = 20.0, value_parser = positive)]
+    duration: f64,
+    /// Wait at most S seconds (wall) for each simulator state.
+    #[arg(long, value_name = "S", default_value_t = 5.0, value_parser = positive)]
+    timeout: f64,
+    /// Lockstep: re-send the last command after S seconds (wall) without a new state (config
+    /// lcm.resend_interval).
+    #[arg(long, value_name = "S", value_parser = resend_interval)]
+    resend: Option<f64>,
+    /// Do not reset the simulator (answer its current states).
+    #[arg(long)]
+    no_reset: bool,
+    /// World-frame force [N] on the pelvis (root_link) from START for DURATION [s] of
+    /// simulation time; repeatable.
+    #[arg(long, value_name = "FX,FY,FZ:START:DURATION", value_parser = parse_push)]
+    push: Vec<Disturbance>,
+    /// Send SHUTDOWN to the simulator at the end.
+    #[arg(long)]
+    shutdown_sim: bool,
+    /// Print the effective config as TOML and exit.
+    #[arg(long)]
+    print_config: bool,
+}
 
-Runs against the simulator node `icub-dynamics` (same URL and prefix), in its lockstep or
-real-time mode: resets the simulator to the controller's crouched posture, then answers every
-ROBOT_STATE with a TORQUE_COMMAND and publishes TELEMETRY every tick.
+/// `NAME=VALUE` checked against the parameter table (the table's error text).
+fn table_assignment(s: &str) -> Result<String, String> {
+    ControllerConfig::default()
+        .set_text(s)
+        .map(|()| s.to_owned())
+        .map_err(|e| e.to_string())
+}
 
-USAGE: walking-controller [OPTIONS]
+/// A number > 0.
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
+        _ => Err(format!("expected a number > 0, got '{s}'")),
+    }
+}
 
-OPTIONS (command-line values override the config file):
-  --config FILE        controller TOML config (every key documented in walking_controller::config)
-  --url URL            LCM URL (default udpm://239.255.76.67:7667?ttl=0)
-  --prefix P           channel prefix (default \"\")
-  --walk               walk the configured path once, then stand
-  --no-adaptation      switch step adaptation off
-  --duration S         stop after S seconds of simulation time (default 20)
-  --timeout S          wait at most S seconds (wall) for each simulator state (default 5)
-  --resend S           lockstep: re-send the last command after S seconds (wall) without a new
-                       state (default 0.004, config lcm.resend_interval)
-  --no-reset           do not reset the simulator (answer its current states)
-  --push FX,FY,FZ:START:DURATION
-                       world-frame force [N] on the pelvis (root_link) from START for DURATION [s]
-                       of simulation time; repeatable
-  --shutdown-sim       send SHUTDOWN to the simulator at the end
-  --print-config       print the effective config as TOML and exit
-  -h, --help           this text
-
-Exit status: 0 done, 2 the robot fell, 1 error (e.g. no simulator on the URL, a second simulator
-or controller on the URL and prefix, a reset this controller did not send; the message names it).
-";
+/// `lcm.resend_interval`, checked by its table entry.
+fn resend_interval(s: &str) -> Result<f64, String> {
+    match Parameter::Real(&pl::RESEND_INTERVAL).parse(s) {
+        Ok(walking_parameters::ParameterValue::Real(x)) => Ok(x),
+        Ok(_) => Err(format!("'{s}' is not a number")),
+        Err(e) => Err(e.to_string()),
+    }
+}
 
 fn parse_push(s: &str) -> Result<Disturbance> {
     let parts: Vec<&str> = s.split(':').collect();
     if parts.len() != 3 {
-        bail!("--push '{s}': expected FX,FY,FZ:START:DURATION");
+        bail!("expected FX,FY,FZ:START:DURATION");
     }
     let f: Vec<f64> = parts[0]
         .split(',')
@@ -112,50 +165,33 @@ fn state_digest(controller: &WalkingController) -> u64 {
 }
 
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut config = ControllerConfig::default();
-    if let Some(i) = args.iter().position(|a| a == "--config") {
-        let path = args.get(i + 1).context("--config needs a file")?;
-        config = ControllerConfig::from_toml_file(Path::new(path))?;
+    let cli = Cli::parse();
+    let mut config = match &cli.config {
+        Some(path) => ControllerConfig::from_toml_file(path)?,
+        None => ControllerConfig::default(),
+    };
+    for assignment in &cli.set {
+        config.set_text(assignment)?;
     }
-    let (mut walk, mut reset, mut print_config, mut shutdown) = (false, true, false, false);
-    let mut duration = 20.0;
-    let mut timeout = 5.0;
-    let mut pushes = Vec::new();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut value = || it.next().with_context(|| format!("{a} needs a value"));
-        match a.as_str() {
-            "-h" | "--help" => {
-                print!("{HELP}");
-                return Ok(());
-            }
-            "--config" => {
-                value()?;
-            }
-            "--url" => config.lcm.url = value()?.clone(),
-            "--prefix" => config.lcm.prefix = value()?.clone(),
-            "--walk" => walk = true,
-            "--no-adaptation" => config.adaptation.enabled = false,
-            "--duration" => duration = value()?.parse().context("--duration needs seconds")?,
-            "--timeout" => timeout = value()?.parse().context("--timeout needs seconds")?,
-            "--resend" => {
-                config.lcm.resend_interval = value()?.parse().context("--resend needs seconds")?
-            }
-            "--no-reset" => reset = false,
-            "--push" => pushes.push(parse_push(value()?)?),
-            "--shutdown-sim" => shutdown = true,
-            "--print-config" => print_config = true,
-            other => bail!("unknown option '{other}' (see --help)"),
-        }
+    if let Some(url) = &cli.url {
+        config.lcm.url = url.clone();
     }
+    if let Some(prefix) = &cli.prefix {
+        config.lcm.prefix = prefix.clone();
+    }
+    if cli.no_adaptation {
+        config.adaptation.enabled = false;
+    }
+    if let Some(resend) = cli.resend {
+        config.lcm.resend_interval = resend;
+    }
+    let (walk, reset, print_config, shutdown) =
+        (cli.walk, !cli.no_reset, cli.print_config, cli.shutdown_sim);
+    let (duration, timeout, pushes) = (cli.duration, cli.timeout, cli.push);
     config.validate()?;
     if print_config {
         print!("{}", config.to_toml_string()?);
         return Ok(());
-    }
-    if !(duration > 0.0 && timeout > 0.0) {
-        bail!("--duration and --timeout must be > 0");
     }
     let timeout = Duration::from_secs_f64(timeout);
     let mut controller = WalkingController::new(&config)?;
