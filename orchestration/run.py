@@ -305,7 +305,9 @@ def run_scenario(sc: Scenario, out_dir: Path, port: int, *, build: bool = False,
         result = monitor.recorder.result()  # partial trace up to the failure
     if result is None:
         tail = children[-1].output_tail() if children else ""
-        raise RunError(f"[{sc.name}] co-simulation failed before any output: {error}\n"
+        # The FMU's own reason first (a parameter out of range: the parameter table's text).
+        reason = _fmu_error(out_dir / "fmu.log") or error
+        raise RunError(f"[{sc.name}] co-simulation failed before any output: {reason}\n"
                        f"FMU log ({out_dir / 'fmu.log'}):\n{_tail(out_dir / 'fmu.log')}\n"
                        f"simulator log ({out_dir / 'simulator.log'}):\n{tail}")
     trace = analysis.from_result(result)
@@ -399,6 +401,22 @@ def _fmu_logger(f):
             f.write(f"[{_STATUS.get(status, status)}] {dec(category)}: {dec(message)}\n")
             f.flush()
     return logger
+
+
+def _fmu_error(path: Path) -> str | None:
+    """The message of the FMU's first error in fmu.log, without the FMI function's name (for a
+    parameter out of range: the parameter table's text, the same as the controller's TOML and
+    command line give)."""
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        if line.startswith("[error] "):
+            message = line.split(": ", 1)[-1]
+            function, sep, rest = message.partition(": ")
+            return rest if sep and function.startswith("fmi") else message
+    return None
 
 
 def _tail(path: Path, n: int = 10) -> str:

@@ -250,3 +250,24 @@ def test_unknown_fmu_parameter_is_a_clear_error(use_double, tmp_path):
     assert r.returncode == 2
     assert "'gait.step_duratoin' is not a parameter of the FMU; did you mean gait.step_duration" in r.stderr
     assert processes_on(ports.TESTS.port(36)) == []
+
+
+def test_out_of_range_parameter_gets_the_table_text(tmp_path, monkeypatch):
+    """--param and the gait flags reach the FMU, which refuses a value out of its table range:
+    the run fails with the parameter table's text (the controller's TOML and command line give
+    the same), and no process is left."""
+    fmu = fmu_or_skip()
+    env = dict(os.environ, WALKING_FMU=str(fmu),
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    port = ports.TESTS.port(38)
+    for args, text in [
+        (["--param", "gait.step_duration=0.1"], "gait.step_duration must be in [0.4, 10] s (got 0.1)"),
+        (["--step-duration", "0.1"], "gait.step_duration must be in [0.4, 10] s (got 0.1)"),
+        (["--param", "simulator.friction=20"], "simulator.friction must be in [0.01, 10] (got 20)"),
+    ]:
+        r = subprocess.run([sys.executable, "-m", "orchestration", "run", "p", "--out", str(tmp_path), "--port",
+                            str(port), "--no-plots", *args], cwd=ROOT, env=env, capture_output=True, text=True,
+                           timeout=120)
+        assert r.returncode == 4, r.stderr
+        assert f"co-simulation failed before any output: {text}" in r.stderr, r.stderr
+        assert processes_on(port) == []
