@@ -66,8 +66,10 @@ fn the_planner_refuses_a_bad_nested_value_with_the_table_error() {
         e.to_string(),
         "adaptation.region_front must be in [0, 0.4] m (got 0.5)"
     );
-    let mut p = WalkingPlannerParameters::default();
-    p.step_duration = 0.2;
+    let p = WalkingPlannerParameters {
+        step_duration: 0.2,
+        ..Default::default()
+    };
     assert_eq!(
         p.validate().unwrap_err().to_string(),
         gait::STEP_DURATION.check(0.2).unwrap_err().to_string()
