@@ -459,8 +459,9 @@ mod tests {
     use std::sync::Arc;
     use walking_controller::ParameterValue;
 
-    /// A fresh FMI 2 instance on the default backend, no resources, logging off.
-    fn new_instance() -> Instance {
+    /// A fresh FMI 2 instance on the default backend, no resources, logging off; `log`
+    /// receives its messages.
+    fn logged_instance(log: crate::instance::LogSink) -> Instance {
         Instance::new(
             &crate::fmi2::FMI2,
             "t",
@@ -468,11 +469,15 @@ mod tests {
             guid(),
             None,
             false,
-            Box::new(|_, _, _| {}),
+            log,
             Arc::new(crate::default_backend),
         )
         .map_err(|(_, e)| e)
         .unwrap()
+    }
+
+    fn new_instance() -> Instance {
+        logged_instance(Box::new(|_, _, _| {}))
     }
 
     fn default_parameters() -> Parameters {
@@ -578,39 +583,23 @@ mod tests {
             let try_value = |x: &str| -> Result<(), String> {
                 let log = Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
                 let l = log.clone();
-                let mut inst = Instance::new(
-                    &crate::fmi2::FMI2,
-                    "t",
-                    guid(),
-                    guid(),
-                    None,
-                    false,
-                    Box::new(move |_, _, m: &str| l.lock().unwrap().push(m.to_owned())),
-                    Arc::new(crate::default_backend),
-                )
-                .map_err(|(_, e)| e)
-                .unwrap();
-                let (status, expected) = match v.kind {
+                let mut inst = logged_instance(Box::new(move |_, _, m: &str| {
+                    l.lock().unwrap().push(m.to_owned())
+                }));
+                use crate::instance::{Access, Scalar};
+                let (access, value, expected) = match v.kind {
                     Kind::RealParameter { entry, .. } => {
                         let x: f64 = x.parse().unwrap();
-                        let s = inst.set(
-                            crate::instance::Access::Float64,
-                            &[vr],
-                            &[crate::instance::Scalar::Real(x)],
-                        );
-                        (s, entry.check(x).err())
+                        (Access::Float64, Scalar::Real(x), entry.check(x).err())
                     }
                     Kind::IntegerParameter { entry } => {
                         let x: i64 = x.parse().unwrap();
-                        let s = inst.set(
-                            crate::instance::Access::IntegerOrEnumeration,
-                            &[vr],
-                            &[crate::instance::Scalar::Integer(x)],
-                        );
-                        (s, entry.check(x).err())
+                        let e = entry.check(x).err();
+                        (Access::IntegerOrEnumeration, Scalar::Integer(x), e)
                     }
                     _ => unreachable!(),
                 };
+                let status = inst.set(access, &[vr], &[value]);
                 if status != crate::instance::Status::Ok {
                     let msg = log.lock().unwrap().last().cloned().unwrap_or_default();
                     let expected = expected.map(|e| e.to_string()).unwrap_or_default();

@@ -408,47 +408,38 @@ pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     status(REGISTRY.with_instance(c, Call::Reset, |inst| inst.reset()))
 }
 
-/// fmi2GetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
-/// C type conversions differ.
-macro_rules! getter {
-    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+/// fmi2GetX / fmi2SetX (non-string types) over the core's typed [`Instance::get`] /
+/// [`Instance::set`] through [`get_into`] / [`set_from`]: only the C types and conversions differ.
+macro_rules! accessor {
+    ($name:ident, $call:ident, $ptr:ty, $slicer:ident, $helper:ident, $access:expr, $conv:expr) => {
         /// # Safety
         /// `vr` and `value` are null or point to `nvr` elements.
         #[no_mangle]
-        pub unsafe extern "C" fn $get(
+        pub unsafe extern "C" fn $name(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             nvr: usize,
-            value: *mut $c,
+            value: $ptr,
         ) -> fmi2Status {
-            status(REGISTRY.with_instance(c, Call::Get($access), |inst| {
-                // SAFETY: the importer's arrays of nvr elements (function contract); `value`
-                // is only written.
-                let (vrs, out) = unsafe { (slice(vr, nvr), slice_mut(value, nvr)) };
-                get_into(inst, $access, vrs, out, (nvr, nvr), $to_c)
+            status(REGISTRY.with_instance(c, Call::$call($access), |inst| {
+                // SAFETY: the importer's arrays of nvr elements (function contract); a `*mut`
+                // array is only written.
+                let (vrs, values) = unsafe { (slice(vr, nvr), $slicer(value, nvr)) };
+                $helper(inst, $access, vrs, values, (nvr, nvr), $conv)
             }))
         }
     };
 }
 
-/// fmi2SetX (non-string types) over the core's typed [`Instance::set`].
+macro_rules! getter {
+    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+        accessor!($get, Get, *mut $c, slice_mut, get_into, $access, $to_c);
+    };
+}
+
 macro_rules! setter {
     ($set:ident, $c:ty, $access:expr, $from_c:expr) => {
-        /// # Safety
-        /// `vr` and `value` are null or point to `nvr` elements (strings: NUL-terminated).
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *const $c,
-        ) -> fmi2Status {
-            status(REGISTRY.with_instance(c, Call::Set($access), |inst| {
-                // SAFETY: the importer's arrays of nvr elements (function contract).
-                let (vrs, raw) = unsafe { (slice(vr, nvr), slice(value, nvr)) };
-                set_from(inst, $access, vrs, raw, (nvr, nvr), $from_c)
-            }))
-        }
+        accessor!($set, Set, *const $c, slice, set_from, $access, $from_c);
     };
 }
 

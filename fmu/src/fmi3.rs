@@ -391,71 +391,54 @@ pub extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
     status(REGISTRY.with_instance(instance, Call::Reset, |inst| inst.reset()))
 }
 
-/// fmi3GetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
-/// C type conversions differ. Every variable is a scalar: nValues must equal nValueReferences.
-macro_rules! getter {
-    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+/// fmi3GetX / fmi3SetX (non-string types) over the core's typed [`Instance::get`] /
+/// [`Instance::set`] through [`get_into`] / [`set_from`]: only the C types and conversions
+/// differ. Every variable is a scalar: nValues must equal nValueReferences.
+macro_rules! accessor {
+    ($name:ident, $call:ident, $ptr:ty, $slicer:ident, $helper:ident, $access:expr, $conv:expr) => {
         /// # Safety
         /// `valueReferences` and `values` are null or point to their stated lengths.
         #[no_mangle]
-        pub unsafe extern "C" fn $get(
+        pub unsafe extern "C" fn $name(
             instance: fmi3Instance,
             valueReferences: *const fmi3ValueReference,
             nValueReferences: usize,
-            values: *mut $c,
+            values: $ptr,
             nValues: usize,
         ) -> fmi3Status {
             status(
-                REGISTRY.with_instance(instance, Call::Get($access), |inst| {
-                    // SAFETY: the importer's arrays of the given lengths (function contract);
-                    // `values` is only written.
-                    let (vrs, out) = unsafe {
+                REGISTRY.with_instance(instance, Call::$call($access), |inst| {
+                    // SAFETY: the importer's arrays of the given lengths (function contract); a
+                    // `*mut` array is only written.
+                    let (vrs, values) = unsafe {
                         (
                             slice(valueReferences, nValueReferences),
-                            slice_mut(values, nValues),
+                            $slicer(values, nValues),
                         )
                     };
-                    get_into(inst, $access, vrs, out, (nValueReferences, nValues), $to_c)
+                    $helper(
+                        inst,
+                        $access,
+                        vrs,
+                        values,
+                        (nValueReferences, nValues),
+                        $conv,
+                    )
                 }),
             )
         }
     };
 }
 
-/// fmi3SetX (non-string types) over the core's typed [`Instance::set`].
+macro_rules! getter {
+    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+        accessor!($get, Get, *mut $c, slice_mut, get_into, $access, $to_c);
+    };
+}
+
 macro_rules! setter {
     ($set:ident, $c:ty, $access:expr, $from_c:expr) => {
-        /// # Safety
-        /// `valueReferences` and `values` are null or point to their stated lengths (strings:
-        /// NUL-terminated).
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *const $c,
-            nValues: usize,
-        ) -> fmi3Status {
-            status(
-                REGISTRY.with_instance(instance, Call::Set($access), |inst| {
-                    // SAFETY: the importer's arrays of the given lengths (function contract).
-                    let (vrs, raw) = unsafe {
-                        (
-                            slice(valueReferences, nValueReferences),
-                            slice(values, nValues),
-                        )
-                    };
-                    set_from(
-                        inst,
-                        $access,
-                        vrs,
-                        raw,
-                        (nValueReferences, nValues),
-                        $from_c,
-                    )
-                }),
-            )
-        }
+        accessor!($set, Set, *const $c, slice, set_from, $access, $from_c);
     };
 }
 
