@@ -23,8 +23,9 @@
 //! `resources/icub-dynamics`, started and stopped by the FMU ([`simulator_launch`], parameter
 //! `simulator.launch`).
 //!
-//! Parameters: entries of the one parameter table `walking_parameters` (name, unit, default,
-//! range), declared in [`variables::VARIABLES`] and the generated XML.
+//! Parameters: entries of the tables [`parameters`] composes (the controller's, the simulator's,
+//! the FMU's own; name, unit, default, range, owner), declared in [`variables::VARIABLES`] and the
+//! generated XML.
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod backend;
