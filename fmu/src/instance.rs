@@ -507,13 +507,9 @@ impl Instance {
     pub fn parameters(&self) -> Result<Parameters, InstanceError> {
         let mut errors = Vec::new();
         let config = self.config_values(&mut errors);
-        let timeout = Duration::try_from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT))
-            .map_err(|_| ParameterError::Duration(names::SIMULATOR_TIMEOUT));
-        if let Err(e) = &timeout {
-            errors.push(ParameterError::Duration(match e {
-                ParameterError::Duration(n) => n,
-                _ => names::SIMULATOR_TIMEOUT,
-            }));
+        let timeout = Duration::try_from_secs_f64(self.real_named(names::SIMULATOR_TIMEOUT));
+        if timeout.is_err() {
+            errors.push(ParameterError::Duration(names::SIMULATOR_TIMEOUT));
         }
         if !errors.is_empty() {
             return Err(InstanceError::Parameters(errors));
