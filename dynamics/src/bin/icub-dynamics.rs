@@ -15,8 +15,8 @@ use icub_dynamics::sim::Disturbance;
 #[command(version, about)]
 struct Cli {
     /// TOML config (keys: url, prefix, mode, command_timeout, controller_timeout,
-    /// fallback_damping, realtime_factor, republish_interval, status_interval, max_ticks, [sim],
-    /// [sim.model], [sim.initial_posture], [[sim.disturbances]]).
+    /// fallback_damping, realtime_factor, republish_interval, status_interval, max_ticks,
+    /// allow_foreign_control, [sim], [sim.model], [sim.initial_posture], [[sim.disturbances]]).
     #[arg(long, value_name = "FILE")]
     config: Option<PathBuf>,
     /// Sets a parameter of the simulator's table (`simulator.friction=0.8`,
@@ -66,6 +66,10 @@ struct Cli {
     /// Stop after N steps.
     #[arg(long, value_name = "N")]
     max_ticks: Option<u64>,
+    /// Accept SET_MODE and SHUTDOWN of a session from any sender, not only from the sender of its
+    /// RESET (for an operator's tool).
+    #[arg(long)]
+    allow_foreign_control: bool,
     /// Print the generated MJCF and exit.
     #[arg(long)]
     print_mjcf: bool,
@@ -200,6 +204,9 @@ fn main() -> Result<()> {
     config.sim.disturbances.extend(cli.push);
     if let Some(n) = cli.max_ticks {
         config.max_ticks = Some(n);
+    }
+    if cli.allow_foreign_control {
+        config.allow_foreign_control = true;
     }
     let (print_mjcf, print_config) = (cli.print_mjcf, cli.print_config);
     if print_config {

@@ -129,8 +129,8 @@ fn print_link(session: &LockstepSession) {
     let st = session.last_status();
     eprintln!(
         "walking-controller: session {:x} with '{}'; states lost {}, commands re-sent {}, duplicate states {}, \
-         queue drops {}, rejected states {}, wrong session {}; simulator: states re-sent {}, commands lost {}, \
-         duplicate commands {}, queue drops {}",
+         queue drops {}, rejected states {}, wrong session {}, undecodable {}, seq anomalies {}; simulator: \
+         states re-sent {}, commands lost {}, duplicate commands {}, queue drops {}",
         session.session(),
         session.simulator(),
         c.states_lost,
@@ -139,6 +139,8 @@ fn print_link(session: &LockstepSession) {
         c.queue_drops,
         c.rejected_states,
         c.wrong_session_messages,
+        c.undecodable_messages,
+        c.seq_anomalies,
         st.map_or(0, |s| s.resent_states),
         st.map_or(0, |s| s.commands_lost),
         st.map_or(0, |s| s.duplicate_commands),
@@ -164,8 +166,8 @@ fn state_digest(controller: &WalkingController) -> u64 {
     h ^ (tm.tick as u64)
 }
 
-fn main() -> Result<()> {
-    let cli = Cli::parse();
+/// The configuration: the file, then `--set`, then the other options; validated.
+fn configure(cli: &Cli) -> Result<ControllerConfig> {
     let mut config = match &cli.config {
         Some(path) => ControllerConfig::from_toml_file(path)?,
         None => ControllerConfig::default(),
@@ -185,10 +187,42 @@ fn main() -> Result<()> {
     if let Some(resend) = cli.resend {
         config.lcm.resend_interval = resend;
     }
+    config.validate()?;
+    Ok(config)
+}
+
+/// The end-of-run lines: ticks, times, CoM, link counters, state digest.
+fn print_summary(
+    controller: &WalkingController,
+    session: &LockstepSession,
+    (ticks, faults, started): (u64, u64, bool),
+    sim_time: f64,
+    wall: f64,
+) {
+    let com = controller.com_measured();
+    eprintln!(
+        "walking-controller: {ticks} ticks, sim time {sim_time:.3} s in {wall:.2} s wall (real-time factor {:.2}), \
+         walked: {started}, faults {faults}, telemetry fault count {}, CoM [{:.3}, {:.3}, {:.3}] m",
+        sim_time / wall.max(1e-9),
+        controller.telemetry().fault_count,
+        com.x,
+        com.y,
+        com.z
+    );
+    print_link(session);
+    eprintln!(
+        "walking-controller: final state digest {:016x} (tick {})",
+        state_digest(controller),
+        controller.telemetry().tick
+    );
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    let config = configure(&cli)?;
     let (walk, reset, print_config, shutdown) =
         (cli.walk, !cli.no_reset, cli.print_config, cli.shutdown_sim);
     let (duration, timeout, pushes) = (cli.duration, cli.timeout, cli.push);
-    config.validate()?;
     if print_config {
         print!("{}", config.to_toml_string()?);
         return Ok(());
@@ -213,6 +247,9 @@ fn main() -> Result<()> {
     controller.set_walk(walk);
     let wall = Instant::now();
     let (mut ticks, mut faults, mut started) = (0u64, 0u64, false);
+    // The run's own clock: ticks of accepted states since the first one × control_period (each
+    // accepted state's sim_time equals its tick × control_period; a forged time is rejected).
+    let dt = config.control_period;
     let mut t0 = None;
     let mut sim_time;
     let mut fallen = false;
@@ -235,7 +272,7 @@ fn main() -> Result<()> {
         if !report.accepted && t0.is_none() {
             continue;
         }
-        let t_start = *t0.get_or_insert(report.sim_time);
+        let tick_start = *t0.get_or_insert(report.tick);
         if let Some(f) = &report.fault {
             faults += 1;
             if faults <= 10 || faults % 1000 == 0 {
@@ -268,27 +305,12 @@ fn main() -> Result<()> {
             );
             break;
         }
-        if report.sim_time - t_start >= duration {
+        if report.tick.saturating_sub(tick_start) as f64 * dt >= duration {
             break;
         }
     }
     let w = wall.elapsed().as_secs_f64();
-    let com = controller.com_measured();
-    eprintln!(
-        "walking-controller: {ticks} ticks, sim time {sim_time:.3} s in {w:.2} s wall (real-time factor {:.2}), \
-         walked: {started}, faults {faults}, telemetry fault count {}, CoM [{:.3}, {:.3}, {:.3}] m",
-        sim_time / w.max(1e-9),
-        controller.telemetry().fault_count,
-        com.x,
-        com.y,
-        com.z
-    );
-    print_link(&session);
-    eprintln!(
-        "walking-controller: final state digest {:016x} (tick {})",
-        state_digest(&controller),
-        controller.telemetry().tick
-    );
+    print_summary(&controller, &session, (ticks, faults, started), sim_time, w);
     if shutdown {
         session.shutdown_simulator()?;
     }
