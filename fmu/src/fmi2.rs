@@ -14,8 +14,8 @@ use std::path::PathBuf;
 
 use crate::backend::BackendFactory;
 use crate::c_abi::{
-    boolean, c_str, c_str_array, int32, real, slice, slice_mut, str_arg, str_array, string_ptr,
-    to_cstring, Registry,
+    boolean, c_str, c_str_array, get_into, int32, real, set_from, slice, slice_mut, str_arg,
+    str_array, string_ptr, to_cstring, Registry,
 };
 use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::guid;
@@ -408,56 +408,38 @@ pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     status(REGISTRY.with_instance(c, Call::Reset, |inst| inst.reset()))
 }
 
-/// fmi2GetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
-/// C type conversions differ.
-macro_rules! getter {
-    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+/// fmi2GetX / fmi2SetX (non-string types) over the core's typed [`Instance::get`] /
+/// [`Instance::set`] through [`get_into`] / [`set_from`]: only the C types and conversions differ.
+macro_rules! accessor {
+    ($name:ident, $call:ident, $ptr:ty, $slicer:ident, $helper:ident, $access:expr, $conv:expr) => {
         /// # Safety
         /// `vr` and `value` are null or point to `nvr` elements.
         #[no_mangle]
-        pub unsafe extern "C" fn $get(
+        pub unsafe extern "C" fn $name(
             c: fmi2Component,
             vr: *const fmi2ValueReference,
             nvr: usize,
-            value: *mut $c,
+            value: $ptr,
         ) -> fmi2Status {
-            const CALL: Call = Call::Get($access);
-            status(REGISTRY.with_instance(c, CALL, |inst| {
-                // SAFETY: the importer's arrays of nvr elements (function contract); `value`
-                // is only written.
-                let (vrs, out) = unsafe { (slice(vr, nvr), slice_mut(value, nvr)) };
-                let (Some(vrs), Some(out)) = (vrs, out) else {
-                    return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
-                };
-                inst.get($access, vrs, |i, x| out[i] = $to_c(x))
+            status(REGISTRY.with_instance(c, Call::$call($access), |inst| {
+                // SAFETY: the importer's arrays of nvr elements (function contract); a `*mut`
+                // array is only written.
+                let (vrs, values) = unsafe { (slice(vr, nvr), $slicer(value, nvr)) };
+                $helper(inst, $access, vrs, values, (nvr, nvr), $conv)
             }))
         }
     };
 }
 
-/// fmi2SetX (non-string types) over the core's typed [`Instance::set`].
+macro_rules! getter {
+    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+        accessor!($get, Get, *mut $c, slice_mut, get_into, $access, $to_c);
+    };
+}
+
 macro_rules! setter {
     ($set:ident, $c:ty, $access:expr, $from_c:expr) => {
-        /// # Safety
-        /// `vr` and `value` are null or point to `nvr` elements (strings: NUL-terminated).
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            c: fmi2Component,
-            vr: *const fmi2ValueReference,
-            nvr: usize,
-            value: *const $c,
-        ) -> fmi2Status {
-            const CALL: Call = Call::Set($access);
-            status(REGISTRY.with_instance(c, CALL, |inst| {
-                // SAFETY: the importer's arrays of nvr elements (function contract).
-                let (vrs, raw) = unsafe { (slice(vr, nvr), slice(value, nvr)) };
-                let (Some(vrs), Some(raw)) = (vrs, raw) else {
-                    return inst.bad_argument(CALL, "vr or value is null with nvr > 0");
-                };
-                let values: Vec<Scalar<'static>> = raw.iter().map(|&x| $from_c(x)).collect();
-                inst.set($access, vrs, &values)
-            }))
-        }
+        accessor!($set, Set, *const $c, slice, set_from, $access, $from_c);
     };
 }
 

@@ -16,8 +16,8 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
 
 use crate::c_abi::{
-    boolean, c_str_array, int32, int64, real, slice, slice_mut, str_arg, str_array, string_ptr,
-    to_cstring, Registry,
+    boolean, c_str_array, get_into, int32, int64, real, set_from, slice, slice_mut, str_arg,
+    str_array, string_ptr, to_cstring, Registry,
 };
 use crate::instance::{Access, Call, Dialect, Instance, LogSink, Scalar, Status, VariableType};
 use crate::model_description::{instantiation_token, FMI3_TIME_VR};
@@ -391,81 +391,54 @@ pub extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
     status(REGISTRY.with_instance(instance, Call::Reset, |inst| inst.reset()))
 }
 
-/// fmi3GetX over the core's typed [`Instance::get`] / [`Instance::set`]: only the
-/// C type conversions differ. Every variable is a scalar: nValues must equal nValueReferences.
-macro_rules! getter {
-    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+/// fmi3GetX / fmi3SetX (non-string types) over the core's typed [`Instance::get`] /
+/// [`Instance::set`] through [`get_into`] / [`set_from`]: only the C types and conversions
+/// differ. Every variable is a scalar: nValues must equal nValueReferences.
+macro_rules! accessor {
+    ($name:ident, $call:ident, $ptr:ty, $slicer:ident, $helper:ident, $access:expr, $conv:expr) => {
         /// # Safety
         /// `valueReferences` and `values` are null or point to their stated lengths.
         #[no_mangle]
-        pub unsafe extern "C" fn $get(
+        pub unsafe extern "C" fn $name(
             instance: fmi3Instance,
             valueReferences: *const fmi3ValueReference,
             nValueReferences: usize,
-            values: *mut $c,
+            values: $ptr,
             nValues: usize,
         ) -> fmi3Status {
-            const CALL: Call = Call::Get($access);
-            status(REGISTRY.with_instance(instance, CALL, |inst| {
-                // SAFETY: the importer's arrays of the given lengths (function contract);
-                // `values` is only written.
-                let (vrs, out) = unsafe {
-                    (
-                        slice(valueReferences, nValueReferences),
-                        slice_mut(values, nValues),
+            status(
+                REGISTRY.with_instance(instance, Call::$call($access), |inst| {
+                    // SAFETY: the importer's arrays of the given lengths (function contract); a
+                    // `*mut` array is only written.
+                    let (vrs, values) = unsafe {
+                        (
+                            slice(valueReferences, nValueReferences),
+                            $slicer(values, nValues),
+                        )
+                    };
+                    $helper(
+                        inst,
+                        $access,
+                        vrs,
+                        values,
+                        (nValueReferences, nValues),
+                        $conv,
                     )
-                };
-                let (Some(vrs), Some(out)) = (vrs, out) else {
-                    return inst.bad_argument(CALL, "null array with a non-zero length");
-                };
-                if nValues != nValueReferences {
-                    return inst.bad_argument(
-                        CALL,
-                        &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
-                    );
-                }
-                inst.get($access, vrs, |i, x| out[i] = $to_c(x))
-            }))
+                }),
+            )
         }
     };
 }
 
-/// fmi3SetX (non-string types) over the core's typed [`Instance::set`].
+macro_rules! getter {
+    ($get:ident, $c:ty, $access:expr, $to_c:expr) => {
+        accessor!($get, Get, *mut $c, slice_mut, get_into, $access, $to_c);
+    };
+}
+
 macro_rules! setter {
     ($set:ident, $c:ty, $access:expr, $from_c:expr) => {
-        /// # Safety
-        /// `valueReferences` and `values` are null or point to their stated lengths (strings:
-        /// NUL-terminated).
-        #[no_mangle]
-        pub unsafe extern "C" fn $set(
-            instance: fmi3Instance,
-            valueReferences: *const fmi3ValueReference,
-            nValueReferences: usize,
-            values: *const $c,
-            nValues: usize,
-        ) -> fmi3Status {
-            const CALL: Call = Call::Set($access);
-            status(REGISTRY.with_instance(instance, CALL, |inst| {
-                // SAFETY: the importer's arrays of the given lengths (function contract).
-                let (vrs, raw) = unsafe {
-                    (
-                        slice(valueReferences, nValueReferences),
-                        slice(values, nValues),
-                    )
-                };
-                let (Some(vrs), Some(raw)) = (vrs, raw) else {
-                    return inst.bad_argument(CALL, "null array with a non-zero length");
-                };
-                if nValues != nValueReferences {
-                    return inst.bad_argument(
-                        CALL,
-                        &format!("nValues {nValues} != nValueReferences {nValueReferences} (all variables are scalars)"),
-                    );
-                }
-                let values: Vec<Scalar<'static>> = raw.iter().map(|&x| $from_c(x)).collect();
-                inst.set($access, vrs, &values)
-            }))
-        }
+        accessor!($set, Set, *const $c, slice, set_from, $access, $from_c);
     };
 }
 
