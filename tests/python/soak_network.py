@@ -34,7 +34,7 @@ def main() -> int:
         t0 = time.monotonic()
         try:
             rc, err, sim_err, n = tn.walk(args.loss, 7620)
-            ok = rc == 0 and "13002 ticks" in err and tn.digest(err) == ref
+            ok = rc == 0 and "13001 ticks" in err and tn.digest(err) == ref
         except Exception as e:  # noqa: BLE001 - a timeout (deadlock) is a failure, reported
             ok, n, err = False, 0, f"{type(e).__name__}: {e}"
         runs += 1

@@ -103,7 +103,7 @@ def test_walk_with_push_survives_random_loss_with_the_same_trajectory(baseline, 
     wall = time.monotonic() - t0
     print(f"{loss} % loss: {n} packets dropped, {wall:.1f} s wall\n{err}\n{sim_err[-600:]}")
     assert rc == 0, err
-    assert "13002 ticks" in err, err
+    assert "13001 ticks" in err, err
     assert digest(err) == baseline, "trajectory differs from the run without loss"
     assert n > 0
     assert counter(err, "commands re-sent") > 0 and counter(sim_err, "re-sent") > 0
@@ -132,7 +132,7 @@ def test_two_hosts_veth_ttl1_walk_and_loggers_on_both_sides(tmp_path):
                 lg.terminate()
                 stop(lg)
     assert rc == 0, err
-    assert "13002 ticks" in err, err
+    assert "13001 ticks" in err, err
     import lcm
     for ns, path in logs.items():
         channels: dict[str, int] = {}
@@ -141,10 +141,10 @@ def test_two_hosts_veth_ttl1_walk_and_loggers_on_both_sides(tmp_path):
         for ch in ("hosts/ROBOT_STATE", "hosts/SIM_STATUS", "hosts/TORQUE_COMMAND", "hosts/TELEMETRY",
                    "hosts/SIM_CONTROL", "hosts/DISTURBANCE"):
             assert channels.get(ch, 0) > 0, (ns, channels)
-        # every state crossed the veth (the controller answered all 13002 ticks); a passive logger
-        # drops datagrams when it falls behind the lockstep's ~4x real-time traffic (12846-12971 of
-        # 13002 states logged in 2026-12-15 runs, idle and at load 10)
-        assert channels["hosts/ROBOT_STATE"] >= 0.98 * 13002, (ns, channels)
+        # every state crossed the veth (the controller answered all 13001 ticks, 0 to 13000); a
+        # passive logger drops datagrams when it falls behind the lockstep's ~4x real-time traffic
+        # (12846-12971 of 13002 states logged in 2026-12-15 runs, when a walk took one more tick)
+        assert channels["hosts/ROBOT_STATE"] >= 0.98 * 13001, (ns, channels)
 
 
 def wait_for(proc: subprocess.Popen, pattern: str, timeout: float) -> tuple[float, str]:
